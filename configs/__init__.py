@@ -1,0 +1,1 @@
+"""Gearbox configs shipped with gearwatch (one TOML file per gear pair)."""

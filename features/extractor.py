@@ -1,0 +1,456 @@
+"""Windowed feature extraction, in one batch or streaming block by block, with the same numbers.
+
+Both paths cut a channel into windows at absolute sample indices ``k * hop`` counted from the
+channel's first sample and hand stacks of windows to :func:`window_indicators`; streaming only
+decides *when* a window is complete. Operating-point values (speed, torque, temperatures) over a
+window come from :func:`operating_value`, given every slow sample the window needs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .mesh import expected_mesh_frequency_hz, mesh_harmonics
+from .spectral import amplitude_spectrum
+from .time_domain import crest_factor, kurtosis, peak, rms, standard_deviation
+
+__all__ = [
+    "ExtractorConfig",
+    "FeatureFrame",
+    "SpectrumSummary",
+    "StreamingExtractor",
+    "extract_features",
+    "operating_value",
+    "window_indicators",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class ExtractorConfig:
+    """What to compute and over which windows.
+
+    Attributes
+    ----------
+    accel_channels : tuple of str
+        High-rate channels to analyze (samples in m/s**2).
+    scalar_channels : tuple of str
+        Slow channels averaged over each window (SI values; temperatures in degC).
+    speed_channel : str or None
+        The slow channel holding shaft speed (rad/s), one of `scalar_channels`.
+    mesh_teeth : int
+        Tooth count of the gear on the shaft whose speed is measured (mesh = z * n / 60).
+    constant_speed_rad_s : float or None
+        Shaft speed to assume when there is no speed channel.
+    window_s, overlap : float
+        Window length (s) and fractional overlap (0 <= overlap < 1).
+    n_harmonics : int
+        Mesh harmonics whose amplitudes are measured.
+    """
+
+    accel_channels: tuple[str, ...]
+    mesh_teeth: int
+    scalar_channels: tuple[str, ...] = ()
+    speed_channel: str | None = None
+    constant_speed_rad_s: float | None = None
+    window_s: float = 1.0
+    overlap: float = 0.5
+    n_harmonics: int = 5
+
+    def __post_init__(self) -> None:
+        if not self.window_s > 0:
+            raise ValueError(f"window_s={self.window_s} must be > 0")
+        if not 0.0 <= self.overlap < 1.0:
+            raise ValueError(f"overlap={self.overlap} must be in [0, 1)")
+        if self.n_harmonics < 1:
+            raise ValueError(f"n_harmonics={self.n_harmonics} must be >= 1")
+        if self.mesh_teeth < 1:
+            raise ValueError(f"mesh_teeth={self.mesh_teeth} must be >= 1")
+        if self.speed_channel is not None and self.speed_channel not in self.scalar_channels:
+            raise ValueError(f"speed_channel={self.speed_channel!r} is not one of {self.scalar_channels}")
+
+    def window_samples(self, rate_hz: float) -> tuple[int, int]:
+        """(window length, hop) in samples at `rate_hz`."""
+        n = round(self.window_s * rate_hz)
+        hop = max(1, round(n * (1.0 - self.overlap)))
+        if n < 16:
+            raise ValueError(f"window of {self.window_s} s at {rate_hz} Hz has only {n} samples")
+        return n, hop
+
+
+@dataclass(frozen=True, slots=True)
+class FeatureFrame:
+    """Indicators of one analysis window of one gearbox.
+
+    ``channels[ch][name]`` holds each accelerometer's indicators (RMS, SD, peak in m/s**2; crest
+    factor and kurtosis dimensionless; mesh frequencies in Hz; harmonic amplitudes in m/s**2);
+    ``operating`` holds the window's mean of each slow channel (SI; temperatures in degC) and
+    ``speed_rad_s`` when known.
+    """
+
+    index: int
+    start_ns: int
+    end_ns: int
+    channels: dict[str, dict[str, float]]
+    operating: dict[str, float]
+
+    def to_row(self) -> dict[str, float | int]:
+        """One flat table row: ``window``, ``start_ns``, ``end_ns``, ``<channel>.<indicator>``, ...."""
+        row: dict[str, float | int] = {"window": self.index, "start_ns": self.start_ns, "end_ns": self.end_ns}
+        for name, value in self.operating.items():
+            row[name] = value
+        for ch, values in self.channels.items():
+            for name, value in values.items():
+                row[f"{ch}.{name}"] = value
+        return row
+
+
+def window_indicators(
+    windows: np.ndarray, *, fs_hz: float, mesh_hz: np.ndarray, n_harmonics: int
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Indicators of each row of `windows`, and their amplitude spectra.
+
+    Parameters
+    ----------
+    windows : ndarray, shape (n_windows, n_samples)
+        Acceleration (m/s**2), one analysis window per row.
+    fs_hz : float
+        Sampling rate (Hz).
+    mesh_hz : ndarray, shape (n_windows,)
+        Expected mesh frequency per window (Hz); NaN where unknown.
+    n_harmonics : int
+        Mesh harmonics to measure.
+
+    Returns
+    -------
+    indicators : dict of str to ndarray, shape (n_windows,)
+    amplitude : ndarray, shape (n_windows, n_samples // 2 + 1)
+        Hann amplitude spectra (m/s**2).
+    """
+    w = np.asarray(windows, dtype=np.float64)
+    out: dict[str, np.ndarray] = {
+        "rms": rms(w),
+        "sd": standard_deviation(w),
+        "peak": peak(w),
+        "crest_factor": crest_factor(w),
+        "kurtosis": kurtosis(w),
+    }
+    freq, amp = amplitude_spectrum(w, fs_hz=fs_hz)
+    lines = mesh_harmonics(freq, amp, mesh_hz, n_harmonics=n_harmonics)
+    out["mesh_expected_hz"] = np.asarray(mesh_hz, dtype=np.float64)
+    out["mesh_measured_hz"] = lines[0].frequency_hz
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out["mesh_shift_rel"] = lines[0].frequency_hz / out["mesh_expected_hz"] - 1.0
+    for h, line in enumerate(lines, start=1):
+        out[f"mesh_h{h}_amp"] = line.amplitude
+    return out, amp
+
+
+def operating_value(time_ns: np.ndarray, values: np.ndarray, start_ns: int, end_ns: int) -> float:
+    """Mean of the slow samples in ``[start_ns, end_ns)``; with none there, the linear interpolation
+    at the window centre (held constant beyond the ends); NaN with no samples at all."""
+    if len(values) == 0:
+        return math.nan
+    lo, hi = np.searchsorted(time_ns, [start_ns, end_ns], side="left")
+    if hi > lo:
+        return float(np.mean(values[lo:hi]))
+    centre = 0.5 * (start_ns + end_ns)
+    return float(np.interp(centre, time_ns.astype(np.float64), values))
+
+
+@dataclass(slots=True)
+class SpectrumSummary:
+    """Spectra kept for the report: the mean amplitude spectrum and a coarse spectrogram."""
+
+    freq_hz: np.ndarray
+    sum_amplitude: np.ndarray
+    count: int = 0
+    max_bins: int = 1024
+    spectrogram_db: list[np.ndarray] = field(default_factory=list)
+    spectrogram_t_ns: list[int] = field(default_factory=list)
+
+    @property
+    def mean_amplitude(self) -> np.ndarray:
+        return self.sum_amplitude / max(self.count, 1)
+
+    @property
+    def spectrogram_freq_hz(self) -> np.ndarray:
+        f = self.freq_hz[1:]
+        g = self._group()
+        return f[: (len(f) // g) * g].reshape(-1, g).mean(axis=1)
+
+    def _group(self) -> int:
+        return max(1, math.ceil((len(self.freq_hz) - 1) / self.max_bins))
+
+    def add(self, start_ns: Iterable[int], amplitude: np.ndarray) -> None:
+        self.sum_amplitude += amplitude.sum(axis=0)
+        self.count += amplitude.shape[0]
+        g = self._group()
+        a = amplitude[:, 1:]
+        a = a[:, : (a.shape[1] // g) * g].reshape(a.shape[0], -1, g)
+        power = np.mean(a * a, axis=2)
+        for t, row in zip(start_ns, power, strict=True):
+            self.spectrogram_t_ns.append(int(t))
+            self.spectrogram_db.append((10.0 * np.log10(row + 1e-30)).astype(np.float32))
+
+
+@dataclass(slots=True)
+class _ChannelState:
+    origin_ns: int  # time of absolute sample index 0
+    rate_hz: float
+    n: int
+    hop: int
+    buffer: np.ndarray  # samples from absolute index `buffer_index`
+    buffer_index: int = 0
+    next_window: int = 0
+    gaps: int = 0
+
+
+class StreamingExtractor:
+    """Feature frames from blocks as they arrive, identical to :func:`extract_features`.
+
+    Feed high-rate samples with :meth:`add_samples` and slow values with :meth:`add_scalars` in
+    any interleaving roughly in time order; iterate :meth:`frames` (or take :meth:`flush` at the
+    end) for finished frames. A frame waits until every slow channel seen so far has a sample at or
+    past the window end, so its operating point is computed from the same samples as in batch.
+    A block that does not continue its channel where the last one ended starts a new segment: the
+    gap is counted in ``gaps``, and windows resume on the grid after it.
+    """
+
+    def __init__(self, config: ExtractorConfig, *, keep_spectra: bool = False) -> None:
+        self.config = config
+        self.keep_spectra = keep_spectra
+        self.spectra: dict[str, SpectrumSummary] = {}
+        self._channels: dict[str, _ChannelState] = {}
+        self._scalar_t: dict[str, list[np.ndarray]] = {c: [] for c in config.scalar_channels}
+        self._scalar_v: dict[str, list[np.ndarray]] = {c: [] for c in config.scalar_channels}
+        self._scalar_last: dict[str, int] = {}
+        # window index -> (start_ns, end_ns, {channel: {indicator: value}})
+        self._pending: dict[int, tuple[int, int, dict[str, dict[str, float]]]] = {}
+        self._ready: list[FeatureFrame] = []
+        self.gaps: dict[str, int] = {}
+
+    # -- input -----------------------------------------------------------------------------
+    def add_scalars(self, channel: str, time_ns: np.ndarray, values: np.ndarray) -> None:
+        """Slow values of `channel` (SI; temperatures in degC)."""
+        if channel not in self._scalar_t:
+            return
+        t = np.asarray(time_ns, dtype=np.int64)
+        if len(t) == 0:
+            return
+        self._scalar_t[channel].append(t)
+        self._scalar_v[channel].append(np.asarray(values, dtype=np.float64))
+        self._scalar_last[channel] = max(self._scalar_last.get(channel, int(t[-1])), int(t[-1]))
+        self._release()
+
+    def add_samples(self, channel: str, start_ns: int, rate_hz: float, samples: np.ndarray) -> None:
+        """A block of high-rate samples (m/s**2) of `channel` whose first sample is at `start_ns`."""
+        if channel not in self.config.accel_channels:
+            return
+        x = np.asarray(samples, dtype=np.float64)
+        st = self._channels.get(channel)
+        if st is None:
+            n, hop = self.config.window_samples(rate_hz)
+            st = _ChannelState(int(start_ns), float(rate_hz), n, hop, x.copy())
+            self._channels[channel] = st
+        else:
+            expected = st.buffer_index + len(st.buffer)
+            index = (start_ns - st.origin_ns) * st.rate_hz / 1e9
+            if rate_hz != st.rate_hz or abs(index - expected) > 0.5:
+                # Not contiguous: a new segment on the same window grid.
+                st.gaps += 1
+                self.gaps[channel] = st.gaps
+                if rate_hz != st.rate_hz:
+                    n, hop = self.config.window_samples(rate_hz)
+                    st.origin_ns, st.rate_hz, st.n, st.hop = int(start_ns), float(rate_hz), n, hop
+                    st.buffer_index, st.next_window = 0, 0
+                else:
+                    st.buffer_index = round(index)
+                    st.next_window = max(st.next_window, -(-st.buffer_index // st.hop))
+                st.buffer = x.copy()
+            else:
+                st.buffer = np.concatenate([st.buffer, x]) if len(st.buffer) else x.copy()
+        self._compute(channel, st, final=False)
+        self._release()
+
+    # -- output ----------------------------------------------------------------------------
+    def frames(self) -> Iterator[FeatureFrame]:
+        """Frames finished so far (each once)."""
+        ready, self._ready = self._ready, []
+        yield from ready
+
+    def flush(self) -> list[FeatureFrame]:
+        """At the end of the stream: every remaining complete window, as frames."""
+        for index in sorted(self._pending):
+            self._ready.append(self._frame(index))
+        self._pending.clear()
+        return list(self.frames())
+
+    # -- internals -------------------------------------------------------------------------
+    def _compute(self, channel: str, st: _ChannelState, *, final: bool) -> None:
+        first = st.next_window
+        # windows k with k*hop >= buffer_index and k*hop + n <= buffer end
+        end = st.buffer_index + len(st.buffer)
+        last = (end - st.n) // st.hop
+        first = max(first, -(-st.buffer_index // st.hop))
+        if last < first:
+            return
+        ks = np.arange(first, last + 1)
+        offsets = ks * st.hop - st.buffer_index
+        idx = offsets[:, None] + np.arange(st.n)[None, :]
+        windows = st.buffer[idx]
+        starts = st.origin_ns + np.round(ks * st.hop * 1e9 / st.rate_hz).astype(np.int64)
+        ends = st.origin_ns + np.round((ks * st.hop + st.n) * 1e9 / st.rate_hz).astype(np.int64)
+        mesh = self._mesh_hz(starts, ends)
+        values, amp = window_indicators(
+            windows, fs_hz=st.rate_hz, mesh_hz=mesh, n_harmonics=self.config.n_harmonics
+        )
+        if self.keep_spectra:
+            summary = self.spectra.get(channel)
+            if summary is None:
+                freq = np.fft.rfftfreq(st.n, 1.0 / st.rate_hz)
+                summary = SpectrumSummary(freq, np.zeros_like(freq))
+                self.spectra[channel] = summary
+            if len(summary.freq_hz) == amp.shape[1]:
+                summary.add(starts, amp)
+        for j, k in enumerate(ks):
+            entry = self._pending.get(int(k))
+            if entry is None:
+                entry = (int(starts[j]), int(ends[j]), {})
+                self._pending[int(k)] = entry
+            entry[2][channel] = {name: float(v[j]) for name, v in values.items()}
+        st.next_window = int(last) + 1
+        keep_from = st.next_window * st.hop - st.buffer_index
+        st.buffer = st.buffer[keep_from:].copy() if keep_from > 0 else st.buffer
+        st.buffer_index += max(keep_from, 0)
+
+    def _mesh_hz(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        if cfg.speed_channel is not None and self._scalar_t.get(cfg.speed_channel):
+            t, v = self._series(cfg.speed_channel)
+            speed = np.array([operating_value(t, v, int(s), int(e)) for s, e in zip(starts, ends, strict=True)])
+        elif cfg.constant_speed_rad_s is not None:
+            speed = np.full(len(starts), float(cfg.constant_speed_rad_s))
+        else:
+            speed = np.full(len(starts), np.nan)
+        return expected_mesh_frequency_hz(speed, teeth=cfg.mesh_teeth)
+
+    def _series(self, channel: str) -> tuple[np.ndarray, np.ndarray]:
+        ts, vs = self._scalar_t[channel], self._scalar_v[channel]
+        if len(ts) > 1:
+            order = None
+            t, v = np.concatenate(ts), np.concatenate(vs)
+            if np.any(np.diff(t) < 0):
+                order = np.argsort(t, kind="stable")
+                t, v = t[order], v[order]
+            self._scalar_t[channel], self._scalar_v[channel] = [t], [v]
+        if not ts:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        return self._scalar_t[channel][0], self._scalar_v[channel][0]
+
+    def _scalars_cover(self, end_ns: int) -> bool:
+        return all(last >= end_ns for last in self._scalar_last.values())
+
+    def _release(self) -> None:
+        if not self._pending:
+            return
+        progress = {ch: st.next_window for ch, st in self._channels.items()}
+        for index in sorted(self._pending):
+            start_ns, end_ns, chans = self._pending[index]
+            done = all(ch in chans or progress[ch] > index for ch in self._channels)
+            if not done or not self._scalars_cover(end_ns):
+                break
+            self._ready.append(self._frame(index))
+            del self._pending[index]
+        self._trim_scalars()
+
+    def _trim_scalars(self) -> None:
+        # Keep what pending and future windows can still need: samples from one before the
+        # oldest window start that can still come.
+        oldest = min((s for s, _, _ in self._pending.values()), default=None)
+        if oldest is None:
+            nexts = [
+                st.origin_ns + round(st.next_window * st.hop * 1e9 / st.rate_hz) for st in self._channels.values()
+            ]
+            oldest = min(nexts, default=None)
+        if oldest is None:
+            return
+        for ch in self._scalar_t:
+            t, v = self._series(ch)
+            if len(t) > 64:
+                cut = max(int(np.searchsorted(t, oldest, side="left")) - 1, 0)
+                if cut > 0:
+                    self._scalar_t[ch], self._scalar_v[ch] = [t[cut:]], [v[cut:]]
+
+    def _frame(self, index: int) -> FeatureFrame:
+        start_ns, end_ns, chans = self._pending[index]
+        operating: dict[str, float] = {}
+        for ch in self.config.scalar_channels:
+            t, v = self._series(ch)
+            operating[ch] = operating_value(t, v, start_ns, end_ns)
+        speed = math.nan
+        if self.config.speed_channel is not None:
+            speed = operating[self.config.speed_channel]
+        if not math.isfinite(speed) and self.config.constant_speed_rad_s is not None:
+            speed = float(self.config.constant_speed_rad_s)
+        operating["speed_rad_s"] = speed
+        ordered = {ch: chans[ch] for ch in self.config.accel_channels if ch in chans}
+        return FeatureFrame(index, start_ns, end_ns, ordered, operating)
+
+
+def extract_features(
+    config: ExtractorConfig,
+    accel: Mapping[str, tuple[int, float, np.ndarray]],
+    scalars: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+) -> list[FeatureFrame]:
+    """Batch path: frames of whole contiguous recordings.
+
+    Parameters
+    ----------
+    accel : mapping of channel to (start_ns, rate_hz, samples)
+        Each channel's whole recording (m/s**2).
+    scalars : mapping of channel to (time_ns, values), optional
+        Each slow channel's whole, time-ordered series (SI; temperatures in degC).
+    """
+    series = {ch: (np.asarray(t, dtype=np.int64), np.asarray(v, dtype=np.float64)) for ch, (t, v) in (scalars or {}).items()}
+    for ch in config.scalar_channels:
+        series.setdefault(ch, (np.zeros(0, dtype=np.int64), np.zeros(0)))
+    per_window: dict[int, tuple[int, int, dict[str, dict[str, float]]]] = {}
+    for ch in config.accel_channels:
+        if ch not in accel:
+            continue
+        start_ns, rate_hz, samples = accel[ch]
+        x = np.asarray(samples, dtype=np.float64)
+        n, hop = config.window_samples(rate_hz)
+        if len(x) < n:
+            continue
+        count = (len(x) - n) // hop + 1
+        ks = np.arange(count)
+        windows = np.lib.stride_tricks.sliding_window_view(x, n)[::hop][:count]
+        starts = start_ns + np.round(ks * hop * 1e9 / rate_hz).astype(np.int64)
+        ends = start_ns + np.round((ks * hop + n) * 1e9 / rate_hz).astype(np.int64)
+        if config.speed_channel is not None and len(series[config.speed_channel][0]):
+            t, v = series[config.speed_channel]
+            speed = np.array([operating_value(t, v, int(s), int(e)) for s, e in zip(starts, ends, strict=True)])
+        elif config.constant_speed_rad_s is not None:
+            speed = np.full(count, float(config.constant_speed_rad_s))
+        else:
+            speed = np.full(count, np.nan)
+        mesh = expected_mesh_frequency_hz(speed, teeth=config.mesh_teeth)
+        values, _ = window_indicators(windows, fs_hz=rate_hz, mesh_hz=mesh, n_harmonics=config.n_harmonics)
+        for j in range(count):
+            entry = per_window.setdefault(j, (int(starts[j]), int(ends[j]), {}))
+            entry[2][ch] = {name: float(v[j]) for name, v in values.items()}
+    frames = []
+    for k in sorted(per_window):
+        start_ns, end_ns, chans = per_window[k]
+        operating = {ch: operating_value(*series[ch], start_ns, end_ns) for ch in config.scalar_channels}
+        speed_k = operating[config.speed_channel] if config.speed_channel is not None else math.nan
+        if not math.isfinite(speed_k) and config.constant_speed_rad_s is not None:
+            speed_k = float(config.constant_speed_rad_s)
+        operating["speed_rad_s"] = speed_k
+        frames.append(FeatureFrame(k, start_ns, end_ns, chans, operating))
+    return frames

@@ -1,0 +1,48 @@
+"""Gear-mesh frequency: the kinematic value from shaft speed and the measured line near it."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .spectral import SpectralLine, interpolated_line
+
+__all__ = ["expected_mesh_frequency_hz", "mesh_harmonics"]
+
+
+def expected_mesh_frequency_hz(speed_rad_s: ArrayLike, *, teeth: int) -> np.ndarray:
+    """Kinematic mesh frequency z * n / 60 (Hz) for shaft speed `speed_rad_s` (rad/s).
+
+    Examples
+    --------
+    The scuffing rig's 16-tooth pinion at 1200 rpm meshes at 320 Hz:
+
+    >>> float(expected_mesh_frequency_hz(1200 * 2 * np.pi / 60, teeth=16))
+    320.0
+    """
+    if teeth < 1:
+        raise ValueError(f"{teeth=} must be >= 1")
+    return np.asarray(speed_rad_s, dtype=np.float64) * teeth / (2.0 * np.pi)
+
+
+def mesh_harmonics(
+    freq_hz: np.ndarray,
+    amplitude: np.ndarray,
+    mesh_hz: ArrayLike,
+    *,
+    n_harmonics: int,
+    search_rel: float = 0.02,
+) -> list[SpectralLine]:
+    """Measured lines at each of the first `n_harmonics` multiples of `mesh_hz`.
+
+    Each harmonic h is searched within ``h * mesh_hz * (1 ± search_rel)``, and at least ±2 bins,
+    so a speed reading a little off still finds its line.
+    """
+    df = float(freq_hz[1] - freq_hz[0])
+    m = np.asarray(mesh_hz, dtype=np.float64)
+    lines = []
+    for h in range(1, n_harmonics + 1):
+        centre = h * m
+        half = np.maximum(np.abs(centre) * search_rel, 2.0 * df)
+        lines.append(interpolated_line(freq_hz, amplitude, centre, half_width_hz=half))
+    return lines

@@ -1,0 +1,53 @@
+"""Which reader opens which file: a registry keyed by file suffix, imported only when chosen."""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Protocol
+
+from .blocks import DataQuality, SampleBlock, ScalarSeries
+from .errors import IngestError, UnsupportedLogError
+
+__all__ = ["READERS", "Source", "open_log"]
+
+
+class Source(Protocol):
+    """What every reader offers: iteration over blocks and series, and a data-quality report."""
+
+    path: str
+    quality: DataQuality
+
+    def __iter__(self) -> Iterator[SampleBlock | ScalarSeries]: ...
+
+
+READERS: dict[str, tuple[str, str]] = {
+    ".mcap": ("ingest.mcap_io", "McapSource"),
+}
+
+
+def open_log(path: str | os.PathLike[str], **options: object) -> Source:
+    """Open a rig log with the reader registered for its suffix.
+
+    Raises
+    ------
+    UnsupportedLogError
+        For a suffix no reader is registered for (the message lists the known ones).
+    IngestError
+        When the file does not exist.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise IngestError(f"{p}: no such file")
+    if p.is_dir():
+        raise IngestError(f"{p}: is a folder, not a log file")
+    entry = READERS.get(p.suffix.lower())
+    if entry is None:
+        known = ", ".join(sorted(READERS))
+        raise UnsupportedLogError(f"{p}: no reader for {p.suffix or 'files without a suffix'!r} (known: {known})")
+    module, name = entry
+    cls = getattr(importlib.import_module(module), name)
+    source: Source = cls(p, **options)
+    return source

@@ -1,0 +1,217 @@
+"""The HTML report of an analysis: one self-contained file with its plots embedded as PNG."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .config import GearboxConfig  # noqa: E402
+from .pipeline import LogAnalysis, column_for  # noqa: E402
+
+__all__ = ["atomic_write", "render_plots", "write_report"]
+
+
+def atomic_write(path: str | os.PathLike[str], data: bytes | str) -> None:
+    """Write `data` to `path` through a temporary file and ``os.replace``."""
+    p = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _png(fig: plt.Figure) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, bytes]:
+    """The report's figures as PNG bytes, by name."""
+    plots: dict[str, bytes] = {}
+    temps = [column_for(s) for s in config.sensors_of("temperature") if column_for(s) in df]
+    for s in config.sensors_of("accelerometer"):
+        ch = s.name
+        if f"{ch}.rms" not in df or not len(df):
+            continue
+        t = df["time_s"].to_numpy()
+        fig, ax = plt.subplots(figsize=(9, 3.6))
+        ax.plot(t, df[f"{ch}.rms"], label="RMS", color="C0")
+        ax.plot(t, df[f"{ch}.sd"], label="SD", color="C1", linestyle="--")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("acceleration (m/s²)")
+        ax.grid(alpha=0.3)
+        if temps:
+            ax2 = ax.twinx()
+            for j, tc in enumerate(temps):
+                ax2.plot(t, df[tc], color=f"C{3 + j}", alpha=0.6, label=tc)
+            ax2.set_ylabel("temperature (°C)")
+            lines = ax.get_lines() + ax2.get_lines()
+            ax.legend(lines, [str(ln.get_label()) for ln in lines], loc="upper left", fontsize=8)
+        else:
+            ax.legend(loc="upper left", fontsize=8)
+        ax.set_title(f"{ch}: RMS and SD per {config.analysis.window_s:g} s window")
+        plots[f"{ch}-rms-time"] = _png(fig)
+
+        if temps:
+            tc = next((c for c in temps if "oil" in c), temps[0])
+            fig, ax = plt.subplots(figsize=(6.5, 4))
+            x = df[tc].to_numpy(dtype=float)
+            for ind, color, marker in (("rms", "C0", "o"), ("sd", "C1", "s")):
+                y = df[f"{ch}.{ind}"].to_numpy(dtype=float)
+                ax.scatter(x, y, s=10, color=color, marker=marker, alpha=0.6, label=ind.upper())
+                good = np.isfinite(x) & np.isfinite(y)
+                if good.sum() >= 3 and np.ptp(x[good]) > 0:
+                    k, b = np.polyfit(x[good], y[good], 1)
+                    xs = np.linspace(x[good].min(), x[good].max(), 2)
+                    ax.plot(xs, k * xs + b, color=color, linewidth=1)
+            ax.set_xlabel(f"{tc} (°C)")
+            ax.set_ylabel("acceleration (m/s²)")
+            ax.set_title(f"{ch}: RMS and SD against temperature")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+            plots[f"{ch}-rms-temperature"] = _png(fig)
+
+        spectra = [a.spectra[ch] for a in analyses if ch in a.spectra and a.spectra[ch].count]
+        if spectra:
+            sp = spectra[0]
+            mesh = float(np.nanmedian(df[f"{ch}.mesh_expected_hz"]))
+            top = min(sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1])
+            sel = sp.freq_hz <= top
+            fig, ax = plt.subplots(figsize=(9, 3.8))
+            ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
+            if np.isfinite(mesh):
+                for h in range(1, config.analysis.n_harmonics + 1):
+                    ax.axvline(h * mesh, color="C3", alpha=0.5, linestyle=":")
+                    ax.text(h * mesh, ax.get_ylim()[1], f"{h}×", color="C3", ha="center", va="bottom", fontsize=8)
+            ax.axvspan(800, 1200, color="C2", alpha=0.08, label="800–1200 Hz (paper b)")
+            ax.set_xlabel("frequency (Hz)")
+            ax.set_ylabel("amplitude (m/s²)")
+            ax.set_title(f"{ch}: mean amplitude spectrum, mesh harmonics of {mesh:.2f} Hz marked", pad=14)
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=8, loc="upper right")
+            plots[f"{ch}-spectrum"] = _png(fig)
+
+            if sp.spectrogram_db:
+                z = np.array(sp.spectrogram_db).T
+                f = sp.spectrogram_freq_hz
+                ts = (np.array(sp.spectrogram_t_ns) - sp.spectrogram_t_ns[0]) / 1e9
+                fsel = f <= top
+                fig, ax = plt.subplots(figsize=(9, 3.8))
+                vmax = float(np.max(z[fsel]))
+                mesh_img = ax.pcolormesh(ts, f[fsel], z[fsel], shading="nearest", cmap="magma",
+                                         vmin=vmax - 60, vmax=vmax)
+                fig.colorbar(mesh_img, ax=ax, label="power (dB re 1 (m/s²)²)")
+                ax.set_xlabel("window start (s)")
+                ax.set_ylabel("frequency (Hz)")
+                ax.set_title(f"{ch}: spectrogram ({config.analysis.window_s:g} s Hann windows)")
+                plots[f"{ch}-spectrogram"] = _png(fig)
+    return plots
+
+
+def _table(rows: list[dict[str, object]], columns: list[tuple[str, str, str]]) -> str:
+    head = "".join(f"<th>{html.escape(title)}</th>" for _, title, _ in columns)
+    body = []
+    for r in rows:
+        cells = []
+        for key, _, fmt in columns:
+            v = r.get(key)
+            cells.append(f"<td>{'' if v is None else html.escape(format(v, fmt) if fmt else str(v))}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def write_report(
+    path: str | os.PathLike[str],
+    config: GearboxConfig,
+    analyses: list[LogAnalysis],
+    df: pd.DataFrame,
+    summary: dict[str, object],
+) -> Path:
+    """Write the self-contained HTML report to `path`."""
+    plots = render_plots(config, analyses, df)
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>gearwatch report: {html.escape(config.id)}</title>",
+        "<style>body{font-family:system-ui,sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222}"
+        "table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;padding:3px 8px;"
+        "text-align:right;font-size:0.9em}th{background:#f3f3f3}img{max-width:100%;margin:0.5em 0}"
+        ".bad{color:#a00}.ok{color:#070}code{background:#f5f5f5;padding:0 3px}</style></head><body>",
+        f"<h1>gearwatch analysis — {html.escape(config.id)}</h1>",
+        f"<p>{html.escape(config.description)}<br>config <code>{html.escape(config.path)}</code>, "
+        f"{summary['frames']} windows of {config.analysis.window_s:g} s "
+        f"({100 * config.analysis.overlap:g} % overlap)</p>",
+        "<h2>Logs and data quality</h2>",
+    ]
+    for a in analyses:
+        q = a.quality
+        state = "<span class='ok'>clean</span>" if q.clean and not a.unmapped_topics else "<span class='bad'>problems</span>"
+        parts.append(f"<p><code>{html.escape(a.path)}</code>: {a.duration_s:.2f} s, {len(a.frames)} windows, "
+                     f"{q.messages} messages — {state}</p>")
+        details = []
+        if q.truncated:
+            details.append("file damaged or truncated; the readable part was analyzed")
+        for reason, n in q.skipped_by_reason.items():
+            details.append(f"skipped {n}: {reason}")
+        for ch, n in q.gaps_by_channel.items():
+            details.append(f"{n} gap(s) in {ch}")
+        for topic, n in a.unmapped_topics.items():
+            details.append(f"{n} item(s) on topic {topic} that no sensor in the config names")
+        for name in a.silent_sensors:
+            details.append(f"no data for sensor {name}")
+        details.extend(q.errors[:10])
+        if details:
+            parts.append("<ul>" + "".join(f"<li>{html.escape(d)}</li>" for d in details) + "</ul>")
+    channels = summary.get("channels", {})
+    if isinstance(channels, dict) and channels:
+        parts.append("<h2>Indicators</h2>")
+        rows = [{"channel": ch, **vals} for ch, vals in channels.items()]
+        parts.append(_table(rows, [
+            ("channel", "channel", ""), ("rms_mean", "RMS mean (m/s²)", ".4f"), ("sd_mean", "SD mean (m/s²)", ".4f"),
+            ("peak_max", "peak max (m/s²)", ".3f"), ("kurtosis_mean", "kurtosis", ".3f"),
+            ("mesh_expected_hz", "mesh expected (Hz)", ".3f"), ("mesh_measured_hz", "mesh measured (Hz)", ".3f"),
+            ("mesh_error_rel", "rel. error", ".2e"),
+        ]))
+    steps = summary.get("temperature_steps")
+    if isinstance(steps, dict):
+        for ch, entry in steps.get("channels", {}).items():
+            parts.append(f"<h3>{html.escape(ch)}: RMS and SD per {steps['step_c']:g} °C step of "
+                         f"{html.escape(str(steps['temperature_column']))}</h3>")
+            parts.append(_table(entry["steps"], [
+                ("from_c", "from °C", ".0f"), ("to_c", "to °C", ".0f"), ("windows", "windows", "d"),
+                ("rms", "RMS (m/s²)", ".4f"), ("rms_change_pct", "ΔRMS %", "+.2f"),
+                ("sd", "SD (m/s²)", ".4f"), ("sd_change_pct", "ΔSD %", "+.2f"),
+            ]))
+            fit = entry.get("fit", {})
+            if fit:
+                parts.append("<p>Linear fit over all windows: RMS "
+                             f"{fit.get('rms_rise_per_40k_pct', float('nan')):+.2f} % per 40 K, SD "
+                             f"{fit.get('sd_rise_per_40k_pct', float('nan')):+.2f} % per 40 K.</p>")
+    parts.append("<h2>Plots</h2>")
+    for name, png in plots.items():
+        b64 = base64.b64encode(png).decode("ascii")
+        parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{b64}'>"
+                     f"<figcaption>{html.escape(name)}</figcaption></figure>")
+    parts.append("<h2>Summary (JSON)</h2><pre>" + html.escape(json.dumps(summary, indent=1)[:20000]) + "</pre>")
+    parts.append("</body></html>")
+    out = Path(path)
+    atomic_write(out, "\n".join(parts))
+    return out
