@@ -16,7 +16,6 @@ import numpy as np
 
 from .mesh import expected_mesh_frequency_hz, mesh_harmonics
 from .spectral import amplitude_spectrum
-from .time_domain import crest_factor, kurtosis, peak, rms, standard_deviation
 
 __all__ = [
     "ExtractorConfig",
@@ -24,7 +23,9 @@ __all__ = [
     "SpectrumSummary",
     "StreamingExtractor",
     "extract_features",
+    "mesh_indicators",
     "operating_value",
+    "time_indicators",
     "window_indicators",
 ]
 
@@ -108,6 +109,41 @@ class FeatureFrame:
         return row
 
 
+def time_indicators(windows: np.ndarray) -> dict[str, np.ndarray]:
+    """RMS, SD, peak (unit of the input), crest factor and kurtosis of each row of `windows`."""
+    # Fused: the same quantities as rms(), standard_deviation(), peak(), crest_factor() and
+    # kurtosis() (the tests hold them equal) in fewer passes over the samples.
+    w = np.asarray(windows, dtype=np.float64)
+    mean = np.mean(w, axis=-1, keepdims=True)
+    d = w - mean
+    d2 = d * d
+    m2 = np.mean(d2, axis=-1)
+    m4 = np.mean(d2 * d2, axis=-1)
+    r = np.sqrt(m2 + mean[..., 0] ** 2)
+    pk = np.maximum(np.max(w, axis=-1), -np.min(w, axis=-1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        crest = np.where(r > 0, pk / np.where(r > 0, r, 1.0), np.nan)
+        kurt = np.where(m2 > 0, m4 / np.where(m2 > 0, m2 * m2, 1.0), np.nan)
+    return {"rms": r, "sd": np.sqrt(m2), "peak": pk, "crest_factor": crest, "kurtosis": kurt}
+
+
+def mesh_indicators(
+    freq_hz: np.ndarray, amplitude: np.ndarray, mesh_hz: np.ndarray, *, n_harmonics: int
+) -> dict[str, np.ndarray]:
+    """Expected and measured mesh frequency, their relative shift, and the harmonic amplitudes.
+
+    `amplitude` holds one Hann amplitude spectrum per row; `mesh_hz` the expected mesh frequency
+    per row (NaN where the speed is unknown, giving NaN lines).
+    """
+    lines = mesh_harmonics(freq_hz, amplitude, mesh_hz, n_harmonics=n_harmonics)
+    out = {"mesh_expected_hz": np.asarray(mesh_hz, dtype=np.float64), "mesh_measured_hz": lines[0].frequency_hz}
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out["mesh_shift_rel"] = lines[0].frequency_hz / out["mesh_expected_hz"] - 1.0
+    for h, line in enumerate(lines, start=1):
+        out[f"mesh_h{h}_amp"] = line.amplitude
+    return out
+
+
 def window_indicators(
     windows: np.ndarray, *, fs_hz: float, mesh_hz: np.ndarray, n_harmonics: int
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -130,22 +166,9 @@ def window_indicators(
     amplitude : ndarray, shape (n_windows, n_samples // 2 + 1)
         Hann amplitude spectra (m/s**2).
     """
-    w = np.asarray(windows, dtype=np.float64)
-    out: dict[str, np.ndarray] = {
-        "rms": rms(w),
-        "sd": standard_deviation(w),
-        "peak": peak(w),
-        "crest_factor": crest_factor(w),
-        "kurtosis": kurtosis(w),
-    }
-    freq, amp = amplitude_spectrum(w, fs_hz=fs_hz)
-    lines = mesh_harmonics(freq, amp, mesh_hz, n_harmonics=n_harmonics)
-    out["mesh_expected_hz"] = np.asarray(mesh_hz, dtype=np.float64)
-    out["mesh_measured_hz"] = lines[0].frequency_hz
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out["mesh_shift_rel"] = lines[0].frequency_hz / out["mesh_expected_hz"] - 1.0
-    for h, line in enumerate(lines, start=1):
-        out[f"mesh_h{h}_amp"] = line.amplitude
+    out = time_indicators(windows)
+    freq, amp = amplitude_spectrum(windows, fs_hz=fs_hz)
+    out.update(mesh_indicators(freq, amp, mesh_hz, n_harmonics=n_harmonics))
     return out, amp
 
 
@@ -197,6 +220,17 @@ class SpectrumSummary:
             self.spectrogram_db.append((10.0 * np.log10(row + 1e-30)).astype(np.float32))
 
 
+@dataclass(frozen=True, slots=True)
+class _Pending:
+    """One channel's window: time-domain values done, mesh lines waiting for the speed samples."""
+
+    values: dict[str, float]
+    freq_hz: np.ndarray
+    amplitude: np.ndarray
+    start_ns: int
+    end_ns: int
+
+
 @dataclass(slots=True)
 class _ChannelState:
     origin_ns: int  # time of absolute sample index 0
@@ -207,6 +241,13 @@ class _ChannelState:
     buffer_index: int = 0
     next_window: int = 0
     gaps: int = 0
+    parts: list[np.ndarray] = field(default_factory=list)  # appended after `buffer`, not yet joined
+    parts_len: int = 0
+
+    def join(self) -> None:
+        if self.parts:
+            self.buffer = np.concatenate([self.buffer, *self.parts])
+            self.parts, self.parts_len = [], 0
 
 
 class StreamingExtractor:
@@ -228,8 +269,8 @@ class StreamingExtractor:
         self._scalar_t: dict[str, list[np.ndarray]] = {c: [] for c in config.scalar_channels}
         self._scalar_v: dict[str, list[np.ndarray]] = {c: [] for c in config.scalar_channels}
         self._scalar_last: dict[str, int] = {}
-        # window index -> (start_ns, end_ns, {channel: {indicator: value}})
-        self._pending: dict[int, tuple[int, int, dict[str, dict[str, float]]]] = {}
+        # window index -> (start_ns, end_ns, {channel: its window, awaiting the mesh lines})
+        self._pending: dict[int, tuple[int, int, dict[str, _Pending]]] = {}
         self._ready: list[FeatureFrame] = []
         self.gaps: dict[str, int] = {}
 
@@ -257,7 +298,7 @@ class StreamingExtractor:
             st = _ChannelState(int(start_ns), float(rate_hz), n, hop, x.copy())
             self._channels[channel] = st
         else:
-            expected = st.buffer_index + len(st.buffer)
+            expected = st.buffer_index + len(st.buffer) + st.parts_len
             index = (start_ns - st.origin_ns) * st.rate_hz / 1e9
             if rate_hz != st.rate_hz or abs(index - expected) > 0.5:
                 # Not contiguous: a new segment on the same window grid.
@@ -271,10 +312,15 @@ class StreamingExtractor:
                     st.buffer_index = round(index)
                     st.next_window = max(st.next_window, -(-st.buffer_index // st.hop))
                 st.buffer = x.copy()
+                st.parts, st.parts_len = [], 0
             else:
-                st.buffer = np.concatenate([st.buffer, x]) if len(st.buffer) else x.copy()
-        self._compute(channel, st, final=False)
-        self._release()
+                st.parts.append(x.copy())
+                st.parts_len += len(x)
+        # Join the pieces only once the next window is complete.
+        if st.buffer_index + len(st.buffer) + st.parts_len >= st.next_window * st.hop + st.n:
+            st.join()
+            self._compute(channel, st)
+            self._release()
 
     # -- output ----------------------------------------------------------------------------
     def frames(self) -> Iterator[FeatureFrame]:
@@ -290,7 +336,7 @@ class StreamingExtractor:
         return list(self.frames())
 
     # -- internals -------------------------------------------------------------------------
-    def _compute(self, channel: str, st: _ChannelState, *, final: bool) -> None:
+    def _compute(self, channel: str, st: _ChannelState) -> None:
         first = st.next_window
         # windows k with k*hop >= buffer_index and k*hop + n <= buffer end
         end = st.buffer_index + len(st.buffer)
@@ -299,19 +345,15 @@ class StreamingExtractor:
         if last < first:
             return
         ks = np.arange(first, last + 1)
-        offsets = ks * st.hop - st.buffer_index
-        idx = offsets[:, None] + np.arange(st.n)[None, :]
-        windows = st.buffer[idx]
+        offset = int(ks[0]) * st.hop - st.buffer_index
+        windows = np.lib.stride_tricks.sliding_window_view(st.buffer[offset:], st.n)[:: st.hop][: len(ks)]
         starts = st.origin_ns + np.round(ks * st.hop * 1e9 / st.rate_hz).astype(np.int64)
         ends = st.origin_ns + np.round((ks * st.hop + st.n) * 1e9 / st.rate_hz).astype(np.int64)
-        mesh = self._mesh_hz(starts, ends)
-        values, amp = window_indicators(
-            windows, fs_hz=st.rate_hz, mesh_hz=mesh, n_harmonics=self.config.n_harmonics
-        )
+        values = time_indicators(windows)
+        freq, amp = amplitude_spectrum(windows, fs_hz=st.rate_hz)
         if self.keep_spectra:
             summary = self.spectra.get(channel)
             if summary is None:
-                freq = np.fft.rfftfreq(st.n, 1.0 / st.rate_hz)
                 summary = SpectrumSummary(freq, np.zeros_like(freq))
                 self.spectra[channel] = summary
             if len(summary.freq_hz) == amp.shape[1]:
@@ -321,22 +363,24 @@ class StreamingExtractor:
             if entry is None:
                 entry = (int(starts[j]), int(ends[j]), {})
                 self._pending[int(k)] = entry
-            entry[2][channel] = {name: float(v[j]) for name, v in values.items()}
+            entry[2][channel] = _Pending(
+                {name: float(v[j]) for name, v in values.items()}, freq, amp[j], int(starts[j]), int(ends[j])
+            )
         st.next_window = int(last) + 1
         keep_from = st.next_window * st.hop - st.buffer_index
         st.buffer = st.buffer[keep_from:].copy() if keep_from > 0 else st.buffer
         st.buffer_index += max(keep_from, 0)
 
-    def _mesh_hz(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    def _mesh_hz(self, start_ns: int, end_ns: int) -> float:
         cfg = self.config
         if cfg.speed_channel is not None and self._scalar_t.get(cfg.speed_channel):
             t, v = self._series(cfg.speed_channel)
-            speed = np.array([operating_value(t, v, int(s), int(e)) for s, e in zip(starts, ends, strict=True)])
+            speed = operating_value(t, v, start_ns, end_ns)
         elif cfg.constant_speed_rad_s is not None:
-            speed = np.full(len(starts), float(cfg.constant_speed_rad_s))
+            speed = float(cfg.constant_speed_rad_s)
         else:
-            speed = np.full(len(starts), np.nan)
-        return expected_mesh_frequency_hz(speed, teeth=cfg.mesh_teeth)
+            speed = math.nan
+        return float(expected_mesh_frequency_hz(speed, teeth=cfg.mesh_teeth))
 
     def _series(self, channel: str) -> tuple[np.ndarray, np.ndarray]:
         ts, vs = self._scalar_t[channel], self._scalar_v[channel]
@@ -359,7 +403,7 @@ class StreamingExtractor:
             return
         progress = {ch: st.next_window for ch, st in self._channels.items()}
         for index in sorted(self._pending):
-            start_ns, end_ns, chans = self._pending[index]
+            _start_ns, end_ns, chans = self._pending[index]
             done = all(ch in chans or progress[ch] > index for ch in self._channels)
             if not done or not self._scalars_cover(end_ns):
                 break
@@ -372,9 +416,7 @@ class StreamingExtractor:
         # oldest window start that can still come.
         oldest = min((s for s, _, _ in self._pending.values()), default=None)
         if oldest is None:
-            nexts = [
-                st.origin_ns + round(st.next_window * st.hop * 1e9 / st.rate_hz) for st in self._channels.values()
-            ]
+            nexts = [st.origin_ns + round(st.next_window * st.hop * 1e9 / st.rate_hz) for st in self._channels.values()]
             oldest = min(nexts, default=None)
         if oldest is None:
             return
@@ -397,7 +439,14 @@ class StreamingExtractor:
         if not math.isfinite(speed) and self.config.constant_speed_rad_s is not None:
             speed = float(self.config.constant_speed_rad_s)
         operating["speed_rad_s"] = speed
-        ordered = {ch: chans[ch] for ch in self.config.accel_channels if ch in chans}
+        ordered: dict[str, dict[str, float]] = {}
+        for ch in self.config.accel_channels:
+            if ch not in chans:
+                continue
+            p = chans[ch]
+            mesh = np.array([self._mesh_hz(p.start_ns, p.end_ns)])
+            lines = mesh_indicators(p.freq_hz, p.amplitude[None, :], mesh, n_harmonics=self.config.n_harmonics)
+            ordered[ch] = {**p.values, **{name: float(v[0]) for name, v in lines.items()}}
         return FeatureFrame(index, start_ns, end_ns, ordered, operating)
 
 
@@ -415,7 +464,9 @@ def extract_features(
     scalars : mapping of channel to (time_ns, values), optional
         Each slow channel's whole, time-ordered series (SI; temperatures in degC).
     """
-    series = {ch: (np.asarray(t, dtype=np.int64), np.asarray(v, dtype=np.float64)) for ch, (t, v) in (scalars or {}).items()}
+    series = {
+        ch: (np.asarray(t, dtype=np.int64), np.asarray(v, dtype=np.float64)) for ch, (t, v) in (scalars or {}).items()
+    }
     for ch in config.scalar_channels:
         series.setdefault(ch, (np.zeros(0, dtype=np.int64), np.zeros(0)))
     per_window: dict[int, tuple[int, int, dict[str, dict[str, float]]]] = {}

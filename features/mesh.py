@@ -39,10 +39,8 @@ def mesh_harmonics(
     so a speed reading a little off still finds its line.
     """
     df = float(freq_hz[1] - freq_hz[0])
-    m = np.asarray(mesh_hz, dtype=np.float64)
-    lines = []
-    for h in range(1, n_harmonics + 1):
-        centre = h * m
-        half = np.maximum(np.abs(centre) * search_rel, 2.0 * df)
-        lines.append(interpolated_line(freq_hz, amplitude, centre, half_width_hz=half))
-    return lines
+    m = np.atleast_1d(np.asarray(mesh_hz, dtype=np.float64))
+    centre = m[:, None] * np.arange(1, n_harmonics + 1)  # (rows, harmonics)
+    half = np.maximum(np.abs(centre) * search_rel, 2.0 * df)
+    both = interpolated_line(freq_hz, amplitude, centre, half_width_hz=half)
+    return [SpectralLine(both.frequency_hz[:, h], both.amplitude[:, h]) for h in range(n_harmonics)]

@@ -7,6 +7,7 @@ height corrected with the Hann kernel, so amplitudes come back unbiased wherever
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -50,12 +51,27 @@ def amplitude_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[n
         raise ValueError(f"{fs_hz=} must be > 0")
     a = np.moveaxis(np.asarray(x, dtype=np.float64), axis, -1)
     n = a.shape[-1]
-    w = hann_window(n)
-    spec = np.abs(np.fft.rfft(a * w, axis=-1)) * (2.0 / w.sum())
-    spec[..., 0] *= 0.5
+    spec = np.abs(np.fft.rfft(a * hann_window(n), axis=-1))
+    spec *= _hann_scale(n)
+    return _rfft_freq(n, float(fs_hz)), spec
+
+
+@lru_cache(maxsize=16)
+def _hann_scale(n: int) -> np.ndarray:
+    """Per-bin factor turning |rfft(x * hann)| into peak amplitude (DC and Nyquist not doubled)."""
+    scale = np.full(n // 2 + 1, 2.0 / hann_window(n).sum())
+    scale[0] *= 0.5
     if n % 2 == 0:
-        spec[..., -1] *= 0.5
-    return np.fft.rfftfreq(n, 1.0 / fs_hz), spec
+        scale[-1] *= 0.5
+    scale.setflags(write=False)
+    return scale
+
+
+@lru_cache(maxsize=16)
+def _rfft_freq(n: int, fs_hz: float) -> np.ndarray:
+    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    f.setflags(write=False)
+    return f
 
 
 def power_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[np.ndarray, np.ndarray]:
@@ -95,43 +111,48 @@ def interpolated_line(
         Bin frequencies of an :func:`amplitude_spectrum` (uniform spacing).
     amplitude : ndarray, shape (n_rows, n_bins)
         Hann amplitude spectra, one per row.
-    center_hz, half_width_hz : array_like, shape (n_rows,) or scalar
-        Search band per row; NaN centre gives NaN results.
+    center_hz, half_width_hz : array_like, shape (n_rows,) or (n_rows, n_lines), or scalar
+        Search bands, per row and optionally several per row; a NaN centre gives NaN results.
 
     Returns
     -------
     SpectralLine
-        Frequency by Grandke's Hann interpolation, ``delta = (2a - 1)/(a + 1)`` with ``a`` the
-        ratio of the larger neighbour to the peak bin; amplitude corrected by the Hann kernel
-        ``|sinc(delta)| / (1 - delta**2)``. Exact for an isolated tone.
+        Arrays of the shape of `center_hz` broadcast against the rows. Frequency by Grandke's Hann
+        interpolation, ``delta = (2a - 1)/(a + 1)`` with ``a`` the ratio of the larger neighbour to the
+        peak bin; amplitude corrected by the Hann kernel ``|sinc(delta)| / (1 - delta**2)``. Exact for
+        an isolated tone.
     """
     spec = np.atleast_2d(amplitude)
     rows, n_bins = spec.shape
     df = float(freq_hz[1] - freq_hz[0])
-    center = np.broadcast_to(np.asarray(center_hz, dtype=np.float64), (rows,))
-    half = np.broadcast_to(np.asarray(half_width_hz, dtype=np.float64), (rows,))
-    valid = np.isfinite(center) & (center > 0)
-    c = np.where(valid, center, 0.0)
-    lo = np.clip(np.floor((c - half) / df).astype(np.int64), 1, n_bins - 2)
-    hi = np.clip(np.ceil((c + half) / df).astype(np.int64), 1, n_bins - 2)
-    width = int(np.max(hi - lo)) + 1 if rows else 1
-    idx = lo[:, None] + np.arange(width)[None, :]
-    inside = idx <= hi[:, None]
-    idx = np.minimum(idx, n_bins - 2)
-    r = np.arange(rows)
-    band = np.where(inside, spec[r[:, None], idx], -np.inf)
-    k = idx[r, np.argmax(band, axis=1)]
-    a0 = spec[r, k]
-    left = spec[r, k - 1]
-    right = spec[r, k + 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        use_right = right >= left
-        ratio = np.where(use_right, right, left) / a0
-        delta = (2.0 * ratio - 1.0) / (ratio + 1.0)
-        delta = np.clip(np.where(a0 > 0, delta, 0.0), 0.0, 1.0)
-        delta = np.where(use_right, delta, -delta)
-        kernel = np.abs(np.sinc(delta)) / (1.0 - delta * delta)
-        kernel = np.where(np.abs(delta) < 1.0 - 1e-9, kernel, 0.5)
-        freq = (k + delta) * df
-        amp = a0 / kernel
-    return SpectralLine(np.where(valid, freq, np.nan), np.where(valid, amp, np.nan))
+    c_in = np.asarray(center_hz, dtype=np.float64)
+    shape = (rows,) if c_in.ndim <= 1 else (rows, c_in.shape[-1])
+    center = np.broadcast_to(c_in, shape).reshape(rows, -1)
+    half = np.broadcast_to(np.asarray(half_width_hz, dtype=np.float64), shape).reshape(rows, -1)
+    freq = np.full(center.shape, np.nan)
+    amp = np.full(center.shape, np.nan)
+    # A few lines per row: a scalar loop is cheaper than vectorized bookkeeping here.
+    for i in range(rows):
+        row = spec[i]
+        for j in range(center.shape[1]):
+            c, h = float(center[i, j]), float(half[i, j])
+            if not (math.isfinite(c) and c > 0):
+                continue
+            lo = min(max(math.floor((c - h) / df), 1), n_bins - 2)
+            hi = min(max(math.ceil((c + h) / df), 1), n_bins - 2)
+            k = lo + int(np.argmax(row[lo : hi + 1]))
+            a0, left, right = float(row[k]), float(row[k - 1]), float(row[k + 1])
+            delta = 0.0
+            if a0 > 0:
+                ratio = max(left, right) / a0
+                delta = min(max((2.0 * ratio - 1.0) / (ratio + 1.0), 0.0), 1.0)
+                if right < left:
+                    delta = -delta
+            if abs(delta) < 1.0 - 1e-9:
+                x = math.pi * delta
+                kernel = (math.sin(x) / x if x != 0.0 else 1.0) / (1.0 - delta * delta)
+            else:
+                kernel = 0.5
+            freq[i, j] = (k + delta) * df
+            amp[i, j] = a0 / abs(kernel)
+    return SpectralLine(freq.reshape(shape), amp.reshape(shape))

@@ -80,9 +80,11 @@ _MAX_COMPRESSION_RATIO = 1000
 def encode_block_cdr(block: SampleBlock) -> bytes:
     """Serialize `block` as a CDR (little-endian) ``gearwatch_msgs/msg/SampleBlock`` message."""
     unit = block.unit.encode("utf-8") + b"\x00"
-    head = _CDR_LE_HEADER + _BLOCK_FIXED.pack(
-        int(block.start_ns), float(block.rate_hz), int(block.sequence), len(unit)
-    ) + unit
+    head = (
+        _CDR_LE_HEADER
+        + _BLOCK_FIXED.pack(int(block.start_ns), float(block.rate_hz), int(block.sequence), len(unit))
+        + unit
+    )
     pad = (-(len(head) - 4)) % 4  # CDR aligns relative to the end of the encapsulation header
     samples = np.ascontiguousarray(block.samples, dtype="<f4")
     return head + b"\x00" * pad + struct.pack("<I", samples.size) + samples.tobytes()
@@ -138,7 +140,7 @@ class McapLogWriter:
         path: str | os.PathLike[str],
         *,
         compression: str = "zstd",
-        chunk_size: int = 4 << 20,
+        chunk_size: int = 256 << 10,
         atomic: bool = True,
         metadata: dict[str, str] | None = None,
     ) -> None:
@@ -153,12 +155,10 @@ class McapLogWriter:
             self._file: IO[bytes] = os.fdopen(fd, "wb")
         else:
             self._tmp = None
-            self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+            self._file = open(self.path, "wb")
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=kinds[compression])
         self._writer.start(profile="", library="gearwatch")
-        self._block_schema = self._writer.register_schema(
-            BLOCK_SCHEMA_NAME, "ros2msg", BLOCK_SCHEMA_TEXT.encode()
-        )
+        self._block_schema = self._writer.register_schema(BLOCK_SCHEMA_NAME, "ros2msg", BLOCK_SCHEMA_TEXT.encode())
         self._scalar_schema = self._writer.register_schema(
             SCALAR_SCHEMA_NAME, "jsonschema", json.dumps(SCALAR_SCHEMA).encode()
         )
@@ -283,9 +283,7 @@ def _decompress(chunk: Chunk, path: str, offset: int) -> bytes:
     return data
 
 
-def iter_raw_messages(
-    path: str | os.PathLike[str], quality: DataQuality | None = None
-) -> Iterator[RawMessage]:
+def iter_raw_messages(path: str | os.PathLike[str], quality: DataQuality | None = None) -> Iterator[RawMessage]:
     """Every message of an MCAP file in file order, with schema and channel, in bounded memory.
 
     Damage does not raise: the messages before it are yielded and the damage is recorded in
@@ -328,8 +326,16 @@ def iter_raw_messages(
             elif isinstance(record, Channel):
                 channels[record.id] = record
             elif isinstance(record, Message):
-                yield _raw(record.channel_id, record.sequence, record.log_time, record.publish_time,
-                           record.data, channels, schemas, q)
+                yield _raw(
+                    record.channel_id,
+                    record.sequence,
+                    record.log_time,
+                    record.publish_time,
+                    record.data,
+                    channels,
+                    schemas,
+                    q,
+                )
             elif isinstance(record, Chunk):
                 try:
                     data = _decompress(record, spath, offset)
@@ -397,8 +403,7 @@ def _iter_chunk(
             return
         if op == _OP_MESSAGE and length >= _MESSAGE_HEADER.size:
             cid, seq, log_time, publish_time = _MESSAGE_HEADER.unpack_from(data, body)
-            yield _raw(cid, seq, log_time, publish_time, view[body + _MESSAGE_HEADER.size : stop],
-                       channels, schemas, q)
+            yield _raw(cid, seq, log_time, publish_time, view[body + _MESSAGE_HEADER.size : stop], channels, schemas, q)
         elif op in (_OP_SCHEMA, _OP_CHANNEL):
             sub = ReadDataStream(io.BytesIO(view[body:stop]))
             try:

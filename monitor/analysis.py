@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -27,13 +29,19 @@ class AnalysisOutputs:
     report: Path
 
 
-def _progress_bar(path: str, enabled: bool):  # type: ignore[no-untyped-def]
+def _progress_bar(path: str, enabled: bool) -> tuple[Any, Callable[[int, int], None] | None]:
     if not enabled:
         return None, None
     from tqdm import tqdm
 
-    bar = tqdm(total=max(os.path.getsize(path), 1), unit="B", unit_scale=True, desc=os.path.basename(path),
-               file=sys.stderr, leave=False)
+    bar = tqdm(
+        total=max(os.path.getsize(path), 1),
+        unit="B",
+        unit_scale=True,
+        desc=os.path.basename(path),
+        file=sys.stderr,
+        leave=False,
+    )
 
     def update(done: int, total: int) -> None:
         bar.total = max(total, 1)

@@ -44,24 +44,37 @@ def _print_summary_table(summary: dict[str, Any], out: Any = None) -> None:
     out = out or sys.stdout
     channels = summary.get("channels", {})
     for ch, c in channels.items():
-        print(f"\n{ch}: RMS {c['rms_mean']:.4f} m/s², SD {c['sd_mean']:.4f} m/s², kurtosis {c['kurtosis_mean']:.3f}",
-              file=out)
+        print(
+            f"\n{ch}: RMS {c['rms_mean']:.4f} m/s², SD {c['sd_mean']:.4f} m/s², kurtosis {c['kurtosis_mean']:.3f}",
+            file=out,
+        )
         if c.get("mesh_expected_hz") is not None and c.get("mesh_measured_hz") is not None:
-            print(f"  mesh frequency: expected {c['mesh_expected_hz']:.3f} Hz (z·n/60), measured "
-                  f"{c['mesh_measured_hz']:.3f} Hz, error {100 * c['mesh_error_rel']:+.4f} %", file=out)
+            print(
+                f"  mesh frequency: expected {c['mesh_expected_hz']:.3f} Hz (z·n/60), measured "
+                f"{c['mesh_measured_hz']:.3f} Hz, error {100 * c['mesh_error_rel']:+.4f} %",
+                file=out,
+            )
     steps = summary.get("temperature_steps")
     if isinstance(steps, dict):
         for ch, entry in steps.get("channels", {}).items():
             print(f"\n{ch} per {steps['step_c']:g} °C step of {steps['temperature_column']}:", file=out)
-            print(f"  {'band °C':>11} {'windows':>7} {'RMS m/s²':>9} {'ΔRMS %':>8} {'SD m/s²':>9} {'ΔSD %':>8}", file=out)
+            print(
+                f"  {'band °C':>11} {'windows':>7} {'RMS m/s²':>9} {'ΔRMS %':>8} {'SD m/s²':>9} {'ΔSD %':>8}", file=out
+            )
             for r in entry["steps"]:
                 band = f"{r['from_c']:.0f}–{r['to_c']:.0f}"
-                print(f"  {band:>11} {r['windows']:>7d} {r['rms']:>9.4f} {r['rms_change_pct']:>+8.2f} "
-                      f"{r['sd']:>9.4f} {r['sd_change_pct']:>+8.2f}", file=out)
+                print(
+                    f"  {band:>11} {r['windows']:>7d} {r['rms']:>9.4f} {r['rms_change_pct']:>+8.2f} "
+                    f"{r['sd']:>9.4f} {r['sd_change_pct']:>+8.2f}",
+                    file=out,
+                )
             fit = entry.get("fit", {})
             if fit:
-                print(f"  linear fit: RMS {fit['rms_rise_per_40k_pct']:+.2f} % and SD {fit['sd_rise_per_40k_pct']:+.2f} % "
-                      "per 40 K", file=out)
+                print(
+                    f"  linear fit: RMS {fit['rms_rise_per_40k_pct']:+.2f} % and SD {fit['sd_rise_per_40k_pct']:+.2f} % "
+                    "per 40 K",
+                    file=out,
+                )
     for log in summary.get("logs", []):
         q = log["quality"]
         if not q["clean"] or log["unmapped_topics"] or log["silent_sensors"]:
@@ -85,8 +98,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
     config = _load(args.gearbox)
     t0 = time.perf_counter()
-    res = run_analysis(args.logs, config, args.out, constant_speed_rpm=args.speed_rpm,
-                       progress=None if not args.json else False)
+    res = run_analysis(
+        args.logs, config, args.out, constant_speed_rpm=args.speed_rpm, progress=None if not args.json else False
+    )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for a in res.analyses:
         for e in a.quality.errors[:3]:
@@ -102,8 +116,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 1 if (args.strict and damaged) else 0
 
 
-def _spec_from(config: GearboxConfig, speed_rpm: float, torque_nm: float, oil: tuple[float, float],
-               duration_s: float, seed: int) -> Any:
+def _spec_from(
+    config: GearboxConfig, speed_rpm: float, torque_nm: float, oil: tuple[float, float], duration_s: float, seed: int
+) -> Any:
     from twin import RigRunSpec
 
     accel = config.sensors_of("accelerometer")[0]
@@ -142,8 +157,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log = out / "scuffing-rig-1200rpm-20Nm-40to80C.mcap"
     spec = _spec_from(config, 1200.0, 20.0, (40.0, 80.0), args.duration_s, 0)
-    _err(f"simulating the scuffing rig (16/27 teeth) at 1200 rpm, 20 N·m, oil 40→80 °C, "
-         f"{spec.duration_s:g} s at {spec.rate_hz:g} Hz ...")
+    _err(
+        f"simulating the scuffing rig (16/27 teeth) at 1200 rpm, 20 N·m, oil 40→80 °C, "
+        f"{spec.duration_s:g} s at {spec.rate_hz:g} Hz ..."
+    )
     simulate_to_log(config, spec, log)
     _err(f"wrote {log} ({log.stat().st_size / 1e6:.1f} MB); analyzing ...")
     res = run_analysis([str(log)], config, out)
@@ -153,11 +170,15 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         return 0
     from twin import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
 
-    print(f"gearwatch demo: scuffing rig, 1200 rpm, 20 N·m, oil 40→80 °C ({spec.duration_s:g} s simulated, "
-          f"{len(res.table)} windows of {config.analysis.window_s:g} s)")
+    print(
+        f"gearwatch demo: scuffing rig, 1200 rpm, 20 N·m, oil 40→80 °C ({spec.duration_s:g} s simulated, "
+        f"{len(res.table)} windows of {config.analysis.window_s:g} s)"
+    )
     _print_summary_table(summary)
-    print(f"\npaper b (Zheng et al. 2025) measured at 1200 rpm / 20 N·m for 40→80 °C oil: "
-          f"RMS +{100 * PAPER_B_RMS_RISE[(1200.0, 20.0)]:.2f} %, SD +{100 * PAPER_B_SD_RISE[(1200.0, 20.0)]:.2f} %")
+    print(
+        f"\npaper b (Zheng et al. 2025) measured at 1200 rpm / 20 N·m for 40→80 °C oil: "
+        f"RMS +{100 * PAPER_B_RMS_RISE[(1200.0, 20.0)]:.2f} %, SD +{100 * PAPER_B_SD_RISE[(1200.0, 20.0)]:.2f} %"
+    )
     print(f"\nlog:      {log}\nfeatures: {res.parquet}\nreport:   {res.report}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0
@@ -172,8 +193,10 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
             cfg = load_config(path)
             results.append({"config": str(path), "ok": True, "gearbox": cfg.id, "problems": []})
             if not args.json:
-                print(f"{path}: ok ({cfg.id}: {cfg.geometry.pinion_teeth}/{cfg.geometry.gear_teeth} teeth, "
-                      f"{len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm limits)")
+                print(
+                    f"{path}: ok ({cfg.id}: {cfg.geometry.pinion_teeth}/{cfg.geometry.gear_teeth} teeth, "
+                    f"{len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm limits)"
+                )
         except ConfigError as exc:
             bad += 1
             results.append({"config": str(path), "ok": False, "problems": [str(p) for p in exc.problems]})
@@ -193,13 +216,14 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report))
         return 0
-    print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, "
-          f"{report['duration_s']:.3f} s")
+    print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, {report['duration_s']:.3f} s")
     for ch in report["channels"]:
         rate = f", {ch['rate_hz']:g} Hz" if ch.get("rate_hz") else ""
         samples = f", {ch['samples']} samples" if ch.get("samples") else ""
-        print(f"  {ch['topic']}: {ch['messages']} messages [{ch['schema']} / {ch['encoding']}]{samples}{rate}"
-              f"{', unit ' + ch['unit'] if ch.get('unit') else ''}")
+        print(
+            f"  {ch['topic']}: {ch['messages']} messages [{ch['schema']} / {ch['encoding']}]{samples}{rate}"
+            f"{', unit ' + ch['unit'] if ch.get('unit') else ''}"
+        )
     q = report["quality"]
     print("data quality: " + ("clean" if q["clean"] else "problems"))
     for reason, n in q["skipped_by_reason"].items():
@@ -217,49 +241,75 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    d = sub.add_parser("demo", help="simulate a scuffing-rig run, analyze it and print the table (no arguments needed)",
-                       description="Simulate the paper-b scuffing rig at 1200 rpm / 20 N·m with the oil ramping "
-                                   "40→80 °C, write it as MCAP, analyze it and print RMS/SD per temperature step.")
+    d = sub.add_parser(
+        "demo",
+        help="simulate a scuffing-rig run, analyze it and print the table (no arguments needed)",
+        description="Simulate the paper-b scuffing rig at 1200 rpm / 20 N·m with the oil ramping "
+        "40→80 °C, write it as MCAP, analyze it and print RMS/SD per temperature step.",
+    )
     d.add_argument("--out", default="gearwatch-demo", help="output folder (default: %(default)s)")
     d.add_argument("--duration-s", type=float, default=60.0, help="simulated seconds (default: %(default)s)")
     d.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     d.set_defaults(func=_cmd_demo)
 
-    a = sub.add_parser("analyze", help="features, summary and HTML report of rig logs",
-                       description="Analyze rig logs: a Parquet feature table, a JSON summary and an HTML report.")
+    a = sub.add_parser(
+        "analyze",
+        help="features, summary and HTML report of rig logs",
+        description="Analyze rig logs: a Parquet feature table, a JSON summary and an HTML report.",
+    )
     a.add_argument("logs", nargs="+", metavar="LOG", help="rig log(s): .mcap")
     a.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
     a.add_argument("--out", default="gearwatch-out", metavar="DIR", help="output folder (default: %(default)s)")
-    a.add_argument("--speed-rpm", type=float, default=None,
-                   help="constant pinion-side speed to assume when the log has no speed channel")
-    a.add_argument("--strict", action="store_true", help="exit 1 when a log is damaged (the readable part is still analyzed)")
+    a.add_argument(
+        "--speed-rpm",
+        type=float,
+        default=None,
+        help="constant pinion-side speed to assume when the log has no speed channel",
+    )
+    a.add_argument(
+        "--strict", action="store_true", help="exit 1 when a log is damaged (the readable part is still analyzed)"
+    )
     a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     a.set_defaults(func=_cmd_analyze)
 
-    s = sub.add_parser("simulate", help="write a simulated rig log",
-                       description="Simulate a rig run with the rig signal model and write it as a rig log.")
+    s = sub.add_parser(
+        "simulate",
+        help="write a simulated rig log",
+        description="Simulate a rig run with the rig signal model and write it as a rig log.",
+    )
     s.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
     s.add_argument("--speed-rpm", type=float, required=True, help="pinion speed (rpm)")
     s.add_argument("--torque-nm", type=float, required=True, help="pinion torque (N·m)")
-    s.add_argument("--oil-temp-c", type=_range, default=(40.0, 40.0), metavar="A[:B]",
-                   help="oil temperature, constant or ramping from A to B (°C; default 40)")
+    s.add_argument(
+        "--oil-temp-c",
+        type=_range,
+        default=(40.0, 40.0),
+        metavar="A[:B]",
+        help="oil temperature, constant or ramping from A to B (°C; default 40)",
+    )
     s.add_argument("--duration-s", type=float, default=30.0, help="seconds (default: %(default)s)")
     s.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     s.add_argument("--out", required=True, metavar="LOG", help="output log (.mcap)")
     s.add_argument("--json", action="store_true", help="print what was written as JSON on stdout")
     s.set_defaults(func=_cmd_simulate)
 
-    i = sub.add_parser("inspect", help="what a log holds, and its data quality",
-                       description="List a log's channels with message counts, schemas, rates and time span, "
-                                   "and its data-quality report, without analyzing it.")
+    i = sub.add_parser(
+        "inspect",
+        help="what a log holds, and its data quality",
+        description="List a log's channels with message counts, schemas, rates and time span, "
+        "and its data-quality report, without analyzing it.",
+    )
     i.add_argument("log", metavar="LOG")
     i.add_argument("--json", action="store_true", help="print the report as one JSON document on stdout")
     i.set_defaults(func=_cmd_inspect)
 
     c = sub.add_parser("config", help="gearbox config tools", description="Gearbox config tools.")
     csub = c.add_subparsers(dest="config_command", metavar="SUBCOMMAND")
-    cc = csub.add_parser("check", help="validate configs, reporting every problem",
-                         description="Validate gearbox configs and report every problem in each.")
+    cc = csub.add_parser(
+        "check",
+        help="validate configs, reporting every problem",
+        description="Validate gearbox configs and report every problem in each.",
+    )
     cc.add_argument("configs", nargs="+", metavar="CFG")
     cc.add_argument("--json", action="store_true", help="print the result as one JSON document on stdout")
     cc.set_defaults(func=_cmd_config_check)

@@ -7,6 +7,7 @@ each naming the file, the ``[section] key``, the bad value and what was expected
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import tomllib
@@ -261,9 +262,13 @@ class _Checker:
             self.problem(where, value, expected)
             return math.nan if not integer else 0
         v = float(value)
-        if not math.isfinite(v) or (gt is not None and not v > gt) or (ge is not None and not v >= ge) or (
-            lt is not None and not v < lt
-        ) or (le is not None and not v <= le):
+        if (
+            not math.isfinite(v)
+            or (gt is not None and not v > gt)
+            or (ge is not None and not v >= ge)
+            or (lt is not None and not v < lt)
+            or (le is not None and not v <= le)
+        ):
             self.problem(where, value, expected)
         return int(value) if integer else v
 
@@ -314,9 +319,11 @@ class _Checker:
             self.problem(where, value, expected)
             return ()
         vals = tuple(float(v) for v in value)
-        if (length is not None and len(vals) != length) or (
-            increasing and any(b <= a for a, b in zip(vals, vals[1:], strict=False))
-        ) or (ge is not None and any(v < ge for v in vals)):
+        if (
+            (length is not None and len(vals) != length)
+            or (increasing and any(b <= a for a, b in itertools.pairwise(vals)))
+            or (ge is not None and any(v < ge for v in vals))
+        ):
             self.problem(where, value, expected)
         return vals
 
@@ -352,9 +359,18 @@ def _geometry(c: _Checker, data: dict[str, Any]) -> GeometryConfig:
     sec = "geometry"
     t = c.table(data, sec)
     keys = {
-        "pinion_teeth", "gear_teeth", "module_mm", "face_width_mm", "normal_pressure_angle_deg",
-        "mean_spiral_angle_deg", "shaft_angle_deg", "pinion_hand", "gear_hand",
-        "pitch_cone_pinion_deg", "pitch_cone_gear_deg", "contact_ratio",
+        "pinion_teeth",
+        "gear_teeth",
+        "module_mm",
+        "face_width_mm",
+        "normal_pressure_angle_deg",
+        "mean_spiral_angle_deg",
+        "shaft_angle_deg",
+        "pinion_hand",
+        "gear_hand",
+        "pitch_cone_pinion_deg",
+        "pitch_cone_gear_deg",
+        "contact_ratio",
     }
     c.unknown(t, sec, keys)
     z1 = c.number(t, sec, "pinion_teeth", integer=True, ge=5)
@@ -375,7 +391,9 @@ def _geometry(c: _Checker, data: dict[str, Any]) -> GeometryConfig:
     p1 = c.number(t, sec, "pitch_cone_pinion_deg", default=d1, gt=0, lt=90, unit="deg")
     p2 = c.number(t, sec, "pitch_cone_gear_deg", default=d2, gt=0, lt=180, unit="deg")
     if math.isfinite(d1) and math.isfinite(p1) and abs(p1 - d1) > 0.1:
-        c.problem(f"[{sec}] pitch_cone_pinion_deg", p1, f"{d1:.3f} deg (from {z1}/{z2} teeth and the shaft angle) within 0.1")
+        c.problem(
+            f"[{sec}] pitch_cone_pinion_deg", p1, f"{d1:.3f} deg (from {z1}/{z2} teeth and the shaft angle) within 0.1"
+        )
     if math.isfinite(p1) and math.isfinite(p2) and math.isfinite(sigma) and abs(p1 + p2 - sigma) > 0.01:
         c.problem(f"[{sec}] pitch_cone_gear_deg", p2, f"shaft_angle_deg - pitch_cone_pinion_deg = {sigma - p1:.4f}")
     eps = c.number(t, sec, "contact_ratio", default=None, ge=1.0, le=4.0) if "contact_ratio" in t else None
@@ -385,10 +403,19 @@ def _geometry(c: _Checker, data: dict[str, Any]) -> GeometryConfig:
 def _material(c: _Checker, data: dict[str, Any]) -> MaterialConfig:
     sec = "material"
     t = c.table(data, sec)
-    c.unknown(t, sec, {
-        "name", "density_kg_m3", "youngs_modulus_pa", "poisson_ratio", "thermal_expansion_per_k",
-        "thermal_conductivity_w_m_k", "specific_heat_j_kg_k",
-    })
+    c.unknown(
+        t,
+        sec,
+        {
+            "name",
+            "density_kg_m3",
+            "youngs_modulus_pa",
+            "poisson_ratio",
+            "thermal_expansion_per_k",
+            "thermal_conductivity_w_m_k",
+            "specific_heat_j_kg_k",
+        },
+    )
     return MaterialConfig(
         name=c.string(t, sec, "name", default="steel"),
         density_kg_m3=c.number(t, sec, "density_kg_m3", ge=1000, le=25000, unit="kg/m^3"),
@@ -426,7 +453,9 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
         if topic in topics:
             c.problem(f"[{sec}] topic", topic, f"a topic no other sensor uses ([sensors.{topics[topic]}] has it)")
         topics[topic] = name
-        sensors[name] = SensorConfig(name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens)
+        sensors[name] = SensorConfig(
+            name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens
+        )
     if t and not any(s.kind == "accelerometer" for s in sensors.values()):
         c.problem("[sensors]", sorted(t), "at least one sensor with kind = 'accelerometer'")
     speeds = [s.name for s in sensors.values() if s.kind == "speed"]
@@ -438,10 +467,20 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
 def _operating(c: _Checker, data: dict[str, Any]) -> OperatingConfig:
     sec = "operating"
     t = c.table(data, sec)
-    c.unknown(t, sec, {
-        "rated_speed_rpm", "rated_torque_nm", "speed_range_rpm", "torque_range_nm", "oil_temp_range_c",
-        "test_speeds_rpm", "test_torques_nm", "test_oil_temps_c",
-    })
+    c.unknown(
+        t,
+        sec,
+        {
+            "rated_speed_rpm",
+            "rated_torque_nm",
+            "speed_range_rpm",
+            "torque_range_nm",
+            "oil_temp_range_c",
+            "test_speeds_rpm",
+            "test_torques_nm",
+            "test_oil_temps_c",
+        },
+    )
     op = OperatingConfig(
         rated_speed_rpm=c.number(t, sec, "rated_speed_rpm", gt=0, unit="rpm"),
         rated_torque_nm=c.number(t, sec, "rated_torque_nm", gt=0, unit="N*m"),
@@ -477,8 +516,13 @@ def _dynamics(c: _Checker, data: dict[str, Any]) -> DynamicsConfig:
     sec = "dynamics"
     t = c.table(data, sec)
     keys = {
-        "pinion_mass_kg", "gear_mass_kg", "pinion_inertia_kg_m2", "gear_inertia_kg_m2",
-        "bearing_stiffness_n_m", "bearing_damping_ratio", "mesh_damping_ratio",
+        "pinion_mass_kg",
+        "gear_mass_kg",
+        "pinion_inertia_kg_m2",
+        "gear_inertia_kg_m2",
+        "bearing_stiffness_n_m",
+        "bearing_damping_ratio",
+        "mesh_damping_ratio",
     }
     c.unknown(t, sec, keys)
     return DynamicsConfig(

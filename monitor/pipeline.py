@@ -111,8 +111,11 @@ def analyze_log(
         factor, offset = scale
         if isinstance(item, SampleBlock):
             if sensor.kind != "accelerometer":
-                q.skip("block on a slow sensor's topic", f"{source.path}: topic {item.channel!r} carries sample blocks "
-                       f"but [sensors.{sensor.name}] is a {sensor.kind}")
+                q.skip(
+                    "block on a slow sensor's topic",
+                    f"{source.path}: topic {item.channel!r} carries sample blocks "
+                    f"but [sensors.{sensor.name}] is a {sensor.kind}",
+                )
                 continue
             x = item.samples * factor + offset if (factor, offset) != (1.0, 0.0) else item.samples
             ex.add_samples(sensor.name, item.start_ns, item.rate_hz, x)
@@ -165,14 +168,16 @@ def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFra
     """The JSON summary: per log and channel, the temperature-step table, and data quality."""
     logs = []
     for a in analyses:
-        logs.append({
-            "path": a.path,
-            "duration_s": round(a.duration_s, 6),
-            "frames": len(a.frames),
-            "quality": a.quality.to_dict(),
-            "unmapped_topics": a.unmapped_topics,
-            "silent_sensors": a.silent_sensors,
-        })
+        logs.append(
+            {
+                "path": a.path,
+                "duration_s": round(a.duration_s, 6),
+                "frames": len(a.frames),
+                "quality": a.quality.to_dict(),
+                "unmapped_topics": a.unmapped_topics,
+                "silent_sensors": a.silent_sensors,
+            }
+        )
     channels: dict[str, dict[str, float | None]] = {}
     for s in config.sensors_of("accelerometer"):
         col = f"{s.name}.rms"

@@ -13,12 +13,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
-from .config import GearboxConfig  # noqa: E402
-from .pipeline import LogAnalysis, column_for  # noqa: E402
+from .config import GearboxConfig
+from .pipeline import LogAnalysis, column_for
 
 __all__ = ["atomic_write", "render_plots", "write_report"]
 
@@ -94,7 +94,9 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
         if spectra:
             sp = spectra[0]
             mesh = float(np.nanmedian(df[f"{ch}.mesh_expected_hz"]))
-            top = min(sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1])
+            top = min(
+                sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1]
+            )
             sel = sp.freq_hz <= top
             fig, ax = plt.subplots(figsize=(9, 3.8))
             ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
@@ -117,8 +119,9 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 fsel = f <= top
                 fig, ax = plt.subplots(figsize=(9, 3.8))
                 vmax = float(np.max(z[fsel]))
-                mesh_img = ax.pcolormesh(ts, f[fsel], z[fsel], shading="nearest", cmap="magma",
-                                         vmin=vmax - 60, vmax=vmax)
+                mesh_img = ax.pcolormesh(
+                    ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax
+                )
                 fig.colorbar(mesh_img, ax=ax, label="power (dB re 1 (m/s²)²)")
                 ax.set_xlabel("window start (s)")
                 ax.set_ylabel("frequency (Hz)")
@@ -163,9 +166,15 @@ def write_report(
     ]
     for a in analyses:
         q = a.quality
-        state = "<span class='ok'>clean</span>" if q.clean and not a.unmapped_topics else "<span class='bad'>problems</span>"
-        parts.append(f"<p><code>{html.escape(a.path)}</code>: {a.duration_s:.2f} s, {len(a.frames)} windows, "
-                     f"{q.messages} messages — {state}</p>")
+        state = (
+            "<span class='ok'>clean</span>"
+            if q.clean and not a.unmapped_topics
+            else "<span class='bad'>problems</span>"
+        )
+        parts.append(
+            f"<p><code>{html.escape(a.path)}</code>: {a.duration_s:.2f} s, {len(a.frames)} windows, "
+            f"{q.messages} messages — {state}</p>"
+        )
         details = []
         if q.truncated:
             details.append("file damaged or truncated; the readable part was analyzed")
@@ -184,32 +193,56 @@ def write_report(
     if isinstance(channels, dict) and channels:
         parts.append("<h2>Indicators</h2>")
         rows = [{"channel": ch, **vals} for ch, vals in channels.items()]
-        parts.append(_table(rows, [
-            ("channel", "channel", ""), ("rms_mean", "RMS mean (m/s²)", ".4f"), ("sd_mean", "SD mean (m/s²)", ".4f"),
-            ("peak_max", "peak max (m/s²)", ".3f"), ("kurtosis_mean", "kurtosis", ".3f"),
-            ("mesh_expected_hz", "mesh expected (Hz)", ".3f"), ("mesh_measured_hz", "mesh measured (Hz)", ".3f"),
-            ("mesh_error_rel", "rel. error", ".2e"),
-        ]))
+        parts.append(
+            _table(
+                rows,
+                [
+                    ("channel", "channel", ""),
+                    ("rms_mean", "RMS mean (m/s²)", ".4f"),
+                    ("sd_mean", "SD mean (m/s²)", ".4f"),
+                    ("peak_max", "peak max (m/s²)", ".3f"),
+                    ("kurtosis_mean", "kurtosis", ".3f"),
+                    ("mesh_expected_hz", "mesh expected (Hz)", ".3f"),
+                    ("mesh_measured_hz", "mesh measured (Hz)", ".3f"),
+                    ("mesh_error_rel", "rel. error", ".2e"),
+                ],
+            )
+        )
     steps = summary.get("temperature_steps")
     if isinstance(steps, dict):
         for ch, entry in steps.get("channels", {}).items():
-            parts.append(f"<h3>{html.escape(ch)}: RMS and SD per {steps['step_c']:g} °C step of "
-                         f"{html.escape(str(steps['temperature_column']))}</h3>")
-            parts.append(_table(entry["steps"], [
-                ("from_c", "from °C", ".0f"), ("to_c", "to °C", ".0f"), ("windows", "windows", "d"),
-                ("rms", "RMS (m/s²)", ".4f"), ("rms_change_pct", "ΔRMS %", "+.2f"),
-                ("sd", "SD (m/s²)", ".4f"), ("sd_change_pct", "ΔSD %", "+.2f"),
-            ]))
+            parts.append(
+                f"<h3>{html.escape(ch)}: RMS and SD per {steps['step_c']:g} °C step of "
+                f"{html.escape(str(steps['temperature_column']))}</h3>"
+            )
+            parts.append(
+                _table(
+                    entry["steps"],
+                    [
+                        ("from_c", "from °C", ".0f"),
+                        ("to_c", "to °C", ".0f"),
+                        ("windows", "windows", "d"),
+                        ("rms", "RMS (m/s²)", ".4f"),
+                        ("rms_change_pct", "ΔRMS %", "+.2f"),
+                        ("sd", "SD (m/s²)", ".4f"),
+                        ("sd_change_pct", "ΔSD %", "+.2f"),
+                    ],
+                )
+            )
             fit = entry.get("fit", {})
             if fit:
-                parts.append("<p>Linear fit over all windows: RMS "
-                             f"{fit.get('rms_rise_per_40k_pct', float('nan')):+.2f} % per 40 K, SD "
-                             f"{fit.get('sd_rise_per_40k_pct', float('nan')):+.2f} % per 40 K.</p>")
+                parts.append(
+                    "<p>Linear fit over all windows: RMS "
+                    f"{fit.get('rms_rise_per_40k_pct', float('nan')):+.2f} % per 40 K, SD "
+                    f"{fit.get('sd_rise_per_40k_pct', float('nan')):+.2f} % per 40 K.</p>"
+                )
     parts.append("<h2>Plots</h2>")
     for name, png in plots.items():
         b64 = base64.b64encode(png).decode("ascii")
-        parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{b64}'>"
-                     f"<figcaption>{html.escape(name)}</figcaption></figure>")
+        parts.append(
+            f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{b64}'>"
+            f"<figcaption>{html.escape(name)}</figcaption></figure>"
+        )
     parts.append("<h2>Summary (JSON)</h2><pre>" + html.escape(json.dumps(summary, indent=1)[:20000]) + "</pre>")
     parts.append("</body></html>")
     out = Path(path)

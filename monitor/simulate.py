@@ -45,8 +45,14 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
             t, rpm = run.scalars["speed_rpm"]
             if s.shaft == "gear":
                 rpm = rpm * spec.pinion_teeth / spec.gear_teeth
-            slow.append((s.topic, s.unit, RUN_EPOCH_NS + np.round(t * 1e9).astype(np.int64),
-                         _from_si(s.unit, rpm * np.pi / 30.0)))
+            slow.append(
+                (
+                    s.topic,
+                    s.unit,
+                    RUN_EPOCH_NS + np.round(t * 1e9).astype(np.int64),
+                    _from_si(s.unit, rpm * np.pi / 30.0),
+                )
+            )
         elif s.kind == "torque":
             t, tq = run.scalars["torque_nm"]
             if s.shaft == "gear":

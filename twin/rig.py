@@ -68,11 +68,11 @@ class RigRunSpec:
     duration_s: float = 60.0
     rate_hz: float = 20000.0
     scalar_rate_hz: float = 10.0
-    body_lag_s: float = 6.0          # gear body follows the oil spray with this time constant
-    body_excess_c: float = 2.0       # frictional heating of the tooth body above the oil
-    resonance_hz: float = 1000.0     # housing mode at the reference temperature
+    body_lag_s: float = 6.0  # gear body follows the oil spray with this time constant
+    body_excess_c: float = 2.0  # frictional heating of the tooth body above the oil
+    resonance_hz: float = 1000.0  # housing mode at the reference temperature
     resonance_q: float = 12.0
-    noise_rms: float = 0.25          # sensor + broadband floor, m/s^2
+    noise_rms: float = 0.25  # sensor + broadband floor, m/s^2
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -95,7 +95,7 @@ class RigRun:
     """A simulated run: the accelerometer signal and the slow channels."""
 
     spec: RigRunSpec
-    accel: np.ndarray                                 # (n,), m/s^2, from t = 0
+    accel: np.ndarray  # (n,), m/s^2, from t = 0
     scalars: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     # name -> (time_s, value); names: oil_temp_c, body_temp_c, speed_rpm, torque_nm
 

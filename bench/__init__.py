@@ -1,0 +1,1 @@
+"""gearwatch benchmarks: ``python -m bench [--quick] [--json]``."""

@@ -1,0 +1,146 @@
+"""Run the benchmarks: each prints our throughput, a baseline's in the same process, and the ratio.
+
+ratio = our throughput / baseline throughput (above 1: faster than the baseline). Each figure is
+the median of several repeats; the machines are small and shared, so compare ratios, not seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+
+def _median_time(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _write_log(path: Path, minutes: float, channels: int = 4, rate: float = 20000.0) -> int:
+    from ingest import McapLogWriter, SampleBlock
+
+    rng = np.random.default_rng(0)
+    n_block = 2000
+    t = np.arange(n_block) / rate
+    blocks = int(minutes * 60 * rate / n_block)
+    base = [(np.sin(2 * np.pi * 320.0 * t + c) + 0.3 * rng.standard_normal(n_block)).astype(np.float32)
+            for c in range(channels)]
+    with McapLogWriter(path) as w:
+        for i in range(blocks):
+            for c in range(channels):
+                w.write_block(SampleBlock(f"/accel/{c}", i * 100_000_000, rate, base[c] + np.float32(i % 7), i, "m/s^2"))
+    return blocks * n_block * channels
+
+
+def bench_mcap_read(quick: bool) -> dict[str, object]:
+    """McapSource into per-channel arrays vs a bare mcap-library loop with np.frombuffer."""
+    from mcap.reader import make_reader
+
+    from ingest import McapSource, SampleBlock
+
+    minutes = 2.0 if quick else 10.0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.mcap"
+        n_samples = _write_log(path, minutes)
+        # CDR layout of our block: 4-byte header, 28 fixed bytes, "m/s^2\0" (6), pad to 4, count (4)
+        offset = 4 + 28 + 6 + 2 + 4
+
+        def ours() -> int:
+            acc: dict[str, list[np.ndarray]] = {}
+            for item in McapSource(path):
+                if isinstance(item, SampleBlock):
+                    acc.setdefault(item.channel, []).append(item.samples)
+            return sum(len(np.concatenate(v)) for v in acc.values())
+
+        def floor() -> int:
+            acc: dict[str, list[np.ndarray]] = {}
+            with open(path, "rb") as f:
+                for _, channel, message in make_reader(f).iter_messages():
+                    acc.setdefault(channel.topic, []).append(np.frombuffer(message.data, dtype="<f4", offset=offset))
+            return sum(len(np.concatenate(v)) for v in acc.values())
+
+        assert ours() == floor() == n_samples
+        repeats = 3 if quick else 5
+        t_ours = _median_time(ours, repeats)
+        t_floor = _median_time(floor, repeats)
+    return _result("mcap_read", "samples/s", n_samples / t_ours, n_samples / t_floor,
+                   f"{minutes:g} min, 20 kHz, 4 channels; baseline: mcap make_reader loop + np.frombuffer")
+
+
+def bench_features(quick: bool) -> dict[str, object]:
+    """The streaming extractor (default indicators) vs bare numpy RMS + one rfft per window."""
+    from features import ExtractorConfig, StreamingExtractor
+
+    rate = 20000.0
+    seconds = 120.0 if quick else 600.0
+    rng = np.random.default_rng(1)
+    t = np.arange(int(seconds * rate)) / rate
+    x = np.sin(2 * np.pi * 320.0 * t) + 0.3 * rng.standard_normal(len(t))
+    cfg = ExtractorConfig(accel_channels=("a",), mesh_teeth=16, constant_speed_rad_s=1200 * math.pi / 30)
+    n, hop = cfg.window_samples(rate)
+    block = 2000
+
+    def ours() -> int:
+        ex = StreamingExtractor(cfg)
+        frames = 0
+        for i in range(0, len(x), block):
+            ex.add_samples("a", round(i * 1e9 / rate), rate, x[i : i + block])
+            frames += sum(1 for _ in ex.frames())
+        return frames + len(ex.flush())
+
+    def floor() -> int:
+        count = (len(x) - n) // hop + 1
+        windows = np.lib.stride_tricks.sliding_window_view(x, n)[::hop][:count]
+        for w in windows:  # RMS and one rfft per window
+            np.sqrt(np.mean(w * w))
+            np.fft.rfft(w)
+        return count
+
+    assert ours() == floor()
+    repeats = 3 if quick else 5
+    t_ours = _median_time(ours, repeats)
+    t_floor = _median_time(floor, repeats)
+    return _result("features", "x real time", seconds / t_ours, seconds / t_floor,
+                   "20 kHz channel, 1 s windows, 50 % overlap; baseline: numpy RMS + rfft per window")
+
+
+def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
+    return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
+
+
+BENCHMARKS = {"mcap_read": bench_mcap_read, "features": bench_features}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
+    p.add_argument("--quick", action="store_true", help="smaller data and fewer repeats (under a minute)")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    p.add_argument("names", nargs="*", choices=[*BENCHMARKS, []], help="benchmarks to run (default: all)")
+    args = p.parse_args(argv)
+    results = []
+    for name in args.names or list(BENCHMARKS):
+        print(f"running {name} ...", file=sys.stderr)
+        r = BENCHMARKS[name](args.quick)
+        results.append(r)
+        if not args.json:
+            print(f"{r['name']:>10}: ours {r['ours']:.4g} {r['unit']}, baseline {r['baseline']:.4g} {r['unit']}, "
+                  f"ratio {r['ratio']:.2f}  ({r['what']})")
+    if args.json:
+        print(json.dumps({"quick": args.quick, "benchmarks": results}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,37 @@
+"""Shared fixtures: where other people's test data lives, and a small simulated rig log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+TESTDATA = REPO.parent / "shared" / "testdata"
+
+
+def shared_data(*parts: str) -> Path:
+    """A path under ../shared/testdata, skipping the test with a reason when the folder is absent."""
+    path = TESTDATA.joinpath(*parts)
+    if not TESTDATA.is_dir():
+        pytest.skip(f"shared test data not found at {TESTDATA} (it lives beside the repository)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def rig_config():
+    from monitor.config import builtin_configs, load_config
+
+    return load_config(builtin_configs()["scuffing-rig"])
+
+
+@pytest.fixture(scope="session")
+def short_rig_log(tmp_path_factory, rig_config):
+    """A 12 s scuffing-rig run at 1200 rpm / 20 N*m, oil 40->80 degC, as MCAP."""
+    from monitor.simulate import simulate_to_log
+    from twin import RigRunSpec
+
+    path = tmp_path_factory.mktemp("rig") / "short.mcap"
+    spec = RigRunSpec(speed_rpm=1200.0, torque_nm=20.0, oil_temp_start_c=40.0, oil_temp_end_c=80.0, duration_s=12.0)
+    simulate_to_log(rig_config, spec, path)
+    return path

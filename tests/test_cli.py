@@ -1,0 +1,160 @@
+"""The command line end to end: demo, analyze (and --json), simulate, inspect, a damaged log."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from monitor.cli import main
+from twin import PAPER_B_RMS_RISE
+
+
+def _json_out(capsys) -> dict:
+    out = capsys.readouterr().out
+    return json.loads(out)  # exactly one JSON document on stdout
+
+
+def test_demo_runs_and_writes_its_report(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "per 10 °C step of oil_temp_c" in text
+    assert "mesh frequency: expected 320.0" in text
+    assert (out / "report.html").exists() and (out / "features.parquet").exists()
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4
+    df = pd.read_parquet(out / "features.parquet")
+    assert len(df) == 119  # 60 s in 1 s windows, 50 % overlap
+    summary = json.loads((out / "summary.json").read_text())
+    fit = summary["temperature_steps"]["channels"]["accel_pinion"]["fit"]
+    # The pre-twin signal model is calibrated to paper b's +24.3 % RMS (1200 rpm, 20 N*m, 40->80 degC
+    # oil); the body-temperature lag lets the fit come out a little under it.
+    assert 0.8 * 100 * PAPER_B_RMS_RISE[(1200.0, 20.0)] < fit["rms_rise_per_40k_pct"] < 1.1 * 100 * 0.243
+    steps = summary["temperature_steps"]["channels"]["accel_pinion"]["steps"]
+    rms = [s["rms"] for s in steps]
+    assert rms == sorted(rms) and len(rms) == 4
+
+
+def test_analyze_json_finds_the_mesh_frequency(short_rig_log, tmp_path, capsys):
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--out", str(tmp_path), "--json"]) == 0
+    summary = _json_out(capsys)
+    ch = summary["channels"]["accel_pinion"]
+    # z n / 60 = 16 x 1200 / 60 = 320 Hz; the issue asks for 0.1 %
+    assert ch["mesh_expected_hz"] == pytest.approx(320.0, rel=1e-3)
+    assert abs(ch["mesh_measured_hz"] / 320.0 - 1) < 1e-3
+    assert ch["mesh_error_rel_max"] < 1e-3
+    assert summary["frames"] == 23
+    assert summary["logs"][0]["quality"]["clean"]
+
+
+def test_analyze_damaged_log_reports_and_analyzes_the_rest(short_rig_log, tmp_path, capsys):
+    data = short_rig_log.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    code = main(["analyze", str(cut), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o"), "--json"])
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert code == 0
+    log = summary["logs"][0]
+    assert log["quality"]["truncated"]
+    assert str(cut) in captured.err and "damaged" in captured.err
+    assert 5 <= summary["frames"] < 23
+    assert 4.0 < log["duration_s"] < 9.0
+    assert main(["analyze", str(cut), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o2"), "--strict"]) == 1
+
+
+def test_analyze_with_wrong_config_fails_clearly(short_rig_log, tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gearbox]\nid = 'x'\n")
+    assert main(["analyze", str(short_rig_log), "--gearbox", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml: [geometry]" in err and "Traceback" not in err
+
+
+def test_analyze_missing_log(tmp_path, capsys):
+    assert main(["analyze", str(tmp_path / "nope.mcap"), "--gearbox", "scuffing-rig", "--out", str(tmp_path)]) == 1
+    assert "nope.mcap: no such file" in capsys.readouterr().err
+
+
+def test_simulate_then_inspect(tmp_path, capsys):
+    log = tmp_path / "s.mcap"
+    assert (
+        main(
+            [
+                "simulate",
+                "--gearbox",
+                "scuffing-rig",
+                "--speed-rpm",
+                "800",
+                "--torque-nm",
+                "60",
+                "--oil-temp-c",
+                "60",
+                "--duration-s",
+                "3",
+                "--out",
+                str(log),
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["inspect", str(log), "--json"]) == 0
+    report = _json_out(capsys)
+    chans = {c["topic"]: c for c in report["channels"]}
+    accel = chans["/rig/accel/pinion_housing"]
+    assert accel["samples"] == 60000 and accel["rate_hz"] == 20000.0 and accel["messages"] == 30
+    assert chans["/rig/speed/pinion"]["messages"] == 30 and chans["/rig/speed/pinion"]["unit"] == "rpm"
+    assert report["quality"]["clean"]
+    assert math.isclose(report["duration_s"], 3.0, rel_tol=1e-6)
+
+
+def test_speed_override_without_speed_channel(tmp_path, short_rig_log, capsys):
+    # a config without a speed sensor needs --speed-rpm for the mesh lines
+    from monitor.config import builtin_configs
+
+    text = builtin_configs()["scuffing-rig"].read_text()
+    cfg = tmp_path / "nospeed.toml"
+    cfg.write_text(
+        text.replace(
+            '[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\nunit = "rpm"\nshaft = "pinion"\n', ""
+        )
+    )
+    assert (
+        main(
+            [
+                "analyze",
+                str(short_rig_log),
+                "--gearbox",
+                str(cfg),
+                "--out",
+                str(tmp_path / "o"),
+                "--speed-rpm",
+                "1200",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    summary = _json_out(capsys)
+    assert summary["channels"]["accel_pinion"]["mesh_expected_hz"] == pytest.approx(320.0, rel=1e-12)
+    assert summary["logs"][0]["unmapped_topics"] == {"/rig/speed/pinion": 120}
+
+
+def test_every_command_has_help():
+    for args in (
+        ["--help"],
+        ["demo", "--help"],
+        ["analyze", "--help"],
+        ["simulate", "--help"],
+        ["inspect", "--help"],
+        ["config", "check", "--help"],
+    ):
+        r = subprocess.run([sys.executable, "-m", "monitor.cli", *args], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert "usage: gearwatch" in r.stdout
