@@ -38,6 +38,12 @@ def test_demo_runs_and_writes_its_report(tmp_path, capsys):
     steps = summary["temperature_steps"]["channels"]["accel_pinion"]["steps"]
     rms = [s["rms"] for s in steps]
     assert rms == sorted(rms) and len(rms) == 4
+    # gearwatch analyze --json on the demo's own log: the mesh line within 0.1 % of z n / 60 = 320 Hz
+    log = out / "scuffing-rig-1200rpm-20Nm-40to80C.mcap"
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "again"), "--json"]) == 0
+    again = _json_out(capsys)["channels"]["accel_pinion"]
+    assert abs(again["mesh_measured_hz"] / (16 * 1200 / 60) - 1) < 1e-3
+    assert again["mesh_error_rel_max"] < 1e-3
 
 
 def test_analyze_json_finds_the_mesh_frequency(short_rig_log, tmp_path, capsys):
