@@ -222,3 +222,42 @@ def test_reader_memory_is_bounded_by_chunks(tmp_path):
 def test_corrupt_error_type_names_file_and_offset():
     e = CorruptLogError("/x/run.mcap", 1234, "chunk CRC mismatch")
     assert str(e) == "/x/run.mcap at byte 1234: chunk CRC mismatch"
+
+
+_SAMPLE_LOG: dict[str, bytes] = {}
+
+
+def _sample_bytes(tmp_path_factory) -> bytes:
+    if "data" not in _SAMPLE_LOG:
+        path = tmp_path_factory.mktemp("h") / "s.mcap"
+        _write_mixed(path, n_blocks=6)
+        _SAMPLE_LOG["data"] = path.read_bytes()
+    return _SAMPLE_LOG["data"]
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.floats(0.0, 1.0), flips=st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(1, 255)), max_size=3))
+def test_any_truncation_or_flip_never_crashes(tmp_path_factory, cut, flips):
+    # Property: whatever is cut off or flipped, reading yields items or records damage; it never
+    # raises, and every message it yields decodes to a sane block or scalar.
+    original = _sample_bytes(tmp_path_factory)
+    data = bytearray(original)
+    for where, mask in flips:
+        data[min(int(where * len(data)), len(data) - 1)] ^= mask
+    data = data[: int(cut * len(data))]
+    path = tmp_path_factory.mktemp("c") / "x.mcap"
+    path.write_bytes(bytes(data))
+    src = McapSource(path)
+    items = list(src)
+    for item in items:
+        assert item.channel
+        if isinstance(item, SampleBlock):
+            assert item.rate_hz > 0 and len(item.samples) <= 2000
+    if len(data) < len(original) and not flips:
+        # any cut loses at least the closing magic: the reader must say the file is incomplete
+        assert src.quality.truncated
+        assert len(items) <= 150
