@@ -46,7 +46,8 @@ def open_log(path: str | os.PathLike[str], **options: object) -> Source:
     entry = READERS.get(p.suffix.lower())
     if entry is None:
         known = ", ".join(sorted(READERS))
-        raise UnsupportedLogError(f"{p}: no reader for {p.suffix or 'files without a suffix'!r} (known: {known})")
+        what = f"{p.suffix!r} files" if p.suffix else "files without a suffix"
+        raise UnsupportedLogError(f"{p}: no reader for {what} (known: {known})")
     module, name = entry
     cls = getattr(importlib.import_module(module), name)
     source: Source = cls(p, **options)

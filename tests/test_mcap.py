@@ -188,7 +188,7 @@ def test_unknown_schema_is_counted_not_fatal():
 
 
 def test_open_log_errors(tmp_path):
-    with pytest.raises(UnsupportedLogError, match=r"no reader for '\.xyz'.*\.mcap"):
+    with pytest.raises(UnsupportedLogError, match=r"no reader for '\.xyz' files.*\.mcap"):
         (tmp_path / "a.xyz").write_text("x")
         open_log(tmp_path / "a.xyz")
     with pytest.raises(Exception, match="no such file"):
