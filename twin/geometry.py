@@ -1,0 +1,138 @@
+"""Bevel gear pair geometry: cones, mean radii, virtual gears and the line-of-action vector.
+
+Formulas: ISO 10300-1 style cone geometry and virtual cylindrical gears; the line-of-action unit
+vector of a spiral bevel mesh in the pinion's local frame (research notes section 2.2, derived from
+the Gleason/Shigley force components of section 2.1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["BevelGeometry", "example_scuffing_rig", "line_of_action"]
+
+
+def line_of_action(
+    normal_pressure_angle_rad: float, spiral_angle_rad: float, pitch_cone_rad: float, sign: int
+) -> np.ndarray:
+    """Unit normal of the mesh force in the pinion frame (tangential, axial, radial).
+
+    ``sign`` = +1 or -1 encodes hand x rotation x flank (research notes section 2.2):
+
+        n_t = cos a cos b
+        n_a = sin a sin d + s cos a sin b cos d
+        n_r = sin a cos d - s cos a sin b sin d
+
+    Examples
+    --------
+    Paper a's pair (20 deg, 35 deg, 17.05 deg), s = +1 (research notes table in section 2.2):
+
+    >>> n = line_of_action(math.radians(20), math.radians(35), math.radians(17.05), +1)
+    >>> [round(float(v), 4) for v in n]
+    [0.7698, 0.6156, 0.169]
+    """
+    if sign not in (-1, 1):
+        raise ValueError(f"{sign=} must be +1 or -1")
+    a, b, d = normal_pressure_angle_rad, spiral_angle_rad, pitch_cone_rad
+    return np.array([
+        math.cos(a) * math.cos(b),
+        math.sin(a) * math.sin(d) + sign * math.cos(a) * math.sin(b) * math.cos(d),
+        math.sin(a) * math.cos(d) - sign * math.cos(a) * math.sin(b) * math.sin(d),
+    ])
+
+
+@dataclass(frozen=True, slots=True)
+class BevelGeometry:
+    """Derived geometry of a bevel pair (lengths in m, angles in rad).
+
+    Built with :meth:`from_values` from drawing values (mm, degrees); the outer transverse module
+    is assumed, as in the shipped configs.
+    """
+
+    pinion_teeth: int
+    gear_teeth: int
+    module_m: float
+    face_width_m: float
+    normal_pressure_angle_rad: float
+    mean_spiral_angle_rad: float
+    pitch_cone_pinion_rad: float
+    pitch_cone_gear_rad: float
+
+    @classmethod
+    def from_values(
+        cls,
+        *,
+        pinion_teeth: int,
+        gear_teeth: int,
+        module_mm: float,
+        face_width_mm: float,
+        normal_pressure_angle_deg: float,
+        mean_spiral_angle_deg: float,
+        shaft_angle_deg: float = 90.0,
+        pitch_cone_pinion_deg: float | None = None,
+    ) -> BevelGeometry:
+        """From drawing values; the pitch cones follow from the teeth and shaft angle when not given."""
+        if pinion_teeth < 1 or gear_teeth < 1:
+            raise ValueError(f"{pinion_teeth=} and {gear_teeth=} must be >= 1")
+        if not (module_mm > 0 and face_width_mm > 0):
+            raise ValueError(f"{module_mm=} and {face_width_mm=} must be > 0")
+        sigma = math.radians(shaft_angle_deg)
+        if pitch_cone_pinion_deg is None:
+            d1 = math.atan2(math.sin(sigma), gear_teeth / pinion_teeth + math.cos(sigma))
+        else:
+            d1 = math.radians(pitch_cone_pinion_deg)
+        return cls(pinion_teeth, gear_teeth, module_mm * 1e-3, face_width_mm * 1e-3,
+                   math.radians(normal_pressure_angle_deg), math.radians(mean_spiral_angle_deg), d1, sigma - d1)
+
+    @property
+    def outer_cone_distance_m(self) -> float:
+        """R_e = d_e2 / (2 sin d2), d_e2 = m z2."""
+        return self.module_m * self.gear_teeth / (2.0 * math.sin(self.pitch_cone_gear_rad))
+
+    @property
+    def mean_cone_distance_m(self) -> float:
+        """R_m = R_e - b/2."""
+        return self.outer_cone_distance_m - 0.5 * self.face_width_m
+
+    @property
+    def mean_pitch_radii_m(self) -> tuple[float, float]:
+        """r_mi = R_m sin d_i, the mesh-point radii of pinion and gear."""
+        rm = self.mean_cone_distance_m
+        return rm * math.sin(self.pitch_cone_pinion_rad), rm * math.sin(self.pitch_cone_gear_rad)
+
+    @property
+    def mean_normal_module_m(self) -> float:
+        """m_mn = m_et (R_m / R_e) cos b_m."""
+        return self.module_m * self.mean_cone_distance_m / self.outer_cone_distance_m * math.cos(self.mean_spiral_angle_rad)
+
+    @property
+    def virtual_teeth(self) -> tuple[float, float]:
+        """Virtual cylindrical gear tooth counts z_v = z / cos d."""
+        return (self.pinion_teeth / math.cos(self.pitch_cone_pinion_rad),
+                self.gear_teeth / math.cos(self.pitch_cone_gear_rad))
+
+    @property
+    def virtual_base_helix_rad(self) -> float:
+        """b_vb = asin(sin b_m cos a_n)."""
+        return math.asin(math.sin(self.mean_spiral_angle_rad) * math.cos(self.normal_pressure_angle_rad))
+
+    @property
+    def virtual_normal_teeth(self) -> tuple[float, float]:
+        """z_vn = z_v / (cos^2 b_vb cos b_m), the virtual spur gears ISO 6336's q' uses."""
+        f = math.cos(self.virtual_base_helix_rad) ** 2 * math.cos(self.mean_spiral_angle_rad)
+        zv1, zv2 = self.virtual_teeth
+        return zv1 / f, zv2 / f
+
+    def line_of_action(self, sign: int) -> np.ndarray:
+        """The mesh normal in the pinion frame for hand x rotation x flank `sign` (+1 or -1)."""
+        return line_of_action(self.normal_pressure_angle_rad, self.mean_spiral_angle_rad,
+                              self.pitch_cone_pinion_rad, sign)
+
+
+def example_scuffing_rig() -> BevelGeometry:
+    """Paper b's rig pair (Table 2): 16/27, m 4.25 mm, b 12 mm, 20 deg, spiral 30 deg, 90 deg shafts."""
+    return BevelGeometry.from_values(pinion_teeth=16, gear_teeth=27, module_mm=4.25, face_width_mm=12.0,
+                                     normal_pressure_angle_deg=20.0, mean_spiral_angle_deg=30.0)
