@@ -27,6 +27,7 @@ __all__ = [
     "operating_value",
     "time_indicators",
     "window_indicators",
+    "window_speed_rad_s",
 ]
 
 
@@ -182,6 +183,19 @@ def operating_value(time_ns: np.ndarray, values: np.ndarray, start_ns: int, end_
         return float(np.mean(values[lo:hi]))
     centre = 0.5 * (start_ns + end_ns)
     return float(np.interp(centre, time_ns.astype(np.float64), values))
+
+
+def window_speed_rad_s(
+    config: ExtractorConfig, speed_series: tuple[np.ndarray, np.ndarray] | None, start_ns: int, end_ns: int
+) -> float:
+    """Shaft speed (rad/s) over a window: the speed channel's :func:`operating_value`, else the
+    configured constant speed, else NaN."""
+    speed = math.nan
+    if speed_series is not None:
+        speed = operating_value(*speed_series, start_ns, end_ns)
+    if not math.isfinite(speed) and config.constant_speed_rad_s is not None:
+        speed = float(config.constant_speed_rad_s)
+    return speed
 
 
 @dataclass(slots=True)
@@ -373,13 +387,8 @@ class StreamingExtractor:
 
     def _mesh_hz(self, start_ns: int, end_ns: int) -> float:
         cfg = self.config
-        if cfg.speed_channel is not None and self._scalar_t.get(cfg.speed_channel):
-            t, v = self._series(cfg.speed_channel)
-            speed = operating_value(t, v, start_ns, end_ns)
-        elif cfg.constant_speed_rad_s is not None:
-            speed = float(cfg.constant_speed_rad_s)
-        else:
-            speed = math.nan
+        series = self._series(cfg.speed_channel) if cfg.speed_channel is not None else None
+        speed = window_speed_rad_s(cfg, series, start_ns, end_ns)
         return float(expected_mesh_frequency_hz(speed, teeth=cfg.mesh_teeth))
 
     def _series(self, channel: str) -> tuple[np.ndarray, np.ndarray]:
@@ -433,12 +442,9 @@ class StreamingExtractor:
         for ch in self.config.scalar_channels:
             t, v = self._series(ch)
             operating[ch] = operating_value(t, v, start_ns, end_ns)
-        speed = math.nan
-        if self.config.speed_channel is not None:
-            speed = operating[self.config.speed_channel]
-        if not math.isfinite(speed) and self.config.constant_speed_rad_s is not None:
-            speed = float(self.config.constant_speed_rad_s)
-        operating["speed_rad_s"] = speed
+        cfg = self.config
+        series = self._series(cfg.speed_channel) if cfg.speed_channel is not None else None
+        operating["speed_rad_s"] = window_speed_rad_s(cfg, series, start_ns, end_ns)
         ordered: dict[str, dict[str, float]] = {}
         for ch in self.config.accel_channels:
             if ch not in chans:
@@ -483,13 +489,8 @@ def extract_features(
         windows = np.lib.stride_tricks.sliding_window_view(x, n)[::hop][:count]
         starts = start_ns + np.round(ks * hop * 1e9 / rate_hz).astype(np.int64)
         ends = start_ns + np.round((ks * hop + n) * 1e9 / rate_hz).astype(np.int64)
-        if config.speed_channel is not None and len(series[config.speed_channel][0]):
-            t, v = series[config.speed_channel]
-            speed = np.array([operating_value(t, v, int(s), int(e)) for s, e in zip(starts, ends, strict=True)])
-        elif config.constant_speed_rad_s is not None:
-            speed = np.full(count, float(config.constant_speed_rad_s))
-        else:
-            speed = np.full(count, np.nan)
+        speed_series = series[config.speed_channel] if config.speed_channel is not None else None
+        speed = np.array([window_speed_rad_s(config, speed_series, int(s), int(e)) for s, e in zip(starts, ends, strict=True)])
         mesh = expected_mesh_frequency_hz(speed, teeth=config.mesh_teeth)
         values, _ = window_indicators(windows, fs_hz=rate_hz, mesh_hz=mesh, n_harmonics=config.n_harmonics)
         for j in range(count):
@@ -499,9 +500,7 @@ def extract_features(
     for k in sorted(per_window):
         start_ns, end_ns, chans = per_window[k]
         operating = {ch: operating_value(*series[ch], start_ns, end_ns) for ch in config.scalar_channels}
-        speed_k = operating[config.speed_channel] if config.speed_channel is not None else math.nan
-        if not math.isfinite(speed_k) and config.constant_speed_rad_s is not None:
-            speed_k = float(config.constant_speed_rad_s)
-        operating["speed_rad_s"] = speed_k
+        speed_series = series[config.speed_channel] if config.speed_channel is not None else None
+        operating["speed_rad_s"] = window_speed_rad_s(config, speed_series, start_ns, end_ns)
         frames.append(FeatureFrame(k, start_ns, end_ns, chans, operating))
     return frames

@@ -77,18 +77,10 @@ def _print_summary_table(summary: dict[str, Any], out: Any = None) -> None:
                 )
     for log in summary.get("logs", []):
         q = log["quality"]
-        if not q["clean"] or log["unmapped_topics"] or log["silent_sensors"]:
+        if log["notes"] or q["errors"]:
             print(f"\ndata quality of {log['path']}:", file=out)
-            if q["truncated"]:
-                print("  damaged or truncated: the readable part was analyzed", file=out)
-            for reason, n in q["skipped_by_reason"].items():
-                print(f"  skipped {n}: {reason}", file=out)
-            for ch, n in q["gaps_by_channel"].items():
-                print(f"  {n} gap(s) in {ch}", file=out)
-            for topic, n in log["unmapped_topics"].items():
-                print(f"  {n} item(s) on topic {topic} that no sensor in the config names", file=out)
-            for name in log["silent_sensors"]:
-                print(f"  no data for sensor {name}", file=out)
+            for note in log["notes"]:
+                print(f"  {note}", file=out)
             for e in q["errors"][:5]:
                 print(f"  {e}", file=out)
 

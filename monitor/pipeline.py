@@ -20,7 +20,7 @@ from ingest import DataQuality, SampleBlock, ScalarSeries, open_log
 
 from .config import UNITS, GearboxConfig, SensorConfig
 
-__all__ = ["LogAnalysis", "analyze_log", "column_for", "extractor_config", "frames_table", "summarize"]
+__all__ = ["LogAnalysis", "analyze_log", "column_for", "extractor_config", "frames_table", "quality_notes", "summarize"]
 
 Progress = Callable[[int, int], None]  # (bytes read, bytes total)
 
@@ -140,6 +140,19 @@ def analyze_log(
     return LogAnalysis(source.path, frames, q, ex.spectra, start_ns, end_ns, unmapped, silent)
 
 
+def quality_notes(a: LogAnalysis) -> list[str]:
+    """One line per data-quality problem of an analyzed log (its error messages not included)."""
+    q = a.quality
+    notes = []
+    if q.truncated:
+        notes.append("file damaged or truncated; the readable part was analyzed")
+    notes.extend(f"skipped {n}: {reason}" for reason, n in q.skipped_by_reason.items())
+    notes.extend(f"{n} gap(s) in {ch}" for ch, n in q.gaps_by_channel.items())
+    notes.extend(f"{n} item(s) on topic {topic} that no sensor in the config names" for topic, n in a.unmapped_topics.items())
+    notes.extend(f"no data for sensor {name}" for name in a.silent_sensors)
+    return notes
+
+
 def frames_table(analyses: list[LogAnalysis]) -> pd.DataFrame:
     """All frames of all logs as one table: one row per window, ``log`` naming the file."""
     rows = []
@@ -176,6 +189,7 @@ def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFra
                 "quality": a.quality.to_dict(),
                 "unmapped_topics": a.unmapped_topics,
                 "silent_sensors": a.silent_sensors,
+                "notes": quality_notes(a),
             }
         )
     channels: dict[str, dict[str, float | None]] = {}

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from .config import GearboxConfig
-from .pipeline import LogAnalysis, column_for
+from .pipeline import LogAnalysis, column_for, quality_notes
 
 __all__ = ["atomic_write", "render_plots", "write_report"]
 
@@ -175,17 +175,7 @@ def write_report(
             f"<p><code>{html.escape(a.path)}</code>: {a.duration_s:.2f} s, {len(a.frames)} windows, "
             f"{q.messages} messages — {state}</p>"
         )
-        details = []
-        if q.truncated:
-            details.append("file damaged or truncated; the readable part was analyzed")
-        for reason, n in q.skipped_by_reason.items():
-            details.append(f"skipped {n}: {reason}")
-        for ch, n in q.gaps_by_channel.items():
-            details.append(f"{n} gap(s) in {ch}")
-        for topic, n in a.unmapped_topics.items():
-            details.append(f"{n} item(s) on topic {topic} that no sensor in the config names")
-        for name in a.silent_sensors:
-            details.append(f"no data for sensor {name}")
+        details = quality_notes(a)
         details.extend(q.errors[:10])
         if details:
             parts.append("<ul>" + "".join(f"<li>{html.escape(d)}</li>" for d in details) + "</ul>")
