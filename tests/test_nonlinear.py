@@ -1,0 +1,219 @@
+"""Nonlinear twin: Lyapunov benchmarks, the SDOF backlash oracles, the kernel against solve_ivp,
+and paper c's multi-state meshing findings.
+
+Sources of expected numbers: research notes (../shared/research/physics-formulas.md) section 1.3
+(closed forms for the SDOF oscillator) and section 6.1 (published Lyapunov spectra: Sprott's
+Lorenz and Ueda/Duffing values); paper c (../shared/papers/bevel-multistate-meshing-nonlinear.txt)
+for the qualitative bevel findings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from twin import nonlinear as nl
+
+
+def _harmonic_amplitude(orbit: nl.Orbit, omega: float) -> tuple[float, float]:
+    """Mean and first-harmonic amplitude of x over the recorded trajectory (whole periods)."""
+    t, x = orbit.trajectory[:, 0], orbit.trajectory[:, 1]
+    c = 2.0 * np.mean(x * np.cos(omega * t))
+    s = 2.0 * np.mean(x * np.sin(omega * t))
+    return float(np.mean(x)), math.hypot(c, s)
+
+
+# ------------------------------------------------------------------ Lyapunov benchmarks (notes 6.1)
+
+
+def test_lorenz_spectrum_matches_sprott() -> None:
+    # Sprott: (0.906, 0, -14.572) for sigma 10, rho 28, beta 8/3; +-0.01 as the issue asks.
+    lyap = nl.lyapunov_spectrum(nl.Lorenz(), n_transient=200, n_record=20_000, steps_per_period=100)
+    assert lyap == pytest.approx([0.906, 0.0, -14.572], abs=0.01)
+    # the sum is the (constant) divergence -(sigma + 1 + beta), up to RK4's error at h = 0.005
+    assert lyap.sum() == pytest.approx(-(10 + 1 + 8 / 3), abs=1e-4)
+
+
+def test_ueda_duffing_spectrum_matches_sprott() -> None:
+    # Sprott: x'' + 0.05 x' + x^3 = 7.5 cos t -> (0.0999, 0, -0.1499), sum -0.05.
+    lyap = nl.lyapunov_spectrum(nl.DuffingOscillator(), n_record=20_000, steps_per_period=200, include_time=True)
+    assert lyap == pytest.approx([0.0999, 0.0, -0.1499], abs=0.01)
+    assert lyap.sum() == pytest.approx(-0.05, abs=1e-6)
+
+
+# ------------------------------------------------------------------ SDOF oscillator (notes 1.3)
+
+
+@pytest.mark.parametrize(("omega", "alt_force"), [(0.5, 0.02), (0.9, 0.01), (1.8, 0.05)])
+def test_no_impact_response_is_the_linear_closed_form(omega: float, alt_force: float) -> None:
+    # notes 1.3 (1): mean 1 + F_m, amplitude F_a / sqrt((1 - W^2)^2 + (2 zeta W)^2)
+    s = nl.BacklashOscillator(omega=omega, zeta=0.05, mean_force=0.1, alt_force=alt_force)
+    assert s.linear_amplitude() < s.mean_force  # inside the no-impact regime
+    orbit = nl.simulate(s, n_transient=400, n_record=4, steps_per_period=256, trajectory_stride=1)
+    mean, amp = _harmonic_amplitude(orbit, omega)
+    assert orbit.switches == 0
+    assert mean == pytest.approx(1.1, abs=1e-9)
+    assert amp == pytest.approx(s.linear_amplitude(), rel=1e-7)
+    assert orbit.classify().label == "1-0-0"
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.1])
+def test_separation_starts_exactly_at_the_closed_form_frequency(zeta: float) -> None:
+    # notes 1.3 (2): for F_a = F_m separation happens iff W < sqrt(2 - 4 zeta^2)
+    w_edge = math.sqrt(2.0 - 4.0 * zeta**2)
+    above = nl.simulate(nl.BacklashOscillator(omega=w_edge * 1.002, zeta=zeta, mean_force=0.1, alt_force=0.1),
+                        n_transient=400, n_record=20)
+    below = nl.simulate(nl.BacklashOscillator(omega=w_edge * 0.998, zeta=zeta, mean_force=0.1, alt_force=0.1),
+                        n_transient=400, n_record=20)
+    assert above.classify().label == "1-0-0"
+    assert above.events.shape[0] == 0  # no switch in the recorded periods
+    assert below.classify().label == "1-1-0"
+    assert below.section_drive().shape[0] == 20  # one separation in each recorded period
+
+
+@pytest.mark.parametrize(
+    ("omega", "alt_force", "expected"),
+    [(0.5, 0.02, "1-0-0"), (1.2, 0.1, "1-1-0"), (0.6, 0.2, "1-1-1"), (0.3, 0.2, "chaos")],
+)
+def test_lyapunov_sum_is_minus_two_zeta(omega: float, alt_force: float, expected: str) -> None:
+    # notes 1.3 (3): the divergence is -2 zeta, so lambda1 + lambda2 = -2 zeta in every regime
+    s = nl.BacklashOscillator(omega=omega, zeta=0.05, mean_force=0.1, alt_force=alt_force)
+    orbit = nl.simulate(s, n_transient=300, n_record=1000, steps_per_period=128, n_lyapunov=2)
+    assert orbit.classify().label == expected
+    assert orbit.lyapunov.sum() == pytest.approx(-0.1, abs=1e-6)
+    if expected == "chaos":
+        assert orbit.lyapunov[0] > 0.01
+
+
+def test_linear_regime_exponents_are_both_minus_zeta() -> None:
+    # notes 1.3 (4): k = 1 and no impact: eigenvalues -zeta +- i sqrt(1 - zeta^2)
+    s = nl.BacklashOscillator(omega=0.5, zeta=0.05, mean_force=0.1, alt_force=0.02)
+    lyap = nl.lyapunov_spectrum(s, n_record=3000, steps_per_period=128)
+    assert lyap == pytest.approx([-0.05, -0.05], abs=2e-4)
+
+
+def test_sdof_hysteresis_between_up_and_down_sweeps() -> None:
+    # K&S's softening jump (notes 1.2): near W = 1.75 the up sweep stays on the impacting branch
+    s = nl.BacklashOscillator(zeta=0.05, mean_force=0.1, alt_force=0.2)
+    b = nl.bifurcation_diagram(s, "omega", np.linspace(1.0, 1.85, 18), directions=("up", "down"), steps_per_period=128)
+    up = {round(float(w), 2): c.label for w, c in zip(b.values, b.classes[0], strict=True)}
+    down = {round(float(w), 2): c.label for w, c in zip(b.values, b.classes[1], strict=True)}
+    assert up[1.8] == "2-1-0"
+    assert down[1.8] == "1-0-0"
+
+
+# ------------------------------------------------------------------ kernel against the references
+
+
+def test_kernel_matches_solve_ivp_reference_sdof() -> None:
+    s = nl.BacklashOscillator(omega=1.2, zeta=0.05, mean_force=0.1, alt_force=0.2, internal=False,
+                              stiffness_harmonics=((-0.2, 0.0), (-0.1, 0.0), (-0.05, 0.0)))
+    ref = nl.reference_orbit(s, n_periods=20)
+    ours = nl.simulate(s, n_transient=0, n_record=21, steps_per_period=512)
+    assert ours.switches > 20  # the comparison crosses many switches
+    np.testing.assert_allclose(ours.strobe, ref, rtol=1e-6, atol=1e-6 * np.max(np.abs(ref)))
+
+
+def test_kernel_matches_solve_ivp_reference_bevel() -> None:
+    m = nl.example_differential_bevel(omega=1.6)
+    ref = nl.reference_orbit(m, n_periods=8)
+    ours = nl.simulate(m, n_transient=0, n_record=9, steps_per_period=512)
+    assert ours.switches > 8
+    np.testing.assert_allclose(ours.strobe, ref, rtol=1e-6, atol=1e-6 * np.max(np.abs(ref)))
+
+
+def test_fixed_step_with_located_switches_is_fourth_order() -> None:
+    # an impacting orbit (two switches per period): the error still falls as h^4
+    s = nl.BacklashOscillator(omega=1.2, zeta=0.05, mean_force=0.1, alt_force=0.1)
+    exact = nl.simulate(s, n_transient=0, n_record=11, steps_per_period=4096).strobe[-1]
+    errors = [np.max(np.abs(nl.simulate(s, n_transient=0, n_record=11, steps_per_period=n).strobe[-1] - exact))
+              for n in (32, 64, 128)]
+    orders = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    assert min(orders) > 3.7, (errors, orders)
+
+
+def test_bevel_without_coupling_is_the_sdof_oscillator() -> None:
+    # With zero mesh-direction cosines and damping kept in separation, x_n obeys K&S's equation
+    # x'' + 2 zeta x' + k(t) f(x) = F + eps w^2 cos(w t) (internal excitation form, notes 1.1).
+    harm = nl.contact_ratio_stiffness(1.353)
+    m = nl.MultistateBevel(omega=1.3, mesh_direction=(0.0,) * 6, mesh_damping_in_separation=True,
+                           stiffness_harmonics=harm)
+    s = nl.BacklashOscillator(omega=1.3, zeta=0.03, mean_force=0.14, alt_force=0.18, internal=True,
+                              stiffness_harmonics=harm)
+    bevel = nl.simulate(m, n_transient=0, n_record=30, steps_per_period=256, y0=m.static_state())
+    sdof = nl.simulate(s, n_transient=0, n_record=30, steps_per_period=256, y0=np.array([1.14, 0.0]))
+    np.testing.assert_allclose(bevel.strobe[:, [6, 13]], sdof.strobe, atol=1e-12)
+
+
+def test_bevel_exponent_sum_is_the_mean_divergence() -> None:
+    # Sum of all 14 exponents = time average of tr(J); the saltation maps have det 1 because
+    # the switching coordinate's velocity is continuous.  In contact,
+    # tr J = -sum 2 zeta_i - 2 zeta (1 + sum mu_i c_i^2); in separation only the bearing terms.
+    m = nl.example_differential_bevel(omega=1.6)
+    orbit = nl.simulate(m, n_transient=300, n_record=200, steps_per_period=256, n_lyapunov=14)
+    assert orbit.classify().label == "1-1-0"
+    ev = orbit.mesh_events()
+    # fraction of time out of contact: from each fall through +D to the next rise through +D
+    falls = ev[(ev[:, 2] == 1) & (ev[:, 3] == 0), 0]
+    rises = ev[(ev[:, 2] == 0) & (ev[:, 3] == 1), 0]
+    rises = rises[rises > falls[0]][: len(falls)]
+    free = float(np.mean(rises - falls[: len(rises)])) / m.period
+    c = np.asarray(m.mesh_direction)
+    mesh_div = 2 * m.zeta * (1 + float(np.sum(np.asarray(m.mass_ratio) * c**2)))
+    expected = -2 * sum(m.bearing_damping) - mesh_div * (1 - free)
+    assert orbit.lyapunov.sum() == pytest.approx(expected, rel=1e-4)
+
+
+# ------------------------------------------------------------------ paper c's findings
+
+
+def test_paper_c_low_mesh_frequency_is_1_0_0() -> None:
+    # paper c: "at low omega, the system exhibits 1-0-0 motion with only driving-side contact"
+    orbit = nl.simulate(nl.example_differential_bevel(omega=0.5))
+    assert orbit.classify().label == "1-0-0"
+    assert np.all(orbit.strobe[:, 6] > 1.0)
+
+
+def test_paper_c_rising_mesh_frequency_brings_separation_and_period_doubling() -> None:
+    # paper c: "as omega rises, bifurcations occur, leading to states like 1-1-0 or 2-2-0"
+    b = nl.bifurcation_diagram(nl.example_differential_bevel(), "omega", np.array([0.5, 1.0, 1.6, 2.2]),
+                               steps_per_period=128)
+    assert [c.label for c in b.classes[0]] == ["1-0-0", "1-0-0", "1-1-0", "2-2-0"]
+
+
+def test_paper_c_chaos_with_all_three_meshing_states() -> None:
+    # paper c: "in chaotic regions, all three meshing states coexist", TLE > 0.  At eps = 0.18
+    # this model's chaotic windows separate without back contact; at eps = 0.4 (w = 2.4) all three.
+    m = nl.example_differential_bevel(omega=2.4, epsilon=0.4)
+    orbit = nl.simulate(m, n_transient=300, n_record=400, steps_per_period=128, n_lyapunov=1)
+    cls = orbit.classify()
+    assert cls.label == "chaos"
+    assert orbit.lyapunov[0] > 0.05
+    assert cls.separations_per_period > 0.3
+    assert cls.back_contacts_per_period > 0.01
+    assert np.any(orbit.strobe[:, 6] > 1.0)  # driving-side contact in the time section
+
+
+def test_paper_c_rising_transmission_error_grazing_period_doubling_chaos() -> None:
+    # paper c: "at small eps, 1-0-0; as eps increases, grazing and period-doubling bifurcations
+    # introduce tooth separation and back-side contact" (sweep at w = 1.6).
+    eps = np.array([0.05, 0.2, 0.33, 0.6, 0.8])
+    b = nl.bifurcation_diagram(nl.example_differential_bevel(omega=1.6), "epsilon", eps, steps_per_period=128,
+                               lyapunov=True)
+    labels = [c.label for c in b.classes[0]]
+    assert labels == ["1-0-0", "1-1-0", "2-2-0", "chaos", "1-1-1"]
+    assert b.classes[0][3].back_contacts_per_period > 0.2
+    assert b.lyapunov_max[0][3] > 0.05
+
+
+def test_bad_parameters_are_named() -> None:
+    with pytest.raises(ValueError, match="omega"):
+        nl.BacklashOscillator(omega=0.0)
+    with pytest.raises(ValueError, match="bearing_stiffness"):
+        nl.MultistateBevel(bearing_stiffness=(0.1, 0.2))
+    with pytest.raises(ValueError, match="not a parameter"):
+        nl.bifurcation_diagram(nl.BacklashOscillator(), "omgea", np.array([1.0]))
+    with pytest.raises(ValueError, match="contact_ratio"):
+        nl.contact_ratio_stiffness(2.5)
