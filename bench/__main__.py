@@ -116,11 +116,46 @@ def bench_features(quick: bool) -> dict[str, object]:
                    "20 kHz channel, 1 s windows, 50 % overlap; baseline: numpy RMS + rfft per window")
 
 
+def bench_bifurcation(quick: bool) -> dict[str, object]:
+    """Paper c's bevel model: a bifurcation diagram against omega, 300 transient + 100 recorded periods
+    per value, swept up and down with continuation (two chains, one per core), vs scipy solve_ivp."""
+    import os
+
+    import numba
+
+    from twin import nonlinear as nl
+
+    m = nl.example_differential_bevel()
+    n_values = 40 if quick else 400
+    values = np.linspace(0.3, 3.0, n_values)
+    nl.bifurcation_diagram(m, "omega", values[:2], n_transient=2, n_record=2, steps_per_period=128,
+                           directions=("up", "down"))  # compile (or load the cache) outside the timing
+
+    def run(directions: tuple[str, ...]) -> object:
+        return nl.bifurcation_diagram(m, "omega", values, n_transient=300, n_record=100, steps_per_period=128,
+                                      directions=directions)  # type: ignore[arg-type]
+
+    repeats = 1 if quick else 3
+    t_one = _median_time(lambda: run(("up",)), repeats)
+    t_two = _median_time(lambda: run(("up", "down")), repeats)
+    # baseline: the same equations (numpy transcription) with solve_ivp DOP853, rtol 1e-8, restarting at
+    # every switch; timed over a few periods of one value and scaled to 400 periods per value
+    periods = 10 if quick else 40
+    t_base = _median_time(lambda: nl.reference_orbit(nl.example_differential_bevel(omega=1.6), n_periods=periods,
+                                                     rtol=1e-8, atol=1e-10), 1)
+    per_value_base = t_base * 400 / periods
+    cores = f"{numba.get_num_threads()} numba threads on {os.cpu_count()} cores"
+    what = (f"{n_values} values x 400 periods, continuation: one way {t_one:.2f} s, up+down in parallel "
+            f"{t_two:.2f} s ({cores}, {2 * t_one / t_two:.2f}x parallel gain); baseline solve_ivp "
+            f"{per_value_base:.1f} s per value")
+    return _result("bifurcation", "values/s", n_values / t_one, 1.0 / per_value_base, what)
+
+
 def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
     return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
 
 
-BENCHMARKS = {"mcap_read": bench_mcap_read, "features": bench_features}
+BENCHMARKS = {"mcap_read": bench_mcap_read, "features": bench_features, "bifurcation": bench_bifurcation}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,6 +17,7 @@ from typing import Any
 from ingest import IngestError
 
 from .config import ConfigError, GearboxConfig, builtin_configs, load_config, resolve_config_path
+from .twin_cli import TwinUsageError, add_twin_parser
 
 __all__ = ["main"]
 
@@ -305,6 +306,8 @@ def build_parser() -> argparse.ArgumentParser:
     cc.add_argument("configs", nargs="+", metavar="CFG")
     cc.add_argument("--json", action="store_true", help="print the result as one JSON document on stdout")
     cc.set_defaults(func=_cmd_config_check)
+
+    add_twin_parser(sub)
     return p
 
 
@@ -317,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         code: int = args.func(args)
         return code
-    except ConfigError as exc:
+    except (ConfigError, TwinUsageError) as exc:
         _err(f"error: {exc}")
         return 2
     except IngestError as exc:

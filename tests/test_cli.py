@@ -160,7 +160,82 @@ def test_every_command_has_help():
         ["simulate", "--help"],
         ["inspect", "--help"],
         ["config", "check", "--help"],
+        ["twin", "--help"],
+        ["twin", "bifurcation", "--help"],
+        ["twin", "lyapunov", "--help"],
+        ["twin", "orbit", "--help"],
     ):
         r = subprocess.run([sys.executable, "-m", "monitor.cli", *args], capture_output=True, text=True, timeout=60)
         assert r.returncode == 0, r.stderr
         assert "usage: gearwatch" in r.stdout
+
+
+# ------------------------------------------------------------------ gearwatch twin (nonlinear)
+
+
+def _png_size(path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_twin_bifurcation_json_and_plot(tmp_path, capsys):
+    # paper c, eps = 0.18: 1-0-0 at low omega, separation (1-1-0) at 1.6 (tests/test_nonlinear.py)
+    plot = tmp_path / "bif.png"
+    code = main(["twin", "bifurcation", "--param", "omega", "--range", "0.5:1.6:3", "--directions", "up,down",
+                 "--lyapunov", "--json", "--plot", str(plot)])
+    assert code == 0
+    doc = _json_out(capsys)
+    assert doc["values"] == pytest.approx([0.5, 1.05, 1.6])
+    up = doc["directions"]["up"]
+    assert up["motion"][0] == "1-0-0" and up["motion"][2] == "1-1-0"
+    assert len(up["poincare"][0]) == 100
+    assert all(lam < 0 for lam in up["lyapunov_max"])
+    assert _png_size(plot)[0] > 500
+
+
+def test_twin_bifurcation_epsilon_text_table(capsys):
+    assert main(["twin", "bifurcation", "--param", "epsilon", "--range", "0.05:0.2:2", "--set", "omega=1.6"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["epsilon", "up"]
+    assert lines[1].split()[1] == "1-0-0" and lines[2].split()[1] == "1-1-0"
+
+
+def test_twin_lyapunov_duffing_matches_sprott(capsys):
+    # Ueda/Duffing (research notes 6.1): (0.0999, 0, -0.1499)
+    assert main(["twin", "lyapunov", "--model", "duffing", "--record", "20000", "--steps", "200", "--json"]) == 0
+    doc = _json_out(capsys)
+    assert doc["exponents"] == pytest.approx([0.0999, -0.1499], abs=0.01)
+    assert doc["sum"] == pytest.approx(-0.05, abs=1e-6)
+
+
+def test_twin_orbit_chaos_with_plot(tmp_path, capsys):
+    plot = tmp_path / "orbit.png"
+    assert main(["twin", "orbit", "--set", "omega=2.4", "--set", "epsilon=0.4", "--record", "300", "--json",
+                 "--plot", str(plot)]) == 0
+    doc = _json_out(capsys)
+    assert doc["motion"] == "chaos" and doc["lyapunov_max"] > 0.05
+    assert doc["back_contacts_per_period"] > 0 and doc["separations_per_period"] > 0.3
+    assert _png_size(plot)[1] > 500
+
+
+def test_twin_orbit_with_a_gearbox_config(capsys):
+    # helicopter-stage1 is a spiral pair (paper a): its line of action has a large axial part
+    assert main(["twin", "orbit", "--gearbox", "helicopter-stage1", "--set", "omega=0.5", "--json"]) == 0
+    doc = _json_out(capsys)
+    assert doc["motion"] == "1-0-0"
+    assert doc["settings"]["mesh_direction"][2] == pytest.approx(0.6156, abs=1e-3)  # notes 2.2 table, n_a
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["twin", "bifurcation", "--range", "1:2:3", "--set", "omgea=1"], "no numeric parameter 'omgea'"),
+        (["twin", "bifurcation", "--range", "1:2:3", "--param", "zeta2"], "--param zeta2"),
+        (["twin", "bifurcation", "--range", "1:2:3", "--directions", "sideways"], "'sideways' is not up or down"),
+        (["twin", "lyapunov", "--model", "lorenz", "--gearbox", "scuffing-rig"], "--gearbox applies to --model bevel"),
+    ],
+)
+def test_twin_usage_errors_exit_2_and_name_the_problem(argv, needle, capsys):
+    assert main(argv) == 2
+    assert needle in capsys.readouterr().err

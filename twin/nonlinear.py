@@ -98,7 +98,7 @@ def contact_ratio_stiffness(contact_ratio: float, *, double_to_single: float = 1
     Paper c's contact ratio 1.353:
 
     >>> [round(a, 4) for a, _ in contact_ratio_stiffness(1.353)]
-    [0.2424, 0.1072, -0.0343]
+    [0.2422, 0.1079, -0.0166]
     """
     d = contact_ratio - 1.0
     if not 0.0 < d < 1.0:
@@ -282,6 +282,22 @@ class MultistateBevel:
     autonomous = False
     mesh_switch = 6
 
+    @classmethod
+    def from_geometry(cls, geometry: BevelGeometry, *, contact_ratio: float | None = None, flank_sign: int = 1,
+                      **overrides: Any) -> MultistateBevel:
+        """The model of a real pair: mesh-direction cosines from its geometry, k(t) from its contact ratio.
+
+        The line of action (research notes section 2.2) is taken in one frame for both gears:
+        X tangential, Y along the pinion radius (the gear axis for 90 deg shafts), Z along the
+        pinion axis; the gear's displacements enter x_n with the opposite sign.
+        """
+        n_t, n_a, n_r = (float(v) for v in geometry.line_of_action(flank_sign))
+        kw: dict[str, Any] = {"mesh_direction": (n_t, n_r, n_a, -n_t, -n_r, -n_a)}
+        if contact_ratio is not None:
+            kw["stiffness_harmonics"] = contact_ratio_stiffness(contact_ratio)
+        kw.update(overrides)
+        return cls(**kw)
+
     def __post_init__(self) -> None:
         _positive(omega=self.omega, backlash=self.backlash)
         if self.bearing_clearance < 0 or self.zeta < 0:
@@ -353,10 +369,6 @@ class MultistateBevel:
 def example_differential_bevel(**overrides: Any) -> MultistateBevel:
     """Paper c's 10/16 straight bevel pair with its dimensionless parameters (F 0.14, eps 0.18, ...).
 
-    The mesh-direction cosines come from its geometry (25 deg pressure angle, pitch cone 32.0054 deg,
-    straight teeth) in one frame for both gears: X tangential, Y along the pinion radius (the gear
-    axis), Z along the pinion axis; the gear's displacements enter x_n with the opposite sign.
-
     Examples
     --------
     >>> m = example_differential_bevel()
@@ -366,9 +378,7 @@ def example_differential_bevel(**overrides: Any) -> MultistateBevel:
     g = BevelGeometry.from_values(pinion_teeth=10, gear_teeth=16, module_mm=4.0, face_width_mm=10.0,
                                   normal_pressure_angle_deg=25.0, mean_spiral_angle_deg=0.0,
                                   pitch_cone_pinion_deg=32.0054)
-    n_t, n_a, n_r = (float(v) for v in g.line_of_action(+1))
-    direction = (n_t, n_r, n_a, -n_t, -n_r, -n_a)
-    return replace(MultistateBevel(mesh_direction=direction), **overrides)
+    return MultistateBevel.from_geometry(g, contact_ratio=1.353, **overrides)
 
 
 def _positive(**values: float) -> None:

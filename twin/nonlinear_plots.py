@@ -1,0 +1,134 @@
+"""PNG plots of the nonlinear twin: bifurcation diagrams, Poincare maps and phase portraits."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .nonlinear import Bifurcation, Orbit
+
+__all__ = ["plot_bifurcation", "plot_orbit"]
+
+_DIRECTION_COLOURS = {"up": "tab:blue", "down": "tab:orange"}
+_STATE_COLOURS = {"contact": "tab:green", "separation": "tab:orange", "back": "tab:red"}
+
+
+def _figure(nrows: int, ncols: int, size: tuple[float, float]) -> tuple[Any, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(nrows, ncols, figsize=size, squeeze=False, constrained_layout=True)
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    import matplotlib.pyplot as plt
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    os.replace(tmp, out)
+    return out
+
+
+def plot_bifurcation(b: Bifurcation, path: str | os.PathLike[str], *, backlash: float | None = 1.0,
+                     title: str | None = None) -> Path:
+    """The time-section points against the swept parameter, with the largest Lyapunov exponent below.
+
+    Each direction of the sweep has its colour (hysteresis shows as two branches); +-D are
+    marked, so points above +D are driving-side contact, below -D back-side contact.
+    """
+    has_lyap = bool(np.any(np.isfinite(b.lyapunov_max)))
+    fig, axes = _figure(2 if has_lyap else 1, 1, (9.0, 6.5 if has_lyap else 4.5))
+    ax = axes[0, 0]
+    for d, direction in enumerate(b.directions):
+        x = np.repeat(b.values, b.points.shape[2])
+        ax.plot(x, b.points[d].ravel(), ".", ms=2.6 if direction == "up" else 1.2,
+                color=_DIRECTION_COLOURS.get(direction, "k"), alpha=0.7, label=f"sweep {direction}")
+    if backlash is not None and b.coordinate in (0, 6):
+        for y, name in ((backlash, "+D: driving-side contact above"), (-backlash, "-D: back-side contact below")):
+            ax.axhline(y, color="0.5", lw=0.8, ls="--")
+            ax.text(b.values[0], y, " " + name, va="bottom", fontsize=8, color="0.35")
+    ax.legend(loc="best", fontsize=8, markerscale=4)
+    ax.set_xlabel(_param_label(b.param))
+    ax.set_ylabel("x_n at t = 2πk/ω  (Poincaré section Γ_n)" if b.coordinate in (0, 6) else f"state {b.coordinate}")
+    ax.set_title(title or f"Bifurcation diagram against {b.param}")
+    if has_lyap:
+        ax2 = axes[1, 0]
+        for d, direction in enumerate(b.directions):
+            ax2.plot(b.values, b.lyapunov_max[d], ".-", ms=3, lw=0.8, color=_DIRECTION_COLOURS.get(direction, "k"),
+                     label=f"sweep {direction}")
+        ax2.axhline(0.0, color="0.3", lw=0.8)
+        ax2.set_xlabel(_param_label(b.param))
+        ax2.set_ylabel("largest Lyapunov exponent λ_max")
+        ax2.legend(loc="best", fontsize=8)
+        ax2.set_title("λ_max > 0: chaos")
+    return _save(fig, path)
+
+
+def _param_label(param: str) -> str:
+    return {"omega": "mesh frequency ω (dimensionless)", "epsilon": "transmission error ε (dimensionless)"}.get(param, param)
+
+
+def plot_orbit(orbit: Orbit, path: str | os.PathLike[str], *, title: str | None = None) -> Path:
+    """Phase portrait of the mesh coordinate with the three Poincare sections and a time history."""
+    sys = orbit.system
+    i = orbit.mesh_coordinate
+    n = sys.dimension // 2
+    gap = float(sys.switches()[1][-1]) if sys.switches()[1].size else math.nan
+    cls = orbit.classify()
+    fig, axes = _figure(2, 2, (10.0, 8.0))
+    ax = axes[0, 0]
+    if orbit.trajectory.size:
+        x, v = orbit.trajectory[:, 1 + i], orbit.trajectory[:, 1 + i + n]
+        ax.plot(x, v, lw=0.4, color="0.4")
+    ax.plot(orbit.strobe[:, i], orbit.strobe[:, i + n], "o", ms=3, color="tab:blue", label="Γ_n (time section)")
+    for g in (gap, -gap):
+        ax.axvline(g, color="0.5", ls="--", lw=0.8)
+    ax.set_xlabel("x_n")
+    ax.set_ylabel("x_n'")
+    ax.set_title("Phase portrait")
+    ax.legend(loc="best", fontsize=8)
+
+    ax = axes[0, 1]
+    ax.plot(orbit.strobe[:, i], orbit.strobe[:, i + n], ".", ms=4, color="tab:blue")
+    ax.set_xlabel("x_n")
+    ax.set_ylabel("x_n'")
+    ax.set_title(f"Γ_n: {orbit.strobe.shape[0]} periods")
+
+    ax = axes[1, 0]
+    period = sys.period
+    for sec, name, colour in ((orbit.section_drive(), "Γ_p: driving-side contact lost (x_n = +D)", "tab:orange"),
+                              (orbit.section_back(), "Γ_k: back-side contact begins (x_n = -D)", "tab:red")):
+        ev = orbit.mesh_events()
+        mask = ((ev[:, 2] == 1) & (ev[:, 3] == 0)) if colour == "tab:orange" else ((ev[:, 2] == 0) & (ev[:, 3] == -1))
+        phase = np.mod(ev[mask, 0], period) / period * 2 * math.pi
+        ax.plot(phase, sec[:, i + n], ".", ms=4, color=colour, label=f"{name} ({len(phase)})")
+    ax.set_xlabel("mesh phase ωt mod 2π at the switch")
+    ax.set_ylabel("x_n' at the switch")
+    ax.set_xlim(0, 2 * math.pi)
+    ax.set_title("Meshing-state sections")
+    ax.legend(loc="best", fontsize=7)
+
+    ax = axes[1, 1]
+    if orbit.trajectory.size:
+        t = orbit.trajectory[:, 0]
+        keep = t <= t[0] + min(8, orbit.strobe.shape[0]) * period
+        ax.plot((t[keep] - t[0]) / period, orbit.trajectory[keep, 1 + i], lw=0.8, color="tab:blue")
+    for g in (gap, -gap):
+        ax.axhline(g, color="0.5", ls="--", lw=0.8)
+    ax.set_xlabel("t / (2π/ω)  (forcing periods)")
+    ax.set_ylabel("x_n")
+    ax.set_title("Time history (±D dashed)")
+    lam = f", λ_max = {orbit.lyapunov[0]:+.4f}" if orbit.lyapunov.size else ""
+    fig.suptitle(title or f"{type(sys).__name__}: motion {cls.label} "
+                 f"(separations/period {cls.separations_per_period:.2f}, back contacts/period "
+                 f"{cls.back_contacts_per_period:.2f}{lam})", fontsize=10)
+    return _save(fig, path)
