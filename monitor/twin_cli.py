@@ -201,6 +201,20 @@ def _cmd_orbit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_paper_c(args: argparse.Namespace) -> int:
+    from twin.paper_c import paper_c_figures
+
+    t0 = time.perf_counter()
+    paths = paper_c_figures(args.out, n_values=args.values)
+    _err(f"{len(paths)} figures in {time.perf_counter() - t0:.1f} s")
+    if args.json:
+        print(json.dumps({"figures": [str(p) for p in paths]}))
+    else:
+        for p in paths:
+            print(p)
+    return 0
+
+
 def add_twin_parser(sub: Any) -> None:
     t = sub.add_parser("twin", help="the gear-pair twin: nonlinear dynamics (bifurcation, lyapunov, orbit)",
                        description="Run the twin's dynamic models.")
@@ -233,3 +247,11 @@ def add_twin_parser(sub: Any) -> None:
     _common(o, default_model="bevel", models=("bevel", "sdof"))
     o.add_argument("--plot", metavar="FILE", help="write phase portrait and Poincaré maps as PNG")
     o.set_defaults(func=_cmd_orbit)
+
+    pc = tsub.add_parser("paper-c", help="reproduce paper c's findings as PNG figures",
+                         description="Bifurcation diagrams against omega and epsilon and the Poincaré maps of "
+                                     "1-0-0, 2-2-0 and chaotic motion of paper c's 10/16 differential pair.")
+    pc.add_argument("--out", default="paper-c-figures", metavar="DIR", help="output folder (default: %(default)s)")
+    pc.add_argument("--values", type=int, default=200, help="values per sweep (default: %(default)s)")
+    pc.add_argument("--json", action="store_true", help="print the figure paths as JSON on stdout")
+    pc.set_defaults(func=_cmd_paper_c)

@@ -164,6 +164,7 @@ def test_every_command_has_help():
         ["twin", "bifurcation", "--help"],
         ["twin", "lyapunov", "--help"],
         ["twin", "orbit", "--help"],
+        ["twin", "paper-c", "--help"],
     ):
         r = subprocess.run([sys.executable, "-m", "monitor.cli", *args], capture_output=True, text=True, timeout=60)
         assert r.returncode == 0, r.stderr

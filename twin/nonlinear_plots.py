@@ -55,7 +55,8 @@ def plot_bifurcation(b: Bifurcation, path: str | os.PathLike[str], *, backlash: 
     if backlash is not None and b.coordinate in (0, 6):
         for y, name in ((backlash, "+D: driving-side contact above"), (-backlash, "-D: back-side contact below")):
             ax.axhline(y, color="0.5", lw=0.8, ls="--")
-            ax.text(b.values[0], y, " " + name, va="bottom", fontsize=8, color="0.35")
+            ax.annotate(name, xy=(1.0, y), xycoords=("axes fraction", "data"), xytext=(-4, 2),
+                        textcoords="offset points", ha="right", va="bottom", fontsize=8, color="0.35")
     ax.legend(loc="best", fontsize=8, markerscale=4)
     ax.set_xlabel(_param_label(b.param))
     ax.set_ylabel("x_n at t = 2πk/ω  (Poincaré section Γ_n)" if b.coordinate in (0, 6) else f"state {b.coordinate}")
