@@ -167,7 +167,8 @@ def _cmd_lyapunov(args: argparse.Namespace) -> int:
             "periods": args.record, "elapsed_s": elapsed, "settings": _settings(system),
         }))
         return 0
-    print(f"{args.model}: {k} Lyapunov exponent(s) over {args.record} periods ({elapsed:.2f} s)")
+    span = "renormalisation intervals of" if system.autonomous else "forcing periods of"
+    print(f"{args.model}: {k} Lyapunov exponent(s) over {args.record} {span} {system.period:.4g} ({elapsed:.2f} s)")
     for i, v in enumerate(lyap, 1):
         print(f"  λ{i} = {v:+.5f}")
     print(f"  sum = {lyap.sum():+.5f}" + ("" if system.autonomous else "  (the time direction adds a 0)"))
