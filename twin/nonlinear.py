@@ -114,8 +114,28 @@ def contact_ratio_stiffness(contact_ratio: float, *, double_to_single: float = 1
 # ----------------------------------------------------------------------------- benchmarks
 
 
+class _Smooth:
+    """Models with no switching coordinates."""
+
+    __slots__ = ()
+
+    def switches(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(0, np.int64), np.zeros(0)
+
+
+class _Forced:
+    """Models forced at `omega`: one forcing period is 2 pi / omega."""
+
+    __slots__ = ()
+    omega: float
+
+    @property
+    def period(self) -> float:
+        return 2.0 * math.pi / self.omega
+
+
 @dataclass(frozen=True, slots=True)
-class Lorenz:
+class Lorenz(_Smooth):
     """x' = s(y - x), y' = x(r - z) - y, z' = xy - b z; published spectrum (0.906, 0, -14.572)."""
 
     sigma: float = 10.0
@@ -134,9 +154,6 @@ class Lorenz:
     def param_array(self) -> np.ndarray:
         return np.array([self.sigma, self.rho, self.beta])
 
-    def switches(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.zeros(0, np.int64), np.zeros(0)
-
     def initial_state(self) -> np.ndarray:
         return np.array([1.0, 1.0, 1.0])
 
@@ -146,7 +163,7 @@ class Lorenz:
 
 
 @dataclass(frozen=True, slots=True)
-class DuffingOscillator:
+class DuffingOscillator(_Smooth, _Forced):
     """x'' + c x' + a x + b x^3 = A cos(w t); the defaults are Ueda's chaotic oscillator.
 
     Published spectrum (0.0999, 0, -0.1499) (research notes section 6.1, Sprott).
@@ -162,15 +179,8 @@ class DuffingOscillator:
     dimension = 2
     autonomous = False
 
-    @property
-    def period(self) -> float:
-        return 2.0 * math.pi / self.omega
-
     def param_array(self) -> np.ndarray:
         return np.array([self.damping, self.linear, self.cubic, self.forcing, self.omega])
-
-    def switches(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.zeros(0, np.int64), np.zeros(0)
 
     def initial_state(self) -> np.ndarray:
         return np.array([2.5, 0.0])
@@ -184,7 +194,7 @@ class DuffingOscillator:
 
 
 @dataclass(frozen=True, slots=True)
-class BacklashOscillator:
+class BacklashOscillator(_Forced):
     """x'' + 2 zeta x' + k(t) f(x) = F_m + F_a cos(W t)  (times W^2 when ``internal``).
 
     Kahraman & Singh's gear pair (research notes section 1.1): x is the dynamic transmission error
@@ -209,10 +219,6 @@ class BacklashOscillator:
         if self.zeta < 0:
             raise ValueError(f"zeta={self.zeta} must be >= 0")
         _harmonic_slots(self.stiffness_harmonics)
-
-    @property
-    def period(self) -> float:
-        return 2.0 * math.pi / self.omega
 
     def param_array(self) -> np.ndarray:
         head = [self.zeta, self.mean_force, self.alt_force, float(self.internal), self.omega, self.gap]
@@ -241,7 +247,7 @@ STATE_NAMES = (*BEARINGS, "x_n")
 
 
 @dataclass(frozen=True, slots=True)
-class MultistateBevel:
+class MultistateBevel(_Forced):
     """Paper c's dimensionless bending-torsional-axial bevel model with multi-state meshing.
 
     State: q = (x_p, y_p, z_p, x_g, y_g, z_g, x_n) and q'.  With P = h (k(t) f(x_n) + 2 zeta x_n')
@@ -306,10 +312,6 @@ class MultistateBevel:
             if len(getattr(self, name)) != 6:
                 raise ValueError(f"{name} needs 6 values ({', '.join(BEARINGS)}), got {getattr(self, name)!r}")
         _harmonic_slots(self.stiffness_harmonics)
-
-    @property
-    def period(self) -> float:
-        return 2.0 * math.pi / self.omega
 
     def param_array(self) -> np.ndarray:
         p = np.zeros(core.N_BEVEL)
