@@ -141,22 +141,13 @@ def jvp(model: int, t: float, y: np.ndarray, reg: np.ndarray, p: np.ndarray, v: 
 
 
 @nb.njit(cache=True)
-def _stage(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray, p: np.ndarray, a: float,
-           k_prev: np.ndarray, l_prev: np.ndarray, ys: np.ndarray, vs: np.ndarray, k_out: np.ndarray,
-           l_out: np.ndarray, has_v: bool) -> None:
-    """One RK stage: evaluate f (and J v) at y + a k_prev (v + a l_prev)."""
-    for i in range(y.shape[0]):
-        ys[i] = y[i] + a * k_prev[i]
-    rhs(model, t, ys, reg, p, k_out)
-    if has_v:
-        vs[:, :] = v + a * l_prev
-        jvp(model, t, ys, reg, p, vs, l_out)
-
-
-@nb.njit(cache=True)
 def rk4_step(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray, h: float, p: np.ndarray,
              y_out: np.ndarray, v_out: np.ndarray, work: np.ndarray, vwork: np.ndarray) -> None:
-    """One classical RK4 step of (y, v) over h with the regions frozen."""
+    """One classical RK4 step of (y, v) over h with the regions frozen.
+
+    The four stages are written out: a shared stage helper measured 30 % slower in
+    ``python -m bench bifurcation`` (numba did not fuse it), even with inline="always".
+    """
     n = y.shape[0]
     k1, k2, k3, k4, ys = work[0], work[1], work[2], work[3], work[4]
     l1, l2, l3, l4, vs = vwork[0], vwork[1], vwork[2], vwork[3], vwork[4]
@@ -164,9 +155,27 @@ def rk4_step(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray
     rhs(model, t, y, reg, p, k1)
     if has_v:
         jvp(model, t, y, reg, p, v, l1)
-    _stage(model, t + 0.5 * h, y, v, reg, p, 0.5 * h, k1, l1, ys, vs, k2, l2, has_v)
-    _stage(model, t + 0.5 * h, y, v, reg, p, 0.5 * h, k2, l2, ys, vs, k3, l3, has_v)
-    _stage(model, t + h, y, v, reg, p, h, k3, l3, ys, vs, k4, l4, has_v)
+    for i in range(n):
+        ys[i] = y[i] + 0.5 * h * k1[i]
+    if has_v:
+        vs[:, :] = v + 0.5 * h * l1
+    rhs(model, t + 0.5 * h, ys, reg, p, k2)
+    if has_v:
+        jvp(model, t + 0.5 * h, ys, reg, p, vs, l2)
+    for i in range(n):
+        ys[i] = y[i] + 0.5 * h * k2[i]
+    if has_v:
+        vs[:, :] = v + 0.5 * h * l2
+    rhs(model, t + 0.5 * h, ys, reg, p, k3)
+    if has_v:
+        jvp(model, t + 0.5 * h, ys, reg, p, vs, l3)
+    for i in range(n):
+        ys[i] = y[i] + h * k3[i]
+    if has_v:
+        vs[:, :] = v + h * l3
+    rhs(model, t + h, ys, reg, p, k4)
+    if has_v:
+        jvp(model, t + h, ys, reg, p, vs, l4)
     for i in range(n):
         y_out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     if has_v:
