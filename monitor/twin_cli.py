@@ -159,7 +159,7 @@ def _cmd_lyapunov(args: argparse.Namespace) -> int:
                         n_lyapunov=k)
     elapsed = time.perf_counter() - t0
     lyap = orbit.lyapunov
-    cls = orbit.classify() if hasattr(system, "mesh_switch") else None
+    cls = orbit.classify() if hasattr(system, "mesh_switch_index") else None
     if args.json:
         print(json.dumps({
             "model": args.model, "exponents": lyap.tolist(), "sum": float(lyap.sum()),

@@ -278,10 +278,13 @@ def advance(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray,
         remaining -= sub
         idx = sw_idx[first]
         old = reg[first]
-        rhs(model, t, y, reg, p, f_minus)
-        reg[first] = old + first_dir
         counts[0] += 1
-        if v.shape[1] > 0:
+        if v.shape[1] == 0:
+            reg[first] = old + first_dir
+        else:
+            # the field on both sides of the switch, for the saltation map (only tangents need it)
+            rhs(model, t, y, reg, p, f_minus)
+            reg[first] = old + first_dir
             rhs(model, t, y, reg, p, f_plus)
             speed = f_minus[idx]
             jump = 0.0

@@ -212,7 +212,8 @@ class BacklashOscillator(_Forced):
     model_id = core.SDOF
     dimension = 2
     autonomous = False
-    mesh_switch = 0  # index (in switches()) of the mesh backlash
+    mesh_coordinate = 0     # state index of the mesh displacement
+    mesh_switch_index = 0   # index (in switches()) of the mesh backlash
 
     def __post_init__(self) -> None:
         _positive(omega=self.omega, gap=self.gap)
@@ -286,7 +287,7 @@ class MultistateBevel(_Forced):
     model_id = core.BEVEL
     dimension = 14
     autonomous = False
-    mesh_switch = 6
+    mesh_coordinate = 6     # x_n
 
     @classmethod
     def from_geometry(cls, geometry: BevelGeometry, *, contact_ratio: float | None = None, flank_sign: int = 1,
@@ -332,6 +333,7 @@ class MultistateBevel(_Forced):
 
     @property
     def mesh_switch_index(self) -> int:
+        """Index of the mesh backlash in switches(): after the bearings when they have clearance."""
         return 6 if self.bearing_clearance > 0 else 0
 
     def static_state(self) -> np.ndarray:
@@ -445,22 +447,24 @@ class Orbit:
     unresolved_steps: int = 0  # steps with more than MAX_EVENTS_PER_STEP switches (chattering)
 
     def mesh_events(self) -> np.ndarray:
-        idx = getattr(self.system, "mesh_switch_index", getattr(self.system, "mesh_switch", 0))
-        return self.events[self.events[:, 1] == idx]
+        return self.events[self.events[:, 1] == self.system.mesh_switch_index]
+
+    def mesh_transitions(self, from_region: int, to_region: int) -> np.ndarray:
+        """Rows of :attr:`events` where the mesh went from one region to another (+1, 0, -1)."""
+        e = self.mesh_events()
+        return e[(e[:, 2] == from_region) & (e[:, 3] == to_region)]
 
     def section_drive(self) -> np.ndarray:
         """Gamma_p: states where the driving-side contact ends (x_n falls through +D)."""
-        e = self.mesh_events()
-        return e[(e[:, 2] == 1) & (e[:, 3] == 0), 4:]
+        return self.mesh_transitions(1, 0)[:, 4:]
 
     def section_back(self) -> np.ndarray:
         """Gamma_k: states where back-side contact begins (x_n falls through -D)."""
-        e = self.mesh_events()
-        return e[(e[:, 2] == 0) & (e[:, 3] == -1), 4:]
+        return self.mesh_transitions(0, -1)[:, 4:]
 
     @property
     def mesh_coordinate(self) -> int:
-        return 6 if self.system.model_id == core.BEVEL else 0
+        return int(self.system.mesh_coordinate)
 
     def classify(self, *, max_period: int = 32, tol: float = 1e-4) -> MotionClass:
         """Paper c's N-P-Q classification from the time section and the mesh switches.
@@ -476,15 +480,20 @@ class Orbit:
             if float(np.max(np.abs(s[n:] - s[:-n]))) <= tol * scale:
                 period = n
                 break
-        e = self.mesh_events()
-        sep = int(np.count_nonzero((e[:, 2] == 1) & (e[:, 3] == 0)))
-        back = int(np.count_nonzero((e[:, 2] == 0) & (e[:, 3] == -1)))
+        sep = self.mesh_transitions(1, 0).shape[0]
+        back = self.mesh_transitions(0, -1).shape[0]
         per_sep = sep / n_rec if n_rec else 0.0
         per_back = back / n_rec if n_rec else 0.0
         lmax = float(self.lyapunov[0]) if self.lyapunov.size else math.nan
         if period:
             return MotionClass(period, round(per_sep * period), round(per_back * period), per_sep, per_back, lmax)
         return MotionClass(0, 0, 0, per_sep, per_back, lmax)
+
+
+def _regions(system: Any, y: np.ndarray) -> np.ndarray:
+    """The region (+1, 0, -1) of each switching coordinate at state y."""
+    sw_idx, sw_gap = system.switches()
+    return np.array([core.region_of(float(y[i]), float(g)) for i, g in zip(sw_idx, sw_gap, strict=True)], np.int64)
 
 
 def simulate(system: Any, *, n_transient: int = 300, n_record: int = 100, steps_per_period: int = 256,
@@ -507,7 +516,7 @@ def simulate(system: Any, *, n_transient: int = 300, n_record: int = 100, steps_
         raise ValueError(f"{n_lyapunov=} must lie in 0..{system.dimension}")
     y = np.array(system.initial_state() if y0 is None else y0, dtype=float)
     sw_idx, sw_gap = system.switches()
-    reg = np.array([core.region_of(float(y[i]), float(g)) for i, g in zip(sw_idx, sw_gap, strict=True)], np.int64)
+    reg = _regions(system, y)
     strobe = np.zeros((n_record, system.dimension))
     events = np.zeros((max_events, 4 + system.dimension))
     n_traj = (n_record * steps_per_period) // trajectory_stride if trajectory_stride else 0
@@ -637,20 +646,20 @@ def bifurcation_diagram(system: Any, param: str, values: np.ndarray, *, n_transi
     systems = [replace(system, **{param: float(v)}) for v in vals]
     params = np.array([s.param_array() for s in systems])
     periods = np.array([s.period for s in systems])
-    coord = (6 if system.model_id == core.BEVEL else 0) if coordinate is None else coordinate
+    coord = system.mesh_coordinate if coordinate is None else coordinate
     n = len(vals)
     sw_idx, sw_gap = system.switches()
     y0 = np.array(system.initial_state(), float)
-    reg0 = np.array([core.region_of(float(y0[i]), float(g)) for i, g in zip(sw_idx, sw_gap, strict=True)], np.int64)
+    reg0 = _regions(system, y0)
     results = []
     for d in directions:
         if d not in ("up", "down"):
             raise ValueError(f"direction {d!r} must be 'up' or 'down'")
     if continuation:
-        chains = np.array([[0, n - 1] if d == "up" else [n - 1, 0] for d in directions], np.int64)
+        # direction i sweeps its own copy of the values, rows i n .. i n + n - 1
+        chains = np.array([[i * n, i * n + n - 1] if d == "up" else [i * n + n - 1, i * n]
+                           for i, d in enumerate(directions)], np.int64)
         big = np.tile(params, (len(directions), 1))
-        offs = np.array([[i * n, 0] for i in range(len(directions))], np.int64)
-        chains = chains + offs[:, :1]
         strobes, lyaps, events, n_events, counts = core.sweep(
             system.model_id, y0, reg0, big, sw_idx, sw_gap, np.tile(periods, len(directions)), steps_per_period,
             n_transient, n_record, 1 if lyapunov else 0, max_events_per_point, chains)

@@ -106,12 +106,11 @@ def plot_orbit(orbit: Orbit, path: str | os.PathLike[str], *, title: str | None 
 
     ax = axes[1, 0]
     period = sys.period
-    for sec, name, colour in ((orbit.section_drive(), "Γ_p: driving-side contact lost (x_n = +D)", "tab:orange"),
-                              (orbit.section_back(), "Γ_k: back-side contact begins (x_n = -D)", "tab:red")):
-        ev = orbit.mesh_events()
-        mask = ((ev[:, 2] == 1) & (ev[:, 3] == 0)) if colour == "tab:orange" else ((ev[:, 2] == 0) & (ev[:, 3] == -1))
-        phase = np.mod(ev[mask, 0], period) / period * 2 * math.pi
-        ax.plot(phase, sec[:, i + n], ".", ms=4, color=colour, label=f"{name} ({len(phase)})")
+    for (a, b), name, colour in (((1, 0), "Γ_p: driving-side contact lost (x_n = +D)", "tab:orange"),
+                                 ((0, -1), "Γ_k: back-side contact begins (x_n = -D)", "tab:red")):
+        rows = orbit.mesh_transitions(a, b)
+        phase = np.mod(rows[:, 0], period) / period * 2 * math.pi
+        ax.plot(phase, rows[:, 4 + i + n], ".", ms=4, color=colour, label=f"{name} ({len(phase)})")
     ax.set_xlabel("mesh phase ωt mod 2π at the switch")
     ax.set_ylabel("x_n' at the switch")
     ax.set_xlim(0, 2 * math.pi)
