@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._kernels import window_moments
-from .speed import window_speed_from_spectrum
+from .orders import shaft_phase
+from .speed import interval_confidence, phase_from_edges, rising_edges, window_speed_from_spectrum
 from .window import (
     TIME_NAMES,
     FeatureSettings,
@@ -58,10 +59,19 @@ class ExtractorConfig:
         Shaft speed to assume when there is no speed channel.
     window_s, overlap : float
         Window length (s) and fractional overlap (0 <= overlap < 1).
-    speed_source : {"channel", "vibration"}
-        Where the window's speed comes from: the speed channel (else `constant_speed_rad_s`), or the
+    speed_source : {"channel", "vibration", "tach"}
+        Where the window's speed comes from: the speed channel (else `constant_speed_rad_s`); the
         mesh line in the window's own spectrum within `tacholess_range_rpm` (tacholess; the frame's
-        ``speed_confidence`` says how clear the line was).
+        ``speed_confidence`` says how clear the line was); or the pulses of `tach_channel` inside the
+        window (``speed_confidence``: the worst pulse interval's, see
+        :func:`features.speed.interval_confidence`).
+    tach_channel : str or None
+        A high-rate pulse channel on the measured shaft, `tach_pulses_per_rev` pulses per
+        revolution, each a rising crossing of `tach_threshold` (in the channel's unit).
+
+    The TSA follows the shaft's angle through the window: from the tach pulses, or from the speed
+    channel's samples integrated (:func:`features.orders.shaft_phase`), so a run-up does not smear
+    it; only with a constant or tacholess speed is the angle taken as uniform.
     """
 
     accel_channels: tuple[str, ...]
@@ -73,6 +83,9 @@ class ExtractorConfig:
     overlap: float = 0.5
     speed_source: str = "channel"
     tacholess_range_rpm: tuple[float, float] | None = None
+    tach_channel: str | None = None
+    tach_pulses_per_rev: int = 1
+    tach_threshold: float = 2.5
 
     def __post_init__(self) -> None:
         if not self.window_s > 0:
@@ -81,8 +94,12 @@ class ExtractorConfig:
             raise ValueError(f"overlap={self.overlap} must be in [0, 1)")
         if self.speed_channel is not None and self.speed_channel not in self.scalar_channels:
             raise ValueError(f"speed_channel={self.speed_channel!r} is not one of {self.scalar_channels}")
-        if self.speed_source not in ("channel", "vibration"):
-            raise ValueError(f"speed_source={self.speed_source!r} must be 'channel' or 'vibration'")
+        if self.speed_source not in ("channel", "vibration", "tach"):
+            raise ValueError(f"speed_source={self.speed_source!r} must be 'channel', 'vibration' or 'tach'")
+        if self.speed_source == "tach" and self.tach_channel is None:
+            raise ValueError("speed_source='tach' needs tach_channel (the pulse channel)")
+        if self.tach_pulses_per_rev < 1:
+            raise ValueError(f"tach_pulses_per_rev={self.tach_pulses_per_rev} must be >= 1")
         if self.speed_source == "vibration" and self.tacholess_range_rpm is None:
             raise ValueError("speed_source='vibration' needs tacholess_range_rpm (the band the mesh line may move in)")
 
@@ -205,6 +222,84 @@ class _Pending:
     rate_hz: float
     start_ns: int
     end_ns: int
+    n: int
+
+
+@dataclass(slots=True)
+class _TachState:
+    """The tach channel's rising edges so far, in seconds from its first sample.
+
+    Blocks are fed in order; the batch path feeds the whole recording as one block, and the edges
+    come out the same (each edge is computed from the same two samples and absolute index).
+    """
+
+    origin_ns: int
+    rate_hz: float
+    threshold: float
+    pulses_per_rev: int
+    next_index: int = 0  # absolute index of the sample after the last one seen
+    last: float | None = None  # that sample, for an edge across two blocks
+    edges_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    end_ns: int = 0  # time of the last sample seen
+    gaps: int = 0
+
+    def add(self, start_ns: int, rate_hz: float, x: np.ndarray) -> None:
+        if len(x) == 0:
+            return
+        if rate_hz != self.rate_hz:
+            self.edges_s = self.edges_s + (self.origin_ns - start_ns) / 1e9
+            self.origin_ns, self.rate_hz, self.next_index, self.last = int(start_ns), float(rate_hz), 0, None
+            self.gaps += 1
+        index = (start_ns - self.origin_ns) * self.rate_hz / 1e9
+        first = self.next_index
+        if abs(index - first) > 0.5:
+            self.gaps += 1
+            first, self.last = round(index), None
+        edges = rising_edges(x, self.threshold, first, self.last) / self.rate_hz
+        if len(edges):
+            self.edges_s = np.concatenate([self.edges_s, edges])
+        self.next_index = first + len(x)
+        self.last = float(x[-1])
+        self.end_ns = self.origin_ns + round((self.next_index - 1) * 1e9 / self.rate_hz)
+
+    def window(self, start_ns: int, end_ns: int) -> np.ndarray:
+        """Edge times inside ``[start_ns, end_ns)``, in seconds from `start_ns`."""
+        s0 = (start_ns - self.origin_ns) / 1e9
+        s1 = (end_ns - self.origin_ns) / 1e9
+        lo, hi = np.searchsorted(self.edges_s, [s0, s1], side="left")
+        return self.edges_s[lo:hi] - s0
+
+    def speed(self, start_ns: int, end_ns: int) -> tuple[float, float]:
+        """(mean speed rad/s over the whole pulse intervals inside the window, worst interval
+        confidence); NaN and 0 with fewer than two pulses."""
+        e = self.window(start_ns, end_ns)
+        if len(e) < 2:
+            return math.nan, 0.0
+        speed = 2.0 * math.pi / self.pulses_per_rev * (len(e) - 1) / float(e[-1] - e[0])
+        return speed, float(np.min(interval_confidence(np.diff(e))))
+
+    def phase(self, start_ns: int, end_ns: int, n: int, rate_hz: float) -> np.ndarray | None:
+        """Shaft angle at the window's `n` samples, or None with fewer than three pulses."""
+        e = self.window(start_ns, end_ns)
+        if len(e) < 3:
+            return None
+        return phase_from_edges(e, np.arange(n) / rate_hz, pulses_per_rev=self.pulses_per_rev)
+
+    def trim(self, before_ns: int) -> None:
+        cut = int(np.searchsorted(self.edges_s, (before_ns - self.origin_ns) / 1e9, side="left"))
+        if cut > 64:
+            self.edges_s = self.edges_s[cut:]
+
+
+def _speed_phase(series: tuple[np.ndarray, np.ndarray], start_ns: int, end_ns: int, n: int, rate_hz: float) -> np.ndarray | None:
+    """Shaft angle at a window's `n` samples from the speed samples inside it and one on either side
+    (both paths hold those when the window is finished); None with fewer than two."""
+    t, v = series
+    i0 = max(int(np.searchsorted(t, start_ns, side="left")) - 1, 0)
+    i1 = min(int(np.searchsorted(t, end_ns, side="left")) + 1, len(t))
+    if i1 - i0 < 2:
+        return None
+    return shaft_phase(np.arange(n) / rate_hz, (t[i0:i1] - start_ns) / 1e9, v[i0:i1])
 
 
 @dataclass(slots=True)
@@ -250,6 +345,7 @@ class StreamingExtractor:
         self._ready: list[FeatureFrame] = []
         self.gaps: dict[str, int] = {}
         self._history: dict[str, WindowHistory] = {}
+        self._tach: _TachState | None = None
 
     # -- input -----------------------------------------------------------------------------
     def add_scalars(self, channel: str, time_ns: np.ndarray, values: np.ndarray) -> None:
@@ -265,7 +361,12 @@ class StreamingExtractor:
         self._release()
 
     def add_samples(self, channel: str, start_ns: int, rate_hz: float, samples: np.ndarray) -> None:
-        """A block of high-rate samples (m/s**2) of `channel` whose first sample is at `start_ns`."""
+        """A block of high-rate samples (m/s**2; the tach channel in its own unit) of `channel` whose
+        first sample is at `start_ns`."""
+        if channel == self.config.tach_channel:
+            self._add_tach(int(start_ns), float(rate_hz), np.asarray(samples, dtype=np.float64))
+            self._release()
+            return
         if channel not in self.config.accel_channels:
             return
         x = np.asarray(samples, dtype=np.float64)
@@ -298,6 +399,14 @@ class StreamingExtractor:
             st.join()
             self._compute(channel, st)
             self._release()
+
+    def _add_tach(self, start_ns: int, rate_hz: float, x: np.ndarray) -> None:
+        cfg = self.config
+        if self._tach is None:
+            self._tach = _TachState(start_ns, rate_hz, cfg.tach_threshold, cfg.tach_pulses_per_rev)
+        self._tach.add(start_ns, rate_hz, x)
+        if self._tach.gaps:
+            self.gaps[str(cfg.tach_channel)] = self._tach.gaps
 
     # -- output ----------------------------------------------------------------------------
     def frames(self) -> Iterator[FeatureFrame]:
@@ -340,7 +449,7 @@ class StreamingExtractor:
             if entry is None:
                 entry = (int(starts[j]), int(ends[j]), {})
                 self._pending[int(k)] = entry
-            entry[2][channel] = _Pending(done[j], st.rate_hz, int(starts[j]), int(ends[j]))
+            entry[2][channel] = _Pending(done[j], st.rate_hz, int(starts[j]), int(ends[j]), st.n)
         st.next_window = int(last) + 1
         keep_from = st.next_window * st.hop - st.buffer_index
         st.buffer = st.buffer[keep_from:].copy() if keep_from > 0 else st.buffer
@@ -360,6 +469,8 @@ class StreamingExtractor:
         return self._scalar_t[channel][0], self._scalar_v[channel][0]
 
     def _scalars_cover(self, end_ns: int) -> bool:
+        if self._tach is not None and self._tach.end_ns < end_ns:
+            return False
         return all(last >= end_ns for last in self._scalar_last.values())
 
     def _release(self) -> None:
@@ -384,6 +495,8 @@ class StreamingExtractor:
             oldest = min(nexts, default=None)
         if oldest is None:
             return
+        if self._tach is not None:
+            self._tach.trim(oldest)
         for ch in self._scalar_t:
             t, v = self._series(ch)
             if len(t) > 64:
@@ -396,7 +509,7 @@ class StreamingExtractor:
         operating = {ch: operating_value(*self._series(ch), start_ns, end_ns) for ch in self.config.scalar_channels}
         cfg = self.config
         series = self._series(cfg.speed_channel) if cfg.speed_channel is not None else None
-        return _finish_frame(cfg, index, start_ns, end_ns, chans, operating, series, self._history)
+        return _finish_frame(cfg, index, start_ns, end_ns, chans, operating, series, self._tach, self._history)
 
 
 def _finish_frame(
@@ -407,31 +520,49 @@ def _finish_frame(
     chans: Mapping[str, _Pending],
     operating: dict[str, float],
     speed_series: tuple[np.ndarray, np.ndarray] | None,
+    tach: _TachState | None,
     history: dict[str, WindowHistory],
 ) -> FeatureFrame:
     """The frame of one window: its speed, then every channel's speed-dependent indicators."""
     ordered: dict[str, dict[str, float]] = {}
-    tacholess: tuple[float, float] | None = None
-    if cfg.speed_source == "vibration":
+    source = cfg.speed_source
+    confidence: float | None = None
+    if source == "vibration":
         first = next((chans[ch] for ch in cfg.accel_channels if ch in chans), None)
+        frame_speed = math.nan
         if first is not None:
             assert cfg.tacholess_range_rpm is not None
-            tacholess = window_speed_from_spectrum(
+            frame_speed, confidence = window_speed_from_spectrum(
                 first.spectra.freq_hz,
                 first.spectra.amplitude,
                 teeth=cfg.settings.measured_teeth,
                 speed_range_rpm=cfg.tacholess_range_rpm,
             )
-    frame_speed = tacholess[0] if tacholess is not None else window_speed_rad_s(cfg, speed_series, start_ns, end_ns)
+    elif source == "tach":
+        frame_speed, confidence = tach.speed(start_ns, end_ns) if tach is not None else (math.nan, 0.0)
+    else:
+        frame_speed = window_speed_rad_s(cfg, speed_series, start_ns, end_ns)
     operating["speed_rad_s"] = frame_speed
-    if tacholess is not None:
-        operating["speed_confidence"] = tacholess[1]
+    if confidence is not None:
+        operating["speed_confidence"] = confidence
+    wants_phase = cfg.settings.has("tsa")
     for ch in cfg.accel_channels:
         p = chans.get(ch)
         if p is None:
             continue
-        speed = frame_speed if tacholess is not None else window_speed_rad_s(cfg, speed_series, p.start_ns, p.end_ns)
-        ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, history.setdefault(ch, WindowHistory()))
+        phase = None
+        if source == "vibration":
+            speed = frame_speed
+        elif source == "tach":
+            speed = tach.speed(p.start_ns, p.end_ns)[0] if tach is not None else math.nan
+            if wants_phase and tach is not None:
+                phase = tach.phase(p.start_ns, p.end_ns, p.n, p.rate_hz)
+        else:
+            speed = window_speed_rad_s(cfg, speed_series, p.start_ns, p.end_ns)
+            if wants_phase and speed_series is not None:
+                phase = _speed_phase(speed_series, p.start_ns, p.end_ns, p.n, p.rate_hz)
+        hist = history.setdefault(ch, WindowHistory())
+        ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, hist, phase_rad=phase)
     return FeatureFrame(index, start_ns, end_ns, ordered, operating)
 
 
@@ -445,13 +576,12 @@ def extract_features(
     Parameters
     ----------
     accel : mapping of channel to (start_ns, rate_hz, samples)
-        Each channel's whole recording (m/s**2).
+        Each high-rate channel's whole recording (m/s**2; the tach channel, if configured, in its
+        own unit).
     scalars : mapping of channel to (time_ns, values), optional
         Each slow channel's whole, time-ordered series (SI; temperatures in degC).
     """
-    series = {
-        ch: (np.asarray(t, dtype=np.int64), np.asarray(v, dtype=np.float64)) for ch, (t, v) in (scalars or {}).items()
-    }
+    series = {ch: (np.asarray(t, dtype=np.int64), np.asarray(v, dtype=np.float64)) for ch, (t, v) in (scalars or {}).items()}
     for ch in config.scalar_channels:
         series.setdefault(ch, (np.zeros(0, dtype=np.int64), np.zeros(0)))
     per_window: dict[int, tuple[int, int, dict[str, _Pending]]] = {}
@@ -470,12 +600,17 @@ def extract_features(
         for j in range(count):
             w = spectrum_step(np.ascontiguousarray(x[j * hop : j * hop + n]), rate_hz, config.settings)
             entry = per_window.setdefault(j, (int(starts[j]), int(ends[j]), {}))
-            entry[2][ch] = _Pending(w, rate_hz, int(starts[j]), int(ends[j]))
+            entry[2][ch] = _Pending(w, rate_hz, int(starts[j]), int(ends[j]), n)
+    tach = None
+    if config.tach_channel is not None and config.tach_channel in accel:
+        t_start, t_rate, pulses = accel[config.tach_channel]
+        tach = _TachState(int(t_start), float(t_rate), config.tach_threshold, config.tach_pulses_per_rev)
+        tach.add(int(t_start), float(t_rate), np.asarray(pulses, dtype=np.float64))
     frames = []
     history: dict[str, WindowHistory] = {}
     speed_series = series[config.speed_channel] if config.speed_channel is not None else None
     for k in sorted(per_window):
         start_ns, end_ns, chans = per_window[k]
         operating = {ch: operating_value(*series[ch], start_ns, end_ns) for ch in config.scalar_channels}
-        frames.append(_finish_frame(config, k, start_ns, end_ns, chans, operating, speed_series, history))
+        frames.append(_finish_frame(config, k, start_ns, end_ns, chans, operating, speed_series, tach, history))
     return frames

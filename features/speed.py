@@ -18,7 +18,16 @@ from numpy.typing import ArrayLike
 from ._kernels import spectral_lines
 from .spectral import amplitude_spectrum
 
-__all__ = ["SpeedEstimate", "speed_from_tach", "tach_phase", "tacholess_speed", "window_speed_from_spectrum"]
+__all__ = [
+    "SpeedEstimate",
+    "interval_confidence",
+    "phase_from_edges",
+    "rising_edges",
+    "speed_from_tach",
+    "tach_phase",
+    "tacholess_speed",
+    "window_speed_from_spectrum",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,18 +43,30 @@ class SpeedEstimate:
         return self.speed_rad_s * 30.0 / math.pi
 
 
+def rising_edges(x: np.ndarray, threshold: float, first_index: int = 0, previous: float | None = None) -> np.ndarray:
+    """Fractional sample indices of the rising crossings of `threshold` in `x`.
+
+    ``x[0]`` has absolute index `first_index`; `previous` is the sample before it (a crossing between
+    the two is found too), so a signal cut into blocks gives the same edges as the whole signal.
+    An edge between samples i and i + 1 lies at ``i + (threshold - x[i]) / (x[i+1] - x[i])``.
+    """
+    a = np.asarray(x, dtype=np.float64)
+    if previous is not None:
+        a = np.concatenate([[previous], a])
+        first_index -= 1
+    above = a >= threshold
+    idx = np.flatnonzero(~above[:-1] & above[1:])
+    lo, hi = a[idx], a[idx + 1]
+    frac = (threshold - lo) / np.where(hi != lo, hi - lo, 1.0)
+    return (idx + first_index) + frac
+
+
 def _pulse_times(pulses: np.ndarray, fs_hz: float, threshold: float | None) -> np.ndarray:
     level = 0.5 * (float(np.max(pulses)) + float(np.min(pulses))) if threshold is None else threshold
-    above = pulses >= level
-    idx = np.flatnonzero(~above[:-1] & above[1:])  # rising edges between idx and idx + 1
-    a, b = pulses[idx], pulses[idx + 1]
-    frac = (level - a) / np.where(b != a, b - a, 1.0)
-    return (idx + frac) / fs_hz
+    return rising_edges(pulses, level) / fs_hz
 
 
-def speed_from_tach(
-    pulses: ArrayLike, fs_hz: float, *, pulses_per_rev: int = 1, threshold: float | None = None
-) -> SpeedEstimate:
+def speed_from_tach(pulses: ArrayLike, fs_hz: float, *, pulses_per_rev: int = 1, threshold: float | None = None) -> SpeedEstimate:
     """Speed from a tachometer pulse train: rising edges located to a fraction of a sample (linear
     interpolation at the threshold, by default half-way between the signal's extremes); the speed of
     each pulse interval is placed at its midpoint. Confidence is 1 where the interval is within 20 %
@@ -58,29 +79,55 @@ def speed_from_tach(
         raise ValueError(f"the tach signal has {len(edges)} rising edge(s); at least 2 are needed for a speed")
     dt = np.diff(edges)
     speed = 2.0 * math.pi / (pulses_per_rev * dt)
-    pad = np.pad(dt, 2, mode="edge")
+    return SpeedEstimate(0.5 * (edges[1:] + edges[:-1]), speed, interval_confidence(dt))
+
+
+def interval_confidence(dt: np.ndarray) -> np.ndarray:
+    """Confidence of each tach pulse interval: 1 within 20 % of the median of it and its four
+    neighbours, falling linearly to 0 at 40 % off (a missed or an extra pulse)."""
+    pad = np.pad(np.asarray(dt, dtype=np.float64), 2, mode="edge")
     med = np.median(np.lib.stride_tricks.sliding_window_view(pad, 5), axis=1)
-    conf = np.clip(1.0 - np.abs(dt / med - 1.0) / 0.2, 0.0, 1.0)
-    return SpeedEstimate(0.5 * (edges[1:] + edges[:-1]), speed, conf)
+    return np.clip(1.0 - np.maximum(np.abs(dt / med - 1.0) - 0.2, 0.0) / 0.2, 0.0, 1.0)
 
 
 def tach_phase(pulses: ArrayLike, fs_hz: float, *, pulses_per_rev: int = 1, threshold: float | None = None) -> np.ndarray:
-    """Shaft angle (rad) at every sample from the tach pulses: 2 pi / pulses_per_rev per pulse, cubic
-    in between (monotone PCHIP), zero at the first pulse; extrapolated linearly outside them."""
+    """Shaft angle (rad) at every sample from the tach pulses (see :func:`phase_from_edges`), zero at
+    the first pulse."""
+    x = np.asarray(pulses, dtype=np.float64)
+    return phase_from_edges(_pulse_times(x, fs_hz, threshold), np.arange(len(x)) / fs_hz, pulses_per_rev=pulses_per_rev)
+
+
+def phase_from_edges(edges_s: ArrayLike, time_s: ArrayLike, *, pulses_per_rev: int = 1) -> np.ndarray:
+    """Shaft angle (rad) at `time_s` from tach pulse times `edges_s`: 2 pi / pulses_per_rev per pulse,
+    zero at the first, monotone cubic (PCHIP) in between and for one interval beyond the first and
+    last pulse, linear farther out.
+
+    Examples
+    --------
+    Pulses every 0.1 s, one per revolution: half-way between two pulses the shaft is half a turn on.
+
+    >>> float(phase_from_edges([0.0, 0.1, 0.2, 0.3], [0.15])[0] / (2 * np.pi))
+    1.5
+    """
     from scipy.interpolate import PchipInterpolator
 
-    x = np.asarray(pulses, dtype=np.float64)
-    edges = _pulse_times(x, fs_hz, threshold)
+    edges = np.asarray(edges_s, dtype=np.float64)
+    t = np.asarray(time_s, dtype=np.float64)
     if len(edges) < 3:
-        raise ValueError(f"the tach signal has {len(edges)} rising edge(s); at least 3 are needed for a phase")
+        raise ValueError(f"{len(edges)} tach pulse(s); at least 3 are needed for a shaft angle")
+    if pulses_per_rev < 1:
+        raise ValueError(f"{pulses_per_rev=} must be >= 1")
     angle = np.arange(len(edges)) * 2.0 * math.pi / pulses_per_rev
-    t = np.arange(len(x)) / fs_hz
-    inside = PchipInterpolator(edges, angle, extrapolate=False)(t)
-    w0 = (angle[1] - angle[0]) / (edges[1] - edges[0])
-    w1 = (angle[-1] - angle[-2]) / (edges[-1] - edges[-2])
-    before, after = t < edges[0], t > edges[-1]
-    inside[before] = (t[before] - edges[0]) * w0
-    inside[after] = angle[-1] + (t[after] - edges[-1]) * w1
+    pchip = PchipInterpolator(edges, angle, extrapolate=True)
+    # The end pieces extend up to one pulse interval (a window's first and last pulse are at most
+    # that far from its ends): their cubic carries the acceleration, where a straight line at the
+    # end interval's mean speed would be off by a * dt**2 / 2. Farther out, straight lines.
+    h0, h1 = edges[1] - edges[0], edges[-1] - edges[-2]
+    lo, hi = edges[0] - h0, edges[-1] + h1
+    inside = pchip(np.clip(t, lo, hi))
+    d = pchip.derivative()
+    inside = np.where(t < lo, inside + (t - lo) * d(lo), inside)
+    inside = np.where(t > hi, inside + (t - hi) * d(hi), inside)
     return inside
 
 

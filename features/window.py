@@ -225,10 +225,18 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
 
 
 def speed_step(
-    w: WindowSpectra, fs_hz: float, speed_rad_s: float, s: FeatureSettings, history: WindowHistory
+    w: WindowSpectra,
+    fs_hz: float,
+    speed_rad_s: float,
+    s: FeatureSettings,
+    history: WindowHistory,
+    *,
+    phase_rad: np.ndarray | None = None,
 ) -> dict[str, float]:
-    """The speed-dependent indicators of one window, given the measured shaft's speed (NaN: unknown,
-    giving NaN values), in the order of :func:`indicator_names`."""
+    """The speed-dependent indicators of one window, given the measured shaft's mean speed (NaN:
+    unknown, giving NaN values), in the order of :func:`indicator_names`. `phase_rad`, the measured
+    shaft's angle at each sample, makes the TSA of both shafts follow it (else a uniform angle at
+    the mean speed)."""
     out = dict(w.values)
     f_shaft = speed_rad_s / (2.0 * math.pi) if math.isfinite(speed_rad_s) and speed_rad_s > 0 else math.nan
     mesh_hz = s.measured_teeth * f_shaft
@@ -277,7 +285,10 @@ def speed_step(
             fr = f_shaft * ratio_
             if w.samples is not None and math.isfinite(fr):
                 try:
-                    tsa = time_synchronous_average(w.samples, fs_hz, shaft_hz=fr)
+                    if phase_rad is not None:
+                        tsa = time_synchronous_average(w.samples, fs_hz, phase_rad=phase_rad * ratio_)
+                    else:
+                        tsa = time_synchronous_average(w.samples, fs_hz, shaft_hz=fr)
                     sig = gear_signals(tsa.signal, teeth, n_harmonics=s.tsa_harmonics)
                 except ValueError:
                     sig = None

@@ -37,7 +37,7 @@ __all__ = [
     "resolve_config_path",
 ]
 
-SENSOR_KINDS = ("accelerometer", "temperature", "speed", "torque")
+SENSOR_KINDS = ("accelerometer", "temperature", "speed", "torque", "tach")
 # unit as written in a log or config -> (quantity, factor, offset) so that SI = value * factor + offset
 UNITS: dict[str, tuple[str, float, float]] = {
     "m/s^2": ("accelerometer", 1.0, 0.0),
@@ -53,7 +53,11 @@ UNITS: dict[str, tuple[str, float, float]] = {
     "N.m": ("torque", 1.0, 0.0),
     "Nm": ("torque", 1.0, 0.0),
     "kN*m": ("torque", 1000.0, 0.0),
+    "V": ("tach", 1.0, 0.0),
+    "1": ("tach", 1.0, 0.0),  # a logic level, 0 or 1
 }
+# The pulse threshold of a tach when its config gives none: half of TTL's 5 V, half of a logic 1.
+TACH_DEFAULT_THRESHOLD = {"V": 2.5, "1": 0.5}
 INDICATORS = ("rms", "sd", "peak", "crest_factor", "kurtosis", "mesh_h1_amp", "mesh_shift_rel")
 
 
@@ -128,6 +132,8 @@ class SensorConfig:
     shaft: str | None = None
     location: str = ""
     sensitivity_mv_per_g: float | None = None
+    pulses_per_rev: int = 1  # a tach's pulses per revolution of its shaft
+    threshold: float | None = None  # a tach's pulse threshold, in its unit
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,6 +217,11 @@ class GearboxConfig:
     @property
     def speed_sensor(self) -> SensorConfig | None:
         found = self.sensors_of("speed")
+        return found[0] if found else None
+
+    @property
+    def tach_sensor(self) -> SensorConfig | None:
+        found = self.sensors_of("tach")
         return found[0] if found else None
 
     def teeth_on(self, shaft: str) -> int:
@@ -415,9 +426,7 @@ def _geometry(c: _Checker, data: dict[str, Any]) -> GeometryConfig:
     p1 = c.number(t, sec, "pitch_cone_pinion_deg", default=d1, gt=0, lt=90, unit="deg")
     p2 = c.number(t, sec, "pitch_cone_gear_deg", default=d2, gt=0, lt=180, unit="deg")
     if math.isfinite(d1) and math.isfinite(p1) and abs(p1 - d1) > 0.1:
-        c.problem(
-            f"[{sec}] pitch_cone_pinion_deg", p1, f"{d1:.3f} deg (from {z1}/{z2} teeth and the shaft angle) within 0.1"
-        )
+        c.problem(f"[{sec}] pitch_cone_pinion_deg", p1, f"{d1:.3f} deg (from {z1}/{z2} teeth and the shaft angle) within 0.1")
     if math.isfinite(p1) and math.isfinite(p2) and math.isfinite(sigma) and abs(p1 + p2 - sigma) > 0.01:
         c.problem(f"[{sec}] pitch_cone_gear_deg", p2, f"shaft_angle_deg - pitch_cone_pinion_deg = {sigma - p1:.4f}")
     eps = c.number(t, sec, "contact_ratio", default=None, ge=1.0, le=4.0) if "contact_ratio" in t else None
@@ -456,31 +465,41 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
     sensors: dict[str, SensorConfig] = {}
     topics: dict[str, str] = {}
     for name, sec, st in c.subtables(t, "sensors"):
-        c.unknown(st, sec, {"kind", "topic", "unit", "rate_hz", "shaft", "location", "sensitivity_mv_per_g"})
+        keys = {"kind", "topic", "unit", "rate_hz", "shaft", "location", "sensitivity_mv_per_g", "pulses_per_rev", "threshold"}
+        c.unknown(st, sec, keys)
         kind = c.string(st, sec, "kind", choices=SENSOR_KINDS)
         topic = c.string(st, sec, "topic")
         units_for_kind = tuple(u for u, (q, _, _) in UNITS.items() if q == kind) or tuple(UNITS)
         unit = c.string(st, sec, "unit", choices=units_for_kind)
         rate = None
-        if kind == "accelerometer":
+        if kind in ("accelerometer", "tach"):
             rate = c.number(st, sec, "rate_hz", gt=0, le=1e6, unit="Hz")
         elif "rate_hz" in st:
             rate = c.number(st, sec, "rate_hz", gt=0, le=1e6, unit="Hz")
         shaft = None
-        if kind in ("speed", "torque"):
+        if kind in ("speed", "torque", "tach"):
             shaft = c.string(st, sec, "shaft", default="pinion", choices=("pinion", "gear"))
+        pulses, threshold = 1, None
+        if kind == "tach":
+            pulses = c.number(st, sec, "pulses_per_rev", default=1, integer=True, ge=1, le=100000)
+            threshold = c.number(st, sec, "threshold", default=TACH_DEFAULT_THRESHOLD.get(unit, 0.5), unit=str(unit))
+        else:
+            for key in ("pulses_per_rev", "threshold"):
+                if key in st:
+                    c.problem(f"[{sec}] {key}", st[key], f"no {key} on a {kind} sensor (only a kind = 'tach' has one)")
         sens = c.number(st, sec, "sensitivity_mv_per_g", gt=0, unit="mV/g") if "sensitivity_mv_per_g" in st else None
         if topic in topics:
             c.problem(f"[{sec}] topic", topic, f"a topic no other sensor uses ([sensors.{topics[topic]}] has it)")
         topics[topic] = name
         sensors[name] = SensorConfig(
-            name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens
+            name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens, pulses, threshold
         )
     if t and not any(s.kind == "accelerometer" for s in sensors.values()):
         c.problem("[sensors]", sorted(t), "at least one sensor with kind = 'accelerometer'")
-    speeds = [s.name for s in sensors.values() if s.kind == "speed"]
-    if len(speeds) > 1:
-        c.problem("[sensors]", speeds, "at most one sensor with kind = 'speed'")
+    for kind in ("speed", "tach"):
+        named = [s.name for s in sensors.values() if s.kind == kind]
+        if len(named) > 1:
+            c.problem("[sensors]", named, f"at most one sensor with kind = '{kind}'")
     return sensors
 
 
@@ -552,10 +571,10 @@ def _analysis(c: _Checker, data: dict[str, Any]) -> AnalysisConfig:
                 bands.append((float(band[0]), float(band[1])))
     resonance = c.numbers(t, sec, "resonance_band_hz", length=2, default=(), ge=0, increasing=True)
     severity = c.numbers(t, sec, "severity_band_hz", length=2, default=(10.0, 1000.0), ge=0, increasing=True)
-    speed_source = c.string(t, sec, "speed_source", default="channel", choices=("channel", "vibration"))
+    speed_source = c.string(t, sec, "speed_source", default="channel", choices=("channel", "vibration", "tach"))
     tacholess = c.numbers(t, sec, "tacholess_range_rpm", length=2, default=(), ge=0, increasing=True)
     if speed_source == "vibration" and not tacholess:
-        c.problem(f"[{sec}] tacholess_range_rpm", _MISSING, "[low, high] rpm: speed_source = \"vibration\" needs it")
+        c.problem(f"[{sec}] tacholess_range_rpm", _MISSING, '[low, high] rpm: speed_source = "vibration" needs it')
     return AnalysisConfig(
         window_s=c.number(t, sec, "window_s", default=1.0, gt=0, le=60, unit="s"),
         overlap=c.number(t, sec, "overlap", default=0.5, ge=0, lt=1),
@@ -679,17 +698,17 @@ def load_config(path: str | os.PathLike[str]) -> GearboxConfig:
     _cross_checks(c, geometry, sensors, operating, analysis)
     if c.problems:
         raise ConfigError(c.problems)
-    return GearboxConfig(
-        spath, gid, description, geometry, material, sensors, operating, analysis, dynamics, alarms, bearings
-    )
+    return GearboxConfig(spath, gid, description, geometry, material, sensors, operating, analysis, dynamics, alarms, bearings)
 
 
 def feature_settings(
     geometry: GeometryConfig, sensors: dict[str, SensorConfig], analysis: AnalysisConfig, bearings: dict[str, BearingSpec]
 ) -> FeatureSettings:
-    """What each analysis window computes for this gearbox: the measured shaft is the speed
-    sensor's (the pinion without one)."""
-    speed = next((s for s in sensors.values() if s.kind == "speed"), None)
+    """What each analysis window computes for this gearbox: the measured shaft is the one whose
+    speed the analysis uses (the tach's with ``speed_source = "tach"``, else the speed sensor's; the
+    pinion without one)."""
+    kind = "tach" if analysis.speed_source == "tach" else "speed"
+    speed = next((s for s in sensors.values() if s.kind == kind), None)
     shaft = speed.shaft if speed is not None and speed.shaft else "pinion"
     z1, z2 = geometry.pinion_teeth, geometry.gear_teeth
     measured, mate = (z1, z2) if shaft == "pinion" else (z2, z1)
@@ -712,7 +731,10 @@ def feature_settings(
 def _cross_checks(
     c: _Checker, g: GeometryConfig, sensors: dict[str, SensorConfig], op: OperatingConfig, an: AnalysisConfig
 ) -> None:
-    """Checks that need several sections: can the accelerometers see the mesh harmonics?"""
+    """Checks that need several sections: is there a tach for ``speed_source = "tach"``, can the
+    accelerometers see the mesh harmonics?"""
+    if an.speed_source == "tach" and not any(s.kind == "tach" for s in sensors.values()):
+        c.problem("[analysis] speed_source", "tach", "a sensor with kind = 'tach' in [sensors] for it")
     top_speed = op.speed_range_rpm[1]
     if not (math.isfinite(top_speed) and g.pinion_teeth >= 5):
         return

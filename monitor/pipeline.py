@@ -35,8 +35,9 @@ def column_for(sensor: SensorConfig) -> str:
 def extractor_config(config: GearboxConfig, *, constant_speed_rpm: float | None = None) -> ExtractorConfig:
     """The feature extractor set up for `config`'s sensors, analysis windows and indicator groups."""
     accels = tuple(s.name for s in config.sensors_of("accelerometer"))
-    slow = [s for s in config.sensors.values() if s.kind != "accelerometer"]
+    slow = [s for s in config.sensors.values() if s.kind not in ("accelerometer", "tach")]
     speed = config.speed_sensor
+    tach = config.tach_sensor
     an = config.analysis
     return ExtractorConfig(
         accel_channels=accels,
@@ -48,6 +49,9 @@ def extractor_config(config: GearboxConfig, *, constant_speed_rpm: float | None 
         overlap=an.overlap,
         speed_source=an.speed_source,
         tacholess_range_rpm=an.tacholess_range_rpm,
+        tach_channel=tach.name if tach is not None else None,
+        tach_pulses_per_rev=tach.pulses_per_rev if tach is not None else 1,
+        tach_threshold=tach.threshold if tach is not None and tach.threshold is not None else 2.5,
     )
 
 
@@ -112,17 +116,23 @@ def analyze_log(
             scale = scales[key] = _si(item.unit, sensor.unit)
         factor, offset = scale
         if isinstance(item, SampleBlock):
-            if sensor.kind != "accelerometer":
+            if sensor.kind not in ("accelerometer", "tach"):
                 q.skip(
                     "block on a slow sensor's topic",
-                    f"{source.path}: topic {item.channel!r} carries sample blocks "
-                    f"but [sensors.{sensor.name}] is a {sensor.kind}",
+                    f"{source.path}: topic {item.channel!r} carries sample blocks but [sensors.{sensor.name}] is a {sensor.kind}",
                 )
                 continue
             x = item.samples * factor + offset if (factor, offset) != (1.0, 0.0) else item.samples
             ex.add_samples(sensor.name, item.start_ns, item.rate_hz, x)
             first, last = item.start_ns, item.end_ns
         elif isinstance(item, ScalarSeries):
+            if sensor.kind == "tach":
+                q.skip(
+                    "scalars on a tach's topic",
+                    f"{source.path}: topic {item.channel!r} carries scalar values "
+                    f"but [sensors.{sensor.name}] is a tach (a pulse waveform in sample blocks)",
+                )
+                continue
             ex.add_scalars(column_for(sensor), item.time_ns, item.values * factor + offset)
             first, last = int(item.time_ns[0]), int(item.time_ns[-1])
         else:  # pragma: no cover - readers yield only the two kinds

@@ -9,6 +9,7 @@ import numpy as np
 
 from ingest import McapLogWriter, SampleBlock
 from twin import RigRun, RigRunSpec, simulate_rig_signal
+from twin.rig import tach_pulses
 
 from .config import UNITS, GearboxConfig
 
@@ -25,7 +26,8 @@ def _from_si(unit: str, value: np.ndarray) -> np.ndarray:
 
 
 def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], *, block_s: float = 0.1) -> Path:
-    """Write `run` to an MCAP log at `path` using `config`'s sensor topics and units."""
+    """Write `run` to an MCAP log at `path` using `config`'s sensor topics and units (the first
+    accelerometer gets the signal; a tach sensor gets the shaft's TTL pulses)."""
     out = Path(path)
     if out.suffix.lower() != ".mcap":
         raise ValueError(f"{out}: only .mcap output is supported so far")
@@ -59,6 +61,11 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
                 tq = tq * spec.gear_teeth / spec.pinion_teeth
             slow.append((s.topic, s.unit, RUN_EPOCH_NS + np.round(t * 1e9).astype(np.int64), _from_si(s.unit, tq)))
     accel_unit_values = _from_si(accel.unit, run.accel)
+    high = [(accel.topic, accel.unit, accel_unit_values)]
+    for s in config.sensors_of("tach"):
+        high_v = 1.0 if s.unit == "1" else 5.0
+        pulses = tach_pulses(spec, shaft=s.shaft or "pinion", pulses_per_rev=s.pulses_per_rev, high_v=high_v)
+        high.append((s.topic, s.unit, pulses))
     n_block = max(1, round(block_s * rate))
     metadata = {
         "gearbox": config.id,
@@ -77,8 +84,8 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
                 while cursor[j] < len(t_ns) and t_ns[cursor[j]] <= start_ns:
                     w.write_scalar(topic, int(t_ns[cursor[j]]), float(values[cursor[j]]), unit)
                     cursor[j] += 1
-            block = accel_unit_values[i : i + n_block]
-            w.write_block(SampleBlock(accel.topic, start_ns, rate, block, seq, accel.unit))
+            for topic, unit, values in high:
+                w.write_block(SampleBlock(topic, start_ns, rate, values[i : i + n_block], seq, unit))
         for j, (topic, unit, t_ns, values) in enumerate(slow):
             for k in range(cursor[j], len(t_ns)):
                 w.write_scalar(topic, int(t_ns[k]), float(values[k]), unit)

@@ -128,9 +128,7 @@ def test_speed_override_without_speed_channel(tmp_path, short_rig_log, capsys):
     text = builtin_configs()["scuffing-rig"].read_text()
     cfg = tmp_path / "nospeed.toml"
     cfg.write_text(
-        text.replace(
-            '[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\nunit = "rpm"\nshaft = "pinion"\n', ""
-        )
+        text.replace('[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\nunit = "rpm"\nshaft = "pinion"\n', "")
     )
     assert (
         main(
@@ -151,6 +149,50 @@ def test_speed_override_without_speed_channel(tmp_path, short_rig_log, capsys):
     summary = _json_out(capsys)
     assert summary["channels"]["accel_pinion"]["mesh_expected_hz"] == pytest.approx(320.0, rel=1e-12)
     assert summary["logs"][0]["unmapped_topics"] == {"/rig/speed/pinion": 120}
+
+
+TACH_SENSOR = """
+[sensors.tach]
+kind = "tach"
+topic = "/rig/tach/gear"
+unit = "V"
+rate_hz = 20000
+shaft = "gear"
+pulses_per_rev = 2
+"""
+
+
+def test_tach_on_the_gear_shaft_gives_the_speed(tmp_path, capsys):
+    # speed from a 2-pulse/rev TTL tach on the gear shaft alone (no speed sensor): the mesh stays
+    # z1 * n1 / 60 = 16 * 1200 / 60 = 320 Hz = z2 * n2 / 60 (kinematics), and the measured shaft is the gear
+    from monitor.config import builtin_configs
+
+    text = builtin_configs()["scuffing-rig"].read_text()
+    text = text.replace('[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\nunit = "rpm"\nshaft = "pinion"\n', "")
+    text = text.replace("[operating]", TACH_SENSOR + "\n[operating]")
+    text = text.replace("[analysis]\n", '[analysis]\nspeed_source = "tach"\n')
+    cfg = tmp_path / "tach.toml"
+    cfg.write_text(text)
+    log = tmp_path / "t.mcap"
+    args = ["--speed-rpm", "1200", "--torque-nm", "20", "--oil-temp-c", "60", "--duration-s", "3", "--out", str(log)]
+    assert main(["simulate", "--gearbox", str(cfg), *args]) == 0
+    capsys.readouterr()
+    assert main(["inspect", str(log), "--json"]) == 0
+    chans = {c["topic"]: c for c in _json_out(capsys)["channels"]}
+    assert chans["/rig/tach/gear"]["samples"] == 60000 and chans["/rig/tach/gear"]["unit"] == "V"
+    assert main(["analyze", str(log), "--gearbox", str(cfg), "--out", str(tmp_path / "o"), "--json"]) == 0
+    summary = _json_out(capsys)
+    accel = summary["channels"]["accel_pinion"]
+    # pulse edges sit within half a sample (25 us) of the true mark: 1e-4 over 1 s windows
+    assert accel["mesh_expected_hz"] == pytest.approx(320.0, rel=1e-4)
+    assert accel["mesh_measured_hz"] == pytest.approx(320.0, rel=1e-3)
+    table = pd.read_parquet(tmp_path / "o" / "features.parquet")
+    assert (table["speed_confidence"] == 1.0).all()
+    assert table["speed_rpm"].to_numpy() == pytest.approx(1200 * 16 / 27, rel=1e-4)  # the gear's speed
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(TACH_SENSOR, ""))
+    assert main(["config", "check", str(bad)]) == 2
+    assert "[analysis] speed_source" in capsys.readouterr().out
 
 
 def test_every_command_has_help():
@@ -184,8 +226,22 @@ def _png_size(path) -> tuple[int, int]:
 def test_twin_bifurcation_json_and_plot(tmp_path, capsys):
     # paper c, eps = 0.18: 1-0-0 at low omega, separation (1-1-0) at 1.6 (tests/test_nonlinear.py)
     plot = tmp_path / "bif.png"
-    code = main(["twin", "bifurcation", "--param", "omega", "--range", "0.5:1.6:3", "--directions", "up,down",
-                 "--lyapunov", "--json", "--plot", str(plot)])
+    code = main(
+        [
+            "twin",
+            "bifurcation",
+            "--param",
+            "omega",
+            "--range",
+            "0.5:1.6:3",
+            "--directions",
+            "up,down",
+            "--lyapunov",
+            "--json",
+            "--plot",
+            str(plot),
+        ]
+    )
     assert code == 0
     doc = _json_out(capsys)
     assert doc["values"] == pytest.approx([0.5, 1.05, 1.6])
@@ -213,8 +269,10 @@ def test_twin_lyapunov_duffing_matches_sprott(capsys):
 
 def test_twin_orbit_chaos_with_plot(tmp_path, capsys):
     plot = tmp_path / "orbit.png"
-    assert main(["twin", "orbit", "--set", "omega=2.4", "--set", "epsilon=0.4", "--record", "300", "--json",
-                 "--plot", str(plot)]) == 0
+    assert (
+        main(["twin", "orbit", "--set", "omega=2.4", "--set", "epsilon=0.4", "--record", "300", "--json", "--plot", str(plot)])
+        == 0
+    )
     doc = _json_out(capsys)
     assert doc["motion"] == "chaos" and doc["lyapunov_max"] > 0.05
     assert doc["back_contacts_per_period"] > 0 and doc["separations_per_period"] > 0.3

@@ -192,6 +192,19 @@ def test_tacholess_needs_its_speed_range(tmp_path):
     _one(path, "[analysis] tacholess_range_rpm", "speed_source")
 
 
+def test_tach_sensor_keys_are_checked(tmp_path):
+    tach = '[sensors.tach]\nkind = "tach"\ntopic = "/rig/tach"\nunit = "V"\nrate_hz = 20000\n'
+    path = _write_variant(tmp_path, lambda t: t.replace("[operating]", tach + "pulses_per_rev = 0\n\n[operating]"))
+    _one(path, "[sensors.tach] pulses_per_rev", "an integer >= 1")
+    path = _write_variant(tmp_path, lambda t: t.replace("[operating]", tach.replace('"V"', '"rpm"') + "\n[operating]"))
+    _one(path, "[sensors.tach] unit", "'rpm'")
+    path = _write_variant(tmp_path, lambda t: t.replace('unit = "rpm"\nshaft', 'unit = "rpm"\npulses_per_rev = 60\nshaft'))
+    _one(path, "[sensors.speed] pulses_per_rev", "only a kind = 'tach'")
+    ok = _write_variant(tmp_path, lambda t: t.replace("[operating]", tach + "\n[operating]"))
+    sensor = load_config(ok).sensors["tach"]
+    assert (sensor.pulses_per_rev, sensor.threshold, sensor.shaft) == (1, 2.5, "pinion")  # defaults: 1/rev, TTL half-level
+
+
 def test_bearing_geometry_is_checked(tmp_path):
     path = _write_variant(tmp_path, lambda t: t.replace("pitch_diameter_mm = 46.0", "pitch_diameter_mm = 9.0"))
     _one(path, "[bearings.input] pitch_diameter_mm", "more than ball_diameter_mm = 9.525")

@@ -236,7 +236,13 @@ def test_run_up_orders_come_back_within_a_hundredth():
     t = np.arange(int(duration * FS)) / FS
     ph = shaft_phase(t, [0.0, duration], [0.0, 5000 * math.pi / 30])
     rng = np.random.default_rng(5)
-    x = np.cos(23 * ph) + 0.5 * np.cos(46 * ph + 0.3) + 0.3 * np.cos(ph) + 0.2 * np.cos(7.5 * ph) + 0.1 * rng.standard_normal(len(t))
+    x = (
+        np.cos(23 * ph)
+        + 0.5 * np.cos(46 * ph + 0.3)
+        + 0.3 * np.cos(ph)
+        + 0.2 * np.cos(7.5 * ph)
+        + 0.1 * rng.standard_normal(len(t))
+    )
     spec = order_spectrum(x, FS, ph, samples_per_rev=256)
     for order, amp in ((1.0, 0.3), (7.5, 0.2), (23.0, 1.0), (46.0, 0.5)):
         got_order, got_amp = spec.line(order)
@@ -524,6 +530,89 @@ def test_tacholess_speed_source_in_the_extractor():
         assert f.operating["speed_confidence"] > 0.9
     with pytest.raises(ValueError, match="tacholess_range_rpm"):
         ExtractorConfig(accel_channels=("a",), settings=sixteen, speed_source="vibration")
+
+
+def _run_up(seconds: float, rpm0: float, rpm1: float, *, missing_pulse_at_s: float | None = None):
+    """A shaft-locked signal through a linear run-up, with its 1-pulse/rev TTL tach (0/5 V, high
+    for the first tenth of each revolution) and 10 Hz speed samples.
+
+    The vibration is cos(23 theta) + 0.5 cos(46 theta) + a once-per-rev ring, theta the exact
+    shaft angle (the integral of the linear speed), so its TSA is known in closed form."""
+    t = np.arange(int(seconds * FS)) / FS
+    w0, w1 = rpm0 * math.pi / 30, rpm1 * math.pi / 30
+    theta = w0 * t + 0.5 * (w1 - w0) / seconds * t * t
+    x = np.cos(23 * theta) + 0.5 * np.cos(46 * theta)
+    rev_frac = np.mod(theta / (2 * np.pi), 1.0)
+    tach = np.where(rev_frac < 0.1, 5.0, 0.0)
+    if missing_pulse_at_s is not None:
+        k = int(missing_pulse_at_s * FS)
+        rev = np.floor(theta / (2 * np.pi))
+        tach[rev == rev[k]] = 0.0
+    speed_t = np.arange(0.0, seconds + 0.1, 0.1)
+    speed_v = w0 + (w1 - w0) * np.minimum(speed_t, seconds) / seconds
+    return x, tach, (np.round(speed_t * 1e9).astype(np.int64), speed_v)
+
+
+TSA_ONLY = FeatureSettings(measured_teeth=23, groups=("time", "tsa"), tsa_harmonics=1, baseline_records=2)
+
+
+def test_tach_channel_gives_the_speed_and_streams_identically_to_batch():
+    # 1200 -> 1500 rpm over 6 s: each 1 s window's mean speed is the speed at its centre
+    x, tach, _ = _run_up(6.0, 1200.0, 1500.0)
+    cfg = ExtractorConfig(accel_channels=("a",), settings=TSA_ONLY, speed_source="tach", tach_channel="tach")
+    batch = extract_features(cfg, {"a": (0, FS, x), "tach": (0, FS, tach)})
+    assert len(batch) == 11
+    for f in batch:
+        centre_s = (f.start_ns + f.end_ns) / 2e9
+        rpm = f.operating["speed_rad_s"] * 30 / math.pi
+        # the mean over whole pulse intervals: within 0.1 % of the linear law at the window centre
+        assert rpm == pytest.approx(1200 + 300 * centre_s / 6, rel=1e-3)
+        assert f.operating["speed_confidence"] == 1.0
+    ex = StreamingExtractor(cfg)
+    got = []
+    for i in range(0, len(x), 1531):
+        ex.add_samples("a", round(i * 1e9 / FS), FS, x[i : i + 1531])
+        ex.add_samples("tach", round(i * 1e9 / FS), FS, tach[i : i + 1531])
+        got += list(ex.frames())
+    got += ex.flush()
+    assert len(got) == len(batch)
+    for a, b in zip(batch, got, strict=True):
+        assert _same(a.channels["a"], b.channels["a"])  # bit for bit
+        assert _same(a.operating, b.operating)
+
+
+def test_a_missed_tach_pulse_lowers_the_confidence():
+    x, tach, _ = _run_up(3.0, 1200.0, 1200.0, missing_pulse_at_s=1.7)
+    cfg = ExtractorConfig(accel_channels=("a",), settings=TSA_ONLY, speed_source="tach", tach_channel="tach")
+    conf = [f.operating["speed_confidence"] for f in extract_features(cfg, {"a": (0, FS, x), "tach": (0, FS, tach)})]
+    # windows [0,1], [0.5,1.5], [1,2], [1.5,2.5], [2,3]: the 2-rev interval around 1.7 s is 100 % off
+    assert conf == [1.0, 1.0, 0.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize("source", ["tach", "channel"])
+def test_tsa_follows_the_shaft_angle_through_a_run_up(source):
+    # 600 -> 1500 rpm in 4 s: +/-10 % speed change inside a 1 s window. Following the angle, the TSA
+    # holds the whole shaft-locked signal: rms sqrt((1 + 0.25) / 2) = 0.7906 (closed form); the
+    # uniform angle of the window's mean speed smears the 23rd and 46th orders out of it.
+    x, tach, (st, sv) = _run_up(4.0, 600.0, 1500.0)
+    follow = ExtractorConfig(
+        accel_channels=("a",),
+        settings=TSA_ONLY,
+        scalar_channels=("speed",),
+        speed_channel="speed",
+        speed_source=source,
+        tach_channel="tach",
+    )
+    high = {"a": (0, FS, x), "tach": (0, FS, tach)}
+    frames = extract_features(follow, high, {"speed": (st, sv)})
+    rms = [f.channels["a"]["pinion_tsa_rms"] for f in frames]
+    assert rms == pytest.approx([math.sqrt(0.625)] * len(frames), rel=0.005)  # measured: tach 0.2 %, channel 4e-5
+    # the same run-up with only the window's mean speed (the speed treated as constant):
+    mean_only = [
+        time_synchronous_average(x[k * 10000 : k * 10000 + 20000], FS, shaft_hz=f.operating["speed_rad_s"] / (2 * np.pi))
+        for k, f in enumerate(frames)
+    ]
+    assert max(float(np.sqrt(np.mean(m.signal**2))) for m in mean_only) < 0.3  # measured 0.16-0.25
 
 
 def test_feature_settings_reject_unknown_groups_and_bad_bands():

@@ -22,7 +22,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
-__all__ = ["PAPER_B_RMS_RISE", "PAPER_B_SD_RISE", "RigRun", "RigRunSpec", "paper_b_rms_rise", "simulate_rig_signal"]
+__all__ = [
+    "PAPER_B_RMS_RISE",
+    "PAPER_B_SD_RISE",
+    "RigRun",
+    "RigRunSpec",
+    "paper_b_rms_rise",
+    "simulate_rig_signal",
+    "tach_pulses",
+]
 
 # Relative rise of vibration RMS from 40 to 80 degC oil, paper b section 4 (and its conclusions):
 # (pinion speed rpm, torque N*m) -> rise. At 400 rpm the paper gives no numbers.
@@ -167,3 +175,15 @@ def simulate_rig_signal(spec: RigRunSpec) -> RigRun:
         "torque_nm": (ts, spec.torque_nm * (1.0 + 2e-3 * jitter[3])),
     }
     return RigRun(spec, accel, scalars)
+
+
+def tach_pulses(spec: RigRunSpec, *, shaft: str = "pinion", pulses_per_rev: int = 1, high_v: float = 5.0) -> np.ndarray:
+    """The TTL pulse train (0 / `high_v` V) of a tach on `shaft` at the accelerometer's rate: high
+    for the first tenth of each of the `pulses_per_rev` marks per revolution, the shaft angle that
+    of :func:`simulate_rig_signal` (zero at t = 0)."""
+    if shaft not in ("pinion", "gear"):
+        raise ValueError(f"{shaft=} must be 'pinion' or 'gear'")
+    n = round(spec.duration_s * spec.rate_hz)
+    f = spec.speed_rpm / 60.0 * (1.0 if shaft == "pinion" else spec.pinion_teeth / spec.gear_teeth)
+    marks = np.mod(np.arange(n) * (f * pulses_per_rev / spec.rate_hz), 1.0)
+    return np.where(marks < 0.1, high_v, 0.0)
