@@ -16,33 +16,65 @@ def window_moments(windows: np.ndarray) -> np.ndarray:
     """Per row: mean, m2, m4 (central), peak |x|, in two passes over the samples.
 
     Returns an array of shape (rows, 4). The mean is removed before the powers are summed, so the
-    central moments keep full precision for signals with a large offset.
+    central moments keep full precision for signals with a large offset. Each sum runs in four
+    interleaved accumulators (samples j, j+1, j+2, j+3), which breaks the add latency chain without
+    fastmath and keeps the result deterministic.
     """
     rows, n = windows.shape
     out = np.empty((rows, 4))
+    m = n - n % 4
     for i in range(rows):
-        s = 0.0
-        hi = -math.inf
-        lo = math.inf
-        for j in range(n):
-            v = windows[i, j]
-            s += v
-            if v > hi:
-                hi = v
-            if v < lo:
-                lo = v
-        mean = s / n
-        s2 = 0.0
-        s4 = 0.0
-        for j in range(n):
-            d = windows[i, j] - mean
-            d2 = d * d
-            s2 += d2
-            s4 += d2 * d2
+        x = windows[i]
+        s0 = s1 = s2 = s3 = 0.0
+        p0 = p1 = p2 = p3 = 0.0
+        for j in range(0, m, 4):
+            a, b, c, d = x[j], x[j + 1], x[j + 2], x[j + 3]
+            s0 += a
+            s1 += b
+            s2 += c
+            s3 += d
+            p0 = max(p0, abs(a))
+            p1 = max(p1, abs(b))
+            p2 = max(p2, abs(c))
+            p3 = max(p3, abs(d))
+        for j in range(m, n):
+            s0 += x[j]
+            p0 = max(p0, abs(x[j]))
+        mean = ((s0 + s1) + (s2 + s3)) / n
+        q0 = q1 = q2 = q3 = 0.0
+        r0 = r1 = r2 = r3 = 0.0
+        for j in range(0, m, 4):
+            a, b, c, d = x[j] - mean, x[j + 1] - mean, x[j + 2] - mean, x[j + 3] - mean
+            a, b, c, d = a * a, b * b, c * c, d * d
+            q0 += a
+            q1 += b
+            q2 += c
+            q3 += d
+            r0 += a * a
+            r1 += b * b
+            r2 += c * c
+            r3 += d * d
+        for j in range(m, n):
+            a = x[j] - mean
+            a = a * a
+            q0 += a
+            r0 += a * a
         out[i, 0] = mean
-        out[i, 1] = s2 / n
-        out[i, 2] = s4 / n
-        out[i, 3] = max(hi, -lo)
+        out[i, 1] = ((q0 + q1) + (q2 + q3)) / n
+        out[i, 2] = ((r0 + r1) + (r2 + r3)) / n
+        out[i, 3] = max(max(p0, p1), max(p2, p3))
+    return out
+
+
+@nb.njit(cache=True)
+def scaled_magnitude(spectrum: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``abs(spectrum) * scale`` for a 1-d complex spectrum, in one pass (no hypot: the values are
+    far from overflow)."""
+    out = np.empty(len(spectrum))
+    for k in range(len(spectrum)):
+        re = spectrum[k].real
+        im = spectrum[k].imag
+        out[k] = math.sqrt(re * re + im * im) * scale[k]
     return out
 
 

@@ -432,10 +432,10 @@ class StreamingExtractor:
             return
         ks = np.arange(first, last + 1)
         offset = int(ks[0]) * st.hop - st.buffer_index
-        windows = np.lib.stride_tricks.sliding_window_view(st.buffer[offset:], st.n)[:: st.hop][: len(ks)]
         starts = st.origin_ns + np.round(ks * st.hop * 1e9 / st.rate_hz).astype(np.int64)
         ends = st.origin_ns + np.round((ks * st.hop + st.n) * 1e9 / st.rate_hz).astype(np.int64)
-        done = [spectrum_step(np.ascontiguousarray(w), st.rate_hz, self.config.settings) for w in windows]
+        buf, n, hop, settings = st.buffer, st.n, st.hop, self.config.settings
+        done = [spectrum_step(buf[offset + j * hop : offset + j * hop + n], st.rate_hz, settings) for j in range(len(ks))]
         if self.keep_spectra:
             summary = self.spectra.get(channel)
             freq = done[0].freq_hz

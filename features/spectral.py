@@ -15,6 +15,8 @@ import numpy as np
 import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
+from ._kernels import scaled_magnitude
+
 __all__ = [
     "SpectralLine",
     "amplitude_spectrum",
@@ -50,7 +52,11 @@ def amplitude_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[n
     """
     if fs_hz <= 0:
         raise ValueError(f"{fs_hz=} must be > 0")
-    a = np.moveaxis(np.asarray(x, dtype=np.float64), axis, -1)
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim == 1:  # one window: magnitude and scale in one compiled pass
+        n = len(a)
+        return _rfft_freq(n, float(fs_hz)), scaled_magnitude(sfft.rfft(a * hann_window(n)), _hann_scale(n))
+    a = np.moveaxis(a, axis, -1)
     n = a.shape[-1]
     spec = np.abs(sfft.rfft(a * hann_window(n), axis=-1))
     spec *= _hann_scale(n)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -41,7 +42,6 @@ from .spectral import (
     amplitude_spectrum,
     cepstrum_of_spectrum,
     hunting_tooth_frequency_hz,
-    sideband_lines,
 )
 
 __all__ = [
@@ -263,16 +263,8 @@ def speed_step(
             else:
                 for k in ("bpfo", "bpfi", "bsf", "ftf"):
                     out[f"{b.name}_{k}_amp"] = nan
-    if s.has("mesh"):
-        centre = mesh_hz * np.arange(1, s.n_harmonics + 1)
-        got = spectral_lines(amp, df, centre, mesh_search_half_width_hz(centre, df))
-        out["mesh_expected_hz"] = mesh_hz
-        out["mesh_measured_hz"] = float(got[0, 0])
-        out["mesh_shift_rel"] = float(got[0, 0]) / mesh_hz - 1.0 if math.isfinite(mesh_hz) else nan
-        for h in range(s.n_harmonics):
-            out[f"mesh_h{h + 1}_amp"] = float(got[h, 1])
-    if s.has("sidebands"):
-        _sidebands(out, amp, df, f_shaft, mesh_hz, s)
+    if s.has("mesh") or s.has("sidebands"):
+        _lines(out, amp, df, f_shaft, mesh_hz, s)
     if s.has("resonance") and s.resonance_band_hz is not None:
         lo, hi = s.resonance_band_hz
         lines = mesh_hz * np.arange(1, 1 + int(hi / mesh_hz) + 1) if math.isfinite(mesh_hz) and mesh_hz > 0 else np.zeros(0)
@@ -311,32 +303,71 @@ def speed_step(
     return out
 
 
-def _sidebands(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, mesh_hz: float, s: FeatureSettings) -> None:
-    nan = math.nan
-    n_ord = s.sideband_orders
-    for shaft, _, ratio in s.shafts():
+@lru_cache(maxsize=32)
+def _mesh_names(n_harmonics: int) -> tuple[str, ...]:
+    return tuple(f"mesh_h{h}_amp" for h in range(1, n_harmonics + 1))
+
+
+@lru_cache(maxsize=32)
+def _sideband_names(s: FeatureSettings) -> tuple[tuple[list[str], list[str], str], ...]:
+    """Per shaft: the per-harmonic totals, the first harmonic's m1, p1, m2, p2, ... and the SER names."""
+    n = s.sideband_orders
+    return tuple(
+        (
+            [f"sb_{shaft}_h{h}_amp" for h in range(1, s.n_harmonics + 1)],
+            [f"sb_{shaft}_h1_{side}{j}_amp" for j in range(1, n + 1) for side in ("m", "p")],
+            f"ser_{shaft}",
+        )
+        for shaft, _, _ in s.shafts()
+    )
+
+
+def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, mesh_hz: float, s: FeatureSettings) -> None:
+    """Mesh harmonics and the sidebands of both shafts, from one compiled line search.
+
+    The mesh lines are searched within :func:`features.mesh.mesh_search_half_width_hz`; each
+    sideband (and the mesh harmonic it is divided by for the SER) within a quarter of its shaft's
+    frequency, at most a bin (a line at a known place, :func:`features.spectral.sideband_lines`).
+    A NaN speed gives NaN for every line.
+    """
+    n_h, n_ord = s.n_harmonics, s.sideband_orders
+    harmonics = np.arange(1, n_h + 1, dtype=np.float64)
+    mesh_centres = mesh_hz * harmonics
+    centres = [mesh_centres]
+    halves = [mesh_search_half_width_hz(mesh_centres, df)]
+    sides = s.has("sidebands")
+    shafts = s.shafts() if sides else []
+    orders = np.arange(1, n_ord + 1, dtype=np.float64)
+    for _, _, ratio in shafts:
         fr = f_shaft * ratio
-        if not (math.isfinite(fr) and fr > 0):
-            for h in range(1, s.n_harmonics + 1):
-                out[f"sb_{shaft}_h{h}_amp"] = nan
-            for n in range(1, n_ord + 1):
-                out[f"sb_{shaft}_h1_m{n}_amp"] = nan
-                out[f"sb_{shaft}_h1_p{n}_amp"] = nan
-            out[f"ser_{shaft}"] = nan
-            continue
-        harmonics = np.arange(1, s.n_harmonics + 1)
-        lo_amp, hi_amp, mesh_amp = sideband_lines(amp, df, mesh_hz, fr, harmonics=harmonics, orders=n_ord)
+        lower = (mesh_centres[:, None] - orders[None, :] * fr).ravel()
+        upper = (mesh_centres[:, None] + orders[None, :] * fr).ravel()
+        centres += [lower, upper, mesh_centres]
+        halves.append(np.full(2 * lower.size + n_h, min(0.25 * fr, df)))
+    got = spectral_lines(amp, df, np.concatenate(centres), np.concatenate(halves))
+    if s.has("mesh"):
+        measured = float(got[0, 0])
+        out["mesh_expected_hz"] = mesh_hz
+        out["mesh_measured_hz"] = measured
+        out["mesh_shift_rel"] = measured / mesh_hz - 1.0 if math.isfinite(mesh_hz) else math.nan
+        out.update(zip(_mesh_names(n_h), got[:n_h, 1].tolist(), strict=True))
+    if not sides:
+        return
+    k = n_h
+    size = n_h * n_ord
+    for (totals_names, first_names, ser_name), _ in zip(_sideband_names(s), shafts, strict=True):
+        lo_amp = got[k : k + size, 1].reshape(n_h, n_ord)
+        hi_amp = got[k + size : k + 2 * size, 1].reshape(n_h, n_ord)
+        m1 = float(got[k + 2 * size, 1])
+        k += 2 * size + n_h
         totals = (lo_amp.sum(axis=1) + hi_amp.sum(axis=1)).tolist()
-        for i, total in enumerate(totals):
-            out[f"sb_{shaft}_h{i + 1}_amp"] = total
-        lo1, hi1 = lo_amp[0].tolist(), hi_amp[0].tolist()
-        for j in range(n_ord):
-            out[f"sb_{shaft}_h1_m{j + 1}_amp"] = lo1[j]
-            out[f"sb_{shaft}_h1_p{j + 1}_amp"] = hi1[j]
-        m1 = float(mesh_amp[0])
-        out[f"ser_{shaft}"] = totals[0] / m1 if m1 > 0 else nan
+        out.update(zip(totals_names, totals, strict=True))
+        first = np.empty(2 * n_ord)
+        first[0::2], first[1::2] = lo_amp[0], hi_amp[0]
+        out.update(zip(first_names, first.tolist(), strict=True))
+        out[ser_name] = totals[0] / m1 if m1 > 0 else math.nan
     if s.mate_teeth:
         z1, z2 = (s.measured_teeth, s.mate_teeth) if s.measured_shaft == "pinion" else (s.mate_teeth, s.measured_teeth)
-        out["hunting_tooth_hz"] = hunting_tooth_frequency_hz(mesh_hz, z1, z2) if math.isfinite(mesh_hz) else nan
+        out["hunting_tooth_hz"] = hunting_tooth_frequency_hz(mesh_hz, z1, z2) if math.isfinite(mesh_hz) else math.nan
     else:
-        out["hunting_tooth_hz"] = nan
+        out["hunting_tooth_hz"] = math.nan

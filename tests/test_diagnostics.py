@@ -345,6 +345,32 @@ def test_sidebands_and_ser():
     assert sideband_energy_ratio(f, a[0] if a.ndim > 1 else a, 320.0, 20.0, orders=6) == pytest.approx(0.2, rel=1e-6)
 
 
+def test_window_sidebands_equal_the_pure_functions():
+    # the extractor's one merged line search gives what sideband_lines, sideband_energy_ratio and
+    # interpolated_line give on their own (AM mesh at 320 Hz by both shafts: 20 Hz and 20*16/27 Hz)
+    from features import amplitude_spectrum
+    from features.spectral import sideband_lines
+    from features.window import WindowHistory, spectrum_step, speed_step
+
+    t = np.arange(20000) / FS
+    fg = 20.0 * 16 / 27
+    x = (1 + 0.2 * np.cos(2 * np.pi * 20 * t)) * (1 + 0.1 * np.cos(2 * np.pi * fg * t)) * np.cos(2 * np.pi * 320.4 * t)
+    s = FeatureSettings(measured_teeth=16, mate_teeth=27, groups=("mesh", "sidebands"), sideband_orders=2)
+    out = speed_step(spectrum_step(x, FS, s), FS, 20.0 * 2 * np.pi, s, WindowHistory())
+    f, a = amplitude_spectrum(x, fs_hz=FS)
+    for shaft, fr in (("pinion", 20.0), ("gear", fg)):
+        lower, upper, _ = sideband_lines(a, 1.0, 320.0, fr, harmonics=np.arange(1, 6), orders=2)
+        assert [out[f"sb_{shaft}_h1_m{n}_amp"] for n in (1, 2)] == lower[0].tolist()
+        assert [out[f"sb_{shaft}_h1_p{n}_amp"] for n in (1, 2)] == upper[0].tolist()
+        assert [out[f"sb_{shaft}_h{h}_amp"] for h in range(1, 6)] == pytest.approx((lower + upper).sum(axis=1), rel=1e-15)
+        assert out[f"ser_{shaft}"] == pytest.approx(sideband_energy_ratio(f, a, 320.0, fr, orders=2), rel=1e-15)
+    from features.mesh import mesh_search_half_width_hz
+
+    line = interpolated_line(f, a, 320.0, half_width_hz=mesh_search_half_width_hz(320.0, 1.0))
+    assert out["mesh_measured_hz"] == np.ravel(line.frequency_hz)[0] and out["mesh_h1_amp"] == np.ravel(line.amplitude)[0]
+    assert out["mesh_measured_hz"] == pytest.approx(320.4, abs=0.01)
+
+
 def test_hunting_tooth_frequency_paper_a():
     # research notes §7.1: paper a's pair 23/75 at 1916.67 Hz mesh -> 1.111 Hz (1725 mesh cycles).
     assert hunting_tooth_frequency_hz(1916.67, 23, 75) == pytest.approx(1916.67 / 1725, rel=1e-12)
