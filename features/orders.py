@@ -31,6 +31,7 @@ __all__ = [
     "order_tracks",
     "rpm_order_map",
     "shaft_phase",
+    "spectra_on_orders",
 ]
 
 
@@ -217,4 +218,35 @@ def order_tracks(order_map: OrderMap, orders: ArrayLike, *, half_width: float = 
     for o in np.atleast_1d(np.asarray(orders, dtype=np.float64)):
         got = interpolated_line(order_map.order, order_map.amplitude, np.full(len(order_map.rpm), o), half_width_hz=half_width)
         out[float(o)] = got.amplitude
+    return out
+
+
+def spectra_on_orders(freq_hz: ArrayLike, spectra: ArrayLike, shaft_hz: ArrayLike, orders: ArrayLike) -> np.ndarray:
+    """Windowed spectra re-read on an order axis: row i at ``orders * shaft_hz[i]`` (linear
+    interpolation; NaN where that is beyond the spectrum or the speed is unknown).
+
+    The order-rpm map of a log from its analysis windows, without resampling the signal: each
+    window's spectrum is taken at its own mean speed, exact where the speed is steady over a window
+    and smeared by the speed change inside it otherwise (:func:`rpm_order_map` resamples instead).
+
+    Examples
+    --------
+    A line at 16 x the shaft frequency stays at order 16 while the shaft speeds up:
+
+    >>> f = np.arange(0.0, 1001.0)
+    >>> rows = np.array([np.exp(-0.5 * (f - 16 * fs) ** 2) for fs in (20.0, 25.0, 30.0)])
+    >>> orders = np.arange(10.0, 20.5, 0.5)
+    >>> [float(orders[i]) for i in np.argmax(spectra_on_orders(f, rows, [20.0, 25.0, 30.0], orders), axis=1)]
+    [16.0, 16.0, 16.0]
+    """
+    f = np.asarray(freq_hz, dtype=np.float64)
+    a = np.atleast_2d(np.asarray(spectra, dtype=np.float64))
+    fr = np.asarray(shaft_hz, dtype=np.float64)
+    o = np.asarray(orders, dtype=np.float64)
+    if a.shape[0] != len(fr) or a.shape[1] != len(f):
+        raise ValueError(f"spectra {a.shape} must be (len(shaft_hz) = {len(fr)}, len(freq_hz) = {len(f)})")
+    out = np.full((len(fr), len(o)), np.nan)
+    for i, (row, speed) in enumerate(zip(a, fr, strict=True)):
+        if math.isfinite(speed) and speed > 0:
+            out[i] = np.interp(o * speed, f, row, left=np.nan, right=np.nan)
     return out

@@ -17,6 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from features import SpectrumSummary
+from features.orders import spectra_on_orders
 from features.severity import ISO20816_3_ZONES
 
 from .config import GearboxConfig
@@ -92,9 +94,9 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
             ax.legend(fontsize=8)
             plots[f"{ch}-rms-temperature"] = _png(fig)
 
-        spectra = [a.spectra[ch] for a in analyses if ch in a.spectra and a.spectra[ch].count]
-        if spectra:
-            sp = spectra[0]
+        owners = [a for a in analyses if ch in a.spectra and a.spectra[ch].count]
+        if owners:
+            sp = owners[0].spectra[ch]
             mesh = float(np.nanmedian(df[f"{ch}.mesh_expected_hz"]))
             top = min(
                 sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1]
@@ -129,10 +131,42 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 ax.set_ylabel("frequency (Hz)")
                 ax.set_title(f"{ch}: spectrogram ({config.analysis.window_s:g} s Hann windows)")
                 plots[f"{ch}-spectrogram"] = _png(fig)
+            order_map = _order_map_plot(config, sp, df[df["log"] == os.path.basename(owners[0].path)], ch)
+            if order_map is not None:
+                plots[f"{ch}-order-map"] = order_map
         diag = _diagnostics_plot(config, df, ch)
         if diag is not None:
             plots[f"{ch}-diagnostics"] = diag
     return plots
+
+
+def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame, ch: str) -> bytes | None:
+    """The order-rpm map of a log whose speed changes by more than 10 % (a run-up or coast-down):
+    each window's spectrum on the measured shaft's order axis, rows in rpm order, mesh orders marked."""
+    if "speed_rad_s" not in df or not sp.spectrogram_db or len(sp.spectrogram_db) != len(df):
+        return None
+    shaft_hz = df["speed_rad_s"].to_numpy(dtype=float) / (2 * np.pi)
+    good = np.isfinite(shaft_hz) & (shaft_hz > 0)
+    if good.sum() < 3 or np.max(shaft_hz[good]) < 1.1 * np.min(shaft_hz[good]):
+        return None
+    speed = config.tach_sensor if config.analysis.speed_source == "tach" else config.speed_sensor
+    shaft = speed.shaft if speed is not None and speed.shaft else "pinion"
+    teeth = config.teeth_on(shaft)
+    top = (config.analysis.n_harmonics + 0.5) * teeth
+    orders = np.arange(0.0, top, 0.25)
+    order_of = np.argsort(shaft_hz[good])
+    z = spectra_on_orders(sp.spectrogram_freq_hz, np.array(sp.spectrogram_db)[good][order_of], shaft_hz[good][order_of], orders)
+    rpm = 60.0 * shaft_hz[good][order_of]
+    fig, ax = plt.subplots(figsize=(9, 4))
+    vmax = float(np.nanmax(z))
+    img = ax.pcolormesh(orders, rpm, z, shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
+    fig.colorbar(img, ax=ax, label="power (dB re 1 (m/s²)²)")
+    for h in range(1, config.analysis.n_harmonics + 1):
+        ax.axvline(h * teeth, color="w", alpha=0.4, linestyle=":", linewidth=0.8)
+    ax.set_xlabel(f"order of the {shaft} shaft (mesh = {teeth})")
+    ax.set_ylabel(f"{shaft} speed (rpm)")
+    ax.set_title(f"{ch}: order–rpm map from the {config.analysis.window_s:g} s windows")
+    return _png(fig)
 
 
 def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes | None:

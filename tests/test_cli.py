@@ -195,6 +195,40 @@ def test_tach_on_the_gear_shaft_gives_the_speed(tmp_path, capsys):
     assert "[analysis] speed_source" in capsys.readouterr().out
 
 
+def test_run_up_log_gets_an_order_map(tmp_path, rig_config):
+    # a 10 s run-up 600 -> 1500 rpm of a 16-tooth mesh line (order 16) with its speed channel: the
+    # report adds an order-rpm map, and the ridge sits at order 16 in every window (kinematics)
+    import numpy as np
+
+    from features.orders import spectra_on_orders
+    from ingest import McapLogWriter, SampleBlock
+    from monitor.pipeline import analyze_log, frames_table
+    from monitor.report import render_plots
+
+    fs, seconds = 20000.0, 10.0
+    t = np.arange(int(fs * seconds)) / fs
+    w = (600 + 90 * t) * np.pi / 30
+    theta = np.cumsum(w) / fs
+    x = 2.0 * np.cos(16 * theta) + 0.1 * np.random.default_rng(3).standard_normal(len(t))
+    log = tmp_path / "runup.mcap"
+    with McapLogWriter(log) as wr:
+        for seq, i in enumerate(range(0, len(x), 2000)):
+            t_ns = round(i * 1e9 / fs)
+            wr.write_scalar("/rig/speed/pinion", t_ns, 600 + 90 * i / fs, "rpm")
+            wr.write_block(SampleBlock("/rig/accel/pinion_housing", t_ns, fs, x[i : i + 2000], seq, "m/s^2"))
+        wr.write_scalar("/rig/speed/pinion", round(seconds * 1e9), 1500.0, "rpm")
+    a = analyze_log(log, rig_config)
+    df = frames_table([a])
+    plots = render_plots(rig_config, [a], df)
+    assert "accel_pinion-order-map" in plots and plots["accel_pinion-order-map"][:4] == b"\x89PNG"
+    sp = a.spectra["accel_pinion"]
+    orders = np.arange(0.0, 40.0, 0.25)
+    z = spectra_on_orders(sp.spectrogram_freq_hz, np.array(sp.spectrogram_db), df["speed_rad_s"] / (2 * np.pi), orders)
+    # 10 Hz spectrogram bins at 10-25 Hz shaft speed: order resolution 1 to 0.4, so within 1 order
+    assert np.all(np.abs(orders[np.nanargmax(z, axis=1)] - 16) <= 1.0)
+    assert "accel_pinion-order-map" not in render_plots(rig_config, [a], df.assign(speed_rad_s=125.0))
+
+
 def test_every_command_has_help():
     for args in (
         ["--help"],
