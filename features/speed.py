@@ -3,8 +3,9 @@
 Tacholess estimation follows the mesh-frequency ridge through a short-time spectrum: the
 strongest line in the band the speed range allows, then frame by frame the strongest line within
 a few bins of the last one (the ridge cannot jump), each refined to a fraction of a bin. The
-confidence of a frame is ``1 - median / peak`` of the amplitudes in its search band: near 1 for a
-clean line far above the floor, near 0 when the "line" is noise.
+confidence of a frame (and of a window's tacholess speed in the extractor) is
+:func:`line_confidence`: ``1 - median / peak`` of the amplitudes within three search half-widths of
+the line, near 1 for a clean line far above the floor, near 0 when the "line" is noise.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from .spectral import amplitude_spectrum
 __all__ = [
     "SpeedEstimate",
     "interval_confidence",
+    "line_confidence",
     "phase_from_edges",
     "rising_edges",
     "speed_from_tach",
@@ -141,11 +143,20 @@ def window_speed_from_spectrum(
     df = float(freq_hz[1] - freq_hz[0])
     got = spectral_lines(amplitude, df, np.array([0.5 * (lo_hz + hi_hz)]), np.array([0.5 * (hi_hz - lo_hz)]))
     f = float(got[0, 0])
-    a0, a1 = max(int(lo_hz / df), 1), min(int(hi_hz / df) + 1, len(amplitude))
-    med = float(np.median(amplitude[a0:a1])) if a1 > a0 else math.nan
-    peak = float(np.max(amplitude[a0:a1])) if a1 > a0 else math.nan
-    conf = 1.0 - med / peak if peak > 0 else 0.0
-    return f / (harmonic * teeth) * 2.0 * math.pi, conf
+    if not math.isfinite(f):
+        return math.nan, 0.0
+    return f / (harmonic * teeth) * 2.0 * math.pi, line_confidence(amplitude, f / df, max(int(0.5 * (hi_hz - lo_hz) / df), 2))
+
+
+def line_confidence(amplitude: np.ndarray, bin_position: float, half_bins: int) -> float:
+    """How clearly a spectral line stands out: ``1 - median / peak`` of the amplitudes within three
+    search half-widths (`half_bins`) of the line at fractional bin `bin_position`. Near 1 for a clean
+    line far above the floor, near 0 when the "line" is noise."""
+    k = round(bin_position)
+    reach = 3 * max(half_bins, 2)
+    local = amplitude[max(k - reach, 1) : k + reach + 1]
+    peak = float(amplitude[k]) if 0 <= k < len(amplitude) else 0.0
+    return 1.0 - float(np.median(local)) / peak if peak > 0 and len(local) else 0.0
 
 
 def tacholess_speed(
@@ -187,10 +198,7 @@ def tacholess_speed(
     def measure(i: int, centre: float, half: float) -> None:
         got = spectral_lines(amp[i], df, np.array([centre]), np.array([half]))
         freq[i] = got[0, 0]
-        k = round(freq[i] / df)
-        local = amp[i, max(k - 3 * max(int(half / df), 2), 1) : k + 3 * max(int(half / df), 2) + 1]
-        peak = float(amp[i, k])
-        conf[i] = 1.0 - float(np.median(local)) / peak if peak > 0 else 0.0
+        conf[i] = line_confidence(amp[i], freq[i] / df, int(half / df))
 
     measure(start, 0.5 * (band_lo + band_hi), 0.5 * (band_hi - band_lo))
     for order in (range(start + 1, count), range(start - 1, -1, -1)):
