@@ -1,5 +1,6 @@
 """Readers and writers of rig logs: sample blocks, scalar series and an honest data-quality report."""
 
+from . import can_io
 from .blocks import DataQuality, SampleBlock, ScalarSeries, sample_times_ns
 from .errors import CorruptLogError, IngestError, UnsupportedLogError
 from .mcap_io import (
@@ -27,6 +28,7 @@ __all__ = [
     "SampleBlock",
     "ScalarSeries",
     "UnsupportedLogError",
+    "can_io",
     "decode_block_cdr",
     "encode_block_cdr",
     "iter_raw_messages",

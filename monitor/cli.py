@@ -205,12 +205,19 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
 def _cmd_inspect(args: argparse.Namespace) -> int:
     from .inspect import inspect_log
 
-    report = inspect_log(args.log)
+    report = inspect_log(args.log, dbc=args.dbc)
     if args.json:
         print(json.dumps(report))
         return 0
     print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, {report['duration_s']:.3f} s")
-    for ch in report["channels"]:
+    for cid in report.get("can_ids", []):
+        kind = ("extended" if cid["extended"] else "standard") + (" FD" if cid["fd"] else "")
+        name = f" {cid['message']}" if "message" in cid else ""
+        print(f"  {cid['id']}{name}: {cid['frames']} frames ({kind}), {cid['rate_hz']:.4g} Hz, bytes {cid['lengths']}")
+        for sig in cid.get("signals", []):
+            rng = f" [{sig['min']:.6g} .. {sig['max']:.6g}]" if sig["values"] else ""
+            print(f"      {sig['name']}: {sig['values']} values{rng} {sig['unit']}")
+    for ch in report.get("channels", []):
         rate = f", {ch['rate_hz']:g} Hz" if ch.get("rate_hz") else ""
         samples = f", {ch['samples']} samples" if ch.get("samples") else ""
         print(
@@ -289,10 +296,11 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser(
         "inspect",
         help="what a log holds, and its data quality",
-        description="List a log's channels with message counts, schemas, rates and time span, "
-        "and its data-quality report, without analyzing it.",
+        description="List a log's channels with message counts, schemas, rates and time span (a CAN "
+        "log: its ids, decoded with --dbc), and its data-quality report, without analyzing it.",
     )
     i.add_argument("log", metavar="LOG")
+    i.add_argument("--dbc", metavar="FILE", help="decode a CAN log's frames with this DBC (signal names, units, ranges)")
     i.add_argument("--json", action="store_true", help="print the report as one JSON document on stdout")
     i.set_defaults(func=_cmd_inspect)
 

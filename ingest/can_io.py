@@ -1,0 +1,373 @@
+"""CAN logs: frames read into columns, and DBC signals decoded for all frames of an id at once.
+
+Reading goes through python-can's ``LogReader`` (BLF, ASC and ``.asc.gz``, candump ``.log``, TRC,
+CSV), one pass, into :class:`CanFrames` — flat numpy columns and a ``(frames, 64)`` byte matrix.
+A reader that fails part-way (a damaged BLF container, a malformed text line) ends the read there:
+the frames before it are kept and the error, naming the file and the frame number, goes into the
+:class:`~ingest.blocks.DataQuality` report.
+
+Decoding (:func:`decode_frames`) takes a cantools database and, per message id, extracts every
+signal of every frame with numpy bit operations — no Python call per frame. Intel (little-endian)
+and Motorola (big-endian) layouts, signed and IEEE float signals, scale and offset, multiplexing
+(cascaded too: a signal is present where its multiplexer is present and has one of its values).
+Frames shorter than their DBC message are not decoded; they are counted per id.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .blocks import DataQuality
+from .errors import IngestError, UnsupportedLogError
+
+__all__ = [
+    "CAN_SUFFIXES",
+    "CanFrames",
+    "DecodedSignal",
+    "decode_frames",
+    "frame_rate_hz",
+    "frames_from_messages",
+    "is_can_log",
+    "load_dbc",
+    "read_can_log",
+    "signal_values",
+]
+
+# What python-can's LogReader opens (".gz" variants through the inner suffix).
+CAN_SUFFIXES = (".blf", ".asc", ".log", ".trc", ".csv")
+MAX_DATA = 64
+
+
+@dataclass(slots=True)
+class CanFrames:
+    """Frames of one CAN log as columns (row i is frame i, in file order).
+
+    ``data[i, :length[i]]`` holds frame i's payload; the rest of the row is zero.
+    """
+
+    path: str
+    time_s: np.ndarray  # float64, the log's timestamps
+    arbitration_id: np.ndarray  # uint32
+    is_extended: np.ndarray  # bool
+    is_fd: np.ndarray  # bool
+    is_remote: np.ndarray  # bool
+    is_error: np.ndarray  # bool
+    channel: np.ndarray  # object: the log's channel names/numbers (None where absent)
+    length: np.ndarray  # uint8, payload bytes
+    data: np.ndarray  # uint8 (frames, 64)
+    quality: DataQuality = field(default_factory=lambda: DataQuality(""))
+
+    def __len__(self) -> int:
+        return len(self.time_s)
+
+    def ids(self) -> list[int]:
+        """Arbitration ids of the data frames, ascending."""
+        return sorted(int(v) for v in np.unique(self.arbitration_id[self._data_frames()]))
+
+    def _data_frames(self) -> np.ndarray:
+        return ~(self.is_remote | self.is_error)
+
+    def select(self, arbitration_id: int) -> np.ndarray:
+        """Indices of the data frames (not remote, not error) with `arbitration_id`."""
+        return np.flatnonzero((self.arbitration_id == arbitration_id) & self._data_frames())
+
+
+def _can_suffix(path: Path) -> str:
+    suffixes = [s.lower() for s in path.suffixes]
+    if suffixes and suffixes[-1] == ".gz":
+        suffixes = suffixes[:-1]
+    return suffixes[-1] if suffixes else ""
+
+
+def is_can_log(path: str | os.PathLike[str]) -> bool:
+    """Whether `path`'s suffix is one of the CAN log formats (``.gz`` of them included)."""
+    return _can_suffix(Path(path)) in CAN_SUFFIXES
+
+
+def read_can_log(path: str | os.PathLike[str]) -> CanFrames:
+    """Every frame of a CAN log, as columns.
+
+    Raises
+    ------
+    UnsupportedLogError
+        For a suffix python-can cannot read.
+    IngestError
+        When the file does not exist or nothing at all could be read from it.
+    """
+    import can
+
+    p = Path(path)
+    if _can_suffix(p) not in CAN_SUFFIXES:
+        raise UnsupportedLogError(f"{p}: not a CAN log python-can reads (suffixes {', '.join(CAN_SUFFIXES)}, or .gz of them)")
+    if not p.is_file():
+        raise IngestError(f"{p}: no such file")
+    q = DataQuality(str(p), bytes_total=p.stat().st_size)
+    rows = _Rows()
+    try:
+        reader = can.LogReader(str(p))
+    except Exception as exc:  # python-can raises what its parsers raise
+        raise IngestError(f"{p}: python-can could not open it: {type(exc).__name__}: {exc}") from None
+    try:
+        for msg in reader:
+            rows.add(msg)
+    except Exception as exc:  # a damaged file: keep what came before
+        q.truncated = True
+        q.error(f"{p}: reading stopped after frame {len(rows.times)}: {type(exc).__name__}: {exc}")
+    finally:
+        stop = getattr(reader, "stop", None)
+        if callable(stop):
+            try:
+                stop()
+            except Exception:  # closing a damaged file may fail again; the read is done
+                pass
+    q.bytes_read = q.bytes_total if not q.truncated else 0
+    return rows.columns(str(p), q)
+
+
+class _Rows:
+    """python-can messages collected row by row before they become columns."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.ids: list[int] = []
+        self.flags: list[tuple[bool, bool, bool, bool]] = []
+        self.channels: list[object] = []
+        self.payloads: list[bytes] = []
+
+    def add(self, msg: Any) -> None:
+        self.times.append(float(msg.timestamp))
+        self.ids.append(int(msg.arbitration_id))
+        self.flags.append((bool(msg.is_extended_id), bool(msg.is_fd), bool(msg.is_remote_frame), bool(msg.is_error_frame)))
+        self.channels.append(msg.channel)
+        self.payloads.append(bytes(msg.data[:MAX_DATA]))
+
+    def columns(self, path: str, q: DataQuality) -> CanFrames:
+        return _columns(path, self.times, self.ids, self.flags, self.channels, self.payloads, q)
+
+
+def _columns(
+    path: str,
+    times: list[float],
+    ids: list[int],
+    flags: list[tuple[bool, bool, bool, bool]],
+    channels: list[object],
+    payloads: list[bytes],
+    q: DataQuality,
+) -> CanFrames:
+    n = len(times)
+    data = np.zeros((n, MAX_DATA), dtype=np.uint8)
+    length = np.zeros(n, dtype=np.uint8)
+    for i, b in enumerate(payloads):
+        if b:
+            data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+            length[i] = len(b)
+    fl = np.array(flags, dtype=bool).reshape(n, 4)
+    q.records = q.messages = n
+    frames = CanFrames(
+        path,
+        np.array(times, dtype=np.float64),
+        np.array(ids, dtype=np.uint32),
+        fl[:, 0],
+        fl[:, 1],
+        fl[:, 2],
+        fl[:, 3],
+        np.array(channels, dtype=object),
+        length,
+        data,
+        q,
+    )
+    for i in frames.ids():
+        q.messages_by_channel[f"0x{i:X}"] = int(np.count_nonzero(frames.arbitration_id == i))
+    errors = int(np.count_nonzero(frames.is_error))
+    if errors:
+        q.skipped_by_reason["error frame"] = errors
+    return frames
+
+
+def frames_from_messages(messages: Iterable[Any], path: str = "(frames in memory)") -> CanFrames:
+    """:class:`CanFrames` from python-can ``Message`` objects (frames built in memory, a live bus)."""
+    rows = _Rows()
+    for msg in messages:
+        rows.add(msg)
+    return rows.columns(path, DataQuality(path))
+
+
+def load_dbc(path: str | os.PathLike[str], *, strict: bool = True) -> Any:
+    """A cantools database from a DBC (or other cantools-readable) file.
+
+    Raises
+    ------
+    IngestError
+        Naming the file and cantools' reason (a signal outside its message, a syntax error, ...).
+    """
+    import cantools
+
+    p = Path(path)
+    if not p.is_file():
+        raise IngestError(f"{p}: no such DBC file")
+    try:
+        return cantools.database.load_file(str(p), strict=strict)
+    except Exception as exc:
+        raise IngestError(f"{p}: not a valid CAN database: {type(exc).__name__}: {exc}") from None
+
+
+@dataclass(frozen=True, slots=True)
+class DecodedSignal:
+    """One DBC signal over the frames that carry it."""
+
+    message: str
+    name: str
+    arbitration_id: int
+    unit: str
+    time_s: np.ndarray
+    values: np.ndarray  # float64 physical values (raw * scale + offset)
+    raw: np.ndarray  # int64 raw values (float signals: the IEEE value)
+    choices: dict[int, str]
+
+
+class _Bits:
+    """Rows of payload bytes unpacked to bits once, in both orders, for all signals of a message."""
+
+    def __init__(self, data: np.ndarray) -> None:
+        self.data = np.ascontiguousarray(data, dtype=np.uint8)
+        self._little: np.ndarray | None = None
+        self._big: np.ndarray | None = None
+
+    def raw(self, start: int, length: int, big_endian: bool) -> np.ndarray:
+        """Unsigned raw values (uint64) of the signal at DBC `start` bit with `length` bits."""
+        n = self.data.shape[0]
+        padded = np.zeros((n, 64), dtype=np.uint8)
+        if big_endian:
+            if self._big is None:
+                self._big = np.unpackbits(self.data, axis=1, bitorder="big")  # bit p: byte p//8 from its MSB
+            msb = (start // 8) * 8 + (7 - start % 8)
+            padded[:, 64 - length :] = self._big[:, msb : msb + length]
+            return np.packbits(padded, axis=1, bitorder="big").view(">u8")[:, 0].astype(np.uint64)
+        if self._little is None:
+            self._little = np.unpackbits(self.data, axis=1, bitorder="little")  # bit p: byte p//8 from its LSB
+        padded[:, :length] = self._little[:, start : start + length]
+        return np.packbits(padded, axis=1, bitorder="little").view("<u8")[:, 0].astype(np.uint64)
+
+
+def signal_values(data: np.ndarray | _Bits, signal: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(physical float64, raw) values of a cantools `signal` in each row of payload bytes `data`.
+
+    Raw values are int64 (uint64 for an unsigned 64-bit signal; float64 for an IEEE float signal);
+    physical = raw * scale + offset, as cantools computes it.
+    """
+    bits = data if isinstance(data, _Bits) else _Bits(data)
+    length = int(signal.length)
+    u = bits.raw(int(signal.start), length, signal.byte_order == "big_endian")
+    raw: np.ndarray
+    if signal.is_float:
+        with np.errstate(invalid="ignore"):  # signalling NaN patterns in random or damaged bytes
+            raw = u.astype(np.uint32).view(np.float32).astype(np.float64) if length == 32 else u.view(np.float64).copy()
+    elif signal.is_signed:
+        if length == 64:
+            raw = u.view(np.int64).copy()
+        else:
+            sign = np.uint64(1) << np.uint64(length - 1)
+            raw = (u ^ sign).astype(np.int64) - np.int64(1 << (length - 1))
+    else:
+        raw = u.astype(np.int64) if length < 64 else u
+    return raw.astype(np.float64) * float(signal.scale) + float(signal.offset), raw
+
+
+def _needed_bytes(signal: Any) -> int:
+    start, length = int(signal.start), int(signal.length)
+    if signal.byte_order == "big_endian":
+        msb = (start // 8) * 8 + (7 - start % 8)
+        return (msb + length - 1) // 8 + 1
+    return (start + length - 1) // 8 + 1
+
+
+def decode_frames(frames: CanFrames, db: Any, *, quality: DataQuality | None = None) -> list[DecodedSignal]:
+    """Every signal of every DBC message that occurs in `frames`, decoded for all its frames at once.
+
+    Frames of an id that the DBC does not define are counted in `quality` (``"CAN id not in the
+    DBC"``); frames too short for a signal are not decoded for it and are counted too
+    (``"frame shorter than its DBC message"``), with the first offending frame named.
+    """
+    q = quality if quality is not None else frames.quality
+    out: list[DecodedSignal] = []
+    known = set()
+    for message in db.messages:
+        fid = int(message.frame_id)
+        known.add(fid)
+        idx = frames.select(fid)
+        if message.is_extended_frame is not None and len(idx):
+            idx = idx[frames.is_extended[idx] == bool(message.is_extended_frame)]
+        if not len(idx) or not message.signals:
+            continue
+        need = max(_needed_bytes(sg) for sg in message.signals)
+        bits = _Bits(frames.data[idx, : min(MAX_DATA, need)])
+        lengths = frames.length[idx]
+        t = frames.time_s[idx]
+        present: dict[str, np.ndarray] = {}
+        raw_of: dict[str, np.ndarray] = {}
+        for sig in _dependency_order(message.signals):
+            mask = lengths >= _needed_bytes(sig)
+            mux_name = sig.multiplexer_signal
+            if mux_name is not None and sig.multiplexer_ids:
+                mux_raw, mux_ok = raw_of.get(mux_name), present.get(mux_name)
+                if mux_raw is None or mux_ok is None:
+                    continue
+                mask &= mux_ok & np.isin(mux_raw, np.asarray(list(sig.multiplexer_ids), dtype=np.int64))
+            phys, raw = signal_values(bits, sig)
+            present[sig.name] = mask
+            raw_of[sig.name] = raw
+            sel = np.flatnonzero(mask)
+            choices = {int(k): str(v) for k, v in (sig.choices or {}).items()}
+            out.append(DecodedSignal(message.name, sig.name, fid, sig.unit or "", t[sel], phys[sel], raw[sel], choices))
+        short = np.flatnonzero(lengths < need)
+        if len(short):
+            reason = "frame shorter than its DBC message"
+            q.skipped_by_reason[reason] = q.skipped_by_reason.get(reason, 0) + len(short)
+            first = int(idx[short[0]])
+            q.error(
+                f"{frames.path}: {len(short)} frame(s) of id 0x{fid:X} ({message.name}) have fewer than the "
+                f"{need} bytes its signals need; first: frame {first} at t = {frames.time_s[first]:.6f} s, "
+                f"{int(frames.length[first])} bytes (signals that fit were decoded)"
+            )
+    unknown = [i for i in frames.ids() if i not in known]
+    if unknown:
+        count = int(np.count_nonzero(np.isin(frames.arbitration_id, np.asarray(unknown, dtype=np.uint32))))
+        q.skipped_by_reason["CAN id not in the DBC"] = q.skipped_by_reason.get("CAN id not in the DBC", 0) + count
+    return out
+
+
+def _dependency_order(signals: Iterable[Any]) -> list[Any]:
+    """Signals with every multiplexer before the signals it selects."""
+    sigs = list(signals)
+    by_name = {s.name: s for s in sigs}
+    done: list[Any] = []
+    seen: set[str] = set()
+
+    def visit(s: Any, depth: int = 0) -> None:
+        if s.name in seen or depth > len(sigs):
+            return
+        parent = by_name.get(s.multiplexer_signal) if s.multiplexer_signal else None
+        if parent is not None:
+            visit(parent, depth + 1)
+        seen.add(s.name)
+        done.append(s)
+
+    for s in sigs:
+        visit(s)
+    return done
+
+
+def frame_rate_hz(time_s: np.ndarray) -> float:
+    """Median frame rate of a run of timestamps (NaN with fewer than two)."""
+    if len(time_s) < 2:
+        return math.nan
+    dt = np.diff(np.sort(time_s))
+    dt = dt[dt > 0]
+    return float(1.0 / np.median(dt)) if len(dt) else math.nan
