@@ -93,6 +93,10 @@ class DataQuality:
     gaps_by_channel: dict[str, int] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
     truncated: bool = False
+    # frames lost, known from a sample counter (CAN), per channel
+    dropped_frames_by_channel: dict[str, int] = field(default_factory=dict)
+    # per counter-clocked channel: anchor, drift against the log clock, timestamp jitter
+    clock_by_channel: dict[str, dict[str, float | int]] = field(default_factory=dict)
 
     max_errors_kept = 50
 
@@ -110,7 +114,9 @@ class DataQuality:
     @property
     def clean(self) -> bool:
         """True when nothing was skipped, no gap was seen and the file was read to its end."""
-        return not (self.truncated or self.skipped_by_reason or self.errors or self.gaps_by_channel)
+        return not (
+            self.truncated or self.skipped_by_reason or self.errors or self.gaps_by_channel or self.dropped_frames_by_channel
+        )
 
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready dictionary."""
@@ -124,6 +130,8 @@ class DataQuality:
             "messages_by_channel": dict(sorted(self.messages_by_channel.items())),
             "skipped_by_reason": dict(sorted(self.skipped_by_reason.items())),
             "gaps_by_channel": dict(sorted(self.gaps_by_channel.items())),
+            "dropped_frames_by_channel": dict(sorted(self.dropped_frames_by_channel.items())),
+            "clock_by_channel": dict(sorted(self.clock_by_channel.items())),
             "truncated": self.truncated,
             "errors": list(self.errors),
         }

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ._files import publish
 from .blocks import DataQuality
 from .errors import IngestError, UnsupportedLogError
 
@@ -36,8 +37,10 @@ __all__ = [
     "frames_from_messages",
     "is_can_log",
     "load_dbc",
+    "needed_bytes",
     "read_can_log",
     "signal_values",
+    "write_can_log",
 ]
 
 # What python-can's LogReader opens (".gz" variants through the inner suffix).
@@ -280,7 +283,8 @@ def signal_values(data: np.ndarray | _Bits, signal: Any) -> tuple[np.ndarray, np
     return raw.astype(np.float64) * float(signal.scale) + float(signal.offset), raw
 
 
-def _needed_bytes(signal: Any) -> int:
+def needed_bytes(signal: Any) -> int:
+    """Payload bytes a frame needs to hold all of `signal`."""
     start, length = int(signal.start), int(signal.length)
     if signal.byte_order == "big_endian":
         msb = (start // 8) * 8 + (7 - start % 8)
@@ -288,16 +292,18 @@ def _needed_bytes(signal: Any) -> int:
     return (start + length - 1) // 8 + 1
 
 
-def decode_frames(frames: CanFrames, db: Any, *, quality: DataQuality | None = None) -> list[DecodedSignal]:
+def decode_frames(
+    frames: CanFrames, db: Any, *, quality: DataQuality | None = None, ignore_ids: Iterable[int] = ()
+) -> list[DecodedSignal]:
     """Every signal of every DBC message that occurs in `frames`, decoded for all its frames at once.
 
     Frames of an id that the DBC does not define are counted in `quality` (``"CAN id not in the
-    DBC"``); frames too short for a signal are not decoded for it and are counted too
+    DBC"``, except `ignore_ids`, decoded elsewhere); frames too short for a signal are not decoded for it and are counted too
     (``"frame shorter than its DBC message"``), with the first offending frame named.
     """
     q = quality if quality is not None else frames.quality
     out: list[DecodedSignal] = []
-    known = set()
+    known = {int(i) for i in ignore_ids}
     for message in db.messages:
         fid = int(message.frame_id)
         known.add(fid)
@@ -306,14 +312,14 @@ def decode_frames(frames: CanFrames, db: Any, *, quality: DataQuality | None = N
             idx = idx[frames.is_extended[idx] == bool(message.is_extended_frame)]
         if not len(idx) or not message.signals:
             continue
-        need = max(_needed_bytes(sg) for sg in message.signals)
+        need = max(needed_bytes(sg) for sg in message.signals)
         bits = _Bits(frames.data[idx, : min(MAX_DATA, need)])
         lengths = frames.length[idx]
         t = frames.time_s[idx]
         present: dict[str, np.ndarray] = {}
         raw_of: dict[str, np.ndarray] = {}
         for sig in _dependency_order(message.signals):
-            mask = lengths >= _needed_bytes(sig)
+            mask = lengths >= needed_bytes(sig)
             mux_name = sig.multiplexer_signal
             if mux_name is not None and sig.multiplexer_ids:
                 mux_raw, mux_ok = raw_of.get(mux_name), present.get(mux_name)
@@ -371,3 +377,31 @@ def frame_rate_hz(time_s: np.ndarray) -> float:
     dt = np.diff(np.sort(time_s))
     dt = dt[dt > 0]
     return float(1.0 / np.median(dt)) if len(dt) else math.nan
+
+
+def write_can_log(path: str | os.PathLike[str], messages: Iterable[Any]) -> Path:
+    """Write python-can ``Message`` objects to a CAN log whose format python-can picks from the
+    suffix (``.blf``, ``.log`` candump, ``.asc``), atomically: a temporary file beside it, then
+    ``os.replace``."""
+    import tempfile
+
+    import can
+
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix not in (".blf", ".log", ".asc"):
+        raise UnsupportedLogError(f"{out}: CAN output is written as .blf, .log (candump) or .asc")
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=suffix, dir=out.parent)
+    os.close(fd)
+    try:
+        writer = can.Logger(tmp)
+        try:
+            for msg in messages:
+                writer.on_message_received(msg)
+        finally:
+            writer.stop()
+        publish(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out

@@ -32,6 +32,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from ._files import publish
 from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .errors import CorruptLogError, IngestError
 
@@ -196,7 +197,7 @@ class McapLogWriter:
         self._writer.finish()
         self._file.close()
         if self._tmp is not None:
-            os.replace(self._tmp, self.path)
+            publish(self._tmp, self.path)
 
     def abort(self) -> None:
         """Close without keeping the file (used when the producer failed)."""

@@ -25,6 +25,12 @@ class Source(Protocol):
 
 READERS: dict[str, tuple[str, str]] = {
     ".mcap": ("ingest.mcap_io", "McapSource"),
+    # CAN logs, decoded through a DBC (open_log(path, dbc=...))
+    ".blf": ("ingest.can_source", "CanSource"),
+    ".asc": ("ingest.can_source", "CanSource"),
+    ".log": ("ingest.can_source", "CanSource"),
+    ".trc": ("ingest.can_source", "CanSource"),
+    ".gz": ("ingest.can_source", "CanSource"),  # .asc.gz and friends
 }
 
 

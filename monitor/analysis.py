@@ -58,6 +58,7 @@ def run_analysis(
     *,
     constant_speed_rpm: float | None = None,
     progress: bool | None = None,
+    dbc: str | os.PathLike[str] | None = None,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``."""
     out = Path(out_dir)
@@ -67,7 +68,7 @@ def run_analysis(
     for log in logs:
         bar, update = _progress_bar(log, show)
         try:
-            analyses.append(analyze_log(log, config, constant_speed_rpm=constant_speed_rpm, progress=update))
+            analyses.append(analyze_log(log, config, constant_speed_rpm=constant_speed_rpm, progress=update, dbc=dbc))
         finally:
             if bar is not None:
                 bar.close()

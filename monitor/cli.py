@@ -92,7 +92,12 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     config = _load(args.gearbox)
     t0 = time.perf_counter()
     res = run_analysis(
-        args.logs, config, args.out, constant_speed_rpm=args.speed_rpm, progress=None if not args.json else False
+        args.logs,
+        config,
+        args.out,
+        constant_speed_rpm=args.speed_rpm,
+        progress=None if not args.json else False,
+        dbc=args.dbc,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for a in res.analyses:
@@ -257,7 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="features, summary and HTML report of rig logs",
         description="Analyze rig logs: a Parquet feature table, a JSON summary and an HTML report.",
     )
-    a.add_argument("logs", nargs="+", metavar="LOG", help="rig log(s): .mcap")
+    a.add_argument("logs", nargs="+", metavar="LOG", help="rig log(s): .mcap, or CAN logs (.blf, .asc, .log, .trc)")
+    a.add_argument("--dbc", metavar="FILE", help="DBC for CAN logs (default: the config's [gearbox] dbc)")
     a.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
     a.add_argument("--out", default="gearwatch-out", metavar="DIR", help="output folder (default: %(default)s)")
     a.add_argument(
@@ -289,7 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--duration-s", type=float, default=30.0, help="seconds (default: %(default)s)")
     s.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
-    s.add_argument("--out", required=True, metavar="LOG", help="output log (.mcap)")
+    s.add_argument(
+        "--out", required=True, metavar="LOG", help="output log: .mcap, or a CAN log in the config's DBC layout (.blf .log .asc)"
+    )
     s.add_argument("--json", action="store_true", help="print what was written as JSON on stdout")
     s.set_defaults(func=_cmd_simulate)
 

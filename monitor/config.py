@@ -134,6 +134,7 @@ class SensorConfig:
     sensitivity_mv_per_g: float | None = None
     pulses_per_rev: int = 1  # a tach's pulses per revolution of its shaft
     threshold: float | None = None  # a tach's pulse threshold, in its unit
+    can_signal: str | None = None  # in a CAN log: "Message.Signal", or "Message" for a sample run
 
 
 @dataclass(frozen=True, slots=True)
@@ -209,6 +210,7 @@ class GearboxConfig:
     dynamics: DynamicsConfig
     alarms: dict[str, AlarmLimit] = field(default_factory=dict)
     bearings: dict[str, BearingSpec] = field(default_factory=dict)
+    dbc: str | None = None  # the CAN database of the rig's CAN logs (resolved path)
 
     def sensors_of(self, kind: str) -> list[SensorConfig]:
         """Sensors of one kind, in file order."""
@@ -466,6 +468,7 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
     topics: dict[str, str] = {}
     for name, sec, st in c.subtables(t, "sensors"):
         keys = {"kind", "topic", "unit", "rate_hz", "shaft", "location", "sensitivity_mv_per_g", "pulses_per_rev", "threshold"}
+        keys.add("can_signal")
         c.unknown(st, sec, keys)
         kind = c.string(st, sec, "kind", choices=SENSOR_KINDS)
         topic = c.string(st, sec, "topic")
@@ -491,8 +494,9 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
         if topic in topics:
             c.problem(f"[{sec}] topic", topic, f"a topic no other sensor uses ([sensors.{topics[topic]}] has it)")
         topics[topic] = name
+        can_signal = c.string(st, sec, "can_signal", default=None)
         sensors[name] = SensorConfig(
-            name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens, pulses, threshold
+            name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens, pulses, threshold, can_signal
         )
     if t and not any(s.kind == "accelerometer" for s in sensors.values()):
         c.problem("[sensors]", sorted(t), "at least one sensor with kind = 'accelerometer'")
@@ -679,11 +683,12 @@ def load_config(path: str | os.PathLike[str]) -> GearboxConfig:
     top = {"gearbox", "geometry", "material", "sensors", "operating", "analysis", "dynamics", "alarms", "bearings"}
     c.unknown(data, "(top level)", top)
     gb = c.table(data, "gearbox")
-    c.unknown(gb, "gearbox", {"id", "description"})
+    c.unknown(gb, "gearbox", {"id", "description", "dbc"})
     gid = c.string(gb, "gearbox", "id")
     if isinstance(gid, str) and gid and not all(ch.isalnum() or ch in "-_." for ch in gid):
         c.problem("[gearbox] id", gid, "letters, digits, '-', '_' and '.' only")
     description = c.string(gb, "gearbox", "description", default="")
+    dbc = _dbc(c, spath, c.string(gb, "gearbox", "dbc", default=None))
     geometry = _geometry(c, data)
     material = _material(c, data)
     sensors = _sensors(c, data)
@@ -696,9 +701,60 @@ def load_config(path: str | os.PathLike[str]) -> GearboxConfig:
         allowed = tuple(indicator_names(feature_settings(geometry, sensors, analysis, bearings)))
     alarms = _alarms(c, data, sensors, allowed)
     _cross_checks(c, geometry, sensors, operating, analysis)
+    _can_checks(c, dbc, sensors)
     if c.problems:
         raise ConfigError(c.problems)
-    return GearboxConfig(spath, gid, description, geometry, material, sensors, operating, analysis, dynamics, alarms, bearings)
+    return GearboxConfig(
+        spath, gid, description, geometry, material, sensors, operating, analysis, dynamics, alarms, bearings, dbc
+    )
+
+
+def _dbc(c: _Checker, config_path: str, value: str | None) -> str | None:
+    """The DBC a config names: a file beside the config, or a shipped one by name."""
+    if not value:
+        return None
+    beside = Path(config_path).parent / value
+    if beside.is_file():
+        return str(beside)
+    shipped = resources.files("gearwatch_configs")
+    for name in (value, value + ".dbc"):
+        candidate = shipped / name
+        if candidate.is_file():
+            return str(candidate)
+    c.problem("[gearbox] dbc", value, f"a DBC file beside the config ({beside}) or a shipped one ({', '.join(builtin_dbcs())})")
+    return None
+
+
+def builtin_dbcs() -> list[str]:
+    """The CAN databases shipped with gearwatch (file names)."""
+    return sorted(p.name for p in resources.files("gearwatch_configs").iterdir() if p.name.endswith(".dbc"))
+
+
+def _can_checks(c: _Checker, dbc: str | None, sensors: dict[str, SensorConfig]) -> None:
+    """Every ``can_signal`` names a message (sample runs) or ``Message.Signal`` of the DBC."""
+    mapped = [s for s in sensors.values() if s.can_signal]
+    if not mapped:
+        return
+    if dbc is None:
+        c.problem("[gearbox] dbc", _MISSING, f"a DBC: sensors {[s.name for s in mapped]} name CAN signals")
+        return
+    from ingest import IngestError
+    from ingest.can_io import load_dbc
+
+    try:
+        db = load_dbc(dbc)
+    except IngestError as exc:
+        c.problem("[gearbox] dbc", dbc, f"a valid DBC ({exc})")
+        return
+    messages = {m.name: m for m in db.messages}
+    for s in mapped:
+        assert s.can_signal is not None
+        message, _, signal = s.can_signal.partition(".")
+        m = messages.get(message)
+        if m is None or (signal and signal not in {sg.name for sg in m.signals}):
+            known = sorted(messages) if m is None else [f"{message}.{sg.name}" for sg in m.signals]
+            expected = f"a message or Message.Signal of {Path(dbc).name}: {known[:12]}"
+            c.problem(f"[sensors.{s.name}] can_signal", s.can_signal, expected)
 
 
 def feature_settings(

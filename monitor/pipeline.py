@@ -17,7 +17,7 @@ import pandas as pd
 
 from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingExtractor
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
-from ingest import DataQuality, SampleBlock, ScalarSeries, open_log
+from ingest import DataQuality, SampleBlock, ScalarSeries, can_io, open_log
 
 from .config import UNITS, GearboxConfig, SensorConfig, feature_settings
 
@@ -87,14 +87,21 @@ def analyze_log(
     constant_speed_rpm: float | None = None,
     keep_spectra: bool = True,
     progress: Progress | None = None,
+    dbc: str | os.PathLike[str] | None = None,
 ) -> LogAnalysis:
     """Analyze one rig log with `config`.
 
     The log is read once, in bounded memory; damage in the file ends the read at the damage and is
-    recorded in the returned ``quality``: everything before it is analyzed.
+    recorded in the returned ``quality``: everything before it is analyzed. A CAN log is decoded
+    with `dbc` (default: the config's ``[gearbox] dbc``); sensors name their signals with
+    ``can_signal``.
     """
-    source = open_log(path)
+    options: dict[str, object] = {}
+    if can_io.is_can_log(path):
+        options["dbc"] = dbc or config.dbc
+    source = open_log(path, **options)
     by_topic = {s.topic: s for s in config.sensors.values()}
+    by_topic.update({s.can_signal: s for s in config.sensors.values() if s.can_signal})
     ex = StreamingExtractor(extractor_config(config, constant_speed_rpm=constant_speed_rpm), keep_spectra=keep_spectra)
     frames: list[FeatureFrame] = []
     unmapped: dict[str, int] = {}

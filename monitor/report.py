@@ -20,6 +20,7 @@ import pandas as pd
 from features import SpectrumSummary
 from features.orders import spectra_on_orders
 from features.severity import ISO20816_3_ZONES
+from ingest._files import publish
 
 from .config import GearboxConfig
 from .pipeline import LogAnalysis, column_for, quality_notes
@@ -35,7 +36,7 @@ def atomic_write(path: str | os.PathLike[str], data: bytes | str) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
-        os.replace(tmp, p)
+        publish(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import os
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ingest import McapLogWriter, SampleBlock
+from ingest.can_io import load_dbc, write_can_log
+from ingest.can_source import COUNTER_SIGNAL, sample_run_layouts
 from twin import RigRun, RigRunSpec, simulate_rig_signal
 from twin.rig import tach_pulses
 
-from .config import UNITS, GearboxConfig
+from .config import UNITS, GearboxConfig, SensorConfig
 
 __all__ = ["RUN_EPOCH_NS", "simulate_to_log", "write_run"]
 
@@ -25,47 +30,77 @@ def _from_si(unit: str, value: np.ndarray) -> np.ndarray:
     return (value - offset) / factor
 
 
-def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], *, block_s: float = 0.1) -> Path:
-    """Write `run` to an MCAP log at `path` using `config`'s sensor topics and units (the first
-    accelerometer gets the signal; a tach sensor gets the shaft's TTL pulses)."""
-    out = Path(path)
-    if out.suffix.lower() != ".mcap":
-        raise ValueError(f"{out}: only .mcap output is supported so far")
+@dataclass(slots=True)
+class _Channel:
+    """One sensor's simulated values in its own unit, quantized to the CAN layout's resolution."""
+
+    sensor: SensorConfig
+    values: np.ndarray
+    time_ns: np.ndarray | None = None  # slow channels; None: high rate from RUN_EPOCH_NS
+
+
+def _resolution(db: Any, sensor: SensorConfig) -> float | None:
+    """The step of the CAN signal that carries `sensor` (the first sample's for a sample run)."""
+    if db is None or not sensor.can_signal:
+        return None
+    message, _, signal = sensor.can_signal.partition(".")
+    m = db.get_message_by_name(message)
+    sig = next((g for g in m.signals if g.name == signal), None) if signal else None
+    if sig is None:
+        sig = next((g for g in m.signals if g.name != COUNTER_SIGNAL), None)
+    return float(sig.scale) if sig is not None and not sig.is_float else None
+
+
+def _channels(run: RigRun, config: GearboxConfig, db: Any) -> list[_Channel]:
+    spec = run.spec
     accels = config.sensors_of("accelerometer")
     if not accels:
         raise ValueError(f"{config.path}: no accelerometer sensor to write")
-    accel = accels[0]
-    spec = run.spec
-    rate = spec.rate_hz
-    slow: list[tuple[str, str, np.ndarray, np.ndarray]] = []  # topic, unit, time_ns, values
+    out = [_Channel(accels[0], _from_si(accels[0].unit, run.accel))]
     for s in config.sensors.values():
+        scalar = None
         if s.kind == "temperature":
-            key = "body_temp_c" if "body" in s.name else "oil_temp_c"
-            t, v = run.scalars[key]
-            slow.append((s.topic, s.unit, RUN_EPOCH_NS + np.round(t * 1e9).astype(np.int64), _from_si(s.unit, v)))
+            scalar = run.scalars["body_temp_c" if "body" in s.name else "oil_temp_c"]
         elif s.kind == "speed":
             t, rpm = run.scalars["speed_rpm"]
-            if s.shaft == "gear":
-                rpm = rpm * spec.pinion_teeth / spec.gear_teeth
-            slow.append(
-                (
-                    s.topic,
-                    s.unit,
-                    RUN_EPOCH_NS + np.round(t * 1e9).astype(np.int64),
-                    _from_si(s.unit, rpm * np.pi / 30.0),
-                )
-            )
+            scalar = (t, (rpm * spec.pinion_teeth / spec.gear_teeth if s.shaft == "gear" else rpm) * np.pi / 30.0)
         elif s.kind == "torque":
             t, tq = run.scalars["torque_nm"]
-            if s.shaft == "gear":
-                tq = tq * spec.gear_teeth / spec.pinion_teeth
-            slow.append((s.topic, s.unit, RUN_EPOCH_NS + np.round(t * 1e9).astype(np.int64), _from_si(s.unit, tq)))
-    accel_unit_values = _from_si(accel.unit, run.accel)
-    high = [(accel.topic, accel.unit, accel_unit_values)]
-    for s in config.sensors_of("tach"):
-        high_v = 1.0 if s.unit == "1" else 5.0
-        pulses = tach_pulses(spec, shaft=s.shaft or "pinion", pulses_per_rev=s.pulses_per_rev, high_v=high_v)
-        high.append((s.topic, s.unit, pulses))
+            scalar = (t, tq * spec.gear_teeth / spec.pinion_teeth if s.shaft == "gear" else tq)
+        elif s.kind == "tach":
+            high_v = 1.0 if s.unit == "1" else 5.0
+            out.append(_Channel(s, tach_pulses(spec, shaft=s.shaft or "pinion", pulses_per_rev=s.pulses_per_rev, high_v=high_v)))
+        if scalar is not None:
+            out.append(_Channel(s, _from_si(s.unit, scalar[1]), RUN_EPOCH_NS + np.round(scalar[0] * 1e9).astype(np.int64)))
+    for ch in out:
+        step = _resolution(db, ch.sensor)
+        if step:  # the sensor's resolution on the rig's CAN layout, for every output format alike
+            ch.values = np.round(ch.values / step) * step
+    return out
+
+
+def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], *, block_s: float = 0.1) -> Path:
+    """Write `run` as a rig log at `path`: MCAP with `config`'s topics and units, or a CAN log
+    (``.blf``, ``.log`` candump, ``.asc``) in the layout of the config's DBC.
+
+    The first accelerometer gets the signal; a tach sensor gets the shaft's TTL pulses (MCAP only:
+    the CAN layout has no tach). Values are quantized to the resolution of the DBC signal each
+    sensor maps to, in every format, so an MCAP and a CAN log of one run hold the same numbers.
+    """
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix not in (".mcap", ".blf", ".log", ".asc"):
+        raise ValueError(f"{out}: simulated logs are written as .mcap, .blf, .log (candump) or .asc")
+    db = load_dbc(config.dbc) if config.dbc else None
+    channels = _channels(run, config, db)
+    if suffix != ".mcap":
+        if db is None:
+            raise ValueError(f"{config.path}: CAN output needs [gearbox] dbc and can_signal on each sensor")
+        return write_can_log(out, _can_messages(run, channels, db))
+    spec = run.spec
+    rate = spec.rate_hz
+    high = [c for c in channels if c.time_ns is None]
+    slow = [c for c in channels if c.time_ns is not None]
     n_block = max(1, round(block_s * rate))
     metadata = {
         "gearbox": config.id,
@@ -78,18 +113,85 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
     }
     cursor = [0] * len(slow)
     with McapLogWriter(out, metadata=metadata) as w:
-        for seq, i in enumerate(range(0, len(accel_unit_values), n_block)):
+        for seq, i in enumerate(range(0, len(high[0].values), n_block)):
             start_ns = RUN_EPOCH_NS + round(i * 1e9 / rate)
-            for j, (topic, unit, t_ns, values) in enumerate(slow):
-                while cursor[j] < len(t_ns) and t_ns[cursor[j]] <= start_ns:
-                    w.write_scalar(topic, int(t_ns[cursor[j]]), float(values[cursor[j]]), unit)
+            for j, c in enumerate(slow):
+                assert c.time_ns is not None
+                while cursor[j] < len(c.time_ns) and c.time_ns[cursor[j]] <= start_ns:
+                    w.write_scalar(c.sensor.topic, int(c.time_ns[cursor[j]]), float(c.values[cursor[j]]), c.sensor.unit)
                     cursor[j] += 1
-            for topic, unit, values in high:
-                w.write_block(SampleBlock(topic, start_ns, rate, values[i : i + n_block], seq, unit))
-        for j, (topic, unit, t_ns, values) in enumerate(slow):
-            for k in range(cursor[j], len(t_ns)):
-                w.write_scalar(topic, int(t_ns[k]), float(values[k]), unit)
+            for c in high:
+                w.write_block(SampleBlock(c.sensor.topic, start_ns, rate, c.values[i : i + n_block], seq, c.sensor.unit))
+        for j, c in enumerate(slow):
+            assert c.time_ns is not None
+            for k in range(cursor[j], len(c.time_ns)):
+                w.write_scalar(c.sensor.topic, int(c.time_ns[k]), float(c.values[k]), c.sensor.unit)
     return out
+
+
+def _can_messages(run: RigRun, channels: list[_Channel], db: Any) -> list[Any]:
+    """The run as python-can messages in time order: sample-run frames for the high-rate channel
+    (counter, packed samples; sent when their last sample is taken) and the slow messages at the
+    slow channels' times."""
+    import can
+
+    epoch_s = RUN_EPOCH_NS / 1e9
+    msgs: list[tuple[float, int, Any]] = []
+    layouts = {lay.name: lay for lay in sample_run_layouts(db, {}).values()}
+    for c in channels:
+        if c.time_ns is not None or not c.sensor.can_signal:
+            continue
+        lay = layouts.get(c.sensor.can_signal)
+        if lay is None:
+            raise ValueError(f"sensor {c.sensor.name}: {c.sensor.can_signal} is not a sample-run message of the DBC")
+        counter = lay.counter
+        aligned = counter.byte_order == "little_endian" and counter.start % 8 == 0 and counter.length in (8, 16, 32)
+        if lay.packed_dtype is None or not aligned:
+            raise ValueError(f"{lay.name}: the simulator writes only byte-aligned little-endian sample-run layouts")
+        per = lay.per_frame
+        s0 = lay.samples[0]
+        info = np.iinfo(np.dtype(lay.packed_dtype))
+        raw = np.clip(np.round((c.values - float(s0.offset)) / float(s0.scale)), info.min, info.max)
+        frames = len(raw) // per
+        if len(raw) % per:
+            warnings.warn(
+                f"{c.sensor.name}: the last {len(raw) % per} samples make less than one {lay.name} frame of {per} "
+                "and are not written",
+                stacklevel=3,
+            )
+        data = np.zeros((frames, int(lay.message.length)), dtype=np.uint8)
+        index = np.arange(frames, dtype=np.int64) * per
+        cdt = np.dtype(f"<u{counter.length // 8}")
+        data[:, counter.start // 8 : counter.start // 8 + cdt.itemsize] = (
+            (index % (1 << counter.length)).astype(cdt).view(np.uint8).reshape(frames, cdt.itemsize)
+        )
+        size = np.dtype(lay.packed_dtype).itemsize
+        block = raw[: frames * per].astype(lay.packed_dtype).view(np.uint8).reshape(frames, per * size)
+        data[:, lay.packed_offset : lay.packed_offset + per * size] = block
+        fid, fd = int(lay.message.frame_id), bool(lay.message.is_fd)
+        for k in range(frames):
+            t = epoch_s + (index[k] + per) / lay.rate_hz
+            frame = can.Message(
+                timestamp=t, arbitration_id=fid, is_extended_id=False, is_fd=fd, bitrate_switch=fd, data=data[k].tobytes()
+            )
+            msgs.append((t, 0, frame))
+    by_message: dict[str, list[_Channel]] = {}
+    for c in channels:
+        if c.time_ns is not None and c.sensor.can_signal:
+            by_message.setdefault(c.sensor.can_signal.partition(".")[0], []).append(c)
+    for name, chans in by_message.items():
+        m = db.get_message_by_name(name)
+        times = chans[0].time_ns
+        assert times is not None
+        for k, t_ns in enumerate(times):
+            values: dict[str, float] = {sig.name: 0.0 for sig in m.signals}
+            values.update({c.sensor.can_signal.partition(".")[2]: float(c.values[k]) for c in chans if c.sensor.can_signal})
+            t = t_ns / 1e9
+            data = m.encode(values, scaling=True, strict=False)
+            frame = can.Message(timestamp=t, arbitration_id=int(m.frame_id), is_extended_id=False, is_fd=bool(m.is_fd), data=data)
+            msgs.append((t, 1, frame))
+    msgs.sort(key=lambda x: (x[0], x[1]))
+    return [m for _, _, m in msgs]
 
 
 def simulate_to_log(config: GearboxConfig, spec: RigRunSpec, path: str | os.PathLike[str]) -> Path:
