@@ -185,6 +185,86 @@ def bench_bifurcation(quick: bool) -> dict[str, object]:
     return _result("bifurcation", "values/s", n_values / t_one, 1.0 / per_value_base, what)
 
 
+def _rig_can_log(path: Path, minutes: float) -> int:
+    """A log in gearwatch's CAN layout: 20 kHz accelerometer frames (counter + 30 int16 samples)
+    and the 10 Hz slow frames, written with python-can. Returns the sample count."""
+    import can
+
+    from ingest.can_io import load_dbc, write_can_log
+    from monitor.config import builtin_configs, load_config
+
+    db = load_dbc(load_config(builtin_configs()["scuffing-rig"]).dbc)
+    rng = np.random.default_rng(2)
+    frames = int(minutes * 60 * 20000 / 30)
+    payload = np.zeros((frames, 64), dtype=np.uint8)
+    payload[:, :4] = (np.arange(frames, dtype=np.uint32) * 30).view(np.uint8).reshape(frames, 4)
+    payload[:, 4:] = rng.integers(-3000, 3000, (frames, 30), dtype=np.int16).view(np.uint8).reshape(frames, 60)
+    temps = db.get_message_by_name("RigTemperatures")
+    shaft = db.get_message_by_name("RigShaft")
+
+    def messages():
+        t0 = 1.7e9
+        for k in range(frames):
+            t = t0 + (k + 1) * 30 / 20000
+            yield can.Message(timestamp=t, arbitration_id=0x100, is_fd=True, bitrate_switch=True,
+                              is_extended_id=False, data=payload[k].tobytes())
+            if k % 67 == 0:
+                yield can.Message(timestamp=t, arbitration_id=0x200, is_extended_id=False,
+                                  data=temps.encode({"OilTemp": 60.0, "BodyTemp": 62.0}))
+                yield can.Message(timestamp=t, arbitration_id=0x201, is_extended_id=False,
+                                  data=shaft.encode({"PinionSpeed": 1200.0, "PinionTorque": 20.0}))
+
+    write_can_log(path, messages())
+    return frames * 30
+
+
+def _can_ingest(suffix: str, quick: bool) -> dict[str, object]:
+    """A 20 kHz accelerometer in CAN FD frames into sample arrays: CanSource vs python-can
+    LogReader + cantools decode_message per frame."""
+    import can
+
+    from ingest.can_io import load_dbc
+    from ingest.can_source import CanSource
+    from monitor.config import builtin_configs, load_config
+
+    dbc = load_config(builtin_configs()["scuffing-rig"]).dbc
+    db = load_dbc(dbc)
+    minutes = 1.0 if quick else 10.0
+    names = [f"Sample{k:02d}" for k in range(30)]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"rig.{suffix}"
+        n = _rig_can_log(path, minutes)
+
+        def ours() -> np.ndarray:
+            return np.concatenate([b.samples for b in CanSource(path, dbc) if b.channel == "RigAccel"])
+
+        def baseline() -> np.ndarray:
+            rows = []
+            for m in can.LogReader(str(path)):
+                if m.arbitration_id == 0x100:
+                    d = db.decode_message(m.arbitration_id, m.data)
+                    rows.append([d[k] for k in names])
+            return np.asarray(rows, dtype=np.float64).ravel()
+
+        a, b = ours(), baseline()
+        assert len(a) == len(b) == n and np.allclose(a, b, rtol=0, atol=1e-9)
+        t_ours = _median_time(ours, 3)
+        t_base = _median_time(baseline, 1 if not quick else 2)
+    what = (f"{minutes:g} min of 20 kHz in CAN FD frames ({n // 30} frames) and 10 Hz slow frames; "
+            "baseline: python-can LogReader + cantools decode_message per frame")
+    return _result(f"can_ingest_{suffix}", "samples/s", n / t_ours, n / t_base, what)
+
+
+def bench_can_ingest_blf(quick: bool) -> dict[str, object]:
+    """BLF (zlib containers) through the compiled reader and the vectorized sample-run decode."""
+    return _can_ingest("blf", quick)
+
+
+def bench_can_ingest_candump(quick: bool) -> dict[str, object]:
+    """candump -L text through the compiled reader and the vectorized sample-run decode."""
+    return _can_ingest("log", quick)
+
+
 def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
     return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
 
@@ -194,6 +274,8 @@ BENCHMARKS = {
     "features": bench_features,
     "features_full": bench_features_full,
     "bifurcation": bench_bifurcation,
+    "can_ingest_blf": bench_can_ingest_blf,
+    "can_ingest_candump": bench_can_ingest_candump,
 }
 
 

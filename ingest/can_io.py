@@ -112,6 +112,9 @@ def read_can_log(path: str | os.PathLike[str]) -> CanFrames:
     if not p.is_file():
         raise IngestError(f"{p}: no such file")
     q = DataQuality(str(p), bytes_total=p.stat().st_size)
+    suffix = p.suffix.lower()
+    if suffix in (".blf", ".log"):
+        return _read_fast(p, q, suffix)
     rows = _Rows()
     try:
         reader = can.LogReader(str(p))
@@ -132,6 +135,53 @@ def read_can_log(path: str | os.PathLike[str]) -> CanFrames:
                 pass
     q.bytes_read = q.bytes_total if not q.truncated else 0
     return rows.columns(str(p), q)
+
+
+def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:
+    """BLF and candump through the compiled readers (:mod:`ingest._can_fast`)."""
+    from . import _can_fast
+
+    raw = p.read_bytes()
+    if suffix == ".blf":
+        try:
+            cols, problems, damaged = _can_fast.read_blf_columns(raw)
+        except _can_fast.BlfError as exc:
+            raise IngestError(f"{p}: not a BLF file ({exc})") from None
+        channel = np.array(cols["channel"].tolist(), dtype=object)
+        for problem in problems:
+            q.error(f"{p}: {problem}")
+        q.truncated = damaged
+    else:
+        cols, names, bad_lines, n_bad = _can_fast.parse_candump(raw)
+        channel = np.array(names, dtype=object)
+        if n_bad:
+            q.skipped_by_reason["candump line that does not parse"] = n_bad
+            shown = ", ".join(str(b) for b in bad_lines[:10])
+            q.error(f"{p}: {n_bad} line(s) do not parse as candump -L (lines {shown}{', ...' if n_bad > 10 else ''}); skipped")
+    flags = cols["flags"]
+    error = (flags & 16) != 0
+    channel[error] = None
+    remote = (flags & 8) != 0
+    if remote.any():  # a remote frame requests data and carries none
+        cols["length"][remote] = 0
+        cols["data"][remote] = 0
+    q.bytes_read = q.bytes_total if not q.truncated else 0
+    q.records = q.messages = len(flags)
+    frames = CanFrames(
+        str(p),
+        cols["time_s"],
+        cols["arbitration_id"],
+        (flags & 32) != 0,
+        (flags & 1) != 0,
+        (flags & 8) != 0,
+        error,
+        channel,
+        cols["length"],
+        cols["data"],
+        q,
+    )
+    _count(frames)
+    return frames
 
 
 class _Rows:
@@ -186,12 +236,18 @@ def _columns(
         data,
         q,
     )
-    for i in frames.ids():
-        q.messages_by_channel[f"0x{i:X}"] = int(np.count_nonzero(frames.arbitration_id == i))
+    _count(frames)
+    return frames
+
+
+def _count(frames: CanFrames) -> None:
+    q = frames.quality
+    ids, counts = np.unique(frames.arbitration_id[frames._data_frames()], return_counts=True)
+    for i, c in zip(ids.tolist(), counts.tolist(), strict=True):
+        q.messages_by_channel[f"0x{i:X}"] = c
     errors = int(np.count_nonzero(frames.is_error))
     if errors:
         q.skipped_by_reason["error frame"] = errors
-    return frames
 
 
 def frames_from_messages(messages: Iterable[Any], path: str = "(frames in memory)") -> CanFrames:

@@ -164,8 +164,9 @@ def test_damaged_blf_keeps_the_frames_before_the_damage(tmp_path):
     cut = tmp_path / "cut.blf"
     cut.write_bytes(src[: len(src) * 2 // 3])
     part = read_can_log(cut)
-    assert 0 < len(part) <= len(whole)
+    assert len(part) <= len(whole)
     assert np.array_equal(part.data, whole.data[: len(part)])
+    assert part.quality.truncated and "runs past the end of the file (454 bytes)" in part.quality.errors[0]
 
 
 def test_inspect_a_candump_with_its_dbc(capsys):

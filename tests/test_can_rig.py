@@ -135,3 +135,17 @@ def test_config_can_signals_are_checked(tmp_path):
 def test_samples_short_of_a_whole_frame_are_left_off_with_a_warning(tmp_path):
     with pytest.warns(UserWarning, match="20 samples"):
         assert main(["simulate", "--gearbox", "scuffing-rig", *SIM[:-1], "4", "--out", str(tmp_path / "x.log")]) == 0
+
+
+def test_a_cut_blf_keeps_the_frames_before_the_cut(three_logs, tmp_path, capsys):
+    raw = (three_logs / "run.blf").read_bytes()
+    cut = tmp_path / "cut.blf"
+    cut.write_bytes(raw[: len(raw) * 2 // 3])
+    source = open_log(cut, dbc=_dbc())
+    samples = sum(len(b.samples) for b in source if b.channel == "RigAccel")
+    assert source.quality.truncated
+    # containers are deflated in order, so about 2/3 of the frames come back, each one whole
+    assert 0.6 * 60000 < samples < 0.72 * 60000 and samples % 30 == 0
+    assert main(["analyze", str(cut), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["logs"][0]["quality"]["truncated"] and summary["logs"][0]["frames"] >= 2
