@@ -309,13 +309,15 @@ def read_blf_columns(raw: bytes) -> tuple[dict[str, np.ndarray], list[str], bool
             problems.append(f"at byte {at}: container of {obj_size} bytes has no container header")
             damaged = True
             break
-        method, _ = _CONTAINER.unpack_from(body, 0)
+        method, declared = _CONTAINER.unpack_from(body, 0)
         payload = body[_CONTAINER.size :]
         try:
             if method == 0:
                 inner = payload
             elif method == 2:
-                inner = zlib.decompressobj().decompress(payload)
+                # inflate at most the declared size (never more than 64 MiB): a damaged stream
+                # cannot make the reader allocate without bound
+                inner = zlib.decompressobj().decompress(payload, min(max(int(declared), 1 << 16), 1 << 26))
             else:
                 problems.append(f"at byte {at}: container compression method {method} unknown; container skipped")
                 continue
