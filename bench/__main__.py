@@ -265,6 +265,58 @@ def bench_can_ingest_candump(quick: bool) -> dict[str, object]:
     return _can_ingest("log", quick)
 
 
+def bench_ros2_imu(quick: bool) -> dict[str, object]:
+    """ROS 2 sensor_msgs/msg/Imu MCAP (one sample per message) into the three acceleration arrays:
+    McapSource (bulk CDR decode) vs mcap-ros2-support's decoder message by message."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from mcap_ros2.writer import Writer as Ros2Writer
+
+    from ingest import McapSource, SampleBlock
+    from ingest.ros2 import IMU_SCHEMA_TEXT
+
+    n = 60_000 if quick else 600_000
+    rng = np.random.default_rng(4)
+    acc = rng.standard_normal((n, 3))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "imu.mcap"
+        with open(path, "wb") as f:
+            w = Ros2Writer(f)
+            schema = w.register_msgdef("sensor_msgs/msg/Imu", IMU_SCHEMA_TEXT)
+            zero9 = [0.0] * 9
+            for k in range(n):
+                t = 1_700_000_000_000_000_000 + k * 1_000_000
+                w.write_message("/imu", schema, {
+                    "header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": "imu"},
+                    "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, "orientation_covariance": zero9,
+                    "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0}, "angular_velocity_covariance": zero9,
+                    "linear_acceleration": {"x": acc[k, 0], "y": acc[k, 1], "z": acc[k, 2]},
+                    "linear_acceleration_covariance": zero9}, log_time=t)
+            w.finish()
+
+        def ours() -> np.ndarray:
+            got: dict[str, list[np.ndarray]] = {}
+            for b in McapSource(path):
+                if isinstance(b, SampleBlock):
+                    got.setdefault(b.channel, []).append(b.samples)
+            return np.stack([np.concatenate(got[f"/imu/linear_acceleration/{a}"]) for a in "xyz"], axis=1)
+
+        def baseline() -> np.ndarray:
+            rows = []
+            with open(path, "rb") as f:
+                reader = make_reader(f, decoder_factories=[DecoderFactory()])
+                for _, _, _, m in reader.iter_decoded_messages(log_time_order=False):
+                    la = m.linear_acceleration
+                    rows.append((la.x, la.y, la.z))
+            return np.asarray(rows)
+
+        assert np.array_equal(ours(), acc) and np.array_equal(baseline(), acc)
+        t_ours = _median_time(ours, 3)
+        t_base = _median_time(baseline, 1 if not quick else 2)
+    what = f"{n} Imu messages (1 kHz); baseline: mcap make_reader + mcap-ros2-support DecoderFactory, message by message"
+    return _result("ros2_imu", "samples/s", n / t_ours, n / t_base, what)
+
+
 def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
     return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
 
@@ -276,6 +328,7 @@ BENCHMARKS = {
     "bifurcation": bench_bifurcation,
     "can_ingest_blf": bench_can_ingest_blf,
     "can_ingest_candump": bench_can_ingest_candump,
+    "ros2_imu": bench_ros2_imu,
 }
 
 

@@ -212,7 +212,10 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
         values["velocity_rms_mm_s"] = 1e3 * math.sqrt(velocity_mean_square(amp, df, lo, hi, HANN_ENBW_BINS))
     env_amp = None
     if s.has("envelope"):
-        kg = kurtogram(x, fs_hz, max_level=s.kurtogram_levels)
+        # the deepest level a window can hold: bands of at least 16 samples (short windows of a
+        # slow sensor get fewer levels instead of failing)
+        levels = max(1, min(s.kurtogram_levels, int(math.log2(max(n, 1))) - 4))
+        kg = kurtogram(x, fs_hz, max_level=levels)
         values["kurtogram_fc_hz"] = kg.centre_hz
         values["kurtogram_bw_hz"] = kg.band_hz[1] - kg.band_hz[0]
         values["kurtogram_sk"] = kg.best_kurtosis

@@ -25,11 +25,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+import numba as nb
 import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Schema
 from mcap.writer import CompressionType, Writer
 
 from ._files import publish
@@ -72,6 +72,9 @@ _BLOCK_FIXED = struct.Struct("<qdQI")  # start_ns, rate_hz, sequence, len(unit)+
 _MESSAGE_HEADER = struct.Struct("<HIQQ")  # channel_id, sequence, log_time, publish_time
 _RECORD_HEADER = struct.Struct("<BQ")
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = 0x03, 0x04, 0x05
+_OP_FOOTER, _OP_CHUNK = 0x02, 0x06
+_PARSED = frozenset((_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK))
+_MAGIC = b"\x89MCAP0\r\n"
 # A chunk's uncompressed size is taken from its header; refuse sizes no real writer produces so a
 # flipped bit cannot ask for a huge allocation.
 _MAX_CHUNK_UNCOMPRESSED = 1 << 30
@@ -242,7 +245,21 @@ class _GuardedStream:
             )
         data = self._raw.read(n)
         self.position += len(data)
+        if len(data) < n:
+            raise CorruptLogError(self._path, self.position, "file ends inside a record (truncated)")
         return data
+
+    def skip(self, n: int) -> None:
+        """Pass over `n` bytes without reading them (refused past the end, like :meth:`read`)."""
+        remaining = self._size - self.position
+        if n > remaining:
+            raise CorruptLogError(
+                self._path,
+                self.position,
+                f"a record asks for {n} bytes but only {remaining} remain (truncated file or damaged length)",
+            )
+        self._raw.seek(n, os.SEEK_CUR)
+        self.position += n
 
 
 @dataclass(frozen=True, slots=True)
@@ -291,6 +308,16 @@ def iter_raw_messages(path: str | os.PathLike[str], quality: DataQuality | None 
     `quality` (``truncated`` set, the error text naming file and byte offset). A chunk whose CRC
     does not match is skipped and counted, and reading goes on with the next record.
     """
+    for item in _iter_items(path, quality, None):
+        assert isinstance(item, RawMessage)  # no batch: one RawMessage per message
+        yield item
+
+
+def _iter_items(
+    path: str | os.PathLike[str], quality: DataQuality | None, batch: Callable[[Channel | None, Schema | None], bool] | None
+) -> Iterator[RawMessage | MessageRun]:
+    """:func:`iter_raw_messages`, with the channels `batch` accepts (given channel and schema) coming out of
+    chunks as :class:`MessageRun` instead of one :class:`RawMessage` per message."""
     spath = os.fspath(path)
     q = quality if quality is not None else DataQuality(spath)
     try:
@@ -302,52 +329,57 @@ def iter_raw_messages(path: str | os.PathLike[str], quality: DataQuality | None 
     channels: dict[int, Channel] = {}
     with open(spath, "rb", buffering=1 << 20) as raw:
         guarded = _GuardedStream(raw, size, spath)
-
-        def position() -> int:
-            return guarded.position
-
-        reader = StreamReader(guarded, emit_chunks=True, record_size_limit=size)  # type: ignore[arg-type]
-        records = reader.records
-        while True:
-            offset = position()
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except CorruptLogError as exc:
-                _damaged(q, exc)
-                break
-            except (McapError, ValueError, struct.error, UnicodeDecodeError, EOFError, OSError) as exc:
-                _damaged(q, CorruptLogError(spath, offset, _describe(exc)))
-                break
-            q.records += 1
-            q.bytes_read = position()
-            if isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                channels[record.id] = record
-            elif isinstance(record, Message):
-                yield _raw(
-                    record.channel_id,
-                    record.sequence,
-                    record.log_time,
-                    record.publish_time,
-                    record.data,
-                    channels,
-                    schemas,
-                    q,
-                )
-            elif isinstance(record, Chunk):
-                try:
-                    data = _decompress(record, spath, offset)
-                except CorruptLogError as exc:
-                    q.skip("damaged chunk", str(exc))
+        try:
+            magic = guarded.read(len(_MAGIC)) if size >= len(_MAGIC) else raw.read()
+            if magic != _MAGIC:
+                raise CorruptLogError(spath, 0, f"starts with {bytes(magic[:8])!r}, not the MCAP magic (not an MCAP file)")
+            while True:
+                offset = guarded.position
+                if offset == size:
+                    raise CorruptLogError(spath, offset, "file ends without a footer (truncated)")
+                head = guarded.read(_RECORD_HEADER.size)
+                op, length = _RECORD_HEADER.unpack(head)
+                q.records += 1
+                if op not in _PARSED:
+                    # index, statistics, attachments, metadata, summary offsets: passed over unread
+                    guarded.skip(length)
+                    q.bytes_read = guarded.position
+                    if op == _OP_FOOTER:
+                        if guarded.read(len(_MAGIC)) != _MAGIC:
+                            raise CorruptLogError(spath, guarded.position - len(_MAGIC), "footer not followed by the MCAP magic")
+                        break
                     continue
-                except Exception as exc:  # the compressors raise their own error types
-                    q.skip("damaged chunk", f"{spath} at byte {offset}: chunk does not decompress: {exc}")
+                body = guarded.read(length)
+                q.bytes_read = guarded.position
+                if op == _OP_MESSAGE:
+                    if length < _MESSAGE_HEADER.size:
+                        raise CorruptLogError(spath, offset, f"message record of {length} bytes, shorter than its header")
+                    cid, seq, log_time, publish_time = _MESSAGE_HEADER.unpack_from(body, 0)
+                    yield _raw(cid, seq, log_time, publish_time, memoryview(body)[_MESSAGE_HEADER.size :], channels, schemas, q)
                     continue
-                yield from _iter_chunk(data, spath, offset, schemas, channels, q)
-        q.bytes_read = position()
+                stream = ReadDataStream(io.BytesIO(body))
+                if op == _OP_SCHEMA:
+                    schema = Schema.read(stream)
+                    schemas[schema.id] = schema
+                elif op == _OP_CHANNEL:
+                    channel = Channel.read(stream)
+                    channels[channel.id] = channel
+                else:  # a chunk
+                    chunk = Chunk.read(stream)
+                    try:
+                        data = _decompress(chunk, spath, offset)
+                    except CorruptLogError as exc:
+                        q.skip("damaged chunk", str(exc))
+                        continue
+                    except Exception as exc:  # the compressors raise their own error types
+                        q.skip("damaged chunk", f"{spath} at byte {offset}: chunk does not decompress: {exc}")
+                        continue
+                    yield from _iter_chunk(data, spath, offset, schemas, channels, q, batch)
+        except CorruptLogError as exc:
+            _damaged(q, exc)
+        except (McapError, ValueError, struct.error, UnicodeDecodeError, EOFError, OSError) as exc:
+            _damaged(q, CorruptLogError(spath, guarded.position, _describe(exc)))
+        q.bytes_read = guarded.position
 
 
 def _describe(exc: BaseException) -> str:
@@ -381,6 +413,49 @@ def _raw(
     return RawMessage(channel, schema, channel_id, sequence, log_time, publish_time, data)
 
 
+@dataclass(frozen=True, slots=True)
+class MessageRun:
+    """Consecutive messages of one channel with one length, from one chunk: ``rows[i]`` is message
+    i's data (a view-free copy, shape (messages, length)), ``log_time[i]`` its log time."""
+
+    channel: Channel | None
+    schema: Schema | None
+    channel_id: int
+    rows: np.ndarray
+    log_time: np.ndarray
+
+
+@nb.njit(cache=True)
+def _chunk_records(buf: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Opcode, body start and body length of every record in a decompressed chunk; the byte
+    offset of a record that runs past the end (-1 if none)."""
+    n = len(buf)
+    cap = n // 9 + 1
+    ops = np.empty(cap, np.uint8)
+    starts = np.empty(cap, np.int64)
+    lengths = np.empty(cap, np.int64)
+    k = 0
+    pos = 0
+    while pos + 9 <= n:
+        length = 0
+        for b in range(8):
+            length |= int(buf[pos + 1 + b]) << (8 * b)
+        if length < 0 or pos + 9 + length > n:
+            return ops[:k], starts[:k], lengths[:k], pos
+        ops[k] = buf[pos]
+        starts[k] = pos + 9
+        lengths[k] = length
+        k += 1
+        pos += 9 + length
+    return ops[:k], starts[:k], lengths[:k], -1
+
+
+def _le(buf: np.ndarray, at: np.ndarray, size: int) -> np.ndarray:
+    """Little-endian unsigned integers of `size` bytes at offsets `at` (vectorized)."""
+    cols = buf[at[:, None] + np.arange(size)]
+    return np.ascontiguousarray(cols).view(f"<u{size}")[:, 0]
+
+
 def _iter_chunk(
     data: bytes,
     path: str,
@@ -388,36 +463,61 @@ def _iter_chunk(
     schemas: dict[int, Schema],
     channels: dict[int, Channel],
     q: DataQuality,
-) -> Iterator[RawMessage]:
+    batch: Callable[[Channel | None, Schema | None], bool] | None = None,
+) -> Iterator[RawMessage | MessageRun]:
+    """The messages of one decompressed chunk, record headers found by one compiled scan and
+    message headers read for all messages at once. Channels for which `batch` says so come as
+    :class:`MessageRun` (no Python object per message)."""
+    buf = np.frombuffer(data, np.uint8)
+    ops, starts, lengths, bad_at = _chunk_records(buf)
     view = memoryview(data)
-    pos, end = 0, len(data)
-    header = _RECORD_HEADER.size
-    while pos + header <= end:
-        op, length = _RECORD_HEADER.unpack_from(data, pos)
-        body = pos + header
-        stop = body + length
-        if stop > end:
-            q.skip(
-                "damaged chunk",
-                f"{path}: record at byte {pos} of the chunk at byte {chunk_offset} runs past the chunk end",
-            )
-            return
-        if op == _OP_MESSAGE and length >= _MESSAGE_HEADER.size:
-            cid, seq, log_time, publish_time = _MESSAGE_HEADER.unpack_from(data, body)
-            yield _raw(cid, seq, log_time, publish_time, view[body + _MESSAGE_HEADER.size : stop], channels, schemas, q)
-        elif op in (_OP_SCHEMA, _OP_CHANNEL):
-            sub = ReadDataStream(io.BytesIO(view[body:stop]))
-            try:
-                if op == _OP_SCHEMA:
-                    schema = Schema.read(sub)
-                    schemas[schema.id] = schema
-                else:
-                    channel = Channel.read(sub)
-                    channels[channel.id] = channel
-            except (McapError, struct.error, UnicodeDecodeError, ValueError) as exc:
-                q.skip("damaged record", f"{path}: record in chunk at byte {chunk_offset}: {_describe(exc)}")
-        q.records += 1
-        pos = stop
+    is_msg = (ops == _OP_MESSAGE) & (lengths >= _MESSAGE_HEADER.size)
+    others = np.flatnonzero(~is_msg)
+    bounds = [*others.tolist(), len(ops)]
+    i = 0
+    for stop_at in bounds:
+        if stop_at > i:  # messages i .. stop_at - 1
+            st = starts[i:stop_at]
+            cids = _le(buf, st, 2).astype(np.int64)
+            logs = _le(buf, st + 6, 8)
+            lens = lengths[i:stop_at] - _MESSAGE_HEADER.size
+            seqs = _le(buf, st + 2, 4).tolist()
+            pubs = _le(buf, st + 14, 8).tolist()
+            log_list, len_list, st_list = logs.tolist(), lens.tolist(), st.tolist()
+            cuts = np.flatnonzero((np.diff(cids) != 0) | (np.diff(lens) != 0)) + 1
+            for a, b in zip([0, *cuts.tolist()], [*cuts.tolist(), len(st)], strict=True):
+                cid = int(cids[a])
+                q.records += b - a
+                channel = channels.get(cid)
+                schema = schemas.get(channel.schema_id) if channel is not None else None
+                if batch is not None and batch(channel, schema):
+                    topic = channel.topic if channel is not None else f"<channel {cid}>"
+                    q.messages += b - a
+                    q.messages_by_channel[topic] = q.messages_by_channel.get(topic, 0) + (b - a)
+                    first = st[a:b] + _MESSAGE_HEADER.size
+                    rows = buf[first[:, None] + np.arange(int(lens[a]))]
+                    yield MessageRun(channel, schema, cid, rows, logs[a:b].astype(np.int64))
+                    continue
+                for k in range(a, b):
+                    body = st_list[k] + _MESSAGE_HEADER.size
+                    yield _raw(cid, seqs[k], log_list[k], pubs[k], view[body : body + len_list[k]], channels, schemas, q)
+        if stop_at < len(ops):
+            op, at, length = int(ops[stop_at]), int(starts[stop_at]), int(lengths[stop_at])
+            q.records += 1
+            if op in (_OP_SCHEMA, _OP_CHANNEL):
+                sub = ReadDataStream(io.BytesIO(view[at : at + length]))
+                try:
+                    if op == _OP_SCHEMA:
+                        schema = Schema.read(sub)
+                        schemas[schema.id] = schema
+                    else:
+                        channel = Channel.read(sub)
+                        channels[channel.id] = channel
+                except (McapError, struct.error, UnicodeDecodeError, ValueError) as exc:
+                    q.skip("damaged record", f"{path}: record in chunk at byte {chunk_offset}: {_describe(exc)}")
+        i = stop_at + 1
+    if bad_at >= 0:
+        q.skip("damaged chunk", f"{path}: record at byte {bad_at} of the chunk at byte {chunk_offset} runs past the chunk end")
 
 
 Decoded = SampleBlock | ScalarSeries
@@ -445,60 +545,141 @@ DECODERS: dict[tuple[str, str, str], Decoder] = {
 }
 
 
+def _decode_temperature(msg: RawMessage, topic: str) -> ScalarSeries:
+    from .ros2 import decode_temperature
+
+    return decode_temperature(msg.data, topic, msg.log_time)
+
+
+DECODERS[("ros2msg", "sensor_msgs/msg/Temperature", "cdr")] = _decode_temperature
+# Decoders that gather many messages into one block (one sample per message): schema name -> kind.
+BATCH_SCHEMAS = {("ros2msg", "sensor_msgs/msg/Imu", "cdr"): "imu"}
+
+
+def recording_files(path: str | os.PathLike[str]) -> list[Path]:
+    """The MCAP files of one recording: the file itself, or a rosbag2 folder's files in the order its
+    ``metadata.yaml`` lists them (``relative_file_paths``), else its ``*.mcap`` files by name."""
+    p = Path(path)
+    if not p.is_dir():
+        return [p]
+    meta = p / "metadata.yaml"
+    listed: list[Path] = []
+    if meta.is_file():
+        inside = False
+        for line in meta.read_text(encoding="utf-8", errors="replace").splitlines():
+            stripped = line.strip()
+            if stripped.startswith("relative_file_paths:"):
+                inside = True
+                continue
+            if inside:
+                if stripped.startswith("- "):
+                    listed.append(p / stripped[2:].strip().strip("'\""))
+                elif stripped:
+                    break
+    files = [f for f in listed if f.suffix == ".mcap"] or sorted(p.glob("*.mcap"))
+    if not files:
+        raise IngestError(f"{p}: a folder with no .mcap files (and no metadata.yaml naming any)")
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise IngestError(f"{p}: metadata.yaml lists files that are not there: {missing}")
+    return files
+
+
 class McapSource:
-    """Iterate an MCAP file as :class:`SampleBlock` and :class:`ScalarSeries` items.
+    """Iterate an MCAP recording as :class:`SampleBlock` and :class:`ScalarSeries` items.
 
     Parameters
     ----------
     path : path-like
-        The MCAP file.
+        An MCAP file, or a folder holding one recording split over several files (a rosbag2 bag:
+        the files of ``metadata.yaml``, else every ``*.mcap`` by name), read as one.
     topics : collection of str, optional
         Only these topics; others are passed over (and counted as ``"topic not selected"``).
+    sample_rates_hz : dict, optional
+        Sample rate of per-sample topics (ROS 2 Imu), by topic or axis channel; by default the
+        median step of the header stamps.
 
-    Messages whose schema gearwatch does not know are counted in ``quality.skipped_by_reason``;
-    messages that fail to decode are counted and the first few named (topic, log time, reason).
-    After iteration ``quality`` tells whether the file was complete.
+    Known schemas: gearwatch's SampleBlock and JSON scalars, ROS 2 ``sensor_msgs/msg/Imu`` (its three
+    linear acceleration axes as ``<topic>/linear_acceleration/x|y|z``) and
+    ``sensor_msgs/msg/Temperature``. Messages whose schema gearwatch does not know are counted in
+    ``quality.skipped_by_reason``; messages that fail to decode are counted and the first few named
+    (topic, log time, reason). Attachments and metadata records are passed over. After iteration
+    ``quality`` tells whether the recording was complete.
     """
 
-    def __init__(self, path: str | os.PathLike[str], topics: set[str] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        topics: set[str] | None = None,
+        *,
+        sample_rates_hz: dict[str, float] | None = None,
+    ) -> None:
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise IngestError(f"{self.path}: no such file")
+        self.files = recording_files(self.path)
         self.topics = topics
+        self.sample_rates_hz = sample_rates_hz
         self.quality = DataQuality(self.path)
 
     def __iter__(self) -> Iterator[Decoded]:
-        q = self.quality
-        decoders: dict[int, Decoder | None] = {}
-        for msg in iter_raw_messages(self.path, q):
-            decoder = decoders.get(msg.channel_id, _UNSET)
-            if decoder is _UNSET:
-                decoder = self._choose(msg)
-                decoders[msg.channel_id] = decoder
-            if decoder is None:
-                topic = msg.channel.topic if msg.channel else f"<channel {msg.channel_id}>"
-                if self.topics is not None and topic not in self.topics:
-                    q.skip("topic not selected")
-                else:
-                    schema = msg.schema.name if msg.schema else "<none>"
-                    q.skip(f"unknown schema {schema!r}")
-                continue
-            assert msg.channel is not None  # a decoder is only chosen for a known channel
-            try:
-                yield decoder(msg, msg.channel.topic)
-            except (ValueError, UnicodeDecodeError, struct.error) as exc:
-                q.skip(
-                    "undecodable message",
-                    f"{self.path}: topic {msg.channel.topic!r} at log time {msg.log_time} ns: {exc}",
-                )
+        from .ros2 import ImuDecoder, imu_rate
 
-    def _choose(self, msg: RawMessage) -> Decoder | None:
+        q = self.quality
+        batch: dict[str, ImuDecoder] = {}
+        def bulk(channel: Channel | None, schema: Schema | None) -> bool:
+            if channel is None or schema is None or (self.topics is not None and channel.topic not in self.topics):
+                return False
+            return (schema.encoding, schema.name, channel.message_encoding) in BATCH_SCHEMAS
+
+        for file in self.files:
+            decoders: dict[int, Decoder | str | None] = {}
+            for msg in _iter_items(file, q, bulk):
+                if isinstance(msg, MessageRun):
+                    assert msg.channel is not None
+                    topic = msg.channel.topic
+                    imu = batch.get(topic)
+                    if imu is None:
+                        imu = batch[topic] = ImuDecoder(topic, q, imu_rate(self.sample_rates_hz, topic))
+                    yield from imu.add_rows(msg.rows, msg.log_time)
+                    continue
+                decoder = decoders.get(msg.channel_id, _UNSET)
+                if decoder is _UNSET:
+                    decoder = self._choose(msg)
+                    decoders[msg.channel_id] = decoder
+                if decoder is None:
+                    topic = msg.channel.topic if msg.channel else f"<channel {msg.channel_id}>"
+                    if self.topics is not None and topic not in self.topics:
+                        q.skip("topic not selected")
+                    else:
+                        schema = msg.schema.name if msg.schema else "<none>"
+                        q.skip(f"unknown schema {schema!r}")
+                    continue
+                assert msg.channel is not None  # a decoder is only chosen for a known channel
+                topic = msg.channel.topic
+                try:
+                    if isinstance(decoder, str):
+                        imu = batch.get(topic)
+                        if imu is None:
+                            imu = batch[topic] = ImuDecoder(topic, q, imu_rate(self.sample_rates_hz, topic))
+                        yield from imu.add(msg.data, msg.log_time)
+                    else:
+                        yield decoder(msg, topic)
+                except (ValueError, UnicodeDecodeError, struct.error) as exc:
+                    q.skip("undecodable message", f"{file}: topic {topic!r} at log time {msg.log_time} ns: {exc}")
+        for topic, imu in batch.items():
+            try:
+                yield from imu.finish()
+            except ValueError as exc:
+                q.skip("undecodable message", f"{self.path}: topic {topic!r}: {exc}")
+
+    def _choose(self, msg: RawMessage) -> Decoder | str | None:
         if msg.channel is None or msg.schema is None:
             return None
         if self.topics is not None and msg.channel.topic not in self.topics:
             return None
         key = (msg.schema.encoding, msg.schema.name, msg.channel.message_encoding)
-        return DECODERS.get(key)
+        return BATCH_SCHEMAS.get(key) or DECODERS.get(key)
 
 
 _UNSET: Any = object()

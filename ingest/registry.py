@@ -48,7 +48,11 @@ def open_log(path: str | os.PathLike[str], **options: object) -> Source:
     if not p.exists():
         raise IngestError(f"{p}: no such file")
     if p.is_dir():
-        raise IngestError(f"{p}: is a folder, not a log file")
+        if any(p.glob("*.mcap")) or (p / "metadata.yaml").is_file():
+            from .mcap_io import McapSource
+
+            return McapSource(p, **options)  # type: ignore[arg-type]
+        raise IngestError(f"{p}: is a folder without MCAP files, not a log")
     entry = READERS.get(p.suffix.lower())
     if entry is None:
         known = ", ".join(sorted(READERS))
