@@ -135,6 +135,7 @@ class SensorConfig:
     pulses_per_rev: int = 1  # a tach's pulses per revolution of its shaft
     threshold: float | None = None  # a tach's pulse threshold, in its unit
     can_signal: str | None = None  # in a CAN log: "Message.Signal", or "Message" for a sample run
+    full_scale: float | None = None  # an accelerometer's range (its unit): readings there are clipped
 
 
 @dataclass(frozen=True, slots=True)
@@ -468,7 +469,7 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
     topics: dict[str, str] = {}
     for name, sec, st in c.subtables(t, "sensors"):
         keys = {"kind", "topic", "unit", "rate_hz", "shaft", "location", "sensitivity_mv_per_g", "pulses_per_rev", "threshold"}
-        keys.add("can_signal")
+        keys.update(("can_signal", "full_scale"))
         c.unknown(st, sec, keys)
         kind = c.string(st, sec, "kind", choices=SENSOR_KINDS)
         topic = c.string(st, sec, "topic")
@@ -495,8 +496,10 @@ def _sensors(c: _Checker, data: dict[str, Any]) -> dict[str, SensorConfig]:
             c.problem(f"[{sec}] topic", topic, f"a topic no other sensor uses ([sensors.{topics[topic]}] has it)")
         topics[topic] = name
         can_signal = c.string(st, sec, "can_signal", default=None)
+        full_scale = c.number(st, sec, "full_scale", gt=0, unit=str(unit)) if "full_scale" in st else None
+        location = c.string(st, sec, "location", default="")
         sensors[name] = SensorConfig(
-            name, kind, topic, unit, rate, shaft, c.string(st, sec, "location", default=""), sens, pulses, threshold, can_signal
+            name, kind, topic, unit, rate, shaft, location, sens, pulses, threshold, can_signal, full_scale
         )
     if t and not any(s.kind == "accelerometer" for s in sensors.values()):
         c.problem("[sensors]", sorted(t), "at least one sensor with kind = 'accelerometer'")

@@ -18,6 +18,7 @@ import pandas as pd
 from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingExtractor
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality, SampleBlock, ScalarSeries, can_io, open_log
+from ingest.timeline import BlockTimeline, clean_samples
 
 from .config import UNITS, GearboxConfig, SensorConfig, feature_settings
 
@@ -110,6 +111,7 @@ def analyze_log(
     end_ns: int | None = None
     scales: dict[str, tuple[float, float]] = {}
     q = source.quality
+    timeline = BlockTimeline(q)
     step = 0
     for item in source:
         sensor = by_topic.get(item.channel)
@@ -129,8 +131,15 @@ def analyze_log(
                     f"{source.path}: topic {item.channel!r} carries sample blocks but [sensors.{sensor.name}] is a {sensor.kind}",
                 )
                 continue
-            x = item.samples * factor + offset if (factor, offset) != (1.0, 0.0) else item.samples
-            ex.add_samples(sensor.name, item.start_ns, item.rate_hz, x)
+            block = timeline.accept(item)
+            if block is None:
+                continue
+            full_scale = None
+            if sensor.full_scale is not None and factor:  # the sensor's range, in the log's unit
+                full_scale = sensor.full_scale * _si(sensor.unit, sensor.unit)[0] / factor
+            for piece in clean_samples(block, q, full_scale=full_scale):
+                x = piece.samples * factor + offset if (factor, offset) != (1.0, 0.0) else piece.samples
+                ex.add_samples(sensor.name, piece.start_ns, piece.rate_hz, x)
             first, last = item.start_ns, item.end_ns
         elif isinstance(item, ScalarSeries):
             if sensor.kind == "tach":
