@@ -90,8 +90,14 @@ def _can_suffix(path: Path) -> str:
 
 
 def is_can_log(path: str | os.PathLike[str]) -> bool:
-    """Whether `path`'s suffix is one of the CAN log formats (``.gz`` of them included)."""
-    return _can_suffix(Path(path)) in CAN_SUFFIXES
+    """Whether `path` is a CAN log: its suffix is one of the CAN formats (``.gz`` of them included);
+    a ``.csv`` only with python-can's CAN header row (else it is plain arrays)."""
+    suffix = _can_suffix(Path(path))
+    if suffix == ".csv":
+        from .arrays import is_can_csv
+
+        return is_can_csv(path)
+    return suffix in CAN_SUFFIXES
 
 
 def read_can_log(path: str | os.PathLike[str]) -> CanFrames:

@@ -59,6 +59,9 @@ def run_analysis(
     constant_speed_rpm: float | None = None,
     progress: bool | None = None,
     dbc: str | os.PathLike[str] | None = None,
+    rate_hz: float | None = None,
+    unit: str | None = None,
+    scale: float = 1.0,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``."""
     out = Path(out_dir)
@@ -68,7 +71,18 @@ def run_analysis(
     for log in logs:
         bar, update = _progress_bar(log, show)
         try:
-            analyses.append(analyze_log(log, config, constant_speed_rpm=constant_speed_rpm, progress=update, dbc=dbc))
+            analyses.append(
+                analyze_log(
+                    log,
+                    config,
+                    constant_speed_rpm=constant_speed_rpm,
+                    progress=update,
+                    dbc=dbc,
+                    rate_hz=rate_hz,
+                    unit=unit,
+                    scale=scale,
+                )
+            )
         finally:
             if bar is not None:
                 bar.close()

@@ -98,6 +98,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         constant_speed_rpm=args.speed_rpm,
         progress=None if not args.json else False,
         dbc=args.dbc,
+        rate_hz=args.rate_hz,
+        unit=args.unit,
+        scale=args.scale,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for a in res.analyses:
@@ -262,7 +265,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="features, summary and HTML report of rig logs",
         description="Analyze rig logs: a Parquet feature table, a JSON summary and an HTML report.",
     )
-    a.add_argument("logs", nargs="+", metavar="LOG", help="rig log(s): .mcap, or CAN logs (.blf, .asc, .log, .trc)")
+    a.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOG",
+        help="rig log(s): .mcap (or a folder of one split recording), CAN logs (.blf .asc .log .trc), "
+        "arrays (.csv .wav .mat .npy)",
+    )
+    a.add_argument(
+        "--rate-hz", type=float, default=None, help="sampling rate of array files (default: the file's, else the sensor's)"
+    )
+    a.add_argument("--unit", default=None, help="unit of array values, e.g. m/s^2 or g (default: the sensor's unit)")
+    a.add_argument("--scale", type=float, default=1.0, help="factor on array values (WAV: on the +-1 full scale)")
     a.add_argument("--dbc", metavar="FILE", help="DBC for CAN logs (default: the config's [gearbox] dbc)")
     a.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
     a.add_argument("--out", default="gearwatch-out", metavar="DIR", help="output folder (default: %(default)s)")

@@ -11,6 +11,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -18,6 +19,7 @@ import pandas as pd
 from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingExtractor
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality, SampleBlock, ScalarSeries, can_io, open_log
+from ingest.arrays import ARRAY_SUFFIXES, ArraySource
 from ingest.timeline import BlockTimeline, clean_samples
 
 from .config import UNITS, GearboxConfig, SensorConfig, feature_settings
@@ -68,6 +70,7 @@ class LogAnalysis:
     end_ns: int | None = None
     unmapped_topics: dict[str, int] = field(default_factory=dict)
     silent_sensors: list[str] = field(default_factory=list)
+    aliases: dict[str, str] = field(default_factory=dict)  # array column -> the sensor it was taken as
 
     @property
     def duration_s(self) -> float:
@@ -89,20 +92,40 @@ def analyze_log(
     keep_spectra: bool = True,
     progress: Progress | None = None,
     dbc: str | os.PathLike[str] | None = None,
+    rate_hz: float | None = None,
+    unit: str | None = None,
+    scale: float = 1.0,
 ) -> LogAnalysis:
     """Analyze one rig log with `config`.
 
     The log is read once, in bounded memory; damage in the file ends the read at the damage and is
     recorded in the returned ``quality``: everything before it is analyzed. A CAN log is decoded
     with `dbc` (default: the config's ``[gearbox] dbc``); sensors name their signals with
-    ``can_signal``.
+    ``can_signal``. Plain arrays (CSV, WAV, .mat, .npy) take `rate_hz` and `unit` (default: the
+    sensor's); a file with one column feeds a config's only accelerometer.
     """
+    accels = config.sensors_of("accelerometer")
+    rates = {s.topic: s.rate_hz for s in (*accels, *config.sensors_of("tach")) if s.rate_hz}
     options: dict[str, object] = {}
+    suffix = Path(path).suffix.lower()
     if can_io.is_can_log(path):
         options["dbc"] = dbc or config.dbc
+    elif suffix in ARRAY_SUFFIXES:
+        options.update(rate_hz=rate_hz, sample_rates_hz=rates, unit=unit or "", scale=scale)
+        if len(accels) == 1:
+            options["default_rate_hz"] = accels[0].rate_hz
+    elif suffix == ".mcap" or Path(path).is_dir():
+        options["sample_rates_hz"] = rates
     source = open_log(path, **options)
     by_topic = {s.topic: s for s in config.sensors.values()}
     by_topic.update({s.can_signal: s for s in config.sensors.values() if s.can_signal})
+    aliases: dict[str, str] = {}
+    if isinstance(source, ArraySource) and len(source.channels) == 1 and len(accels) == 1:
+        # one column and one accelerometer: that column is the accelerometer, whatever its name
+        only = source.channels[0]
+        if only not in by_topic:
+            by_topic[only] = accels[0]
+            aliases[only] = accels[0].name
     ex = StreamingExtractor(extractor_config(config, constant_speed_rpm=constant_speed_rpm), keep_spectra=keep_spectra)
     frames: list[FeatureFrame] = []
     unmapped: dict[str, int] = {}
@@ -120,10 +143,10 @@ def analyze_log(
             continue
         seen.add(sensor.name)
         key = f"{sensor.name}|{item.unit}"
-        scale = scales.get(key)
-        if scale is None:
-            scale = scales[key] = _si(item.unit, sensor.unit)
-        factor, offset = scale
+        si = scales.get(key)
+        if si is None:
+            si = scales[key] = _si(item.unit, sensor.unit)
+        factor, offset = si
         if isinstance(item, SampleBlock):
             if sensor.kind not in ("accelerometer", "tach"):
                 q.skip(
@@ -165,7 +188,7 @@ def analyze_log(
     for ch, n in ex.gaps.items():
         q.gaps_by_channel[ch] = q.gaps_by_channel.get(ch, 0) + n
     silent = [name for name in config.sensors if name not in seen]
-    return LogAnalysis(source.path, frames, q, ex.spectra, start_ns, end_ns, unmapped, silent)
+    return LogAnalysis(source.path, frames, q, ex.spectra, start_ns, end_ns, unmapped, silent, aliases)
 
 
 def quality_notes(a: LogAnalysis) -> list[str]:
@@ -176,8 +199,12 @@ def quality_notes(a: LogAnalysis) -> list[str]:
         notes.append("file damaged or truncated; the readable part was analyzed")
     notes.extend(f"skipped {n}: {reason}" for reason, n in q.skipped_by_reason.items())
     notes.extend(f"{n} gap(s) in {ch}" for ch, n in q.gaps_by_channel.items())
-    notes.extend(f"{n} item(s) on topic {topic} that no sensor in the config names" for topic, n in a.unmapped_topics.items())
+    notes.extend(f"{n} item(s) on topic {t} that no sensor in the config names" for t, n in a.unmapped_topics.items())
     notes.extend(f"no data for sensor {name}" for name in a.silent_sensors)
+    notes.extend(
+        f"column {col!r} taken as sensor {name} (the file's only column, the config's only accelerometer)"
+        for col, name in a.aliases.items()
+    )
     return notes
 
 
