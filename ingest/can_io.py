@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 # What python-can's LogReader opens (".gz" variants through the inner suffix).
-CAN_SUFFIXES = (".blf", ".asc", ".log", ".trc", ".csv")
+CAN_SUFFIXES = (".blf", ".asc", ".log", ".trc", ".csv", ".mf4")
 MAX_DATA = 64
 
 
@@ -121,6 +121,8 @@ def read_can_log(path: str | os.PathLike[str]) -> CanFrames:
     suffix = p.suffix.lower()
     if suffix in (".blf", ".log"):
         return _read_fast(p, q, suffix)
+    if suffix == ".mf4":
+        return _read_mf4(p, q)
     rows = _Rows()
     try:
         reader = can.LogReader(str(p))
@@ -141,6 +143,82 @@ def read_can_log(path: str | os.PathLike[str]) -> CanFrames:
                 pass
     q.bytes_read = q.bytes_total if not q.truncated else 0
     return rows.columns(str(p), q)
+
+
+def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
+    """An ASAM MDF 4 bus-logging file (CAN_DataFrame, CAN_RemoteFrame, CAN_ErrorFrame groups, as
+    CAN loggers write them) through asammdf, column by column; times are the file's start time
+    plus each frame's offset, as python-can's MF4Reader gives them."""
+    try:
+        from asammdf import MDF
+    except ImportError:
+        raise UnsupportedLogError(f"{p}: reading MF4 needs asammdf (pip install 'gearwatch[mf4]')") from None
+    try:
+        mdf = MDF(str(p))
+    except Exception as exc:  # asammdf raises many types on damaged files
+        raise IngestError(f"{p}: asammdf could not open it: {type(exc).__name__}: {exc}") from None
+    start = mdf.header.start_time.timestamp()
+    parts: list[dict[str, np.ndarray]] = []
+    for gi, group in enumerate(mdf.groups):
+        names = {c.name for c in group.channels}  # type: ignore[attr-defined]
+        kind = next((k for k in ("CAN_DataFrame", "CAN_RemoteFrame", "CAN_ErrorFrame") if k in names), None)
+        n = int(group.channel_group.cycles_nr)  # type: ignore[attr-defined]
+        if kind is None or n == 0:
+            continue
+        try:
+            parts.append(_mf4_group(mdf, gi, kind, names, n, start))
+        except Exception as exc:  # a damaged group: keep the others
+            q.truncated = True
+            q.error(f"{p}: MF4 group {gi} ({kind}) could not be read: {type(exc).__name__}: {exc}")
+    mdf.close()
+    if parts:
+        cols = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
+        order = np.argsort(cols["time_s"], kind="stable")
+        cols = {k: v[order] for k, v in cols.items()}
+    else:
+        cols = {"time_s": np.zeros(0), "id": np.zeros(0, np.uint32), "ext": np.zeros(0, bool), "fd": np.zeros(0, bool),
+                "remote": np.zeros(0, bool), "error": np.zeros(0, bool), "channel": np.zeros(0, np.int64),
+                "length": np.zeros(0, np.uint8), "data": np.zeros((0, MAX_DATA), np.uint8)}  # fmt: skip
+    q.bytes_read = q.bytes_total if not q.truncated else 0
+    q.records = q.messages = len(cols["time_s"])
+    channel = np.array(cols["channel"].tolist(), dtype=object)
+    frames = CanFrames(
+        str(p), cols["time_s"], cols["id"], cols["ext"], cols["fd"], cols["remote"], cols["error"], channel,
+        cols["length"], cols["data"], q,
+    )  # fmt: skip
+    _count(frames)
+    return frames
+
+
+def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start: float) -> dict[str, np.ndarray]:
+    """The columns of one CAN frame group of an MF4 file."""
+
+    def values(field: str, dtype: Any, default: Any = 0) -> np.ndarray:
+        name = f"{kind}.{field}"
+        if name not in names:
+            return np.full(n, default, dtype=dtype)
+        return np.asarray(mdf.get(name, group=gi).samples).astype(dtype).reshape(n, -1)[:, 0]
+
+    ref = f"{kind}.ID" if f"{kind}.ID" in names else kind
+    t = np.asarray(mdf.get(ref, group=gi).timestamps, dtype=np.float64) + start
+    data = np.zeros((n, MAX_DATA), dtype=np.uint8)
+    length = np.zeros(n, dtype=np.uint8)
+    if kind == "CAN_DataFrame" and f"{kind}.DataBytes" in names:
+        b = np.asarray(mdf.get(f"{kind}.DataBytes", group=gi).samples, dtype=np.uint8).reshape(n, -1)[:, :MAX_DATA]
+        length = np.minimum(values("DataLength", np.int64, b.shape[1]), b.shape[1]).astype(np.uint8)
+        data[:, : b.shape[1]] = b
+        data[np.arange(MAX_DATA)[None, :] >= length[:, None]] = 0
+    return {
+        "time_s": t,
+        "id": (values("ID", np.uint64) & np.uint64(0x1FFFFFFF)).astype(np.uint32),
+        "ext": values("IDE", bool, False),
+        "fd": values("EDL", bool, False),
+        "remote": np.full(n, kind == "CAN_RemoteFrame"),
+        "error": np.full(n, kind == "CAN_ErrorFrame"),
+        "channel": values("BusChannel", np.int64),
+        "length": length,
+        "data": data,
+    }
 
 
 def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:

@@ -31,6 +31,7 @@ READERS: dict[str, tuple[str, str]] = {
     ".log": ("ingest.can_source", "CanSource"),
     ".trc": ("ingest.can_source", "CanSource"),
     ".gz": ("ingest.can_source", "CanSource"),  # .asc.gz and friends
+    ".mf4": ("ingest.can_source", "CanSource"),  # through asammdf (the mf4 extra)
     # plain arrays (rate, unit given by the caller); a CSV in python-can's CAN layout goes to CanSource
     ".csv": ("ingest.arrays", "open_csv"),
     ".wav": ("ingest.arrays", "ArraySource"),

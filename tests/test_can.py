@@ -195,3 +195,81 @@ def test_inspect_a_candump_with_its_dbc(capsys):
     ]
     assert signals["VCRIGHT_hvacCabinTempEst"]["values"] == len(values)
     assert (signals["VCRIGHT_hvacCabinTempEst"]["min"], signals["VCRIGHT_hvacCabinTempEst"]["max"]) == (min(values), max(values))
+
+
+CSS = TESTDATA / "extra" / "css-electronics-api-examples"
+MF4S = sorted(p.relative_to(TESTDATA).as_posix() for p in CSS.rglob("*.MF4")) if TESTDATA.is_dir() else []
+
+
+@pytest.mark.parametrize("name", MF4S or ["(no shared test data)"])
+def test_mf4_recordings_read_like_python_can(name):
+    pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
+    path = shared_data(*name.split("/"))
+    frames = read_can_log(path)
+    reference = list(can.LogReader(str(path)))  # python-can's MF4Reader, also on asammdf
+    assert len(frames) == len(reference) > 0 and not frames.quality.errors
+
+    def key(t, i, d):
+        return (round(t, 6), int(i), bytes(d))
+
+    ours = sorted(key(frames.time_s[k], frames.arbitration_id[k], frames.data[k, : frames.length[k]]) for k in range(len(frames)))
+    theirs = sorted(key(m.timestamp, m.arbitration_id, m.data) for m in reference)
+    assert ours == theirs
+
+
+def test_mf4_gnss_imu_accelerometer_decodes_with_its_dbc():
+    # testdata README: the GNSS/IMU unit sends an accelerometer (gnss_imu, ids 0x9 / 0x19) at about
+    # 98 Hz in the first file, Z close to 10 m/s^2; gnss.dbc repeats message names across ids
+    pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
+    log = shared_data("extra", "css-electronics-api-examples", "data-processing", "LOG", "2F6913DB", "00000004", "00000001.MF4")
+    db = load_dbc(shared_data("extra", "css-electronics-api-examples", "other", "concatenate-mf4-by-period", "dbc_files", "gnss.dbc"))
+    frames = read_can_log(log)
+    signals = decode_frames(frames, db)
+    imu = {s.name: s for s in signals if s.message == "gnss_imu" and len(s.values)}
+    z = next(s for n, s in imu.items() if n.lower().endswith("z") and "acc" in n.lower())
+    assert 9.0 < float(np.median(z.values)) < 10.6
+    assert 80 < frame_rate_hz(z.time_s) < 110
+    # each value as cantools decodes that frame
+    message = db.get_message_by_frame_id(z.arbitration_id)
+    idx = frames.select(z.arbitration_id)
+    for k in (0, len(idx) // 2, len(idx) - 1):
+        row = idx[k]
+        expected = message.decode(bytes(frames.data[row, : frames.length[row]]), decode_choices=False)[z.name]
+        assert z.values[k] == pytest.approx(float(expected), rel=1e-12)
+
+
+EVERY_FILE = (
+    sorted(
+        p.relative_to(TESTDATA).as_posix()
+        for folder in ("can", "extra")
+        for p in (TESTDATA / folder).rglob("*")
+        if p.is_file() and not p.name.startswith(("LICENSE", "README")) and p.suffix not in (".txt", ".md")
+    )
+    if TESTDATA.is_dir()
+    else []
+)
+
+
+@pytest.mark.parametrize("name", EVERY_FILE or ["(no shared test data)"])
+def test_every_shared_can_and_extra_file_reads(name):
+    from ingest import open_log
+    from monitor.inspect import inspect_log
+
+    path = shared_data(*name.split("/"))
+    suffix = path.suffix.lower()
+    if suffix == ".ulg":
+        pytest.skip("PX4 ULog is not a rig log format gearwatch reads (out of the ingest issue's scope)")
+    if suffix == ".yaml":
+        assert open_log(path.parent).files  # a rosbag2 bag's metadata: read with its folder
+        return
+    if suffix == ".dbc":
+        if path.name == "bad_message_length.dbc":
+            with pytest.raises(IngestError, match="does not fit"):
+                load_dbc(path)
+        else:
+            assert load_dbc(path).messages
+        return
+    if suffix == ".mf4":
+        pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
+    report = inspect_log(path)
+    assert report["messages"] > 0 and not report["quality"]["truncated"]
