@@ -134,9 +134,29 @@ class _Run:
     values: np.ndarray  # (frames, per_frame) physical
 
 
-def sample_runs(frames: CanFrames, layout: SampleRunLayout, q: DataQuality) -> tuple[int, list[_Run]]:
+@dataclass(slots=True)
+class RunState:
+    """What a sample-run stream carries from one batch of frames to the next (a live bus)."""
+
+    anchor_ns: int | None = None  # the counter clock's time of sample 0
+    last_raw: int | None = None  # last counter as sent (for unwrapping)
+    last: int | None = None  # last counter, unwrapped
+
+
+def _add(q: DataQuality, reason: str, n: int) -> None:
+    q.skipped_by_reason[reason] = q.skipped_by_reason.get(reason, 0) + n
+
+
+def sample_runs(
+    frames: CanFrames, layout: SampleRunLayout, q: DataQuality, state: RunState | None = None
+) -> tuple[int, list[_Run]]:
     """(anchor_ns, runs): the counter clock's time of sample 0 and the contiguous runs of one
-    sample-run message, with every gap, duplicate, overlap and reordering counted in `q`."""
+    sample-run message, with every gap, duplicate, overlap and reordering counted in `q`.
+
+    With `state` (a stream read in batches), the anchor is the first batch's, counters continue
+    from the last batch (a frame at or before the last counter is dropped and counted; a jump is a
+    gap), and the clock's drift is not estimated.
+    """
     fid = int(layout.message.frame_id)
     name = layout.name
     per = layout.per_frame
@@ -144,7 +164,7 @@ def sample_runs(frames: CanFrames, layout: SampleRunLayout, q: DataQuality) -> t
     need = max(needed_bytes(s) for s in (layout.counter, *layout.samples))
     short = frames.length[idx] < need
     if short.any():
-        q.skipped_by_reason["sample frame shorter than its DBC message"] = int(short.sum())
+        _add(q, "sample frame shorter than its DBC message", int(short.sum()))
         first = int(idx[np.flatnonzero(short)[0]])
         q.error(
             f"{frames.path}: {int(short.sum())} {name} frame(s) shorter than {need} bytes, "
@@ -152,64 +172,84 @@ def sample_runs(frames: CanFrames, layout: SampleRunLayout, q: DataQuality) -> t
         )
         idx = idx[~short]
     if not len(idx):
-        return 0, []
+        return (state.anchor_ns or 0) if state is not None else 0, []
     counter_raw = signal_values(frames.data[idx], layout.counter)[1].astype(np.int64)
     bits = int(layout.counter.length)
+    previous = state.last_raw if state is not None else None
     # unwrap the counter: each step taken modulo 2**bits, a wrap never mistaken for a jump back
-    steps = np.diff(counter_raw)
+    chain = np.concatenate([[previous], counter_raw]) if previous is not None else counter_raw
+    steps = np.diff(chain)
     if bits < 63:
         wrap = np.int64(1) << np.int64(bits)
         steps = np.where(steps < -(wrap // 2), steps + wrap, steps)
-    counter = np.concatenate([[counter_raw[0]], counter_raw[0] + np.cumsum(steps)])
+    if previous is not None and state is not None and state.last is not None:
+        counter = state.last + np.cumsum(steps)
+    else:
+        counter = np.concatenate([[counter_raw[0]], counter_raw[0] + np.cumsum(steps)])
     t = frames.time_s[idx]
     order = np.argsort(counter, kind="stable")
     if np.any(order != np.arange(len(order))):
-        moved = int(np.count_nonzero(order != np.arange(len(order))))
-        q.skipped_by_reason["frame out of counter order (put in order)"] = moved
+        _add(q, "frame out of counter order (put in order)", int(np.count_nonzero(order != np.arange(len(order)))))
         counter, t, idx = counter[order], t[order], idx[order]
-    keep = np.ones(len(counter), dtype=bool)
     step = np.diff(counter)
     dup = np.concatenate([[False], step == 0])
     overlap = np.concatenate([[False], (step > 0) & (step < per)])
+    if state is not None and state.last is not None:
+        late = counter <= state.last
+        dup |= late & (counter == state.last)
+        overlap |= late & (counter != state.last)
+        first_step = counter - state.last
+        overlap |= (first_step > 0) & (first_step < per) & (np.arange(len(counter)) == 0)
     if dup.any():
-        q.skipped_by_reason["repeated frame (same sample counter)"] = int(dup.sum())
+        _add(q, "repeated frame (same sample counter)", int(dup.sum()))
     if overlap.any():
-        q.skipped_by_reason["frame overlapping the previous (counter step < samples per frame)"] = int(overlap.sum())
+        _add(q, "frame overlapping the previous (counter step < samples per frame)", int(overlap.sum()))
         first = int(np.flatnonzero(overlap)[0])
-        q.error(f"{frames.path}: {name}: counter step {int(counter[first] - counter[first - 1])} < {per} at t = {t[first]:.6f} s")
-    keep &= ~(dup | overlap)
+        q.error(f"{frames.path}: {name}: a frame overlaps the samples before it at t = {t[first]:.6f} s")
+    keep = ~(dup | overlap)
     counter, t, idx = counter[keep], t[keep], idx[keep]
-    # the counter clock on the log clock: time of sample 0, from each frame's last sample
-    t0 = float(t[0])
-    rel_sample_s = (counter - counter[0] + per) / layout.rate_hz
-    offsets = (t - t0) - rel_sample_s
-    med = float(np.median(offsets))
-    anchor_us = round(t0 * 1e6) + round(med * 1e6 - float(counter[0]) * 1e6 / layout.rate_hz)
-    anchor_ns = anchor_us * 1000
-    clock: dict[str, float | int] = {"anchor_ns": int(anchor_ns), "frames": len(counter)}
-    if len(counter) >= 3 and float(np.ptp(rel_sample_s)) > 0:
-        slope, icept = np.polyfit(rel_sample_s, offsets, 1)
-        clock["drift_ppm"] = float(slope * 1e6)
-        clock["jitter_us"] = float(np.std(offsets - (slope * rel_sample_s + icept)) * 1e6)
-    q.clock_by_channel[name] = clock
-    # gaps: split into runs
-    step = np.diff(counter)
-    cuts = np.flatnonzero(step != per) + 1
+    if not len(counter):
+        return (state.anchor_ns or 0) if state is not None else 0, []
+    if state is not None and state.anchor_ns is not None:
+        anchor_ns = state.anchor_ns
+    else:
+        # the counter clock on the log clock: time of sample 0, from each frame's last sample
+        t0 = float(t[0])
+        rel_sample_s = (counter - counter[0] + per) / layout.rate_hz
+        offsets = (t - t0) - rel_sample_s
+        med = float(np.median(offsets))
+        anchor_ns = (round(t0 * 1e6) + round(med * 1e6 - float(counter[0]) * 1e6 / layout.rate_hz)) * 1000
+        clock: dict[str, float | int] = {"anchor_ns": int(anchor_ns), "frames": len(counter)}
+        if state is None and len(counter) >= 3 and float(np.ptp(rel_sample_s)) > 0:
+            slope, icept = np.polyfit(rel_sample_s, offsets, 1)
+            clock["drift_ppm"] = float(slope * 1e6)
+            clock["jitter_us"] = float(np.std(offsets - (slope * rel_sample_s + icept)) * 1e6)
+        q.clock_by_channel[name] = clock
+    # gaps: split into runs (the first frame also against the last batch's)
+    chain = np.concatenate([[state.last], counter]) if state is not None and state.last is not None else counter
+    t_chain = np.concatenate([[np.nan], t]) if len(chain) > len(counter) else t
+    shift = len(chain) - len(counter)
+    cuts_chain = np.flatnonzero(np.diff(chain) != per) + 1
     dropped = 0
-    for c in cuts:
-        missing = (int(counter[c] - counter[c - 1]) - per) / per
+    for c in cuts_chain:
+        missing = (int(chain[c] - chain[c - 1]) - per) / per
         dropped += math.ceil(missing)
         q.error(
-            f"{frames.path}: {name}: sample counter jumps {int(counter[c - 1])} -> {int(counter[c])} at t = {t[c]:.6f} s: "
-            f"{missing:g} frame(s) ({int(counter[c] - counter[c - 1]) - per} samples) missing"
+            f"{frames.path}: {name}: sample counter jumps {int(chain[c - 1])} -> {int(chain[c])} at t = {t_chain[c]:.6f} s: "
+            f"{missing:g} frame(s) ({int(chain[c] - chain[c - 1]) - per} samples) missing"
         )
-    if len(cuts):
-        q.gaps_by_channel[name] = q.gaps_by_channel.get(name, 0) + len(cuts)
+    if len(cuts_chain):
+        q.gaps_by_channel[name] = q.gaps_by_channel.get(name, 0) + len(cuts_chain)
         q.dropped_frames_by_channel[name] = q.dropped_frames_by_channel.get(name, 0) + dropped
+    cuts = [int(c) - shift for c in cuts_chain if int(c) - shift > 0]
     values = _samples_matrix(frames, idx, layout)
     runs = []
-    for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(counter)]]), strict=True):
+    for a, b in zip([0, *cuts], [*cuts, len(counter)], strict=True):
         runs.append(_Run(name, layout.rate_hz, layout.unit, int(counter[a]), values[a:b]))
+    if state is not None:
+        # carry the newest counter and its raw value (the unwrapped value modulo the counter's range)
+        state.anchor_ns, state.last = anchor_ns, int(counter[-1])
+        state.last_raw = state.last % (1 << bits) if bits < 63 else state.last
     return anchor_ns, runs
 
 

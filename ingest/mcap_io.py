@@ -19,6 +19,7 @@ import json
 import os
 import struct
 import tempfile
+import time
 import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -202,6 +203,11 @@ class McapLogWriter:
         if self._tmp is not None:
             publish(self._tmp, self.path)
 
+    def flush(self) -> None:
+        """Push the finished chunks to the file, so a reader following it sees them (the chunk
+        being filled stays in memory until it is full or the writer closes)."""
+        self._file.flush()
+
     def abort(self) -> None:
         """Close without keeping the file (used when the producer failed)."""
         if self._closed:
@@ -221,19 +227,52 @@ class McapLogWriter:
             self.abort()
 
 
+@dataclass(slots=True)
+class Follow:
+    """Reading a file that is still being written: poll every `poll_s` for more, and end after
+    `idle_timeout_s` without growth (or when `stop` is set)."""
+
+    poll_s: float = 0.05
+    idle_timeout_s: float = 2.0
+    stop: Any = None  # a threading.Event, or None
+
+    def stopped(self) -> bool:
+        return bool(self.stop is not None and self.stop.is_set())
+
+
 class _GuardedStream:
     """A read-only file wrapper that refuses reads longer than what is left in the file.
 
     MCAP records carry 64-bit lengths; a damaged length must fail here, before anything allocates it.
     """
 
-    def __init__(self, raw: IO[bytes], size: int, path: str) -> None:
+    def __init__(self, raw: IO[bytes], size: int, path: str, follow: Follow | None = None) -> None:
         self._raw = raw
         self._size = size
         self._path = path
         self.position = 0
+        self.follow = follow
+
+    def wait_for(self, n: int) -> bool:
+        """In follow mode, wait until `n` more bytes exist (True) or the file stops growing for
+        ``idle_timeout_s`` (False); otherwise whether they exist now."""
+        if self._size - self.position >= n:
+            return True
+        if self.follow is None:
+            return False
+        idle = 0.0
+        while True:
+            self._size = os.fstat(self._raw.fileno()).st_size
+            if self._size - self.position >= n:
+                return True
+            if self.follow.stopped() or idle >= self.follow.idle_timeout_s:
+                return False
+            time.sleep(self.follow.poll_s)
+            idle += self.follow.poll_s
 
     def read(self, n: int = -1) -> bytes:
+        if n > 0 and self.follow is not None:
+            self.wait_for(n)
         remaining = self._size - self.position
         if n < 0:
             n = remaining
@@ -251,6 +290,8 @@ class _GuardedStream:
 
     def skip(self, n: int) -> None:
         """Pass over `n` bytes without reading them (refused past the end, like :meth:`read`)."""
+        if self.follow is not None:
+            self.wait_for(n)
         remaining = self._size - self.position
         if n > remaining:
             raise CorruptLogError(
@@ -314,10 +355,14 @@ def iter_raw_messages(path: str | os.PathLike[str], quality: DataQuality | None 
 
 
 def _iter_items(
-    path: str | os.PathLike[str], quality: DataQuality | None, batch: Callable[[Channel | None, Schema | None], bool] | None
+    path: str | os.PathLike[str],
+    quality: DataQuality | None,
+    batch: Callable[[Channel | None, Schema | None], bool] | None,
+    follow: Follow | None = None,
 ) -> Iterator[RawMessage | MessageRun]:
     """:func:`iter_raw_messages`, with the channels `batch` accepts (given channel and schema) coming out of
-    chunks as :class:`MessageRun` instead of one :class:`RawMessage` per message."""
+    chunks as :class:`MessageRun` instead of one :class:`RawMessage` per message. With `follow`, a
+    file still being written is read as it grows, and its end without a footer is not damage."""
     spath = os.fspath(path)
     q = quality if quality is not None else DataQuality(spath)
     try:
@@ -327,18 +372,24 @@ def _iter_items(
     q.bytes_total = size
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    with open(spath, "rb", buffering=1 << 20) as raw:
-        guarded = _GuardedStream(raw, size, spath)
+    with open(spath, "rb", buffering=0 if follow is not None else 1 << 20) as raw:
+        guarded = _GuardedStream(raw, size, spath, follow)
         try:
-            magic = guarded.read(len(_MAGIC)) if size >= len(_MAGIC) else raw.read()
+            magic = guarded.read(len(_MAGIC)) if guarded.wait_for(len(_MAGIC)) else raw.read()
             if magic != _MAGIC:
                 raise CorruptLogError(spath, 0, f"starts with {bytes(magic[:8])!r}, not the MCAP magic (not an MCAP file)")
             while True:
                 offset = guarded.position
-                if offset == size:
+                if not guarded.wait_for(1):
+                    if follow is not None:
+                        break  # the writer paused longer than the idle timeout: the stream ends here
                     raise CorruptLogError(spath, offset, "file ends without a footer (truncated)")
+                if follow is not None and not guarded.wait_for(_RECORD_HEADER.size):
+                    break
                 head = guarded.read(_RECORD_HEADER.size)
                 op, length = _RECORD_HEADER.unpack(head)
+                if follow is not None and not guarded.wait_for(length):
+                    break  # a record still being written when the writer went quiet
                 q.records += 1
                 if op not in _PARSED:
                     # index, statistics, attachments, metadata, summary offsets: passed over unread
@@ -597,7 +648,10 @@ class McapSource:
         Only these topics; others are passed over (and counted as ``"topic not selected"``).
     sample_rates_hz : dict, optional
         Sample rate of per-sample topics (ROS 2 Imu), by topic or axis channel; by default the
-        median step of the header stamps.
+        mean step of the header stamps.
+    follow : Follow, optional
+        Read a file that is still being written (``McapLogWriter(..., atomic=False)``, another
+        recorder) as it grows, until it is finished or stays the same size for the idle timeout.
 
     Known schemas: gearwatch's SampleBlock and JSON scalars, ROS 2 ``sensor_msgs/msg/Imu`` (its three
     linear acceleration axes as ``<topic>/linear_acceleration/x|y|z``) and
@@ -613,7 +667,9 @@ class McapSource:
         topics: set[str] | None = None,
         *,
         sample_rates_hz: dict[str, float] | None = None,
+        follow: Follow | None = None,
     ) -> None:
+        self.follow = follow
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise IngestError(f"{self.path}: no such file")
@@ -634,7 +690,7 @@ class McapSource:
 
         for file in self.files:
             decoders: dict[int, Decoder | str | None] = {}
-            for msg in _iter_items(file, q, bulk):
+            for msg in _iter_items(file, q, bulk, self.follow):
                 if isinstance(msg, MessageRun):
                     assert msg.channel is not None
                     topic = msg.channel.topic
