@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from .blocks import DataQuality, SampleBlock, ScalarSeries
-from .can_io import CanFrames, decode_frames, load_dbc, needed_bytes, read_can_log, signal_values
+from .can_io import CanFrames, load_dbc, needed_bytes, read_can_log, signal_values
+from .can_tp import decode_log
 from .errors import IngestError
 
 __all__ = ["CanSource", "SampleRunLayout", "sample_run_layouts", "sample_runs"]
@@ -304,7 +305,7 @@ class CanSource:
                     items.append((start_ns, 0, SampleBlock(run.channel, start_ns, layout.rate_hz, samples, seq, run.unit)))
                     seq += 1
         slow = _SlowDb(self.db, set(self.layouts))
-        for sig in decode_frames(self.frames, slow, quality=q, ignore_ids=self.layouts):
+        for sig in decode_log(self.frames, slow, quality=q, ignore_ids=set(self.layouts)):
             if not len(sig.time_s):
                 continue
             t_ns = np.round(sig.time_s * 1e6).astype(np.int64) * 1000

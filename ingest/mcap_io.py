@@ -655,7 +655,8 @@ class McapSource:
 
     Known schemas: gearwatch's SampleBlock and JSON scalars, ROS 2 ``sensor_msgs/msg/Imu`` (its three
     linear acceleration axes as ``<topic>/linear_acceleration/x|y|z``) and
-    ``sensor_msgs/msg/Temperature``. Messages whose schema gearwatch does not know are counted in
+    ``sensor_msgs/msg/Temperature``, and protobuf types with gearwatch's fields
+    (:mod:`ingest.protobuf_io`). Messages whose schema gearwatch does not know are counted in
     ``quality.skipped_by_reason``; messages that fail to decode are counted and the first few named
     (topic, log time, reason). Attachments and metadata records are passed over. After iteration
     ``quality`` tells whether the recording was complete.
@@ -734,8 +735,26 @@ class McapSource:
             return None
         if self.topics is not None and msg.channel.topic not in self.topics:
             return None
+        if msg.schema.encoding == "protobuf" and msg.channel.message_encoding == "protobuf":
+            return self._protobuf(msg.schema)
         key = (msg.schema.encoding, msg.schema.name, msg.channel.message_encoding)
         return BATCH_SCHEMAS.get(key) or DECODERS.get(key)
+
+    def _protobuf(self, schema: Schema) -> Decoder | None:
+        from .protobuf_io import protobuf_decoder
+
+        try:
+            decode = protobuf_decoder(schema.name, bytes(schema.data))
+        except ValueError as exc:
+            self.quality.error(f"{self.path}: {exc}")
+            return None
+        if decode is None:
+            return None
+
+        def run(msg: RawMessage, topic: str) -> Decoded:
+            return decode(msg.data, topic, msg.log_time)
+
+        return run
 
 
 _UNSET: Any = object()

@@ -51,6 +51,18 @@ def _progress_bar(path: str, enabled: bool) -> tuple[Any, Callable[[int, int], N
     return bar, update
 
 
+def write_features(path: str | os.PathLike[str], table: Any, config: GearboxConfig, analyses: list[Any]) -> None:
+    """The feature table as Parquet, with the data-quality report of every log (and the gearbox id)
+    in the file's key-value metadata under ``gearwatch``, so the numbers never travel without it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrow = pa.Table.from_pandas(table, preserve_index=False)
+    meta = {"gearbox": config.id, "logs": [{"path": a.path, "quality": a.quality.to_dict()} for a in analyses]}
+    merged = {**(arrow.schema.metadata or {}), b"gearwatch": json.dumps(meta).encode()}
+    pq.write_table(arrow.replace_schema_metadata(merged), path)
+
+
 def run_analysis(
     logs: list[str],
     config: GearboxConfig,
@@ -94,7 +106,7 @@ def run_analysis(
     summary["outputs"] = {"features": str(parquet), "summary": str(summary_json), "report": str(report)}
     tmp = out / ".features.parquet.tmp"
     table.attrs = {}
-    table.to_parquet(tmp, index=False)
+    write_features(tmp, table, config, analyses)
     os.replace(tmp, parquet)
     atomic_write(summary_json, json.dumps(summary, indent=2))
     write_report(report, config, analyses, table, summary)

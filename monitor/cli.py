@@ -213,7 +213,7 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
 def _cmd_inspect(args: argparse.Namespace) -> int:
     from .inspect import inspect_log
 
-    report = inspect_log(args.log, dbc=args.dbc)
+    report = inspect_log(args.log, dbc=args.dbc, rate_hz=args.rate_hz)
     if args.json:
         print(json.dumps(report))
         return 0
@@ -223,6 +223,11 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         name = f" {cid['message']}" if "message" in cid else ""
         print(f"  {cid['id']}{name}: {cid['frames']} frames ({kind}), {cid['rate_hz']:.4g} Hz, bytes {cid['lengths']}")
         for sig in cid.get("signals", []):
+            rng = f" [{sig['min']:.6g} .. {sig['max']:.6g}]" if sig["values"] else ""
+            print(f"      {sig['name']}: {sig['values']} values{rng} {sig['unit']}")
+    for m in report.get("messages_by_pgn_or_transport", []):
+        print(f"  {m['id']} {m['message']} (by PGN or transport protocol):")
+        for sig in m["signals"]:
             rng = f" [{sig['min']:.6g} .. {sig['max']:.6g}]" if sig["values"] else ""
             print(f"      {sig['name']}: {sig['values']} values{rng} {sig['unit']}")
     for ch in report.get("channels", []):
@@ -323,6 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     i.add_argument("log", metavar="LOG")
     i.add_argument("--dbc", metavar="FILE", help="decode a CAN log's frames with this DBC (signal names, units, ranges)")
+    i.add_argument("--rate-hz", type=float, default=None, help="sampling rate of an array file that does not hold one")
     i.add_argument("--json", action="store_true", help="print the report as one JSON document on stdout")
     i.set_defaults(func=_cmd_inspect)
 

@@ -273,3 +273,41 @@ def test_every_shared_can_and_extra_file_reads(name):
         pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
     report = inspect_log(path)
     assert report["messages"] > 0 and not report["quality"]["truncated"]
+
+
+def test_nmea2000_fast_packets_decode_with_tp_nmea():
+    # PGN 129029 GNSS position in fast packets (94C49784): put together, its own date and time of
+    # day must be the frames' time (an independent clock in the same recording), and the position a
+    # real place (the testdata README: a boat's NMEA 2000 bus)
+    pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
+    from ingest.can_tp import decode_log
+
+    base = ("extra", "css-electronics-api-examples", "data-processing")
+    frames = read_can_log(shared_data(*base, "LOG", "94C49784", "00000005", "00000002.MF4"))
+    db = load_dbc(shared_data(*base, "dbc_files", "tp_nmea.dbc"))
+    sig = {s.name: s for s in decode_log(frames, db)}
+    date, tod = sig["date"], sig["time"]
+    assert len(date.values) == 60
+    np.testing.assert_array_equal(date.values, np.floor(date.time_s / 86400))  # days since 1970
+    # seconds of the UTC day: the logger's clock runs a constant 8.4 s ahead of GNSS time (measured),
+    # steady to 20 ms over the minute, so the payload was put together in the right order
+    offset = (tod.time_s % 86400) - tod.values
+    assert abs(float(np.median(offset))) < 60 and np.ptp(offset) < 0.02
+    assert -90 < sig["latitude"].values[0] < 90 and -180 < sig["longitude"].values[0] < 180
+    assert frames.quality.skipped_by_reason.get("fast-packet sequence broken off (gnssPositionData)", 0) == 0
+
+
+def test_uds_iso_tp_responses_decode_with_tp_uds():
+    # ISO-TP (17BD1DB7, a Hyundai Kona EV): every reassembled response is a positive ReadDataByIdentifier
+    # (service 0x62 = 98) for DID 0x0100 or 0x0101, and the state of charge a percentage
+    pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
+    from ingest.can_tp import decode_log
+
+    base = ("extra", "css-electronics-api-examples", "data-processing")
+    frames = read_can_log(shared_data(*base, "LOG", "17BD1DB7", "00000006", "00000170.MF4"))
+    db = load_dbc(shared_data(*base, "dbc_files", "tp_uds.dbc"))
+    by = {(s.message, s.name): s for s in decode_log(frames, db)}
+    assert set(by[("Battery", "service")].values) == {98} and set(by[("Battery", "response")].values) == {257}
+    assert set(by[("Temperature", "response")].values) == {256}
+    soc = by[("Battery", "M_SID_0x220101_StateOfChargeBMS")].values
+    assert len(soc) == 120 and np.all((0 <= soc) & (soc <= 100))

@@ -83,3 +83,19 @@ def test_analyze_reports_bad_blocks_and_samples(tmp_path, capsys):
 @pytest.mark.parametrize("n", [0])
 def test_empty_block_is_passed_over(n):
     assert BlockTimeline(DataQuality("x")).accept(_b(0, n)) is None
+
+
+def test_the_feature_parquet_carries_the_quality_report(tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    path = tmp_path / "one.mcap"
+    x = np.sin(2 * math.pi * 320 * np.arange(int(2 * FS)) / FS).astype(np.float32)
+    x[100] = np.inf
+    with McapLogWriter(path) as w:
+        for seq, i in enumerate(range(0, len(x), 2000)):
+            w.write_block(SampleBlock("/rig/accel/pinion_housing", T0 + round(i * 1e9 / FS), FS, x[i : i + 2000], seq, "m/s^2"))
+    assert main(["analyze", str(path), "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json"]) == 0
+    capsys.readouterr()
+    meta = json.loads(pq.read_schema(tmp_path / "o" / "features.parquet").metadata[b"gearwatch"])
+    assert meta["gearbox"] == "scuffing-rig"
+    assert meta["logs"][0]["quality"]["skipped_by_reason"] == {"NaN or infinite sample (dropped; block split)": 1}
