@@ -252,7 +252,7 @@ def _can_ingest(suffix: str, quick: bool) -> dict[str, object]:
         t_base = _median_time(baseline, 1 if not quick else 2)
     what = (f"{minutes:g} min of 20 kHz in CAN FD frames ({n // 30} frames) and 10 Hz slow frames; "
             "baseline: python-can LogReader + cantools decode_message per frame")
-    return _result(f"can_ingest_{suffix}", "samples/s", n / t_ours, n / t_base, what)
+    return _result("can_ingest_" + ("candump" if suffix == "log" else suffix), "samples/s", n / t_ours, n / t_base, what)
 
 
 def bench_can_ingest_blf(quick: bool) -> dict[str, object]:

@@ -326,6 +326,8 @@ def _columns(
 
 def _count(frames: CanFrames) -> None:
     q = frames.quality
+    if len(frames) == 0 and not q.errors:
+        q.error(f"{frames.path}: no CAN frames in it (an empty log)")
     ids, counts = np.unique(frames.arbitration_id[frames._data_frames()], return_counts=True)
     for i, c in zip(ids.tolist(), counts.tolist(), strict=True):
         q.messages_by_channel[f"0x{i:X}"] = c
