@@ -216,8 +216,107 @@ def _cmd_paper_c(args: argparse.Namespace) -> int:
     return 0
 
 
+def eight_dof_from_config(config: Any, *, torque_nm: float | None = None) -> tuple[Any, Any]:
+    """The linear 8-DOF model of a gearbox config: its geometry, its [dynamics] masses, inertias and
+    bearings, and the ISO 10300 Method B mesh stiffness at `torque_nm` (default the rated torque)."""
+    from twin.dynamics import EightDof
+    from twin.geometry import BevelGeometry
+    from twin.stiffness import iso10300_stiffness
+
+    g, d = config.geometry, config.dynamics
+    geometry = BevelGeometry.from_values(
+        pinion_teeth=g.pinion_teeth, gear_teeth=g.gear_teeth, module_mm=g.module_mm, face_width_mm=g.face_width_mm,
+        normal_pressure_angle_deg=g.normal_pressure_angle_deg, mean_spiral_angle_deg=g.mean_spiral_angle_deg,
+        shaft_angle_deg=g.shaft_angle_deg, pitch_cone_pinion_deg=g.pitch_cone_pinion_deg)  # fmt: skip
+    torque = config.operating.rated_torque_nm if torque_nm is None else torque_nm
+    stiffness = iso10300_stiffness(geometry, torque_nm=torque)
+    return EightDof(
+        geometry, d.pinion_mass_kg, d.gear_mass_kg, d.pinion_inertia_kg_m2, d.gear_inertia_kg_m2,
+        d.bearing_stiffness_n_m, stiffness.mesh_stiffness_n_m, d.bearing_damping_ratio, d.mesh_damping_ratio,
+    ), stiffness
+
+
+def _cmd_modes(args: argparse.Namespace) -> int:
+    from twin.dynamics import DOF_NAMES
+    from twin.stiffness import iso10300_resonance_rpm
+
+    config = load_config(resolve_config_path(args.gearbox))
+    model, stiffness = eight_dof_from_config(config, torque_nm=args.torque_nm)
+    md = model.modes()
+    energy = model.mesh_energy_fractions(md)
+    z1 = config.geometry.pinion_teeth
+    lo, hi = config.operating.speed_range_rpm
+    rows: list[dict[str, Any]] = []
+    for i in range(len(md.frequency_hz)):
+        f = float(md.frequency_hz[i])
+        shape = md.shapes[:, i]
+        dominant = DOF_NAMES[int(np.argmax(np.abs(shape) * np.sqrt(np.diag(model.mass_matrix()))))]
+        # pinion speeds in the operating range where mesh harmonic k reaches this mode: n = 60 f / (k z1)
+        critical = [{"harmonic": k, "pinion_rpm": 60.0 * f / (k * z1)} for k in range(1, config.analysis.n_harmonics + 1)
+                    if f > 0 and lo <= 60.0 * f / (k * z1) <= hi]  # fmt: skip
+        rows.append({"mode": i, "frequency_hz": f, "mesh_energy_fraction": float(energy[i]), "dominant_dof": dominant,
+                     "critical_speeds": critical})  # fmt: skip
+    mesh_mode = int(np.argmax(energy))
+    report = {
+        "gearbox": config.id,
+        "mesh_stiffness_n_m": model.mesh_stiffness_n_m,
+        "c_gamma_n_mm_um": stiffness.c_gamma_n_mm_um,
+        "torsional_two_dof_hz": model.torsional_frequency_hz,
+        "mesh_mode": mesh_mode,
+        "mesh_mode_hz": float(md.frequency_hz[mesh_mode]),
+        "iso10300_resonance_rpm": iso10300_resonance_rpm(model.geometry, density_kg_m3=config.material.density_kg_m3),
+        "modes": rows,
+    }
+    if args.plot:
+        _campbell_plot(args.plot, config, md.frequency_hz, energy)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"{config.id}: k_mesh {model.mesh_stiffness_n_m:.3g} N/m (ISO 10300 c_gamma {stiffness.c_gamma_n_mm_um:.3g}), "
+          f"torsional 2-DOF {model.torsional_frequency_hz:.1f} Hz, ISO 10300 n_E1 {report['iso10300_resonance_rpm']:.0f} rpm")
+    for r in rows:
+        crit = ", ".join(f"{c['harmonic']}x at {c['pinion_rpm']:.0f} rpm" for c in r["critical_speeds"])
+        mark = "  <- mesh mode" if r["mode"] == mesh_mode else ""
+        print(f"  mode {r['mode']}: {r['frequency_hz']:9.1f} Hz  mesh energy {r['mesh_energy_fraction']:5.1%}  "
+              f"({r['dominant_dof']}){'  critical: ' + crit if crit else ''}{mark}")
+    return 0
+
+
+def _campbell_plot(path: str, config: Any, freqs: np.ndarray, energy: np.ndarray) -> None:
+    """Campbell diagram: mesh harmonics against pinion speed over the modes; crossings are critical speeds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    z1 = config.geometry.pinion_teeth
+    lo, hi = config.operating.speed_range_rpm
+    rpm = np.linspace(lo, hi, 200)
+    fig, ax = plt.subplots(figsize=(8, 5))
+    top = 0.0
+    for k in range(1, config.analysis.n_harmonics + 1):
+        f = k * z1 * rpm / 60.0
+        top = max(top, float(f[-1]))
+        ax.plot(rpm, f, color="C0", linewidth=1)
+        ax.text(rpm[-1], f[-1], f" {k}x", va="center", fontsize=8, color="C0")
+    labelled: list[float] = []
+    for f, e in zip(freqs, energy, strict=True):
+        if 0 < f < 1.3 * top:
+            ax.axhline(f, color="C3" if e > 0.5 else "0.6", linewidth=2 if e > 0.5 else 0.8, alpha=0.8)
+            if all(abs(f - g) > 0.04 * top for g in labelled):  # repeated (symmetric) modes labelled once
+                ax.text(rpm[0], f, f"{f:.0f} Hz ({e:.0%} mesh)", va="bottom", fontsize=7)
+                labelled.append(float(f))
+    ax.set_xlabel("pinion speed (rpm)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_ylim(0, 1.3 * top)
+    ax.set_title(f"{config.id}: 8-DOF modes (red: mesh mode) and mesh harmonics")
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
 def add_twin_parser(sub: Any) -> None:
-    t = sub.add_parser("twin", help="the gear-pair twin: nonlinear dynamics (bifurcation, lyapunov, orbit)",
+    t = sub.add_parser("twin", help="the gear-pair twin: 8-DOF modes, nonlinear dynamics (bifurcation, lyapunov, orbit)",
                        description="Run the twin's dynamic models.")
     tsub = t.add_subparsers(dest="twin_command", metavar="SUBCOMMAND")
 
@@ -248,6 +347,16 @@ def add_twin_parser(sub: Any) -> None:
     _common(o, default_model="bevel", models=("bevel", "sdof"))
     o.add_argument("--plot", metavar="FILE", help="write phase portrait and Poincaré maps as PNG")
     o.set_defaults(func=_cmd_orbit)
+
+    m = tsub.add_parser("modes", help="modes of the linear 8-DOF model of a gearbox (Campbell diagram)",
+                        description="Undamped modes of the 8-DOF lumped model at the ISO 10300 mean mesh stiffness: "
+                                    "frequencies, the mesh's share of each mode's strain energy, and the pinion "
+                                    "speeds where a mesh harmonic meets a mode.")
+    m.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
+    m.add_argument("--torque-nm", type=float, default=None, help="pinion torque for the ISO load factor (default: rated)")
+    m.add_argument("--plot", metavar="FILE", help="write the Campbell diagram as PNG")
+    m.add_argument("--json", action="store_true", help="print the modes as JSON on stdout")
+    m.set_defaults(func=_cmd_modes)
 
     pc = tsub.add_parser("paper-c", help="reproduce paper c's findings as PNG figures",
                          description="Bifurcation diagrams against omega and epsilon and the Poincaré maps of "
