@@ -126,6 +126,27 @@ class BevelGeometry:
         zv1, zv2 = self.virtual_teeth
         return zv1 / f, zv2 / f
 
+    @property
+    def transverse_contact_ratio(self) -> float:
+        """Profile contact ratio eps_va of the virtual cylindrical gears (ISO 10300-1 style):
+        r_v = r_m / cos d, alpha_vt = atan(tan alpha_n / cos beta_m), r_vb = r_v cos alpha_vt, tip
+        radii r_v + m_mn (standard addendum), a_v = r_v1 + r_v2, transverse base pitch
+        pi m_mn cos alpha_vt / cos beta_m:
+        eps_va = (sqrt(r_va1^2 - r_vb1^2) + sqrt(r_va2^2 - r_vb2^2) - a_v sin alpha_vt) / p_vbt."""
+        r1, r2 = self.mean_pitch_radii_m
+        rv1, rv2 = r1 / math.cos(self.pitch_cone_pinion_rad), r2 / math.cos(self.pitch_cone_gear_rad)
+        mn = self.mean_normal_module_m
+        at = math.atan(math.tan(self.normal_pressure_angle_rad) / math.cos(self.mean_spiral_angle_rad))
+        rb1, rb2 = rv1 * math.cos(at), rv2 * math.cos(at)
+        ra1, ra2 = rv1 + mn, rv2 + mn
+        pbt = math.pi * mn * math.cos(at) / math.cos(self.mean_spiral_angle_rad)
+        return (math.sqrt(ra1 * ra1 - rb1 * rb1) + math.sqrt(ra2 * ra2 - rb2 * rb2) - (rv1 + rv2) * math.sin(at)) / pbt
+
+    @property
+    def face_contact_ratio(self) -> float:
+        """Overlap ratio eps_vb = b sin beta_m / (pi m_mn)."""
+        return self.face_width_m * math.sin(self.mean_spiral_angle_rad) / (math.pi * self.mean_normal_module_m)
+
     def line_of_action(self, sign: int) -> np.ndarray:
         """The mesh normal in the pinion frame for hand x rotation x flank `sign` (+1 or -1)."""
         return line_of_action(self.normal_pressure_angle_rad, self.mean_spiral_angle_rad,
