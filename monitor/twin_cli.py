@@ -282,6 +282,38 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_thermal(args: argparse.Namespace) -> int:
+    from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
+    from twin.thermal import E_T_DEFAULT, thermal_vibration_table
+
+    config = load_config(resolve_config_path(args.gearbox))
+    torques = tuple(args.torques) if args.torques else tuple(config.operating.test_torques_nm)
+    temps = (args.oil_temp_c[0] + 2.0, args.oil_temp_c[1] + 2.0)  # the rig's body runs 2 K above the spray
+    rows: list[dict[str, Any]] = []
+    for tq in torques:
+        linear_t, _ = eight_dof_from_config(config, torque_nm=tq)
+        rows += thermal_vibration_table(linear_t, speed_rpm=args.speed_rpm, torques_nm=(tq,), body_temps_c=temps)
+    for r in rows:
+        key = (float(args.speed_rpm), r["torque_nm"])
+        r["paper_b_rms_rise"] = PAPER_B_RMS_RISE.get(key)
+        r["paper_b_sd_rise"] = PAPER_B_SD_RISE.get(key)
+    report = {"gearbox": config.id, "speed_rpm": args.speed_rpm, "oil_temp_c": list(args.oil_temp_c), "e_t": E_T_DEFAULT,
+              "rows": rows}  # fmt: skip
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"{config.id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC "
+          f"(E_t = {E_T_DEFAULT:g}, uncalibrated): twin beside paper b section 4")  # fmt: skip
+    print("  torque   k_mesh cold -> hot (MN/m)   mesh mode (Hz)    RMS rise: twin / paper   SD rise: twin / paper")
+    for r in rows:
+        pr = f"{100 * r['paper_b_rms_rise']:.2f} %" if r["paper_b_rms_rise"] is not None else "-"
+        ps = f"{100 * r['paper_b_sd_rise']:.2f} %" if r["paper_b_sd_rise"] is not None else "-"
+        print(f"  {r['torque_nm']:5.0f}   {r['k_mesh_cold_n_m'] / 1e6:8.1f} -> {r['k_mesh_hot_n_m'] / 1e6:6.1f}"
+              f"        {r['mesh_mode_cold_hz']:6.0f} -> {r['mesh_mode_hot_hz']:6.0f}   {100 * r['rms_rise']:8.2f} % / {pr:>8}"
+              f"    {100 * r['sd_rise']:8.2f} % / {ps:>8}")  # fmt: skip
+    return 0
+
+
 def _campbell_plot(path: str, config: Any, freqs: np.ndarray, energy: np.ndarray) -> None:
     """Campbell diagram: mesh harmonics against pinion speed over the modes; crossings are critical speeds."""
     import matplotlib
@@ -357,6 +389,18 @@ def add_twin_parser(sub: Any) -> None:
     m.add_argument("--plot", metavar="FILE", help="write the Campbell diagram as PNG")
     m.add_argument("--json", action="store_true", help="print the modes as JSON on stdout")
     m.set_defaults(func=_cmd_modes)
+
+    th = tsub.add_parser("thermal", help="vibration rise with body temperature, the twin beside paper b",
+                         description="Thermal mesh stiffness (paper b section 3) in the 8-DOF twin: housing "
+                                     "acceleration RMS and SD at two oil temperatures per torque, beside paper b's "
+                                     "measured rises.")
+    th.add_argument("--gearbox", default="scuffing-rig", metavar="CFG", help="gearbox config (default: %(default)s)")
+    th.add_argument("--speed-rpm", type=float, default=1200.0, help="pinion speed (default: %(default)s)")
+    th.add_argument("--torques", type=float, nargs="+", default=None, help="pinion torques (default: the test torques)")
+    th.add_argument("--oil-temp-c", type=float, nargs=2, default=(40.0, 80.0), metavar=("COLD", "HOT"),
+                    help="oil spray temperatures (default: 40 80)")
+    th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
+    th.set_defaults(func=_cmd_thermal)
 
     pc = tsub.add_parser("paper-c", help="reproduce paper c's findings as PNG figures",
                          description="Bifurcation diagrams against omega and epsilon and the Poincaré maps of "

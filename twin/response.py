@@ -149,7 +149,8 @@ class Response:
     ) -> np.ndarray:
         """What an accelerometer on the pinion's (or gear's) bearing housing sees: the bearing force
         k_b q + c_b q' of that body along `direction` (default the line of action) over an effective
-        housing mass equal to the gear body's, m/s**2."""
+        housing mass equal to the gear body's, m/s**2, AC-coupled (its mean removed: a piezoelectric
+        accelerometer does not see the static bearing load)."""
         lin = model.linear
         d = model.linear.normal if direction is None else np.asarray(direction, dtype=np.float64)
         d = d / np.linalg.norm(d)
@@ -157,7 +158,8 @@ class Response:
         mass = lin.gear_mass_kg if gear else lin.pinion_mass_kg
         _, kb, cb, _, _ = model.matrices()
         force = self.q[:, sl] * kb[sl] + self.dq[:, sl] * cb[sl]
-        return (force @ d) / mass
+        a = (force @ d) / mass
+        return a - float(np.mean(a))
 
 
 # ------------------------------------------------------------------------------ the kernel

@@ -1,0 +1,47 @@
+"""Thermal mesh stiffness (paper b §3) and what it does to the twin's vibration (paper b §4):
+direction and ordering, as the issue asks; the magnitudes are the calibration issue's."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from twin.geometry import example_scuffing_rig
+from twin.thermal import thermal_mesh_stiffness
+
+
+def test_thermal_expansion_and_modulus_follow_the_research_notes():
+    g = example_scuffing_rig()
+    # research notes §4.3: the paper b pinion (r_m1 = 30.94 mm) grows 17.9 um for a 50 K rise
+    r1 = g.mean_pitch_radii_m[0]
+    assert 11.6e-6 * r1 * 50 == pytest.approx(17.9e-6, rel=0.005)
+    # E falls 3.3e-4 per K: with no load-sensitive thermal term (E_t = 0), k scales with E alone
+    k = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=2e8, pinion_torque_nm=50, pinion_temp_c=70, e_t=0.0)
+    assert k.thermal_n_m == pytest.approx(2e8 * (1 - 3.3e-4 * 50), rel=1e-12)
+
+
+def test_stiffness_falls_with_temperature_and_less_under_load():
+    # paper b §3-4: hotter bodies, lower mesh stiffness; the effect shrinks as the load grows
+    g = example_scuffing_rig()
+    drops = []
+    for torque in (20.0, 60.0, 100.0):
+        cold = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=2e8, pinion_torque_nm=torque, pinion_temp_c=42)
+        hot = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=2e8, pinion_torque_nm=torque, pinion_temp_c=82)
+        assert hot.thermal_n_m < cold.thermal_n_m < cold.elastic_n_m
+        drops.append(1 - hot.thermal_n_m / cold.thermal_n_m)
+    assert drops[0] > drops[1] > drops[2] > 3.3e-4 * 40  # more than E(T) alone, less with load
+
+
+def test_twin_vibration_rises_with_temperature_less_at_higher_torque(capsys):
+    # paper b §4 at 1200 rpm, 40 -> 80 degC: RMS +24.3 % (20 N*m), +8.99 % (60), +4.33 % (100).
+    # The twin (uncalibrated E_t) must agree in direction and ordering; its table is printed beside
+    from monitor.cli import main
+
+    assert main(["twin", "thermal", "--gearbox", "scuffing-rig", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    rises = [r["rms_rise"] for r in rows]
+    assert [r["torque_nm"] for r in rows] == [20.0, 60.0, 100.0]
+    assert all(x > 0 for x in rises) and rises[0] > rises[1] > rises[2]
+    assert all(r["mesh_mode_hot_hz"] < r["mesh_mode_cold_hz"] for r in rows)  # the mesh mode falls with heat
+    assert [r["paper_b_rms_rise"] for r in rows] == [0.243, 0.0899, 0.0433]
