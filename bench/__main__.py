@@ -317,6 +317,69 @@ def bench_ros2_imu(quick: bool) -> dict[str, object]:
     return _result("ros2_imu", "samples/s", n / t_ours, n / t_base, what)
 
 
+def _heli_pair(smooth: bool):
+    from monitor.config import builtin_configs, load_config
+    from monitor.twin_cli import eight_dof_from_config
+    from twin.response import GearPairModel, MeshExcitation
+
+    cfg = load_config(builtin_configs()["helicopter-stage1"])
+    lin, _ = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
+    g = lin.geometry
+    ex = MeshExcitation.from_contact_ratios(g.transverse_contact_ratio, g.face_contact_ratio, te_amplitude_m=2e-6)
+    if smooth:
+        return GearPairModel(lin, ex, load_torque_nm=300.0, allow_separation=False)
+    return GearPairModel(lin, ex, load_torque_nm=300.0, backlash_m=1e-4)
+
+
+def bench_twin_integrator(quick: bool) -> dict[str, object]:
+    """The compiled RK4 against solve_ivp (RK45, rtol 1e-8) on paper a's case, 5000 rpm, over the same
+    span, at equal accuracy: our steps per mesh period are the fewest whose DTE error (against DOP853
+    at rtol 1e-12) is no larger than RK45's."""
+    from twin.response import reference_response, simulate
+
+    model = _heli_pair(smooth=True)
+    period = 60.0 / (23 * 5000.0)
+    span = (10 if quick else 40) * period
+    fine = simulate(model, speed_rpm=5000.0, duration_s=span, steps_per_mesh=64)  # compile outside the timing
+    t_eval = fine.time_s[:: 64 // 8]
+    _, truth = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-12,
+                                  atol=1e-18, method="DOP853")  # fmt: skip
+    _, rk45 = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-8, atol=1e-14)
+    err_rk45 = float(np.max(np.abs(rk45 - truth)))
+    def error(steps: int) -> float:
+        r = simulate(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), steps_per_mesh=steps, record_every=steps // 8)
+        return float(np.max(np.abs(r.dte_m[: len(truth)] - truth)))
+
+    lo, hi = 8, 8  # steps per mesh period, in multiples of 8 (the records fall on the same times)
+    while error(hi) > err_rk45 and hi < 8192:
+        lo, hi = hi, hi * 2
+    while hi - lo > 8:  # the fewest steps whose error is no larger than RK45's
+        mid = (lo + hi) // 16 * 8
+        lo, hi = (mid, hi) if error(mid) > err_rk45 else (lo, mid)
+    steps = hi
+    err = error(steps)
+    t_ours = _median_time(lambda: simulate(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), steps_per_mesh=steps,
+                                           record_every=steps // 8), 5)  # fmt: skip
+    t_base = _median_time(lambda: reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval,
+                                                     rtol=1e-8, atol=1e-14), 1 if quick else 3)  # fmt: skip
+    n_periods = round(float(t_eval[-1]) / period)
+    what = (f"{n_periods} mesh periods at 5000 rpm; {steps} RK4 steps per mesh period give DTE error {err:.2e} m "
+            f"<= RK45's {err_rk45:.2e} m; baseline: solve_ivp RK45 rtol 1e-8 on the same equations")
+    return _result("twin_integrator", "mesh periods/s", n_periods / t_ours, n_periods / t_base, what)
+
+
+def bench_kv_sweep(quick: bool) -> dict[str, object]:
+    """A 100-speed Kv sweep (50-5000 rpm, steady state detected at each) of paper a's case, against
+    the 30 s the twin issue allows (the baseline figure is 100 speeds / 30 s)."""
+    from twin.response import kv_sweep
+
+    model = _heli_pair(smooth=False)
+    kv_sweep(model, np.array([5000.0]), steps_per_mesh=32)  # compile outside the timing
+    speeds = np.linspace(50.0, 5000.0, 100)
+    t = _median_time(lambda: kv_sweep(model, speeds, steps_per_mesh=32), 1 if quick else 3)
+    return _result("kv_sweep", "speeds/s", 100 / t, 100 / 30.0, f"100 speeds in {t:.2f} s, one core; baseline: the 30 s budget")
+
+
 def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
     return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
 
@@ -329,6 +392,8 @@ BENCHMARKS = {
     "can_ingest_blf": bench_can_ingest_blf,
     "can_ingest_candump": bench_can_ingest_candump,
     "ros2_imu": bench_ros2_imu,
+    "twin_integrator": bench_twin_integrator,
+    "kv_sweep": bench_kv_sweep,
 }
 
 

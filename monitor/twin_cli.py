@@ -282,6 +282,162 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _pair_model(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The config's 8-DOF model under the gear load `--torque-nm` (pinion side: z1/z2 of it for the
+    ISO load factor), with the contact-line stiffness series, the STE and the backlash."""
+    from twin.response import GearPairModel, MeshExcitation
+
+    config = load_config(resolve_config_path(args.gearbox))
+    ratio = config.geometry.pinion_teeth / config.geometry.gear_teeth
+    linear, _ = eight_dof_from_config(config, torque_nm=args.torque_nm * ratio)
+    g = linear.geometry
+    ex = MeshExcitation.from_contact_ratios(g.transverse_contact_ratio, g.face_contact_ratio, te_amplitude_m=args.te_um * 1e-6)
+    return config, GearPairModel(linear, ex, load_torque_nm=args.torque_nm, backlash_m=args.backlash_um * 1e-6)
+
+
+def _response_plot(path: str, title: str, r: Any, housing: np.ndarray, mesh_hz: float | None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8))
+    t_ms = (r.time_s - r.time_s[0]) * 1e3
+    axes[0].plot(t_ms, r.mesh_force_n, color="C0", linewidth=0.8)
+    axes[0].set_ylabel("mesh force (N)")
+    axes[1].plot(t_ms, r.dte_m * 1e6, color="C1", linewidth=0.8)
+    axes[1].set_ylabel("DTE (µm)")
+    axes[1].set_xlabel("time (ms)")
+    dt = float(r.time_s[1] - r.time_s[0])
+    f = np.fft.rfftfreq(len(housing), dt)
+    amp = 2 * np.abs(np.fft.rfft(housing * np.hanning(len(housing)))) / np.sum(np.hanning(len(housing)))
+    axes[2].semilogy(f, amp + 1e-12, color="C2", linewidth=0.8)
+    if mesh_hz:
+        for k in range(1, 6):
+            axes[2].axvline(k * mesh_hz, color="C3", alpha=0.4, linestyle=":")
+    axes[2].set_xlim(0, min(f[-1], 6.5 * mesh_hz) if mesh_hz else f[-1])
+    axes[2].set_xlabel("frequency (Hz)")
+    axes[2].set_ylabel("housing accel. (m/s²)")
+    axes[0].set_title(title)
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _cmd_response(args: argparse.Namespace) -> int:
+    from twin.response import steady_state
+
+    config, model = _pair_model(args)
+    r = steady_state(model, speed_rpm=args.speed_rpm, record_periods=args.periods, steps_per_mesh=args.steps_per_mesh)
+    a = r.housing_acceleration(model)
+    mesh_hz = float(r.mesh_hz[0])
+    period = len(r.mesh_force_n) - 1
+    f = r.mesh_force_n[:-1] - np.mean(r.mesh_force_n[:-1])
+    spec = np.abs(np.fft.rfft(f)) * 2 / period
+    lines = [float(spec[k * args.periods]) for k in range(1, 6) if k * args.periods < len(spec)]
+    report = {
+        "gearbox": config.id, "speed_rpm": args.speed_rpm, "gear_torque_nm": args.torque_nm, "mesh_hz": mesh_hz,
+        "converged": r.converged, "transient_mesh_periods": r.transient_periods,
+        "static_mesh_force_n": model.static_mesh_force_n, "mesh_force_min_n": float(np.min(r.mesh_force_n)),
+        "mesh_force_max_n": float(np.max(r.mesh_force_n)), "kv": float(np.max(r.mesh_force_n)) / model.static_mesh_force_n,
+        "tooth_separation": bool(r.separated_steps), "dte_pp_um": float(np.ptp(r.dte_m)) * 1e6,
+        "mesh_force_harmonics_n": lines, "housing_accel_rms_m_s2": float(np.sqrt(np.mean(a * a))),
+    }  # fmt: skip
+    if args.plot:
+        _response_plot(args.plot, f"{config.id}: {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m on the gear", r, a, mesh_hz)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"{config.id} at {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m: mesh {mesh_hz:.1f} Hz, steady after "
+          f"{r.transient_periods} mesh periods{'' if r.converged else ' (NOT converged)'}")
+    print(f"  mesh force {report['mesh_force_min_n']:.0f} .. {report['mesh_force_max_n']:.0f} N (static "
+          f"{model.static_mesh_force_n:.0f} N), Kv {report['kv']:.3f}, tooth separation: {'yes' if r.separated_steps else 'no'}")
+    print("  mesh-force harmonics (N): " + ", ".join(f"{k + 1}x {v:.1f}" for k, v in enumerate(lines)))
+    rms = report["housing_accel_rms_m_s2"]
+    print(f"  DTE {report['dte_pp_um']:.3f} um peak to peak; housing acceleration {rms:.3f} m/s² RMS")
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from twin.response import kv_sweep
+
+    config, model = _pair_model(args)
+    lo, hi, n = args.range
+    speeds = np.linspace(max(lo, 1.0), hi, n)
+    t0 = time.perf_counter()
+    kv, periods = kv_sweep(model, speeds, steps_per_mesh=args.steps_per_mesh)
+    elapsed = time.perf_counter() - t0
+    md = model.linear.modes()
+    energy = model.linear.mesh_energy_fractions(md)
+    z1 = config.geometry.pinion_teeth
+    f_mode = float(md.frequency_hz[int(np.argmax(energy))])
+    report = {"gearbox": config.id, "speeds_rpm": speeds.tolist(), "kv": kv.tolist(), "transient_periods": periods.tolist(),
+              "mesh_mode_hz": f_mode, "critical_rpm": {k: 60 * f_mode / (k * z1) for k in range(1, 6)},
+              "seconds": elapsed}  # fmt: skip
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(9, 4))
+        ax.plot(speeds, kv, color="C0", marker=".", linewidth=1)
+        for k, rpm in report["critical_rpm"].items():
+            if speeds[0] <= rpm <= speeds[-1]:
+                ax.axvline(rpm, color="C3", alpha=0.5, linestyle=":")
+                ax.text(rpm, ax.get_ylim()[1], f"{k}×", color="C3", ha="center", va="bottom", fontsize=8)
+        ax.set_xlabel("pinion speed (rpm)")
+        ax.set_ylabel("Kv = max dynamic / static mesh force")
+        ax.set_title(f"{config.id}: dynamic load factor; dotted: k × mesh = mesh mode {f_mode:.0f} Hz", pad=14)
+        ax.grid(alpha=0.3)
+        fig.savefig(args.plot, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    i = int(np.argmax(kv))
+    print(f"{config.id}: {n} speeds in {elapsed:.1f} s; Kv max {kv[i]:.3f} at {speeds[i]:.0f} rpm; mesh mode {f_mode:.0f} Hz "
+          "(critical: " + ", ".join(f"{k}x {rpm:.0f} rpm" for k, rpm in report["critical_rpm"].items()) + ")")
+    return 0
+
+
+def _cmd_runup(args: argparse.Namespace) -> int:
+    from twin.response import run_up
+
+    config, model = _pair_model(args)
+    r = run_up(
+        model, start_rpm=args.from_rpm, end_rpm=args.to_rpm, duration_s=args.duration_s, steps_per_mesh=args.steps_per_mesh
+    )
+    a = r.housing_acceleration(model)
+    report = {"gearbox": config.id, "from_rpm": args.from_rpm, "to_rpm": args.to_rpm, "duration_s": args.duration_s,
+              "mesh_force_max_n": float(np.max(r.mesh_force_n)), "mesh_force_min_n": float(np.min(r.mesh_force_n)),
+              "tooth_separation": bool(r.separated_steps), "samples": len(r.time_s)}  # fmt: skip
+    if args.plot:
+        title = f"{config.id}: run-up {args.from_rpm:g} -> {args.to_rpm:g} rpm in {args.duration_s:g} s"
+        _response_plot(args.plot, title, r, a, None)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"{config.id}: run-up {args.from_rpm:g} -> {args.to_rpm:g} rpm in {args.duration_s:g} s: mesh force "
+          f"{report['mesh_force_min_n']:.0f} .. {report['mesh_force_max_n']:.0f} N, tooth separation: "
+          f"{'yes' if r.separated_steps else 'no'}")
+    return 0
+
+
+def _pair_args(p: Any, *, speed: bool = True) -> None:
+    p.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
+    if speed:
+        p.add_argument("--speed-rpm", type=float, required=True, help="pinion speed (rpm)")
+    p.add_argument("--torque-nm", type=float, required=True, help="load torque on the gear (N·m)")
+    p.add_argument("--te-um", type=float, default=2.0, help="static transmission error amplitude (µm, default %(default)s)")
+    p.add_argument("--backlash-um", type=float, default=100.0, help="backlash along the line of action (µm, default %(default)s)")
+    p.add_argument("--steps-per-mesh", type=int, default=64, help="RK4 steps per mesh period (default %(default)s)")
+    p.add_argument("--plot", metavar="FILE", help="write a PNG")
+    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
 def _cmd_thermal(args: argparse.Namespace) -> int:
     from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
     from twin.thermal import E_T_DEFAULT, thermal_vibration_table
@@ -389,6 +545,28 @@ def add_twin_parser(sub: Any) -> None:
     m.add_argument("--plot", metavar="FILE", help="write the Campbell diagram as PNG")
     m.add_argument("--json", action="store_true", help="print the modes as JSON on stdout")
     m.set_defaults(func=_cmd_modes)
+
+    rs = tsub.add_parser("response", help="steady-state response of the 8-DOF twin at one speed and load",
+                         description="Integrate the 8-DOF model (compiled RK4) until the motion repeats every mesh "
+                                     "period (detected), then report mesh force, Kv, DTE, tooth separation and the "
+                                     "housing acceleration; --plot draws force, DTE and the housing spectrum.")
+    _pair_args(rs)
+    rs.add_argument("--periods", type=int, default=32, help="mesh periods recorded (default %(default)s)")
+    rs.set_defaults(func=_cmd_response)
+    sw = tsub.add_parser("sweep", help="dynamic load factor Kv over a speed range",
+                         description="Kv = max dynamic / static mesh force at each speed (steady state), against the "
+                                     "mesh mode's critical speeds.")
+    _pair_args(sw, speed=False)
+    sw.add_argument("--range", type=_sweep_range, default=(50.0, 5000.0, 100), metavar="A:B:N",
+                    help="N pinion speeds from A to B rpm (default 50:5000:100)")
+    sw.set_defaults(func=_cmd_sweep, steps_per_mesh=32)
+    ru = tsub.add_parser("runup", help="a linear run-up of the pinion (paper a section 4.3)",
+                         description="The pinion speed rises linearly; mesh force, DTE and housing acceleration.")
+    _pair_args(ru, speed=False)
+    ru.add_argument("--from-rpm", type=float, default=0.0, help="start speed (default %(default)s)")
+    ru.add_argument("--to-rpm", type=float, default=5000.0, help="end speed (default %(default)s)")
+    ru.add_argument("--duration-s", type=float, default=0.5, help="run-up time (default %(default)s)")
+    ru.set_defaults(func=_cmd_runup, steps_per_mesh=32)
 
     th = tsub.add_parser("thermal", help="vibration rise with body temperature, the twin beside paper b",
                          description="Thermal mesh stiffness (paper b section 3) in the 8-DOF twin: housing "

@@ -102,3 +102,24 @@ def test_run_up_mean_speed_rises_linearly_and_resamples_in_angle(heli):
     order, amplitude = spec.line(23.0)
     # within half an order bin (1 / revolutions; the force swells through the 3800 rpm resonance)
     assert order == pytest.approx(23.0, abs=0.5 / spec.revolutions) and amplitude > 10 * spec.line(11.5)[1]
+
+
+def test_twin_response_sweep_runup_commands(tmp_path, capsys):
+    import json
+
+    from monitor.cli import main
+
+    base = ["--gearbox", "helicopter-stage1", "--torque-nm", "300", "--json"]
+    assert main(["twin", "response", "--speed-rpm", "5000", *base, "--plot", str(tmp_path / "r.png")]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["mesh_hz"] == pytest.approx(1916.6667, abs=1e-3) and not r["tooth_separation"] and r["converged"]
+    assert r["mesh_force_harmonics_n"][0] > max(r["mesh_force_harmonics_n"][1:])  # the mesh line leads
+    assert main(["twin", "sweep", "--range", "1000:5000:21", *base, "--plot", str(tmp_path / "kv.png")]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert len(s["kv"]) == 21 and min(s["kv"]) >= 1.0 - 1e-9
+    assert s["critical_rpm"]["4"] == pytest.approx(60 * s["mesh_mode_hz"] / (4 * 23), rel=1e-12)
+    assert main(["twin", "runup", "--duration-s", "0.1", "--to-rpm", "2000", *base]) == 0
+    u = json.loads(capsys.readouterr().out)
+    assert not u["tooth_separation"] and u["mesh_force_min_n"] > 0
+    for name in ("r.png", "kv.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"

@@ -172,22 +172,27 @@ def _kinematics(t: float, omega0: float, alpha: float, omega_max: float) -> tupl
     return omega0 * t + 0.5 * alpha * t * t, omega0 + alpha * t, alpha
 
 
-@nb.njit(cache=True)
-def _rhs(
-    t: float, y: np.ndarray, p: np.ndarray, m: np.ndarray, kb: np.ndarray, cb: np.ndarray, v: np.ndarray,
-    a: np.ndarray, ph: np.ndarray, out: np.ndarray,
-) -> tuple[float, float]:  # fmt: skip
-    """dy/dt into `out`; returns (delta, mesh force). `p` packs the scalars:
-    omega0, alpha, omega_max, z1, ratio, J_g, load, k_m, c_h, e0, e_r, phi_e, backlash, linear."""
-    omega0, alpha, omega_max, z1, ratio, jg, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
-    km, ch, e0, er, phie, backlash, linear = p[7], p[8], p[9], p[10], p[11], p[12], p[13]
-    angle, w, acc = _kinematics(t, omega0, alpha, omega_max)
-    phi = z1 * angle
+@nb.njit(cache=True, inline="always")
+def _mesh_terms(t: float, p: np.ndarray, a: np.ndarray, ph: np.ndarray) -> tuple[float, float, float, float]:
+    """(k(phi)/k_m, e, de/dt, kinematic acceleration) at time t, from the kinematics and the series."""
+    angle, w, acc = _kinematics(t, p[0], p[1], p[2])
+    phi = p[3] * angle
     kf = 1.0
     for h in range(len(a)):
         kf += a[h] * math.cos((h + 1) * phi + ph[h])
-    e = e0 + er * math.cos(phi + phie)
-    de = -er * math.sin(phi + phie) * z1 * w
+    e = p[9] + p[10] * math.cos(phi + p[11])
+    de = -p[10] * math.sin(phi + p[11]) * p[3] * w
+    return kf, e, de, acc
+
+
+@nb.njit(cache=True, inline="always")
+def _rhs_with(
+    y: np.ndarray, kf: float, e: float, de: float, acc: float, p: np.ndarray, m: np.ndarray, kb: np.ndarray,
+    cb: np.ndarray, v: np.ndarray, out: np.ndarray,
+) -> tuple[float, float]:  # fmt: skip
+    """dy/dt into `out` given the mesh terms; returns (delta, mesh force). `p` packs the scalars:
+    omega0, alpha, omega_max, z1, lambda_p/lambda_g, J_g, load, k_m, c_h, e0, e_r, phi_e, backlash, linear."""
+    ratio, jg, load, km, ch, backlash, linear = p[4], p[5], p[6], p[7], p[8], p[12], p[13]
     vq = 0.0
     vv = 0.0
     for i in range(8):
@@ -219,12 +224,26 @@ def _rhs(
 
 
 @nb.njit(cache=True)
+def _rhs(
+    t: float, y: np.ndarray, p: np.ndarray, m: np.ndarray, kb: np.ndarray, cb: np.ndarray, v: np.ndarray,
+    a: np.ndarray, ph: np.ndarray, out: np.ndarray,
+) -> tuple[float, float]:  # fmt: skip
+    """dy/dt into `out` at time t; returns (delta, mesh force)."""
+    kf, e, de, acc = _mesh_terms(t, p, a, ph)
+    return _rhs_with(y, kf, e, de, acc, p, m, kb, cb, v, out)
+
+
+@nb.njit(cache=True)
 def _integrate(
     y0: np.ndarray, t0: float, dt: float, n_steps: int, record_every: int, p: np.ndarray, m: np.ndarray,
-    kb: np.ndarray, cb: np.ndarray, v: np.ndarray, a: np.ndarray, ph: np.ndarray,
+    kb: np.ndarray, cb: np.ndarray, v: np.ndarray, a: np.ndarray, ph: np.ndarray, table: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
     """Classic RK4 at fixed step `dt` from (t0, y0). Returns the records every `record_every` steps
-    (t, y, delta, force, pinion speed) and the number of steps with the drive flank open."""
+    (t, y, delta, force, pinion speed) and the number of steps with the drive flank open.
+
+    At constant speed with a whole number n of steps per mesh period, `table` (2n rows of k/k_m, e,
+    de/dt at the half steps of one mesh period from t0) replaces the series' cosines: the mesh
+    terms repeat every n steps exactly. An empty table computes them at every stage."""
     n_rec = n_steps // record_every + 1
     ts = np.empty(n_rec)
     ys = np.empty((n_rec, 16))
@@ -238,11 +257,16 @@ def _integrate(
     k4 = np.empty(16)
     tmp = np.empty(16)
     half = 0.5 * p[12]
+    n_tab = table.shape[0]
     open_steps = 0
     rec = 0
     t = t0
     for step in range(n_steps + 1):
-        d, f = _rhs(t, y, p, m, kb, cb, v, a, ph, k1)
+        if n_tab > 0:
+            j = (2 * step) % n_tab
+            d, f = _rhs_with(y, table[j, 0], table[j, 1], table[j, 2], 0.0, p, m, kb, cb, v, k1)
+        else:
+            d, f = _rhs(t, y, p, m, kb, cb, v, a, ph, k1)
         if d < half:
             open_steps += 1
         if step % record_every == 0:
@@ -256,13 +280,24 @@ def _integrate(
             break
         for i in range(16):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        _rhs(t + 0.5 * dt, tmp, p, m, kb, cb, v, a, ph, k2)
-        for i in range(16):
-            tmp[i] = y[i] + 0.5 * dt * k2[i]
-        _rhs(t + 0.5 * dt, tmp, p, m, kb, cb, v, a, ph, k3)
-        for i in range(16):
-            tmp[i] = y[i] + dt * k3[i]
-        _rhs(t + dt, tmp, p, m, kb, cb, v, a, ph, k4)
+        if n_tab > 0:
+            j = (2 * step + 1) % n_tab
+            _rhs_with(tmp, table[j, 0], table[j, 1], table[j, 2], 0.0, p, m, kb, cb, v, k2)
+            for i in range(16):
+                tmp[i] = y[i] + 0.5 * dt * k2[i]
+            _rhs_with(tmp, table[j, 0], table[j, 1], table[j, 2], 0.0, p, m, kb, cb, v, k3)
+            for i in range(16):
+                tmp[i] = y[i] + dt * k3[i]
+            j = (2 * step + 2) % n_tab
+            _rhs_with(tmp, table[j, 0], table[j, 1], table[j, 2], 0.0, p, m, kb, cb, v, k4)
+        else:
+            _rhs(t + 0.5 * dt, tmp, p, m, kb, cb, v, a, ph, k2)
+            for i in range(16):
+                tmp[i] = y[i] + 0.5 * dt * k2[i]
+            _rhs(t + 0.5 * dt, tmp, p, m, kb, cb, v, a, ph, k3)
+            for i in range(16):
+                tmp[i] = y[i] + dt * k3[i]
+            _rhs(t + dt, tmp, p, m, kb, cb, v, a, ph, k4)
         for i in range(16):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         t = t0 + (step + 1) * dt
@@ -327,11 +362,20 @@ def simulate(
     mesh_top_hz = z1 * top / (2.0 * math.pi)
     # the step resolves the mesh period and, at low speed, the highest mode (16 steps per period keeps
     # RK4 stable and accurate: its stability ends at omega dt = 2.8)
-    dt = min(1.0 / (mesh_top_hz * steps_per_mesh), 1.0 / (16.0 * _highest_mode_hz(model)))
+    per_mesh = max(steps_per_mesh, math.ceil(16.0 * _highest_mode_hz(model) / mesh_top_hz))
+    dt = 1.0 / (mesh_top_hz * per_mesh)
     n = max(1, round(duration_s / dt))
     p, m, kb, cb, v, a, ph = _pack(model, omega0, alpha, top if alpha > 0 else omega0)
+    table = np.zeros((0, 3))
+    if alpha == 0.0 and omega0 > 0:  # the mesh terms of one mesh period at the half steps, from t0
+        ex = model.excitation
+        phi = z1 * omega0 * t0 + np.arange(2 * per_mesh) * (math.pi / per_mesh)
+        e0, er, pe = ex.te_mean_m, ex.te_amplitude_m, ex.te_phase_rad
+        table = np.column_stack(
+            [ex.stiffness_factor(phi), e0 + er * np.cos(phi + pe), -er * np.sin(phi + pe) * z1 * omega0]
+        )
     start = static_state(model) if y0 is None else np.asarray(y0, dtype=np.float64)
-    ts, ys, ds, fs, ws, open_steps = _integrate(start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph)
+    ts, ys, ds, fs, ws, open_steps = _integrate(start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph, table)
     return Response(ts, ys[:, :8], ys[:, 8:], ds, fs, z1 * ws / (2.0 * math.pi), open_steps)
 
 
