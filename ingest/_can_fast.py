@@ -57,6 +57,21 @@ def _u32(b: np.ndarray, i: int) -> int:
     return int(b[i]) | (int(b[i + 1]) << 8) | (int(b[i + 2]) << 16) | (int(b[i + 3]) << 24)
 
 
+@nb.njit(cache=True, inline="always")
+def _flag_bits(remote: int, fd: int, brs: int, esi: int) -> int:
+    """The frame-flag bit set from four (nonzero = set) tests of an object's own flag fields."""
+    f = 0
+    if remote:
+        f |= _FLAG_REMOTE
+    if fd:
+        f |= _FLAG_FD
+    if brs:
+        f |= _FLAG_BRS
+    if esi:
+        f |= _FLAG_ESI
+    return f
+
+
 @nb.njit(cache=True)
 def _blf_inner(
     buf: np.ndarray,
@@ -141,15 +156,7 @@ def _blf_inner(
             can_id = _u32(buf, h + 4)
             fd_flags = int(buf[h + 13])
             valid = min(int(buf[h + 14]), 64)
-            f = 0
-            if fl & 0x80:
-                f |= _FLAG_REMOTE
-            if fd_flags & 1:
-                f |= _FLAG_FD
-            if fd_flags & 2:
-                f |= _FLAG_BRS
-            if fd_flags & 4:
-                f |= _FLAG_ESI
+            f = _flag_bits(fl & 0x80, fd_flags & 1, fd_flags & 2, fd_flags & 4)
             _row(k, stamp, tflags, can_id, f, ch, buf, h + 20, valid, ts, ten_us, ids, flags, length, data, channel)
             k += 1
         elif obj_type == 101:  # CAN_FD_MESSAGE_64: <BBBBLLLLLLLHBBL, then the data
@@ -162,15 +169,7 @@ def _blf_inner(
             ext_off = int(buf[h + 35])
             limit = (ext_off if ext_off else obj_size) - header_size - 40
             avail = max(0, min(valid, limit, 64))
-            f = 0
-            if fd_flags & 0x0010:
-                f |= _FLAG_REMOTE
-            if fd_flags & 0x1000:
-                f |= _FLAG_FD
-            if fd_flags & 0x2000:
-                f |= _FLAG_BRS
-            if fd_flags & 0x4000:
-                f |= _FLAG_ESI
+            f = _flag_bits(fd_flags & 0x0010, fd_flags & 0x1000, fd_flags & 0x2000, fd_flags & 0x4000)
             _row(k, stamp, tflags, can_id, f, ch, buf, h + 40, avail, ts, ten_us, ids, flags, length, data, channel)
             length[k] = min(valid, 64)  # padded with zeros to the valid length
             k += 1
