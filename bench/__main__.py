@@ -320,15 +320,14 @@ def bench_ros2_imu(quick: bool) -> dict[str, object]:
 def _heli_pair(smooth: bool):
     from monitor.config import builtin_configs, load_config
     from monitor.twin_cli import eight_dof_from_config
-    from twin.response import GearPairModel, MeshExcitation
+    from twin.response import GearPairModel
 
     cfg = load_config(builtin_configs()["helicopter-stage1"])
-    lin, _ = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
-    g = lin.geometry
-    ex = MeshExcitation.from_contact_ratios(g.transverse_contact_ratio, g.face_contact_ratio, te_amplitude_m=2e-6)
+    lin, stiffness = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
+    model = GearPairModel.loaded(lin, load_torque_nm=300.0, single_stiffness_n_m=stiffness.single_stiffness_n_m)
     if smooth:
-        return GearPairModel(lin, ex, load_torque_nm=300.0, allow_separation=False)
-    return GearPairModel(lin, ex, load_torque_nm=300.0, backlash_m=1e-4)
+        return GearPairModel(lin, model.excitation, load_torque_nm=300.0, allow_separation=False)
+    return model
 
 
 def bench_twin_integrator(quick: bool) -> dict[str, object]:

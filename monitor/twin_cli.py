@@ -284,15 +284,16 @@ def _cmd_modes(args: argparse.Namespace) -> int:
 
 def _pair_model(args: argparse.Namespace) -> tuple[Any, Any]:
     """The config's 8-DOF model under the gear load `--torque-nm` (pinion side: z1/z2 of it for the
-    ISO load factor), with the contact-line stiffness series, the STE and the backlash."""
-    from twin.response import GearPairModel, MeshExcitation
+    ISO load factor), with the contact-line stiffness series (profile contact extended by the load),
+    the STE and the backlash."""
+    from twin.response import GearPairModel
 
     config = load_config(resolve_config_path(args.gearbox))
     ratio = config.geometry.pinion_teeth / config.geometry.gear_teeth
-    linear, _ = eight_dof_from_config(config, torque_nm=args.torque_nm * ratio)
-    g = linear.geometry
-    ex = MeshExcitation.from_contact_ratios(g.transverse_contact_ratio, g.face_contact_ratio, te_amplitude_m=args.te_um * 1e-6)
-    return config, GearPairModel(linear, ex, load_torque_nm=args.torque_nm, backlash_m=args.backlash_um * 1e-6)
+    linear, stiffness = eight_dof_from_config(config, torque_nm=args.torque_nm * ratio)
+    model = GearPairModel.loaded(linear, load_torque_nm=args.torque_nm, single_stiffness_n_m=stiffness.single_stiffness_n_m,
+                                 te_amplitude_m=args.te_um * 1e-6, backlash_m=args.backlash_um * 1e-6)  # fmt: skip
+    return config, model
 
 
 def _response_plot(path: str, title: str, r: Any, housing: np.ndarray, mesh_hz: float | None) -> None:

@@ -120,3 +120,22 @@ def test_twin_modes_command(tmp_path, capsys):
     # each critical speed puts its harmonic on the mode: k z1 n / 60 = f
     for c in mesh["critical_speeds"]:
         assert c["harmonic"] * 23 * c["pinion_rpm"] / 60 == pytest.approx(mesh["frequency_hz"], rel=1e-12)
+
+
+def test_mesh_sign_and_loaded_contact_ratio():
+    from twin.geometry import loaded_contact_ratio, mesh_sign
+
+    # every single swap of hand, rotation or flank flips the sign; two swaps restore it
+    assert mesh_sign("left", "cw", "drive") == 1
+    assert {mesh_sign("right", "cw"), mesh_sign("left", "ccw"), mesh_sign("left", "cw", "coast")} == {-1}
+    assert mesh_sign("right", "ccw") == 1
+    with pytest.raises(ValueError, match="hand left"):
+        mesh_sign("up", "cw")
+    # paper a §2: the extension of contact grows with the load (delta = F / k_single on both ends)
+    rig = example_scuffing_rig()
+    k1 = iso6336_single_stiffness(rig) * 12.0 * 1e6
+    p_b = rig.transverse_base_pitch_m
+    eps = rig.transverse_contact_ratio
+    light, heavy = (loaded_contact_ratio(eps, f, k1, p_b) for f in (500.0, 5000.0))
+    assert eps < light < heavy
+    assert heavy - eps == pytest.approx(2 * 5000.0 / k1 / p_b, rel=1e-12)

@@ -8,21 +8,20 @@ import math
 import numpy as np
 import pytest
 
-from twin.response import GearPairModel, MeshExcitation, kv_sweep, reference_response, run_up, simulate, steady_state
+from twin.response import GearPairModel, kv_sweep, reference_response, run_up, simulate, steady_state
 
 
 @pytest.fixture(scope="module")
 def heli():
     """Paper a's pair with the shipped helicopter config's masses and bearings; ISO 10300 k_m at the
-    300 N*m gear load; stiffness harmonics from the contact-line model; 2 um STE; 0.1 mm backlash."""
+    300 N*m gear load; stiffness harmonics from the contact-line model with the contact extended by
+    the load (paper a §2); 2 um STE; 0.1 mm backlash."""
     from monitor.config import builtin_configs, load_config
     from monitor.twin_cli import eight_dof_from_config
 
     cfg = load_config(builtin_configs()["helicopter-stage1"])
-    lin, _ = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
-    g = lin.geometry
-    ex = MeshExcitation.from_contact_ratios(g.transverse_contact_ratio, g.face_contact_ratio, te_amplitude_m=2e-6)
-    return GearPairModel(lin, ex, load_torque_nm=300.0, backlash_m=1e-4)
+    lin, stiffness = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
+    return GearPairModel.loaded(lin, load_torque_nm=300.0, single_stiffness_n_m=stiffness.single_stiffness_n_m)
 
 
 def test_steady_state_at_5000_rpm_is_periodic_with_mesh_lines_and_no_separation(heli):

@@ -12,7 +12,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BevelGeometry", "example_scuffing_rig", "line_of_action"]
+__all__ = ["BevelGeometry", "example_scuffing_rig", "line_of_action", "loaded_contact_ratio", "mesh_sign"]
+
+
+def mesh_sign(pinion_hand: str, rotation: str, flank: str = "drive") -> int:
+    """The sign s of :func:`line_of_action` for a hand x rotation x flank combination.
+
+    Convention (research notes §2.1-2.2; the exact Gleason rule is marked unverified there):
+    s = +1 for a left-hand pinion turning clockwise seen from its back (large end) on the drive
+    flank, the upper signs of the Gleason/Shigley force formulas; swapping the hand, the rotation or
+    the flank each flips s.
+
+    >>> mesh_sign("left", "cw"), mesh_sign("right", "cw"), mesh_sign("left", "ccw", "coast")
+    (1, -1, 1)
+    """
+    hands = {"left": 1, "right": -1}
+    rotations = {"cw": 1, "clockwise": 1, "ccw": -1, "counterclockwise": -1}
+    flanks = {"drive": 1, "coast": -1}
+    try:
+        return hands[pinion_hand] * rotations[rotation] * flanks[flank]
+    except KeyError as exc:
+        raise ValueError(f"unknown {exc.args[0]!r}: hand left|right, rotation cw|ccw, flank drive|coast") from None
+
+
+def loaded_contact_ratio(contact_ratio: float, normal_force_n: float, single_stiffness_n_m: float, base_pitch_m: float) -> float:
+    """The contact ratio under load (paper a §2, extended meshing): the teeth about to mesh and just
+    out of mesh close the gap the loaded pair's deflection delta = F_n / k_single opens, so contact
+    starts delta earlier and ends delta later along the line of action:
+    eps_load = eps + 2 delta / p_b. The extension grows with the load, as paper a reports."""
+    if base_pitch_m <= 0 or single_stiffness_n_m <= 0:
+        raise ValueError("the base pitch and the single-pair stiffness must be > 0")
+    return contact_ratio + 2.0 * max(normal_force_n, 0.0) / single_stiffness_n_m / base_pitch_m
 
 
 def line_of_action(
@@ -141,6 +171,12 @@ class BevelGeometry:
         ra1, ra2 = rv1 + mn, rv2 + mn
         pbt = math.pi * mn * math.cos(at) / math.cos(self.mean_spiral_angle_rad)
         return (math.sqrt(ra1 * ra1 - rb1 * rb1) + math.sqrt(ra2 * ra2 - rb2 * rb2) - (rv1 + rv2) * math.sin(at)) / pbt
+
+    @property
+    def transverse_base_pitch_m(self) -> float:
+        """p_vbt = pi m_mn cos alpha_vt / cos beta_m of the virtual gears."""
+        at = math.atan(math.tan(self.normal_pressure_angle_rad) / math.cos(self.mean_spiral_angle_rad))
+        return math.pi * self.mean_normal_module_m * math.cos(at) / math.cos(self.mean_spiral_angle_rad)
 
     @property
     def face_contact_ratio(self) -> float:

@@ -119,6 +119,32 @@ class GearPairModel:
         """The mean mesh force that carries the load, T_g / lambda_g."""
         return self.load_torque_nm / self.linear.rotation_radii_m[1]
 
+    @classmethod
+    def loaded(
+        cls,
+        linear: EightDof,
+        *,
+        load_torque_nm: float,
+        single_stiffness_n_m: float | None = None,
+        te_amplitude_m: float = 2e-6,
+        backlash_m: float = 1e-4,
+        harmonics: int = 5,
+    ) -> GearPairModel:
+        """The pair under a gear load with its stiffness series from the virtual-gear contact ratios,
+        the profile ratio extended by the load (paper a §2, :func:`twin.geometry.loaded_contact_ratio`;
+        the single-pair stiffness defaults to k_m / eps, one pair's share of the mean)."""
+        from .geometry import loaded_contact_ratio
+
+        g = linear.geometry
+        eps = g.transverse_contact_ratio
+        k1 = single_stiffness_n_m if single_stiffness_n_m is not None else linear.mesh_stiffness_n_m / eps
+        force = load_torque_nm / linear.rotation_radii_m[1]
+        eps_load = loaded_contact_ratio(eps, force, k1, g.transverse_base_pitch_m)
+        ex = MeshExcitation.from_contact_ratios(
+            eps_load, g.face_contact_ratio, harmonics=harmonics, te_amplitude_m=te_amplitude_m
+        )
+        return cls(linear, ex, load_torque_nm=load_torque_nm, backlash_m=backlash_m)
+
     def matrices(self) -> tuple[np.ndarray, ...]:
         lin = self.linear
         m = lin.mass_matrix()
