@@ -141,7 +141,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     config = _load(args.gearbox)
     spec = _spec_from(config, args.speed_rpm, args.torque_nm, args.oil_temp_c, args.duration_s, args.seed)
-    path = simulate_to_log(config, spec, args.out)
+    path = simulate_to_log(config, spec, args.out, model=args.model)
     _err(f"wrote {path} ({spec.duration_s:g} s at {spec.rate_hz:g} Hz, {spec.speed_rpm:g} rpm, {spec.torque_nm:g} N·m)")
     if args.json:
         print(json.dumps({"out": str(path), "bytes": path.stat().st_size}))
@@ -162,7 +162,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         f"simulating the scuffing rig (16/27 teeth) at 1200 rpm, 20 N·m, oil 40→80 °C, "
         f"{spec.duration_s:g} s at {spec.rate_hz:g} Hz ..."
     )
-    simulate_to_log(config, spec, log)
+    simulate_to_log(config, spec, log, model="twin")
     _err(f"wrote {log} ({log.stat().st_size / 1e6:.1f} MB); analyzing ...")
     res = run_analysis([str(log)], config, out)
     summary = res.summary
@@ -179,6 +179,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(
         f"\npaper b (Zheng et al. 2025) measured at 1200 rpm / 20 N·m for 40→80 °C oil: "
         f"RMS +{100 * PAPER_B_RMS_RISE[(1200.0, 20.0)]:.2f} %, SD +{100 * PAPER_B_SD_RISE[(1200.0, 20.0)]:.2f} %"
+        "\n(the run above is the 8-DOF twin with paper b's thermal stiffness; its coefficient E_t is not yet"
+        " calibrated, so the rise agrees in direction, not yet in size)"
     )
     print(f"\nlog:      {log}\nfeatures: {res.parquet}\nreport:   {res.report}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
@@ -314,6 +316,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--duration-s", type=float, default=30.0, help="seconds (default: %(default)s)")
     s.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    s.add_argument(
+        "--model",
+        choices=("twin", "signal"),
+        default="twin",
+        help="the 8-DOF twin with thermal stiffness, or the pre-twin signal model calibrated to paper b (default: %(default)s)",
+    )
     s.add_argument(
         "--out", required=True, metavar="LOG", help="output log: .mcap, or a CAN log in the config's DBC layout (.blf .log .asc)"
     )

@@ -18,7 +18,7 @@ from twin.rig import tach_pulses
 
 from .config import UNITS, GearboxConfig, SensorConfig
 
-__all__ = ["RUN_EPOCH_NS", "simulate_to_log", "write_run"]
+__all__ = ["MODELS", "RUN_EPOCH_NS", "simulate_run", "simulate_to_log", "write_run"]
 
 # Simulated runs start at a fixed UTC time (2025-02-13T00:00:00Z, paper b's publication date) so
 # the same command always writes the same bytes.
@@ -104,7 +104,7 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
     n_block = max(1, round(block_s * rate))
     metadata = {
         "gearbox": config.id,
-        "model": "twin.rig signal model",
+        "model": run.model,
         "speed_rpm": f"{spec.speed_rpm:g}",
         "torque_nm": f"{spec.torque_nm:g}",
         "oil_temp_c": f"{spec.oil_temp_start_c:g}:{spec.oil_temp_end_c:g}",
@@ -194,6 +194,24 @@ def _can_messages(run: RigRun, channels: list[_Channel], db: Any) -> list[Any]:
     return [m for _, _, m in msgs]
 
 
-def simulate_to_log(config: GearboxConfig, spec: RigRunSpec, path: str | os.PathLike[str]) -> Path:
-    """Simulate `spec` with the rig signal model and write it to `path`."""
-    return write_run(simulate_rig_signal(spec), config, path)
+MODELS = ("twin", "signal")
+
+
+def simulate_run(config: GearboxConfig, spec: RigRunSpec, *, model: str = "twin") -> RigRun:
+    """`spec` simulated by the 8-DOF twin of `config` (thermal stiffness, :mod:`twin.rig_twin`) or
+    by the pre-twin signal model calibrated to paper b's rises (``model="signal"``)."""
+    if model == "signal":
+        return simulate_rig_signal(spec)
+    if model != "twin":
+        raise ValueError(f"{model=} must be one of {MODELS}")
+    from twin.rig_twin import simulate_twin_rig
+
+    from .twin_cli import eight_dof_from_config
+
+    linear, stiffness = eight_dof_from_config(config, torque_nm=spec.torque_nm)
+    return simulate_twin_rig(spec, linear, single_stiffness_n_m=stiffness.single_stiffness_n_m)
+
+
+def simulate_to_log(config: GearboxConfig, spec: RigRunSpec, path: str | os.PathLike[str], *, model: str = "signal") -> Path:
+    """Simulate `spec` (with :func:`simulate_run`'s `model`) and write it to `path`."""
+    return write_run(simulate_run(config, spec, model=model), config, path)

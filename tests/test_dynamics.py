@@ -85,6 +85,12 @@ def test_line_of_action_and_mesh_vector():
     # beta = 0: the straight-bevel force ratios W_a/W_t = tan a sin d, W_r/W_t = tan a cos d (§2.1)
     ns = straight.line_of_action(1)
     assert (ns[1] / ns[0], ns[2] / ns[0]) == pytest.approx((math.tan(a) * math.sin(d), math.tan(a) * math.cos(d)), rel=1e-12)
+    # delta -> 0: the helical limit n_r = sin a, n_a = s cos a sin b (research notes §2.2)
+    from twin.geometry import line_of_action
+
+    b = g.mean_spiral_angle_rad
+    helical = line_of_action(a, b, 1e-12, 1)
+    assert (helical[2], helical[1]) == pytest.approx((math.sin(a), math.cos(a) * math.sin(b)), abs=1e-11)
     # symmetric positive semi-definite mesh matrix of rank one
     km = m.mesh_stiffness_matrix()
     assert np.allclose(km, km.T) and np.linalg.matrix_rank(km) == 1

@@ -45,3 +45,25 @@ def test_twin_vibration_rises_with_temperature_less_at_higher_torque(capsys):
     assert all(x > 0 for x in rises) and rises[0] > rises[1] > rises[2]
     assert all(r["mesh_mode_hot_hz"] < r["mesh_mode_cold_hz"] for r in rows)  # the mesh mode falls with heat
     assert [r["paper_b_rms_rise"] for r in rows] == [0.243, 0.0899, 0.0433]
+
+
+def test_simulated_rig_rms_and_sd_rise_with_oil_temperature_less_at_higher_torque():
+    # the rig simulator on the twin (what `gearwatch simulate` writes): 3 s runs at 40 and at 80 degC oil
+    # for each of paper b's torques at 1200 rpm; paper b §4 ordering: 24.3 % > 8.99 % > 4.33 % (RMS)
+    import numpy as np
+
+    from monitor.config import builtin_configs, load_config
+    from monitor.simulate import simulate_run
+    from twin import RigRunSpec
+
+    config = load_config(builtin_configs()["scuffing-rig"])
+    rises = {}
+    for torque in (20.0, 60.0, 100.0):
+        stats = []
+        for oil in (40.0, 80.0):
+            spec = RigRunSpec(speed_rpm=1200.0, torque_nm=torque, oil_temp_start_c=oil, oil_temp_end_c=oil, duration_s=3.0)
+            a = simulate_run(config, spec, model="twin").accel[20000:]  # the first second dropped
+            stats.append((float(np.sqrt(np.mean(a * a))), float(np.std(a))))
+        rises[torque] = (stats[1][0] / stats[0][0] - 1, stats[1][1] / stats[0][1] - 1)
+    for k in (0, 1):  # RMS and SD
+        assert rises[20.0][k] > rises[60.0][k] > rises[100.0][k] > 0

@@ -27,7 +27,9 @@ __all__ = [
     "PAPER_B_SD_RISE",
     "RigRun",
     "RigRunSpec",
+    "body_temperature_c",
     "paper_b_rms_rise",
+    "rig_scalars",
     "simulate_rig_signal",
     "tach_pulses",
 ]
@@ -106,6 +108,7 @@ class RigRun:
     accel: np.ndarray  # (n,), m/s^2, from t = 0
     scalars: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     # name -> (time_s, value); names: oil_temp_c, body_temp_c, speed_rpm, torque_nm
+    model: str = "twin.rig signal model"
 
 
 def _oil_temp(spec: RigRunSpec, t: np.ndarray) -> np.ndarray:
@@ -166,15 +169,25 @@ def simulate_rig_signal(spec: RigRunSpec) -> RigRun:
     gain = 1.0 + g * (body - t_ref) / 40.0
     accel = gain * (tones + resonance) + noise
 
+    return RigRun(spec, accel, rig_scalars(spec, rng))
+
+
+def rig_scalars(spec: RigRunSpec, rng: np.random.Generator) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The rig's slow channels at ``scalar_rate_hz``: oil and body temperature (the body lagging the
+    oil, see the module docstring), speed and torque, each with its sensor's small noise."""
     ts = np.arange(0.0, spec.duration_s, 1.0 / spec.scalar_rate_hz)
     jitter = rng.standard_normal((4, len(ts)))
-    scalars = {
+    return {
         "oil_temp_c": (ts, _oil_temp(spec, ts) + 0.05 * jitter[0]),
         "body_temp_c": (ts, _body_temp(spec, ts) + 0.1 * jitter[1]),
         "speed_rpm": (ts, spec.speed_rpm * (1.0 + 2e-4 * jitter[2])),
         "torque_nm": (ts, spec.torque_nm * (1.0 + 2e-3 * jitter[3])),
     }
-    return RigRun(spec, accel, scalars)
+
+
+def body_temperature_c(spec: RigRunSpec, t: np.ndarray) -> np.ndarray:
+    """The gear body temperature (degC) of the run at times `t` (s): the oil ramp, lagged."""
+    return _body_temp(spec, np.asarray(t, dtype=np.float64))
 
 
 def tach_pulses(spec: RigRunSpec, *, shaft: str = "pinion", pulses_per_rev: int = 1, high_v: float = 5.0) -> np.ndarray:
