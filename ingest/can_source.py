@@ -33,7 +33,7 @@ from .can_io import CanFrames, load_dbc, needed_bytes, read_can_log, signal_valu
 from .can_tp import decode_log
 from .errors import IngestError
 
-__all__ = ["CanSource", "SampleRunLayout", "sample_run_layouts", "sample_runs"]
+__all__ = ["CanSource", "SampleRunLayout", "log_time_ns", "run_blocks", "sample_run_layouts", "sample_runs"]
 
 COUNTER_SIGNAL = "SampleCounter"
 
@@ -254,6 +254,28 @@ def sample_runs(
     return anchor_ns, runs
 
 
+def run_blocks(
+    anchor_ns: int, runs: list[_Run], layout: SampleRunLayout, *, frames_per_block: int | None = None, first_seq: int = 0
+) -> list[SampleBlock]:
+    """Sample blocks of contiguous runs on the counter clock (``anchor_ns`` = time of sample 0), each
+    at most `frames_per_block` frames long (None: a block per run), numbered from `first_seq`."""
+    out = []
+    seq = first_seq
+    for run in runs:
+        step = frames_per_block or max(len(run.values), 1)
+        for a in range(0, len(run.values), step):
+            start_ns = anchor_ns + round((run.start_index + a * layout.per_frame) * 1e9 / layout.rate_hz)
+            out.append(SampleBlock(run.channel, start_ns, layout.rate_hz, run.values[a : a + step].ravel(), seq, run.unit))
+            seq += 1
+    return out
+
+
+def log_time_ns(time_s: np.ndarray) -> np.ndarray:
+    """A CAN log's float timestamps (s) as int64 ns, rounded to 1 us (candump's resolution; finer
+    than float seconds of the epoch hold)."""
+    return np.round(np.asarray(time_s) * 1e6).astype(np.int64) * 1000
+
+
 class CanSource:
     """A CAN log decoded through a DBC into :class:`SampleBlock` and :class:`ScalarSeries`, in time order.
 
@@ -296,19 +318,13 @@ class CanSource:
         for layout in self.layouts.values():
             anchor_ns, runs = sample_runs(self.frames, layout, q)
             per_block = max(1, round(self.block_s * layout.rate_hz / layout.per_frame))
-            seq = 0
-            for run in runs:
-                for a in range(0, len(run.values), per_block):
-                    first = run.start_index + a * layout.per_frame
-                    start_ns = anchor_ns + round(first * 1e9 / layout.rate_hz)
-                    samples = run.values[a : a + per_block].ravel()
-                    items.append((start_ns, 0, SampleBlock(run.channel, start_ns, layout.rate_hz, samples, seq, run.unit)))
-                    seq += 1
+            for block in run_blocks(anchor_ns, runs, layout, frames_per_block=per_block):
+                items.append((block.start_ns, 0, block))
         slow = _SlowDb(self.db, set(self.layouts))
         for sig in decode_log(self.frames, slow, quality=q, ignore_ids=set(self.layouts)):
             if not len(sig.time_s):
                 continue
-            t_ns = np.round(sig.time_s * 1e6).astype(np.int64) * 1000
+            t_ns = log_time_ns(sig.time_s)
             channel = f"{sig.message}.{sig.name}"
             # 1 s pieces, so slow values arrive beside the samples of their time
             edges = np.flatnonzero(np.diff(t_ns // 1_000_000_000)) + 1

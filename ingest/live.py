@@ -22,11 +22,9 @@ import time
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-import numpy as np
-
 from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .can_io import decode_frames, frames_from_messages, load_dbc, read_can_log
-from .can_source import RunState, _SlowDb, sample_run_layouts, sample_runs
+from .can_source import RunState, _SlowDb, log_time_ns, run_blocks, sample_run_layouts, sample_runs
 from .mcap_io import Follow, McapSource
 
 __all__ = ["CanBusSource", "follow_mcap", "replay", "send_log"]
@@ -113,14 +111,12 @@ class CanBusSource:
         q.records += len(frames)
         for fid, layout in self.layouts.items():
             anchor_ns, runs = sample_runs(frames, layout, q, states[fid])
-            for run in runs:
-                start_ns = anchor_ns + round(run.start_index * 1e9 / layout.rate_hz)
-                yield SampleBlock(run.channel, start_ns, layout.rate_hz, run.values.ravel(), seqs[fid], run.unit)
-                seqs[fid] += 1
+            blocks = run_blocks(anchor_ns, runs, layout, first_seq=seqs[fid])
+            seqs[fid] += len(blocks)
+            yield from blocks
         for sig in decode_frames(frames, self.slow, quality=q, ignore_ids=self.layouts):
             if len(sig.time_s):
-                t_ns = np.round(sig.time_s * 1e6).astype(np.int64) * 1000
-                yield ScalarSeries(f"{sig.message}.{sig.name}", t_ns, sig.values, sig.unit)
+                yield ScalarSeries(f"{sig.message}.{sig.name}", log_time_ns(sig.time_s), sig.values, sig.unit)
 
 
 def follow_mcap(

@@ -21,8 +21,6 @@ linear_acceleration (3), covariance (9).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from typing import Any
 
 import numpy as np
 
@@ -230,11 +228,3 @@ def imu_rate(rates_hz: dict[str, float] | None, topic: str) -> float | None:
         if key in rates_hz:
             return float(rates_hz[key])
     return None
-
-
-def iter_blocks(decoder: ImuDecoder, items: Iterable[tuple[Any, int]]) -> list[SampleBlock]:
-    """All blocks of a sequence of (data, log_time) (tests and one-shot use)."""
-    out: list[SampleBlock] = []
-    for data, t in items:
-        out += decoder.add(data, t)
-    return out + decoder.finish()

@@ -56,16 +56,11 @@ def _param_name(model: str, name: str) -> str:
 
 def _build_system(args: argparse.Namespace) -> Any:
     from twin import nonlinear as nl
-    from twin.geometry import BevelGeometry
 
     if args.model == "bevel":
         if args.gearbox:
             g = load_config(resolve_config_path(args.gearbox)).geometry
-            geometry = BevelGeometry.from_values(
-                pinion_teeth=g.pinion_teeth, gear_teeth=g.gear_teeth, module_mm=g.module_mm,
-                face_width_mm=g.face_width_mm, normal_pressure_angle_deg=g.normal_pressure_angle_deg,
-                mean_spiral_angle_deg=g.mean_spiral_angle_deg, shaft_angle_deg=g.shaft_angle_deg,
-                pitch_cone_pinion_deg=g.pitch_cone_pinion_deg)
+            geometry = bevel_geometry(g)
             if g.contact_ratio is None:
                 _err(f"note: {args.gearbox} gives no [geometry] contact_ratio; k(t) uses paper c's 1.353")
             system: Any = nl.MultistateBevel.from_geometry(geometry, contact_ratio=g.contact_ratio or 1.353)
@@ -216,18 +211,24 @@ def _cmd_paper_c(args: argparse.Namespace) -> int:
     return 0
 
 
+def bevel_geometry(g: Any) -> Any:
+    """The twin's :class:`twin.geometry.BevelGeometry` of a config's ``[geometry]`` section."""
+    from twin.geometry import BevelGeometry
+
+    return BevelGeometry.from_values(
+        pinion_teeth=g.pinion_teeth, gear_teeth=g.gear_teeth, module_mm=g.module_mm, face_width_mm=g.face_width_mm,
+        normal_pressure_angle_deg=g.normal_pressure_angle_deg, mean_spiral_angle_deg=g.mean_spiral_angle_deg,
+        shaft_angle_deg=g.shaft_angle_deg, pitch_cone_pinion_deg=g.pitch_cone_pinion_deg)  # fmt: skip
+
+
 def eight_dof_from_config(config: Any, *, torque_nm: float | None = None) -> tuple[Any, Any]:
     """The linear 8-DOF model of a gearbox config: its geometry, its [dynamics] masses, inertias and
     bearings, and the ISO 10300 Method B mesh stiffness at `torque_nm` (default the rated torque)."""
     from twin.dynamics import EightDof
-    from twin.geometry import BevelGeometry
     from twin.stiffness import iso10300_stiffness
 
-    g, d = config.geometry, config.dynamics
-    geometry = BevelGeometry.from_values(
-        pinion_teeth=g.pinion_teeth, gear_teeth=g.gear_teeth, module_mm=g.module_mm, face_width_mm=g.face_width_mm,
-        normal_pressure_angle_deg=g.normal_pressure_angle_deg, mean_spiral_angle_deg=g.mean_spiral_angle_deg,
-        shaft_angle_deg=g.shaft_angle_deg, pitch_cone_pinion_deg=g.pitch_cone_pinion_deg)  # fmt: skip
+    d = config.dynamics
+    geometry = bevel_geometry(config.geometry)
     torque = config.operating.rated_torque_nm if torque_nm is None else torque_nm
     stiffness = iso10300_stiffness(geometry, torque_nm=torque)
     return EightDof(
