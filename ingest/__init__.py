@@ -13,7 +13,7 @@ from .mcap_io import (
     encode_block_cdr,
     iter_raw_messages,
 )
-from .registry import READERS, open_log
+from .registry import READERS, SourceOptions, log_kind, open_log
 
 __all__ = [
     "BLOCK_SCHEMA_NAME",
@@ -27,11 +27,13 @@ __all__ = [
     "RawMessage",
     "SampleBlock",
     "ScalarSeries",
+    "SourceOptions",
     "UnsupportedLogError",
     "can_io",
     "decode_block_cdr",
     "encode_block_cdr",
     "iter_raw_messages",
+    "log_kind",
     "open_log",
     "sample_times_ns",
 ]

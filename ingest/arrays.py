@@ -27,14 +27,15 @@ from typing import Any
 import numpy as np
 
 from .blocks import DataQuality, SampleBlock
+from .can_io import is_can_csv
 from .errors import CorruptLogError, IngestError
+from .registry import Closing
 
-__all__ = ["ARRAY_SUFFIXES", "ArraySource", "is_can_csv", "open_csv"]
+__all__ = ["ARRAY_SUFFIXES", "ArraySource", "open_csv"]
 
 ARRAY_SUFFIXES = (".csv", ".wav", ".mat", ".npy")
 TIME_COLUMNS = ("time", "time_s", "t")
 RATE_NAMES = ("fs", "Fs", "FS", "rate", "sample_rate", "rate_hz")
-CAN_CSV_HEADER = "timestamp,arbitration_id,extended,remote,error,dlc,data"
 
 
 def _rate_from_time(path: str, t: np.ndarray) -> float:
@@ -50,7 +51,7 @@ def _rate_from_time(path: str, t: np.ndarray) -> float:
     return 1.0 / float(np.mean(steps))
 
 
-class ArraySource:
+class ArraySource(Closing):
     """A plain-array recording as :class:`SampleBlock` items, one channel per column or variable.
 
     Parameters
@@ -217,16 +218,6 @@ def _has_header(p: Path) -> bool:
     except ValueError:
         return True
     return False
-
-
-def is_can_csv(path: str | os.PathLike[str]) -> bool:
-    """Whether a CSV file is in python-can's CAN log layout (its header row)."""
-    try:
-        with open(path, encoding="utf-8", errors="replace") as f:
-            first = f.readline().strip().replace(" ", "")
-    except OSError:
-        return False
-    return first.startswith(CAN_CSV_HEADER)
 
 
 def open_csv(path: str | os.PathLike[str], **options: Any) -> Any:

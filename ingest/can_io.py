@@ -35,6 +35,7 @@ __all__ = [
     "decode_frames",
     "frame_rate_hz",
     "frames_from_messages",
+    "is_can_csv",
     "is_can_log",
     "load_dbc",
     "needed_bytes",
@@ -46,6 +47,8 @@ __all__ = [
 # What python-can's LogReader opens (".gz" variants through the inner suffix).
 CAN_SUFFIXES = (".blf", ".asc", ".log", ".trc", ".csv", ".mf4")
 MAX_DATA = 64
+# The header row of python-can's CSV log layout (a CSV without it is plain arrays).
+CAN_CSV_HEADER = "timestamp,arbitration_id,extended,remote,error,dlc,data"
 
 
 @dataclass(slots=True)
@@ -94,10 +97,18 @@ def is_can_log(path: str | os.PathLike[str]) -> bool:
     a ``.csv`` only with python-can's CAN header row (else it is plain arrays)."""
     suffix = _can_suffix(Path(path))
     if suffix == ".csv":
-        from .arrays import is_can_csv
-
         return is_can_csv(path)
     return suffix in CAN_SUFFIXES
+
+
+def is_can_csv(path: str | os.PathLike[str]) -> bool:
+    """Whether a CSV file is in python-can's CAN log layout (its header row)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            first = f.readline().strip().replace(" ", "")
+    except OSError:
+        return False
+    return first.startswith(CAN_CSV_HEADER)
 
 
 def read_can_log(path: str | os.PathLike[str]) -> CanFrames:

@@ -32,6 +32,7 @@ from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .can_io import CanFrames, load_dbc, needed_bytes, read_can_log, signal_values
 from .can_tp import decode_log
 from .errors import IngestError
+from .registry import Closing
 
 __all__ = ["CanSource", "SampleRunLayout", "log_time_ns", "run_blocks", "sample_run_layouts", "sample_runs"]
 
@@ -276,7 +277,7 @@ def log_time_ns(time_s: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(time_s) * 1e6).astype(np.int64) * 1000
 
 
-class CanSource:
+class CanSource(Closing):
     """A CAN log decoded through a DBC into :class:`SampleBlock` and :class:`ScalarSeries`, in time order.
 
     Parameters

@@ -36,6 +36,7 @@ from mcap.writer import CompressionType, Writer
 from ._files import publish
 from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .errors import CorruptLogError, IngestError
+from .registry import Closing
 
 __all__ = [
     "BLOCK_SCHEMA_NAME",
@@ -636,7 +637,7 @@ def recording_files(path: str | os.PathLike[str]) -> list[Path]:
     return files
 
 
-class McapSource:
+class McapSource(Closing):
     """Iterate an MCAP recording as :class:`SampleBlock` and :class:`ScalarSeries` items.
 
     Parameters

@@ -1,17 +1,26 @@
-"""Which reader opens which file: a registry keyed by file suffix, imported only when chosen."""
+"""Which reader opens which file: a registry keyed by file suffix, imported only when chosen.
+
+This is the one place that decides a log's format. Callers describe what they know about the
+recording once, in a :class:`SourceOptions`; each reader takes the options that apply to it.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from types import TracebackType
+from typing import Any, Protocol, TypeVar
 
 from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .errors import IngestError, UnsupportedLogError
 
-__all__ = ["READERS", "Source", "open_log"]
+__all__ = ["READERS", "Closing", "Source", "SourceOptions", "log_kind", "open_log"]
+
+_S = TypeVar("_S", bound="Closing")
 
 
 class Source(Protocol):
@@ -22,26 +31,106 @@ class Source(Protocol):
 
     def __iter__(self) -> Iterator[SampleBlock | ScalarSeries]: ...
 
+    def __enter__(self) -> Any: ...
 
-READERS: dict[str, tuple[str, str]] = {
-    ".mcap": ("ingest.mcap_io", "McapSource"),
-    # CAN logs, decoded through a DBC (open_log(path, dbc=...))
-    ".blf": ("ingest.can_source", "CanSource"),
-    ".asc": ("ingest.can_source", "CanSource"),
-    ".log": ("ingest.can_source", "CanSource"),
-    ".trc": ("ingest.can_source", "CanSource"),
-    ".gz": ("ingest.can_source", "CanSource"),  # .asc.gz and friends
-    ".mf4": ("ingest.can_source", "CanSource"),  # through asammdf (the mf4 extra)
-    # plain arrays (rate, unit given by the caller); a CSV in python-can's CAN layout goes to CanSource
-    ".csv": ("ingest.arrays", "open_csv"),
-    ".wav": ("ingest.arrays", "ArraySource"),
-    ".mat": ("ingest.arrays", "ArraySource"),
-    ".npy": ("ingest.arrays", "ArraySource"),
+    def __exit__(self, *exc: object) -> None: ...
+
+
+@dataclass(frozen=True, slots=True)
+class SourceOptions:
+    """What the caller knows about a recording that the file may not say.
+
+    Parameters
+    ----------
+    dbc : path, optional
+        The CAN database of a CAN log (required for CAN logs).
+    rate_hz : float, optional
+        Sampling rate of a plain-array file, overriding what the file says.
+    sample_rates_hz : mapping
+        Sampling rate by topic or channel name (the gearbox's sensors): per-sample MCAP topics (ROS 2
+        Imu), array columns without a rate, CAN sample-run messages.
+    default_rate_hz : float, optional
+        The rate of an array file's channels when nothing else gives one.
+    unit : str
+        Unit of array values (after `scale`); empty: the sensor's.
+    scale : float
+        Factor on array values (WAV: on the +-1 full scale).
+    """
+
+    dbc: str | os.PathLike[str] | None = None
+    rate_hz: float | None = None
+    sample_rates_hz: Mapping[str, float] = field(default_factory=dict)
+    default_rate_hz: float | None = None
+    unit: str = ""
+    scale: float = 1.0
+
+    def for_reader(self, *names: str) -> dict[str, Any]:
+        """The options named (keyword arguments of one reader), those left at their defaults omitted."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            if f.name in names:
+                value = getattr(self, f.name)
+                if f.name == "sample_rates_hz":
+                    value = dict(value)
+                out[f.name] = value
+        return out
+
+
+# suffix -> (module, opener, kind); the kind says which options the reader takes
+READERS: dict[str, tuple[str, str, str]] = {
+    ".mcap": ("ingest.mcap_io", "McapSource", "mcap"),
+    # CAN logs, decoded through a DBC
+    ".blf": ("ingest.can_source", "CanSource", "can"),
+    ".asc": ("ingest.can_source", "CanSource", "can"),
+    ".log": ("ingest.can_source", "CanSource", "can"),
+    ".trc": ("ingest.can_source", "CanSource", "can"),
+    ".gz": ("ingest.can_source", "CanSource", "can"),  # .asc.gz and friends
+    ".mf4": ("ingest.can_source", "CanSource", "can"),  # through asammdf (the mf4 extra)
+    # plain arrays; a CSV in python-can's CAN layout goes to CanSource
+    ".csv": ("ingest.arrays", "open_csv", "csv"),
+    ".wav": ("ingest.arrays", "ArraySource", "arrays"),
+    ".mat": ("ingest.arrays", "ArraySource", "arrays"),
+    ".npy": ("ingest.arrays", "ArraySource", "arrays"),
+}
+_OPTIONS_BY_KIND: dict[str, tuple[str, ...]] = {
+    "mcap": ("sample_rates_hz",),
+    "can": ("dbc",),
+    "arrays": ("rate_hz", "sample_rates_hz", "default_rate_hz", "unit", "scale"),
+    "csv": ("dbc", "rate_hz", "sample_rates_hz", "default_rate_hz", "unit", "scale"),
 }
 
 
-def open_log(path: str | os.PathLike[str], **options: object) -> Source:
-    """Open a rig log with the reader registered for its suffix.
+def log_kind(path: str | os.PathLike[str]) -> str:
+    """The reader kind of `path`: ``"mcap"`` (a file or a split recording's folder), ``"can"``,
+    ``"arrays"`` or ``"csv"`` (plain arrays, or a CAN log in python-can's CSV layout).
+
+    Raises
+    ------
+    UnsupportedLogError
+        For a suffix no reader is registered for (the message lists the known ones).
+    IngestError
+        When the file does not exist, or is a folder without MCAP files.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise IngestError(f"{p}: no such file")
+    if p.is_dir():
+        if any(p.glob("*.mcap")) or (p / "metadata.yaml").is_file():
+            return "mcap"
+        raise IngestError(f"{p}: is a folder without MCAP files, not a log")
+    entry = READERS.get(p.suffix.lower())
+    if entry is None:
+        known = ", ".join(sorted(READERS))
+        what = f"{p.suffix!r} files" if p.suffix else "files without a suffix"
+        raise UnsupportedLogError(f"{p}: no reader for {what} (known: {known})")
+    return entry[2]
+
+
+def open_log(path: str | os.PathLike[str], options: SourceOptions | None = None, **kwargs: Any) -> Any:
+    """Open a rig log with the reader registered for its suffix; the reader is a context manager.
+
+    `options` (or the same fields as keywords) say what the file may not: each reader takes the
+    ones that apply to it (:class:`SourceOptions`).
 
     Raises
     ------
@@ -50,21 +139,31 @@ def open_log(path: str | os.PathLike[str], **options: object) -> Source:
     IngestError
         When the file does not exist.
     """
+    if options is None:
+        options = SourceOptions(**kwargs)
+    elif kwargs:
+        options = dataclasses.replace(options, **kwargs)
+    kind = log_kind(path)
     p = Path(path)
-    if not p.exists():
-        raise IngestError(f"{p}: no such file")
     if p.is_dir():
-        if any(p.glob("*.mcap")) or (p / "metadata.yaml").is_file():
-            from .mcap_io import McapSource
+        module, name = "ingest.mcap_io", "McapSource"
+    else:
+        module, name, _ = READERS[p.suffix.lower()]
+    opener = getattr(importlib.import_module(module), name)
+    return opener(p, **options.for_reader(*_OPTIONS_BY_KIND[kind]))
 
-            return McapSource(p, **options)  # type: ignore[arg-type]
-        raise IngestError(f"{p}: is a folder without MCAP files, not a log")
-    entry = READERS.get(p.suffix.lower())
-    if entry is None:
-        known = ", ".join(sorted(READERS))
-        what = f"{p.suffix!r} files" if p.suffix else "files without a suffix"
-        raise UnsupportedLogError(f"{p}: no reader for {what} (known: {known})")
-    module, name = entry
-    cls = getattr(importlib.import_module(module), name)
-    source: Source = cls(p, **options)
-    return source
+
+class Closing:
+    """Mixin that makes a reader a context manager: leaving the ``with`` block calls ``close()``,
+    which releases what the reader holds (the default holds nothing between iterations)."""
+
+    def __enter__(self: _S) -> _S:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the reader's resources (files are opened per iteration, so nothing by default)."""

@@ -1,18 +1,34 @@
-"""gearwatch's composition layer: configs, the analysis pipeline, reports and the command line."""
+"""gearwatch's composition layer: configs, the pipeline core, the offline driver, reports and the CLI.
 
-from .config import ConfigError, ConfigProblem, GearboxConfig, builtin_configs, load_config, resolve_config_path
-from .pipeline import LogAnalysis, analyze_log, extractor_config, frames_table, summarize
+Names are imported on first use (PEP 562), so ``gearwatch --help`` loads none of the numerical stack.
+"""
 
-__all__ = [
-    "ConfigError",
-    "ConfigProblem",
-    "GearboxConfig",
-    "LogAnalysis",
-    "analyze_log",
-    "builtin_configs",
-    "extractor_config",
-    "frames_table",
-    "load_config",
-    "resolve_config_path",
-    "summarize",
-]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_WHERE = {
+    "ConfigError": "monitor.config",
+    "ConfigProblem": "monitor.config",
+    "GearboxConfig": "monitor.config",
+    "builtin_configs": "monitor.config",
+    "load_config": "monitor.config",
+    "resolve_config_path": "monitor.config",
+    "Pipeline": "monitor.pipeline",
+    "extractor_config": "monitor.pipeline",
+    "LogAnalysis": "monitor.summary",
+    "frames_table": "monitor.summary",
+    "summarize": "monitor.summary",
+    "analyze_log": "monitor.offline",
+    "run_analysis": "monitor.offline",
+    "source_options": "monitor.offline",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'monitor' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)

@@ -87,7 +87,7 @@ def _print_summary_table(summary: dict[str, Any], out: Any = None) -> None:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from .analysis import run_analysis
+    from .offline import run_analysis
 
     config = _load(args.gearbox)
     t0 = time.perf_counter()
@@ -149,7 +149,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .analysis import run_analysis
+    from .offline import run_analysis
     from .simulate import simulate_to_log
 
     t0 = time.perf_counter()

@@ -227,6 +227,11 @@ class GearboxConfig:
         found = self.sensors_of("tach")
         return found[0] if found else None
 
+    @property
+    def feature_settings(self) -> FeatureSettings:
+        """What each analysis window computes for this gearbox (:func:`feature_settings`)."""
+        return feature_settings(self.geometry, self.sensors, self.analysis, self.bearings)
+
     def teeth_on(self, shaft: str) -> int:
         """Tooth count of the gear on `shaft` (``"pinion"`` or ``"gear"``)."""
         return self.geometry.pinion_teeth if shaft == "pinion" else self.geometry.gear_teeth

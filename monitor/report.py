@@ -23,7 +23,8 @@ from features.severity import ISO20816_3_ZONES
 from ingest._files import publish
 
 from .config import GearboxConfig
-from .pipeline import LogAnalysis, column_for, quality_notes
+from .pipeline import column_for
+from .summary import LogAnalysis, quality_notes
 
 __all__ = ["atomic_write", "render_plots", "write_report"]
 

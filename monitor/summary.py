@@ -1,0 +1,216 @@
+"""The offline results of one analysis, as tables and a JSON summary (pure: no files written).
+
+:class:`LogAnalysis` is what the pipeline produced for one log; :func:`frames_table` puts the
+frames of every log in one table, :func:`summarize` makes the JSON summary (per channel, ISO 20816
+zones, the temperature-step table, data quality).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from features import FeatureFrame, SpectrumSummary
+from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
+from ingest import DataQuality
+
+from .config import GearboxConfig
+from .pipeline import column_for
+
+__all__ = ["LogAnalysis", "frames_table", "quality_notes", "summarize", "temperature_steps"]
+
+
+@dataclass(slots=True)
+class LogAnalysis:
+    """What the analysis of one log produced."""
+
+    path: str
+    frames: list[FeatureFrame]
+    quality: DataQuality
+    spectra: dict[str, SpectrumSummary]
+    start_ns: int | None = None
+    end_ns: int | None = None
+    unmapped_topics: dict[str, int] = field(default_factory=dict)
+    silent_sensors: list[str] = field(default_factory=list)
+    aliases: dict[str, str] = field(default_factory=dict)  # array column -> the sensor it was taken as
+
+    @property
+    def duration_s(self) -> float:
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+def quality_notes(a: LogAnalysis) -> list[str]:
+    """One line per data-quality problem of an analyzed log (its error messages not included)."""
+    q = a.quality
+    notes = []
+    if q.truncated:
+        notes.append("file damaged or truncated; the readable part was analyzed")
+    notes.extend(f"skipped {n}: {reason}" for reason, n in q.skipped_by_reason.items())
+    notes.extend(f"{n} gap(s) in {ch}" for ch, n in q.gaps_by_channel.items())
+    notes.extend(f"{n} item(s) on topic {t} that no sensor in the config names" for t, n in a.unmapped_topics.items())
+    notes.extend(f"no data for sensor {name}" for name in a.silent_sensors)
+    notes.extend(
+        f"column {col!r} taken as sensor {name} (the file's only column, the config's only accelerometer)"
+        for col, name in a.aliases.items()
+    )
+    return notes
+
+
+def frames_table(analyses: list[LogAnalysis]) -> pd.DataFrame:
+    """All frames of all logs as one table: one row per window, ``log`` naming the file."""
+    rows = []
+    for a in analyses:
+        for f in a.frames:
+            row: dict[str, object] = {"log": os.path.basename(a.path)}
+            row.update(f.to_row())
+            rows.append(row)
+    df = pd.DataFrame(rows)
+    if "speed_rad_s" in df:
+        df["speed_rpm"] = df["speed_rad_s"] * 30.0 / math.pi
+    if len(df):
+        df["time_s"] = (df["start_ns"] - df["start_ns"].min()) / 1e9
+    return df
+
+
+def _temperature_column(config: GearboxConfig, df: pd.DataFrame) -> str | None:
+    temps = [s for s in config.sensors_of("temperature") if column_for(s) in df]
+    if not temps:
+        return None
+    oil = [s for s in temps if "oil" in s.name]
+    return column_for((oil or temps)[0])
+
+
+def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, object]:
+    """The JSON summary: per log and channel, the temperature-step table, and data quality."""
+    logs = []
+    for a in analyses:
+        logs.append(
+            {
+                "path": a.path,
+                "duration_s": round(a.duration_s, 6),
+                "frames": len(a.frames),
+                "quality": a.quality.to_dict(),
+                "unmapped_topics": a.unmapped_topics,
+                "silent_sensors": a.silent_sensors,
+                "notes": quality_notes(a),
+            }
+        )
+    channels: dict[str, dict[str, object]] = {}
+    for s in config.sensors_of("accelerometer"):
+        col = f"{s.name}.rms"
+        if col not in df or not len(df):
+            continue
+        exp = df[f"{s.name}.mesh_expected_hz"]
+        meas = df[f"{s.name}.mesh_measured_hz"]
+        rel = (meas - exp) / exp
+        channels[s.name] = {
+            "rms_mean": _f(df[col].mean()),
+            "sd_mean": _f(df[f"{s.name}.sd"].mean()),
+            "peak_max": _f(df[f"{s.name}.peak"].max()),
+            "kurtosis_mean": _f(df[f"{s.name}.kurtosis"].mean()),
+            "crest_factor_mean": _f(df[f"{s.name}.crest_factor"].mean()),
+            "mesh_expected_hz": _f(exp.median()),
+            "mesh_measured_hz": _f(meas.median()),
+            "mesh_error_rel": _f(rel.median()),
+            "mesh_error_rel_max": _f(rel.abs().max()),
+        }
+        channels[s.name].update(_severity(config, df, s.name))
+        channels[s.name]["indicators"] = {
+            c.split(".", 1)[1]: {"median": _f(df[c].median()), "max": _f(df[c].max()), "last": _f(df[c].iloc[-1])}
+            for c in df.columns
+            if c.startswith(f"{s.name}.")
+        }
+    summary: dict[str, object] = {
+        "gearbox": config.id,
+        "config": config.path,
+        "window_s": config.analysis.window_s,
+        "overlap": config.analysis.overlap,
+        "frames": len(df),
+        "logs": logs,
+        "channels": channels,
+    }
+    tcol = _temperature_column(config, df)
+    if tcol is not None:
+        summary["temperature_steps"] = temperature_steps(df, config, tcol)
+    return summary
+
+
+def _severity(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:
+    """ISO 20816 zones of the channel's median and highest broadband RMS velocity."""
+    col = f"{channel}.velocity_rms_mm_s"
+    if col not in df or not len(df):
+        return {}
+    an = config.analysis
+    b3 = ISO20816_3_ZONES[(an.iso_machine_group, an.iso_support)]
+    med, top = float(df[col].median()), float(df[col].max())
+    return {
+        "velocity_rms_mm_s_median": _f(med),
+        "velocity_rms_mm_s_max": _f(top),
+        "iso20816_3_class": f"group {an.iso_machine_group} {an.iso_support}",
+        "iso20816_3_zone": zone(med, b3),
+        "iso20816_3_zone_worst": zone(top, b3),
+        "iso20816_9_zone": zone(med, ISO20816_9_CLASS_II),
+        "iso20816_9_zone_worst": zone(top, ISO20816_9_CLASS_II),
+    }
+
+
+def _f(v: object) -> float | None:
+    try:
+        x = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def temperature_steps(df: pd.DataFrame, config: GearboxConfig, tcol: str, step_c: float = 10.0) -> dict[str, object]:
+    """RMS and SD per `step_c` band of temperature, their change from the first band, and a fit.
+
+    The fit is RMS (and SD) linear in temperature over all windows; ``rise_per_40k`` is its slope
+    times 40 K over its value at the lowest temperature -- comparable with paper b's 40->80 degC
+    increases.
+    """
+    out: dict[str, object] = {"temperature_column": tcol, "step_c": step_c, "channels": {}}
+    temps = df[tcol].to_numpy(dtype=float)
+    ok = np.isfinite(temps)
+    if not ok.any():
+        return out
+    lo = math.floor(np.nanmin(temps) / step_c) * step_c
+    bands = np.floor((temps - lo) / step_c).astype(int)
+    table: dict[str, object] = {}
+    for s in config.sensors_of("accelerometer"):
+        if f"{s.name}.rms" not in df:
+            continue
+        rows = []
+        first: dict[str, float] = {}
+        for b in sorted(set(bands[ok].tolist())):
+            sel = ok & (bands == b)
+            entry: dict[str, float | int | None] = {
+                "from_c": lo + b * step_c,
+                "to_c": lo + (b + 1) * step_c,
+                "mean_temp_c": _f(temps[sel].mean()),
+                "windows": int(sel.sum()),
+            }
+            for ind in ("rms", "sd"):
+                v = float(df[f"{s.name}.{ind}"].to_numpy()[sel].mean())
+                first.setdefault(ind, v)
+                entry[ind] = v
+                entry[f"{ind}_change_pct"] = 100.0 * (v / first[ind] - 1.0)
+            rows.append(entry)
+        fit: dict[str, float | None] = {}
+        tmin = float(np.nanmin(temps))
+        for ind in ("rms", "sd"):
+            y = df[f"{s.name}.{ind}"].to_numpy(dtype=float)
+            good = ok & np.isfinite(y)
+            if good.sum() >= 3 and np.ptp(temps[good]) > 0:
+                slope, icept = np.polyfit(temps[good], y[good], 1)
+                fit[f"{ind}_slope_per_k"] = float(slope)
+                fit[f"{ind}_rise_per_40k_pct"] = float(100.0 * slope * 40.0 / (icept + slope * tmin))
+        table[s.name] = {"steps": rows, "fit": fit}
+    out["channels"] = table
+    return out
