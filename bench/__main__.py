@@ -94,7 +94,7 @@ def _gear_test_signal(seconds: float, rate: float) -> np.ndarray:
 
 def _features_bench(name: str, groups: tuple[str, ...], quick: bool, seconds: float) -> dict[str, object]:
     from features import ExtractorConfig, StreamingExtractor
-    from features.window import BearingSpec, FeatureSettings
+    from features.settings import BearingSpec, FeatureSettings
 
     rate = 20000.0
     x = _gear_test_signal(seconds, rate)
@@ -138,14 +138,14 @@ def _features_bench(name: str, groups: tuple[str, ...], quick: bool, seconds: fl
 
 def bench_features(quick: bool) -> dict[str, object]:
     """The default indicator set in the streaming extractor vs bare numpy RMS + one rfft per window."""
-    from features.window import DEFAULT_GROUPS
+    from features.settings import DEFAULT_GROUPS
 
     return _features_bench("features", DEFAULT_GROUPS, quick, 120.0 if quick else 600.0)
 
 
 def bench_features_full(quick: bool) -> dict[str, object]:
     """Every indicator group (order tracking/TSA of both shafts, kurtogram and envelope, cepstrum)."""
-    from features.window import ALL_GROUPS
+    from features.settings import ALL_GROUPS
 
     return _features_bench("features_full", ALL_GROUPS, quick, 30.0 if quick else 120.0)
 
@@ -319,11 +319,10 @@ def bench_ros2_imu(quick: bool) -> dict[str, object]:
 
 def _heli_pair(smooth: bool):
     from monitor.config import builtin_configs, load_config
-    from monitor.twin_cli import eight_dof_from_config
     from twin.response import GearPairModel
 
     cfg = load_config(builtin_configs()["helicopter-stage1"])
-    lin, stiffness = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
+    lin, stiffness = cfg.eight_dof(torque_nm=300 * 23 / 75)
     model = GearPairModel.loaded(lin, load_torque_nm=300.0, single_stiffness_n_m=stiffness.single_stiffness_n_m)
     if smooth:
         return GearPairModel(lin, model.excitation, load_torque_nm=300.0, allow_separation=False)

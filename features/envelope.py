@@ -20,6 +20,7 @@ import numpy as np
 import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
+from .errors import FeaturesError
 from .spectral import amplitude_spectrum
 
 __all__ = ["BearingFrequencies", "Kurtogram", "bearing_frequencies", "envelope_spectrum", "kurtogram"]
@@ -49,9 +50,9 @@ def kurtogram(x: ArrayLike, fs_hz: float, *, max_level: int = 7, min_level: int 
     """
     a = np.asarray(x, dtype=np.float64)
     if not 1 <= min_level <= max_level:
-        raise ValueError(f"levels {min_level}..{max_level}: need 1 <= min_level <= max_level")
+        raise FeaturesError(f"levels {min_level}..{max_level}: need 1 <= min_level <= max_level")
     if len(a) < 2 ** (max_level + 4):
-        raise ValueError(f"{len(a)} samples are too few for kurtogram level {max_level}")
+        raise FeaturesError(f"{len(a)} samples are too few for kurtogram level {max_level}")
     # The FFT sees the record as periodic: a tone that does not fit it whole jumps at the seam,
     # an impulse that the narrow bands beside the tone would report as impulsive. A Tukey taper
     # removes the jump and the envelope's first and last 10 % (the taper) are left out of SK.
@@ -104,13 +105,13 @@ def envelope_spectrum(
     n = len(a)
     lo, hi = band_hz if band_hz is not None else (0.0, fs_hz / 2)
     if not 0 <= lo < hi:
-        raise ValueError(f"{band_hz=} must be 0 <= low < high")
+        raise FeaturesError(f"{band_hz=} must be 0 <= low < high")
     spec = sfft.rfft(a - a.mean())
     df = fs_hz / n
     k0 = max(math.ceil(lo / df), 1)
     k1 = min(math.floor(hi / df), len(spec) - 1) + 1
     if k1 - k0 < 2:
-        raise ValueError(f"band {lo:g}-{hi:g} Hz holds fewer than 2 bins of {df:g} Hz")
+        raise FeaturesError(f"band {lo:g}-{hi:g} Hz holds fewer than 2 bins of {df:g} Hz")
     length = 2 * (k1 - k0)
     env = np.abs(sfft.ifft(2.0 * spec[k0:k1], n=length)) * (length / n)
     env -= env.mean()
@@ -149,7 +150,7 @@ def bearing_frequencies(
     (3.5848, 5.4152, 2.3567, 0.3983)
     """
     if rolling_elements < 1 or not 0 < ball_diameter_mm < pitch_diameter_mm:
-        raise ValueError(
+        raise FeaturesError(
             f"bearing with {rolling_elements} elements, d={ball_diameter_mm} mm, D={pitch_diameter_mm} mm: "
             "need >= 1 element and 0 < d < D"
         )

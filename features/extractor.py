@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._kernels import window_moments
+from .errors import FeaturesError
 from .orders import shaft_phase
+from .settings import TIME_NAMES, FeatureSettings
 from .speed import interval_confidence, phase_from_edges, rising_edges, window_speed_from_spectrum
 from .window import (
-    TIME_NAMES,
-    FeatureSettings,
     WindowHistory,
     WindowSpectra,
     spectrum_step,
@@ -89,26 +89,26 @@ class ExtractorConfig:
 
     def __post_init__(self) -> None:
         if not self.window_s > 0:
-            raise ValueError(f"window_s={self.window_s} must be > 0")
+            raise FeaturesError(f"window_s={self.window_s} must be > 0")
         if not 0.0 <= self.overlap < 1.0:
-            raise ValueError(f"overlap={self.overlap} must be in [0, 1)")
+            raise FeaturesError(f"overlap={self.overlap} must be in [0, 1)")
         if self.speed_channel is not None and self.speed_channel not in self.scalar_channels:
-            raise ValueError(f"speed_channel={self.speed_channel!r} is not one of {self.scalar_channels}")
+            raise FeaturesError(f"speed_channel={self.speed_channel!r} is not one of {self.scalar_channels}")
         if self.speed_source not in ("channel", "vibration", "tach"):
-            raise ValueError(f"speed_source={self.speed_source!r} must be 'channel', 'vibration' or 'tach'")
+            raise FeaturesError(f"speed_source={self.speed_source!r} must be 'channel', 'vibration' or 'tach'")
         if self.speed_source == "tach" and self.tach_channel is None:
-            raise ValueError("speed_source='tach' needs tach_channel (the pulse channel)")
+            raise FeaturesError("speed_source='tach' needs tach_channel (the pulse channel)")
         if self.tach_pulses_per_rev < 1:
-            raise ValueError(f"tach_pulses_per_rev={self.tach_pulses_per_rev} must be >= 1")
+            raise FeaturesError(f"tach_pulses_per_rev={self.tach_pulses_per_rev} must be >= 1")
         if self.speed_source == "vibration" and self.tacholess_range_rpm is None:
-            raise ValueError("speed_source='vibration' needs tacholess_range_rpm (the band the mesh line may move in)")
+            raise FeaturesError("speed_source='vibration' needs tacholess_range_rpm (the band the mesh line may move in)")
 
     def window_samples(self, rate_hz: float) -> tuple[int, int]:
         """(window length, hop) in samples at `rate_hz`."""
         n = round(self.window_s * rate_hz)
         hop = max(1, round(n * (1.0 - self.overlap)))
         if n < 16:
-            raise ValueError(f"window of {self.window_s} s at {rate_hz} Hz has only {n} samples")
+            raise FeaturesError(f"window of {self.window_s} s at {rate_hz} Hz has only {n} samples")
         return n, hop
 
 

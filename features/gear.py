@@ -30,6 +30,7 @@ import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
 from ._kernels import central_moments, cubic_interpolate
+from .errors import FeaturesError
 
 __all__ = [
     "GearEnsemble",
@@ -74,21 +75,21 @@ def time_synchronous_average(
     """
     a = np.asarray(x, dtype=np.float64)
     if a.ndim != 1 or len(a) < 4:
-        raise ValueError(f"x must be a 1-d signal of at least 4 samples, not shape {a.shape}")
+        raise FeaturesError(f"x must be a 1-d signal of at least 4 samples, not shape {a.shape}")
     if phase_rad is None:
         if shaft_hz is None or not (math.isfinite(shaft_hz) and shaft_hz > 0):
-            raise ValueError(f"{shaft_hz=}: a positive shaft frequency or a phase is needed for the TSA")
+            raise FeaturesError(f"{shaft_hz=}: a positive shaft frequency or a phase is needed for the TSA")
         rev_per_sample = shaft_hz / fs_hz
         total_rev = (len(a) - 1) * rev_per_sample
     else:
         ph = np.asarray(phase_rad, dtype=np.float64)
         if ph.shape != a.shape:
-            raise ValueError(f"phase_rad {ph.shape} must match x {a.shape}")
+            raise FeaturesError(f"phase_rad {ph.shape} must match x {a.shape}")
         rev = (ph - ph[0]) / (2.0 * math.pi)
         total_rev = float(rev[-1])
     revs = math.floor(total_rev + 1e-9)
     if revs < min_revolutions:
-        raise ValueError(f"the signal covers {total_rev:.2f} revolutions; the TSA needs at least {min_revolutions}")
+        raise FeaturesError(f"the signal covers {total_rev:.2f} revolutions; the TSA needs at least {min_revolutions}")
     mean_hz = total_rev / ((len(a) - 1) / fs_hz)
     if samples_per_rev is None:
         samples_per_rev = max(16, 1 << math.ceil(math.log2(fs_hz / mean_hz)))
@@ -126,7 +127,7 @@ def gear_signals(
     m = len(x)
     n_ord = m // 2  # highest order represented
     if teeth < 1 or teeth + 1 > n_ord:
-        raise ValueError(f"{teeth} teeth need more than {2 * (teeth + 1)} samples per revolution, not {m}")
+        raise FeaturesError(f"{teeth} teeth need more than {2 * (teeth + 1)} samples per revolution, not {m}")
     spec = sfft.rfft(x)
     orders = np.arange(len(spec))
     mesh = orders % teeth == 0
@@ -229,9 +230,6 @@ class GearEnsemble:
         )
 
 
-GEAR_INDICATORS = (
-    "tsa_rms", "tsa_kurtosis", "tsa_crest_factor", "fm0", "fm4", "m6a", "m8a", "na4", "na4_star", "fm4_star", "nb4", "er",
-)  # fmt: skip
 
 
 def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) -> dict[str, float]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import FeaturesError
 from .spectral import SpectralLine, interpolated_line
 
 __all__ = ["expected_mesh_frequency_hz", "mesh_harmonics", "mesh_search_half_width_hz"]
@@ -23,7 +24,7 @@ def expected_mesh_frequency_hz(speed_rad_s: ArrayLike, *, teeth: int) -> np.ndar
     320.0
     """
     if teeth < 1:
-        raise ValueError(f"{teeth=} must be >= 1")
+        raise FeaturesError(f"{teeth=} must be >= 1")
     return np.asarray(speed_rad_s, dtype=np.float64) * teeth / (2.0 * np.pi)
 
 

@@ -21,6 +21,7 @@ from scipy import signal
 from scipy.ndimage import minimum_filter1d
 
 from ._kernels import cubic_interpolate
+from .errors import FeaturesError
 from .spectral import amplitude_spectrum, interpolated_line
 
 __all__ = [
@@ -51,7 +52,7 @@ def shaft_phase(time_s: ArrayLike, speed_time_s: ArrayLike, speed_rad_s: ArrayLi
     st = np.asarray(speed_time_s, dtype=np.float64)
     sv = np.asarray(speed_rad_s, dtype=np.float64)
     if st.shape != sv.shape or st.ndim != 1 or len(st) == 0:
-        raise ValueError(f"speed times {st.shape} and values {sv.shape} must be equal 1-d arrays, not empty")
+        raise FeaturesError(f"speed times {st.shape} and values {sv.shape} must be equal 1-d arrays, not empty")
     w = np.interp(t, st, sv)
     return np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))])
 
@@ -94,14 +95,14 @@ def angular_resample(
     a = np.asarray(x, dtype=np.float64)
     ph = np.asarray(phase_rad, dtype=np.float64)
     if a.shape != ph.shape or a.ndim != 1:
-        raise ValueError(f"x {a.shape} and phase_rad {ph.shape} must be equal 1-d arrays")
+        raise FeaturesError(f"x {a.shape} and phase_rad {ph.shape} must be equal 1-d arrays")
     if samples_per_rev < 4:
-        raise ValueError(f"{samples_per_rev=} must be >= 4")
+        raise FeaturesError(f"{samples_per_rev=} must be >= 4")
     if len(a) < 4:
-        raise ValueError(f"{len(a)} samples are too few to resample")
+        raise FeaturesError(f"{len(a)} samples are too few to resample")
     dph = np.diff(ph)
     if np.any(dph < 0):
-        raise ValueError(f"phase_rad decreases at sample {int(np.argmax(dph < 0)) + 1}: the shaft must not turn backwards")
+        raise FeaturesError(f"phase_rad decreases at sample {int(np.argmax(dph < 0)) + 1}: the shaft must not turn backwards")
     rev = (ph - ph[0]) / (2.0 * math.pi)
     n_new = math.floor(rev[-1] * samples_per_rev) + 1
     angle = np.arange(n_new) / samples_per_rev
@@ -162,7 +163,7 @@ def order_spectrum(
     _, y = angular_resample(x, fs_hz, phase_rad, samples_per_rev=samples_per_rev, anti_alias=anti_alias)
     n_rev = len(y) // samples_per_rev
     if n_rev < 1:
-        raise ValueError("the signal covers less than one revolution")
+        raise FeaturesError("the signal covers less than one revolution")
     y = y[: n_rev * samples_per_rev]
     n = len(y)
     _, amp = amplitude_spectrum(y - y.mean(), fs_hz=float(samples_per_rev))
@@ -197,7 +198,8 @@ def rpm_order_map(
     n = samples_per_rev * revs_per_frame
     hop = max(1, round(n * (1.0 - overlap)))
     if len(y) < n:
-        raise ValueError(f"the signal covers {len(y) / samples_per_rev:.2f} revolutions, less than one frame ({revs_per_frame})")
+        covered = len(y) / samples_per_rev
+        raise FeaturesError(f"the signal covers {covered:.2f} revolutions, less than one frame ({revs_per_frame})")
     count = (len(y) - n) // hop + 1
     frames = np.lib.stride_tricks.sliding_window_view(y, n)[::hop][:count]
     frames = frames - frames.mean(axis=1, keepdims=True)
@@ -244,7 +246,7 @@ def spectra_on_orders(freq_hz: ArrayLike, spectra: ArrayLike, shaft_hz: ArrayLik
     fr = np.asarray(shaft_hz, dtype=np.float64)
     o = np.asarray(orders, dtype=np.float64)
     if a.shape[0] != len(fr) or a.shape[1] != len(f):
-        raise ValueError(f"spectra {a.shape} must be (len(shaft_hz) = {len(fr)}, len(freq_hz) = {len(f)})")
+        raise FeaturesError(f"spectra {a.shape} must be (len(shaft_hz) = {len(fr)}, len(freq_hz) = {len(f)})")
     out = np.full((len(fr), len(o)), np.nan)
     for i, (row, speed) in enumerate(zip(a, fr, strict=True)):
         if math.isfinite(speed) and speed > 0:

@@ -16,6 +16,7 @@ import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
 from ._kernels import scaled_magnitude
+from .errors import FeaturesError
 
 __all__ = [
     "SpectralLine",
@@ -51,7 +52,7 @@ def amplitude_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[n
         A tone of amplitude A exactly on a bin shows as A.
     """
     if fs_hz <= 0:
-        raise ValueError(f"{fs_hz=} must be > 0")
+        raise FeaturesError(f"{fs_hz=} must be > 0")
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1:  # one window: magnitude and scale in one compiled pass
         n = len(a)
@@ -87,7 +88,7 @@ def power_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[np.nd
     Its sum over bins equals the mean square of `x` (Parseval), so ``sqrt(sum)`` is the RMS.
     """
     if fs_hz <= 0:
-        raise ValueError(f"{fs_hz=} must be > 0")
+        raise FeaturesError(f"{fs_hz=} must be > 0")
     a = np.moveaxis(np.asarray(x, dtype=np.float64), axis, -1)
     n = a.shape[-1]
     p = np.abs(np.fft.rfft(a, axis=-1)) ** 2 / (n * n)

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._kernels import spectral_lines
+from .errors import FeaturesError
 from .spectral import amplitude_spectrum
 
 __all__ = [
@@ -75,10 +76,10 @@ def speed_from_tach(pulses: ArrayLike, fs_hz: float, *, pulses_per_rev: int = 1,
     of its neighbours' median (a missed or extra pulse gives a lower value)."""
     x = np.asarray(pulses, dtype=np.float64)
     if pulses_per_rev < 1:
-        raise ValueError(f"{pulses_per_rev=} must be >= 1")
+        raise FeaturesError(f"{pulses_per_rev=} must be >= 1")
     edges = _pulse_times(x, fs_hz, threshold)
     if len(edges) < 2:
-        raise ValueError(f"the tach signal has {len(edges)} rising edge(s); at least 2 are needed for a speed")
+        raise FeaturesError(f"the tach signal has {len(edges)} rising edge(s); at least 2 are needed for a speed")
     dt = np.diff(edges)
     speed = 2.0 * math.pi / (pulses_per_rev * dt)
     return SpeedEstimate(0.5 * (edges[1:] + edges[:-1]), speed, interval_confidence(dt))
@@ -116,9 +117,9 @@ def phase_from_edges(edges_s: ArrayLike, time_s: ArrayLike, *, pulses_per_rev: i
     edges = np.asarray(edges_s, dtype=np.float64)
     t = np.asarray(time_s, dtype=np.float64)
     if len(edges) < 3:
-        raise ValueError(f"{len(edges)} tach pulse(s); at least 3 are needed for a shaft angle")
+        raise FeaturesError(f"{len(edges)} tach pulse(s); at least 3 are needed for a shaft angle")
     if pulses_per_rev < 1:
-        raise ValueError(f"{pulses_per_rev=} must be >= 1")
+        raise FeaturesError(f"{pulses_per_rev=} must be >= 1")
     angle = np.arange(len(edges)) * 2.0 * math.pi / pulses_per_rev
     pchip = PchipInterpolator(edges, angle, extrapolate=True)
     # The end pieces extend up to one pulse interval (a window's first and last pulse are at most
@@ -179,11 +180,11 @@ def tacholess_speed(
     a = np.asarray(x, dtype=np.float64)
     lo, hi = speed_range_rpm
     if not 0 <= lo < hi:
-        raise ValueError(f"speed_range_rpm={speed_range_rpm} must be 0 <= low < high")
+        raise FeaturesError(f"speed_range_rpm={speed_range_rpm} must be 0 <= low < high")
     n = max(16, round(frame_s * fs_hz))
     hop = max(1, round((hop_s if hop_s is not None else frame_s / 2) * fs_hz))
     if len(a) < n:
-        raise ValueError(f"{len(a)} samples are fewer than one frame of {n}")
+        raise FeaturesError(f"{len(a)} samples are fewer than one frame of {n}")
     count = (len(a) - n) // hop + 1
     frames = np.lib.stride_tricks.sliding_window_view(a, n)[::hop][:count]
     _, amp = amplitude_spectrum(frames - frames.mean(axis=1, keepdims=True), fs_hz=fs_hz)

@@ -35,8 +35,17 @@ import numpy as np
 
 from ._kernels import band_mean_square, resonance_centroid, spectral_lines, velocity_mean_square, window_moments
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
-from .gear import GEAR_INDICATORS, GearEnsemble, gear_indicators, gear_signals, time_synchronous_average
+from .gear import GearEnsemble, gear_indicators, gear_signals, time_synchronous_average
 from .mesh import mesh_search_half_width_hz
+from .settings import (
+    ALL_GROUPS,
+    DEFAULT_GROUPS,
+    GEAR_INDICATORS,
+    BearingSpec,
+    FeatureSettings,
+    band_name,
+    indicator_names,
+)
 from .spectral import (
     HANN_ENBW_BINS,
     amplitude_spectrum,
@@ -56,111 +65,6 @@ __all__ = [
     "speed_step",
     "time_values",
 ]
-
-DEFAULT_GROUPS = ("time", "mesh", "sidebands", "bands", "resonance", "severity")
-ALL_GROUPS = (*DEFAULT_GROUPS, "tsa", "envelope", "cepstrum")
-TIME_NAMES = ("rms", "sd", "peak", "crest_factor", "kurtosis")
-
-
-@dataclass(frozen=True, slots=True)
-class BearingSpec:
-    """A rolling-element bearing on one shaft, for its defect lines in the envelope spectrum."""
-
-    name: str
-    shaft: str  # "pinion" or "gear"
-    rolling_elements: int
-    ball_diameter_mm: float
-    pitch_diameter_mm: float
-    contact_angle_deg: float = 0.0
-
-
-@dataclass(frozen=True, slots=True)
-class FeatureSettings:
-    """What :func:`spectrum_step` and :func:`speed_step` compute.
-
-    ``measured_teeth`` is the tooth count on the shaft whose speed is known; ``mate_teeth`` the
-    count on the other (None: that shaft's sidebands and TSA are left out). ``measured_shaft`` says
-    which shaft ("pinion" or "gear") is measured.
-    """
-
-    measured_teeth: int
-    mate_teeth: int | None = None
-    measured_shaft: str = "pinion"
-    groups: tuple[str, ...] = DEFAULT_GROUPS
-    n_harmonics: int = 5
-    sideband_orders: int = 3
-    bands_hz: tuple[tuple[float, float], ...] = ((800.0, 1200.0),)
-    resonance_band_hz: tuple[float, float] | None = None
-    severity_band_hz: tuple[float, float] = (10.0, 1000.0)
-    kurtogram_levels: int = 7
-    bearings: tuple[BearingSpec, ...] = ()
-    tsa_harmonics: int = 3
-    baseline_records: int = 10
-
-    def __post_init__(self) -> None:
-        if self.measured_teeth < 1:
-            raise ValueError(f"measured_teeth={self.measured_teeth} must be >= 1")
-        if self.n_harmonics < 1:
-            raise ValueError(f"n_harmonics={self.n_harmonics} must be >= 1")
-        unknown = [g for g in self.groups if g not in ALL_GROUPS]
-        if unknown:
-            raise ValueError(f"unknown feature group(s) {unknown}; choose from {ALL_GROUPS}")
-        for lo, hi in self.bands_hz:
-            if not 0 <= lo < hi:
-                raise ValueError(f"band [{lo}, {hi}] Hz must have 0 <= low < high")
-        if self.measured_shaft not in ("pinion", "gear"):
-            raise ValueError(f"measured_shaft={self.measured_shaft!r} must be 'pinion' or 'gear'")
-
-    @property
-    def mate_shaft(self) -> str:
-        return "gear" if self.measured_shaft == "pinion" else "pinion"
-
-    def shafts(self) -> list[tuple[str, int, float]]:
-        """(name, teeth, frequency ratio to the measured shaft) for each shaft known."""
-        out = [(self.measured_shaft, self.measured_teeth, 1.0)]
-        if self.mate_teeth:
-            out.append((self.mate_shaft, self.mate_teeth, self.measured_teeth / self.mate_teeth))
-        return out
-
-    def has(self, group: str) -> bool:
-        return group in self.groups
-
-
-def _band_name(lo: float, hi: float) -> str:
-    return f"band_{lo:g}_{hi:g}_rms".replace(".", "p")
-
-
-def indicator_names(s: FeatureSettings) -> list[str]:
-    """Every per-channel indicator name `s` produces, in output order."""
-    names: list[str] = []
-    if s.has("time"):
-        names += TIME_NAMES
-    if s.has("bands"):
-        names += [_band_name(lo, hi) for lo, hi in s.bands_hz]
-    if s.has("severity"):
-        names.append("velocity_rms_mm_s")
-    if s.has("envelope"):
-        names += ["kurtogram_fc_hz", "kurtogram_bw_hz", "kurtogram_sk", "envelope_rms"]
-        names += [f"{b.name}_{k}_amp" for b in s.bearings for k in ("bpfo", "bpfi", "bsf", "ftf")]
-    if s.has("mesh"):
-        names += ["mesh_expected_hz", "mesh_measured_hz", "mesh_shift_rel"]
-        names += [f"mesh_h{h}_amp" for h in range(1, s.n_harmonics + 1)]
-    if s.has("sidebands"):
-        for shaft, _, _ in s.shafts():
-            names += [f"sb_{shaft}_h{h}_amp" for h in range(1, s.n_harmonics + 1)]
-            for n in range(1, s.sideband_orders + 1):
-                names += [f"sb_{shaft}_h1_m{n}_amp", f"sb_{shaft}_h1_p{n}_amp"]
-            names.append(f"ser_{shaft}")
-        names.append("hunting_tooth_hz")
-    if s.has("resonance") and s.resonance_band_hz is not None:
-        names += ["resonance_hz", "resonance_width_hz", "resonance_prominence"]
-    if s.has("tsa"):
-        for shaft, _, _ in s.shafts():
-            names += [f"{shaft}_{k}" for k in GEAR_INDICATORS]
-    if s.has("cepstrum"):
-        names += [f"cepstrum_{shaft}_rahmonic" for shaft, _, _ in s.shafts()]
-    return names
-
 
 @dataclass(slots=True)
 class WindowSpectra:
@@ -206,7 +110,7 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
         b = np.asarray(s.bands_hz, dtype=np.float64)
         ms = band_mean_square(amp, df, b[:, 0], b[:, 1], HANN_ENBW_BINS)
         for (lo, hi), v in zip(s.bands_hz, ms, strict=True):
-            values[_band_name(lo, hi)] = math.sqrt(v)
+            values[band_name(lo, hi)] = math.sqrt(v)
     if s.has("severity"):
         lo, hi = s.severity_band_hz
         values["velocity_rms_mm_s"] = 1e3 * math.sqrt(velocity_mean_square(amp, df, lo, hi, HANN_ENBW_BINS))

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
-__all__ = ["publish"]
+__all__ = ["atomic_write", "publish"]
 
 
 def publish(tmp: str | os.PathLike[str], final: str | os.PathLike[str]) -> None:
@@ -15,3 +16,18 @@ def publish(tmp: str | os.PathLike[str], final: str | os.PathLike[str]) -> None:
     os.umask(mask)
     os.chmod(tmp, 0o666 & ~mask)
     os.replace(tmp, Path(final))
+
+
+def atomic_write(path: str | os.PathLike[str], data: bytes | str) -> None:
+    """Write `data` to `path` through a temporary file beside it and an atomic rename, so a reader
+    never sees a half-written file (and a crash leaves the old one)."""
+    p = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+        publish(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -22,16 +22,14 @@ import os
 import struct
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from .blocks import DataQuality, SampleBlock
-from .can_io import is_can_csv
 from .errors import CorruptLogError, IngestError
 from .registry import Closing
 
-__all__ = ["ARRAY_SUFFIXES", "ArraySource", "open_csv"]
+__all__ = ["ARRAY_SUFFIXES", "ArraySource"]
 
 ARRAY_SUFFIXES = (".csv", ".wav", ".mat", ".npy")
 TIME_COLUMNS = ("time", "time_s", "t")
@@ -218,13 +216,3 @@ def _has_header(p: Path) -> bool:
     except ValueError:
         return True
     return False
-
-
-def open_csv(path: str | os.PathLike[str], **options: Any) -> Any:
-    """A CSV as python-can's CAN log layout (header ``timestamp,arbitration_id,...``; needs
-    ``dbc=``), else as plain arrays."""
-    if is_can_csv(path):
-        from .can_source import CanSource
-
-        return CanSource(path, **{k: v for k, v in options.items() if k in ("dbc", "sample_rates_hz")})
-    return ArraySource(path, **{k: v for k, v in options.items() if k != "dbc"})

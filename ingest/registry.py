@@ -76,33 +76,38 @@ class SourceOptions:
         return out
 
 
-# suffix -> (module, opener, kind); the kind says which options the reader takes
-READERS: dict[str, tuple[str, str, str]] = {
-    ".mcap": ("ingest.mcap_io", "McapSource", "mcap"),
+# suffix -> reader kind; a kind's opener is imported only when a file of that kind is opened
+READERS: dict[str, str] = {
+    ".mcap": "mcap",
     # CAN logs, decoded through a DBC
-    ".blf": ("ingest.can_source", "CanSource", "can"),
-    ".asc": ("ingest.can_source", "CanSource", "can"),
-    ".log": ("ingest.can_source", "CanSource", "can"),
-    ".trc": ("ingest.can_source", "CanSource", "can"),
-    ".gz": ("ingest.can_source", "CanSource", "can"),  # .asc.gz and friends
-    ".mf4": ("ingest.can_source", "CanSource", "can"),  # through asammdf (the mf4 extra)
-    # plain arrays; a CSV in python-can's CAN layout goes to CanSource
-    ".csv": ("ingest.arrays", "open_csv", "csv"),
-    ".wav": ("ingest.arrays", "ArraySource", "arrays"),
-    ".mat": ("ingest.arrays", "ArraySource", "arrays"),
-    ".npy": ("ingest.arrays", "ArraySource", "arrays"),
+    ".blf": "can",
+    ".asc": "can",
+    ".log": "can",
+    ".trc": "can",
+    ".gz": "can",  # .asc.gz and friends
+    ".mf4": "can",  # through asammdf (the mf4 extra)
+    # plain arrays; a CSV with python-can's CAN header row is a CAN log
+    ".csv": "arrays",
+    ".wav": "arrays",
+    ".mat": "arrays",
+    ".npy": "arrays",
 }
+_OPENERS: dict[str, tuple[str, str]] = {
+    "mcap": ("ingest.mcap_io", "McapSource"),
+    "can": ("ingest.can_source", "CanSource"),
+    "arrays": ("ingest.arrays", "ArraySource"),
+}
+# the SourceOptions fields each kind of reader takes
 _OPTIONS_BY_KIND: dict[str, tuple[str, ...]] = {
     "mcap": ("sample_rates_hz",),
     "can": ("dbc",),
     "arrays": ("rate_hz", "sample_rates_hz", "default_rate_hz", "unit", "scale"),
-    "csv": ("dbc", "rate_hz", "sample_rates_hz", "default_rate_hz", "unit", "scale"),
 }
 
 
 def log_kind(path: str | os.PathLike[str]) -> str:
-    """The reader kind of `path`: ``"mcap"`` (a file or a split recording's folder), ``"can"``,
-    ``"arrays"`` or ``"csv"`` (plain arrays, or a CAN log in python-can's CSV layout).
+    """The reader kind of `path`: ``"mcap"`` (a file or a split recording's folder), ``"can"`` (a CAN
+    log, a CSV in python-can's layout included) or ``"arrays"``.
 
     Raises
     ------
@@ -118,12 +123,16 @@ def log_kind(path: str | os.PathLike[str]) -> str:
         if any(p.glob("*.mcap")) or (p / "metadata.yaml").is_file():
             return "mcap"
         raise IngestError(f"{p}: is a folder without MCAP files, not a log")
-    entry = READERS.get(p.suffix.lower())
-    if entry is None:
+    kind = READERS.get(p.suffix.lower())
+    if kind is None:
         known = ", ".join(sorted(READERS))
         what = f"{p.suffix!r} files" if p.suffix else "files without a suffix"
         raise UnsupportedLogError(f"{p}: no reader for {what} (known: {known})")
-    return entry[2]
+    if p.suffix.lower() == ".csv":
+        from .can_io import is_can_csv
+
+        return "can" if is_can_csv(p) else "arrays"
+    return kind
 
 
 def open_log(path: str | os.PathLike[str], options: SourceOptions | None = None, **kwargs: Any) -> Any:
@@ -144,13 +153,9 @@ def open_log(path: str | os.PathLike[str], options: SourceOptions | None = None,
     elif kwargs:
         options = dataclasses.replace(options, **kwargs)
     kind = log_kind(path)
-    p = Path(path)
-    if p.is_dir():
-        module, name = "ingest.mcap_io", "McapSource"
-    else:
-        module, name, _ = READERS[p.suffix.lower()]
+    module, name = _OPENERS[kind]
     opener = getattr(importlib.import_module(module), name)
-    return opener(p, **options.for_reader(*_OPTIONS_BY_KIND[kind]))
+    return opener(Path(path), **options.for_reader(*_OPTIONS_BY_KIND[kind]))
 
 
 class Closing:
@@ -160,9 +165,7 @@ class Closing:
     def __enter__(self: _S) -> _S:
         return self
 
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def close(self) -> None:

@@ -6,7 +6,13 @@ Names are imported on first use (PEP 562), so ``gearwatch --help`` loads none of
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names as type checkers and IDEs should see them
+    from .config import ConfigError, ConfigProblem, GearboxConfig, builtin_configs, load_config, resolve_config_path
+    from .offline import analyze_log, run_analysis, source_options
+    from .pipeline import Pipeline, extractor_config
+    from .summary import LogAnalysis, frames_table, summarize
 
 _WHERE = {
     "ConfigError": "monitor.config",
@@ -24,11 +30,28 @@ _WHERE = {
     "run_analysis": "monitor.offline",
     "source_options": "monitor.offline",
 }
-__all__ = sorted(_WHERE)
+__all__ = [
+    "ConfigError",
+    "ConfigProblem",
+    "GearboxConfig",
+    "LogAnalysis",
+    "Pipeline",
+    "analyze_log",
+    "builtin_configs",
+    "extractor_config",
+    "frames_table",
+    "load_config",
+    "resolve_config_path",
+    "run_analysis",
+    "source_options",
+    "summarize",
+]
 
 
 def __getattr__(name: str) -> Any:
     module = _WHERE.get(name)
     if module is None:
         raise AttributeError(f"module 'monitor' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ingest import IngestError, McapSource, SampleBlock, can_io, open_log
-from ingest.arrays import ARRAY_SUFFIXES
+from ingest import IngestError, McapSource, SampleBlock, SourceOptions, can_io, log_kind, open_log
 from ingest.can_tp import decode_log
 from ingest.mcap_io import iter_raw_messages
 
@@ -23,12 +21,12 @@ def inspect_log(
 
     A CAN log (see :func:`inspect_can_log`) lists its ids instead, decoded through `dbc` if given.
     """
-    if can_io.is_can_log(path):
+    kind = log_kind(path)
+    if kind == "can":
         return inspect_can_log(path, dbc=dbc)
     if dbc is not None:
         raise IngestError(f"{path}: --dbc applies to CAN logs ({', '.join(can_io.CAN_SUFFIXES)}), not to this file")
-    options = {"rate_hz": rate_hz} if Path(path).suffix.lower() in ARRAY_SUFFIXES else {}
-    source = open_log(path, **options)
+    source = open_log(path, SourceOptions(rate_hz=rate_hz))
     if not isinstance(source, McapSource):
         return _inspect_items(source)
     channels: dict[str, dict[str, Any]] = {}

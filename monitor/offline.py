@@ -17,11 +17,11 @@ from typing import Any
 
 import pandas as pd
 
-from ingest import SourceOptions, open_log
+from ingest import SourceOptions, atomic_write, open_log
 
 from .config import GearboxConfig
 from .pipeline import Pipeline
-from .report import atomic_write, write_report
+from .report import write_report
 from .summary import LogAnalysis, frames_table, summarize
 
 __all__ = ["AnalysisOutputs", "analyze_log", "run_analysis", "source_options"]
@@ -152,9 +152,7 @@ def run_analysis(
     for log in logs:
         bar, update = _progress_bar(log, show)
         try:
-            analyses.append(
-                analyze_log(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update)
-            )
+            analyses.append(analyze_log(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update))
         finally:
             if bar is not None:
                 bar.close()

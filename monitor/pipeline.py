@@ -17,7 +17,7 @@ from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingEx
 from ingest import DataQuality, SampleBlock, ScalarSeries
 from ingest.timeline import BlockTimeline, clean_samples
 
-from .config import UNITS, GearboxConfig, SensorConfig
+from .config import GearboxConfig, SensorConfig, to_si
 
 __all__ = ["Pipeline", "PipelineReport", "column_for", "extractor_config"]
 
@@ -49,11 +49,6 @@ def extractor_config(config: GearboxConfig, *, constant_speed_rpm: float | None 
         tach_pulses_per_rev=tach.pulses_per_rev if tach is not None else 1,
         tach_threshold=tach.threshold if tach is not None and tach.threshold is not None else 2.5,
     )
-
-
-def _si(unit: str, fallback: str) -> tuple[float, float]:
-    entry = UNITS.get(unit) or UNITS.get(fallback)
-    return (entry[1], entry[2]) if entry else (1.0, 0.0)
 
 
 @dataclass(slots=True)
@@ -143,7 +138,7 @@ class Pipeline:
         key = f"{sensor.name}|{item.unit}"
         si = self._scales.get(key)
         if si is None:
-            si = self._scales[key] = _si(item.unit, sensor.unit)
+            si = self._scales[key] = to_si(item.unit, sensor.unit)
         if isinstance(item, SampleBlock):
             if not self._feed_block(sensor, item, si):
                 return []
@@ -161,7 +156,7 @@ class Pipeline:
             first, last = int(item.time_ns[0]), int(item.time_ns[-1])
         rep.start_ns = first if rep.start_ns is None else min(rep.start_ns, first)
         rep.end_ns = last if rep.end_ns is None else max(rep.end_ns, last)
-        return self._extractor.frames()
+        return list(self._extractor.frames())
 
     def _feed_block(self, sensor: SensorConfig, item: SampleBlock, si: tuple[float, float]) -> bool:
         if sensor.kind not in ("accelerometer", "tach"):
@@ -177,7 +172,7 @@ class Pipeline:
         factor, offset = si
         full_scale = None
         if sensor.full_scale is not None and factor:  # the sensor's range, in the log's unit
-            full_scale = sensor.full_scale * _si(sensor.unit, sensor.unit)[0] / factor
+            full_scale = sensor.full_scale * to_si(sensor.unit, sensor.unit)[0] / factor
         for piece in clean_samples(block, self.quality, full_scale=full_scale):
             x = piece.samples * factor + offset if (factor, offset) != (1.0, 0.0) else piece.samples
             self._extractor.add_samples(sensor.name, piece.start_ns, piece.rate_hz, x)

@@ -4,50 +4,37 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import os
-import tempfile
 from pathlib import Path
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
 from features import SpectrumSummary
 from features.orders import spectra_on_orders
 from features.severity import ISO20816_3_ZONES
-from ingest._files import publish
+from ingest import atomic_write
+from twin.plots import png as png_bytes
 
 from .config import GearboxConfig
 from .pipeline import column_for
 from .summary import LogAnalysis, quality_notes
 
-__all__ = ["atomic_write", "render_plots", "write_report"]
+__all__ = ["render_plots", "write_report"]
 
 
-def atomic_write(path: str | os.PathLike[str], data: bytes | str) -> None:
-    """Write `data` to `path` through a temporary file and ``os.replace``."""
-    p = Path(path)
-    raw = data.encode("utf-8") if isinstance(data, str) else data
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(raw)
-        publish(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
+    """A figure from matplotlib's object API (no pyplot state, no backend switch)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
-def _png(fig: plt.Figure) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
+def _png(fig: Any) -> bytes:
+    return png_bytes(fig)
 
 
 def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, bytes]:
@@ -59,7 +46,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
         if f"{ch}.rms" not in df or not len(df):
             continue
         t = df["time_s"].to_numpy()
-        fig, ax = plt.subplots(figsize=(9, 3.6))
+        fig, ax = _subplots(figsize=(9, 3.6))
         ax.plot(t, df[f"{ch}.rms"], label="RMS", color="C0")
         ax.plot(t, df[f"{ch}.sd"], label="SD", color="C1", linestyle="--")
         ax.set_xlabel("time (s)")
@@ -79,7 +66,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
 
         if temps:
             tc = next((c for c in temps if "oil" in c), temps[0])
-            fig, ax = plt.subplots(figsize=(6.5, 4))
+            fig, ax = _subplots(figsize=(6.5, 4))
             x = df[tc].to_numpy(dtype=float)
             for ind, color, marker in (("rms", "C0", "o"), ("sd", "C1", "s")):
                 y = df[f"{ch}.{ind}"].to_numpy(dtype=float)
@@ -104,7 +91,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1]
             )
             sel = sp.freq_hz <= top
-            fig, ax = plt.subplots(figsize=(9, 3.8))
+            fig, ax = _subplots(figsize=(9, 3.8))
             ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
             if np.isfinite(mesh):
                 for h in range(1, config.analysis.n_harmonics + 1):
@@ -123,7 +110,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 f = sp.spectrogram_freq_hz
                 ts = (np.array(sp.spectrogram_t_ns) - sp.spectrogram_t_ns[0]) / 1e9
                 fsel = f <= top
-                fig, ax = plt.subplots(figsize=(9, 3.8))
+                fig, ax = _subplots(figsize=(9, 3.8))
                 vmax = float(np.max(z[fsel]))
                 mesh_img = ax.pcolormesh(
                     ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax
@@ -159,7 +146,7 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
     order_of = np.argsort(shaft_hz[good])
     z = spectra_on_orders(sp.spectrogram_freq_hz, np.array(sp.spectrogram_db)[good][order_of], shaft_hz[good][order_of], orders)
     rpm = 60.0 * shaft_hz[good][order_of]
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = _subplots(figsize=(9, 4))
     vmax = float(np.nanmax(z))
     img = ax.pcolormesh(orders, rpm, z, shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
     fig.colorbar(img, ax=ax, label="power (dB re 1 (m/s²)²)")
@@ -184,7 +171,7 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
         panels.append("shift")
     if not panels:
         return None
-    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.6 * len(panels)), sharex=True, squeeze=False)
+    fig, axes = _subplots(len(panels), 1, figsize=(9, 2.6 * len(panels)), sharex=True, squeeze=False)
     for ax, kind in zip(axes[:, 0], panels, strict=True):
         if kind == "severity":
             an = config.analysis

@@ -18,7 +18,7 @@ from twin.rig import tach_pulses
 
 from .config import UNITS, GearboxConfig, SensorConfig
 
-__all__ = ["MODELS", "RUN_EPOCH_NS", "simulate_run", "simulate_to_log", "write_run"]
+__all__ = ["MODELS", "RUN_EPOCH_NS", "rig_run_spec", "simulate_run", "simulate_to_log", "write_run"]
 
 # Simulated runs start at a fixed UTC time (2025-02-13T00:00:00Z, paper b's publication date) so
 # the same command always writes the same bytes.
@@ -197,6 +197,30 @@ def _can_messages(run: RigRun, channels: list[_Channel], db: Any) -> list[Any]:
 MODELS = ("twin", "signal")
 
 
+def rig_run_spec(
+    config: GearboxConfig,
+    *,
+    speed_rpm: float,
+    torque_nm: float,
+    oil_temp_c: tuple[float, float] = (40.0, 40.0),
+    duration_s: float = 30.0,
+    seed: int = 0,
+) -> RigRunSpec:
+    """A rig run of `config`'s pair at one operating point, sampled at its first accelerometer's rate."""
+    accels = config.sensors_of("accelerometer")
+    return RigRunSpec(
+        pinion_teeth=config.geometry.pinion_teeth,
+        gear_teeth=config.geometry.gear_teeth,
+        speed_rpm=speed_rpm,
+        torque_nm=torque_nm,
+        oil_temp_start_c=oil_temp_c[0],
+        oil_temp_end_c=oil_temp_c[1],
+        duration_s=duration_s,
+        rate_hz=(accels[0].rate_hz if accels else None) or 20000.0,
+        seed=seed,
+    )
+
+
 def simulate_run(config: GearboxConfig, spec: RigRunSpec, *, model: str = "twin") -> RigRun:
     """`spec` simulated by the 8-DOF twin of `config` (thermal stiffness, :mod:`twin.rig_twin`) or
     by the pre-twin signal model calibrated to paper b's rises (``model="signal"``)."""
@@ -206,9 +230,7 @@ def simulate_run(config: GearboxConfig, spec: RigRunSpec, *, model: str = "twin"
         raise ValueError(f"{model=} must be one of {MODELS}")
     from twin.rig_twin import simulate_twin_rig
 
-    from .twin_cli import eight_dof_from_config
-
-    linear, stiffness = eight_dof_from_config(config, torque_nm=spec.torque_nm)
+    linear, stiffness = config.eight_dof(torque_nm=spec.torque_nm)
     return simulate_twin_rig(spec, linear, single_stiffness_n_m=stiffness.single_stiffness_n_m)
 
 

@@ -26,6 +26,7 @@ from features.gear import (
     time_synchronous_average,
 )
 from features.orders import angular_resample, order_spectrum, order_tracks, rpm_order_map, shaft_phase
+from features.settings import ALL_GROUPS, BearingSpec, FeatureSettings, indicator_names
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, velocity_rms_mm_s, zone
 from features.spectral import (
     band_rms,
@@ -37,7 +38,6 @@ from features.spectral import (
     welch_psd,
 )
 from features.speed import speed_from_tach, tach_phase, tacholess_speed
-from features.window import ALL_GROUPS, BearingSpec, FeatureSettings, indicator_names
 
 FS = 20000.0
 

@@ -21,7 +21,7 @@ from features import (
     rms,
     standard_deviation,
 )
-from features.window import FeatureSettings
+from features.settings import FeatureSettings
 
 FS = 20000.0
 

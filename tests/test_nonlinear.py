@@ -219,12 +219,12 @@ def test_bad_parameters_are_named() -> None:
         nl.contact_ratio_stiffness(2.5)
 
 
-def test_paper_c_figures_are_written(tmp_path) -> None:
+def test_paper_c_figures_are_drawn() -> None:
     from twin.paper_c import paper_c_figures
 
-    paths = paper_c_figures(tmp_path, n_values=4, steps_per_period=64)
-    assert [p.name for p in paths] == ["omega_sweep.png", "epsilon_sweep.png", "omega_sweep_eps0.4.png",
-                                       "orbit_1-0-0.png", "orbit_2-2-0.png", "orbit_chaos.png"]
-    for p in paths:
-        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert p.stat().st_size > 20_000  # a drawn figure, not an empty canvas
+    figures = paper_c_figures(n_values=4, steps_per_period=64)
+    assert list(figures) == ["omega_sweep.png", "epsilon_sweep.png", "omega_sweep_eps0.4.png",
+                             "orbit_1-0-0.png", "orbit_2-2-0.png", "orbit_chaos.png"]
+    for png in figures.values():
+        assert png[:8] == b"\x89PNG\r\n\x1a\n"
+        assert len(png) > 20_000  # a drawn figure, not an empty canvas

@@ -17,10 +17,9 @@ def heli():
     300 N*m gear load; stiffness harmonics from the contact-line model with the contact extended by
     the load (paper a §2); 2 um STE; 0.1 mm backlash."""
     from monitor.config import builtin_configs, load_config
-    from monitor.twin_cli import eight_dof_from_config
 
     cfg = load_config(builtin_configs()["helicopter-stage1"])
-    lin, stiffness = eight_dof_from_config(cfg, torque_nm=300 * 23 / 75)
+    lin, stiffness = cfg.eight_dof(torque_nm=300 * 23 / 75)
     return GearPairModel.loaded(lin, load_torque_nm=300.0, single_stiffness_n_m=stiffness.single_stiffness_n_m)
 
 

@@ -22,11 +22,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from .geometry import BevelGeometry
+from .errors import TwinError
+from .geometry import BevelGeometry, GearDrawing
+from .stiffness import IsoStiffness, iso10300_stiffness
 
-__all__ = ["DOF_NAMES", "EightDof", "Modes"]
+__all__ = ["DOF_NAMES", "DynamicsSpec", "EightDof", "Modes", "eight_dof"]
 
 DOF_NAMES = ("x_p", "y_p", "z_p", "theta_p", "x_g", "y_g", "z_g", "theta_g")
 
@@ -42,6 +43,20 @@ class Modes:
     def mesh_participation(self, v: np.ndarray) -> np.ndarray:
         """|V . phi| per mode: how much each mode stretches the mesh (1/sqrt(kg) for mass-normalised shapes)."""
         return np.abs(v @ self.shapes)
+
+
+@dataclass(frozen=True, slots=True)
+class DynamicsSpec:
+    """Lumped parameters of the 8-DOF twin: the ``[dynamics]`` section of a gearbox config
+    (masses kg, inertias kg*m**2, bearing stiffness N/m per axis, damping ratios)."""
+
+    pinion_mass_kg: float
+    gear_mass_kg: float
+    pinion_inertia_kg_m2: float
+    gear_inertia_kg_m2: float
+    bearing_stiffness_n_m: float
+    bearing_damping_ratio: float
+    mesh_damping_ratio: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,9 +77,9 @@ class EightDof:
     def __post_init__(self) -> None:
         for name in ("pinion_mass_kg", "gear_mass_kg", "pinion_inertia_kg_m2", "gear_inertia_kg_m2", "mesh_stiffness_n_m"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"{name}={getattr(self, name)} must be > 0")
+                raise TwinError(f"{name}={getattr(self, name)} must be > 0")
         if self.bearing_stiffness_n_m < 0:
-            raise ValueError(f"bearing_stiffness_n_m={self.bearing_stiffness_n_m} must be >= 0")
+            raise TwinError(f"bearing_stiffness_n_m={self.bearing_stiffness_n_m} must be >= 0")
 
     @property
     def normal(self) -> np.ndarray:
@@ -127,6 +142,8 @@ class EightDof:
         """Undamped modes of K phi = omega**2 M phi (symmetric-definite: real, non-negative)."""
         m = self.mass_matrix()
         k = self.stiffness_matrix(k_mesh_n_m)
+        import scipy.linalg  # here, so a config check does not load scipy
+
         w2, phi = scipy.linalg.eigh(k, m)
         w2 = np.where(np.abs(w2) < 1e-9 * max(float(np.max(np.abs(w2))), 1.0), 0.0, w2)
         return Modes(np.sqrt(np.maximum(w2, 0.0)) / (2.0 * math.pi), phi, w2)
@@ -144,3 +161,22 @@ class EightDof:
         """The mesh mode: the mode whose strain energy is most in the mesh."""
         md = self.modes()
         return float(md.frequency_hz[int(np.argmax(self.mesh_energy_fractions(md)))])
+
+
+def eight_dof(drawing: GearDrawing, spec: DynamicsSpec, *, torque_nm: float) -> tuple[EightDof, IsoStiffness]:
+    """The linear 8-DOF model of a gear pair with its lumped parameters, at the ISO 10300-1 Method B
+    mesh stiffness under `torque_nm` on the pinion (the light-load factor depends on the load)."""
+    geometry = drawing.bevel_geometry()
+    stiffness = iso10300_stiffness(geometry, torque_nm=torque_nm)
+    model = EightDof(
+        geometry,
+        spec.pinion_mass_kg,
+        spec.gear_mass_kg,
+        spec.pinion_inertia_kg_m2,
+        spec.gear_inertia_kg_m2,
+        spec.bearing_stiffness_n_m,
+        stiffness.mesh_stiffness_n_m,
+        spec.bearing_damping_ratio,
+        spec.mesh_damping_ratio,
+    )
+    return model, stiffness

@@ -12,7 +12,70 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BevelGeometry", "example_scuffing_rig", "line_of_action", "loaded_contact_ratio", "mesh_sign"]
+from .errors import TwinError
+
+__all__ = [
+    "BevelGeometry",
+    "GearDrawing",
+    "example_scuffing_rig",
+    "line_of_action",
+    "loaded_contact_ratio",
+    "mesh_sign",
+    "pitch_cone_angles_deg",
+]
+
+
+def pitch_cone_angles_deg(pinion_teeth: int, gear_teeth: int, shaft_angle_deg: float = 90.0) -> tuple[float, float]:
+    """Pitch cone angles (deg) from the tooth counts and the shaft angle Sigma (ISO 23509):
+    tan(delta_1) = sin(Sigma) / (z2/z1 + cos(Sigma)), delta_2 = Sigma - delta_1.
+
+    >>> [round(d, 4) for d in pitch_cone_angles_deg(10, 16)]  # paper c's pair
+    [32.0054, 57.9946]
+    """
+    s = math.radians(shaft_angle_deg)
+    d1 = math.degrees(math.atan2(math.sin(s), gear_teeth / pinion_teeth + math.cos(s)))
+    return d1, shaft_angle_deg - d1
+
+
+@dataclass(frozen=True, slots=True)
+class GearDrawing:
+    """A bevel pair as its drawing gives it (lengths in mm, angles in degrees): the ``[geometry]``
+    section of a gearbox config. :meth:`bevel_geometry` gives the derived SI geometry."""
+
+    pinion_teeth: int
+    gear_teeth: int
+    module_mm: float
+    face_width_mm: float
+    normal_pressure_angle_deg: float
+    mean_spiral_angle_deg: float
+    shaft_angle_deg: float
+    pinion_hand: str
+    gear_hand: str
+    pitch_cone_pinion_deg: float
+    pitch_cone_gear_deg: float
+    contact_ratio: float | None = None
+
+    @property
+    def ratio(self) -> float:
+        """Gear ratio z2 / z1."""
+        return self.gear_teeth / self.pinion_teeth
+
+    def teeth_on(self, shaft: str) -> int:
+        """Tooth count of the gear on `shaft` (``"pinion"`` or ``"gear"``)."""
+        return self.pinion_teeth if shaft == "pinion" else self.gear_teeth
+
+    def bevel_geometry(self) -> BevelGeometry:
+        """The derived geometry (SI) the twin computes with."""
+        return BevelGeometry.from_values(
+            pinion_teeth=self.pinion_teeth,
+            gear_teeth=self.gear_teeth,
+            module_mm=self.module_mm,
+            face_width_mm=self.face_width_mm,
+            normal_pressure_angle_deg=self.normal_pressure_angle_deg,
+            mean_spiral_angle_deg=self.mean_spiral_angle_deg,
+            shaft_angle_deg=self.shaft_angle_deg,
+            pitch_cone_pinion_deg=self.pitch_cone_pinion_deg,
+        )
 
 
 def mesh_sign(pinion_hand: str, rotation: str, flank: str = "drive") -> int:
@@ -32,7 +95,7 @@ def mesh_sign(pinion_hand: str, rotation: str, flank: str = "drive") -> int:
     try:
         return hands[pinion_hand] * rotations[rotation] * flanks[flank]
     except KeyError as exc:
-        raise ValueError(f"unknown {exc.args[0]!r}: hand left|right, rotation cw|ccw, flank drive|coast") from None
+        raise TwinError(f"unknown {exc.args[0]!r}: hand left|right, rotation cw|ccw, flank drive|coast") from None
 
 
 def loaded_contact_ratio(contact_ratio: float, normal_force_n: float, single_stiffness_n_m: float, base_pitch_m: float) -> float:
@@ -41,7 +104,7 @@ def loaded_contact_ratio(contact_ratio: float, normal_force_n: float, single_sti
     starts delta earlier and ends delta later along the line of action:
     eps_load = eps + 2 delta / p_b. The extension grows with the load, as paper a reports."""
     if base_pitch_m <= 0 or single_stiffness_n_m <= 0:
-        raise ValueError("the base pitch and the single-pair stiffness must be > 0")
+        raise TwinError("the base pitch and the single-pair stiffness must be > 0")
     return contact_ratio + 2.0 * max(normal_force_n, 0.0) / single_stiffness_n_m / base_pitch_m
 
 
@@ -65,7 +128,7 @@ def line_of_action(
     [0.7698, 0.6156, 0.169]
     """
     if sign not in (-1, 1):
-        raise ValueError(f"{sign=} must be +1 or -1")
+        raise TwinError(f"{sign=} must be +1 or -1")
     a, b, d = normal_pressure_angle_rad, spiral_angle_rad, pitch_cone_rad
     return np.array([
         math.cos(a) * math.cos(b),
@@ -106,14 +169,13 @@ class BevelGeometry:
     ) -> BevelGeometry:
         """From drawing values; the pitch cones follow from the teeth and shaft angle when not given."""
         if pinion_teeth < 1 or gear_teeth < 1:
-            raise ValueError(f"{pinion_teeth=} and {gear_teeth=} must be >= 1")
+            raise TwinError(f"{pinion_teeth=} and {gear_teeth=} must be >= 1")
         if not (module_mm > 0 and face_width_mm > 0):
-            raise ValueError(f"{module_mm=} and {face_width_mm=} must be > 0")
+            raise TwinError(f"{module_mm=} and {face_width_mm=} must be > 0")
         sigma = math.radians(shaft_angle_deg)
         if pitch_cone_pinion_deg is None:
-            d1 = math.atan2(math.sin(sigma), gear_teeth / pinion_teeth + math.cos(sigma))
-        else:
-            d1 = math.radians(pitch_cone_pinion_deg)
+            pitch_cone_pinion_deg = pitch_cone_angles_deg(pinion_teeth, gear_teeth, shaft_angle_deg)[0]
+        d1 = math.radians(pitch_cone_pinion_deg)
         return cls(pinion_teeth, gear_teeth, module_mm * 1e-3, face_width_mm * 1e-3,
                    math.radians(normal_pressure_angle_deg), math.radians(mean_spiral_angle_deg), d1, sigma - d1)
 

@@ -23,15 +23,18 @@ against it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar, Literal, Protocol
 
 import numpy as np
 
 from . import _pwl_core as core
+from .errors import TwinError
 from .geometry import BevelGeometry
 
 __all__ = [
+    "MODELS",
     "BacklashOscillator",
     "Bifurcation",
     "DuffingOscillator",
@@ -40,10 +43,14 @@ __all__ = [
     "MultistateBevel",
     "Orbit",
     "bifurcation_diagram",
+    "bifurcation_sweep",
+    "build_system",
     "contact_ratio_stiffness",
     "example_differential_bevel",
     "lyapunov_spectrum",
+    "parameter_name",
     "reference_orbit",
+    "settings_of",
     "simulate",
 ]
 
@@ -72,7 +79,7 @@ def _f(x: np.ndarray | float, gap: float) -> Any:
 
 def _harmonic_slots(harmonics: tuple[tuple[float, float], ...]) -> np.ndarray:
     if len(harmonics) > core.N_HARMONICS:
-        raise ValueError(f"at most {core.N_HARMONICS} stiffness harmonics, got {len(harmonics)}")
+        raise TwinError(f"at most {core.N_HARMONICS} stiffness harmonics, got {len(harmonics)}")
     out = np.zeros(2 * core.N_HARMONICS)
     for i, (a, phi) in enumerate(harmonics):
         out[2 * i], out[2 * i + 1] = a, phi
@@ -102,9 +109,9 @@ def contact_ratio_stiffness(contact_ratio: float, *, double_to_single: float = 1
     """
     d = contact_ratio - 1.0
     if not 0.0 < d < 1.0:
-        raise ValueError(f"{contact_ratio=} must lie between 1 and 2")
+        raise TwinError(f"{contact_ratio=} must lie between 1 and 2")
     if double_to_single <= 1.0:
-        raise ValueError(f"{double_to_single=} must be > 1 (two pairs are stiffer than one)")
+        raise TwinError(f"{double_to_single=} must be > 1 (two pairs are stiffer than one)")
     k_single = 1.0 / (1.0 + (double_to_single - 1.0) * d)
     jump = (double_to_single - 1.0) * k_single
     # rect(t) of duty d centred on t = 0: d + sum 2 sin(l pi d)/(l pi) cos(l w t)
@@ -218,7 +225,7 @@ class BacklashOscillator(_Forced):
     def __post_init__(self) -> None:
         _positive(omega=self.omega, gap=self.gap)
         if self.zeta < 0:
-            raise ValueError(f"zeta={self.zeta} must be >= 0")
+            raise TwinError(f"zeta={self.zeta} must be >= 0")
         _harmonic_slots(self.stiffness_harmonics)
 
     def param_array(self) -> np.ndarray:
@@ -308,10 +315,10 @@ class MultistateBevel(_Forced):
     def __post_init__(self) -> None:
         _positive(omega=self.omega, backlash=self.backlash)
         if self.bearing_clearance < 0 or self.zeta < 0:
-            raise ValueError(f"bearing_clearance={self.bearing_clearance} and zeta={self.zeta} must be >= 0")
+            raise TwinError(f"bearing_clearance={self.bearing_clearance} and zeta={self.zeta} must be >= 0")
         for name in ("bearing_stiffness", "bearing_damping", "mesh_direction", "mass_ratio"):
             if len(getattr(self, name)) != 6:
-                raise ValueError(f"{name} needs 6 values ({', '.join(BEARINGS)}), got {getattr(self, name)!r}")
+                raise TwinError(f"{name} needs 6 values ({', '.join(BEARINGS)}), got {getattr(self, name)!r}")
         _harmonic_slots(self.stiffness_harmonics)
 
     def param_array(self) -> np.ndarray:
@@ -388,7 +395,7 @@ def example_differential_bevel(**overrides: Any) -> MultistateBevel:
 def _positive(**values: float) -> None:
     for name, value in values.items():
         if not (value > 0 and math.isfinite(value)):
-            raise ValueError(f"{name}={value} must be > 0")
+            raise TwinError(f"{name}={value} must be > 0")
 
 
 # ----------------------------------------------------------------------------- orbits
@@ -511,9 +518,9 @@ def simulate(system: Any, *, n_transient: int = 300, n_record: int = 100, steps_
         Keep every this many steps of the recorded periods (0: no trajectory).
     """
     if n_record < 1 or n_transient < 0 or steps_per_period < 4:
-        raise ValueError(f"{n_record=} must be >= 1, {n_transient=} >= 0 and {steps_per_period=} >= 4")
+        raise TwinError(f"{n_record=} must be >= 1, {n_transient=} >= 0 and {steps_per_period=} >= 4")
     if not 0 <= n_lyapunov <= system.dimension:
-        raise ValueError(f"{n_lyapunov=} must lie in 0..{system.dimension}")
+        raise TwinError(f"{n_lyapunov=} must lie in 0..{system.dimension}")
     y = np.array(system.initial_state() if y0 is None else y0, dtype=float)
     sw_idx, sw_gap = system.switches()
     reg = _regions(system, y)
@@ -639,10 +646,10 @@ def bifurcation_diagram(system: Any, param: str, values: np.ndarray, *, n_transi
     """
     names = {f.name for f in fields(system)}
     if param not in names:
-        raise ValueError(f"{param=} is not a parameter of {type(system).__name__}: choose one of {sorted(names)}")
+        raise TwinError(f"{param=} is not a parameter of {type(system).__name__}: choose one of {sorted(names)}")
     vals = np.sort(np.asarray(values, dtype=float))
     if vals.ndim != 1 or vals.size < 1:
-        raise ValueError("values must be a non-empty 1-D sequence")
+        raise TwinError("values must be a non-empty 1-D sequence")
     systems = [replace(system, **{param: float(v)}) for v in vals]
     params = np.array([s.param_array() for s in systems])
     periods = np.array([s.period for s in systems])
@@ -654,7 +661,7 @@ def bifurcation_diagram(system: Any, param: str, values: np.ndarray, *, n_transi
     results = []
     for d in directions:
         if d not in ("up", "down"):
-            raise ValueError(f"direction {d!r} must be 'up' or 'down'")
+            raise TwinError(f"direction {d!r} must be 'up' or 'down'")
     if continuation:
         # direction i sweeps its own copy of the values, rows i n .. i n + n - 1
         chains = np.array([[i * n, i * n + n - 1] if d == "up" else [i * n + n - 1, i * n]
@@ -685,3 +692,62 @@ def bifurcation_diagram(system: Any, param: str, values: np.ndarray, *, n_transi
         sws.append(counts[:, 0])
     return Bifurcation(param, vals, tuple(directions), coord, np.array(points), tuple(classes), np.array(lmax),
                        np.array(sws))
+
+
+MODELS = ("bevel", "sdof", "lorenz", "duffing")
+# names a user may say for the SDOF oscillator's parameters, as paper c names the bevel's
+SDOF_ALIASES = {"epsilon": "alt_force", "mean_load": "mean_force", "F": "mean_force"}
+
+
+def parameter_name(model: str, name: str) -> str:
+    """The model's own name of a parameter a user names as paper c does (``epsilon`` on the SDOF)."""
+    return SDOF_ALIASES.get(name, name) if model == "sdof" else name
+
+
+def build_system(
+    model: str,
+    *,
+    geometry: BevelGeometry | None = None,
+    contact_ratio: float | None = None,
+    settings: Sequence[tuple[str, float]] = (),
+) -> Any:
+    """One of :data:`MODELS` with its defaults, paper c's bevel taking the line of action from
+    `geometry` when given, and each (name, value) of `settings` applied.
+
+    Raises
+    ------
+    TwinError
+        For a model or parameter name the model does not have (the message lists the known ones).
+    """
+    if model not in MODELS:
+        raise TwinError(f"no model {model!r}; choose one of {', '.join(MODELS)}")
+    system: Any
+    if model == "bevel":
+        if geometry is not None:
+            system = MultistateBevel.from_geometry(geometry, contact_ratio=contact_ratio or 1.353)
+        else:
+            system = example_differential_bevel()
+    elif geometry is not None:
+        raise TwinError(f"a gearbox geometry applies to the bevel model, not {model}")
+    else:
+        system = {"sdof": BacklashOscillator, "lorenz": Lorenz, "duffing": DuffingOscillator}[model]()
+    numeric = {f.name for f in fields(system) if isinstance(getattr(system, f.name), int | float)}
+    changes: dict[str, Any] = {}
+    for name, value in settings:
+        key = parameter_name(model, name)
+        if key not in numeric:
+            raise TwinError(
+                f"{name}={value:g}: {model} has no numeric parameter {key!r}; choose one of {', '.join(sorted(numeric))}"
+            )
+        changes[key] = bool(value) if isinstance(getattr(system, key), bool) else value
+    return replace(system, **changes)
+
+
+def settings_of(system: Any) -> dict[str, Any]:
+    """Every parameter of a model, by name (JSON-ready)."""
+    return {f.name: getattr(system, f.name) for f in fields(system)}
+
+
+def bifurcation_sweep(system: Any, param: str, lo: float, hi: float, n: int, **options: Any) -> Bifurcation:
+    """:func:`bifurcation_diagram` over `n` values of `param` evenly from `lo` to `hi`."""
+    return bifurcation_diagram(system, param, np.linspace(lo, hi, n), **options)

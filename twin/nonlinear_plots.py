@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .nonlinear import Bifurcation, Orbit
+from .plots import figure, png
 
 __all__ = ["plot_bifurcation", "plot_orbit"]
 
@@ -18,28 +17,10 @@ _STATE_COLOURS = {"contact": "tab:green", "separation": "tab:orange", "back": "t
 
 
 def _figure(nrows: int, ncols: int, size: tuple[float, float]) -> tuple[Any, Any]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt.subplots(nrows, ncols, figsize=size, squeeze=False, constrained_layout=True)
+    return figure(nrows, ncols, size, layout="constrained")
 
 
-def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
-    import matplotlib.pyplot as plt
-
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(tmp, out)
-    return out
-
-
-def plot_bifurcation(b: Bifurcation, path: str | os.PathLike[str], *, backlash: float | None = 1.0,
-                     title: str | None = None) -> Path:
+def plot_bifurcation(b: Bifurcation, *, backlash: float | None = 1.0, title: str | None = None) -> bytes:
     """The time-section points against the swept parameter, with the largest Lyapunov exponent below.
 
     Each direction of the sweep has its colour (hysteresis shows as two branches); +-D are
@@ -71,14 +52,14 @@ def plot_bifurcation(b: Bifurcation, path: str | os.PathLike[str], *, backlash: 
         ax2.set_ylabel("largest Lyapunov exponent λ_max")
         ax2.legend(loc="best", fontsize=8)
         ax2.set_title("λ_max > 0: chaos")
-    return _save(fig, path)
+    return png(fig)
 
 
 def _param_label(param: str) -> str:
     return {"omega": "mesh frequency ω (dimensionless)", "epsilon": "transmission error ε (dimensionless)"}.get(param, param)
 
 
-def plot_orbit(orbit: Orbit, path: str | os.PathLike[str], *, title: str | None = None) -> Path:
+def plot_orbit(orbit: Orbit, *, title: str | None = None) -> bytes:
     """Phase portrait of the mesh coordinate with the three Poincare sections and a time history."""
     sys = orbit.system
     i = orbit.mesh_coordinate
@@ -131,4 +112,4 @@ def plot_orbit(orbit: Orbit, path: str | os.PathLike[str], *, title: str | None 
     fig.suptitle(title or f"{type(sys).__name__}: motion {cls.label} "
                  f"(separations/period {cls.separations_per_period:.2f}, back contacts/period "
                  f"{cls.back_contacts_per_period:.2f}{lam})", fontsize=10)
-    return _save(fig, path)
+    return png(fig)

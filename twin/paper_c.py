@@ -14,9 +14,6 @@ Each figure goes with a test in ``tests/test_nonlinear.py`` that asserts the sam
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 
 from .nonlinear import bifurcation_diagram, example_differential_bevel, simulate
@@ -25,27 +22,43 @@ from .nonlinear_plots import plot_bifurcation, plot_orbit
 __all__ = ["paper_c_figures"]
 
 
-def paper_c_figures(out_dir: str | os.PathLike[str], *, n_values: int = 200, steps_per_period: int = 128) -> list[Path]:
-    """Write the figures listed in the module docstring; returns their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
+def paper_c_figures(*, n_values: int = 200, steps_per_period: int = 128) -> dict[str, bytes]:
+    """The figures listed in the module docstring, as PNG bytes by file name."""
+    figures: dict[str, bytes] = {}
     m = example_differential_bevel()
-    b = bifurcation_diagram(m, "omega", np.linspace(0.2, 3.0, n_values), directions=("up", "down"), lyapunov=True,
-                            steps_per_period=steps_per_period)
-    paths.append(plot_bifurcation(b, out / "omega_sweep.png",
-                                  title="Paper c, ε = 0.18: 1-0-0 at low ω, then 1-1-0 and 2-2-0 (separation)"))
-    b = bifurcation_diagram(example_differential_bevel(omega=1.6), "epsilon", np.linspace(0.02, 0.8, n_values),
-                            directions=("up", "down"), lyapunov=True, steps_per_period=steps_per_period)
-    paths.append(plot_bifurcation(b, out / "epsilon_sweep.png",
-                                  title="Paper c, ω = 1.6: grazing, period doubling, chaos with back-side contact"))
-    b = bifurcation_diagram(example_differential_bevel(epsilon=0.4), "omega", np.linspace(0.2, 3.0, n_values),
-                            directions=("up", "down"), lyapunov=True, steps_per_period=steps_per_period)
-    paths.append(plot_bifurcation(b, out / "omega_sweep_eps0.4.png",
-                                  title="ε = 0.4: chaotic windows with contact, separation and back-side contact"))
-    for name, kw in (("orbit_1-0-0", {"omega": 0.5}), ("orbit_2-2-0", {"omega": 2.2}),
-                     ("orbit_chaos", {"omega": 2.4, "epsilon": 0.4})):
-        orbit = simulate(example_differential_bevel(**kw), n_record=300, steps_per_period=steps_per_period,
-                         n_lyapunov=1, trajectory_stride=2)
-        paths.append(plot_orbit(orbit, out / f"{name}.png"))
-    return paths
+    b = bifurcation_diagram(
+        m, "omega", np.linspace(0.2, 3.0, n_values), directions=("up", "down"), lyapunov=True, steps_per_period=steps_per_period
+    )
+    figures["omega_sweep.png"] = plot_bifurcation(b, title="Paper c, ε = 0.18: 1-0-0 at low ω, then 1-1-0 and 2-2-0 (separation)")
+    b = bifurcation_diagram(
+        example_differential_bevel(omega=1.6),
+        "epsilon",
+        np.linspace(0.02, 0.8, n_values),
+        directions=("up", "down"),
+        lyapunov=True,
+        steps_per_period=steps_per_period,
+    )
+    figures["epsilon_sweep.png"] = plot_bifurcation(
+        b, title="Paper c, ω = 1.6: grazing, period doubling, chaos with back-side contact"
+    )
+    b = bifurcation_diagram(
+        example_differential_bevel(epsilon=0.4),
+        "omega",
+        np.linspace(0.2, 3.0, n_values),
+        directions=("up", "down"),
+        lyapunov=True,
+        steps_per_period=steps_per_period,
+    )
+    figures["omega_sweep_eps0.4.png"] = plot_bifurcation(
+        b, title="ε = 0.4: chaotic windows with contact, separation and back-side contact"
+    )
+    for name, kw in (
+        ("orbit_1-0-0", {"omega": 0.5}),
+        ("orbit_2-2-0", {"omega": 2.2}),
+        ("orbit_chaos", {"omega": 2.4, "epsilon": 0.4}),
+    ):
+        orbit = simulate(
+            example_differential_bevel(**kw), n_record=300, steps_per_period=steps_per_period, n_lyapunov=1, trajectory_stride=2
+        )
+        figures[f"{name}.png"] = plot_orbit(orbit)
+    return figures

@@ -29,6 +29,7 @@ import numba as nb
 import numpy as np
 
 from .dynamics import EightDof
+from .errors import TwinError
 
 __all__ = [
     "GearPairModel",
@@ -65,7 +66,7 @@ class MeshExcitation:
         (n = floor(eps)): a pair is in contact a fraction eps of each mesh period, so
         k(phi) / k_m = 1 + sum_l (2 / (pi l eps)) sin(pi l eps) cos(l (phi - pi eps))."""
         if not contact_ratio >= 1.0:
-            raise ValueError(f"{contact_ratio=} must be >= 1")
+            raise TwinError(f"{contact_ratio=} must be >= 1")
         eps = float(contact_ratio)
         ratios = tuple(2.0 / (math.pi * h * eps) * math.sin(math.pi * h * eps) for h in range(1, harmonics + 1))
         phases = tuple(-h * math.pi * eps for h in range(1, harmonics + 1))
@@ -80,7 +81,7 @@ class MeshExcitation:
         (the face overlap of spiral teeth smooths the stiffness; eps_b = 0 gives the spur-type
         rectangular wave of :meth:`from_contact_ratio`)."""
         if not profile >= 1.0 or face < 0:
-            raise ValueError(f"contact ratios {profile=} (>= 1) and {face=} (>= 0)")
+            raise TwinError(f"contact ratios {profile=} (>= 1) and {face=} (>= 0)")
 
         def sinc(x: float) -> float:
             return 1.0 if x == 0 else math.sin(math.pi * x) / (math.pi * x)

@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
+from .errors import TwinError
+
 __all__ = [
     "PAPER_B_RMS_RISE",
     "PAPER_B_SD_RISE",
@@ -88,12 +90,12 @@ class RigRunSpec:
     def __post_init__(self) -> None:
         for name in ("speed_rpm", "duration_s", "rate_hz", "scalar_rate_hz", "body_lag_s"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"{name}={getattr(self, name)} must be > 0")
+                raise TwinError(f"{name}={getattr(self, name)} must be > 0")
         if self.torque_nm < 0:
-            raise ValueError(f"torque_nm={self.torque_nm} must be >= 0")
+            raise TwinError(f"torque_nm={self.torque_nm} must be >= 0")
         mesh = self.pinion_teeth * self.speed_rpm / 60.0
         if 5 * mesh >= self.rate_hz / 2:
-            raise ValueError(f"5 mesh harmonics of {mesh:g} Hz do not fit below Nyquist at {self.rate_hz:g} Hz")
+            raise TwinError(f"5 mesh harmonics of {mesh:g} Hz do not fit below Nyquist at {self.rate_hz:g} Hz")
 
     @property
     def mesh_hz(self) -> float:
@@ -195,7 +197,7 @@ def tach_pulses(spec: RigRunSpec, *, shaft: str = "pinion", pulses_per_rev: int 
     for the first tenth of each of the `pulses_per_rev` marks per revolution, the shaft angle that
     of :func:`simulate_rig_signal` (zero at t = 0)."""
     if shaft not in ("pinion", "gear"):
-        raise ValueError(f"{shaft=} must be 'pinion' or 'gear'")
+        raise TwinError(f"{shaft=} must be 'pinion' or 'gear'")
     n = round(spec.duration_s * spec.rate_hz)
     f = spec.speed_rpm / 60.0 * (1.0 if shaft == "pinion" else spec.pinion_teeth / spec.gear_teeth)
     marks = np.mod(np.arange(n) * (f * pulses_per_rev / spec.rate_hz), 1.0)

@@ -99,12 +99,13 @@ def thermal_vibration_table(
     reference temperature with its elastic stiffness; each row re-derives k_T from it."""
     import dataclasses
 
-    import numpy as np
+    from features.time_domain import rms, standard_deviation
 
     from .dynamics import EightDof
     from .response import GearPairModel, MeshExcitation, steady_state
 
-    assert isinstance(linear, EightDof)
+    if not isinstance(linear, EightDof):
+        raise TypeError(f"linear must be an EightDof, not {type(linear).__name__}")
     g = linear.geometry
     ratio = g.gear_teeth / g.pinion_teeth
     rows = []
@@ -120,7 +121,7 @@ def thermal_vibration_table(
             model = GearPairModel(lin, ex, load_torque_nm=torque * ratio, backlash_m=backlash_m)
             r = steady_state(model, speed_rpm=speed_rpm, record_periods=record_periods)
             a = r.housing_acceleration(model)
-            stats.append((th.thermal_n_m, lin.mesh_mode_hz(), float(np.sqrt(np.mean(a * a))), float(np.std(a))))
+            stats.append((th.thermal_n_m, lin.mesh_mode_hz(), float(rms(a)), float(standard_deviation(a))))
         (k0, f0, rms0, sd0), (k1, f1, rms1, sd1) = stats
         rows.append({
             "torque_nm": float(torque), "k_mesh_cold_n_m": k0, "k_mesh_hot_n_m": k1, "mesh_mode_cold_hz": f0,

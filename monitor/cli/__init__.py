@@ -1,0 +1,112 @@
+"""The ``gearwatch`` command line: one module per command group, each a thin handler.
+
+Every command has ``--help``. With ``--json`` a command prints one JSON document on stdout and
+everything else on stderr. Exit codes: 0 done; 1 the work failed (nothing readable, a damaged log
+under ``--strict``, an output that cannot be written); 2 a usage or config error (the flag or key
+named). A programming error is not dressed up as a user error: it shows its traceback.
+
+Compiled kernels are cached per user (``$XDG_CACHE_HOME/gearwatch/numba``, or ``NUMBA_CACHE_DIR``
+when set), never beside the installed code, so a second process does not recompile and an install
+leaves nothing behind in site-packages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from . import analyze, config, demo, inspect, simulate, twin
+from ._common import UsageError, err
+
+__all__ = ["build_parser", "kernel_cache_dir", "main"]
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from ..config.loader import builtin_configs
+
+    p = argparse.ArgumentParser(
+        prog="gearwatch",
+        description="Condition monitoring of gearbox vibration with a physics twin of a spiral bevel gear pair.",
+        epilog=f"shipped gearbox configs (use the name or a path): {', '.join(sorted(builtin_configs()))}. "
+        "Exit codes: 0 done, 1 the work failed, 2 a usage or config error.",
+        allow_abbrev=False,
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for group in (demo, analyze, simulate, inspect, config, twin):
+        group.register(sub)
+    _no_abbreviations(p)
+    return p
+
+
+def _no_abbreviations(parser: argparse.ArgumentParser) -> None:
+    """No command takes a prefix of an option (``--db`` must not be read as ``--dbc``)."""
+    parser.allow_abbrev = False
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _no_abbreviations(child)
+
+
+def kernel_cache_dir() -> Path:
+    """Where compiled numerical kernels are cached: ``NUMBA_CACHE_DIR``, else the user's cache."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given:
+        return Path(given)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "gearwatch" / "numba"
+
+
+def _announce_compilation(cache: Path) -> None:
+    """Say so, once, when a numerical kernel is compiled rather than loaded from the cache (numba
+    reports a compilation as its ``numba:compile`` event; a cache hit is no compilation)."""
+    from numba.core import event
+
+    class Announce(event.Listener):
+        said = False
+
+        def on_start(self, ev: object) -> None:
+            if not self.said:
+                self.said = True
+                err(f"compiling numerical kernels, first run only (cached in {cache}) ...")
+
+        def on_end(self, ev: object) -> None:
+            pass
+
+    event.register("numba:compile", Announce())
+
+
+def main(argv: list[str] | None = None) -> int:
+    cache = kernel_cache_dir()
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(cache))  # read by numba when it is first imported
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    from ingest.errors import IngestError
+
+    from ..config import ConfigError
+
+    if getattr(args, "compiles", False):
+        _announce_compilation(cache)
+    try:
+        code: int = args.func(args)
+    except (UsageError, ConfigError) as exc:
+        err(f"error: {exc}")
+        return EXIT_USAGE
+    except IngestError as exc:
+        err(f"error: {exc}")
+        return EXIT_FAILED
+    except OSError as exc:
+        if exc.filename is None:  # not about a file the user named: a real fault
+            raise
+        err(f"error: {exc.strerror or exc}: {exc.filename}")
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        err("interrupted")
+        return 130
+    return code

@@ -1,0 +1,126 @@
+"""What every command shares: argument types that check values in the user's terms, the usage
+error, loading a gearbox config, printing JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+__all__ = [
+    "UsageError",
+    "err",
+    "gearbox",
+    "non_negative_float",
+    "positive_float",
+    "positive_int",
+    "print_json",
+    "range_a_b",
+    "setting",
+    "sweep_range",
+    "write_png",
+]
+
+
+class UsageError(Exception):
+    """A command was asked for something it cannot do; the message names the flag (exit 2)."""
+
+
+def err(*args: object) -> None:
+    """Print to stderr (stdout is kept for the result, and for the one JSON document of --json)."""
+    print(*args, file=sys.stderr)
+
+
+def print_json(doc: Any) -> None:
+    print(json.dumps(doc))
+
+
+def gearbox(name: str) -> Any:
+    """The gearbox config at a path, or a shipped one by name."""
+    from ..config import load_config, resolve_config_path
+
+    return load_config(resolve_config_path(name))
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (a speed, a duration, a rate)."""
+    value = _number(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0 (got {text})")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0."""
+    value = _number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (got {text})")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1 (got {text})")
+    return value
+
+
+def range_a_b(text: str) -> tuple[float, float]:
+    """A constant ``A`` or a ramp ``A:B``."""
+    parts = text.split(":", 1)
+    try:
+        values = [_number(p) for p in parts]
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number or A:B (for example 40:80)") from None
+    return (values[0], values[-1])
+
+
+def sweep_range(text: str) -> tuple[float, float, int]:
+    """``A:B:N``: N values from A to B."""
+    try:
+        a, b, n = text.split(":")
+        lo, hi, count = _number(a), _number(b), int(n)
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected A:B:N, for example 0.5:3.0:400") from None
+    if count < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: N must be >= 1")
+    return lo, hi, count
+
+
+def setting(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` for a model parameter."""
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE, for example omega=1.6")
+    try:
+        return name.strip(), _number(value)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r}: {value!r} is not a number") from None
+
+
+def write_png(path: str, data: bytes) -> None:
+    """Write a figure where the user asked (atomically), and say where."""
+    from pathlib import Path
+
+    from ingest import atomic_write
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(out, data)
+    err(f"plot: {out}")

@@ -1,0 +1,121 @@
+"""``gearwatch analyze``: features, summary and report of rig logs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from ._common import err, gearbox, positive_float, print_json
+
+__all__ = ["print_summary", "register"]
+
+
+def register(sub: Any) -> None:
+    a = sub.add_parser(
+        "analyze",
+        help="features, summary and HTML report of rig logs",
+        description="Analyze rig logs: a Parquet feature table, a JSON summary and an HTML report.",
+    )
+    a.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOG",
+        help="rig log(s): .mcap (or a folder of one split recording), CAN logs (.blf .asc .log .trc), "
+        "arrays (.csv .wav .mat .npy)",
+    )
+    a.add_argument(
+        "--rate-hz",
+        type=positive_float,
+        default=None,
+        help="sampling rate of array files (default: the file's, else the sensor's)",
+    )
+    a.add_argument("--unit", default=None, help="unit of array values, e.g. m/s^2 or g (default: the sensor's unit)")
+    a.add_argument("--scale", type=float, default=1.0, help="factor on array values (WAV: on the +-1 full scale)")
+    a.add_argument("--dbc", metavar="FILE", help="DBC for CAN logs (default: the config's [gearbox] dbc)")
+    a.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
+    a.add_argument("--out", default="gearwatch-out", metavar="DIR", help="output folder (default: %(default)s)")
+    a.add_argument(
+        "--speed-rpm",
+        type=positive_float,
+        default=None,
+        help="constant pinion-side speed to assume when the log has no speed channel",
+    )
+    a.add_argument("--strict", action="store_true", help="exit 1 when a log is damaged (the readable part is still analyzed)")
+    a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
+    a.set_defaults(func=run, compiles=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..offline import run_analysis
+
+    config = gearbox(args.gearbox)
+    t0 = time.perf_counter()
+    res = run_analysis(
+        args.logs,
+        config,
+        args.out,
+        constant_speed_rpm=args.speed_rpm,
+        progress=None if not args.json else False,
+        dbc=args.dbc,
+        rate_hz=args.rate_hz,
+        unit=args.unit,
+        scale=args.scale,
+    )
+    damaged = [a.path for a in res.analyses if a.quality.truncated]
+    for a in res.analyses:
+        for e in a.quality.errors[:3]:
+            err(f"warning: {e}")
+        if a.quality.truncated:
+            err(f"warning: {a.path} is damaged; analyzed the readable {a.duration_s:.2f} s ({len(a.frames)} windows)")
+    if args.json:
+        print_json(res.summary)
+    else:
+        print(f"analyzed {len(args.logs)} log(s), {len(res.table)} windows in {time.perf_counter() - t0:.1f} s")
+        print_summary(res.summary)
+        print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
+    return 1 if (args.strict and damaged) else 0
+
+
+def print_summary(summary: dict[str, Any], out: Any = None) -> None:
+    """The summary as a person reads it: per channel, the temperature steps, data quality."""
+    out = out or sys.stdout
+    for ch, c in summary.get("channels", {}).items():
+        print(f"\n{ch}: RMS {c['rms_mean']:.4f} m/s², SD {c['sd_mean']:.4f} m/s², kurtosis {c['kurtosis_mean']:.3f}", file=out)
+        if c.get("mesh_expected_hz") is not None and c.get("mesh_measured_hz") is not None:
+            print(
+                f"  mesh frequency: expected {c['mesh_expected_hz']:.3f} Hz (z·n/60), measured "
+                f"{c['mesh_measured_hz']:.3f} Hz, error {100 * c['mesh_error_rel']:+.4f} %",
+                file=out,
+            )
+    steps = summary.get("temperature_steps")
+    if isinstance(steps, dict):
+        _print_steps(steps, out)
+    for log in summary.get("logs", []):
+        q = log["quality"]
+        if log["notes"] or q["errors"]:
+            print(f"\ndata quality of {log['path']}:", file=out)
+            for note in log["notes"]:
+                print(f"  {note}", file=out)
+            for e in q["errors"][:5]:
+                print(f"  {e}", file=out)
+
+
+def _print_steps(steps: dict[str, Any], out: Any) -> None:
+    for ch, entry in steps.get("channels", {}).items():
+        print(f"\n{ch} per {steps['step_c']:g} °C step of {steps['temperature_column']}:", file=out)
+        print(f"  {'band °C':>11} {'windows':>7} {'RMS m/s²':>9} {'ΔRMS %':>8} {'SD m/s²':>9} {'ΔSD %':>8}", file=out)
+        for r in entry["steps"]:
+            band = f"{r['from_c']:.0f}–{r['to_c']:.0f}"
+            print(
+                f"  {band:>11} {r['windows']:>7d} {r['rms']:>9.4f} {r['rms_change_pct']:>+8.2f} "
+                f"{r['sd']:>9.4f} {r['sd_change_pct']:>+8.2f}",
+                file=out,
+            )
+        fit = entry.get("fit", {})
+        if fit:
+            print(
+                f"  linear fit: RMS {fit['rms_rise_per_40k_pct']:+.2f} % and SD {fit['sd_rise_per_40k_pct']:+.2f} % per 40 K",
+                file=out,
+            )

@@ -1,0 +1,60 @@
+"""``gearwatch inspect``: what a log holds, and its data quality."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ._common import positive_float, print_json
+
+__all__ = ["register"]
+
+
+def register(sub: Any) -> None:
+    i = sub.add_parser(
+        "inspect",
+        help="what a log holds, and its data quality",
+        description="List a log's channels with message counts, schemas, rates and time span (a CAN "
+        "log: its ids, decoded with --dbc), and its data-quality report, without analyzing it.",
+    )
+    i.add_argument("log", metavar="LOG")
+    i.add_argument("--dbc", metavar="FILE", help="decode a CAN log's frames with this DBC (signal names, units, ranges)")
+    i.add_argument("--rate-hz", type=positive_float, default=None, help="sampling rate of an array file that does not hold one")
+    i.add_argument("--json", action="store_true", help="print the report as one JSON document on stdout")
+    i.set_defaults(func=run, compiles=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..inspect import inspect_log
+
+    report = inspect_log(args.log, dbc=args.dbc, rate_hz=args.rate_hz)
+    if args.json:
+        print_json(report)
+        return 0
+    print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, {report['duration_s']:.3f} s")
+    for cid in report.get("can_ids", []):
+        kind = ("extended" if cid["extended"] else "standard") + (" FD" if cid["fd"] else "")
+        name = f" {cid['message']}" if "message" in cid else ""
+        print(f"  {cid['id']}{name}: {cid['frames']} frames ({kind}), {cid['rate_hz']:.4g} Hz, bytes {cid['lengths']}")
+        _print_signals(cid.get("signals", []))
+    for m in report.get("messages_by_pgn_or_transport", []):
+        print(f"  {m['id']} {m['message']} (by PGN or transport protocol):")
+        _print_signals(m["signals"])
+    for ch in report.get("channels", []):
+        rate = f", {ch['rate_hz']:g} Hz" if ch.get("rate_hz") else ""
+        samples = f", {ch['samples']} samples" if ch.get("samples") else ""
+        unit = f", unit {ch['unit']}" if ch.get("unit") else ""
+        print(f"  {ch['topic']}: {ch['messages']} messages [{ch['schema']} / {ch['encoding']}]{samples}{rate}{unit}")
+    q = report["quality"]
+    print("data quality: " + ("clean" if q["clean"] else "problems"))
+    for reason, n in q["skipped_by_reason"].items():
+        print(f"  skipped {n}: {reason}")
+    for e in q["errors"][:10]:
+        print(f"  {e}")
+    return 0
+
+
+def _print_signals(signals: list[dict[str, Any]]) -> None:
+    for sig in signals:
+        rng = f" [{sig['min']:.6g} .. {sig['max']:.6g}]" if sig["values"] else ""
+        print(f"      {sig['name']}: {sig['values']} values{rng} {sig['unit']}")

@@ -1,0 +1,20 @@
+"""``gearwatch twin ...``: the command group of the twin's studies."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from . import twin_linear, twin_nonlinear
+
+__all__ = ["register"]
+
+
+def register(sub: Any) -> None:
+    t = sub.add_parser(
+        "twin",
+        help="the gear-pair twin: 8-DOF modes, response, Kv, thermal rise; nonlinear dynamics (bifurcation, lyapunov, orbit)",
+        description="Run the twin's dynamic models.",
+    )
+    tsub = t.add_subparsers(dest="twin_command", metavar="SUBCOMMAND")
+    twin_nonlinear.register(tsub)
+    twin_linear.register(tsub)

@@ -1,0 +1,272 @@
+"""``gearwatch twin modes|response|sweep|runup|thermal``: the 8-DOF twin of a gearbox."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ._common import gearbox, non_negative_float, positive_float, positive_int, print_json, sweep_range, write_png
+
+__all__ = ["register"]
+
+
+def register(tsub: Any) -> None:
+    m = tsub.add_parser(
+        "modes",
+        help="modes of the linear 8-DOF model of a gearbox (Campbell diagram)",
+        description="Undamped modes of the 8-DOF lumped model at the ISO 10300 mean mesh stiffness: "
+        "frequencies, the mesh's share of each mode's strain energy, and the pinion "
+        "speeds where a mesh harmonic meets a mode.",
+    )
+    m.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
+    m.add_argument(
+        "--torque-nm", type=positive_float, default=None, help="pinion torque for the ISO load factor (default: rated)"
+    )
+    m.add_argument("--plot", metavar="FILE", help="write the Campbell diagram as PNG")
+    m.add_argument("--json", action="store_true", help="print the modes as JSON on stdout")
+    m.set_defaults(func=modes)
+    rs = tsub.add_parser(
+        "response",
+        help="steady-state response of the 8-DOF twin at one speed and load",
+        description="Integrate the 8-DOF model (compiled RK4) until the motion repeats every mesh "
+        "period (detected), then report mesh force, Kv, DTE, tooth separation and the "
+        "housing acceleration; --plot draws force, DTE and the housing spectrum.",
+    )
+    _pair_args(rs)
+    rs.add_argument("--periods", type=positive_int, default=32, help="mesh periods recorded (default %(default)s)")
+    rs.set_defaults(func=response, compiles=True)
+    sw = tsub.add_parser(
+        "sweep",
+        help="dynamic load factor Kv over a speed range",
+        description="Kv = max dynamic / static mesh force at each speed (steady state), against the mesh mode's critical speeds.",
+    )
+    _pair_args(sw, speed=False)
+    sw.add_argument(
+        "--range",
+        type=sweep_range,
+        default=(50.0, 5000.0, 100),
+        metavar="A:B:N",
+        help="N pinion speeds from A to B rpm, A > 0 (default 50:5000:100)",
+    )
+    sw.set_defaults(func=sweep, steps_per_mesh=32, compiles=True)
+    ru = tsub.add_parser(
+        "runup",
+        help="a linear run-up of the pinion (paper a section 4.3)",
+        description="The pinion speed rises linearly; mesh force, DTE and housing acceleration.",
+    )
+    _pair_args(ru, speed=False)
+    ru.add_argument("--from-rpm", type=non_negative_float, default=0.0, help="start speed (default %(default)s)")
+    ru.add_argument("--to-rpm", type=positive_float, default=5000.0, help="end speed (default %(default)s)")
+    ru.add_argument("--duration-s", type=positive_float, default=0.5, help="run-up time (default %(default)s)")
+    ru.set_defaults(func=runup, steps_per_mesh=32, compiles=True)
+    th = tsub.add_parser(
+        "thermal",
+        help="vibration rise with body temperature, the twin beside paper b",
+        description="Thermal mesh stiffness (paper b section 3) in the 8-DOF twin: housing "
+        "acceleration RMS and SD at two oil temperatures per torque, beside paper b's "
+        "measured rises.",
+    )
+    th.add_argument("--gearbox", default="scuffing-rig", metavar="CFG", help="gearbox config (default: %(default)s)")
+    th.add_argument("--speed-rpm", type=positive_float, default=1200.0, help="pinion speed (default: %(default)s)")
+    th.add_argument("--torques", type=positive_float, nargs="+", default=None, help="pinion torques (default: the test torques)")
+    th.add_argument(
+        "--oil-temp-c",
+        type=float,
+        nargs=2,
+        default=(40.0, 80.0),
+        metavar=("COLD", "HOT"),
+        help="oil spray temperatures (default: 40 80)",
+    )
+    th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
+    th.set_defaults(func=thermal, compiles=True)
+
+
+def _pair_args(p: Any, *, speed: bool = True) -> None:
+    p.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
+    if speed:
+        p.add_argument("--speed-rpm", type=positive_float, required=True, help="pinion speed (rpm)")
+    p.add_argument("--torque-nm", type=positive_float, required=True, help="load torque on the gear (N·m)")
+    p.add_argument(
+        "--te-um", type=non_negative_float, default=2.0, help="static transmission error amplitude (µm, default %(default)s)"
+    )
+    p.add_argument(
+        "--backlash-um",
+        type=non_negative_float,
+        default=100.0,
+        help="backlash along the line of action (µm, default %(default)s)",
+    )
+    p.add_argument("--steps-per-mesh", type=positive_int, default=64, help="RK4 steps per mesh period (default %(default)s)")
+    p.add_argument("--plot", metavar="FILE", help="write a PNG")
+    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
+def _pair(args: argparse.Namespace) -> tuple[Any, Any]:
+    from twin.studies import loaded_pair
+
+    config = gearbox(args.gearbox)
+    model = loaded_pair(
+        config.geometry, config.dynamics, gear_torque_nm=args.torque_nm, te_um=args.te_um, backlash_um=args.backlash_um
+    )
+    return config, model
+
+
+def modes(args: argparse.Namespace) -> int:
+    from twin.plots import campbell_png
+    from twin.studies import modes_study
+
+    config = gearbox(args.gearbox)
+    torque = config.operating.rated_torque_nm if args.torque_nm is None else args.torque_nm
+    lo_hi, n_h = config.operating.speed_range_rpm, config.analysis.n_harmonics
+    report, freqs, energy = modes_study(
+        config.geometry,
+        config.dynamics,
+        torque_nm=torque,
+        speed_range_rpm=lo_hi,
+        n_harmonics=n_h,
+        density_kg_m3=config.material.density_kg_m3,
+    )
+    report = {"gearbox": config.id, **report}
+    if args.plot:
+        title = f"{config.id}: 8-DOF modes (red: mesh mode) and mesh harmonics"
+        write_png(
+            args.plot,
+            campbell_png(
+                freqs, energy, pinion_teeth=config.geometry.pinion_teeth, speed_range_rpm=lo_hi, n_harmonics=n_h, title=title
+            ),
+        )
+    if args.json:
+        print_json(report)
+        return 0
+    print(
+        f"{config.id}: k_mesh {report['mesh_stiffness_n_m']:.3g} N/m (ISO 10300 c_gamma {report['c_gamma_n_mm_um']:.3g}), "
+        f"torsional 2-DOF {report['torsional_two_dof_hz']:.1f} Hz, ISO 10300 n_E1 {report['iso10300_resonance_rpm']:.0f} rpm"
+    )
+    for r in report["modes"]:
+        crit = ", ".join(f"{c['harmonic']}x at {c['pinion_rpm']:.0f} rpm" for c in r["critical_speeds"])
+        mark = "  <- mesh mode" if r["mode"] == report["mesh_mode"] else ""
+        print(
+            f"  mode {r['mode']}: {r['frequency_hz']:9.1f} Hz  mesh energy {r['mesh_energy_fraction']:5.1%}  "
+            f"({r['dominant_dof']}){'  critical: ' + crit if crit else ''}{mark}"
+        )
+    return 0
+
+
+def response(args: argparse.Namespace) -> int:
+    from twin.plots import response_png
+    from twin.studies import response_study
+
+    config, model = _pair(args)
+    study = response_study(model, speed_rpm=args.speed_rpm, periods=args.periods, steps_per_mesh=args.steps_per_mesh)
+    report = {"gearbox": config.id, "gear_torque_nm": args.torque_nm, **study.report}
+    if args.plot:
+        write_png(args.plot, response_png(study, f"{config.id}: {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m on the gear"))
+    if args.json:
+        print_json(report)
+        return 0
+    print(
+        f"{config.id} at {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m: mesh {report['mesh_hz']:.1f} Hz, steady after "
+        f"{report['transient_mesh_periods']} mesh periods{'' if report['converged'] else ' (NOT converged)'}"
+    )
+    print(
+        f"  mesh force {report['mesh_force_min_n']:.0f} .. {report['mesh_force_max_n']:.0f} N (static "
+        f"{report['static_mesh_force_n']:.0f} N), Kv {report['kv']:.3f}, "
+        f"tooth separation: {'yes' if report['tooth_separation'] else 'no'}"
+    )
+    print("  mesh-force harmonics (N): " + ", ".join(f"{k + 1}x {v:.1f}" for k, v in enumerate(report["mesh_force_harmonics_n"])))
+    print(
+        f"  DTE {report['dte_pp_um']:.3f} um peak to peak; housing acceleration {report['housing_accel_rms_m_s2']:.3f} m/s² RMS"
+    )
+    return 0
+
+
+def sweep(args: argparse.Namespace) -> int:
+    from twin.plots import sweep_png
+    from twin.studies import speeds_rpm, sweep_study
+
+    lo, hi, n = args.range
+    if not lo > 0:
+        raise _usage(f"--range {lo:g}:{hi:g}:{n}: the speeds must be > 0 rpm (the twin has no steady state at rest)")
+    config, model = _pair(args)
+    report = {"gearbox": config.id, **sweep_study(model, speeds_rpm=speeds_rpm(lo, hi, n), steps_per_mesh=args.steps_per_mesh)}
+    if args.plot:
+        write_png(args.plot, sweep_png(report, f"{config.id}: dynamic load factor"))
+    if args.json:
+        print_json(report)
+        return 0
+    kv, speeds = report["kv"], report["speeds_rpm"]
+    i = max(range(len(kv)), key=kv.__getitem__)
+    crit = ", ".join(f"{k}x {rpm:.0f} rpm" for k, rpm in report["critical_rpm"].items())
+    print(
+        f"{config.id}: {n} speeds in {report['seconds']:.1f} s; Kv max {kv[i]:.3f} at {speeds[i]:.0f} rpm; "
+        f"mesh mode {report['mesh_mode_hz']:.0f} Hz (critical: {crit})"
+    )
+    return 0
+
+
+def runup(args: argparse.Namespace) -> int:
+    from twin.plots import response_png
+    from twin.studies import runup_study
+
+    if args.to_rpm <= args.from_rpm:
+        raise _usage(f"--to-rpm {args.to_rpm:g} must be above --from-rpm {args.from_rpm:g} for a run-up")
+    config, model = _pair(args)
+    study = runup_study(
+        model, from_rpm=args.from_rpm, to_rpm=args.to_rpm, duration_s=args.duration_s, steps_per_mesh=args.steps_per_mesh
+    )
+    report = {"gearbox": config.id, **study.report}
+    title = f"{config.id}: run-up {args.from_rpm:g} -> {args.to_rpm:g} rpm in {args.duration_s:g} s"
+    if args.plot:
+        write_png(args.plot, response_png(study, title))
+    if args.json:
+        print_json(report)
+        return 0
+    print(
+        f"{title}: mesh force {report['mesh_force_min_n']:.0f} .. {report['mesh_force_max_n']:.0f} N, "
+        f"tooth separation: {'yes' if report['tooth_separation'] else 'no'}"
+    )
+    return 0
+
+
+def thermal(args: argparse.Namespace) -> int:
+    from twin.studies import thermal_study
+    from twin.thermal import E_T_DEFAULT
+
+    config = gearbox(args.gearbox)
+    torques = tuple(args.torques) if args.torques else tuple(config.operating.test_torques_nm)
+    rows = thermal_study(
+        lambda tq: config.eight_dof(torque_nm=tq)[0],
+        speed_rpm=args.speed_rpm,
+        torques_nm=torques,
+        oil_temps_c=tuple(args.oil_temp_c),
+    )
+    if args.json:
+        print_json(
+            {
+                "gearbox": config.id,
+                "speed_rpm": args.speed_rpm,
+                "oil_temp_c": list(args.oil_temp_c),
+                "e_t": E_T_DEFAULT,
+                "rows": rows,
+            }
+        )
+        return 0
+    print(
+        f"{config.id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC "
+        f"(E_t = {E_T_DEFAULT:g}, uncalibrated): twin beside paper b section 4"
+    )
+    print("  torque   k_mesh cold -> hot (MN/m)   mesh mode (Hz)    RMS rise: twin / paper   SD rise: twin / paper")
+    for r in rows:
+        pr = f"{100 * r['paper_b_rms_rise']:.2f} %" if r["paper_b_rms_rise"] is not None else "-"
+        ps = f"{100 * r['paper_b_sd_rise']:.2f} %" if r["paper_b_sd_rise"] is not None else "-"
+        print(
+            f"  {r['torque_nm']:5.0f}   {r['k_mesh_cold_n_m'] / 1e6:8.1f} -> {r['k_mesh_hot_n_m'] / 1e6:6.1f}"
+            f"        {r['mesh_mode_cold_hz']:6.0f} -> {r['mesh_mode_hot_hz']:6.0f}   {100 * r['rms_rise']:8.2f} % / {pr:>8}"
+            f"    {100 * r['sd_rise']:8.2f} % / {ps:>8}"
+        )
+    return 0
+
+
+def _usage(message: str) -> Exception:
+    from ._common import UsageError
+
+    return UsageError(message)

@@ -1,0 +1,289 @@
+"""Loading a gearbox config: TOML -> the declared keys of each section -> the packages' types.
+
+:func:`load_config` collects *every* problem in a file (unknown keys, wrong types, values out of
+range, inconsistent geometry, dangling references) and raises one :class:`ConfigError` listing them,
+each naming the file, the ``[section] key``, the bad value and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from features.settings import ALL_GROUPS, DEFAULT_GROUPS, AnalysisSettings, BearingSpec, indicator_names
+from twin.dynamics import DynamicsSpec
+from twin.geometry import GearDrawing, pitch_cone_angles_deg
+from twin.material import GearMaterial
+
+from .schema import (
+    ALARM_KEYS,
+    ANALYSIS_KEYS,
+    BEARING_KEYS,
+    DYNAMICS_KEYS,
+    GEARBOX_KEYS,
+    GEOMETRY_KEYS,
+    MATERIAL_KEYS,
+    OPERATING_KEYS,
+    SECTIONS,
+    SENSOR_KEYS,
+    AlarmLimit,
+    Gearbox,
+    OperatingConfig,
+    SensorConfig,
+)
+from .units import TACH_DEFAULT_THRESHOLD, units_for
+from .validation import MISSING, Checker, ConfigError, ConfigProblem, Key
+
+__all__ = ["builtin_configs", "builtin_dbcs", "load_config", "resolve_config_path"]
+
+# indicators an alarm may name before the [analysis] section is known to be valid
+_BASIC_INDICATORS = ("rms", "sd", "peak", "crest_factor", "kurtosis", "mesh_h1_amp", "mesh_shift_rel")
+
+
+def load_config(path: str | os.PathLike[str]) -> Gearbox:
+    """Read and validate one gearbox config.
+
+    Raises
+    ------
+    ConfigError
+        Listing every problem: unreadable file, TOML syntax (with line and column), unknown or
+        missing keys, wrong types, values out of range, inconsistent geometry, dangling references.
+    """
+    spath = os.fspath(path)
+    c = Checker(spath)
+    try:
+        text = Path(spath).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError([ConfigProblem(spath, "(file)", MISSING, "an existing gearbox config file")]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([ConfigProblem(spath, "(file)", str(exc), "a readable UTF-8 text file")]) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([ConfigProblem(spath, "(syntax)", str(exc), "valid TOML")]) from None
+    c.unknown(data, "(top level)", list(SECTIONS))
+    tables = {name: c.table(data, name, required=required) for name, required in SECTIONS.items()}
+    gb = c.read(tables["gearbox"], "gearbox", GEARBOX_KEYS)
+    gid = gb["id"]
+    if isinstance(gid, str) and gid and not all(ch.isalnum() or ch in "-_." for ch in gid):
+        c.problem("[gearbox] id", gid, "letters, digits, '-', '_' and '.' only")
+    dbc = _dbc(c, spath, gb["dbc"])
+    geometry = _geometry(c, tables["geometry"])
+    material = GearMaterial(**c.read(tables["material"], "material", MATERIAL_KEYS))
+    sensors = _sensors(c, tables["sensors"])
+    operating = _operating(c, tables["operating"])
+    analysis = _analysis(c, tables["analysis"])
+    dynamics = DynamicsSpec(**c.read(tables["dynamics"], "dynamics", DYNAMICS_KEYS))
+    bearings = _bearings(c, tables["bearings"])
+    gearbox = Gearbox(
+        spath, gid, gb["description"], geometry, material, sensors, operating, analysis, dynamics, {}, bearings, dbc
+    )
+    allowed = _BASIC_INDICATORS if c.problems else tuple(indicator_names(gearbox.feature_settings))
+    alarms = _alarms(c, tables["alarms"], sensors, allowed)
+    _cross_checks(c, geometry, sensors, operating, analysis)
+    _can_checks(c, dbc, sensors)
+    if c.problems:
+        raise ConfigError(c.problems)
+    return Gearbox(
+        spath, gid, gb["description"], geometry, material, sensors, operating, analysis, dynamics, alarms, bearings, dbc
+    )
+
+
+def _geometry(c: Checker, t: dict[str, Any]) -> GearDrawing:
+    sec = "geometry"
+    v = c.read(t, sec, GEOMETRY_KEYS)
+    z1, z2, sigma, beta = v["pinion_teeth"], v["gear_teeth"], v["shaft_angle_deg"], v["mean_spiral_angle_deg"]
+    h1, h2 = v["pinion_hand"], v["gear_hand"]
+    hands = ("left", "right", "straight")
+    if h1 in hands and h2 in hands and beta > 0 and (h1 == h2 or "straight" in (h1, h2)):
+        c.problem(f"[{sec}] gear_hand", h2, f"the opposite hand to pinion_hand = {h1!r} for a spiral pair")
+    d1 = d2 = math.nan
+    if z1 >= 5 and z2 >= 5 and 0 < sigma < 180:
+        d1, d2 = pitch_cone_angles_deg(z1, z2, sigma)
+    p1 = d1 if v["pitch_cone_pinion_deg"] is None else v["pitch_cone_pinion_deg"]
+    p2 = d2 if v["pitch_cone_gear_deg"] is None else v["pitch_cone_gear_deg"]
+    if math.isfinite(d1) and math.isfinite(p1) and abs(p1 - d1) > 0.1:
+        c.problem(f"[{sec}] pitch_cone_pinion_deg", p1, f"{d1:.3f} deg (from {z1}/{z2} teeth and the shaft angle) within 0.1")
+    if math.isfinite(p1) and math.isfinite(p2) and math.isfinite(sigma) and abs(p1 + p2 - sigma) > 0.01:
+        c.problem(f"[{sec}] pitch_cone_gear_deg", p2, f"shaft_angle_deg - pitch_cone_pinion_deg = {sigma - p1:.4f}")
+    v.update(pitch_cone_pinion_deg=p1, pitch_cone_gear_deg=p2)
+    return GearDrawing(**v)
+
+
+def _sensor_key(name: str) -> Key:
+    return next(k for k in SENSOR_KEYS if k.name == name)
+
+
+def _sensors(c: Checker, t: dict[str, Any]) -> dict[str, SensorConfig]:
+    sensors: dict[str, SensorConfig] = {}
+    topics: dict[str, str] = {}
+    for name, sec, st in c.subtables(t, "sensors"):
+        c.unknown(st, sec, [k.name for k in SENSOR_KEYS])
+        kind = c.value(st, sec, _sensor_key("kind"))
+        unit = c.value(st, sec, _sensor_key("unit").but(choices=units_for(kind)))
+        keys = {k.name: k for k in SENSOR_KEYS if k.name not in ("kind", "unit")}
+        if kind in ("accelerometer", "tach"):
+            keys["rate_hz"] = keys["rate_hz"].but(default=MISSING)
+        if kind in ("speed", "torque", "tach"):
+            keys["shaft"] = keys["shaft"].but(default="pinion")
+        elif "shaft" not in st:
+            keys.pop("shaft")
+        if kind == "tach":
+            keys["threshold"] = keys["threshold"].but(default=TACH_DEFAULT_THRESHOLD.get(unit, 0.5), unit=str(unit))
+        else:
+            for key in ("pulses_per_rev", "threshold"):
+                keys.pop(key)
+                if key in st:
+                    c.problem(f"[{sec}] {key}", st[key], f"no {key} on a {kind} sensor (only a kind = 'tach' has one)")
+        keys["full_scale"] = keys["full_scale"].but(unit=str(unit))
+        v = {k.name: c.value(st, sec, k) for k in keys.values()}
+        topic = v["topic"]
+        if topic in topics:
+            c.problem(f"[{sec}] topic", topic, f"a topic no other sensor uses ([sensors.{topics[topic]}] has it)")
+        topics[topic] = name
+        if kind not in ("speed", "torque", "tach"):
+            v["shaft"] = None
+        sensors[name] = SensorConfig(name=name, kind=kind, unit=unit, **v)
+    if t and not any(s.kind == "accelerometer" for s in sensors.values()):
+        c.problem("[sensors]", sorted(t), "at least one sensor with kind = 'accelerometer'")
+    for kind in ("speed", "tach"):
+        named = [s.name for s in sensors.values() if s.kind == kind]
+        if len(named) > 1:
+            c.problem("[sensors]", named, f"at most one sensor with kind = '{kind}'")
+    return sensors
+
+
+def _operating(c: Checker, t: dict[str, Any]) -> OperatingConfig:
+    sec = "operating"
+    op = OperatingConfig(**c.read(t, sec, OPERATING_KEYS))
+    lo, hi = op.speed_range_rpm
+    if math.isfinite(op.rated_speed_rpm) and hi > lo and not lo <= op.rated_speed_rpm <= hi:
+        c.problem(f"[{sec}] rated_speed_rpm", op.rated_speed_rpm, f"a speed inside speed_range_rpm = [{lo:g}, {hi:g}]")
+    return op
+
+
+def _analysis(c: Checker, t: dict[str, Any]) -> AnalysisSettings:
+    sec = "analysis"
+    rest = [k for k in ANALYSIS_KEYS if k.name != "features"]
+    c.unknown(t, sec, [k.name for k in ANALYSIS_KEYS])
+    v = {k.name: c.value(t, sec, k) for k in rest}
+    features = t.get("features", list(DEFAULT_GROUPS))
+    if not isinstance(features, list) or not features or not all(isinstance(f, str) and f in ALL_GROUPS for f in features):
+        c.problem(f"[{sec}] features", features, f"a non-empty list of groups from {list(ALL_GROUPS)}")
+        features = list(DEFAULT_GROUPS)
+    if v["speed_source"] == "vibration" and v["tacholess_range_rpm"] is None:
+        c.problem(f"[{sec}] tacholess_range_rpm", MISSING, '[low, high] rpm: speed_source = "vibration" needs it')
+    return AnalysisSettings(features=tuple(features), **v)
+
+
+def _bearings(c: Checker, t: dict[str, Any]) -> dict[str, BearingSpec]:
+    out: dict[str, BearingSpec] = {}
+    for name, sec, bt in c.subtables(t, "bearings"):
+        v = c.read(bt, sec, BEARING_KEYS)
+        ball, pitch = v["ball_diameter_mm"], v["pitch_diameter_mm"]
+        if math.isfinite(ball) and math.isfinite(pitch) and not ball < pitch:
+            c.problem(f"[{sec}] pitch_diameter_mm", pitch, f"more than ball_diameter_mm = {ball:g}")
+        out[name] = BearingSpec(name=name, **v)
+    return out
+
+
+def _alarms(c: Checker, t: dict[str, Any], sensors: dict[str, SensorConfig], allowed: tuple[str, ...]) -> dict[str, AlarmLimit]:
+    out: dict[str, AlarmLimit] = {}
+    accels = tuple(s.name for s in sensors.values() if s.kind == "accelerometer")
+    keys = {k.name: k for k in ALARM_KEYS}
+    keys["indicator"] = keys["indicator"].but(choices=allowed)
+    keys["channel"] = keys["channel"].but(choices=accels or None)
+    for name, sec, at in c.subtables(t, "alarms"):
+        v = c.read(at, sec, tuple(keys.values()))
+        warn, alarm = v["warn"], v["alarm"]
+        if math.isfinite(warn) and math.isfinite(alarm) and not warn < alarm:
+            c.problem(f"[{sec}] alarm", alarm, f"a value above warn = {warn:g}")
+        out[name] = AlarmLimit(name=name, **v)
+    return out
+
+
+def _dbc(c: Checker, config_path: str, value: str | None) -> str | None:
+    """The DBC a config names: a file beside the config, or a shipped one by name."""
+    if not value:
+        return None
+    beside = Path(config_path).parent / value
+    if beside.is_file():
+        return str(beside)
+    shipped = resources.files("gearwatch_configs")
+    for name in (value, value + ".dbc"):
+        candidate = shipped / name
+        if candidate.is_file():
+            return str(candidate)
+    c.problem("[gearbox] dbc", value, f"a DBC file beside the config ({beside}) or a shipped one ({', '.join(builtin_dbcs())})")
+    return None
+
+
+def builtin_dbcs() -> list[str]:
+    """The CAN databases shipped with gearwatch (file names)."""
+    return sorted(p.name for p in resources.files("gearwatch_configs").iterdir() if p.name.endswith(".dbc"))
+
+
+def _can_checks(c: Checker, dbc: str | None, sensors: dict[str, SensorConfig]) -> None:
+    """Every ``can_signal`` names a message (sample runs) or ``Message.Signal`` of the DBC."""
+    mapped = [s for s in sensors.values() if s.can_signal]
+    if not mapped:
+        return
+    if dbc is None:
+        c.problem("[gearbox] dbc", MISSING, f"a DBC: sensors {[s.name for s in mapped]} name CAN signals")
+        return
+    from ingest.can_io import load_dbc
+    from ingest.errors import IngestError
+
+    try:
+        db = load_dbc(dbc)
+    except IngestError as exc:
+        c.problem("[gearbox] dbc", dbc, f"a valid DBC ({exc})")
+        return
+    messages = {m.name: m for m in db.messages}
+    for s in mapped:
+        message, _, signal = str(s.can_signal).partition(".")
+        m = messages.get(message)
+        if m is None or (signal and signal not in {sg.name for sg in m.signals}):
+            known = sorted(messages) if m is None else [f"{message}.{sg.name}" for sg in m.signals]
+            expected = f"a message or Message.Signal of {Path(dbc).name}: {known[:12]}"
+            c.problem(f"[sensors.{s.name}] can_signal", s.can_signal, expected)
+
+
+def _cross_checks(
+    c: Checker, g: GearDrawing, sensors: dict[str, SensorConfig], op: OperatingConfig, an: AnalysisSettings
+) -> None:
+    """Checks that need several sections: is there a tach for ``speed_source = "tach"``, can the
+    accelerometers see the mesh harmonics?"""
+    if an.speed_source == "tach" and not any(s.kind == "tach" for s in sensors.values()):
+        c.problem("[analysis] speed_source", "tach", "a sensor with kind = 'tach' in [sensors] for it")
+    top_speed = op.speed_range_rpm[1]
+    if not (math.isfinite(top_speed) and g.pinion_teeth >= 5):
+        return
+    top_harmonic_hz = an.n_harmonics * g.pinion_teeth * top_speed / 60.0
+    for s in sensors.values():
+        if s.kind == "accelerometer" and s.rate_hz and math.isfinite(s.rate_hz) and s.rate_hz / 2 <= top_harmonic_hz:
+            c.problem(
+                f"[sensors.{s.name}] rate_hz",
+                s.rate_hz,
+                f"more than {2 * top_harmonic_hz:g} Hz: mesh harmonic {an.n_harmonics} reaches "
+                f"{top_harmonic_hz:g} Hz at the top of speed_range_rpm",
+            )
+
+
+def builtin_configs() -> dict[str, Path]:
+    """The gearbox configs shipped with gearwatch, by name (file stem)."""
+    root = resources.files("gearwatch_configs")
+    return {Path(p.name).stem: Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def resolve_config_path(name_or_path: str) -> Path:
+    """A config path as given, or the shipped config of that name (``scuffing-rig``)."""
+    p = Path(name_or_path)
+    if p.exists() or p.suffix == ".toml" or os.sep in name_or_path:
+        return p
+    shipped = builtin_configs()
+    return shipped.get(name_or_path, p)

@@ -1,0 +1,253 @@
+"""The gearbox config's sections: each key declared once, and the types the sections parse into.
+
+Sections parse into the spec types of the packages that use them: ``[geometry]`` into
+:class:`twin.geometry.GearDrawing`, ``[material]`` into :class:`twin.material.GearMaterial`,
+``[dynamics]`` into :class:`twin.dynamics.DynamicsSpec`, ``[analysis]`` into
+:class:`features.settings.AnalysisSettings`, ``[bearings.NAME]`` into
+:class:`features.settings.BearingSpec`. What only the composition layer needs (sensors and which
+log topic is which, the operating envelope, alarm limits) is typed here. :class:`Gearbox` holds them
+all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from features.settings import ALL_GROUPS, DEFAULT_GROUPS, AnalysisSettings, BearingSpec, FeatureSettings
+from twin.dynamics import DynamicsSpec, EightDof, eight_dof
+from twin.geometry import GearDrawing
+from twin.material import GearMaterial
+from twin.stiffness import IsoStiffness
+
+from .validation import Key
+
+__all__ = [
+    "ALARM_KEYS",
+    "ANALYSIS_KEYS",
+    "BEARING_KEYS",
+    "DYNAMICS_KEYS",
+    "GEARBOX_KEYS",
+    "GEOMETRY_KEYS",
+    "MATERIAL_KEYS",
+    "OPERATING_KEYS",
+    "SECTIONS",
+    "SENSOR_KEYS",
+    "SENSOR_KINDS",
+    "AlarmLimit",
+    "Gearbox",
+    "OperatingConfig",
+    "SensorConfig",
+]
+
+SENSOR_KINDS = ("accelerometer", "temperature", "speed", "torque", "tach")
+HANDS = ("left", "right", "straight")
+SHAFTS = ("pinion", "gear")
+
+GEARBOX_KEYS = (
+    Key("id", "string"),
+    Key("description", "string", default=""),
+    Key("dbc", "string", default=None),
+)
+GEOMETRY_KEYS = (
+    Key("pinion_teeth", "integer", ge=5),
+    Key("gear_teeth", "integer", ge=5),
+    Key("module_mm", gt=0, le=50, unit="mm"),
+    Key("face_width_mm", gt=0, unit="mm"),
+    Key("normal_pressure_angle_deg", ge=10, le=30, unit="deg"),
+    Key("mean_spiral_angle_deg", ge=0, lt=60, unit="deg"),
+    Key("shaft_angle_deg", default=90.0, gt=0, lt=180, unit="deg"),
+    Key("pinion_hand", "string", default="left", choices=HANDS),
+    Key("gear_hand", "string", default="right", choices=HANDS),
+    Key("pitch_cone_pinion_deg", default=None, gt=0, lt=90, unit="deg"),  # None: from the teeth
+    Key("pitch_cone_gear_deg", default=None, gt=0, lt=180, unit="deg"),
+    Key("contact_ratio", default=None, ge=1.0, le=4.0),
+)
+MATERIAL_KEYS = (
+    Key("name", "string", default="steel"),
+    Key("density_kg_m3", ge=1000, le=25000, unit="kg/m^3"),
+    Key("youngs_modulus_pa", ge=1e9, le=1e12, unit="Pa"),
+    Key("poisson_ratio", gt=0, lt=0.5),
+    Key("thermal_expansion_per_k", gt=0, lt=1e-4, unit="1/K"),
+    Key("thermal_conductivity_w_m_k", gt=0, unit="W/(m*K)"),
+    Key("specific_heat_j_kg_k", gt=0, unit="J/(kg*K)"),
+)
+# kind-dependent keys: rate_hz is required for accelerometers and tachs, shaft applies to speed,
+# torque and tach sensors, pulses_per_rev and threshold to tachs only (the loader applies this)
+SENSOR_KEYS = (
+    Key("kind", "string", choices=SENSOR_KINDS),
+    Key("topic", "string"),
+    Key("unit", "string"),
+    Key("rate_hz", default=None, gt=0, le=1e6, unit="Hz"),
+    Key("shaft", "string", default=None, choices=SHAFTS),
+    Key("location", "string", default=""),
+    Key("sensitivity_mv_per_g", default=None, gt=0, unit="mV/g"),
+    Key("pulses_per_rev", "integer", default=1, ge=1, le=100000),
+    Key("threshold", default=None),
+    Key("can_signal", "string", default=None),
+    Key("full_scale", default=None, gt=0),
+)
+OPERATING_KEYS = (
+    Key("rated_speed_rpm", gt=0, unit="rpm"),
+    Key("rated_torque_nm", gt=0, unit="N*m"),
+    Key("speed_range_rpm", "numbers", length=2, ge=0, increasing=True),
+    Key("torque_range_nm", "numbers", length=2, increasing=True),
+    Key("oil_temp_range_c", "numbers", length=2, ge=-60, increasing=True),
+    Key("test_speeds_rpm", "numbers", default=(), ge=0),
+    Key("test_torques_nm", "numbers", default=()),
+    Key("test_oil_temps_c", "numbers", default=()),
+)
+ANALYSIS_KEYS = (
+    Key("window_s", default=1.0, gt=0, le=60, unit="s"),
+    Key("overlap", default=0.5, ge=0, lt=1),
+    Key("n_harmonics", "integer", default=5, ge=1, le=20),
+    Key("features", "string", default=DEFAULT_GROUPS, choices=ALL_GROUPS),  # a list of these (the loader)
+    Key("bands_hz", "bands", default=((800.0, 1200.0),)),
+    Key("sideband_orders", "integer", default=3, ge=1, le=10),
+    Key("resonance_band_hz", "numbers", default=None, length=2, ge=0, increasing=True),
+    Key("severity_band_hz", "numbers", default=(10.0, 1000.0), length=2, ge=0, increasing=True),
+    Key("iso_machine_group", "integer", default=2, ge=1, le=2),
+    Key("iso_support", "string", default="rigid", choices=("rigid", "flexible")),
+    Key("kurtogram_levels", "integer", default=7, ge=1, le=10),
+    Key("baseline_records", "integer", default=10, ge=1),
+    Key("speed_source", "string", default="channel", choices=("channel", "vibration", "tach")),
+    Key("tacholess_range_rpm", "numbers", default=None, length=2, ge=0, increasing=True),
+)
+BEARING_KEYS = (
+    Key("shaft", "string", choices=SHAFTS),
+    Key("rolling_elements", "integer", ge=3),
+    Key("ball_diameter_mm", gt=0, unit="mm"),
+    Key("pitch_diameter_mm", gt=0, unit="mm"),
+    Key("contact_angle_deg", default=0.0, ge=0, lt=90, unit="deg"),
+)
+DYNAMICS_KEYS = (
+    Key("pinion_mass_kg", gt=0, unit="kg"),
+    Key("gear_mass_kg", gt=0, unit="kg"),
+    Key("pinion_inertia_kg_m2", gt=0, unit="kg*m^2"),
+    Key("gear_inertia_kg_m2", gt=0, unit="kg*m^2"),
+    Key("bearing_stiffness_n_m", gt=0, unit="N/m"),
+    Key("bearing_damping_ratio", ge=0, lt=1),
+    Key("mesh_damping_ratio", ge=0, lt=1),
+)
+ALARM_KEYS = (
+    Key("indicator", "string"),  # choices: the indicators the config computes (the loader)
+    Key("channel", "string"),  # choices: the config's accelerometers
+    Key("warn"),
+    Key("alarm"),
+)
+# top-level tables: name -> required
+SECTIONS = {
+    "gearbox": True,
+    "geometry": True,
+    "material": True,
+    "sensors": True,
+    "operating": True,
+    "analysis": False,
+    "dynamics": True,
+    "alarms": False,
+    "bearings": False,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class SensorConfig:
+    """One sensor: which log topic or CAN signal it is, what it measures, in which unit."""
+
+    name: str
+    kind: str
+    topic: str
+    unit: str
+    rate_hz: float | None = None
+    shaft: str | None = None
+    location: str = ""
+    sensitivity_mv_per_g: float | None = None
+    pulses_per_rev: int = 1  # a tach's pulses per revolution of its shaft
+    threshold: float | None = None  # a tach's pulse threshold, in its unit
+    can_signal: str | None = None  # in a CAN log: "Message.Signal", or "Message" for a sample run
+    full_scale: float | None = None  # an accelerometer's range (its unit): readings there are clipped
+
+
+@dataclass(frozen=True, slots=True)
+class OperatingConfig:
+    """Operating envelope and the rig's test points."""
+
+    rated_speed_rpm: float
+    rated_torque_nm: float
+    speed_range_rpm: tuple[float, float]
+    torque_range_nm: tuple[float, float]
+    oil_temp_range_c: tuple[float, float]
+    test_speeds_rpm: tuple[float, ...] = ()
+    test_torques_nm: tuple[float, ...] = ()
+    test_oil_temps_c: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class AlarmLimit:
+    """A two-level limit on one indicator of one accelerometer."""
+
+    name: str
+    indicator: str
+    channel: str
+    warn: float
+    alarm: float
+
+
+@dataclass(frozen=True, slots=True)
+class Gearbox:
+    """A whole gearbox config, validated: each section as its package's own type."""
+
+    path: str
+    id: str
+    description: str
+    geometry: GearDrawing
+    material: GearMaterial
+    sensors: dict[str, SensorConfig]
+    operating: OperatingConfig
+    analysis: AnalysisSettings
+    dynamics: DynamicsSpec
+    alarms: dict[str, AlarmLimit] = field(default_factory=dict)
+    bearings: dict[str, BearingSpec] = field(default_factory=dict)
+    dbc: str | None = None  # the CAN database of the rig's CAN logs (resolved path)
+
+    def sensors_of(self, kind: str) -> list[SensorConfig]:
+        """Sensors of one kind, in file order."""
+        return [s for s in self.sensors.values() if s.kind == kind]
+
+    @property
+    def speed_sensor(self) -> SensorConfig | None:
+        found = self.sensors_of("speed")
+        return found[0] if found else None
+
+    @property
+    def tach_sensor(self) -> SensorConfig | None:
+        found = self.sensors_of("tach")
+        return found[0] if found else None
+
+    @property
+    def measured_shaft(self) -> str:
+        """The shaft whose speed the analysis uses: the tach's with ``speed_source = "tach"``, else
+        the speed sensor's; the pinion without one."""
+        kind = "tach" if self.analysis.speed_source == "tach" else "speed"
+        speed = next((s for s in self.sensors.values() if s.kind == kind), None)
+        return speed.shaft if speed is not None and speed.shaft else "pinion"
+
+    @property
+    def feature_settings(self) -> FeatureSettings:
+        """What each analysis window computes for this gearbox."""
+        shaft = self.measured_shaft
+        mate = "gear" if shaft == "pinion" else "pinion"
+        return self.analysis.window_settings(
+            measured_teeth=self.geometry.teeth_on(shaft),
+            mate_teeth=self.geometry.teeth_on(mate),
+            measured_shaft=shaft,
+            bearings=tuple(self.bearings.values()),
+        )
+
+    def teeth_on(self, shaft: str) -> int:
+        """Tooth count of the gear on `shaft` (``"pinion"`` or ``"gear"``)."""
+        return self.geometry.teeth_on(shaft)
+
+    def eight_dof(self, *, torque_nm: float | None = None) -> tuple[EightDof, IsoStiffness]:
+        """The twin's linear 8-DOF model of this gearbox at the ISO 10300 mesh stiffness under
+        `torque_nm` on the pinion (default: the rated torque), with that stiffness."""
+        torque = self.operating.rated_torque_nm if torque_nm is None else torque_nm
+        return eight_dof(self.geometry, self.dynamics, torque_nm=torque)

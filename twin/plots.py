@@ -1,0 +1,109 @@
+"""Figures of the twin's studies as PNG bytes (the caller writes them where it wants).
+
+matplotlib's object API (``matplotlib.figure.Figure``) is used directly: no pyplot state, no
+backend switch at import, nothing imported until a figure is drawn.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import numpy as np
+
+__all__ = ["campbell_png", "figure", "png", "response_png", "sweep_png"]
+
+
+def figure(nrows: int, ncols: int, size: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
+    """A new figure and its (nrows, ncols) array of axes."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, **kwargs)
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    return fig, axes
+
+
+def png(fig: Any, *, dpi: int = 110) -> bytes:
+    """The figure as PNG bytes."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def response_png(study: Any, title: str) -> bytes:
+    """Mesh force, DTE and the housing acceleration spectrum of a :class:`twin.studies.ResponseStudy`."""
+    from .studies import housing_spectrum
+
+    r, mesh_hz = study.response, study.mesh_hz
+    fig, axes = figure(3, 1, (9, 8))
+    ax_f, ax_d, ax_s = axes[:, 0]
+    t_ms = (r.time_s - r.time_s[0]) * 1e3
+    ax_f.plot(t_ms, r.mesh_force_n, color="C0", linewidth=0.8)
+    ax_f.set_ylabel("mesh force (N)")
+    ax_d.plot(t_ms, r.dte_m * 1e6, color="C1", linewidth=0.8)
+    ax_d.set_ylabel("DTE (µm)")
+    ax_d.set_xlabel("time (ms)")
+    f, amp = housing_spectrum(study)
+    ax_s.semilogy(f, amp + 1e-12, color="C2", linewidth=0.8)
+    if mesh_hz:
+        for k in range(1, 6):
+            ax_s.axvline(k * mesh_hz, color="C3", alpha=0.4, linestyle=":")
+    ax_s.set_xlim(0, min(f[-1], 6.5 * mesh_hz) if mesh_hz else f[-1])
+    ax_s.set_xlabel("frequency (Hz)")
+    ax_s.set_ylabel("housing accel. (m/s²)")
+    ax_f.set_title(title)
+    for ax in axes[:, 0]:
+        ax.grid(alpha=0.3, which="both")
+    return png(fig)
+
+
+def sweep_png(report: dict[str, Any], title: str) -> bytes:
+    """Kv over speed with the mesh mode's critical speeds dotted."""
+    speeds, kv = np.asarray(report["speeds_rpm"]), np.asarray(report["kv"])
+    fig, axes = figure(1, 1, (9, 4))
+    ax = axes[0, 0]
+    ax.plot(speeds, kv, color="C0", marker=".", linewidth=1)
+    for k, rpm in report["critical_rpm"].items():
+        if speeds[0] <= rpm <= speeds[-1]:
+            ax.axvline(rpm, color="C3", alpha=0.5, linestyle=":")
+            ax.text(rpm, ax.get_ylim()[1], f"{k}×", color="C3", ha="center", va="bottom", fontsize=8)
+    ax.set_xlabel("pinion speed (rpm)")
+    ax.set_ylabel("Kv = max dynamic / static mesh force")
+    ax.set_title(f"{title}; dotted: k × mesh = mesh mode {report['mesh_mode_hz']:.0f} Hz", pad=14)
+    ax.grid(alpha=0.3)
+    return png(fig)
+
+
+def campbell_png(
+    freqs_hz: np.ndarray,
+    energy: np.ndarray,
+    *,
+    pinion_teeth: int,
+    speed_range_rpm: tuple[float, float],
+    n_harmonics: int,
+    title: str,
+) -> bytes:
+    """Campbell diagram: mesh harmonics against pinion speed over the modes; crossings are critical speeds."""
+    lo, hi = speed_range_rpm
+    rpm = np.linspace(lo, hi, 200)
+    fig, axes = figure(1, 1, (8, 5))
+    ax = axes[0, 0]
+    top = 0.0
+    for k in range(1, n_harmonics + 1):
+        f = k * pinion_teeth * rpm / 60.0
+        top = max(top, float(f[-1]))
+        ax.plot(rpm, f, color="C0", linewidth=1)
+        ax.text(rpm[-1], f[-1], f" {k}x", va="center", fontsize=8, color="C0")
+    labelled: list[float] = []
+    for f, e in zip(freqs_hz, energy, strict=True):
+        if 0 < f < 1.3 * top:
+            ax.axhline(f, color="C3" if e > 0.5 else "0.6", linewidth=2 if e > 0.5 else 0.8, alpha=0.8)
+            if all(abs(f - g) > 0.04 * top for g in labelled):  # repeated (symmetric) modes labelled once
+                ax.text(rpm[0], f, f"{f:.0f} Hz ({e:.0%} mesh)", va="bottom", fontsize=7)
+                labelled.append(float(f))
+    ax.set_xlabel("pinion speed (rpm)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_ylim(0, 1.3 * top)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    return png(fig)

@@ -1,0 +1,247 @@
+"""Studies of a gear pair's 8-DOF twin, as the command line and reports show them: modes with their
+critical speeds, the steady response at one operating point, Kv over speed, a run-up and the
+thermal rise beside paper b. Each returns plain numbers (a JSON-ready dict) and the arrays to plot.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from features.spectral import amplitude_spectrum
+
+from .dynamics import DOF_NAMES, DynamicsSpec, EightDof, eight_dof
+from .errors import TwinError
+from .geometry import GearDrawing
+from .response import GearPairModel, Response
+
+__all__ = [
+    "ResponseStudy",
+    "critical_speeds_rpm",
+    "loaded_pair",
+    "modes_study",
+    "response_study",
+    "runup_study",
+    "sweep_study",
+    "thermal_study",
+]
+
+
+def critical_speeds_rpm(
+    frequency_hz: float, pinion_teeth: int, harmonics: range, speed_range_rpm: tuple[float, float]
+) -> list[dict[str, float]]:
+    """Pinion speeds in `speed_range_rpm` where mesh harmonic k meets a mode at `frequency_hz`:
+    k z1 n / 60 = f, so n = 60 f / (k z1).
+
+    >>> critical_speeds_rpm(1000.0, 20, range(1, 4), (0.0, 3000.0))
+    [{'harmonic': 1, 'pinion_rpm': 3000.0}, {'harmonic': 2, 'pinion_rpm': 1500.0}, {'harmonic': 3, 'pinion_rpm': 1000.0}]
+    """
+    lo, hi = speed_range_rpm
+    out = []
+    for k in harmonics:
+        rpm = 60.0 * frequency_hz / (k * pinion_teeth)
+        if frequency_hz > 0 and lo <= rpm <= hi:
+            out.append({"harmonic": k, "pinion_rpm": rpm})
+    return out
+
+
+def modes_study(
+    drawing: GearDrawing,
+    dynamics: DynamicsSpec,
+    *,
+    torque_nm: float,
+    speed_range_rpm: tuple[float, float],
+    n_harmonics: int,
+    density_kg_m3: float,
+) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+    """Undamped modes at the ISO 10300 stiffness under `torque_nm` on the pinion: each mode's
+    frequency, mesh strain-energy share, dominant coordinate and critical speeds; the ISO 10300
+    resonance speed. Returns (report, frequencies Hz, mesh energy fractions)."""
+    from .stiffness import iso10300_resonance_rpm
+
+    model, stiffness = eight_dof(drawing, dynamics, torque_nm=torque_nm)
+    md = model.modes()
+    energy = model.mesh_energy_fractions(md)
+    mass = np.sqrt(np.diag(model.mass_matrix()))
+    rows = []
+    for i, f in enumerate(md.frequency_hz.tolist()):
+        dominant = DOF_NAMES[int(np.argmax(np.abs(md.shapes[:, i]) * mass))]
+        crit = critical_speeds_rpm(f, drawing.pinion_teeth, range(1, n_harmonics + 1), speed_range_rpm)
+        rows.append(
+            {
+                "mode": i,
+                "frequency_hz": f,
+                "mesh_energy_fraction": float(energy[i]),
+                "dominant_dof": dominant,
+                "critical_speeds": crit,
+            }
+        )
+    mesh_mode = int(np.argmax(energy))
+    report = {
+        "mesh_stiffness_n_m": model.mesh_stiffness_n_m,
+        "c_gamma_n_mm_um": stiffness.c_gamma_n_mm_um,
+        "torsional_two_dof_hz": model.torsional_frequency_hz,
+        "mesh_mode": mesh_mode,
+        "mesh_mode_hz": float(md.frequency_hz[mesh_mode]),
+        "iso10300_resonance_rpm": iso10300_resonance_rpm(model.geometry, density_kg_m3=density_kg_m3),
+        "modes": rows,
+    }
+    return report, md.frequency_hz, energy
+
+
+def loaded_pair(
+    drawing: GearDrawing, dynamics: DynamicsSpec, *, gear_torque_nm: float, te_um: float = 2.0, backlash_um: float = 100.0
+) -> GearPairModel:
+    """The pair under `gear_torque_nm` on the gear: the ISO load factor from the pinion's share
+    (z1/z2 of it), the contact-line stiffness series with the profile contact extended by the load,
+    the STE amplitude and the backlash."""
+    if not gear_torque_nm > 0:
+        raise TwinError(f"the gear torque must be > 0 N*m (got {gear_torque_nm:g})")
+    if te_um < 0 or backlash_um < 0:
+        raise TwinError(f"the transmission error ({te_um:g} um) and backlash ({backlash_um:g} um) must be >= 0")
+    linear, stiffness = eight_dof(drawing, dynamics, torque_nm=gear_torque_nm / drawing.ratio)
+    return GearPairModel.loaded(
+        linear,
+        load_torque_nm=gear_torque_nm,
+        single_stiffness_n_m=stiffness.single_stiffness_n_m,
+        te_amplitude_m=te_um * 1e-6,
+        backlash_m=backlash_um * 1e-6,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class ResponseStudy:
+    """A simulated motion with what the report and plot need."""
+
+    report: dict[str, Any]
+    response: Response
+    housing_m_s2: np.ndarray  # housing acceleration at the response's times
+    mesh_hz: float | None
+
+
+def _positive(name: str, value: float) -> None:
+    if not value > 0:
+        raise TwinError(f"{name} must be > 0 (got {value:g})")
+
+
+def response_study(model: GearPairModel, *, speed_rpm: float, periods: int = 32, steps_per_mesh: int = 64) -> ResponseStudy:
+    """The steady state at `speed_rpm` (transient detected): mesh force range and harmonics, Kv, DTE,
+    tooth separation and the housing acceleration RMS."""
+    from features.time_domain import rms
+
+    from .response import steady_state
+
+    _positive("the pinion speed (rpm)", speed_rpm)
+    _positive("the recorded mesh periods", periods)
+    _positive("the steps per mesh period", steps_per_mesh)
+    r = steady_state(model, speed_rpm=speed_rpm, record_periods=periods, steps_per_mesh=steps_per_mesh)
+    a = r.housing_acceleration(model)
+    mesh_hz = float(r.mesh_hz[0])
+    force = r.mesh_force_n[:-1]  # whole mesh periods: the last sample repeats the first
+    dt = float(r.time_s[1] - r.time_s[0])
+    freq, amp = _line_spectrum(force - np.mean(force), 1.0 / dt)
+    lines = [float(amp[np.argmin(np.abs(freq - k * mesh_hz))]) for k in range(1, 6) if k * mesh_hz < freq[-1]]
+    report = {
+        "speed_rpm": speed_rpm,
+        "mesh_hz": mesh_hz,
+        "converged": r.converged,
+        "transient_mesh_periods": r.transient_periods,
+        "static_mesh_force_n": model.static_mesh_force_n,
+        "mesh_force_min_n": float(np.min(r.mesh_force_n)),
+        "mesh_force_max_n": float(np.max(r.mesh_force_n)),
+        "kv": float(np.max(r.mesh_force_n)) / model.static_mesh_force_n,
+        "tooth_separation": bool(r.separated_steps),
+        "dte_pp_um": float(np.ptp(r.dte_m)) * 1e6,
+        "mesh_force_harmonics_n": lines,
+        "housing_accel_rms_m_s2": float(rms(a)),
+    }
+    return ResponseStudy(report, r, a, mesh_hz)
+
+
+def _line_spectrum(x: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitudes of a periodic record's lines: over whole periods the rectangular window is exact
+    (a line sits on a bin); the Hann spectrum (features) is for records that are not periodic."""
+    n = len(x)
+    amp = np.abs(np.fft.rfft(x)) * 2.0 / n
+    return np.fft.rfftfreq(n, 1.0 / fs_hz), amp
+
+
+def housing_spectrum(study: ResponseStudy) -> tuple[np.ndarray, np.ndarray]:
+    """Hann amplitude spectrum of the housing acceleration (the same function as measured data)."""
+    dt = float(study.response.time_s[1] - study.response.time_s[0])
+    return amplitude_spectrum(study.housing_m_s2, fs_hz=1.0 / dt)
+
+
+def sweep_study(model: GearPairModel, *, speeds_rpm: np.ndarray, steps_per_mesh: int = 32) -> dict[str, Any]:
+    """Kv at each speed (steady state) against the mesh mode's critical speeds k x mesh = mode."""
+    from .response import kv_sweep
+
+    if len(speeds_rpm) == 0 or not np.all(speeds_rpm > 0):
+        raise TwinError("the sweep's speeds must all be > 0 rpm")
+    t0 = time.perf_counter()
+    kv, periods = kv_sweep(model, speeds_rpm, steps_per_mesh=steps_per_mesh)
+    elapsed = time.perf_counter() - t0
+    md = model.linear.modes()
+    f_mode = float(md.frequency_hz[int(np.argmax(model.linear.mesh_energy_fractions(md)))])
+    z1 = model.linear.geometry.pinion_teeth
+    return {
+        "speeds_rpm": speeds_rpm.tolist(),
+        "kv": kv.tolist(),
+        "transient_periods": periods.tolist(),
+        "mesh_mode_hz": f_mode,
+        "critical_rpm": {k: 60 * f_mode / (k * z1) for k in range(1, 6)},
+        "seconds": elapsed,
+    }
+
+
+def runup_study(
+    model: GearPairModel, *, from_rpm: float, to_rpm: float, duration_s: float, steps_per_mesh: int = 32
+) -> ResponseStudy:
+    """A linear run-up of the pinion (paper a §4.3): mesh force range and tooth separation."""
+    from .response import run_up
+
+    _positive("the run-up time (s)", duration_s)
+    if from_rpm < 0 or not to_rpm > 0:
+        raise TwinError(f"the run-up speeds must be >= 0 and end above 0 rpm (got {from_rpm:g} -> {to_rpm:g})")
+    r = run_up(model, start_rpm=from_rpm, end_rpm=to_rpm, duration_s=duration_s, steps_per_mesh=steps_per_mesh)
+    report = {
+        "from_rpm": from_rpm,
+        "to_rpm": to_rpm,
+        "duration_s": duration_s,
+        "mesh_force_max_n": float(np.max(r.mesh_force_n)),
+        "mesh_force_min_n": float(np.min(r.mesh_force_n)),
+        "tooth_separation": bool(r.separated_steps),
+        "samples": len(r.time_s),
+    }
+    return ResponseStudy(report, r, r.housing_acceleration(model), None)
+
+
+def thermal_study(
+    model_at: Callable[[float], EightDof], *, speed_rpm: float, torques_nm: tuple[float, ...], oil_temps_c: tuple[float, float]
+) -> list[dict[str, Any]]:
+    """The twin's housing RMS and SD rise from the cold to the hot oil temperature per torque
+    (paper b §3 thermal stiffness; the rig's body runs 2 K above the spray), beside paper b's measured
+    rises (§4) where it has them. `model_at(torque)` gives the 8-DOF model at that pinion torque."""
+    from .rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
+    from .thermal import thermal_vibration_table
+
+    _positive("the pinion speed (rpm)", speed_rpm)
+    temps = (oil_temps_c[0] + 2.0, oil_temps_c[1] + 2.0)
+    rows: list[dict[str, Any]] = []
+    for tq in torques_nm:
+        _positive("each torque (N*m)", tq)
+        rows += thermal_vibration_table(model_at(tq), speed_rpm=speed_rpm, torques_nm=(tq,), body_temps_c=temps)
+    for r in rows:
+        key = (float(speed_rpm), r["torque_nm"])
+        r["paper_b_rms_rise"] = PAPER_B_RMS_RISE.get(key)
+        r["paper_b_sd_rise"] = PAPER_B_SD_RISE.get(key)
+    return rows
+
+
+def speeds_rpm(lo: float, hi: float, n: int) -> np.ndarray:
+    """`n` pinion speeds evenly from `lo` to `hi` rpm."""
+    return np.linspace(lo, hi, n)
