@@ -27,7 +27,7 @@ import numpy as np
 
 from .blocks import DataQuality, SampleBlock
 from .errors import CorruptLogError, IngestError
-from .registry import Closing
+from .source import Closing
 
 __all__ = ["ARRAY_SUFFIXES", "ArraySource"]
 

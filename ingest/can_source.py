@@ -32,7 +32,7 @@ from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .can_io import CanFrames, load_dbc, needed_bytes, read_can_log, signal_values
 from .can_tp import decode_log
 from .errors import IngestError
-from .registry import Closing
+from .source import Closing
 
 __all__ = ["CanSource", "SampleRunLayout", "log_time_ns", "run_blocks", "sample_run_layouts", "sample_runs"]
 

@@ -36,7 +36,7 @@ from mcap.writer import CompressionType, Writer
 from ._files import publish
 from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .errors import CorruptLogError, IngestError
-from .registry import Closing
+from .source import Closing
 
 __all__ = [
     "BLOCK_SCHEMA_NAME",

@@ -9,31 +9,16 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import TracebackType
-from typing import Any, Protocol, TypeVar
+from typing import Any
 
-from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .errors import IngestError, UnsupportedLogError
+from .source import Closing, Source
 
 __all__ = ["READERS", "Closing", "Source", "SourceOptions", "log_kind", "open_log"]
 
-_S = TypeVar("_S", bound="Closing")
-
-
-class Source(Protocol):
-    """What every reader offers: iteration over blocks and series, and a data-quality report."""
-
-    path: str
-    quality: DataQuality
-
-    def __iter__(self) -> Iterator[SampleBlock | ScalarSeries]: ...
-
-    def __enter__(self) -> Any: ...
-
-    def __exit__(self, *exc: object) -> None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,17 +141,3 @@ def open_log(path: str | os.PathLike[str], options: SourceOptions | None = None,
     module, name = _OPENERS[kind]
     opener = getattr(importlib.import_module(module), name)
     return opener(Path(path), **options.for_reader(*_OPTIONS_BY_KIND[kind]))
-
-
-class Closing:
-    """Mixin that makes a reader a context manager: leaving the ``with`` block calls ``close()``,
-    which releases what the reader holds (the default holds nothing between iterations)."""
-
-    def __enter__(self: _S) -> _S:
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Release the reader's resources (files are opened per iteration, so nothing by default)."""

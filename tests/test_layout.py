@@ -1,4 +1,5 @@
-"""The house rules: import layering, no import-name collisions, README and CI agree."""
+"""The house rules: import layering without cycles, module and handler sizes, no import-name
+collisions, README and CI agree (DESIGN.md "The spine" and "Inside monitor")."""
 
 from __future__ import annotations
 
@@ -31,6 +32,82 @@ def test_import_rules(package):
     for path in (REPO / package).rglob("*.py"):
         used = _imports(path) & set(PACKAGES) - {package}
         assert used <= ALLOWED[package], f"{path.relative_to(REPO)} imports {sorted(used - ALLOWED[package])}"
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(REPO).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {_module_name(p): p for pkg in PACKAGES for p in (REPO / pkg).rglob("*.py")}
+
+
+def _module_imports(name: str) -> set[str]:
+    """Our modules that `name` imports anywhere (functions included): ``from . import x`` names
+    the submodule x, not the package."""
+    path = MODULES[name]
+    is_pkg = path.name == "__init__.py"
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        targets: list[str] = []
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".") if is_pkg else name.split(".")[:-1]
+                base = base[: len(base) - (node.level - 1)]
+                module = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                module = node.module or ""
+            subs = [f"{module}.{a.name}" for a in node.names if f"{module}.{a.name}" in MODULES]
+            targets = subs + ([module] if len(subs) < len(node.names) else [])
+        for t in targets:
+            while t not in MODULES and "." in t:
+                t = t.rsplit(".", 1)[0]
+            if t in MODULES and t != name:
+                found.add(t)
+    return found
+
+
+def test_no_import_cycles_between_modules():
+    graph = {m: _module_imports(m) for m in MODULES}
+    # depth-first search for a back edge; report the cycle it closes
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(graph[m]):
+            if state.get(d) == 1:
+                cycle = [*stack[stack.index(d) :], d]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
+@pytest.mark.parametrize("name", sorted(MODULES))
+def test_no_module_over_800_lines(name):
+    lines = MODULES[name].read_text().count("\n")
+    assert lines <= 800, f"{MODULES[name].relative_to(REPO)} has {lines} lines: it holds two concerns"
+
+
+def test_cli_handlers_are_thin():
+    # DESIGN "Inside monitor": handlers parse, call a library function, print; no numerical work
+    for path in sorted((REPO / "monitor" / "cli").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        # (numba is imported only for its compile event, to say when kernels are compiled)
+        assert not {"numpy", "scipy", "pandas"} & _imports(path), f"{path.name} does numerical work"
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and node.end_lineno is not None:
+                length = node.end_lineno - node.lineno + 1
+                assert length <= 60, f"monitor/cli/{path.name}: {node.name} has {length} lines"
 
 
 def test_no_installed_distribution_claims_our_import_names():

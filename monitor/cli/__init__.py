@@ -60,9 +60,14 @@ def kernel_cache_dir() -> Path:
     return Path(base) / "gearwatch" / "numba"
 
 
+_announcing: list[object] = []  # the one listener of this process, once registered
+
+
 def _announce_compilation(cache: Path) -> None:
     """Say so, once, when a numerical kernel is compiled rather than loaded from the cache (numba
     reports a compilation as its ``numba:compile`` event; a cache hit is no compilation)."""
+    if _announcing:
+        return
     from numba.core import event
 
     class Announce(event.Listener):
@@ -76,7 +81,9 @@ def _announce_compilation(cache: Path) -> None:
         def on_end(self, ev: object) -> None:
             pass
 
-    event.register("numba:compile", Announce())
+    listener = Announce()
+    event.register("numba:compile", listener)
+    _announcing.append(listener)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,6 +25,11 @@ def register(tsub: Any) -> None:
     m.add_argument("--plot", metavar="FILE", help="write the Campbell diagram as PNG")
     m.add_argument("--json", action="store_true", help="print the modes as JSON on stdout")
     m.set_defaults(func=modes)
+    _register_pair_commands(tsub)
+    _register_thermal(tsub)
+
+
+def _register_pair_commands(tsub: Any) -> None:
     rs = tsub.add_parser(
         "response",
         help="steady-state response of the 8-DOF twin at one speed and load",
@@ -59,6 +64,9 @@ def register(tsub: Any) -> None:
     ru.add_argument("--to-rpm", type=positive_float, default=5000.0, help="end speed (default %(default)s)")
     ru.add_argument("--duration-s", type=positive_float, default=0.5, help="run-up time (default %(default)s)")
     ru.set_defaults(func=runup, steps_per_mesh=32, compiles=True)
+
+
+def _register_thermal(tsub: Any) -> None:
     th = tsub.add_parser(
         "thermal",
         help="vibration rise with body temperature, the twin beside paper b",

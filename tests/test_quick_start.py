@@ -1,0 +1,72 @@
+"""The README's Quick start works in either order: a plain install and the demo, then the editable
+development install, in one scratch copy of the repository (issue: compiled caches written into
+site-packages once shadowed the editable install's packages)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _tracked_copy(dest: Path) -> None:
+    """The files git tracks, as they are in the working tree (a clean clone's content)."""
+    out = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True).stdout
+    for rel in filter(None, out.decode().split("\0")):
+        src = REPO / rel
+        if src.is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / rel)
+
+
+def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, f"{' '.join(cmd)} exited {r.returncode}\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
+    return r
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="git is needed to list the repository's files")
+def test_plain_install_and_demo_then_editable_install(tmp_path):
+    clone = tmp_path / "clone"
+    _tracked_copy(clone)
+    venv = clone / ".venv"
+    # without pip: the scratch venv's bundled setuptools would be too old to build gearwatch offline
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    site = Path(
+        subprocess.run(
+            [str(venv / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    )
+    # the dependencies come from this test run's environment (no registry needed); gearwatch itself
+    # is installed into the scratch venv, as the Quick start does
+    (site / "outer-deps.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME", "PYTHONPATH")}
+    env["HOME"] = str(tmp_path / "home")
+    pip = [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "-q", "--no-deps"]
+    pip += ["--no-build-isolation", "--no-index"]
+    gearwatch = str(venv / "bin" / "gearwatch")
+
+    _run([*pip, "."], clone, env)  # command 1: pip install . ...
+    first = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo1"], clone, env)  # ... && gearwatch demo
+    assert "compiling numerical kernels, first run only" in first.stderr
+    left = [str(p.relative_to(site)) for p in site.rglob("*") if p.suffix in (".nbi", ".nbc")]
+    assert left == [], f"compiled caches were written beside the installed code: {left[:5]}"
+    assert (tmp_path / "home" / ".cache" / "gearwatch" / "numba").is_dir()
+
+    _run([*pip, "-e", "."], clone, env)  # command 2: pip install -e ... (then the tests)
+    _run([gearwatch, "--help"], clone, env)
+    second = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo2"], clone, env)
+    assert (clone / "demo2" / "report.html").is_file()
+    assert "per 10 °C step" in second.stdout
+    third = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo3"], clone, env)
+    assert "compiling" not in third.stderr, "a second process compiled the kernels again"
