@@ -378,6 +378,70 @@ def bench_kv_sweep(quick: bool) -> dict[str, object]:
     return _result("kv_sweep", "speeds/s", 100 / t, 100 / 30.0, f"100 speeds in {t:.2f} s, one core; baseline: the 30 s budget")
 
 
+def bench_cli_startup(quick: bool) -> dict[str, object]:
+    """``gearwatch --help`` in a new process vs ``python -c pass`` (the interpreter's own start)."""
+    import subprocess
+
+    repeats = 5 if quick else 11
+    help_cmd = [sys.executable, "-m", "monitor.cli", "--help"]
+    pass_cmd = [sys.executable, "-c", "pass"]
+    t_help = _median_time(lambda: subprocess.run(help_cmd, capture_output=True, check=True), repeats)
+    t_pass = _median_time(lambda: subprocess.run(pass_cmd, capture_output=True, check=True), repeats)
+    what = f"gearwatch --help {t_help:.3f} s (goal under 0.5 s), python -c pass {t_pass:.3f} s; medians of {repeats}"
+    return _result("cli_startup", "starts/s", 1.0 / t_help, 1.0 / t_pass, what)
+
+
+def bench_analyze_end_to_end(quick: bool) -> dict[str, object]:
+    """A 4-accelerometer 20 kHz MCAP log through the pipeline core (default indicator set, no report)
+    vs the bare script a user would write: the mcap reader, then numpy RMS and one rfft per window."""
+    import dataclasses
+
+    from mcap.reader import make_reader
+
+    from features.settings import DEFAULT_GROUPS
+    from monitor.config import SensorConfig, builtin_configs, load_config
+    from monitor.offline import analyze_log
+
+    minutes = 2.0 if quick else 10.0
+    rig = load_config(builtin_configs()["scuffing-rig"])
+    sensors = {f"accel_{c}": SensorConfig(f"accel_{c}", "accelerometer", f"/accel/{c}", "m/s^2", 20000.0) for c in range(4)}
+    gearbox = dataclasses.replace(rig, sensors=sensors, analysis=dataclasses.replace(rig.analysis, features=DEFAULT_GROUPS))
+    window, hop = 20000, 10000  # 1 s windows at 50 % overlap, as the config's analysis
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.mcap"
+        n_samples = _write_log(path, minutes)
+        offset = 4 + 28 + 6 + 2 + 4  # the block's CDR header before the samples (see mcap_read)
+
+        def ours() -> int:
+            return len(analyze_log(path, gearbox, constant_speed_rpm=1200.0, keep_spectra=False).frames)
+
+        def bare() -> int:
+            acc: dict[str, list[np.ndarray]] = {}
+            with open(path, "rb") as f:
+                for _, channel, message in make_reader(f).iter_messages():
+                    acc.setdefault(channel.topic, []).append(np.frombuffer(message.data, dtype="<f4", offset=offset))
+            frames = 0
+            for chunks in acc.values():
+                x = np.concatenate(chunks).astype(np.float64)
+                for a in range(0, len(x) - window + 1, hop):
+                    w = x[a : a + window]
+                    np.sqrt(np.mean(w * w))
+                    np.fft.rfft(w)
+                    frames += 1
+            return frames // len(acc)
+
+        assert ours() == bare()
+        # interleaved, so a neighbour's load on the shared machine hits both alike
+        pairs = [(_median_time(ours, 1), _median_time(bare, 1)) for _ in range(5)]
+        t_ours = statistics.median(p[0] for p in pairs)
+        t_bare = statistics.median(p[1] for p in pairs)
+    what = (
+        f"{minutes:g} min, 4 x 20 kHz accelerometers, default indicator set, interleaved medians of 5; "
+        "baseline: mcap reader + numpy RMS + rfft per window"
+    )
+    return _result("analyze_end_to_end", "samples/s", n_samples / t_ours, n_samples / t_bare, what)
+
+
 def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
     return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
 
@@ -392,6 +456,8 @@ BENCHMARKS = {
     "ros2_imu": bench_ros2_imu,
     "twin_integrator": bench_twin_integrator,
     "kv_sweep": bench_kv_sweep,
+    "analyze_end_to_end": bench_analyze_end_to_end,
+    "cli_startup": bench_cli_startup,
 }
 
 

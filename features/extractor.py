@@ -369,11 +369,13 @@ class StreamingExtractor:
             return
         if channel not in self.config.accel_channels:
             return
-        x = np.asarray(samples, dtype=np.float64)
+        # a copy the extractor owns (the caller may reuse its buffer), made once: a float32 block
+        # is converted by the copy itself
+        x = np.array(samples, dtype=np.float64, copy=True)
         st = self._channels.get(channel)
         if st is None:
             n, hop = self.config.window_samples(rate_hz)
-            st = _ChannelState(int(start_ns), float(rate_hz), n, hop, x.copy())
+            st = _ChannelState(int(start_ns), float(rate_hz), n, hop, x)
             self._channels[channel] = st
         else:
             expected = st.buffer_index + len(st.buffer) + st.parts_len
@@ -389,10 +391,10 @@ class StreamingExtractor:
                 else:
                     st.buffer_index = round(index)
                     st.next_window = max(st.next_window, -(-st.buffer_index // st.hop))
-                st.buffer = x.copy()
+                st.buffer = x
                 st.parts, st.parts_len = [], 0
             else:
-                st.parts.append(x.copy())
+                st.parts.append(x)
                 st.parts_len += len(x)
         # Join the pieces only once the next window is complete.
         if st.buffer_index + len(st.buffer) + st.parts_len >= st.next_window * st.hop + st.n:

@@ -56,7 +56,7 @@ def amplitude_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[n
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1:  # one window: magnitude and scale in one compiled pass
         n = len(a)
-        return _rfft_freq(n, float(fs_hz)), scaled_magnitude(sfft.rfft(a * hann_window(n)), _hann_scale(n))
+        return _rfft_freq(n, float(fs_hz)), scaled_magnitude(sfft.rfft(a * hann_window(n), overwrite_x=True), _hann_scale(n))
     a = np.moveaxis(a, axis, -1)
     n = a.shape[-1]
     spec = np.abs(sfft.rfft(a * hann_window(n), axis=-1))
