@@ -26,13 +26,15 @@ import zlib
 import numba as nb
 import numpy as np
 
+from .errors import UnsupportedLogError
+
 __all__ = ["BlfError", "parse_candump", "read_blf_columns"]
 
 MAX_DATA = 64
 
 
-class BlfError(Exception):
-    """The BLF structure is broken at a byte offset (the frames before it are kept)."""
+class BlfError(UnsupportedLogError):
+    """The bytes are not a BLF file (its header is wrong or missing); the offset says where."""
 
     def __init__(self, offset: int, detail: str) -> None:
         self.offset = offset

@@ -241,7 +241,7 @@ def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:
         try:
             cols, problems, damaged = _can_fast.read_blf_columns(raw)
         except _can_fast.BlfError as exc:
-            raise IngestError(f"{p}: not a BLF file ({exc})") from None
+            raise UnsupportedLogError(f"{p}: not a BLF file ({exc})") from None
         channel = np.array(cols["channel"].tolist(), dtype=object)
         for problem in problems:
             q.error(f"{p}: {problem}")

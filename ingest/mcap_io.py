@@ -608,6 +608,23 @@ DECODERS[("ros2msg", "sensor_msgs/msg/Temperature", "cdr")] = _decode_temperatur
 BATCH_SCHEMAS = {("ros2msg", "sensor_msgs/msg/Imu", "cdr"): "imu"}
 
 
+def _bag_file_names(meta: Path) -> list[str]:
+    """The files a rosbag2 ``metadata.yaml`` lists (``rosbag2_bagfile_information.relative_file_paths``)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8", errors="replace"))
+    except yaml.YAMLError as exc:
+        raise IngestError(f"{meta}: not valid YAML ({exc})") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    names = info.get("relative_file_paths") if isinstance(info, dict) else None
+    if names is None:
+        return []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise IngestError(f"{meta}: rosbag2_bagfile_information.relative_file_paths = {names!r}: expected a list of file names")
+    return names
+
+
 def recording_files(path: str | os.PathLike[str]) -> list[Path]:
     """The MCAP files of one recording: the file itself, or a rosbag2 folder's files in the order its
     ``metadata.yaml`` lists them (``relative_file_paths``), else its ``*.mcap`` files by name."""
@@ -615,19 +632,7 @@ def recording_files(path: str | os.PathLike[str]) -> list[Path]:
     if not p.is_dir():
         return [p]
     meta = p / "metadata.yaml"
-    listed: list[Path] = []
-    if meta.is_file():
-        inside = False
-        for line in meta.read_text(encoding="utf-8", errors="replace").splitlines():
-            stripped = line.strip()
-            if stripped.startswith("relative_file_paths:"):
-                inside = True
-                continue
-            if inside:
-                if stripped.startswith("- "):
-                    listed.append(p / stripped[2:].strip().strip("'\""))
-                elif stripped:
-                    break
+    listed = [p / name for name in _bag_file_names(meta)] if meta.is_file() else []
     files = [f for f in listed if f.suffix == ".mcap"] or sorted(p.glob("*.mcap"))
     if not files:
         raise IngestError(f"{p}: a folder with no .mcap files (and no metadata.yaml naming any)")

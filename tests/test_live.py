@@ -1,4 +1,4 @@
-"""Live sources against the offline readers: a python-can bus (virtual, udp_multicast on this host),
+"""Live sources against the offline readers: a python-can bus (virtual; a lossy link on it), 
 a growing MCAP file, a paced replay. Each must yield what the offline reader of the same data yields."""
 
 from __future__ import annotations
@@ -9,7 +9,6 @@ import time
 import can
 import numpy as np
 import pytest
-from can.interfaces.udp_multicast import UdpMulticastBus
 
 from ingest import McapLogWriter, McapSource, SampleBlock
 from ingest.can_source import CanSource
@@ -60,22 +59,40 @@ def test_virtual_bus_yields_the_offline_blocks(rig_blf):
     assert live.quality.clean and live.frames_seen == 1000 + 15 + 15
 
 
-def test_frames_lost_on_a_udp_multicast_bus_are_counted(rig_blf):
-    # python-can's UDP multicast bus with TTL 0 (this host only); UDP may drop frames under load:
-    # whatever arrives plus what the counter says is missing must be the whole run
-    port = 43000 + time.monotonic_ns() % 1000
-    opts = {"interface": "udp_multicast", "channel": UdpMulticastBus.DEFAULT_GROUP_IPv4, "port": port, "hop_limit": 0}
-    live = CanBusSource(opts, _dbc(), idle_timeout_s=0.7)
-    sender = can.Bus(**opts)
-    thread = threading.Thread(target=send_log, args=(rig_blf, sender), kwargs={"speed": 1.0})
+class _LossyBus:
+    """A sender that loses every `every`-th accelerometer frame on the way (as a loaded bus or a
+    UDP link does); python-can's virtual bus itself never loses one."""
+
+    def __init__(self, bus, every: int, arbitration_id: int) -> None:
+        self.bus, self.every, self.arbitration_id = bus, every, arbitration_id
+        self.seen = self.lost = 0
+
+    def send(self, msg, timeout=None):
+        if msg.arbitration_id == self.arbitration_id:
+            self.seen += 1
+            if self.seen % self.every == 0:
+                self.lost += 1
+                return
+        self.bus.send(msg, timeout)
+
+
+def test_frames_lost_on_a_live_bus_are_counted(rig_blf):
+    # every 7th RigAccel frame (0x100, 30 samples each) never arrives: the sample counter must
+    # account for each one, and what arrived plus what is missing must be the whole run
+    channel = f"gearwatch-lossy-{time.monotonic_ns()}"
+    live = CanBusSource({"interface": "virtual", "channel": channel}, _dbc(), idle_timeout_s=0.5)
+    sender = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    lossy = _LossyBus(sender, 7, 0x100)
+    thread = threading.Thread(target=send_log, args=(rig_blf, lossy), kwargs={"speed": None})
     thread.start()
     blocks, _ = _by_channel(live)
     thread.join()
     sender.shutdown()
     received = sum(len(b.samples) for b in blocks.get("RigAccel", []))
     dropped = live.quality.dropped_frames_by_channel.get("RigAccel", 0)
-    assert received > 0 and received + 30 * dropped <= 30000
-    assert received + 30 * dropped >= 30000 - 30 * 20  # only the last frames can vanish unseen
+    assert lossy.seen == 1000 and lossy.lost == 142  # 1000 frames, every 7th lost
+    assert dropped == lossy.lost  # 1000 = 7 * 142 + 6: the last frame arrives, so every loss is seen
+    assert received == 30 * (1000 - 142)
 
 
 def test_a_growing_mcap_is_read_while_it_is_written(tmp_path):

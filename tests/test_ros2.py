@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from ingest import McapSource, open_log
+from ingest import IngestError, McapSource, open_log
 from ingest.ros2 import IMU_SCHEMA_TEXT, TEMPERATURE_SCHEMA_TEXT
 from tests.conftest import TESTDATA, shared_data
 
@@ -111,6 +111,37 @@ def test_a_split_recording_reads_as_one(tmp_path):
     assert sum(len(b.samples) for b in x) == 3000 and not src.quality.gaps_by_channel
     ref = np.concatenate([b.samples for b in McapSource(whole) if getattr(b, "channel", "") == "/imu/data/linear_acceleration/x"])
     np.testing.assert_array_equal(np.concatenate([b.samples for b in x]), ref)
+
+
+def test_metadata_yaml_orders_the_files_of_a_bag(tmp_path):
+    # rosbag2 writes metadata.yaml; its relative_file_paths order wins over the file names' order.
+    # A YAML flow list, quoted names and a block scalar elsewhere are read as a YAML parser reads them.
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    _write_imu(bag / "z_first.mcap", 1500, seed=1)
+    _write_imu(bag / "a_second.mcap", 1500, start=1500, seed=2)
+    (bag / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n"
+        "  version: 5\n"
+        "  relative_file_paths: ['z_first.mcap', \"a_second.mcap\"]\n"
+        "  custom_data: |\n    - not_a_file.mcap\n"
+    )
+    src = open_log(bag)
+    assert [f.name for f in src.files] == ["z_first.mcap", "a_second.mcap"]
+    x = [b for b in src if getattr(b, "channel", "") == "/imu/data/linear_acceleration/x"]
+    assert sum(len(b.samples) for b in x) == 3000 and not src.quality.gaps_by_channel
+
+
+def test_broken_metadata_yaml_is_named(tmp_path):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    _write_imu(bag / "bag_0.mcap", 100, seed=1)
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {relative_file_paths: [unclosed\n")
+    with pytest.raises(IngestError, match=r"metadata.yaml: not valid YAML"):
+        open_log(bag)
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  relative_file_paths: 7\n")
+    with pytest.raises(IngestError, match="relative_file_paths = 7: expected a list"):
+        open_log(bag)
 
 
 ROSBAGS = sorted(
