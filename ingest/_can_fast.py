@@ -26,6 +26,7 @@ import zlib
 import numba as nb
 import numpy as np
 
+from .can_flags import FLAG_BRS, FLAG_ERROR, FLAG_ESI, FLAG_EXTENDED, FLAG_FD, FLAG_REMOTE
 from .errors import UnsupportedLogError
 
 __all__ = ["BlfError", "parse_candump", "read_blf_columns"]
@@ -46,7 +47,6 @@ class BlfError(UnsupportedLogError):
 _FILE_HEADER = struct.Struct("<4sLBBBBBBBBQQLL8H8H")
 _OBJ_BASE = struct.Struct("<4sHHLL")
 _CONTAINER = struct.Struct("<H6xL4x")
-_FLAG_FD, _FLAG_BRS, _FLAG_ESI, _FLAG_REMOTE, _FLAG_ERROR, _FLAG_EXT = 1, 2, 4, 8, 16, 32
 
 
 @nb.njit(cache=True, inline="always")
@@ -64,13 +64,13 @@ def _flag_bits(remote: int, fd: int, brs: int, esi: int) -> int:
     """The frame-flag bit set from four (nonzero = set) tests of an object's own flag fields."""
     f = 0
     if remote:
-        f |= _FLAG_REMOTE
+        f |= FLAG_REMOTE
     if fd:
-        f |= _FLAG_FD
+        f |= FLAG_FD
     if brs:
-        f |= _FLAG_BRS
+        f |= FLAG_BRS
     if esi:
-        f |= _FLAG_ESI
+        f |= FLAG_ESI
     return f
 
 
@@ -138,7 +138,7 @@ def _blf_inner(
             m = min(dlc, 8)
             f = 0
             if fl & 0x80:
-                f |= _FLAG_REMOTE
+                f |= FLAG_REMOTE
             _row(k, stamp, tflags, can_id, f, ch, buf, h + 8, m, ts, ten_us, ids, flags, length, data, channel)
             k += 1
         elif obj_type == 73:  # CAN_ERROR_EXT: <HHLBBBxLLH2x8s
@@ -148,7 +148,7 @@ def _blf_inner(
             dlc = int(buf[h + 9])
             can_id = _u32(buf, h + 16)
             count = min(dlc, 8)
-            _row(k, stamp, tflags, can_id, _FLAG_ERROR, ch, buf, h + 24, count, ts, ten_us, ids, flags, length, data, channel)
+            _row(k, stamp, tflags, can_id, FLAG_ERROR, ch, buf, h + 24, count, ts, ten_us, ids, flags, length, data, channel)
             k += 1
         elif obj_type == 100:  # CAN_FD_MESSAGE: <HBBLLBBB5x64s
             if h + 84 > n:
@@ -201,7 +201,7 @@ def _row(
     ten_us[k] = tflags == 1
     ids[k] = can_id & 0x1FFFFFFF
     if can_id & 0x80000000:
-        f |= _FLAG_EXT
+        f |= FLAG_EXTENDED
     flags[k] = f
     channel[k] = ch - 1
     for j in range(64):
@@ -211,11 +211,13 @@ def _row(
     length[k] = count
 
 
-def _systemtime_utc(st: tuple[int, ...]) -> float:
+def _systemtime_utc_ns(st: tuple[int, ...]) -> int:
+    """A BLF header's SYSTEMTIME (UTC, millisecond resolution) as UTC nanoseconds; 0 if invalid."""
     try:
-        return datetime.datetime(st[0], st[1], st[3], st[4], st[5], st[6], st[7] * 1000, tzinfo=datetime.UTC).timestamp()
+        t = datetime.datetime(st[0], st[1], st[3], st[4], st[5], st[6], tzinfo=datetime.UTC)
     except ValueError:
-        return 0.0
+        return 0
+    return (int(t.timestamp()) * 1000 + int(st[7])) * 1_000_000
 
 
 class _Out:
@@ -263,8 +265,8 @@ class _Out:
 def read_blf_columns(raw: bytes) -> tuple[dict[str, np.ndarray], list[str], bool]:
     """Frame columns of a BLF file's bytes: (columns, problems, damaged).
 
-    Columns: ``time_s`` (float64), ``arbitration_id``, ``flags`` (bit set: FD 1, BRS 2, ESI 4,
-    remote 8, error 16, extended 32), ``length``, ``data`` (frames x 64), ``channel`` (int).
+    Columns: ``time_ns`` (int64 UTC ns), ``arbitration_id``, ``flags`` (the bits of
+    :mod:`ingest.can_flags`), ``length``, ``data`` (frames x 64), ``channel`` (int).
 
     Raises
     ------
@@ -276,7 +278,7 @@ def read_blf_columns(raw: bytes) -> tuple[dict[str, np.ndarray], list[str], bool
     header = _FILE_HEADER.unpack_from(raw, 0)
     if header[0] != b"LOGG":
         raise BlfError(0, f"file signature {header[0]!r}, not b'LOGG'")
-    start_s = _systemtime_utc(header[14:22])
+    start_ns = _systemtime_utc_ns(header[14:22])
     pos = int(header[1])
     out = _Out(4096)
     tail = np.zeros(0, np.uint8)
@@ -345,8 +347,9 @@ def read_blf_columns(raw: bytes) -> tuple[dict[str, np.ndarray], list[str], bool
         problems.append(f"{len(tail)} byte(s) of an unfinished object at the end of the last container")
         damaged = True
     stamp, ten_us, ids, flags, length, data, channel = out.columns()
-    time_s = np.where(ten_us, stamp / 1e5, stamp / 1e9) + start_s
-    cols = {"time_s": time_s, "arbitration_id": ids, "flags": flags, "length": length, "data": data, "channel": channel}
+    # object stamps count 10 us or 1 ns from the file's start (exact in int64 ns)
+    time_ns = np.where(ten_us, stamp.astype(np.int64) * 10_000, stamp.astype(np.int64)) + np.int64(start_ns)
+    cols = {"time_ns": time_ns, "arbitration_id": ids, "flags": flags, "length": length, "data": data, "channel": channel}
     return cols, problems, damaged
 
 
@@ -450,19 +453,19 @@ def _candump(
         f = 0
         count = 0
         if ok and j < end and buf[j] == 35:  # CAN FD: ##<flags digit>
-            f |= _FLAG_FD
+            f |= FLAG_FD
             j += 1
             if j >= end or not (48 <= buf[j] <= 57):
                 ok = False
             else:
                 fd = buf[j] - 48
                 if fd & 1:
-                    f |= _FLAG_BRS
+                    f |= FLAG_BRS
                 if fd & 2:
-                    f |= _FLAG_ESI
+                    f |= FLAG_ESI
                 j += 1
         if ok and j < end and (buf[j] == 82 or buf[j] == 114):  # R: remote
-            f |= _FLAG_REMOTE
+            f |= FLAG_REMOTE
             j += 1
             while j < end and 48 <= buf[j] <= 57:
                 j += 1
@@ -497,12 +500,12 @@ def _candump(
             for m in range(count):
                 data[k, m] = 0
             ids[k] = 0
-            flags[k] = _FLAG_ERROR
+            flags[k] = FLAG_ERROR
             length[k] = 0
         else:
             ids[k] = can_id & 0x1FFFFFFF
             if id_digits > 3:
-                f |= _FLAG_EXT
+                f |= FLAG_EXTENDED
             flags[k] = f
             length[k] = count
         num[k] = value
@@ -529,8 +532,9 @@ def parse_candump(raw: bytes) -> tuple[dict[str, np.ndarray], list[object], list
     chan_at = np.zeros(cap, np.int64)
     bad = np.zeros(50, np.int64)
     k, nbad = _candump(buf, num, digits, ids, flags, length, data, chan_hash, chan_at, bad)
-    # exact decimal -> float: one correctly rounded division, as float() of the text
-    time_s = num[:k] / (10.0 ** digits[:k])
+    # the decimal seconds as integer nanoseconds, exactly (candump prints at most 9 decimals)
+    d = np.minimum(digits[:k], 9)
+    time_ns = num[:k] // (10 ** (digits[:k] - d)) * (10 ** (9 - d))
     names: dict[int, object] = {}
     hashes = chan_hash[:k]
     uniq, first = np.unique(hashes, return_index=True)
@@ -542,5 +546,5 @@ def parse_candump(raw: bytes) -> tuple[dict[str, np.ndarray], list[object], list
         text = raw[start:stop].decode("utf-8", "replace")
         names[hv] = int(text) if text.isdigit() else text
     channel = [names[h] for h in hashes.tolist()] if len(names) > 1 else [next(iter(names.values()))] * k if names else []
-    cols = {"time_s": time_s, "arbitration_id": ids[:k], "flags": flags[:k], "length": length[:k], "data": data[:k]}
+    cols = {"time_ns": time_ns, "arbitration_id": ids[:k], "flags": flags[:k], "length": length[:k], "data": data[:k]}
     return cols, channel, bad[: min(nbad, 50)].tolist(), int(nbad)

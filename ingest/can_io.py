@@ -26,6 +26,7 @@ import numpy as np
 
 from ._files import publish
 from .blocks import DataQuality
+from .can_flags import FLAG_ERROR, FLAG_EXTENDED, FLAG_FD, FLAG_REMOTE
 from .errors import IngestError, UnsupportedLogError
 
 __all__ = [
@@ -59,7 +60,7 @@ class CanFrames:
     """
 
     path: str
-    time_s: np.ndarray  # float64, the log's timestamps
+    time_ns: np.ndarray  # int64, the log's timestamps (UTC ns where the log is absolute)
     arbitration_id: np.ndarray  # uint32
     is_extended: np.ndarray  # bool
     is_fd: np.ndarray  # bool
@@ -71,7 +72,12 @@ class CanFrames:
     quality: DataQuality = field(default_factory=lambda: DataQuality(""))
 
     def __len__(self) -> int:
-        return len(self.time_s)
+        return len(self.time_ns)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """The timestamps in seconds (float64: for display and rates; ``time_ns`` is exact)."""
+        return self.time_ns / 1e9
 
     def ids(self) -> list[int]:
         """Arbitration ids of the data frames, ascending."""
@@ -83,6 +89,14 @@ class CanFrames:
     def select(self, arbitration_id: int) -> np.ndarray:
         """Indices of the data frames (not remote, not error) with `arbitration_id`."""
         return np.flatnonzero((self.arbitration_id == arbitration_id) & self._data_frames())
+
+
+def seconds_to_ns(t_s: Any, offset_ns: int = 0) -> np.ndarray:
+    """Float seconds (python-can's timestamps) as int64 ns: whole seconds exactly, the fraction
+    rounded to the nanosecond (a float of the epoch seconds holds about 0.2 us)."""
+    t = np.asarray(t_s, dtype=np.float64)
+    whole = np.floor(t)
+    return whole.astype(np.int64) * 1_000_000_000 + np.round((t - whole) * 1e9).astype(np.int64) + np.int64(offset_ns)
 
 
 def _can_suffix(path: Path) -> str:
@@ -168,7 +182,7 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
         mdf = MDF(str(p))
     except Exception as exc:  # asammdf raises many types on damaged files
         raise IngestError(f"{p}: asammdf could not open it: {type(exc).__name__}: {exc}") from None
-    start = mdf.header.start_time.timestamp()
+    start_ns = round(mdf.header.start_time.timestamp() * 1e6) * 1000  # the header holds microseconds
     parts: list[dict[str, np.ndarray]] = []
     for gi, group in enumerate(mdf.groups):
         names = {c.name for c in group.channels}  # type: ignore[attr-defined]
@@ -177,31 +191,31 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
         if kind is None or n == 0:
             continue
         try:
-            parts.append(_mf4_group(mdf, gi, kind, names, n, start))
+            parts.append(_mf4_group(mdf, gi, kind, names, n, start_ns))
         except Exception as exc:  # a damaged group: keep the others
             q.truncated = True
             q.error(f"{p}: MF4 group {gi} ({kind}) could not be read: {type(exc).__name__}: {exc}")
     mdf.close()
     if parts:
         cols = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
-        order = np.argsort(cols["time_s"], kind="stable")
+        order = np.argsort(cols["time_ns"], kind="stable")
         cols = {k: v[order] for k, v in cols.items()}
     else:
-        cols = {"time_s": np.zeros(0), "id": np.zeros(0, np.uint32), "ext": np.zeros(0, bool), "fd": np.zeros(0, bool),
+        cols = {"time_ns": np.zeros(0, np.int64), "id": np.zeros(0, np.uint32), "ext": np.zeros(0, bool), "fd": np.zeros(0, bool),
                 "remote": np.zeros(0, bool), "error": np.zeros(0, bool), "channel": np.zeros(0, np.int64),
                 "length": np.zeros(0, np.uint8), "data": np.zeros((0, MAX_DATA), np.uint8)}  # fmt: skip
     q.bytes_read = q.bytes_total if not q.truncated else 0
-    q.records = q.messages = len(cols["time_s"])
+    q.records = q.messages = len(cols["time_ns"])
     channel = np.array(cols["channel"].tolist(), dtype=object)
     frames = CanFrames(
-        str(p), cols["time_s"], cols["id"], cols["ext"], cols["fd"], cols["remote"], cols["error"], channel,
+        str(p), cols["time_ns"], cols["id"], cols["ext"], cols["fd"], cols["remote"], cols["error"], channel,
         cols["length"], cols["data"], q,
     )  # fmt: skip
     _count(frames)
     return frames
 
 
-def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start: float) -> dict[str, np.ndarray]:
+def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start_ns: int) -> dict[str, np.ndarray]:
     """The columns of one CAN frame group of an MF4 file."""
 
     def values(field: str, dtype: Any, default: Any = 0) -> np.ndarray:
@@ -211,7 +225,7 @@ def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start: flo
         return np.asarray(mdf.get(name, group=gi).samples).astype(dtype).reshape(n, -1)[:, 0]
 
     ref = f"{kind}.ID" if f"{kind}.ID" in names else kind
-    t = np.asarray(mdf.get(ref, group=gi).timestamps, dtype=np.float64) + start
+    t = seconds_to_ns(mdf.get(ref, group=gi).timestamps, start_ns)
     data = np.zeros((n, MAX_DATA), dtype=np.uint8)
     length = np.zeros(n, dtype=np.uint8)
     if kind == "CAN_DataFrame" and f"{kind}.DataBytes" in names:
@@ -220,7 +234,7 @@ def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start: flo
         data[:, : b.shape[1]] = b
         data[np.arange(MAX_DATA)[None, :] >= length[:, None]] = 0
     return {
-        "time_s": t,
+        "time_ns": t,
         "id": (values("ID", np.uint64) & np.uint64(0x1FFFFFFF)).astype(np.uint32),
         "ext": values("IDE", bool, False),
         "fd": values("EDL", bool, False),
@@ -254,9 +268,9 @@ def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:
             shown = ", ".join(str(b) for b in bad_lines[:10])
             q.error(f"{p}: {n_bad} line(s) do not parse as candump -L (lines {shown}{', ...' if n_bad > 10 else ''}); skipped")
     flags = cols["flags"]
-    error = (flags & 16) != 0
+    error = (flags & FLAG_ERROR) != 0
     channel[error] = None
-    remote = (flags & 8) != 0
+    remote = (flags & FLAG_REMOTE) != 0
     if remote.any():  # a remote frame requests data and carries none
         cols["length"][remote] = 0
         cols["data"][remote] = 0
@@ -264,11 +278,11 @@ def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:
     q.records = q.messages = len(flags)
     frames = CanFrames(
         str(p),
-        cols["time_s"],
+        cols["time_ns"],
         cols["arbitration_id"],
-        (flags & 32) != 0,
-        (flags & 1) != 0,
-        (flags & 8) != 0,
+        (flags & FLAG_EXTENDED) != 0,
+        (flags & FLAG_FD) != 0,
+        remote,
         error,
         channel,
         cols["length"],
@@ -320,7 +334,7 @@ def _columns(
     q.records = q.messages = n
     frames = CanFrames(
         path,
-        np.array(times, dtype=np.float64),
+        seconds_to_ns(np.array(times, dtype=np.float64)),
         np.array(ids, dtype=np.uint32),
         fl[:, 0],
         fl[:, 1],
@@ -382,10 +396,15 @@ class DecodedSignal:
     name: str
     arbitration_id: int
     unit: str
-    time_s: np.ndarray
+    time_ns: np.ndarray  # int64, the frames' log times
     values: np.ndarray  # float64 physical values (raw * scale + offset)
     raw: np.ndarray  # int64 raw values (float signals: the IEEE value)
     choices: dict[int, str]
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """The frames' times in seconds (float64; ``time_ns`` is exact)."""
+        return self.time_ns / 1e9
 
 
 class _Bits:
@@ -468,7 +487,7 @@ def decode_frames(
         need = max(needed_bytes(sg) for sg in message.signals)
         bits = _Bits(frames.data[idx, : min(MAX_DATA, need)])
         lengths = frames.length[idx]
-        t = frames.time_s[idx]
+        t = frames.time_ns[idx]
         present: dict[str, np.ndarray] = {}
         raw_of: dict[str, np.ndarray] = {}
         for sig in _dependency_order(message.signals):
@@ -492,7 +511,7 @@ def decode_frames(
             first = int(idx[short[0]])
             q.error(
                 f"{frames.path}: {len(short)} frame(s) of id 0x{fid:X} ({message.name}) have fewer than the "
-                f"{need} bytes its signals need; first: frame {first} at t = {frames.time_s[first]:.6f} s, "
+                f"{need} bytes its signals need; first: frame {first} at t = {frames.time_ns[first] / 1e9:.6f} s, "
                 f"{int(frames.length[first])} bytes (signals that fit were decoded)"
             )
     unknown = [i for i in frames.ids() if i not in known]

@@ -188,7 +188,7 @@ def sample_runs(
         counter = state.last + np.cumsum(steps)
     else:
         counter = np.concatenate([[counter_raw[0]], counter_raw[0] + np.cumsum(steps)])
-    t = frames.time_s[idx]
+    t = frames.time_ns[idx]  # int64 ns
     order = np.argsort(counter, kind="stable")
     if np.any(order != np.arange(len(order))):
         _add(q, "frame out of counter order (put in order)", int(np.count_nonzero(order != np.arange(len(order)))))
@@ -207,7 +207,7 @@ def sample_runs(
     if overlap.any():
         _add(q, "frame overlapping the previous (counter step < samples per frame)", int(overlap.sum()))
         first = int(np.flatnonzero(overlap)[0])
-        q.error(f"{frames.path}: {name}: a frame overlaps the samples before it at t = {t[first]:.6f} s")
+        q.error(f"{frames.path}: {name}: a frame overlaps the samples before it at t = {t[first] / 1e9:.6f} s")
     keep = ~(dup | overlap)
     counter, t, idx = counter[keep], t[keep], idx[keep]
     if not len(counter):
@@ -216,11 +216,11 @@ def sample_runs(
         anchor_ns = state.anchor_ns
     else:
         # the counter clock on the log clock: time of sample 0, from each frame's last sample
-        t0 = float(t[0])
+        t0_ns = int(t[0])
         rel_sample_s = (counter - counter[0] + per) / layout.rate_hz
-        offsets = (t - t0) - rel_sample_s
+        offsets = (t - t0_ns) / 1e9 - rel_sample_s  # exact differences of int64 ns
         med = float(np.median(offsets))
-        anchor_ns = (round(t0 * 1e6) + round(med * 1e6 - float(counter[0]) * 1e6 / layout.rate_hz)) * 1000
+        anchor_ns = (round(t0_ns / 1000) + round(med * 1e6 - float(counter[0]) * 1e6 / layout.rate_hz)) * 1000
         clock: dict[str, float | int] = {"anchor_ns": int(anchor_ns), "frames": len(counter)}
         if state is None and len(counter) >= 3 and float(np.ptp(rel_sample_s)) > 0:
             slope, icept = np.polyfit(rel_sample_s, offsets, 1)
@@ -229,7 +229,7 @@ def sample_runs(
         q.clock_by_channel[name] = clock
     # gaps: split into runs (the first frame also against the last batch's)
     chain = np.concatenate([[state.last], counter]) if state is not None and state.last is not None else counter
-    t_chain = np.concatenate([[np.nan], t]) if len(chain) > len(counter) else t
+    t_chain = np.concatenate([[np.nan], t / 1e9]) if len(chain) > len(counter) else t / 1e9
     shift = len(chain) - len(counter)
     cuts_chain = np.flatnonzero(np.diff(chain) != per) + 1
     dropped = 0
@@ -271,10 +271,11 @@ def run_blocks(
     return out
 
 
-def log_time_ns(time_s: np.ndarray) -> np.ndarray:
-    """A CAN log's float timestamps (s) as int64 ns, rounded to 1 us (candump's resolution; finer
-    than float seconds of the epoch hold)."""
-    return np.round(np.asarray(time_s) * 1e6).astype(np.int64) * 1000
+def log_time_ns(time_ns: np.ndarray) -> np.ndarray:
+    """A CAN log's timestamps (int64 ns) rounded to 1 us: candump's resolution, and the grid every
+    CAN format shares, so a run's BLF and candump logs give the same series."""
+    t = np.asarray(time_ns, dtype=np.int64)
+    return (t + 500) // 1000 * 1000
 
 
 class CanSource(Closing):
@@ -323,9 +324,9 @@ class CanSource(Closing):
                 items.append((block.start_ns, 0, block))
         slow = _SlowDb(self.db, set(self.layouts))
         for sig in decode_log(self.frames, slow, quality=q, ignore_ids=set(self.layouts)):
-            if not len(sig.time_s):
+            if not len(sig.time_ns):
                 continue
-            t_ns = log_time_ns(sig.time_s)
+            t_ns = log_time_ns(sig.time_ns)
             channel = f"{sig.message}.{sig.name}"
             # 1 s pieces, so slow values arrive beside the samples of their time
             edges = np.flatnonzero(np.diff(t_ns // 1_000_000_000)) + 1

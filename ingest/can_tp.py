@@ -38,8 +38,8 @@ def j1939_pgn(can_id: np.ndarray | int) -> np.ndarray:
     return np.where(pf >= 240, pgn, pgn & 0x3FF00)
 
 
-def _isotp(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) -> list[tuple[float, bytes]]:
-    out: list[tuple[float, bytes]] = []
+def _isotp(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) -> list[tuple[int, bytes]]:
+    out: list[tuple[int, bytes]] = []
     buf = bytearray()
     want = 0
     nxt = 0
@@ -50,7 +50,7 @@ def _isotp(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) -> lis
             continue
         kind = d[0] >> 4
         if kind == 0:  # single frame
-            out.append((float(frames.time_s[k]), d[: 1 + (d[0] & 0xF)]))
+            out.append((int(frames.time_ns[k]), d[: 1 + (d[0] & 0xF)]))
             buf, want = bytearray(), 0
         elif kind == 1 and len(d) >= 2:  # first frame
             broken += 1 if want else 0
@@ -65,15 +65,15 @@ def _isotp(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) -> lis
             buf += d[1:]
             nxt += 1
             if len(buf) >= want + 1:  # the kept length byte, then `want` bytes
-                out.append((float(frames.time_s[k]), bytes(buf[: want + 1])))
+                out.append((int(frames.time_ns[k]), bytes(buf[: want + 1])))
                 buf, want = bytearray(), 0
     if broken:
         q.skipped_by_reason[f"ISO-TP sequence broken off ({name})"] = broken
     return out
 
 
-def _fast_packet(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) -> list[tuple[float, bytes]]:
-    out: list[tuple[float, bytes]] = []
+def _fast_packet(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) -> list[tuple[int, bytes]]:
+    out: list[tuple[int, bytes]] = []
     broken = 0
     state: dict[int, tuple[int, int, int, bytearray]] = {}  # source id -> (sequence, next frame, total, data)
     for k in idx.tolist():
@@ -96,7 +96,7 @@ def _fast_packet(frames: CanFrames, idx: np.ndarray, q: DataQuality, name: str) 
             state[sender] = (seq, counter + 1, cur[2], cur[3] + d[1:])
         s = state[sender]
         if len(s[3]) >= s[2]:
-            out.append((float(frames.time_s[k]), bytes(s[3][: s[2]])))
+            out.append((int(frames.time_ns[k]), bytes(s[3][: s[2]])))
             del state[sender]
     if broken:
         q.skipped_by_reason[f"fast-packet sequence broken off ({name})"] = broken
@@ -107,7 +107,7 @@ def reassemble_transport(frames: CanFrames, db: Any, *, quality: DataQuality | N
     """The DBC's long messages put together from classic frames (ISO-TP for 11-bit ids, NMEA 2000
     fast packets for 29-bit ids matched by PGN), as frames under each message's own DBC id."""
     q = quality if quality is not None else frames.quality
-    rows: list[tuple[float, int, bool, bytes]] = []
+    rows: list[tuple[int, int, bool, bytes]] = []
     pgns = j1939_pgn(frames.arbitration_id)
     data_frames = ~(frames.is_remote | frames.is_error)
     for m in db.messages:
@@ -135,7 +135,7 @@ def reassemble_transport(frames: CanFrames, db: Any, *, quality: DataQuality | N
         q.skipped_by_reason["transport message longer than 64 bytes (cut)"] = cut
     return CanFrames(
         f"{frames.path} (transport messages)",
-        np.array([r[0] for r in rows], dtype=np.float64),
+        np.array([r[0] for r in rows], dtype=np.int64),
         np.array([r[1] for r in rows], dtype=np.uint32),
         np.array([r[2] for r in rows], dtype=bool),
         np.ones(n, dtype=bool),  # carried as one long frame
@@ -167,7 +167,7 @@ def decode_log(
         pgns = j1939_pgn(ids)
         for m in by_pgn:
             ids[frames.is_extended & (pgns == j1939_pgn(int(m.frame_id)))] = int(m.frame_id)
-        view = CanFrames(frames.path, frames.time_s, ids, frames.is_extended, frames.is_fd, frames.is_remote,
+        view = CanFrames(frames.path, frames.time_ns, ids, frames.is_extended, frames.is_fd, frames.is_remote,
                          frames.is_error, frames.channel, frames.length, frames.data, q)  # fmt: skip
     long_pgns = {int(j1939_pgn(i)) for i in long_ids if i > 0x7FF}
     skip = set(long_ids) | {int(i) for i in frames.ids() if i > 0x7FF and int(j1939_pgn(i)) in long_pgns} | (ignore_ids or set())

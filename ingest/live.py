@@ -115,8 +115,8 @@ class CanBusSource:
             seqs[fid] += len(blocks)
             yield from blocks
         for sig in decode_frames(frames, self.slow, quality=q, ignore_ids=self.layouts):
-            if len(sig.time_s):
-                yield ScalarSeries(f"{sig.message}.{sig.name}", log_time_ns(sig.time_s), sig.values, sig.unit)
+            if len(sig.time_ns):
+                yield ScalarSeries(f"{sig.message}.{sig.name}", log_time_ns(sig.time_ns), sig.values, sig.unit)
 
 
 def follow_mcap(

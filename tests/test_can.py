@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from ingest import IngestError, UnsupportedLogError
-from ingest.can_io import decode_frames, frame_rate_hz, frames_from_messages, is_can_log, load_dbc, read_can_log
+from ingest.can_io import decode_frames, frame_rate_hz, frames_from_messages, is_can_log, load_dbc, read_can_log, seconds_to_ns
 from tests.conftest import TESTDATA, shared_data
 
 PYTHON_CAN = TESTDATA / "can" / "python-can"
@@ -36,8 +36,12 @@ def test_every_log_reads_like_python_can(name):
     assert len(frames) == len(reference) > 0
     assert not frames.quality.truncated and not frames.quality.errors  # error frames are counted, not errors
     assert frames.quality.skipped_by_reason.get("error frame", 0) == sum(m.is_error_frame for m in reference)
+    # python-can's timestamps are float epoch seconds (a 1.6e9 s float resolves 0.24 us); ours are
+    # int64 ns: equal to within that float's rounding
+    t_ref = np.array([m.timestamp for m in reference])
+    assert frames.time_ns.dtype == np.int64
+    assert np.max(np.abs(frames.time_ns / 1e9 - t_ref)) <= 4.8e-7
     for i, m in enumerate(reference):
-        assert frames.time_s[i] == m.timestamp
         assert frames.arbitration_id[i] == m.arbitration_id
         assert bool(frames.is_extended[i]) == m.is_extended_id and bool(frames.is_fd[i]) == m.is_fd
         assert bool(frames.is_remote[i]) == m.is_remote_frame and bool(frames.is_error[i]) == m.is_error_frame
@@ -86,7 +90,7 @@ def test_vectorized_decode_equals_cantools_frame_by_frame(name):
     frames = frames_from_messages(msgs)
     got: dict[tuple[int, str], dict[float, float]] = {}
     for sig in decode_frames(frames, db):
-        got[(sig.arbitration_id, sig.name)] = dict(zip(sig.time_s.tolist(), sig.values.tolist(), strict=True))
+        got[(sig.arbitration_id, sig.name)] = dict(zip(sig.time_ns.tolist(), sig.values.tolist(), strict=True))
     compared = 0
     for m in msgs:
         message = db.get_message_by_frame_id(m.arbitration_id, force_extended_id=m.is_extended_id)
@@ -95,14 +99,14 @@ def test_vectorized_decode_equals_cantools_frame_by_frame(name):
         except Exception:  # cantools refuses a multiplexer value the DBC does not list: nothing to compare
             continue
         for sig_name, value in expected.items():
-            ours = got[(m.arbitration_id, sig_name)][m.timestamp]
+            ours = got[(m.arbitration_id, sig_name)][int(seconds_to_ns(m.timestamp))]
             if isinstance(value, float) and math.isnan(value):
                 assert math.isnan(ours)
             else:
                 assert ours == pytest.approx(float(value), rel=1e-12, abs=1e-12), (name, message.name, sig_name)
             compared += 1
         # and no signal the frame does not carry
-        carried = {n for (fid, n), by_t in got.items() if fid == m.arbitration_id and m.timestamp in by_t}
+        carried = {n for (fid, n), by_t in got.items() if fid == m.arbitration_id and int(seconds_to_ns(m.timestamp)) in by_t}
         assert carried == set(expected), (name, message.name)
     assert compared > 0
 
@@ -311,3 +315,14 @@ def test_uds_iso_tp_responses_decode_with_tp_uds():
     assert set(by[("Temperature", "response")].values) == {256}
     soc = by[("Battery", "M_SID_0x220101_StateOfChargeBMS")].values
     assert len(soc) == 120 and np.all((0 <= soc) & (soc <= 100))
+
+
+def test_frame_times_are_exact_int64_ns(tmp_path):
+    # DESIGN: times enter as int64 UTC ns. candump -L prints microseconds; a float of these epoch
+    # seconds cannot hold them all exactly (1436509052.249713 * 1e9 as a float is off by 104 ns)
+    path = tmp_path / "t.log"
+    path.write_text("(1436509052.249713) vcan0 123#DEADBEEF\n(1436509052.249714) vcan0 123#DEADBEEF\n")
+    frames = read_can_log(path)
+    assert frames.time_ns.dtype == np.int64
+    assert frames.time_ns.tolist() == [1436509052249713000, 1436509052249714000]
+    assert int(1436509052.249713 * 1e9) != 1436509052249713000  # why floats were not enough

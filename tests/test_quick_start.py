@@ -17,8 +17,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _tracked_copy(dest: Path) -> None:
-    """The files git tracks, as they are in the working tree (a clean clone's content)."""
-    out = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True).stdout
+    """The files git tracks or would track, as they are in the working tree (what a clone of the
+    next commit holds)."""
+    listing = ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"]
+    out = subprocess.run(listing, cwd=REPO, capture_output=True, check=True).stdout
     for rel in filter(None, out.decode().split("\0")):
         src = REPO / rel
         if src.is_file():
