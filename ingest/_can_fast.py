@@ -32,6 +32,8 @@ from .errors import UnsupportedLogError
 __all__ = ["BlfError", "parse_candump", "read_blf_columns"]
 
 MAX_DATA = 64
+# what _blf_inner stopped on
+NEED_MORE, NO_SIGNATURE, OUTPUT_FULL = 0, 1, 2
 
 
 class BlfError(UnsupportedLogError):
@@ -86,8 +88,8 @@ def _blf_inner(
     channel: np.ndarray,
 ) -> tuple[int, int, int]:
     """Inner objects of `buf` into the output rows: (rows written, position reached, status)
-    with status 0 = needs more bytes (or done), 1 = no object signature where one must be,
-    2 = the outputs are full."""
+    with status NEED_MORE (needs more bytes, or done), NO_SIGNATURE (no object signature where one
+    must be) or OUTPUT_FULL (the output rows are full)."""
     n = len(buf)
     pos = 0
     k = 0
@@ -101,24 +103,24 @@ def _blf_inner(
                 break
         if found < 0:
             if pos + 8 > n:
-                return k, pos, 0
-            return k, pos, 1
+                return k, pos, NEED_MORE
+            return k, pos, NO_SIGNATURE
         pos = found
         if pos + 16 > n:
-            return k, pos, 0
+            return k, pos, NEED_MORE
         header_size = _u16(buf, pos + 4)
         version = _u16(buf, pos + 6)
         obj_size = _u32(buf, pos + 8)
         obj_type = _u32(buf, pos + 12)
         next_pos = pos + obj_size
         if next_pos > n:
-            return k, pos, 0
+            return k, pos, NEED_MORE
         if obj_size < 16:
-            return k, pos, 1
+            return k, pos, NO_SIGNATURE
         h = pos + 16
         if version == 1 or version == 2:
             if h + 16 > n:
-                return k, pos, 0
+                return k, pos, NEED_MORE
             tflags = _u32(buf, h)
             stamp = np.uint64(_u32(buf, h + 8)) | (np.uint64(_u32(buf, h + 12)) << np.uint64(32))
             h += 16 if version == 1 else 24
@@ -127,10 +129,10 @@ def _blf_inner(
             continue
         if obj_type == 1 or obj_type == 86 or obj_type == 73 or obj_type == 100 or obj_type == 101:
             if k >= cap:
-                return k, pos, 2
+                return k, pos, OUTPUT_FULL
         if obj_type == 1 or obj_type == 86:  # CAN_MESSAGE(2): <HBBL8s
             if h + 16 > n:
-                return k, pos, 0
+                return k, pos, NEED_MORE
             ch = _u16(buf, h)
             fl = int(buf[h + 2])
             dlc = int(buf[h + 3])
@@ -143,7 +145,7 @@ def _blf_inner(
             k += 1
         elif obj_type == 73:  # CAN_ERROR_EXT: <HHLBBBxLLH2x8s
             if h + 32 > n:
-                return k, pos, 0
+                return k, pos, NEED_MORE
             ch = _u16(buf, h)
             dlc = int(buf[h + 9])
             can_id = _u32(buf, h + 16)
@@ -152,7 +154,7 @@ def _blf_inner(
             k += 1
         elif obj_type == 100:  # CAN_FD_MESSAGE: <HBBLLBBB5x64s
             if h + 84 > n:
-                return k, pos, 0
+                return k, pos, NEED_MORE
             ch = _u16(buf, h)
             fl = int(buf[h + 2])
             can_id = _u32(buf, h + 4)
@@ -163,7 +165,7 @@ def _blf_inner(
             k += 1
         elif obj_type == 101:  # CAN_FD_MESSAGE_64: <BBBBLLLLLLLHBBL, then the data
             if h + 40 > n:
-                return k, pos, 0
+                return k, pos, NEED_MORE
             ch = int(buf[h])
             valid = int(buf[h + 2])
             can_id = _u32(buf, h + 4)
@@ -332,10 +334,10 @@ def read_blf_columns(raw: bytes) -> tuple[dict[str, np.ndarray], list[str], bool
         while True:
             k, stop, status = _blf_inner(buf, *out.view())
             out.advance(k)
-            if status == 2:
+            if status == OUTPUT_FULL:
                 buf = buf[stop:]
                 continue
-            if status == 1:
+            if status == NO_SIGNATURE:
                 problems.append(f"container at byte {at}: no object signature at inner offset {stop}; rest of it skipped")
                 damaged = True
                 buf = buf[len(buf) :]

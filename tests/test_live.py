@@ -1,4 +1,4 @@
-"""Live sources against the offline readers: a python-can bus (virtual; a lossy link on it), 
+"""Live sources against the offline readers: a python-can bus (virtual; a lossy link on it),
 a growing MCAP file, a paced replay. Each must yield what the offline reader of the same data yields."""
 
 from __future__ import annotations

@@ -30,6 +30,9 @@ import numpy as np
 LORENZ, DUFFING, SDOF, BEVEL = 0, 1, 2, 3
 N_HARMONICS = 8
 
+# Lorenz and Duffing parameter slots (the order of their ``params()``)
+L_SIGMA, L_RHO, L_BETA = 0, 1, 2
+D_DAMPING, D_LINEAR, D_CUBIC, D_FORCING, D_OMEGA = 0, 1, 2, 3, 4
 # SDOF parameter slots
 S_ZETA, S_FM, S_FA, S_INTERNAL, S_OMEGA, S_GAP, S_HARM = 0, 1, 2, 3, 4, 5, 6
 N_SDOF = S_HARM + 2 * N_HARMONICS
@@ -67,12 +70,12 @@ def _stiffness(p: np.ndarray, base: int, w: float, t: float) -> float:
 def rhs(model: int, t: float, y: np.ndarray, reg: np.ndarray, p: np.ndarray, dy: np.ndarray) -> None:
     """dy = f(t, y) with the switching regions `reg` frozen."""
     if model == LORENZ:
-        dy[0] = p[0] * (y[1] - y[0])
-        dy[1] = y[0] * (p[1] - y[2]) - y[1]
-        dy[2] = y[0] * y[1] - p[2] * y[2]
+        dy[0] = p[L_SIGMA] * (y[1] - y[0])
+        dy[1] = y[0] * (p[L_RHO] - y[2]) - y[1]
+        dy[2] = y[0] * y[1] - p[L_BETA] * y[2]
     elif model == DUFFING:
         dy[0] = y[1]
-        dy[1] = -p[0] * y[1] - p[1] * y[0] - p[2] * y[0] ** 3 + p[3] * math.cos(p[4] * t)
+        dy[1] = -p[D_DAMPING] * y[1] - p[D_LINEAR] * y[0] - p[D_CUBIC] * y[0] ** 3 + p[D_FORCING] * math.cos(p[D_OMEGA] * t)
     elif model == SDOF:
         w = p[S_OMEGA]
         force = p[S_FA] * math.cos(w * t)
@@ -109,12 +112,12 @@ def jvp(model: int, t: float, y: np.ndarray, reg: np.ndarray, p: np.ndarray, v: 
     k_cols = v.shape[1]
     for j in range(k_cols):
         if model == LORENZ:
-            dv[0, j] = p[0] * (v[1, j] - v[0, j])
-            dv[1, j] = (p[1] - y[2]) * v[0, j] - v[1, j] - y[0] * v[2, j]
-            dv[2, j] = y[1] * v[0, j] + y[0] * v[1, j] - p[2] * v[2, j]
+            dv[0, j] = p[L_SIGMA] * (v[1, j] - v[0, j])
+            dv[1, j] = (p[L_RHO] - y[2]) * v[0, j] - v[1, j] - y[0] * v[2, j]
+            dv[2, j] = y[1] * v[0, j] + y[0] * v[1, j] - p[L_BETA] * v[2, j]
         elif model == DUFFING:
             dv[0, j] = v[1, j]
-            dv[1, j] = -p[0] * v[1, j] - (p[1] + 3.0 * p[2] * y[0] * y[0]) * v[0, j]
+            dv[1, j] = -p[D_DAMPING] * v[1, j] - (p[D_LINEAR] + 3.0 * p[D_CUBIC] * y[0] * y[0]) * v[0, j]
         elif model == SDOF:
             k = _stiffness(p, S_HARM, p[S_OMEGA], t) if reg[0] != 0 else 0.0
             dv[0, j] = v[1, j]

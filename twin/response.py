@@ -190,6 +190,11 @@ class Response:
 
 
 # ------------------------------------------------------------------------------ the kernel
+# slots of the kernel's scalar parameter vector (packed by _pack, in this order)
+(P_OMEGA0, P_ALPHA, P_OMEGA_MAX, P_TEETH, P_RADII_RATIO, P_GEAR_INERTIA, P_LOAD, P_K_MESH, P_C_MESH,
+ P_TE_MEAN, P_TE_AMP, P_TE_PHASE, P_BACKLASH, P_LINEAR) = range(14)  # fmt: skip
+N_PARAMS = 14
+
 @nb.njit(cache=True, inline="always")
 def _kinematics(t: float, omega0: float, alpha: float, omega_max: float) -> tuple[float, float, float]:
     """(angle, speed, acceleration) of the kinematic pinion rotation: omega0 + alpha t up to omega_max."""
@@ -202,13 +207,13 @@ def _kinematics(t: float, omega0: float, alpha: float, omega_max: float) -> tupl
 @nb.njit(cache=True, inline="always")
 def _mesh_terms(t: float, p: np.ndarray, a: np.ndarray, ph: np.ndarray) -> tuple[float, float, float, float]:
     """(k(phi)/k_m, e, de/dt, kinematic acceleration) at time t, from the kinematics and the series."""
-    angle, w, acc = _kinematics(t, p[0], p[1], p[2])
-    phi = p[3] * angle
+    angle, w, acc = _kinematics(t, p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX])
+    phi = p[P_TEETH] * angle
     kf = 1.0
     for h in range(len(a)):
         kf += a[h] * math.cos((h + 1) * phi + ph[h])
-    e = p[9] + p[10] * math.cos(phi + p[11])
-    de = -p[10] * math.sin(phi + p[11]) * p[3] * w
+    e = p[P_TE_MEAN] + p[P_TE_AMP] * math.cos(phi + p[P_TE_PHASE])
+    de = -p[P_TE_AMP] * math.sin(phi + p[P_TE_PHASE]) * p[P_TEETH] * w
     return kf, e, de, acc
 
 
@@ -217,9 +222,10 @@ def _rhs_with(
     y: np.ndarray, kf: float, e: float, de: float, acc: float, p: np.ndarray, m: np.ndarray, kb: np.ndarray,
     cb: np.ndarray, v: np.ndarray, out: np.ndarray,
 ) -> tuple[float, float]:  # fmt: skip
-    """dy/dt into `out` given the mesh terms; returns (delta, mesh force). `p` packs the scalars:
-    omega0, alpha, omega_max, z1, lambda_p/lambda_g, J_g, load, k_m, c_h, e0, e_r, phi_e, backlash, linear."""
-    ratio, jg, load, km, ch, backlash, linear = p[4], p[5], p[6], p[7], p[8], p[12], p[13]
+    """dy/dt into `out` given the mesh terms; returns (delta, mesh force). `p` holds the scalars in
+    the P_* slots."""
+    ratio, jg, load = p[P_RADII_RATIO], p[P_GEAR_INERTIA], p[P_LOAD]
+    km, ch, backlash, linear = p[P_K_MESH], p[P_C_MESH], p[P_BACKLASH], p[P_LINEAR]
     vq = 0.0
     vv = 0.0
     for i in range(8):
@@ -283,7 +289,7 @@ def _integrate(
     k3 = np.empty(16)
     k4 = np.empty(16)
     tmp = np.empty(16)
-    half = 0.5 * p[12]
+    half = 0.5 * p[P_BACKLASH]
     n_tab = table.shape[0]
     open_steps = 0
     rec = 0
@@ -301,7 +307,7 @@ def _integrate(
             ys[rec] = y
             ds[rec] = d
             fs[rec] = f
-            ws[rec] = _kinematics(t, p[0], p[1], p[2])[1]
+            ws[rec] = _kinematics(t, p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX])[1]
             rec += 1
         if step == n_steps:
             break
@@ -335,12 +341,15 @@ def _pack(model: GearPairModel, omega0: float, alpha: float, omega_max: float) -
     lin = model.linear
     m, kb, cb, v, ch = model.matrices()
     a, ph, te = model.excitation.arrays()
-    p = np.array([
-        omega0, alpha, omega_max, float(lin.geometry.pinion_teeth),
-        lin.rotation_radii_m[0] / lin.rotation_radii_m[1], lin.gear_inertia_kg_m2, model.load_torque_nm,
-        lin.mesh_stiffness_n_m, float(ch[0]), te[0], te[1], te[2], model.backlash_m,
-        0.0 if model.allow_separation else 1.0,
-    ])  # fmt: skip
+    p = np.empty(N_PARAMS)
+    p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX] = omega0, alpha, omega_max
+    p[P_TEETH] = float(lin.geometry.pinion_teeth)
+    p[P_RADII_RATIO] = lin.rotation_radii_m[0] / lin.rotation_radii_m[1]
+    p[P_GEAR_INERTIA], p[P_LOAD] = lin.gear_inertia_kg_m2, model.load_torque_nm
+    p[P_K_MESH], p[P_C_MESH] = lin.mesh_stiffness_n_m, float(ch[0])
+    p[P_TE_MEAN], p[P_TE_AMP], p[P_TE_PHASE] = te[0], te[1], te[2]
+    p[P_BACKLASH] = model.backlash_m
+    p[P_LINEAR] = 0.0 if model.allow_separation else 1.0
     return p, m, kb, cb, v, a, ph
 
 
