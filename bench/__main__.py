@@ -35,8 +35,7 @@ def _write_log(path: Path, minutes: float, channels: int = 4, rate: float = 2000
     n_block = 2000
     t = np.arange(n_block) / rate
     blocks = int(minutes * 60 * rate / n_block)
-    base = [(np.sin(2 * np.pi * 320.0 * t + c) + 0.3 * rng.standard_normal(n_block)).astype(np.float32)
-            for c in range(channels)]
+    base = [(np.sin(2 * np.pi * 320.0 * t + c) + 0.3 * rng.standard_normal(n_block)).astype(np.float32) for c in range(channels)]
     with McapLogWriter(path) as w:
         for i in range(blocks):
             for c in range(channels):
@@ -75,8 +74,13 @@ def bench_mcap_read(quick: bool) -> dict[str, object]:
         repeats = 3 if quick else 5
         t_ours = _median_time(ours, repeats)
         t_floor = _median_time(floor, repeats)
-    return _result("mcap_read", "samples/s", n_samples / t_ours, n_samples / t_floor,
-                   f"{minutes:g} min, 20 kHz, 4 channels; baseline: mcap make_reader loop + np.frombuffer")
+    return _result(
+        "mcap_read",
+        "samples/s",
+        n_samples / t_ours,
+        n_samples / t_floor,
+        f"{minutes:g} min, 20 kHz, 4 channels; baseline: mcap make_reader loop + np.frombuffer",
+    )
 
 
 def _gear_test_signal(seconds: float, rate: float) -> np.ndarray:
@@ -162,12 +166,14 @@ def bench_bifurcation(quick: bool) -> dict[str, object]:
     m = nl.example_differential_bevel()
     n_values = 40 if quick else 400
     values = np.linspace(0.3, 3.0, n_values)
-    nl.bifurcation_diagram(m, "omega", values[:2], n_transient=2, n_record=2, steps_per_period=128,
-                           directions=("up", "down"))  # compile (or load the cache) outside the timing
+    nl.bifurcation_diagram(
+        m, "omega", values[:2], n_transient=2, n_record=2, steps_per_period=128, directions=("up", "down")
+    )  # compile (or load the cache) outside the timing
 
     def run(directions: tuple[str, ...]) -> object:
-        return nl.bifurcation_diagram(m, "omega", values, n_transient=300, n_record=100, steps_per_period=128,
-                                      directions=directions)  # type: ignore[arg-type]
+        return nl.bifurcation_diagram(
+            m, "omega", values, n_transient=300, n_record=100, steps_per_period=128, directions=directions
+        )  # type: ignore[arg-type]
 
     repeats = 1 if quick else 3
     t_one = _median_time(lambda: run(("up",)), repeats)
@@ -175,13 +181,16 @@ def bench_bifurcation(quick: bool) -> dict[str, object]:
     # baseline: the same equations (numpy transcription) with solve_ivp DOP853, rtol 1e-8, restarting at
     # every switch; timed over a few periods of one value and scaled to 400 periods per value
     periods = 10 if quick else 40
-    t_base = _median_time(lambda: nl.reference_orbit(nl.example_differential_bevel(omega=1.6), n_periods=periods,
-                                                     rtol=1e-8, atol=1e-10), 1)
+    t_base = _median_time(
+        lambda: nl.reference_orbit(nl.example_differential_bevel(omega=1.6), n_periods=periods, rtol=1e-8, atol=1e-10), 1
+    )
     per_value_base = t_base * 400 / periods
     cores = f"{numba.get_num_threads()} numba threads on {os.cpu_count()} cores"
-    what = (f"{n_values} values x 400 periods, continuation: one way {t_one:.2f} s, up+down in parallel "
-            f"{t_two:.2f} s ({cores}, {2 * t_one / t_two:.2f}x parallel gain); baseline solve_ivp "
-            f"{per_value_base:.1f} s per value")
+    what = (
+        f"{n_values} values x 400 periods, continuation: one way {t_one:.2f} s, up+down in parallel "
+        f"{t_two:.2f} s ({cores}, {2 * t_one / t_two:.2f}x parallel gain); baseline solve_ivp "
+        f"{per_value_base:.1f} s per value"
+    )
     return _result("bifurcation", "values/s", n_values / t_one, 1.0 / per_value_base, what)
 
 
@@ -206,13 +215,27 @@ def _rig_can_log(path: Path, minutes: float) -> int:
         t0 = 1.7e9
         for k in range(frames):
             t = t0 + (k + 1) * 30 / 20000
-            yield can.Message(timestamp=t, arbitration_id=0x100, is_fd=True, bitrate_switch=True,
-                              is_extended_id=False, data=payload[k].tobytes())
+            yield can.Message(
+                timestamp=t,
+                arbitration_id=0x100,
+                is_fd=True,
+                bitrate_switch=True,
+                is_extended_id=False,
+                data=payload[k].tobytes(),
+            )
             if k % 67 == 0:
-                yield can.Message(timestamp=t, arbitration_id=0x200, is_extended_id=False,
-                                  data=temps.encode({"OilTemp": 60.0, "BodyTemp": 62.0}))
-                yield can.Message(timestamp=t, arbitration_id=0x201, is_extended_id=False,
-                                  data=shaft.encode({"PinionSpeed": 1200.0, "PinionTorque": 20.0}))
+                yield can.Message(
+                    timestamp=t,
+                    arbitration_id=0x200,
+                    is_extended_id=False,
+                    data=temps.encode({"OilTemp": 60.0, "BodyTemp": 62.0}),
+                )
+                yield can.Message(
+                    timestamp=t,
+                    arbitration_id=0x201,
+                    is_extended_id=False,
+                    data=shaft.encode({"PinionSpeed": 1200.0, "PinionTorque": 20.0}),
+                )
 
     write_can_log(path, messages())
     return frames * 30
@@ -250,8 +273,10 @@ def _can_ingest(suffix: str, quick: bool) -> dict[str, object]:
         assert len(a) == len(b) == n and np.allclose(a, b, rtol=0, atol=1e-9)
         t_ours = _median_time(ours, 3)
         t_base = _median_time(baseline, 1 if not quick else 2)
-    what = (f"{minutes:g} min of 20 kHz in CAN FD frames ({n // 30} frames) and 10 Hz slow frames; "
-            "baseline: python-can LogReader + cantools decode_message per frame")
+    what = (
+        f"{minutes:g} min of 20 kHz in CAN FD frames ({n // 30} frames) and 10 Hz slow frames; "
+        "baseline: python-can LogReader + cantools decode_message per frame"
+    )
     return _result("can_ingest_" + ("candump" if suffix == "log" else suffix), "samples/s", n / t_ours, n / t_base, what)
 
 
@@ -286,12 +311,20 @@ def bench_ros2_imu(quick: bool) -> dict[str, object]:
             zero9 = [0.0] * 9
             for k in range(n):
                 t = 1_700_000_000_000_000_000 + k * 1_000_000
-                w.write_message("/imu", schema, {
-                    "header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": "imu"},
-                    "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}, "orientation_covariance": zero9,
-                    "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0}, "angular_velocity_covariance": zero9,
-                    "linear_acceleration": {"x": acc[k, 0], "y": acc[k, 1], "z": acc[k, 2]},
-                    "linear_acceleration_covariance": zero9}, log_time=t)
+                w.write_message(
+                    "/imu",
+                    schema,
+                    {
+                        "header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": "imu"},
+                        "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                        "orientation_covariance": zero9,
+                        "angular_velocity": {"x": 0.0, "y": 0.0, "z": 0.0},
+                        "angular_velocity_covariance": zero9,
+                        "linear_acceleration": {"x": acc[k, 0], "y": acc[k, 1], "z": acc[k, 2]},
+                        "linear_acceleration_covariance": zero9,
+                    },
+                    log_time=t,
+                )
             w.finish()
 
         def ours() -> np.ndarray:
@@ -344,6 +377,7 @@ def bench_twin_integrator(quick: bool) -> dict[str, object]:
                                   atol=1e-18, method="DOP853")  # fmt: skip
     _, rk45 = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-8, atol=1e-14)
     err_rk45 = float(np.max(np.abs(rk45 - truth)))
+
     def error(steps: int) -> float:
         r = simulate(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), steps_per_mesh=steps, record_every=steps // 8)
         return float(np.max(np.abs(r.dte_m[: len(truth)] - truth)))
@@ -361,8 +395,10 @@ def bench_twin_integrator(quick: bool) -> dict[str, object]:
     t_base = _median_time(lambda: reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval,
                                                      rtol=1e-8, atol=1e-14), 1 if quick else 3)  # fmt: skip
     n_periods = round(float(t_eval[-1]) / period)
-    what = (f"{n_periods} mesh periods at 5000 rpm; {steps} RK4 steps per mesh period give DTE error {err:.2e} m "
-            f"<= RK45's {err_rk45:.2e} m; baseline: solve_ivp RK45 rtol 1e-8 on the same equations")
+    what = (
+        f"{n_periods} mesh periods at 5000 rpm; {steps} RK4 steps per mesh period give DTE error {err:.2e} m "
+        f"<= RK45's {err_rk45:.2e} m; baseline: solve_ivp RK45 rtol 1e-8 on the same equations"
+    )
     return _result("twin_integrator", "mesh periods/s", n_periods / t_ours, n_periods / t_base, what)
 
 
@@ -473,8 +509,10 @@ def main(argv: list[str] | None = None) -> int:
         r = BENCHMARKS[name](args.quick)
         results.append(r)
         if not args.json:
-            print(f"{r['name']:>10}: ours {r['ours']:.4g} {r['unit']}, baseline {r['baseline']:.4g} {r['unit']}, "
-                  f"ratio {r['ratio']:.2f}  ({r['what']})")
+            print(
+                f"{r['name']:>10}: ours {r['ours']:.4g} {r['unit']}, baseline {r['baseline']:.4g} {r['unit']}, "
+                f"ratio {r['ratio']:.2f}  ({r['what']})"
+            )
     if args.json:
         print(json.dumps({"quick": args.quick, "benchmarks": results}))
     return 0

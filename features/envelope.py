@@ -88,12 +88,11 @@ def _tukey(n: int) -> np.ndarray:
 
     w = tukey(n, 0.2)
     w.setflags(write=False)
-    return w
+    result: np.ndarray = w
+    return result
 
 
-def envelope_spectrum(
-    x: ArrayLike, fs_hz: float, *, band_hz: tuple[float, float] | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def envelope_spectrum(x: ArrayLike, fs_hz: float, *, band_hz: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Hann amplitude spectrum of the envelope of `x` band-passed to `band_hz` (all of it by default).
 
     The band-pass and the analytic signal are one step: the band's slice of the real spectrum,

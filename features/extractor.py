@@ -197,7 +197,8 @@ class SpectrumSummary:
     def spectrogram_freq_hz(self) -> np.ndarray:
         f = self.freq_hz[1:]
         g = self._group()
-        return f[: (len(f) // g) * g].reshape(-1, g).mean(axis=1)
+        result: np.ndarray = f[: (len(f) // g) * g].reshape(-1, g).mean(axis=1)
+        return result
 
     def _group(self) -> int:
         return max(1, math.ceil((len(self.freq_hz) - 1) / self.max_bins))

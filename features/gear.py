@@ -230,8 +230,6 @@ class GearEnsemble:
         )
 
 
-
-
 def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) -> dict[str, float]:
     """Every indicator of one record (see the module docstring); `ensemble` carries the run's
     history for NA4, NB4, NA4* and FM4* and is updated (without one, the record is its own run)."""

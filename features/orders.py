@@ -60,7 +60,8 @@ def shaft_phase(time_s: ArrayLike, speed_time_s: ArrayLike, speed_rad_s: ArrayLi
 @lru_cache(maxsize=64)
 def _lowpass(cutoff_rel: float) -> np.ndarray:
     """8th-order Butterworth low-pass SOS at `cutoff_rel` of Nyquist."""
-    return signal.butter(8, cutoff_rel, output="sos")
+    result: np.ndarray = signal.butter(8, cutoff_rel, output="sos")
+    return result
 
 
 def angular_resample(

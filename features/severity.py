@@ -52,7 +52,7 @@ def velocity_rms_mm_s(accel_m_s2: ArrayLike, *, fs_hz: float, band_hz: tuple[flo
 
 
 def zone(velocity_mm_s: float, boundaries: tuple[float, float, float]) -> str:
-    """"A", "B", "C" or "D" for an RMS velocity against (A/B, B/C, C/D) boundaries; "" for NaN."""
+    """ "A", "B", "C" or "D" for an RMS velocity against (A/B, B/C, C/D) boundaries; "" for NaN."""
     if not math.isfinite(velocity_mm_s):
         return ""
     ab, bc, cd = boundaries

@@ -150,21 +150,20 @@ def interpolated_line(
 HANN_ENBW_BINS = 1.5  # equivalent noise bandwidth of the Hann window, in bins
 
 
-def welch_psd(
-    x: ArrayLike, *, fs_hz: float, segment_s: float = 0.1, overlap: float = 0.5
-) -> tuple[np.ndarray, np.ndarray]:
+def welch_psd(x: ArrayLike, *, fs_hz: float, segment_s: float = 0.1, overlap: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """Welch power spectral density (unit of x squared per Hz): Hann segments of `segment_s`,
     `overlap`, mean removed per segment; its integral over frequency is the variance of `x`."""
     from scipy.signal import welch
 
     a = np.asarray(x, dtype=np.float64)
     nper = min(len(a), max(16, round(segment_s * fs_hz)))
-    return welch(a, fs=fs_hz, window="hann", nperseg=nper, noverlap=round(nper * overlap), detrend="constant")
+    result: tuple[np.ndarray, np.ndarray] = welch(
+        a, fs=fs_hz, window="hann", nperseg=nper, noverlap=round(nper * overlap), detrend="constant"
+    )
+    return result
 
 
-def band_rms(
-    freq_hz: np.ndarray, amplitude: np.ndarray, bands_hz: ArrayLike
-) -> np.ndarray:
+def band_rms(freq_hz: np.ndarray, amplitude: np.ndarray, bands_hz: ArrayLike) -> np.ndarray:
     """RMS in each band ``[lo, hi)`` from Hann amplitude spectra (rows): sqrt(sum(A**2 / 2) / ENBW).
 
     Summed over every bin this is the signal's RMS about its mean (exactly for tones on bins, in
@@ -176,7 +175,8 @@ def band_rms(
     spec = np.atleast_2d(amplitude)
     df = float(freq_hz[1] - freq_hz[0])
     out = np.array([band_mean_square(row, df, b[:, 0], b[:, 1], HANN_ENBW_BINS) for row in spec])
-    return np.sqrt(out)
+    result: np.ndarray = np.sqrt(out)
+    return result
 
 
 def sideband_frequencies_hz(
@@ -232,7 +232,8 @@ def hunting_tooth_frequency_hz(mesh_hz: float, pinion_teeth: int, gear_teeth: in
 def cepstrum_of_spectrum(magnitude: np.ndarray, n: int) -> np.ndarray:
     """Real cepstrum ``irfft(log |X|)`` (length `n`) of a one-sided magnitude spectrum; a floor of
     1e-12 of the largest bin keeps empty bins finite. A scale on `magnitude` only moves quefrency 0."""
-    return sfft.irfft(np.log(magnitude + 1e-12 * (float(magnitude.max()) + 1e-300)), n=n)
+    result: np.ndarray = sfft.irfft(np.log(magnitude + 1e-12 * (float(magnitude.max()) + 1e-300)), n=n)
+    return result
 
 
 def cepstrum(x: ArrayLike, *, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:

@@ -131,7 +131,8 @@ def phase_from_edges(edges_s: ArrayLike, time_s: ArrayLike, *, pulses_per_rev: i
     d = pchip.derivative()
     inside = np.where(t < lo, inside + (t - lo) * d(lo), inside)
     inside = np.where(t > hi, inside + (t - hi) * d(hi), inside)
-    return inside
+    result: np.ndarray = inside
+    return result
 
 
 def window_speed_from_spectrum(

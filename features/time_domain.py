@@ -24,17 +24,20 @@ def rms(x: ArrayLike, *, axis: int = -1) -> np.ndarray:
     1.414214
     """
     a = np.asarray(x, dtype=np.float64)
-    return np.sqrt(np.mean(a * a, axis=axis))
+    result: np.ndarray = np.sqrt(np.mean(a * a, axis=axis))
+    return result
 
 
 def standard_deviation(x: ArrayLike, *, axis: int = -1) -> np.ndarray:
     """Population standard deviation of `x` along `axis` (unit of x): RMS about the mean."""
-    return np.std(np.asarray(x, dtype=np.float64), axis=axis)
+    result: np.ndarray = np.std(np.asarray(x, dtype=np.float64), axis=axis)
+    return result
 
 
 def peak(x: ArrayLike, *, axis: int = -1) -> np.ndarray:
     """Largest absolute value of `x` along `axis` (unit of x)."""
-    return np.max(np.abs(np.asarray(x, dtype=np.float64)), axis=axis)
+    result: np.ndarray = np.max(np.abs(np.asarray(x, dtype=np.float64)), axis=axis)
+    return result
 
 
 def crest_factor(x: ArrayLike, *, axis: int = -1) -> np.ndarray:

@@ -66,6 +66,7 @@ __all__ = [
     "time_values",
 ]
 
+
 @dataclass(slots=True)
 class WindowSpectra:
     """What :func:`spectrum_step` leaves for :func:`speed_step`."""

@@ -84,7 +84,8 @@ class CanFrames:
         return sorted(int(v) for v in np.unique(self.arbitration_id[self._data_frames()]))
 
     def _data_frames(self) -> np.ndarray:
-        return ~(self.is_remote | self.is_error)
+        result: np.ndarray = ~(self.is_remote | self.is_error)
+        return result
 
     def select(self, arbitration_id: int) -> np.ndarray:
         """Indices of the data frames (not remote, not error) with `arbitration_id`."""

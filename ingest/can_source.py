@@ -92,7 +92,8 @@ def sample_run_layouts(db: Any, rates_hz: dict[str, float] | None = None) -> dic
 
 def _first_bit(s: Any) -> int:
     if s.byte_order == "big_endian":
-        return (s.start // 8) * 8 + (7 - s.start % 8)
+        result: int = (s.start // 8) * 8 + (7 - s.start % 8)
+        return result
     return int(s.start)
 
 

@@ -154,9 +154,7 @@ def replay(items: Iterable[Item], *, speed: float | None = 1.0) -> Iterator[Item
         yield item
 
 
-def send_log(
-    path: str | os.PathLike[str], bus: Any, *, speed: float | None = 1.0, stop: threading.Event | None = None
-) -> int:
+def send_log(path: str | os.PathLike[str], bus: Any, *, speed: float | None = 1.0, stop: threading.Event | None = None) -> int:
     """Send every data frame of a CAN log to a python-can `bus` at its recorded pace (`speed` x real
     time; None: back to back). Returns the frames sent."""
     import can

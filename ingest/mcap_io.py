@@ -86,11 +86,7 @@ _MAX_COMPRESSION_RATIO = 1000
 def encode_block_cdr(block: SampleBlock) -> bytes:
     """Serialize `block` as a CDR (little-endian) ``gearwatch_msgs/msg/SampleBlock`` message."""
     unit = block.unit.encode("utf-8") + b"\x00"
-    head = (
-        _CDR_LE_HEADER
-        + _BLOCK_FIXED.pack(int(block.start_ns), float(block.rate_hz), int(block.sequence), len(unit))
-        + unit
-    )
+    head = _CDR_LE_HEADER + _BLOCK_FIXED.pack(int(block.start_ns), float(block.rate_hz), int(block.sequence), len(unit)) + unit
     pad = (-(len(head) - 4)) % 4  # CDR aligns relative to the end of the encapsulation header
     samples = np.ascontiguousarray(block.samples, dtype="<f4")
     return head + b"\x00" * pad + struct.pack("<I", samples.size) + samples.tobytes()
@@ -165,9 +161,7 @@ class McapLogWriter:
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=kinds[compression])
         self._writer.start(profile="", library="gearwatch")
         self._block_schema = self._writer.register_schema(BLOCK_SCHEMA_NAME, "ros2msg", BLOCK_SCHEMA_TEXT.encode())
-        self._scalar_schema = self._writer.register_schema(
-            SCALAR_SCHEMA_NAME, "jsonschema", json.dumps(SCALAR_SCHEMA).encode()
-        )
+        self._scalar_schema = self._writer.register_schema(SCALAR_SCHEMA_NAME, "jsonschema", json.dumps(SCALAR_SCHEMA).encode())
         self._channels: dict[str, int] = {}
         self._sequence: dict[str, int] = {}
         if metadata:
@@ -199,7 +193,7 @@ class McapLogWriter:
         if self._closed:
             return
         self._closed = True
-        self._writer.finish()
+        self._writer.finish()  # type: ignore[no-untyped-call]  # the mcap library has no annotations
         self._file.close()
         if self._tmp is not None:
             publish(self._tmp, self.path)
@@ -335,9 +329,7 @@ def _decompress(chunk: Chunk, path: str, offset: int) -> bytes:
     else:
         raise CorruptLogError(path, offset, f"unknown chunk compression {chunk.compression!r}")
     if len(data) != chunk.uncompressed_size:
-        raise CorruptLogError(
-            path, offset, f"chunk decompressed to {len(data)} bytes, header says {chunk.uncompressed_size}"
-        )
+        raise CorruptLogError(path, offset, f"chunk decompressed to {len(data)} bytes, header says {chunk.uncompressed_size}")
     if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
         raise CorruptLogError(path, offset, "chunk CRC mismatch (bit flip or overwritten data)")
     return data
@@ -690,6 +682,7 @@ class McapSource(Closing):
 
         q = self.quality
         batch: dict[str, ImuDecoder] = {}
+
         def bulk(channel: Channel | None, schema: Schema | None) -> bool:
             if channel is None or schema is None or (self.topics is not None and channel.topic not in self.topics):
                 return False
@@ -758,7 +751,8 @@ class McapSource(Closing):
             return None
 
         def run(msg: RawMessage, topic: str) -> Decoded:
-            return decode(msg.data, topic, msg.log_time)
+            result: SampleBlock | ScalarSeries = decode(msg.data, topic, msg.log_time)
+            return result
 
         return run
 

@@ -20,7 +20,6 @@ from .source import Closing, Source
 __all__ = ["READERS", "Closing", "Source", "SourceOptions", "log_kind", "open_log"]
 
 
-
 @dataclass(frozen=True, slots=True)
 class SourceOptions:
     """What the caller knows about a recording that the file may not say.

@@ -87,9 +87,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
         if owners:
             sp = owners[0].spectra[ch]
             mesh = float(np.nanmedian(df[f"{ch}.mesh_expected_hz"]))
-            top = min(
-                sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1]
-            )
+            top = min(sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1])
             sel = sp.freq_hz <= top
             fig, ax = _subplots(figsize=(9, 3.8))
             ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
@@ -112,9 +110,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 fsel = f <= top
                 fig, ax = _subplots(figsize=(9, 3.8))
                 vmax = float(np.max(z[fsel]))
-                mesh_img = ax.pcolormesh(
-                    ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax
-                )
+                mesh_img = ax.pcolormesh(ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
                 fig.colorbar(mesh_img, ax=ax, label="power (dB re 1 (m/s²)²)")
                 ax.set_xlabel("window start (s)")
                 ax.set_ylabel("frequency (Hz)")
@@ -248,11 +244,7 @@ def write_report(
     ]
     for a in analyses:
         q = a.quality
-        state = (
-            "<span class='ok'>clean</span>"
-            if q.clean and not a.unmapped_topics
-            else "<span class='bad'>problems</span>"
-        )
+        state = "<span class='ok'>clean</span>" if q.clean and not a.unmapped_topics else "<span class='bad'>problems</span>"
         parts.append(
             f"<p><code>{html.escape(a.path)}</code>: {a.duration_s:.2f} s, {len(a.frames)} windows, "
             f"{q.messages} messages — {state}</p>"

@@ -20,7 +20,18 @@ SINE = 2.0 * np.sin(2 * np.pi * 320.0 * T)  # the 16-tooth mesh at 1200 rpm; RMS
 
 
 def _analyze(path, tmp_path, capsys, *extra) -> dict:
-    argv = ["analyze", str(path), "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json", *extra]
+    argv = [
+        "analyze",
+        str(path),
+        "--gearbox",
+        "scuffing-rig",
+        "--speed-rpm",
+        "1200",
+        "--out",
+        str(tmp_path / "o"),
+        "--json",
+        *extra,
+    ]
     assert main(argv) == 0
     return json.loads(capsys.readouterr().out)
 
@@ -75,7 +86,9 @@ def test_python_can_csv_goes_to_the_can_reader(tmp_path):
     path = tmp_path / "frames.csv"
     with can.Logger(str(path)) as log:
         for k in range(5):
-            log.on_message_received(can.Message(timestamp=k * 0.1, arbitration_id=0x200, is_extended_id=False, data=bytes([k, 0, 0, 0])))
+            log.on_message_received(
+                can.Message(timestamp=k * 0.1, arbitration_id=0x200, is_extended_id=False, data=bytes([k, 0, 0, 0]))
+            )
     from monitor.config import builtin_configs, load_config
 
     src = open_log(path, dbc=load_config(builtin_configs()["scuffing-rig"]).dbc)

@@ -141,7 +141,15 @@ def test_short_frames_are_counted_not_decoded(tmp_path):
         ' SG_ body_c : 16|16@1- (0.01,0) [-300|300] "degC" Vector__XXX\n',
         database_format="dbc",
     )
-    msgs = [can.Message(timestamp=i * 0.1, arbitration_id=256, is_extended_id=False, data=db.encode_message("Temp", {"oil_c": 60.0 + i, "body_c": 70.0})) for i in range(5)]
+    msgs = [
+        can.Message(
+            timestamp=i * 0.1,
+            arbitration_id=256,
+            is_extended_id=False,
+            data=db.encode_message("Temp", {"oil_c": 60.0 + i, "body_c": 70.0}),
+        )
+        for i in range(5)
+    ]
     msgs[2] = can.Message(timestamp=0.2, arbitration_id=256, is_extended_id=False, data=msgs[2].data[:2])  # 2 of 4 bytes
     msgs.append(can.Message(timestamp=0.6, arbitration_id=0x7FF, is_extended_id=False, data=b"\x00"))
     frames = frames_from_messages(msgs, path="mem")
@@ -226,7 +234,9 @@ def test_mf4_gnss_imu_accelerometer_decodes_with_its_dbc():
     # 98 Hz in the first file, Z close to 10 m/s^2; gnss.dbc repeats message names across ids
     pytest.importorskip("asammdf", reason="MF4 is read through the optional asammdf (gearwatch[mf4])")
     log = shared_data("extra", "css-electronics-api-examples", "data-processing", "LOG", "2F6913DB", "00000004", "00000001.MF4")
-    db = load_dbc(shared_data("extra", "css-electronics-api-examples", "other", "concatenate-mf4-by-period", "dbc_files", "gnss.dbc"))
+    db = load_dbc(
+        shared_data("extra", "css-electronics-api-examples", "other", "concatenate-mf4-by-period", "dbc_files", "gnss.dbc")
+    )
     frames = read_can_log(log)
     signals = decode_frames(frames, db)
     imu = {s.name: s for s in signals if s.message == "gnss_imu" and len(s.values)}

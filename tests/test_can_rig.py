@@ -14,7 +14,16 @@ from ingest import IngestError, open_log
 from ingest.can_io import write_can_log
 from monitor.cli import main
 
-SIM = ["--speed-rpm", "1200", "--torque-nm", "20", "--oil-temp-c", "40:80", "--duration-s", "3"]  # 60000 samples: 2000 whole frames
+SIM = [
+    "--speed-rpm",
+    "1200",
+    "--torque-nm",
+    "20",
+    "--oil-temp-c",
+    "40:80",
+    "--duration-s",
+    "3",
+]  # 60000 samples: 2000 whole frames
 
 
 @pytest.fixture(scope="module")

@@ -129,7 +129,10 @@ def test_speed_override_without_speed_channel(tmp_path, short_rig_log, capsys):
     text = builtin_configs()["scuffing-rig"].read_text()
     cfg = tmp_path / "nospeed.toml"
     cfg.write_text(
-        text.replace('[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\ncan_signal = "RigShaft.PinionSpeed"\nunit = "rpm"\nshaft = "pinion"\n', "")
+        text.replace(
+            '[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\ncan_signal = "RigShaft.PinionSpeed"\nunit = "rpm"\nshaft = "pinion"\n',
+            "",
+        )
     )
     assert (
         main(
@@ -169,7 +172,10 @@ def test_tach_on_the_gear_shaft_gives_the_speed(tmp_path, capsys):
     from monitor.config import builtin_configs
 
     text = builtin_configs()["scuffing-rig"].read_text()
-    text = text.replace('[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\ncan_signal = "RigShaft.PinionSpeed"\nunit = "rpm"\nshaft = "pinion"\n', "")
+    text = text.replace(
+        '[sensors.speed]\nkind = "speed"\ntopic = "/rig/speed/pinion"\ncan_signal = "RigShaft.PinionSpeed"\nunit = "rpm"\nshaft = "pinion"\n',
+        "",
+    )
     text = text.replace("[operating]", TACH_SENSOR + "\n[operating]")
     text = text.replace("[analysis]\n", '[analysis]\nspeed_source = "tach"\n')
     cfg = tmp_path / "tach.toml"

@@ -133,9 +133,7 @@ def test_alarm_names_unknown_channel(tmp_path):
 
 
 def test_duplicate_topic(tmp_path):
-    path = _write_variant(
-        tmp_path, lambda t: t.replace('topic = "/rig/gear/body_temp"', 'topic = "/rig/oil/spray_temp"')
-    )
+    path = _write_variant(tmp_path, lambda t: t.replace('topic = "/rig/gear/body_temp"', 'topic = "/rig/oil/spray_temp"'))
     _one(path, "[sensors.body_temp] topic", "oil_temp")
 
 
@@ -208,7 +206,9 @@ def test_tach_sensor_keys_are_checked(tmp_path):
 def test_bearing_geometry_is_checked(tmp_path):
     path = _write_variant(tmp_path, lambda t: t.replace("pitch_diameter_mm = 46.0", "pitch_diameter_mm = 9.0"))
     _one(path, "[bearings.input] pitch_diameter_mm", "more than ball_diameter_mm = 9.525")
-    path = _write_variant(tmp_path, lambda t: t.replace('shaft = "pinion"\nrolling_elements', 'shaft = "wheel"\nrolling_elements'))
+    path = _write_variant(
+        tmp_path, lambda t: t.replace('shaft = "pinion"\nrolling_elements', 'shaft = "wheel"\nrolling_elements')
+    )
     _one(path, "[bearings.input] shaft", "'wheel'")
 
 

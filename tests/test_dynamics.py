@@ -15,8 +15,15 @@ from twin.stiffness import iso6336_single_stiffness, iso10300_resonance_rpm, iso
 
 def _heli() -> BevelGeometry:
     # paper a, Table 1 (face width 38 mm = 0.3 R_e, as the shipped config explains)
-    return BevelGeometry.from_values(pinion_teeth=23, gear_teeth=75, module_mm=3.25, face_width_mm=38.0,
-                                     normal_pressure_angle_deg=20.0, mean_spiral_angle_deg=35.0, pitch_cone_pinion_deg=17.05)
+    return BevelGeometry.from_values(
+        pinion_teeth=23,
+        gear_teeth=75,
+        module_mm=3.25,
+        face_width_mm=38.0,
+        normal_pressure_angle_deg=20.0,
+        mean_spiral_angle_deg=35.0,
+        pitch_cone_pinion_deg=17.05,
+    )
 
 
 def test_iso_stiffness_reproduces_the_research_notes():
@@ -43,8 +50,15 @@ def test_iso_stiffness_reproduces_the_research_notes():
 
 
 def _model(kb: float = 3e8, **kw) -> EightDof:
-    args = dict(geometry=example_scuffing_rig(), pinion_mass_kg=1.0, gear_mass_kg=2.0, pinion_inertia_kg_m2=2e-4,
-                gear_inertia_kg_m2=1.5e-3, bearing_stiffness_n_m=kb, mesh_stiffness_n_m=2.04e8)
+    args = dict(
+        geometry=example_scuffing_rig(),
+        pinion_mass_kg=1.0,
+        gear_mass_kg=2.0,
+        pinion_inertia_kg_m2=2e-4,
+        gear_inertia_kg_m2=1.5e-3,
+        bearing_stiffness_n_m=kb,
+        mesh_stiffness_n_m=2.04e8,
+    )
     args.update(kw)
     return EightDof(**args)
 
@@ -79,8 +93,14 @@ def test_line_of_action_and_mesh_vector():
     # research notes §2.2 table, paper b: (0.8138, 0.5786, 0.0547) for s = +1
     assert n.tolist() == pytest.approx([0.8138, 0.5786, 0.0547], abs=1e-4)
     g = example_scuffing_rig()
-    straight = BevelGeometry.from_values(pinion_teeth=16, gear_teeth=27, module_mm=4.25, face_width_mm=12.0,
-                                         normal_pressure_angle_deg=20.0, mean_spiral_angle_deg=0.0)
+    straight = BevelGeometry.from_values(
+        pinion_teeth=16,
+        gear_teeth=27,
+        module_mm=4.25,
+        face_width_mm=12.0,
+        normal_pressure_angle_deg=20.0,
+        mean_spiral_angle_deg=0.0,
+    )
     a, d = g.normal_pressure_angle_rad, g.pitch_cone_pinion_rad
     # beta = 0: the straight-bevel force ratios W_a/W_t = tan a sin d, W_r/W_t = tan a cos d (§2.1)
     ns = straight.line_of_action(1)

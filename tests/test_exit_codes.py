@@ -16,11 +16,29 @@ BAD_VALUES = [
     (["twin", "response", "--gearbox", "helicopter-stage1", "--speed-rpm", "-5", "--torque-nm", "300"], "--speed-rpm"),
     (["twin", "response", "--gearbox", "helicopter-stage1", "--speed-rpm", "5000", "--torque-nm", "0"], "--torque-nm"),
     (["twin", "response", "--gearbox", "helicopter-stage1", "--speed-rpm", "nan", "--torque-nm", "300"], "--speed-rpm"),
-    (["simulate", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20", "--duration-s", "0", "--out", "x.mcap"], "--duration-s"),
+    (
+        [
+            "simulate",
+            "--gearbox",
+            "scuffing-rig",
+            "--speed-rpm",
+            "1200",
+            "--torque-nm",
+            "20",
+            "--duration-s",
+            "0",
+            "--out",
+            "x.mcap",
+        ],
+        "--duration-s",
+    ),
     (["simulate", "--gearbox", "scuffing-rig", "--speed-rpm", "0", "--torque-nm", "20", "--out", "x.mcap"], "--speed-rpm"),
     (["demo", "--duration-s", "0"], "--duration-s"),
     (["twin", "runup", "--gearbox", "helicopter-stage1", "--torque-nm", "300", "--duration-s", "0"], "--duration-s"),
-    (["twin", "runup", "--gearbox", "helicopter-stage1", "--torque-nm", "300", "--from-rpm", "900", "--to-rpm", "100"], "--to-rpm"),
+    (
+        ["twin", "runup", "--gearbox", "helicopter-stage1", "--torque-nm", "300", "--from-rpm", "900", "--to-rpm", "100"],
+        "--to-rpm",
+    ),
     (["twin", "lyapunov", "--model", "lorenz", "--exponents", "5"], "--exponents"),  # Lorenz has 3 states
     (["twin", "lyapunov", "--model", "lorenz", "--exponents", "0"], "--exponents"),
     (["twin", "bifurcation", "--range", "0:1:3"], "--range"),  # omega = 0 has no forcing period

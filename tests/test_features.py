@@ -154,7 +154,9 @@ def test_streaming_equals_batch(seed):
 
 def test_streaming_gap_restarts_on_the_grid():
     x = _signal(6.0)
-    ex = StreamingExtractor(ExtractorConfig(accel_channels=("a",), settings=FeatureSettings(measured_teeth=16), constant_speed_rad_s=40 * math.pi))
+    ex = StreamingExtractor(
+        ExtractorConfig(accel_channels=("a",), settings=FeatureSettings(measured_teeth=16), constant_speed_rad_s=40 * math.pi)
+    )
     ex.add_samples("a", 0, FS, x[: int(2.2 * FS)])
     # 0.3 s missing, then the rest
     ex.add_samples("a", round(2.5e9), FS, x[int(2.5 * FS) :])

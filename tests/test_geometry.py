@@ -31,7 +31,9 @@ def test_line_of_action_limits():
     # straight bevel (beta = 0): no hand dependence, n = (cos a, sin a sin d, sin a cos d)
     d = math.radians(30)
     for s in (-1, 1):
-        np.testing.assert_allclose(line_of_action(a, 0.0, d, s), [math.cos(a), math.sin(a) * math.sin(d), math.sin(a) * math.cos(d)])
+        np.testing.assert_allclose(
+            line_of_action(a, 0.0, d, s), [math.cos(a), math.sin(a) * math.sin(d), math.sin(a) * math.cos(d)]
+        )
     # helical limit (delta -> 0): n_r = sin a, n_a = +-cos a sin b
     b = math.radians(30)
     n = line_of_action(a, b, 0.0, +1)
@@ -58,9 +60,15 @@ def test_scuffing_rig_geometry():
 
 def test_helicopter_geometry():
     # research notes section 2.3: R_e = 127.48 mm; with b = 38 mm r_m1 = 31.80, r_m2 = 103.71 mm
-    g = BevelGeometry.from_values(pinion_teeth=23, gear_teeth=75, module_mm=3.25, face_width_mm=38.0,
-                                  normal_pressure_angle_deg=20.0, mean_spiral_angle_deg=35.0,
-                                  pitch_cone_pinion_deg=17.05)
+    g = BevelGeometry.from_values(
+        pinion_teeth=23,
+        gear_teeth=75,
+        module_mm=3.25,
+        face_width_mm=38.0,
+        normal_pressure_angle_deg=20.0,
+        mean_spiral_angle_deg=35.0,
+        pitch_cone_pinion_deg=17.05,
+    )
     assert g.outer_cone_distance_m * 1e3 == pytest.approx(127.48, abs=0.01)
     r1, r2 = g.mean_pitch_radii_m
     assert (r1 * 1e3, r2 * 1e3) == (pytest.approx(31.80, abs=0.01), pytest.approx(103.71, abs=0.01))
@@ -68,7 +76,8 @@ def test_helicopter_geometry():
 
 def test_bad_values():
     with pytest.raises(ValueError, match="module_mm"):
-        BevelGeometry.from_values(pinion_teeth=16, gear_teeth=27, module_mm=0, face_width_mm=12,
-                                  normal_pressure_angle_deg=20, mean_spiral_angle_deg=30)
+        BevelGeometry.from_values(
+            pinion_teeth=16, gear_teeth=27, module_mm=0, face_width_mm=12, normal_pressure_angle_deg=20, mean_spiral_angle_deg=30
+        )
     with pytest.raises(ValueError, match="sign"):
         line_of_action(0.3, 0.5, 0.5, 0)

@@ -117,11 +117,7 @@ def test_no_installed_distribution_claims_our_import_names():
         if name == "gearwatch":
             continue
         top = set((dist.read_text("top_level.txt") or "").split())
-        files = {
-            str(f).split("/")[0].removesuffix(".py")
-            for f in (dist.files or [])
-            if "/" in str(f) or str(f).endswith(".py")
-        }
+        files = {str(f).split("/")[0].removesuffix(".py") for f in (dist.files or []) if "/" in str(f) or str(f).endswith(".py")}
         clash = (top | files) & ours
         assert not clash, f"{name} installs {sorted(clash)}"
 

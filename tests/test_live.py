@@ -55,7 +55,9 @@ def test_virtual_bus_yields_the_offline_blocks(rig_blf):
     assert np.array_equal(got, want) and len(got) == 30000
     assert blocks["RigAccel"][0].start_ns == offline_blocks["RigAccel"][0].start_ns  # the same counter clock
     for name in offline_series:
-        assert np.array_equal(np.concatenate([s.values for s in series[name]]), np.concatenate([s.values for s in offline_series[name]]))
+        assert np.array_equal(
+            np.concatenate([s.values for s in series[name]]), np.concatenate([s.values for s in offline_series[name]])
+        )
     assert live.quality.clean and live.frames_seen == 1000 + 15 + 15
 
 

@@ -63,10 +63,12 @@ def test_no_impact_response_is_the_linear_closed_form(omega: float, alt_force: f
 def test_separation_starts_exactly_at_the_closed_form_frequency(zeta: float) -> None:
     # notes 1.3 (2): for F_a = F_m separation happens iff W < sqrt(2 - 4 zeta^2)
     w_edge = math.sqrt(2.0 - 4.0 * zeta**2)
-    above = nl.simulate(nl.BacklashOscillator(omega=w_edge * 1.002, zeta=zeta, mean_force=0.1, alt_force=0.1),
-                        n_transient=400, n_record=20)
-    below = nl.simulate(nl.BacklashOscillator(omega=w_edge * 0.998, zeta=zeta, mean_force=0.1, alt_force=0.1),
-                        n_transient=400, n_record=20)
+    above = nl.simulate(
+        nl.BacklashOscillator(omega=w_edge * 1.002, zeta=zeta, mean_force=0.1, alt_force=0.1), n_transient=400, n_record=20
+    )
+    below = nl.simulate(
+        nl.BacklashOscillator(omega=w_edge * 0.998, zeta=zeta, mean_force=0.1, alt_force=0.1), n_transient=400, n_record=20
+    )
     assert above.classify().label == "1-0-0"
     assert above.events.shape[0] == 0  # no switch in the recorded periods
     assert below.classify().label == "1-1-0"
@@ -108,8 +110,14 @@ def test_sdof_hysteresis_between_up_and_down_sweeps() -> None:
 
 
 def test_kernel_matches_solve_ivp_reference_sdof() -> None:
-    s = nl.BacklashOscillator(omega=1.2, zeta=0.05, mean_force=0.1, alt_force=0.2, internal=False,
-                              stiffness_harmonics=((-0.2, 0.0), (-0.1, 0.0), (-0.05, 0.0)))
+    s = nl.BacklashOscillator(
+        omega=1.2,
+        zeta=0.05,
+        mean_force=0.1,
+        alt_force=0.2,
+        internal=False,
+        stiffness_harmonics=((-0.2, 0.0), (-0.1, 0.0), (-0.05, 0.0)),
+    )
     ref = nl.reference_orbit(s, n_periods=20)
     ours = nl.simulate(s, n_transient=0, n_record=21, steps_per_period=512)
     assert ours.switches > 20  # the comparison crosses many switches
@@ -128,8 +136,9 @@ def test_fixed_step_with_located_switches_is_fourth_order() -> None:
     # an impacting orbit (two switches per period): the error still falls as h^4
     s = nl.BacklashOscillator(omega=1.2, zeta=0.05, mean_force=0.1, alt_force=0.1)
     exact = nl.simulate(s, n_transient=0, n_record=11, steps_per_period=4096).strobe[-1]
-    errors = [np.max(np.abs(nl.simulate(s, n_transient=0, n_record=11, steps_per_period=n).strobe[-1] - exact))
-              for n in (32, 64, 128)]
+    errors = [
+        np.max(np.abs(nl.simulate(s, n_transient=0, n_record=11, steps_per_period=n).strobe[-1] - exact)) for n in (32, 64, 128)
+    ]
     orders = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
     assert min(orders) > 3.7, (errors, orders)
 
@@ -138,10 +147,8 @@ def test_bevel_without_coupling_is_the_sdof_oscillator() -> None:
     # With zero mesh-direction cosines and damping kept in separation, x_n obeys K&S's equation
     # x'' + 2 zeta x' + k(t) f(x) = F + eps w^2 cos(w t) (internal excitation form, notes 1.1).
     harm = nl.contact_ratio_stiffness(1.353)
-    m = nl.MultistateBevel(omega=1.3, mesh_direction=(0.0,) * 6, mesh_damping_in_separation=True,
-                           stiffness_harmonics=harm)
-    s = nl.BacklashOscillator(omega=1.3, zeta=0.03, mean_force=0.14, alt_force=0.18, internal=True,
-                              stiffness_harmonics=harm)
+    m = nl.MultistateBevel(omega=1.3, mesh_direction=(0.0,) * 6, mesh_damping_in_separation=True, stiffness_harmonics=harm)
+    s = nl.BacklashOscillator(omega=1.3, zeta=0.03, mean_force=0.14, alt_force=0.18, internal=True, stiffness_harmonics=harm)
     bevel = nl.simulate(m, n_transient=0, n_record=30, steps_per_period=256, y0=m.static_state())
     sdof = nl.simulate(s, n_transient=0, n_record=30, steps_per_period=256, y0=np.array([1.14, 0.0]))
     np.testing.assert_allclose(bevel.strobe[:, [6, 13]], sdof.strobe, atol=1e-12)
@@ -178,8 +185,7 @@ def test_paper_c_low_mesh_frequency_is_1_0_0() -> None:
 
 def test_paper_c_rising_mesh_frequency_brings_separation_and_period_doubling() -> None:
     # paper c: "as omega rises, bifurcations occur, leading to states like 1-1-0 or 2-2-0"
-    b = nl.bifurcation_diagram(nl.example_differential_bevel(), "omega", np.array([0.5, 1.0, 1.6, 2.2]),
-                               steps_per_period=128)
+    b = nl.bifurcation_diagram(nl.example_differential_bevel(), "omega", np.array([0.5, 1.0, 1.6, 2.2]), steps_per_period=128)
     assert [c.label for c in b.classes[0]] == ["1-0-0", "1-0-0", "1-1-0", "2-2-0"]
 
 
@@ -200,8 +206,7 @@ def test_paper_c_rising_transmission_error_grazing_period_doubling_chaos() -> No
     # paper c: "at small eps, 1-0-0; as eps increases, grazing and period-doubling bifurcations
     # introduce tooth separation and back-side contact" (sweep at w = 1.6).
     eps = np.array([0.05, 0.2, 0.33, 0.6, 0.8])
-    b = nl.bifurcation_diagram(nl.example_differential_bevel(omega=1.6), "epsilon", eps, steps_per_period=128,
-                               lyapunov=True)
+    b = nl.bifurcation_diagram(nl.example_differential_bevel(omega=1.6), "epsilon", eps, steps_per_period=128, lyapunov=True)
     labels = [c.label for c in b.classes[0]]
     assert labels == ["1-0-0", "1-1-0", "2-2-0", "chaos", "1-1-1"]
     assert b.classes[0][3].back_contacts_per_period > 0.2
@@ -223,8 +228,14 @@ def test_paper_c_figures_are_drawn() -> None:
     from twin.paper_c import paper_c_figures
 
     figures = paper_c_figures(n_values=4, steps_per_period=64)
-    assert list(figures) == ["omega_sweep.png", "epsilon_sweep.png", "omega_sweep_eps0.4.png",
-                             "orbit_1-0-0.png", "orbit_2-2-0.png", "orbit_chaos.png"]
+    assert list(figures) == [
+        "omega_sweep.png",
+        "epsilon_sweep.png",
+        "omega_sweep_eps0.4.png",
+        "orbit_1-0-0.png",
+        "orbit_2-2-0.png",
+        "orbit_chaos.png",
+    ]
     for png in figures.values():
         assert png[:8] == b"\x89PNG\r\n\x1a\n"
         assert len(png) > 20_000  # a drawn figure, not an empty canvas

@@ -27,7 +27,9 @@ def _types():
     other.field.add(name="text", number=1, type=F.TYPE_STRING, label=F.LABEL_OPTIONAL)
     pool = descriptor_pool.DescriptorPool()
     pool.Add(fd)
-    return [message_factory.GetMessageClass(pool.FindMessageTypeByName(f"rig.{n}")) for n in ("AccelBlock", "Temperature", "Note")]
+    return [
+        message_factory.GetMessageClass(pool.FindMessageTypeByName(f"rig.{n}")) for n in ("AccelBlock", "Temperature", "Note")
+    ]
 
 
 def test_protobuf_blocks_and_scalars(tmp_path):
@@ -47,7 +49,10 @@ def test_protobuf_blocks_and_scalars(tmp_path):
     items = list(src)
     got = [b for b in items if isinstance(b, SampleBlock)]
     assert [b.start_ns for b in got] == [1_000_000_000 + i * 100_000_000 for i in range(5)]
-    assert all(np.array_equal(b.samples, x.astype(np.float64)) and b.rate_hz == 20000.0 and b.unit == "m/s^2" for b, x in zip(got, blocks, strict=True))
+    assert all(
+        np.array_equal(b.samples, x.astype(np.float64)) and b.rate_hz == 20000.0 and b.unit == "m/s^2"
+        for b, x in zip(got, blocks, strict=True)
+    )
     oil = [s for s in items if isinstance(s, ScalarSeries)]
     assert [float(s.values[0]) for s in oil] == pytest.approx([40.0, 41.0, 42.0, 43.0, 44.0]) and oil[0].unit == "degC"
     assert src.quality.skipped_by_reason == {"unknown schema 'rig.Note'": 5}

@@ -23,6 +23,7 @@ def read_ros2_messages(path: str, topics=None):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         yield from (m for _, _, _, m in reader.iter_decoded_messages(topics=topics, log_time_order=False))
 
+
 T0 = 1_700_000_000_000_000_000
 RATE = 1000.0
 
@@ -54,7 +55,11 @@ def _write_imu(path, n: int, *, start: int = 0, skip: range = range(0), jitter_n
             stamp = t + int(rng.integers(0, jitter_ns))
             w.write_message("/imu/data", imu, _imu(stamp, math.sin(2 * math.pi * 50 * k / RATE), 0.5, 9.81), log_time=stamp)
             if k % 100 == 0:
-                msg = {"header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": "oil"}, "temperature": 40.0 + k / 1000, "variance": 0.0}
+                msg = {
+                    "header": {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": "oil"},
+                    "temperature": 40.0 + k / 1000,
+                    "variance": 0.0,
+                }
                 w.write_message("/oil/temperature", temp, msg, log_time=t)
         w.finish()
 
@@ -144,9 +149,11 @@ def test_broken_metadata_yaml_is_named(tmp_path):
         open_log(bag)
 
 
-ROSBAGS = sorted(
-    {p.parent.relative_to(TESTDATA).as_posix() for p in (TESTDATA / "extra" / "rosbag2").rglob("*.mcap")}
-) if TESTDATA.is_dir() else []
+ROSBAGS = (
+    sorted({p.parent.relative_to(TESTDATA).as_posix() for p in (TESTDATA / "extra" / "rosbag2").rglob("*.mcap")})
+    if TESTDATA.is_dir()
+    else []
+)
 
 
 @pytest.mark.parametrize("folder", ROSBAGS or ["(no shared test data)"])
@@ -176,13 +183,17 @@ def test_analyze_an_imu_recording(tmp_path, capsys):
     text = builtin_configs()["scuffing-rig"].read_text()
     text = text.replace('topic = "/rig/accel/pinion_housing"', 'topic = "/imu/data/linear_acceleration/x"')
     text = text.replace("rate_hz = 20000                    # paper b section 4: 20 kHz accelerometers", "rate_hz = 1000")
-    text = text.replace("speed_range_rpm = [0, 1500]", "speed_range_rpm = [0, 300]").replace("rated_speed_rpm = 1200", "rated_speed_rpm = 187.5")
+    text = text.replace("speed_range_rpm = [0, 1500]", "speed_range_rpm = [0, 300]").replace(
+        "rated_speed_rpm = 1200", "rated_speed_rpm = 187.5"
+    )
     text = text.replace("test_speeds_rpm = [400, 800, 1200]", "test_speeds_rpm = [187.5]")
     cfg = tmp_path / "imu.toml"
     cfg.write_text(text)
     path = tmp_path / "imu.mcap"
     _write_imu(path, 4000)
-    assert main(["analyze", str(path), "--gearbox", str(cfg), "--speed-rpm", "187.5", "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert (
+        main(["analyze", str(path), "--gearbox", str(cfg), "--speed-rpm", "187.5", "--out", str(tmp_path / "o"), "--json"]) == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     ch = summary["channels"]["accel_pinion"]
     # the 50 Hz sine (amplitude 1, mean 0): RMS 1/sqrt 2; 16 teeth at 187.5 rpm mesh at 50 Hz

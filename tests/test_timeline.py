@@ -70,7 +70,10 @@ def test_analyze_reports_bad_blocks_and_samples(tmp_path, capsys):
             w.write_block(block)
             if seq == 5:
                 w.write_block(block)
-    assert main(["analyze", str(path), "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert (
+        main(["analyze", str(path), "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json"])
+        == 0
+    )
     q = json.loads(capsys.readouterr().out)["logs"][0]["quality"]
     assert q["skipped_by_reason"] == {
         "NaN or infinite sample (dropped; block split)": 1,
@@ -94,7 +97,10 @@ def test_the_feature_parquet_carries_the_quality_report(tmp_path, capsys):
     with McapLogWriter(path) as w:
         for seq, i in enumerate(range(0, len(x), 2000)):
             w.write_block(SampleBlock("/rig/accel/pinion_housing", T0 + round(i * 1e9 / FS), FS, x[i : i + 2000], seq, "m/s^2"))
-    assert main(["analyze", str(path), "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert (
+        main(["analyze", str(path), "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json"])
+        == 0
+    )
     capsys.readouterr()
     meta = json.loads(pq.read_schema(tmp_path / "o" / "features.parquet").metadata[b"gearwatch"])
     assert meta["gearbox"] == "scuffing-rig"

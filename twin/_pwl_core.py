@@ -23,6 +23,7 @@ Harmonic slots: ``N_HARMONICS`` pairs (A_l, phi_l), k(t) = 1 + sum A_l cos(l W t
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -98,8 +99,11 @@ def rhs(model: int, t: float, y: np.ndarray, reg: np.ndarray, p: np.ndarray, dy:
         acc_n = p[B_F] + p[B_EPS] * w * w * math.cos(w * t) - mesh
         for i in range(6):
             dy[i] = y[7 + i]
-            a = (-2.0 * p[B_ZB + i] * y[7 + i] - p[B_KB + i] * _piece(y[i], p[B_CLEARANCE], reg[i])
-                 - p[B_MU + i] * p[B_C + i] * mesh)
+            a = (
+                -2.0 * p[B_ZB + i] * y[7 + i]
+                - p[B_KB + i] * _piece(y[i], p[B_CLEARANCE], reg[i])
+                - p[B_MU + i] * p[B_C + i] * mesh
+            )
             dy[7 + i] = a
             acc_n += p[B_C + i] * a
         dy[6] = y[13]
@@ -144,8 +148,19 @@ def jvp(model: int, t: float, y: np.ndarray, reg: np.ndarray, p: np.ndarray, v: 
 
 
 @nb.njit(cache=True)
-def rk4_step(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray, h: float, p: np.ndarray,
-             y_out: np.ndarray, v_out: np.ndarray, work: np.ndarray, vwork: np.ndarray) -> None:
+def rk4_step(
+    model: int,
+    t: float,
+    y: np.ndarray,
+    v: np.ndarray,
+    reg: np.ndarray,
+    h: float,
+    p: np.ndarray,
+    y_out: np.ndarray,
+    v_out: np.ndarray,
+    work: np.ndarray,
+    vwork: np.ndarray,
+) -> None:
     """One classical RK4 step of (y, v) over h with the regions frozen.
 
     The four stages are written out: a shared stage helper measured 30 % slower in
@@ -216,10 +231,24 @@ def _boundary(gap: float, r: int, direction: int) -> float:
 
 
 @nb.njit(cache=True)
-def advance(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray, h: float, p: np.ndarray,
-            sw_idx: np.ndarray, sw_gap: np.ndarray, work: np.ndarray, vwork: np.ndarray,
-            y_new: np.ndarray, v_new: np.ndarray, events: np.ndarray, n_events: int,
-            counts: np.ndarray) -> int:
+def advance(
+    model: int,
+    t: float,
+    y: np.ndarray,
+    v: np.ndarray,
+    reg: np.ndarray,
+    h: float,
+    p: np.ndarray,
+    sw_idx: np.ndarray,
+    sw_gap: np.ndarray,
+    work: np.ndarray,
+    vwork: np.ndarray,
+    y_new: np.ndarray,
+    v_new: np.ndarray,
+    events: np.ndarray,
+    n_events: int,
+    counts: np.ndarray,
+) -> int:
     """Advance (y, v) in place by h, locating every switch; returns the new number of recorded events.
 
     ``events`` rows: t, switch index, from region, to region, then the state at the switch.
@@ -307,7 +336,7 @@ def advance(model: int, t: float, y: np.ndarray, v: np.ndarray, reg: np.ndarray,
             events[n_events, 1] = first
             events[n_events, 2] = old
             events[n_events, 3] = old + first_dir
-            events[n_events, 4:4 + n] = y
+            events[n_events, 4 : 4 + n] = y
             n_events += 1
         else:
             counts[3] += 1
@@ -338,9 +367,23 @@ def _orthonormalize(v: np.ndarray, logs: np.ndarray) -> None:
 
 
 @nb.njit(cache=True)
-def integrate(model: int, y0: np.ndarray, reg0: np.ndarray, p: np.ndarray, sw_idx: np.ndarray,
-              sw_gap: np.ndarray, period: float, steps_per_period: int, n_transient: int, n_record: int,
-              n_lyap: int, strobe: np.ndarray, events: np.ndarray, traj: np.ndarray, traj_stride: int):
+def integrate(
+    model: int,
+    y0: np.ndarray,
+    reg0: np.ndarray,
+    p: np.ndarray,
+    sw_idx: np.ndarray,
+    sw_gap: np.ndarray,
+    period: float,
+    steps_per_period: int,
+    n_transient: int,
+    n_record: int,
+    n_lyap: int,
+    strobe: np.ndarray,
+    events: np.ndarray,
+    traj: np.ndarray,
+    traj_stride: int,
+) -> tuple[Any, ...]:
     """Integrate n_transient + n_record periods from t = 0.
 
     Records the state at the start of every recorded period (``strobe``, shape (n_record, n)),
@@ -370,8 +413,7 @@ def integrate(model: int, y0: np.ndarray, reg0: np.ndarray, p: np.ndarray, sw_id
     for k in range(n_transient):
         t0 = k * period
         for s in range(steps_per_period):
-            advance(model, t0 + s * h, y, no_v, reg, h, p, sw_idx, sw_gap, work, no_vwork, y_new, no_v_new,
-                    no_events, 0, counts)
+            advance(model, t0 + s * h, y, no_v, reg, h, p, sw_idx, sw_gap, work, no_vwork, y_new, no_v_new, no_events, 0, counts)
     counts[3] = 0  # transient switches are not stored on purpose
     for k in range(n_record):
         t0 = (n_transient + k) * period
@@ -382,11 +424,28 @@ def integrate(model: int, y0: np.ndarray, reg0: np.ndarray, p: np.ndarray, sw_id
                 traj[n_traj, 1:] = y
                 n_traj += 1
             if n_lyap > 0:
-                n_events = advance(model, t0 + s * h, y, v, reg, h, p, sw_idx, sw_gap, work, vwork, y_new, v_new,
-                                   events, n_events, counts)
+                n_events = advance(
+                    model, t0 + s * h, y, v, reg, h, p, sw_idx, sw_gap, work, vwork, y_new, v_new, events, n_events, counts
+                )
             else:
-                n_events = advance(model, t0 + s * h, y, no_v, reg, h, p, sw_idx, sw_gap, work, no_vwork, y_new,
-                                   no_v_new, events, n_events, counts)
+                n_events = advance(
+                    model,
+                    t0 + s * h,
+                    y,
+                    no_v,
+                    reg,
+                    h,
+                    p,
+                    sw_idx,
+                    sw_gap,
+                    work,
+                    no_vwork,
+                    y_new,
+                    no_v_new,
+                    events,
+                    n_events,
+                    counts,
+                )
         if n_lyap > 0:
             _orthonormalize(v, logs)
     lyap = logs / (n_record * period) if n_record > 0 else logs
@@ -394,9 +453,21 @@ def integrate(model: int, y0: np.ndarray, reg0: np.ndarray, p: np.ndarray, sw_id
 
 
 @nb.njit(cache=True, parallel=True)
-def sweep(model: int, y0: np.ndarray, reg0: np.ndarray, params: np.ndarray, sw_idx: np.ndarray,
-          sw_gap: np.ndarray, periods: np.ndarray, steps_per_period: int, n_transient: int, n_record: int,
-          n_lyap: int, n_events_max: int, chains: np.ndarray):
+def sweep(
+    model: int,
+    y0: np.ndarray,
+    reg0: np.ndarray,
+    params: np.ndarray,
+    sw_idx: np.ndarray,
+    sw_gap: np.ndarray,
+    periods: np.ndarray,
+    steps_per_period: int,
+    n_transient: int,
+    n_record: int,
+    n_lyap: int,
+    n_events_max: int,
+    chains: np.ndarray,
+) -> tuple[Any, ...]:
     """A parameter sweep: point i uses params[i] and periods[i].
 
     ``chains`` (n_chains, 2) gives [first, last] point of each continuation chain; chains run in
@@ -419,9 +490,23 @@ def sweep(model: int, y0: np.ndarray, reg0: np.ndarray, params: np.ndarray, sw_i
         i = first
         while True:
             traj = np.zeros((0, n + 1))
-            y_end, reg_end, lyap, ne, cnt = integrate(model, y, reg, params[i], sw_idx, sw_gap, periods[i],
-                                                      steps_per_period, n_transient, n_record, n_lyap,
-                                                      strobes[i], events[i], traj, 1)
+            y_end, reg_end, lyap, ne, cnt = integrate(
+                model,
+                y,
+                reg,
+                params[i],
+                sw_idx,
+                sw_gap,
+                periods[i],
+                steps_per_period,
+                n_transient,
+                n_record,
+                n_lyap,
+                strobes[i],
+                events[i],
+                traj,
+                1,
+            )
             lyaps[i, :n_lyap] = lyap
             n_events[i] = ne
             counts[i, :] = cnt

@@ -42,7 +42,8 @@ class Modes:
 
     def mesh_participation(self, v: np.ndarray) -> np.ndarray:
         """|V . phi| per mode: how much each mode stretches the mesh (1/sqrt(kg) for mass-normalised shapes)."""
-        return np.abs(v @ self.shapes)
+        result: np.ndarray = np.abs(v @ self.shapes)
+        return result
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,7 +127,8 @@ class EightDof:
 
     def stiffness_matrix(self, k_mesh_n_m: float | None = None) -> np.ndarray:
         """Bearings plus the mesh at `k_mesh_n_m` (default the mean)."""
-        return self.bearing_stiffness_matrix() + self.mesh_stiffness_matrix(k_mesh_n_m)
+        result: np.ndarray = self.bearing_stiffness_matrix() + self.mesh_stiffness_matrix(k_mesh_n_m)
+        return result
 
     def damping_matrix(self) -> np.ndarray:
         """Bearing dampers per translation and the mesh damper along V."""

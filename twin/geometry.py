@@ -108,9 +108,7 @@ def loaded_contact_ratio(contact_ratio: float, normal_force_n: float, single_sti
     return contact_ratio + 2.0 * max(normal_force_n, 0.0) / single_stiffness_n_m / base_pitch_m
 
 
-def line_of_action(
-    normal_pressure_angle_rad: float, spiral_angle_rad: float, pitch_cone_rad: float, sign: int
-) -> np.ndarray:
+def line_of_action(normal_pressure_angle_rad: float, spiral_angle_rad: float, pitch_cone_rad: float, sign: int) -> np.ndarray:
     """Unit normal of the mesh force in the pinion frame (tangential, axial, radial).
 
     ``sign`` = +1 or -1 encodes hand x rotation x flank (research notes section 2.2):
@@ -130,11 +128,13 @@ def line_of_action(
     if sign not in (-1, 1):
         raise TwinError(f"{sign=} must be +1 or -1")
     a, b, d = normal_pressure_angle_rad, spiral_angle_rad, pitch_cone_rad
-    return np.array([
-        math.cos(a) * math.cos(b),
-        math.sin(a) * math.sin(d) + sign * math.cos(a) * math.sin(b) * math.cos(d),
-        math.sin(a) * math.cos(d) - sign * math.cos(a) * math.sin(b) * math.sin(d),
-    ])
+    return np.array(
+        [
+            math.cos(a) * math.cos(b),
+            math.sin(a) * math.sin(d) + sign * math.cos(a) * math.sin(b) * math.cos(d),
+            math.sin(a) * math.cos(d) - sign * math.cos(a) * math.sin(b) * math.sin(d),
+        ]
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,8 +176,16 @@ class BevelGeometry:
         if pitch_cone_pinion_deg is None:
             pitch_cone_pinion_deg = pitch_cone_angles_deg(pinion_teeth, gear_teeth, shaft_angle_deg)[0]
         d1 = math.radians(pitch_cone_pinion_deg)
-        return cls(pinion_teeth, gear_teeth, module_mm * 1e-3, face_width_mm * 1e-3,
-                   math.radians(normal_pressure_angle_deg), math.radians(mean_spiral_angle_deg), d1, sigma - d1)
+        return cls(
+            pinion_teeth,
+            gear_teeth,
+            module_mm * 1e-3,
+            face_width_mm * 1e-3,
+            math.radians(normal_pressure_angle_deg),
+            math.radians(mean_spiral_angle_deg),
+            d1,
+            sigma - d1,
+        )
 
     @property
     def outer_cone_distance_m(self) -> float:
@@ -203,8 +211,7 @@ class BevelGeometry:
     @property
     def virtual_teeth(self) -> tuple[float, float]:
         """Virtual cylindrical gear tooth counts z_v = z / cos d."""
-        return (self.pinion_teeth / math.cos(self.pitch_cone_pinion_rad),
-                self.gear_teeth / math.cos(self.pitch_cone_gear_rad))
+        return (self.pinion_teeth / math.cos(self.pitch_cone_pinion_rad), self.gear_teeth / math.cos(self.pitch_cone_gear_rad))
 
     @property
     def virtual_base_helix_rad(self) -> float:
@@ -247,11 +254,16 @@ class BevelGeometry:
 
     def line_of_action(self, sign: int) -> np.ndarray:
         """The mesh normal in the pinion frame for hand x rotation x flank `sign` (+1 or -1)."""
-        return line_of_action(self.normal_pressure_angle_rad, self.mean_spiral_angle_rad,
-                              self.pitch_cone_pinion_rad, sign)
+        return line_of_action(self.normal_pressure_angle_rad, self.mean_spiral_angle_rad, self.pitch_cone_pinion_rad, sign)
 
 
 def example_scuffing_rig() -> BevelGeometry:
     """Paper b's rig pair (Table 2): 16/27, m 4.25 mm, b 12 mm, 20 deg, spiral 30 deg, 90 deg shafts."""
-    return BevelGeometry.from_values(pinion_teeth=16, gear_teeth=27, module_mm=4.25, face_width_mm=12.0,
-                                     normal_pressure_angle_deg=20.0, mean_spiral_angle_deg=30.0)
+    return BevelGeometry.from_values(
+        pinion_teeth=16,
+        gear_teeth=27,
+        module_mm=4.25,
+        face_width_mm=12.0,
+        normal_pressure_angle_deg=20.0,
+        mean_spiral_angle_deg=30.0,
+    )

@@ -23,7 +23,6 @@ against it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar, Literal, Protocol
 
@@ -34,7 +33,6 @@ from .errors import TwinError
 from .geometry import BevelGeometry
 
 __all__ = [
-    "MODELS",
     "BacklashOscillator",
     "Bifurcation",
     "DuffingOscillator",
@@ -43,14 +41,10 @@ __all__ = [
     "MultistateBevel",
     "Orbit",
     "bifurcation_diagram",
-    "bifurcation_sweep",
-    "build_system",
     "contact_ratio_stiffness",
     "example_differential_bevel",
     "lyapunov_spectrum",
-    "parameter_name",
     "reference_orbit",
-    "settings_of",
     "simulate",
 ]
 
@@ -90,8 +84,9 @@ def _stiffness(harmonics: tuple[tuple[float, float], ...], w: float, t: float) -
     return 1.0 + sum(a * math.cos((i + 1) * w * t + phi) for i, (a, phi) in enumerate(harmonics))
 
 
-def contact_ratio_stiffness(contact_ratio: float, *, double_to_single: float = 1.5,
-                            n_harmonics: int = 3) -> tuple[tuple[float, float], ...]:
+def contact_ratio_stiffness(
+    contact_ratio: float, *, double_to_single: float = 1.5, n_harmonics: int = 3
+) -> tuple[tuple[float, float], ...]:
     """Harmonics (A_l, phi_l) of k(t) = 1 + sum A_l cos(l w t + phi_l) for a given contact ratio.
 
     The mesh stiffness is a rectangular wave: two pairs in contact for the fraction
@@ -219,8 +214,8 @@ class BacklashOscillator(_Forced):
     model_id = core.SDOF
     dimension = 2
     autonomous = False
-    mesh_coordinate = 0     # state index of the mesh displacement
-    mesh_switch_index = 0   # index (in switches()) of the mesh backlash
+    mesh_coordinate = 0  # state index of the mesh displacement
+    mesh_switch_index = 0  # index (in switches()) of the mesh backlash
 
     def __post_init__(self) -> None:
         _positive(omega=self.omega, gap=self.gap)
@@ -278,15 +273,15 @@ class MultistateBevel(_Forced):
     """
 
     omega: float = 1.0
-    epsilon: float = 0.18          # paper c
-    mean_force: float = 0.14       # paper c: F
-    zeta: float = 0.03             # paper c
-    backlash: float = 1.0          # paper c: D
+    epsilon: float = 0.18  # paper c
+    mean_force: float = 0.14  # paper c: F
+    zeta: float = 0.03  # paper c
+    backlash: float = 1.0  # paper c: D
     bearing_clearance: float = 1.0  # paper c: d
     bearing_stiffness: tuple[float, ...] = (0.16, 0.16, 0.16, 0.2, 0.2, 0.2)  # paper c: k_1l, k_2l
     bearing_damping: tuple[float, ...] = (0.03,) * 6  # not in paper c: taken equal to zeta
-    mesh_direction: tuple[float, ...] = (0.0,) * 6    # c_i; see example_differential_bevel()
-    mass_ratio: tuple[float, ...] = (1.0,) * 6        # mu_i: paper c's equations carry none
+    mesh_direction: tuple[float, ...] = (0.0,) * 6  # c_i; see example_differential_bevel()
+    mass_ratio: tuple[float, ...] = (1.0,) * 6  # mu_i: paper c's equations carry none
     stiffness_harmonics: tuple[tuple[float, float], ...] = field(default_factory=lambda: contact_ratio_stiffness(1.353))
     back_stiffness_ratio: float = 1.0
     mesh_damping_in_separation: bool = False
@@ -294,11 +289,12 @@ class MultistateBevel(_Forced):
     model_id = core.BEVEL
     dimension = 14
     autonomous = False
-    mesh_coordinate = 6     # x_n
+    mesh_coordinate = 6  # x_n
 
     @classmethod
-    def from_geometry(cls, geometry: BevelGeometry, *, contact_ratio: float | None = None, flank_sign: int = 1,
-                      **overrides: Any) -> MultistateBevel:
+    def from_geometry(
+        cls, geometry: BevelGeometry, *, contact_ratio: float | None = None, flank_sign: int = 1, **overrides: Any
+    ) -> MultistateBevel:
         """The model of a real pair: mesh-direction cosines from its geometry, k(t) from its contact ratio.
 
         The line of action (research notes section 2.2) is taken in one frame for both gears:
@@ -323,13 +319,21 @@ class MultistateBevel(_Forced):
 
     def param_array(self) -> np.ndarray:
         p = np.zeros(core.N_BEVEL)
-        p[:8] = [self.zeta, self.mean_force, self.epsilon, self.omega, self.backlash, self.bearing_clearance,
-                 self.back_stiffness_ratio, float(self.mesh_damping_in_separation)]
-        p[core.B_KB:core.B_KB + 6] = self.bearing_stiffness
-        p[core.B_ZB:core.B_ZB + 6] = self.bearing_damping
-        p[core.B_C:core.B_C + 6] = self.mesh_direction
-        p[core.B_MU:core.B_MU + 6] = self.mass_ratio
-        p[core.B_HARM:] = _harmonic_slots(self.stiffness_harmonics)
+        p[:8] = [
+            self.zeta,
+            self.mean_force,
+            self.epsilon,
+            self.omega,
+            self.backlash,
+            self.bearing_clearance,
+            self.back_stiffness_ratio,
+            float(self.mesh_damping_in_separation),
+        ]
+        p[core.B_KB : core.B_KB + 6] = self.bearing_stiffness
+        p[core.B_ZB : core.B_ZB + 6] = self.bearing_damping
+        p[core.B_C : core.B_C + 6] = self.mesh_direction
+        p[core.B_MU : core.B_MU + 6] = self.mass_ratio
+        p[core.B_HARM :] = _harmonic_slots(self.stiffness_harmonics)
         return p
 
     def switches(self) -> tuple[np.ndarray, np.ndarray]:
@@ -371,8 +375,11 @@ class MultistateBevel(_Forced):
             mesh = self.back_stiffness_ratio * k * (xn + self.backlash) + 2.0 * self.zeta * vn
         else:
             mesh = 2.0 * self.zeta * vn if self.mesh_damping_in_separation else 0.0
-        acc = (-2.0 * np.asarray(self.bearing_damping) * v[:6] - np.asarray(self.bearing_stiffness)
-               * _f(q[:6], self.bearing_clearance) - np.asarray(self.mass_ratio) * c * mesh)
+        acc = (
+            -2.0 * np.asarray(self.bearing_damping) * v[:6]
+            - np.asarray(self.bearing_stiffness) * _f(q[:6], self.bearing_clearance)
+            - np.asarray(self.mass_ratio) * c * mesh
+        )
         acc_n = self.mean_force + self.epsilon * self.omega**2 * math.cos(self.omega * t) - mesh + float(c @ acc)
         return np.concatenate([v, acc, [acc_n]])
 
@@ -386,9 +393,15 @@ def example_differential_bevel(**overrides: Any) -> MultistateBevel:
     >>> [round(c, 4) for c in m.mesh_direction[:3]]
     [0.9063, 0.3584, 0.224]
     """
-    g = BevelGeometry.from_values(pinion_teeth=10, gear_teeth=16, module_mm=4.0, face_width_mm=10.0,
-                                  normal_pressure_angle_deg=25.0, mean_spiral_angle_deg=0.0,
-                                  pitch_cone_pinion_deg=32.0054)
+    g = BevelGeometry.from_values(
+        pinion_teeth=10,
+        gear_teeth=16,
+        module_mm=4.0,
+        face_width_mm=10.0,
+        normal_pressure_angle_deg=25.0,
+        mean_spiral_angle_deg=0.0,
+        pitch_cone_pinion_deg=32.0054,
+    )
     return MultistateBevel.from_geometry(g, contact_ratio=1.353, **overrides)
 
 
@@ -448,18 +461,20 @@ class Orbit:
     events: np.ndarray
     trajectory: np.ndarray
     lyapunov: np.ndarray
-    switches: int         # all switches, transient included
-    grazing: int          # switches so tangential that the saltation map was skipped
-    events_dropped: int   # recorded-period switches beyond the event buffer (counted, not stored)
+    switches: int  # all switches, transient included
+    grazing: int  # switches so tangential that the saltation map was skipped
+    events_dropped: int  # recorded-period switches beyond the event buffer (counted, not stored)
     unresolved_steps: int = 0  # steps with more than MAX_EVENTS_PER_STEP switches (chattering)
 
     def mesh_events(self) -> np.ndarray:
-        return self.events[self.events[:, 1] == self.system.mesh_switch_index]
+        result: np.ndarray = self.events[self.events[:, 1] == self.system.mesh_switch_index]
+        return result
 
     def mesh_transitions(self, from_region: int, to_region: int) -> np.ndarray:
         """Rows of :attr:`events` where the mesh went from one region to another (+1, 0, -1)."""
         e = self.mesh_events()
-        return e[(e[:, 2] == from_region) & (e[:, 3] == to_region)]
+        result: np.ndarray = e[(e[:, 2] == from_region) & (e[:, 3] == to_region)]
+        return result
 
     def section_drive(self) -> np.ndarray:
         """Gamma_p: states where the driving-side contact ends (x_n falls through +D)."""
@@ -503,9 +518,17 @@ def _regions(system: Any, y: np.ndarray) -> np.ndarray:
     return np.array([core.region_of(float(y[i]), float(g)) for i, g in zip(sw_idx, sw_gap, strict=True)], np.int64)
 
 
-def simulate(system: Any, *, n_transient: int = 300, n_record: int = 100, steps_per_period: int = 256,
-             n_lyapunov: int = 0, trajectory_stride: int = 0, y0: np.ndarray | None = None,
-             max_events: int = 200_000) -> Orbit:
+def simulate(
+    system: Any,
+    *,
+    n_transient: int = 300,
+    n_record: int = 100,
+    steps_per_period: int = 256,
+    n_lyapunov: int = 0,
+    trajectory_stride: int = 0,
+    y0: np.ndarray | None = None,
+    max_events: int = 200_000,
+) -> Orbit:
     """Integrate `system` for n_transient + n_record forcing periods and record the last n_record.
 
     Parameters
@@ -528,23 +551,44 @@ def simulate(system: Any, *, n_transient: int = 300, n_record: int = 100, steps_
     events = np.zeros((max_events, 4 + system.dimension))
     n_traj = (n_record * steps_per_period) // trajectory_stride if trajectory_stride else 0
     traj = np.zeros((n_traj, 1 + system.dimension))
-    _, _, lyap, n_ev, counts = core.integrate(system.model_id, y, reg, system.param_array(), sw_idx, sw_gap,
-                                              system.period, steps_per_period, n_transient, n_record, n_lyapunov,
-                                              strobe, events, traj, max(trajectory_stride, 1))
-    return Orbit(system, strobe, events[:n_ev], traj, np.sort(lyap)[::-1], int(counts[0]), int(counts[1]),
-                 int(counts[3]), int(counts[2]))
+    _, _, lyap, n_ev, counts = core.integrate(
+        system.model_id,
+        y,
+        reg,
+        system.param_array(),
+        sw_idx,
+        sw_gap,
+        system.period,
+        steps_per_period,
+        n_transient,
+        n_record,
+        n_lyapunov,
+        strobe,
+        events,
+        traj,
+        max(trajectory_stride, 1),
+    )
+    return Orbit(
+        system, strobe, events[:n_ev], traj, np.sort(lyap)[::-1], int(counts[0]), int(counts[1]), int(counts[3]), int(counts[2])
+    )
 
 
-def lyapunov_spectrum(system: Any, *, n_exponents: int | None = None, n_transient: int = 200, n_record: int = 2000,
-                      steps_per_period: int = 256, include_time: bool = False) -> np.ndarray:
+def lyapunov_spectrum(
+    system: Any,
+    *,
+    n_exponents: int | None = None,
+    n_transient: int = 200,
+    n_record: int = 2000,
+    steps_per_period: int = 256,
+    include_time: bool = False,
+) -> np.ndarray:
     """The Lyapunov exponents (largest first), tangent-space method with Gram-Schmidt each period.
 
     For a forced system ``include_time`` appends the zero exponent of the time direction, so the
     result reads like the spectrum of the autonomous extended system (Sprott's convention).
     """
     k = system.dimension if n_exponents is None else n_exponents
-    orbit = simulate(system, n_transient=n_transient, n_record=n_record, steps_per_period=steps_per_period,
-                     n_lyapunov=k)
+    orbit = simulate(system, n_transient=n_transient, n_record=n_record, steps_per_period=steps_per_period, n_lyapunov=k)
     lyap = orbit.lyapunov
     if include_time and not system.autonomous:
         lyap = np.sort(np.append(lyap, 0.0))[::-1]
@@ -554,8 +598,9 @@ def lyapunov_spectrum(system: Any, *, n_exponents: int | None = None, n_transien
 # ----------------------------------------------------------------------------- reference path
 
 
-def reference_orbit(system: Any, *, n_periods: int, y0: np.ndarray | None = None, rtol: float = 1e-11,
-                    atol: float = 1e-12) -> np.ndarray:
+def reference_orbit(
+    system: Any, *, n_periods: int, y0: np.ndarray | None = None, rtol: float = 1e-11, atol: float = 1e-12
+) -> np.ndarray:
     """The time section over n_periods from scipy ``solve_ivp`` (DOP853) on ``reference_rhs``.
 
     The equations are the numpy transcription in each model (independent of the compiled kernel);
@@ -571,6 +616,7 @@ def reference_orbit(system: Any, *, n_periods: int, y0: np.ndarray | None = None
     def make_event(i: int, b: float) -> Any:
         def event(t: float, yy: np.ndarray) -> float:
             return float(yy[i] - b)
+
         event.terminal = True  # type: ignore[attr-defined]
         return event
 
@@ -580,14 +626,14 @@ def reference_orbit(system: Any, *, n_periods: int, y0: np.ndarray | None = None
     for k in range(n_periods):
         t, t_end = k * period, (k + 1) * period
         while t < t_end:
-            sol = solve_ivp(system.reference_rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                            events=events or None)
+            sol = solve_ivp(system.reference_rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol, events=events or None)
             y = sol.y[:, -1].copy()
             if sol.status == 1:  # a switch: restart just past it (the field is continuous up to damping)
                 t_hit = float(sol.t[-1])
                 if t_hit - t < 1e-12 * period:  # sitting on the boundary: step over it without events
-                    nudge = solve_ivp(system.reference_rhs, (t_hit, min(t_hit + 1e-6 * period, t_end)), y,
-                                      method="DOP853", rtol=rtol, atol=atol)
+                    nudge = solve_ivp(
+                        system.reference_rhs, (t_hit, min(t_hit + 1e-6 * period, t_end)), y, method="DOP853", rtol=rtol, atol=atol
+                    )
                     y, t_hit = nudge.y[:, -1].copy(), float(nudge.t[-1])
                 t = t_hit
             else:
@@ -614,7 +660,7 @@ class Bifurcation:
     points: np.ndarray
     classes: tuple[tuple[MotionClass, ...], ...]
     lyapunov_max: np.ndarray  # (n_directions, n_values); NaN when not computed
-    switches: np.ndarray      # (n_directions, n_values)
+    switches: np.ndarray  # (n_directions, n_values)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -634,10 +680,20 @@ class Bifurcation:
         }
 
 
-def bifurcation_diagram(system: Any, param: str, values: np.ndarray, *, n_transient: int = 300, n_record: int = 100,
-                        steps_per_period: int = 256, directions: tuple[Literal["up", "down"], ...] = ("up",),
-                        continuation: bool = True, lyapunov: bool = False, coordinate: int | None = None,
-                        max_events_per_point: int = 20_000) -> Bifurcation:
+def bifurcation_diagram(
+    system: Any,
+    param: str,
+    values: np.ndarray,
+    *,
+    n_transient: int = 300,
+    n_record: int = 100,
+    steps_per_period: int = 256,
+    directions: tuple[Literal["up", "down"], ...] = ("up",),
+    continuation: bool = True,
+    lyapunov: bool = False,
+    coordinate: int | None = None,
+    max_events_per_point: int = 20_000,
+) -> Bifurcation:
     """Sweep `param` of `system` over `values` and record the time section at each value.
 
     With ``continuation`` each value starts from the state the previous one ended in (so sweeping
@@ -664,90 +720,64 @@ def bifurcation_diagram(system: Any, param: str, values: np.ndarray, *, n_transi
             raise TwinError(f"direction {d!r} must be 'up' or 'down'")
     if continuation:
         # direction i sweeps its own copy of the values, rows i n .. i n + n - 1
-        chains = np.array([[i * n, i * n + n - 1] if d == "up" else [i * n + n - 1, i * n]
-                           for i, d in enumerate(directions)], np.int64)
+        chains = np.array(
+            [[i * n, i * n + n - 1] if d == "up" else [i * n + n - 1, i * n] for i, d in enumerate(directions)], np.int64
+        )
         big = np.tile(params, (len(directions), 1))
         strobes, lyaps, events, n_events, counts = core.sweep(
-            system.model_id, y0, reg0, big, sw_idx, sw_gap, np.tile(periods, len(directions)), steps_per_period,
-            n_transient, n_record, 1 if lyapunov else 0, max_events_per_point, chains)
+            system.model_id,
+            y0,
+            reg0,
+            big,
+            sw_idx,
+            sw_gap,
+            np.tile(periods, len(directions)),
+            steps_per_period,
+            n_transient,
+            n_record,
+            1 if lyapunov else 0,
+            max_events_per_point,
+            chains,
+        )
         for i in range(len(directions)):
             sl = slice(i * n, (i + 1) * n)
             results.append((strobes[sl], lyaps[sl], events[sl], n_events[sl], counts[sl]))
     else:
         chains = np.array([[i, i] for i in range(n)], np.int64)
-        out = core.sweep(system.model_id, y0, reg0, params, sw_idx, sw_gap, periods, steps_per_period,
-                         n_transient, n_record, 1 if lyapunov else 0, max_events_per_point, chains)
+        out = core.sweep(
+            system.model_id,
+            y0,
+            reg0,
+            params,
+            sw_idx,
+            sw_gap,
+            periods,
+            steps_per_period,
+            n_transient,
+            n_record,
+            1 if lyapunov else 0,
+            max_events_per_point,
+            chains,
+        )
         results = [out] * len(directions)
     points, classes, lmax, sws = [], [], [], []
     for strobes, lyaps, events, n_events, counts in results:
         points.append(strobes[:, :, coord])
         cl = []
         for j in range(n):
-            orbit = Orbit(systems[j], strobes[j], events[j, :n_events[j]], np.zeros((0, 1 + system.dimension)),
-                          lyaps[j] if lyapunov else np.zeros(0), int(counts[j, 0]), int(counts[j, 1]), int(counts[j, 3]),
-                          int(counts[j, 2]))
+            orbit = Orbit(
+                systems[j],
+                strobes[j],
+                events[j, : n_events[j]],
+                np.zeros((0, 1 + system.dimension)),
+                lyaps[j] if lyapunov else np.zeros(0),
+                int(counts[j, 0]),
+                int(counts[j, 1]),
+                int(counts[j, 3]),
+                int(counts[j, 2]),
+            )
             cl.append(orbit.classify())
         classes.append(tuple(cl))
         lmax.append(lyaps[:, 0] if lyapunov else np.full(n, np.nan))
         sws.append(counts[:, 0])
-    return Bifurcation(param, vals, tuple(directions), coord, np.array(points), tuple(classes), np.array(lmax),
-                       np.array(sws))
-
-
-MODELS = ("bevel", "sdof", "lorenz", "duffing")
-# names a user may say for the SDOF oscillator's parameters, as paper c names the bevel's
-SDOF_ALIASES = {"epsilon": "alt_force", "mean_load": "mean_force", "F": "mean_force"}
-
-
-def parameter_name(model: str, name: str) -> str:
-    """The model's own name of a parameter a user names as paper c does (``epsilon`` on the SDOF)."""
-    return SDOF_ALIASES.get(name, name) if model == "sdof" else name
-
-
-def build_system(
-    model: str,
-    *,
-    geometry: BevelGeometry | None = None,
-    contact_ratio: float | None = None,
-    settings: Sequence[tuple[str, float]] = (),
-) -> Any:
-    """One of :data:`MODELS` with its defaults, paper c's bevel taking the line of action from
-    `geometry` when given, and each (name, value) of `settings` applied.
-
-    Raises
-    ------
-    TwinError
-        For a model or parameter name the model does not have (the message lists the known ones).
-    """
-    if model not in MODELS:
-        raise TwinError(f"no model {model!r}; choose one of {', '.join(MODELS)}")
-    system: Any
-    if model == "bevel":
-        if geometry is not None:
-            system = MultistateBevel.from_geometry(geometry, contact_ratio=contact_ratio or 1.353)
-        else:
-            system = example_differential_bevel()
-    elif geometry is not None:
-        raise TwinError(f"a gearbox geometry applies to the bevel model, not {model}")
-    else:
-        system = {"sdof": BacklashOscillator, "lorenz": Lorenz, "duffing": DuffingOscillator}[model]()
-    numeric = {f.name for f in fields(system) if isinstance(getattr(system, f.name), int | float)}
-    changes: dict[str, Any] = {}
-    for name, value in settings:
-        key = parameter_name(model, name)
-        if key not in numeric:
-            raise TwinError(
-                f"{name}={value:g}: {model} has no numeric parameter {key!r}; choose one of {', '.join(sorted(numeric))}"
-            )
-        changes[key] = bool(value) if isinstance(getattr(system, key), bool) else value
-    return replace(system, **changes)
-
-
-def settings_of(system: Any) -> dict[str, Any]:
-    """Every parameter of a model, by name (JSON-ready)."""
-    return {f.name: getattr(system, f.name) for f in fields(system)}
-
-
-def bifurcation_sweep(system: Any, param: str, lo: float, hi: float, n: int, **options: Any) -> Bifurcation:
-    """:func:`bifurcation_diagram` over `n` values of `param` evenly from `lo` to `hi`."""
-    return bifurcation_diagram(system, param, np.linspace(lo, hi, n), **options)
+    return Bifurcation(param, vals, tuple(directions), coord, np.array(points), tuple(classes), np.array(lmax), np.array(sws))

@@ -31,13 +31,29 @@ def plot_bifurcation(b: Bifurcation, *, backlash: float | None = 1.0, title: str
     ax = axes[0, 0]
     for d, direction in enumerate(b.directions):
         x = np.repeat(b.values, b.points.shape[2])
-        ax.plot(x, b.points[d].ravel(), ".", ms=2.6 if direction == "up" else 1.2,
-                color=_DIRECTION_COLOURS.get(direction, "k"), alpha=0.7, label=f"sweep {direction}")
+        ax.plot(
+            x,
+            b.points[d].ravel(),
+            ".",
+            ms=2.6 if direction == "up" else 1.2,
+            color=_DIRECTION_COLOURS.get(direction, "k"),
+            alpha=0.7,
+            label=f"sweep {direction}",
+        )
     if backlash is not None and b.coordinate in (0, 6):
         for y, name in ((backlash, "+D: driving-side contact above"), (-backlash, "-D: back-side contact below")):
             ax.axhline(y, color="0.5", lw=0.8, ls="--")
-            ax.annotate(name, xy=(1.0, y), xycoords=("axes fraction", "data"), xytext=(-4, 2),
-                        textcoords="offset points", ha="right", va="bottom", fontsize=8, color="0.35")
+            ax.annotate(
+                name,
+                xy=(1.0, y),
+                xycoords=("axes fraction", "data"),
+                xytext=(-4, 2),
+                textcoords="offset points",
+                ha="right",
+                va="bottom",
+                fontsize=8,
+                color="0.35",
+            )
     ax.legend(loc="best", fontsize=8, markerscale=4)
     ax.set_xlabel(_param_label(b.param))
     ax.set_ylabel("x_n at t = 2πk/ω  (Poincaré section Γ_n)" if b.coordinate in (0, 6) else f"state {b.coordinate}")
@@ -45,8 +61,15 @@ def plot_bifurcation(b: Bifurcation, *, backlash: float | None = 1.0, title: str
     if has_lyap:
         ax2 = axes[1, 0]
         for d, direction in enumerate(b.directions):
-            ax2.plot(b.values, b.lyapunov_max[d], ".-", ms=3, lw=0.8, color=_DIRECTION_COLOURS.get(direction, "k"),
-                     label=f"sweep {direction}")
+            ax2.plot(
+                b.values,
+                b.lyapunov_max[d],
+                ".-",
+                ms=3,
+                lw=0.8,
+                color=_DIRECTION_COLOURS.get(direction, "k"),
+                label=f"sweep {direction}",
+            )
         ax2.axhline(0.0, color="0.3", lw=0.8)
         ax2.set_xlabel(_param_label(b.param))
         ax2.set_ylabel("largest Lyapunov exponent λ_max")
@@ -87,8 +110,10 @@ def plot_orbit(orbit: Orbit, *, title: str | None = None) -> bytes:
 
     ax = axes[1, 0]
     period = sys.period
-    for (a, b), name, colour in (((1, 0), "Γ_p: driving-side contact lost (x_n = +D)", "tab:orange"),
-                                 ((0, -1), "Γ_k: back-side contact begins (x_n = -D)", "tab:red")):
+    for (a, b), name, colour in (
+        ((1, 0), "Γ_p: driving-side contact lost (x_n = +D)", "tab:orange"),
+        ((0, -1), "Γ_k: back-side contact begins (x_n = -D)", "tab:red"),
+    ):
         rows = orbit.mesh_transitions(a, b)
         phase = np.mod(rows[:, 0], period) / period * 2 * math.pi
         ax.plot(phase, rows[:, 4 + i + n], ".", ms=4, color=colour, label=f"{name} ({len(phase)})")
@@ -109,7 +134,11 @@ def plot_orbit(orbit: Orbit, *, title: str | None = None) -> bytes:
     ax.set_ylabel("x_n")
     ax.set_title("Time history (±D dashed)")
     lam = f", λ_max = {orbit.lyapunov[0]:+.4f}" if orbit.lyapunov.size else ""
-    fig.suptitle(title or f"{type(sys).__name__}: motion {cls.label} "
-                 f"(separations/period {cls.separations_per_period:.2f}, back contacts/period "
-                 f"{cls.back_contacts_per_period:.2f}{lam})", fontsize=10)
+    fig.suptitle(
+        title
+        or f"{type(sys).__name__}: motion {cls.label} "
+        f"(separations/period {cls.separations_per_period:.2f}, back contacts/period "
+        f"{cls.back_contacts_per_period:.2f}{lam})",
+        fontsize=10,
+    )
     return png(fig)

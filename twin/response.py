@@ -59,9 +59,7 @@ class MeshExcitation:
     te_phase_rad: float = 0.0
 
     @classmethod
-    def from_contact_ratio(
-        cls, contact_ratio: float, *, harmonics: int = 5, te_amplitude_m: float = 0.0
-    ) -> MeshExcitation:
+    def from_contact_ratio(cls, contact_ratio: float, *, harmonics: int = 5, te_amplitude_m: float = 0.0) -> MeshExcitation:
         """The Fourier series of the rectangular-wave stiffness of alternating n and n+1 tooth pairs
         (n = floor(eps)): a pair is in contact a fraction eps of each mesh period, so
         k(phi) / k_m = 1 + sum_l (2 / (pi l eps)) sin(pi l eps) cos(l (phi - pi eps))."""
@@ -186,7 +184,8 @@ class Response:
         _, kb, cb, _, _ = model.matrices()
         force = self.q[:, sl] * kb[sl] + self.dq[:, sl] * cb[sl]
         a = (force @ d) / mass
-        return a - float(np.mean(a))
+        result: np.ndarray = a - float(np.mean(a))
+        return result
 
 
 # ------------------------------------------------------------------------------ the kernel
@@ -194,6 +193,7 @@ class Response:
 (P_OMEGA0, P_ALPHA, P_OMEGA_MAX, P_TEETH, P_RADII_RATIO, P_GEAR_INERTIA, P_LOAD, P_K_MESH, P_C_MESH,
  P_TE_MEAN, P_TE_AMP, P_TE_PHASE, P_BACKLASH, P_LINEAR) = range(14)  # fmt: skip
 N_PARAMS = 14
+
 
 @nb.njit(cache=True, inline="always")
 def _kinematics(t: float, omega0: float, alpha: float, omega_max: float) -> tuple[float, float, float]:
@@ -407,9 +407,7 @@ def simulate(
         ex = model.excitation
         phi = z1 * omega0 * t0 + np.arange(2 * per_mesh) * (math.pi / per_mesh)
         e0, er, pe = ex.te_mean_m, ex.te_amplitude_m, ex.te_phase_rad
-        table = np.column_stack(
-            [ex.stiffness_factor(phi), e0 + er * np.cos(phi + pe), -er * np.sin(phi + pe) * z1 * omega0]
-        )
+        table = np.column_stack([ex.stiffness_factor(phi), e0 + er * np.cos(phi + pe), -er * np.sin(phi + pe) * z1 * omega0])
     start = static_state(model) if y0 is None else np.asarray(y0, dtype=np.float64)
     ts, ys, ds, fs, ws, open_steps = _integrate(start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph, table)
     return Response(ts, ys[:, :8], ys[:, 8:], ds, fs, z1 * ws / (2.0 * math.pi), open_steps)

@@ -40,7 +40,8 @@ def _period_coefficients(model: GearPairModel, speed_rpm: float, harmonics: int)
     mesh_hz = float(r.mesh_hz[0])
     phase0 = 2.0 * math.pi * mesh_hz * float(r.time_s[0])  # mesh phase at the record's start
     h = np.arange(1, min(harmonics, n // 2 - 1) + 1)
-    return 2.0 * spec[h] * np.exp(-1j * h * phase0)
+    result: np.ndarray = 2.0 * spec[h] * np.exp(-1j * h * phase0)
+    return result
 
 
 def simulate_twin_rig(

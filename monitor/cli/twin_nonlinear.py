@@ -99,7 +99,7 @@ def register(tsub: Any) -> None:
 
 
 def _system(args: argparse.Namespace) -> Any:
-    from twin.nonlinear import build_system
+    from twin.nonlinear_setup import build_system
 
     geometry = contact_ratio = None
     if args.gearbox:
@@ -116,7 +116,7 @@ def _system(args: argparse.Namespace) -> Any:
 
 
 def bifurcation(args: argparse.Namespace) -> int:
-    from twin import nonlinear as nl
+    from twin import nonlinear_setup as setup
 
     system = _system(args)
     lo, hi, n = args.range
@@ -124,14 +124,14 @@ def bifurcation(args: argparse.Namespace) -> int:
     bad = [d for d in directions if d not in ("up", "down")]
     if bad:
         raise UsageError(f"--directions {args.directions!r}: {bad[0]!r} is not up or down")
-    param = nl.parameter_name(args.model, args.param)
-    floats = sorted(name for name, v in nl.settings_of(system).items() if type(v) is float)
+    param = setup.parameter_name(args.model, args.param)
+    floats = sorted(name for name, v in setup.settings_of(system).items() if type(v) is float)
     if param not in floats:
         raise UsageError(f"--param {args.param}: {args.model} has no such parameter; choose one of {', '.join(floats)}")
     if param in POSITIVE_PARAMS and not (lo > 0 and hi > 0):
         raise UsageError(f"--range {lo:g}:{hi:g}:{n}: {args.param} must be > 0 at every value (it sets the forcing period)")
     t0 = time.perf_counter()
-    b = nl.bifurcation_sweep(
+    b = setup.bifurcation_sweep(
         system,
         param,
         lo,
@@ -151,7 +151,7 @@ def bifurcation(args: argparse.Namespace) -> int:
 
         write_png(args.plot, plot_bifurcation(b, backlash=getattr(system, "backlash", getattr(system, "gap", None))))
     if args.json:
-        print_json({**b.to_dict(), "model": args.model, "elapsed_s": elapsed, "settings": nl.settings_of(system)})
+        print_json({**b.to_dict(), "model": args.model, "elapsed_s": elapsed, "settings": setup.settings_of(system)})
         return 0
     print(f"{param:>10s}  " + "  ".join(f"{d:>30s}" for d in directions))
     for j, v in enumerate(b.values):
@@ -166,6 +166,7 @@ def bifurcation(args: argparse.Namespace) -> int:
 
 def lyapunov(args: argparse.Namespace) -> int:
     from twin import nonlinear as nl
+    from twin import nonlinear_setup as setup
 
     system = _system(args)
     k = system.dimension if args.exponents is None else args.exponents
@@ -188,7 +189,7 @@ def lyapunov(args: argparse.Namespace) -> int:
                 "motion": cls.label if cls else None,
                 "periods": args.record,
                 "elapsed_s": elapsed,
-                "settings": nl.settings_of(system),
+                "settings": setup.settings_of(system),
             }
         )
         return 0
@@ -204,6 +205,7 @@ def lyapunov(args: argparse.Namespace) -> int:
 
 def orbit(args: argparse.Namespace) -> int:
     from twin import nonlinear as nl
+    from twin import nonlinear_setup as setup
 
     system = _system(args)
     o = nl.simulate(
@@ -229,7 +231,7 @@ def orbit(args: argparse.Namespace) -> int:
         "switches": o.switches,
         "grazing": o.grazing,
         "poincare_time_section": o.strobe[:, o.mesh_coordinate].tolist(),
-        "settings": nl.settings_of(system),
+        "settings": setup.settings_of(system),
     }
     if args.json:
         print_json(doc)
