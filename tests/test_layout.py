@@ -140,3 +140,20 @@ def test_quick_start_has_exactly_two_commands():
 def test_ci_runs_the_readme_test_command():
     ci = (REPO / ".ci" / "run").read_text()
     assert _readme_commands()[1] in ci
+
+
+def test_readme_python_example_runs(tmp_path, short_rig_log, monkeypatch, capsys):
+    # the README's "From Python" example, on a short simulated run at the path the demo writes
+    text = (REPO / "README.md").read_text()
+    code = re.search(r"### From Python.*?```python\n(.*?)```", text, re.S)
+    assert code, "README has no Python example under 'From Python'"
+    demo = tmp_path / "gearwatch-demo"
+    demo.mkdir()
+    (demo / "scuffing-rig-1200rpm-20Nm-40to80C.mcap").write_bytes(short_rig_log.read_bytes())
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code.group(1), "README.md", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    count, _, rms, oil = lines[0].split()
+    assert int(count) == 23  # 12 s in 1 s windows at 50 % overlap
+    assert float(rms) > 0 and 39.0 < float(oil) < 45.0  # the oil ramps from 40 degC
+    assert lines[1] == "clean []"
