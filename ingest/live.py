@@ -26,13 +26,14 @@ from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .can_io import decode_frames, frames_from_messages, load_dbc, read_can_log
 from .can_source import RunState, _SlowDb, log_time_ns, run_blocks, sample_run_layouts, sample_runs
 from .mcap_io import Follow, McapSource
+from .source import Closing
 
 __all__ = ["CanBusSource", "follow_mcap", "replay", "send_log"]
 
 Item = SampleBlock | ScalarSeries
 
 
-class CanBusSource:
+class CanBusSource(Closing):
     """Frames from a python-can bus, decoded through a DBC, as blocks and series.
 
     Parameters
@@ -50,6 +51,8 @@ class CanBusSource:
         End after this many frames.
     stop : threading.Event, optional
         Set it to end the stream.
+
+    As a context manager, leaving the ``with`` block ends the stream and shuts down a bus opened here.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class CanBusSource:
         self.stop = stop or threading.Event()
         self.quality = DataQuality(self.path)
         self.frames_seen = 0
+        self._closed = False
 
     def __iter__(self) -> Iterator[Item]:
         states = {fid: RunState() for fid in self.layouts}
@@ -101,8 +105,17 @@ class CanBusSource:
             if pending:
                 yield from self._decode(pending, states, seqs)
         finally:
-            if self._own:
-                self.bus.shutdown()
+            self._shutdown()
+
+    def close(self) -> None:
+        """End the stream (a running iteration stops at its next frame) and release the bus."""
+        self.stop.set()
+        self._shutdown()
+
+    def _shutdown(self) -> None:
+        if self._own and not self._closed:  # a bus opened here is shut down once
+            self._closed = True
+            self.bus.shutdown()
 
     def _decode(self, msgs: list[Any], states: dict[int, RunState], seqs: dict[int, int]) -> Iterator[Item]:
         frames = frames_from_messages(msgs, path=self.path)

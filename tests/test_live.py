@@ -97,6 +97,14 @@ def test_frames_lost_on_a_live_bus_are_counted(rig_blf):
     assert received == 30 * (1000 - 142)
 
 
+def test_a_bus_source_is_a_context_manager():
+    channel = f"gearwatch-ctx-{time.monotonic_ns()}"
+    with CanBusSource({"interface": "virtual", "channel": channel}, _dbc(), idle_timeout_s=0.05) as live:
+        assert list(live) == []  # nothing on the bus: the idle timeout ends the stream
+        assert live._closed  # the bus it opened is shut down when the stream ends
+    assert live.stop.is_set()
+
+
 def test_a_growing_mcap_is_read_while_it_is_written(tmp_path):
     path = tmp_path / "growing.mcap"
     block = np.sin(np.arange(2000) * 0.1).astype(np.float32)
