@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 import json
 import os
 from pathlib import Path
@@ -86,7 +87,8 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
         owners = [a for a in analyses if ch in a.spectra and a.spectra[ch].count]
         if owners:
             sp = owners[0].spectra[ch]
-            mesh = float(np.nanmedian(df[f"{ch}.mesh_expected_hz"]))
+            mesh_col = f"{ch}.mesh_expected_hz"
+            mesh = float(np.nanmedian(df[mesh_col])) if mesh_col in df and df[mesh_col].notna().any() else math.nan
             top = min(sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1])
             sel = sp.freq_hz <= top
             fig, ax = _subplots(figsize=(9, 3.8))

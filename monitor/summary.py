@@ -103,29 +103,9 @@ def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFra
         )
     channels: dict[str, dict[str, object]] = {}
     for s in config.sensors_of("accelerometer"):
-        col = f"{s.name}.rms"
-        if col not in df or not len(df):
-            continue
-        exp = df[f"{s.name}.mesh_expected_hz"]
-        meas = df[f"{s.name}.mesh_measured_hz"]
-        rel = (meas - exp) / exp
-        channels[s.name] = {
-            "rms_mean": _f(df[col].mean()),
-            "sd_mean": _f(df[f"{s.name}.sd"].mean()),
-            "peak_max": _f(df[f"{s.name}.peak"].max()),
-            "kurtosis_mean": _f(df[f"{s.name}.kurtosis"].mean()),
-            "crest_factor_mean": _f(df[f"{s.name}.crest_factor"].mean()),
-            "mesh_expected_hz": _f(exp.median()),
-            "mesh_measured_hz": _f(meas.median()),
-            "mesh_error_rel": _f(rel.median()),
-            "mesh_error_rel_max": _f(rel.abs().max()),
-        }
-        channels[s.name].update(_severity(config, df, s.name))
-        channels[s.name]["indicators"] = {
-            c.split(".", 1)[1]: {"median": _f(df[c].median()), "max": _f(df[c].max()), "last": _f(df[c].iloc[-1])}
-            for c in df.columns
-            if c.startswith(f"{s.name}.")
-        }
+        entry = _channel_summary(config, df, s.name)
+        if entry:
+            channels[s.name] = entry
     summary: dict[str, object] = {
         "gearbox": config.id,
         "config": config.path,
@@ -139,6 +119,34 @@ def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFra
     if tcol is not None:
         summary["temperature_steps"] = temperature_steps(df, config, tcol)
     return summary
+
+
+def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict[str, object]:
+    """One accelerometer's summary from the indicators its groups computed (any subset of groups)."""
+    cols = [c for c in df.columns if c.startswith(f"{name}.")]
+    if not cols or not len(df):
+        return {}
+    entry: dict[str, object] = {}
+    stats = (("rms", "mean"), ("sd", "mean"), ("peak", "max"), ("kurtosis", "mean"), ("crest_factor", "mean"))
+    for indicator, how in stats:
+        col = f"{name}.{indicator}"
+        if col in df:
+            entry[f"{indicator}_{how}"] = _f(df[col].max() if how == "max" else df[col].mean())
+    exp_col, meas_col = f"{name}.mesh_expected_hz", f"{name}.mesh_measured_hz"
+    if exp_col in df and meas_col in df:
+        exp, meas = df[exp_col], df[meas_col]
+        rel = (meas - exp) / exp
+        entry.update(
+            mesh_expected_hz=_f(exp.median()),
+            mesh_measured_hz=_f(meas.median()),
+            mesh_error_rel=_f(rel.median()),
+            mesh_error_rel_max=_f(rel.abs().max()),
+        )
+    entry.update(_severity(config, df, name))
+    entry["indicators"] = {
+        c.split(".", 1)[1]: {"median": _f(df[c].median()), "max": _f(df[c].max()), "last": _f(df[c].iloc[-1])} for c in cols
+    }
+    return entry
 
 
 def _severity(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:

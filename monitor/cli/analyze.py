@@ -82,7 +82,10 @@ def print_summary(summary: dict[str, Any], out: Any = None) -> None:
     """The summary as a person reads it: per channel, the temperature steps, data quality."""
     out = out or sys.stdout
     for ch, c in summary.get("channels", {}).items():
-        print(f"\n{ch}: RMS {c['rms_mean']:.4f} m/s², SD {c['sd_mean']:.4f} m/s², kurtosis {c['kurtosis_mean']:.3f}", file=out)
+        if "rms_mean" in c:
+            print(f"\n{ch}: RMS {c['rms_mean']:.4f} m/s², SD {c['sd_mean']:.4f} m/s², kurtosis {c['kurtosis_mean']:.3f}", file=out)
+        else:
+            print(f"\n{ch}: {len(c['indicators'])} indicators (the time group is off)", file=out)
         if c.get("mesh_expected_hz") is not None and c.get("mesh_measured_hz") is not None:
             print(
                 f"  mesh frequency: expected {c['mesh_expected_hz']:.3f} Hz (z·n/60), measured "
