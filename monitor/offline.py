@@ -9,22 +9,24 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
+import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from ingest import SourceOptions, atomic_write, open_log
+from ingest import IngestError, SourceOptions, atomic_write, open_log
 
 from .config import GearboxConfig
 from .pipeline import Pipeline
 from .report import write_report
 from .summary import LogAnalysis, frames_table, summarize
 
-__all__ = ["AnalysisOutputs", "analyze_log", "run_analysis", "source_options"]
+__all__ = ["AnalysisOutputs", "NothingToAnalyzeError", "analyze_log", "run_analysis", "source_options"]
 
 Progress = Callable[[int, int], None]  # (bytes read, bytes total)
 
@@ -37,6 +39,7 @@ class AnalysisOutputs:
     parquet: Path
     summary_json: Path
     report: Path
+    unreadable: list[str] = field(default_factory=list)  # logs with nothing readable (the others analyzed)
 
 
 def source_options(
@@ -131,6 +134,39 @@ def write_features(path: str | os.PathLike[str], table: Any, config: GearboxConf
     pq.write_table(arrow.replace_schema_metadata(merged), path)
 
 
+class NothingToAnalyzeError(IngestError):
+    """No log gave a single analysis window; the message says why for each (exit 1)."""
+
+
+def _why_no_windows(a: LogAnalysis, config: GearboxConfig) -> str:
+    if a.quality.messages == 0:
+        first = f" ({a.quality.errors[0]})" if a.quality.errors else ""
+        return f"{a.path}: nothing readable in it{first}"
+    if a.unmapped_topics and not a.frames and len(a.silent_sensors) == len(config.sensors):
+        topics = ", ".join(sorted(a.unmapped_topics)[:8])
+        return f"{a.path}: no topic of it is a sensor of {config.id} (it holds {topics}); check the sensors' topic keys"
+    return f"{a.path}: {a.duration_s:.3f} s of data gave no {config.analysis.window_s:g} s analysis window"
+
+
+def _publish(out: Path, write: Callable[[Path], None]) -> None:
+    """Write the outputs into a temporary folder beside `out`, then move them into place, so a failed
+    or interrupted run leaves nothing that looks complete (a new folder appears whole)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o777 & ~mask)
+        write(tmp)
+        if not out.exists():
+            os.replace(tmp, out)
+            return
+        for f in sorted(tmp.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def run_analysis(
     logs: list[str],
     config: GearboxConfig,
@@ -143,9 +179,15 @@ def run_analysis(
     unit: str | None = None,
     scale: float = 1.0,
 ) -> AnalysisOutputs:
-    """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``."""
+    """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
+    into `out_dir` (all at the end, through a temporary folder).
+
+    Raises
+    ------
+    NothingToAnalyzeError
+        When no log gave an analysis window (nothing is written).
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     show = sys.stderr.isatty() if progress is None else progress
     options = source_options(config, dbc=dbc, rate_hz=rate_hz, unit=unit, scale=scale)
     analyses = []
@@ -156,16 +198,22 @@ def run_analysis(
         finally:
             if bar is not None:
                 bar.close()
+    if not any(a.frames for a in analyses):
+        raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(_why_no_windows(a, config) for a in analyses))
+    unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0]
     table = frames_table(analyses)
     summary = summarize(config, analyses, table)
-    parquet = out / "features.parquet"
-    summary_json = out / "summary.json"
-    report = out / "report.html"
-    summary["outputs"] = {"features": str(parquet), "summary": str(summary_json), "report": str(report)}
-    tmp = out / ".features.parquet.tmp"
+    names = {"features": "features.parquet", "summary": "summary.json", "report": "report.html"}
+    summary["outputs"] = {k: str(out / v) for k, v in names.items()}
+    summary["unreadable_logs"] = unreadable
     table.attrs = {}
-    write_features(tmp, table, config, analyses)
-    os.replace(tmp, parquet)
-    atomic_write(summary_json, json.dumps(summary, indent=2))
-    write_report(report, config, analyses, table, summary)
-    return AnalysisOutputs(analyses, table, summary, parquet, summary_json, report)
+
+    def write(folder: Path) -> None:
+        write_features(folder / names["features"], table, config, analyses)
+        atomic_write(folder / names["summary"], json.dumps(summary, indent=2))
+        write_report(folder / names["report"], config, analyses, table, summary)
+
+    _publish(out, write)
+    return AnalysisOutputs(
+        analyses, table, summary, out / names["features"], out / names["summary"], out / names["report"], unreadable
+    )

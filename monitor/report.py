@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import base64
 import html
-import math
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any

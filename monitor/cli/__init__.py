@@ -87,6 +87,15 @@ def _announce_compilation(cache: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; Ctrl-C at any moment (imports and kernel compilation included) exits 130."""
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:
+        err("interrupted")
+        return 130
+
+
+def _run(argv: list[str] | None) -> int:
     cache = kernel_cache_dir()
     os.environ.setdefault("NUMBA_CACHE_DIR", str(cache))  # read by numba when it is first imported
     parser = build_parser()
@@ -113,7 +122,4 @@ def main(argv: list[str] | None = None) -> int:
             raise
         err(f"error: {exc.strerror or exc}: {exc.filename}")
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        err("interrupted")
-        return 130
     return code

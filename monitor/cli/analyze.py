@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         scale=args.scale,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
+    for why in res.unreadable:
+        err(f"error: {why}")
     for a in res.analyses:
         for e in a.quality.errors[:3]:
             err(f"warning: {e}")
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"analyzed {len(args.logs)} log(s), {len(res.table)} windows in {time.perf_counter() - t0:.1f} s")
         print_summary(res.summary)
         print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
-    return 1 if (args.strict and damaged) else 0
+    return 1 if res.unreadable or (args.strict and damaged) else 0
 
 
 def print_summary(summary: dict[str, Any], out: Any = None) -> None:
@@ -83,7 +85,8 @@ def print_summary(summary: dict[str, Any], out: Any = None) -> None:
     out = out or sys.stdout
     for ch, c in summary.get("channels", {}).items():
         if "rms_mean" in c:
-            print(f"\n{ch}: RMS {c['rms_mean']:.4f} m/s², SD {c['sd_mean']:.4f} m/s², kurtosis {c['kurtosis_mean']:.3f}", file=out)
+            rms, sd, kurt = c["rms_mean"], c["sd_mean"], c["kurtosis_mean"]
+            print(f"\n{ch}: RMS {rms:.4f} m/s², SD {sd:.4f} m/s², kurtosis {kurt:.3f}", file=out)
         else:
             print(f"\n{ch}: {len(c['indicators'])} indicators (the time group is off)", file=out)
         if c.get("mesh_expected_hz") is not None and c.get("mesh_measured_hz") is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import positive_float, print_json
+from ._common import err, positive_float, print_json
 
 __all__ = ["register"]
 
@@ -28,9 +28,11 @@ def run(args: argparse.Namespace) -> int:
     from ..inspect import inspect_log
 
     report = inspect_log(args.log, dbc=args.dbc, rate_hz=args.rate_hz)
+    # a file with no readable record is not a log, whatever its suffix (exit 1, the report still shown)
+    code = 0 if report["messages"] else 1
     if args.json:
         print_json(report)
-        return 0
+        return code
     print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, {report['duration_s']:.3f} s")
     for cid in report.get("can_ids", []):
         kind = ("extended" if cid["extended"] else "standard") + (" FD" if cid["fd"] else "")
@@ -51,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  skipped {n}: {reason}")
     for e in q["errors"][:10]:
         print(f"  {e}")
-    return 0
+    if code:
+        err(f"error: {report['path']}: nothing readable in it")
+    return code
 
 
 def _print_signals(signals: list[dict[str, Any]]) -> None:
