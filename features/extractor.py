@@ -534,7 +534,7 @@ def _finish_frame(
         first = next((chans[ch] for ch in cfg.accel_channels if ch in chans), None)
         frame_speed = math.nan
         if first is not None:
-            assert cfg.tacholess_range_rpm is not None
+            assert cfg.tacholess_range_rpm is not None and cfg.settings.measured_teeth is not None
             frame_speed, confidence = window_speed_from_spectrum(
                 first.spectra.freq_hz,
                 first.spectra.amplitude,

@@ -14,6 +14,8 @@ __all__ = [
     "ALL_GROUPS",
     "DEFAULT_GROUPS",
     "GEAR_INDICATORS",
+    "MESH_GROUPS",
+    "NO_MESH_GROUPS",
     "TIME_NAMES",
     "AnalysisSettings",
     "BearingSpec",
@@ -27,6 +29,9 @@ GEAR_INDICATORS = (
 )  # fmt: skip
 
 DEFAULT_GROUPS = ("time", "mesh", "sidebands", "bands", "resonance", "severity")
+# the groups that need the gear pair's tooth counts, and the default set of a rig without a mesh
+MESH_GROUPS = ("mesh", "sidebands", "tsa", "cepstrum")
+NO_MESH_GROUPS = ("time", "bands", "severity")
 ALL_GROUPS = (*DEFAULT_GROUPS, "tsa", "envelope", "cepstrum")
 TIME_NAMES = ("rms", "sd", "peak", "crest_factor", "kurtosis")
 
@@ -47,12 +52,13 @@ class BearingSpec:
 class FeatureSettings:
     """What :func:`spectrum_step` and :func:`speed_step` compute.
 
-    ``measured_teeth`` is the tooth count on the shaft whose speed is known; ``mate_teeth`` the
-    count on the other (None: that shaft's sidebands and TSA are left out). ``measured_shaft`` says
-    which shaft ("pinion" or "gear") is measured.
+    ``measured_teeth`` is the tooth count on the shaft whose speed is known (None: a rig without a
+    gear mesh, where only the groups outside :data:`MESH_GROUPS` apply); ``mate_teeth`` the count
+    on the other (None: that shaft's sidebands and TSA are left out). ``measured_shaft`` says which
+    shaft ("pinion" or "gear") is measured.
     """
 
-    measured_teeth: int
+    measured_teeth: int | None
     mate_teeth: int | None = None
     measured_shaft: str = "pinion"
     groups: tuple[str, ...] = DEFAULT_GROUPS
@@ -67,7 +73,11 @@ class FeatureSettings:
     baseline_records: int = 10
 
     def __post_init__(self) -> None:
-        if self.measured_teeth < 1:
+        if self.measured_teeth is None:
+            mesh = [g for g in self.groups if g in MESH_GROUPS]
+            if mesh:
+                raise FeaturesError(f"the groups {mesh} need the tooth count of the measured shaft")
+        elif self.measured_teeth < 1:
             raise FeaturesError(f"measured_teeth={self.measured_teeth} must be >= 1")
         if self.n_harmonics < 1:
             raise FeaturesError(f"n_harmonics={self.n_harmonics} must be >= 1")
@@ -85,7 +95,10 @@ class FeatureSettings:
         return "gear" if self.measured_shaft == "pinion" else "pinion"
 
     def shafts(self) -> list[tuple[str, int, float]]:
-        """(name, teeth, frequency ratio to the measured shaft) for each shaft known."""
+        """(name, teeth, frequency ratio to the measured shaft) for each shaft known (without a mesh:
+        the measured shaft alone, with 0 teeth)."""
+        if self.measured_teeth is None:
+            return [(self.measured_shaft, 0, 1.0)]
         out = [(self.measured_shaft, self.measured_teeth, 1.0)]
         if self.mate_teeth:
             out.append((self.mate_shaft, self.mate_teeth, self.measured_teeth / self.mate_teeth))
@@ -152,7 +165,7 @@ class AnalysisSettings:
     tacholess_range_rpm: tuple[float, float] | None = None
 
     def window_settings(
-        self, *, measured_teeth: int, mate_teeth: int | None, measured_shaft: str, bearings: tuple[BearingSpec, ...] = ()
+        self, *, measured_teeth: int | None, mate_teeth: int | None, measured_shaft: str, bearings: tuple[BearingSpec, ...] = ()
     ) -> FeatureSettings:
         """What each window computes, for the gear pair whose `measured_shaft` speed is known."""
         return FeatureSettings(

@@ -147,7 +147,7 @@ def speed_step(
     the mean speed)."""
     out = dict(w.values)
     f_shaft = speed_rad_s / (2.0 * math.pi) if math.isfinite(speed_rad_s) and speed_rad_s > 0 else math.nan
-    mesh_hz = s.measured_teeth * f_shaft
+    mesh_hz = s.measured_teeth * f_shaft if s.measured_teeth is not None else math.nan
     amp = w.amplitude
     df = float(w.freq_hz[1] - w.freq_hz[0])
     nan = math.nan
@@ -274,7 +274,7 @@ def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, me
         first[0::2], first[1::2] = lo_amp[0], hi_amp[0]
         out.update(zip(first_names, first.tolist(), strict=True))
         out[ser_name] = totals[0] / m1 if m1 > 0 else math.nan
-    if s.mate_teeth:
+    if s.mate_teeth and s.measured_teeth:
         z1, z2 = (s.measured_teeth, s.mate_teeth) if s.measured_shaft == "pinion" else (s.mate_teeth, s.measured_teeth)
         out["hunting_tooth_hz"] = hunting_tooth_frequency_hz(mesh_hz, z1, z2) if math.isfinite(mesh_hz) else math.nan
     else:

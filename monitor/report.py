@@ -139,6 +139,8 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
     speed = config.tach_sensor if config.analysis.speed_source == "tach" else config.speed_sensor
     shaft = speed.shaft if speed is not None and speed.shaft else "pinion"
     teeth = config.teeth_on(shaft)
+    if teeth is None:  # no gear mesh: no mesh orders to map
+        return None
     top = (config.analysis.n_harmonics + 0.5) * teeth
     orders = np.arange(0.0, top, 0.25)
     order_of = np.argsort(shaft_hz[good])

@@ -208,9 +208,10 @@ def rig_run_spec(
 ) -> RigRunSpec:
     """A rig run of `config`'s pair at one operating point, sampled at its first accelerometer's rate."""
     accels = config.sensors_of("accelerometer")
+    geometry = config.twin_parts()[0]  # the rig simulator runs the twin: its sections must be there
     return RigRunSpec(
-        pinion_teeth=config.geometry.pinion_teeth,
-        gear_teeth=config.geometry.gear_teeth,
+        pinion_teeth=geometry.pinion_teeth,
+        gear_teeth=geometry.gear_teeth,
         speed_rpm=speed_rpm,
         torque_nm=torque_nm,
         oil_temp_start_c=oil_temp_c[0],

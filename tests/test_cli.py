@@ -81,7 +81,7 @@ def test_analyze_with_wrong_config_fails_clearly(short_rig_log, tmp_path, capsys
     bad.write_text("[gearbox]\nid = 'x'\n")
     assert main(["analyze", str(short_rig_log), "--gearbox", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert "bad.toml: [geometry]" in err and "Traceback" not in err
+    assert "bad.toml: [sensors] = (missing)" in err and "Traceback" not in err
 
 
 def test_analyze_missing_log(tmp_path, capsys):

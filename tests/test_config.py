@@ -78,8 +78,19 @@ def test_missing_file():
 
 
 def test_missing_key(tmp_path):
+    path = _write_variant(tmp_path, lambda t: t.replace("rate_hz = 20000 ", "# rate removed "))
+    _one(path, "[sensors.accel_pinion] rate_hz", "(missing)", "a number > 0 and <= 1e+06 Hz")
+
+
+def test_a_key_only_the_twin_needs_is_asked_for_by_the_twin(tmp_path):
     path = _write_variant(tmp_path, lambda t: t.replace("face_width_mm = 12.0 ", "# face width removed "))
-    _one(path, "[geometry] face_width_mm", "(missing)", "a number > 0 mm")
+    gearbox = load_config(path)  # analysis does not need it
+    missing = [str(p) for p in gearbox.twin_missing]
+    assert any(
+        "[geometry] face_width_mm = (missing): expected a number > 0 mm (needed by twin and simulate)" in m for m in missing
+    )
+    with pytest.raises(ConfigError, match="face_width_mm"):
+        gearbox.twin_parts()
 
 
 def test_wrong_type(tmp_path):
@@ -149,8 +160,16 @@ def test_reversed_range(tmp_path):
 
 
 def test_missing_section(tmp_path):
+    path = _write_variant(tmp_path, lambda t: t.split("[sensors.accel_pinion]")[0] + "[operating" + t.split("[operating", 1)[1])
+    _one(path, "[sensors]", "(missing)", "a table")
+
+
+def test_a_section_only_the_twin_needs_is_asked_for_by_the_twin(tmp_path):
     path = _write_variant(tmp_path, lambda t: t.split("[dynamics]")[0] + "[alarms" + t.split("[alarms", 1)[1])
-    _one(path, "[dynamics]", "(missing)", "a table")
+    gearbox = load_config(path)
+    assert gearbox.dynamics is None
+    with pytest.raises(ConfigError, match=r"\[dynamics\] = \(missing\): expected a table"):
+        gearbox.eight_dof()
 
 
 def test_all_problems_reported_at_once(tmp_path, capsys):

@@ -54,14 +54,28 @@ def test_an_unreadable_log_beside_a_good_one_is_named_and_fails_the_run(tmp_path
 
 
 def test_ctrl_c_exits_130_with_one_line(tmp_path):
-    # a fresh kernel cache, so the interrupt lands while the first run compiles
+    # a fresh kernel cache, so the interrupt lands while the first run simulates and compiles; the
+    # signal is sent once the command has said it started (not after a guessed delay)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     cmd = [sys.executable, "-m", "monitor.cli", "demo", "--duration-s", "30", "--out", str(tmp_path / "demo")]
-    for delay in (1.0, 3.0):  # while the config loads; while the first kernels compile
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(delay)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 130, err
-        assert "Traceback" not in err and err.strip().splitlines()[-1] == "interrupted"
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    first = proc.stderr.readline()
+    assert first.startswith("simulating the scuffing rig"), first
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=120) == 130, rest
+    assert "Traceback" not in rest and rest.strip().splitlines()[-1] == "interrupted"
     assert not (tmp_path / "demo" / "report.html").exists()
+
+
+def test_an_interrupt_anywhere_in_a_command_exits_130(monkeypatch, capsys):
+    from monitor.cli import config as config_cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(config_cli, "check", interrupted)
+    assert main(["config", "check", "scuffing-rig"]) == 130
+    assert capsys.readouterr().err == "interrupted\n"

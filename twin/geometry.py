@@ -37,17 +37,21 @@ def pitch_cone_angles_deg(pinion_teeth: int, gear_teeth: int, shaft_angle_deg: f
     return d1, shaft_angle_deg - d1
 
 
+_TWIN_DRAWING_VALUES = ("module_mm", "face_width_mm", "normal_pressure_angle_deg", "mean_spiral_angle_deg")
+
+
 @dataclass(frozen=True, slots=True)
 class GearDrawing:
     """A bevel pair as its drawing gives it (lengths in mm, angles in degrees): the ``[geometry]``
-    section of a gearbox config. :meth:`bevel_geometry` gives the derived SI geometry."""
+    section of a gearbox config. :meth:`bevel_geometry` gives the derived SI geometry; the tooth
+    counts alone serve the analysis (mesh lines), the rest is the twin's (None where not given)."""
 
     pinion_teeth: int
     gear_teeth: int
-    module_mm: float
-    face_width_mm: float
-    normal_pressure_angle_deg: float
-    mean_spiral_angle_deg: float
+    module_mm: float | None
+    face_width_mm: float | None
+    normal_pressure_angle_deg: float | None
+    mean_spiral_angle_deg: float | None
     shaft_angle_deg: float
     pinion_hand: str
     gear_hand: str
@@ -65,14 +69,25 @@ class GearDrawing:
         return self.pinion_teeth if shaft == "pinion" else self.gear_teeth
 
     def bevel_geometry(self) -> BevelGeometry:
-        """The derived geometry (SI) the twin computes with."""
+        """The derived geometry (SI) the twin computes with.
+
+        Raises
+        ------
+        TwinError
+            When the drawing lacks a value the geometry needs (named).
+        """
+        m, b = self.module_mm, self.face_width_mm
+        alpha, beta = self.normal_pressure_angle_deg, self.mean_spiral_angle_deg
+        if m is None or b is None or alpha is None or beta is None:
+            missing = [n for n in _TWIN_DRAWING_VALUES if getattr(self, n) is None]
+            raise TwinError(f"the gear pair's drawing lacks {', '.join(missing)}: the twin needs them")
         return BevelGeometry.from_values(
             pinion_teeth=self.pinion_teeth,
             gear_teeth=self.gear_teeth,
-            module_mm=self.module_mm,
-            face_width_mm=self.face_width_mm,
-            normal_pressure_angle_deg=self.normal_pressure_angle_deg,
-            mean_spiral_angle_deg=self.mean_spiral_angle_deg,
+            module_mm=m,
+            face_width_mm=b,
+            normal_pressure_angle_deg=alpha,
+            mean_spiral_angle_deg=beta,
             shaft_angle_deg=self.shaft_angle_deg,
             pitch_cone_pinion_deg=self.pitch_cone_pinion_deg,
         )

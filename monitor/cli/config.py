@@ -38,13 +38,13 @@ def check(args: argparse.Namespace) -> int:
                 for p in exc.problems:
                     print(f"  {p}")
             continue
-        results.append({"config": str(path), "ok": True, "gearbox": cfg.id, "problems": []})
+        twin = [str(p) for p in cfg.twin_missing]
+        results.append({"config": str(path), "ok": True, "gearbox": cfg.id, "problems": [], "missing_for_twin": twin})
         if not args.json:
             g = cfg.geometry
-            print(
-                f"{path}: ok ({cfg.id}: {g.pinion_teeth}/{g.gear_teeth} teeth, "
-                f"{len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm limits)"
-            )
+            pair = f"{g.pinion_teeth}/{g.gear_teeth} teeth" if g is not None else "no gear mesh"
+            note = f"; {len(twin)} key(s) the twin would need are not given" if twin else ""
+            print(f"{path}: ok ({cfg.id}: {pair}, {len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm limits{note})")
     bad = sum(not r["ok"] for r in results)
     if args.json:
         print_json({"ok": bad == 0, "configs": results})

@@ -112,9 +112,8 @@ def _pair(args: argparse.Namespace) -> tuple[Any, Any]:
     from twin.studies import loaded_pair
 
     config = gearbox(args.gearbox)
-    model = loaded_pair(
-        config.geometry, config.dynamics, gear_torque_nm=args.torque_nm, te_um=args.te_um, backlash_um=args.backlash_um
-    )
+    geometry, _, _, dynamics = config.twin_parts()  # exit 2 naming what the config lacks
+    model = loaded_pair(geometry, dynamics, gear_torque_nm=args.torque_nm, te_um=args.te_um, backlash_um=args.backlash_um)
     return config, model
 
 
@@ -123,24 +122,23 @@ def modes(args: argparse.Namespace) -> int:
     from twin.studies import modes_study
 
     config = gearbox(args.gearbox)
-    torque = config.operating.rated_torque_nm if args.torque_nm is None else args.torque_nm
-    lo_hi, n_h = config.operating.speed_range_rpm, config.analysis.n_harmonics
+    geometry, material, operating, dynamics = config.twin_parts()  # exit 2 naming what the config lacks
+    torque = operating.rated_torque_nm if args.torque_nm is None else args.torque_nm
+    lo_hi, n_h = operating.speed_range_rpm, config.analysis.n_harmonics
     report, freqs, energy = modes_study(
-        config.geometry,
-        config.dynamics,
+        geometry,
+        dynamics,
         torque_nm=torque,
         speed_range_rpm=lo_hi,
         n_harmonics=n_h,
-        density_kg_m3=config.material.density_kg_m3,
+        density_kg_m3=material.density_kg_m3,
     )
     report = {"gearbox": config.id, **report}
     if args.plot:
         title = f"{config.id}: 8-DOF modes (red: mesh mode) and mesh harmonics"
         write_png(
             args.plot,
-            campbell_png(
-                freqs, energy, pinion_teeth=config.geometry.pinion_teeth, speed_range_rpm=lo_hi, n_harmonics=n_h, title=title
-            ),
+            campbell_png(freqs, energy, pinion_teeth=geometry.pinion_teeth, speed_range_rpm=lo_hi, n_harmonics=n_h, title=title),
         )
     if args.json:
         print_json(report)
@@ -240,7 +238,8 @@ def thermal(args: argparse.Namespace) -> int:
     from twin.thermal import E_T_DEFAULT
 
     config = gearbox(args.gearbox)
-    torques = tuple(args.torques) if args.torques else tuple(config.operating.test_torques_nm)
+    operating = config.twin_parts()[2]  # exit 2 naming what the config lacks
+    torques = tuple(args.torques) if args.torques else tuple(operating.test_torques_nm)
     rows = thermal_study(
         lambda tq: config.eight_dof(torque_nm=tq)[0],
         speed_rpm=args.speed_rpm,

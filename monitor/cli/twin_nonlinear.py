@@ -103,7 +103,7 @@ def _system(args: argparse.Namespace) -> Any:
 
     geometry = contact_ratio = None
     if args.gearbox:
-        g = gearbox(args.gearbox).geometry
+        g = gearbox(args.gearbox).twin_geometry()  # exit 2 naming the missing [geometry] keys
         geometry, contact_ratio = g.bevel_geometry(), g.contact_ratio
         if args.model == "bevel" and contact_ratio is None:
             err(f"note: {args.gearbox} gives no [geometry] contact_ratio; k(t) uses paper c's 1.353")

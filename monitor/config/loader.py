@@ -14,7 +14,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from features.settings import ALL_GROUPS, DEFAULT_GROUPS, AnalysisSettings, BearingSpec, indicator_names
+from features.settings import (
+    ALL_GROUPS,
+    DEFAULT_GROUPS,
+    MESH_GROUPS,
+    NO_MESH_GROUPS,
+    AnalysisSettings,
+    BearingSpec,
+    indicator_names,
+)
 from twin.dynamics import DynamicsSpec
 from twin.geometry import GearDrawing, pitch_cone_angles_deg
 from twin.material import GearMaterial
@@ -30,6 +38,8 @@ from .schema import (
     OPERATING_KEYS,
     SECTIONS,
     SENSOR_KEYS,
+    TWIN,
+    TWIN_SECTIONS,
     AlarmLimit,
     Gearbox,
     OperatingConfig,
@@ -67,30 +77,40 @@ def load_config(path: str | os.PathLike[str]) -> Gearbox:
         raise ConfigError([ConfigProblem(spath, "(syntax)", str(exc), "valid TOML")]) from None
     c.unknown(data, "(top level)", list(SECTIONS))
     tables = {name: c.table(data, name, required=required) for name, required in SECTIONS.items()}
+    for name in TWIN_SECTIONS:
+        if name not in data:
+            c.deferred.append(ConfigProblem(spath, f"[{name}]", MISSING, f"a table (section) (needed by {TWIN})"))
     gb = c.read(tables["gearbox"], "gearbox", GEARBOX_KEYS)
     gid = gb["id"]
     if isinstance(gid, str) and gid and not all(ch.isalnum() or ch in "-_." for ch in gid):
         c.problem("[gearbox] id", gid, "letters, digits, '-', '_' and '.' only")
     dbc = _dbc(c, spath, gb["dbc"])
-    geometry = _geometry(c, tables["geometry"])
-    material = GearMaterial(**c.read(tables["material"], "material", MATERIAL_KEYS))
+    geometry = _geometry(c, tables["geometry"]) if "geometry" in data else None
+    material = _twin_section(c, tables["material"], "material", MATERIAL_KEYS, GearMaterial)
     sensors = _sensors(c, tables["sensors"])
-    operating = _operating(c, tables["operating"])
-    analysis = _analysis(c, tables["analysis"])
-    dynamics = DynamicsSpec(**c.read(tables["dynamics"], "dynamics", DYNAMICS_KEYS))
+    operating = _operating(c, tables["operating"]) if "operating" in data else None
     bearings = _bearings(c, tables["bearings"])
-    gearbox = Gearbox(
-        spath, gid, gb["description"], geometry, material, sensors, operating, analysis, dynamics, {}, bearings, dbc
-    )
+    analysis = _analysis(c, tables["analysis"], has_mesh=geometry is not None, has_bearings=bool(bearings))
+    dynamics = _twin_section(c, tables["dynamics"], "dynamics", DYNAMICS_KEYS, DynamicsSpec)
+    parts = (geometry, material, sensors, operating, analysis, dynamics)
+    gearbox = Gearbox(spath, gid, gb["description"], *parts, {}, bearings, dbc, tuple(c.deferred))
     allowed = _BASIC_INDICATORS if c.problems else tuple(indicator_names(gearbox.feature_settings))
     alarms = _alarms(c, tables["alarms"], sensors, allowed)
-    _cross_checks(c, geometry, sensors, operating, analysis)
+    _cross_checks(c, geometry, sensors, operating, analysis, bearings)
     _can_checks(c, dbc, sensors)
     if c.problems:
         raise ConfigError(c.problems)
-    return Gearbox(
-        spath, gid, gb["description"], geometry, material, sensors, operating, analysis, dynamics, alarms, bearings, dbc
-    )
+    return Gearbox(spath, gid, gb["description"], *parts, alarms, bearings, dbc, tuple(c.deferred))
+
+
+def _twin_section(c: Checker, t: dict[str, Any], sec: str, keys: tuple[Key, ...], kind: Any) -> Any:
+    """A section only the twin's commands need: its type, or None when it is absent or incomplete
+    (the missing keys are kept for those commands to report)."""
+    if not t:  # absent: the section itself is what the twin's commands will name
+        return None
+    before = len(c.deferred)
+    values = c.read(t, sec, keys)
+    return kind(**values) if len(c.deferred) == before else None
 
 
 def _geometry(c: Checker, t: dict[str, Any]) -> GearDrawing:
@@ -99,7 +119,7 @@ def _geometry(c: Checker, t: dict[str, Any]) -> GearDrawing:
     z1, z2, sigma, beta = v["pinion_teeth"], v["gear_teeth"], v["shaft_angle_deg"], v["mean_spiral_angle_deg"]
     h1, h2 = v["pinion_hand"], v["gear_hand"]
     hands = ("left", "right", "straight")
-    if h1 in hands and h2 in hands and beta > 0 and (h1 == h2 or "straight" in (h1, h2)):
+    if h1 in hands and h2 in hands and beta is not None and beta > 0 and (h1 == h2 or "straight" in (h1, h2)):
         c.problem(f"[{sec}] gear_hand", h2, f"the opposite hand to pinion_hand = {h1!r} for a spiral pair")
     d1 = d2 = math.nan
     if z1 >= 5 and z2 >= 5 and 0 < sigma < 180:
@@ -157,24 +177,35 @@ def _sensors(c: Checker, t: dict[str, Any]) -> dict[str, SensorConfig]:
     return sensors
 
 
-def _operating(c: Checker, t: dict[str, Any]) -> OperatingConfig:
+def _operating(c: Checker, t: dict[str, Any]) -> OperatingConfig | None:
     sec = "operating"
-    op = OperatingConfig(**c.read(t, sec, OPERATING_KEYS))
+    op = _twin_section(c, t, sec, OPERATING_KEYS, OperatingConfig)
+    if op is None:
+        return None
     lo, hi = op.speed_range_rpm
     if math.isfinite(op.rated_speed_rpm) and hi > lo and not lo <= op.rated_speed_rpm <= hi:
         c.problem(f"[{sec}] rated_speed_rpm", op.rated_speed_rpm, f"a speed inside speed_range_rpm = [{lo:g}, {hi:g}]")
     return op
 
 
-def _analysis(c: Checker, t: dict[str, Any]) -> AnalysisSettings:
+def _analysis(c: Checker, t: dict[str, Any], *, has_mesh: bool, has_bearings: bool) -> AnalysisSettings:
     sec = "analysis"
     rest = [k for k in ANALYSIS_KEYS if k.name != "features"]
     c.unknown(t, sec, [k.name for k in ANALYSIS_KEYS])
     v = {k.name: c.value(t, sec, k) for k in rest}
-    features = t.get("features", list(DEFAULT_GROUPS))
+    # without a gear mesh (no [geometry]) the default set is what needs no tooth count
+    default = DEFAULT_GROUPS if has_mesh else (*NO_MESH_GROUPS, *(("envelope",) if has_bearings else ()))
+    features = t.get("features", list(default))
     if not isinstance(features, list) or not features or not all(isinstance(f, str) and f in ALL_GROUPS for f in features):
         c.problem(f"[{sec}] features", features, f"a non-empty list of groups from {list(ALL_GROUPS)}")
-        features = list(DEFAULT_GROUPS)
+        features = list(default)
+    needs_teeth = [f for f in features if f in MESH_GROUPS]
+    if needs_teeth and not has_mesh:
+        need = "they need [geometry] pinion_teeth and gear_teeth"
+        c.problem(f"[{sec}] features", features, f"groups without {needs_teeth}: {need}")
+        features = [f for f in features if f not in MESH_GROUPS] or list(NO_MESH_GROUPS)
+    if v["speed_source"] == "vibration" and not has_mesh:
+        c.problem(f"[{sec}] speed_source", "vibration", "'channel' or 'tach': the speed from vibration needs the mesh line")
     if v["speed_source"] == "vibration" and v["tacholess_range_rpm"] is None:
         c.problem(f"[{sec}] tacholess_range_rpm", MISSING, '[low, high] rpm: speed_source = "vibration" needs it')
     return AnalysisSettings(features=tuple(features), **v)
@@ -254,12 +285,27 @@ def _can_checks(c: Checker, dbc: str | None, sensors: dict[str, SensorConfig]) -
 
 
 def _cross_checks(
-    c: Checker, g: GearDrawing, sensors: dict[str, SensorConfig], op: OperatingConfig, an: AnalysisSettings
+    c: Checker,
+    g: GearDrawing | None,
+    sensors: dict[str, SensorConfig],
+    op: OperatingConfig | None,
+    an: AnalysisSettings,
+    bearings: dict[str, BearingSpec],
 ) -> None:
-    """Checks that need several sections: is there a tach for ``speed_source = "tach"``, can the
-    accelerometers see the mesh harmonics?"""
+    """Checks that need several sections: is there a tach for ``speed_source = "tach"``, are a
+    mesh-less rig's bearings on the measured shaft, can the accelerometers see the mesh harmonics?"""
     if an.speed_source == "tach" and not any(s.kind == "tach" for s in sensors.values()):
         c.problem("[analysis] speed_source", "tach", "a sensor with kind = 'tach' in [sensors] for it")
+    if g is None:
+        kind = "tach" if an.speed_source == "tach" else "speed"
+        measured = next((s.shaft for s in sensors.values() if s.kind == kind and s.shaft), "pinion")
+        for b in bearings.values():
+            if b.shaft != measured:
+                why = "without [geometry] teeth the other shaft's speed is unknown"
+                c.problem(f"[bearings.{b.name}] shaft", b.shaft, f"{measured!r}, the shaft whose speed is measured ({why})")
+        return
+    if op is None:
+        return
     top_speed = op.speed_range_rpm[1]
     if not (math.isfinite(top_speed) and g.pinion_teeth >= 5):
         return

@@ -19,7 +19,7 @@ from twin.geometry import GearDrawing
 from twin.material import GearMaterial
 from twin.stiffness import IsoStiffness
 
-from .validation import Key
+from .validation import ConfigError, ConfigProblem, Key
 
 __all__ = [
     "ALARM_KEYS",
@@ -39,6 +39,7 @@ __all__ = [
     "SensorConfig",
 ]
 
+TWIN = "twin and simulate"  # the commands that need the whole pair: masses, material, load range
 SENSOR_KINDS = ("accelerometer", "temperature", "speed", "torque", "tach")
 HANDS = ("left", "right", "straight")
 SHAFTS = ("pinion", "gear")
@@ -51,10 +52,10 @@ GEARBOX_KEYS = (
 GEOMETRY_KEYS = (
     Key("pinion_teeth", "integer", ge=5),
     Key("gear_teeth", "integer", ge=5),
-    Key("module_mm", gt=0, le=50, unit="mm"),
-    Key("face_width_mm", gt=0, unit="mm"),
-    Key("normal_pressure_angle_deg", ge=10, le=30, unit="deg"),
-    Key("mean_spiral_angle_deg", ge=0, lt=60, unit="deg"),
+    Key("module_mm", gt=0, le=50, unit="mm", needed_by=TWIN),
+    Key("face_width_mm", gt=0, unit="mm", needed_by=TWIN),
+    Key("normal_pressure_angle_deg", ge=10, le=30, unit="deg", needed_by=TWIN),
+    Key("mean_spiral_angle_deg", ge=0, lt=60, unit="deg", needed_by=TWIN),
     Key("shaft_angle_deg", default=90.0, gt=0, lt=180, unit="deg"),
     Key("pinion_hand", "string", default="left", choices=HANDS),
     Key("gear_hand", "string", default="right", choices=HANDS),
@@ -64,12 +65,12 @@ GEOMETRY_KEYS = (
 )
 MATERIAL_KEYS = (
     Key("name", "string", default="steel"),
-    Key("density_kg_m3", ge=1000, le=25000, unit="kg/m^3"),
-    Key("youngs_modulus_pa", ge=1e9, le=1e12, unit="Pa"),
-    Key("poisson_ratio", gt=0, lt=0.5),
-    Key("thermal_expansion_per_k", gt=0, lt=1e-4, unit="1/K"),
-    Key("thermal_conductivity_w_m_k", gt=0, unit="W/(m*K)"),
-    Key("specific_heat_j_kg_k", gt=0, unit="J/(kg*K)"),
+    Key("density_kg_m3", ge=1000, le=25000, unit="kg/m^3", needed_by=TWIN),
+    Key("youngs_modulus_pa", ge=1e9, le=1e12, unit="Pa", needed_by=TWIN),
+    Key("poisson_ratio", gt=0, lt=0.5, needed_by=TWIN),
+    Key("thermal_expansion_per_k", gt=0, lt=1e-4, unit="1/K", needed_by=TWIN),
+    Key("thermal_conductivity_w_m_k", gt=0, unit="W/(m*K)", needed_by=TWIN),
+    Key("specific_heat_j_kg_k", gt=0, unit="J/(kg*K)", needed_by=TWIN),
 )
 # kind-dependent keys: rate_hz is required for accelerometers and tachs, shaft applies to speed,
 # torque and tach sensors, pulses_per_rev and threshold to tachs only (the loader applies this)
@@ -87,11 +88,11 @@ SENSOR_KEYS = (
     Key("full_scale", default=None, gt=0),
 )
 OPERATING_KEYS = (
-    Key("rated_speed_rpm", gt=0, unit="rpm"),
-    Key("rated_torque_nm", gt=0, unit="N*m"),
-    Key("speed_range_rpm", "numbers", length=2, ge=0, increasing=True),
-    Key("torque_range_nm", "numbers", length=2, increasing=True),
-    Key("oil_temp_range_c", "numbers", length=2, ge=-60, increasing=True),
+    Key("rated_speed_rpm", gt=0, unit="rpm", needed_by=TWIN),
+    Key("rated_torque_nm", gt=0, unit="N*m", needed_by=TWIN),
+    Key("speed_range_rpm", "numbers", length=2, ge=0, increasing=True, needed_by=TWIN),
+    Key("torque_range_nm", "numbers", length=2, increasing=True, needed_by=TWIN),
+    Key("oil_temp_range_c", "numbers", length=2, ge=-60, increasing=True, needed_by=TWIN),
     Key("test_speeds_rpm", "numbers", default=(), ge=0),
     Key("test_torques_nm", "numbers", default=()),
     Key("test_oil_temps_c", "numbers", default=()),
@@ -120,13 +121,13 @@ BEARING_KEYS = (
     Key("contact_angle_deg", default=0.0, ge=0, lt=90, unit="deg"),
 )
 DYNAMICS_KEYS = (
-    Key("pinion_mass_kg", gt=0, unit="kg"),
-    Key("gear_mass_kg", gt=0, unit="kg"),
-    Key("pinion_inertia_kg_m2", gt=0, unit="kg*m^2"),
-    Key("gear_inertia_kg_m2", gt=0, unit="kg*m^2"),
-    Key("bearing_stiffness_n_m", gt=0, unit="N/m"),
-    Key("bearing_damping_ratio", ge=0, lt=1),
-    Key("mesh_damping_ratio", ge=0, lt=1),
+    Key("pinion_mass_kg", gt=0, unit="kg", needed_by=TWIN),
+    Key("gear_mass_kg", gt=0, unit="kg", needed_by=TWIN),
+    Key("pinion_inertia_kg_m2", gt=0, unit="kg*m^2", needed_by=TWIN),
+    Key("gear_inertia_kg_m2", gt=0, unit="kg*m^2", needed_by=TWIN),
+    Key("bearing_stiffness_n_m", gt=0, unit="N/m", needed_by=TWIN),
+    Key("bearing_damping_ratio", ge=0, lt=1, needed_by=TWIN),
+    Key("mesh_damping_ratio", ge=0, lt=1, needed_by=TWIN),
 )
 ALARM_KEYS = (
     Key("indicator", "string"),  # choices: the indicators the config computes (the loader)
@@ -134,18 +135,21 @@ ALARM_KEYS = (
     Key("warn"),
     Key("alarm"),
 )
-# top-level tables: name -> required
+# top-level tables: name -> required by every command (analysis needs the gearbox id and its
+# sensors; a rig without a gear mesh has no [geometry]; the twin's sections are asked for by the
+# twin's commands and simulate)
 SECTIONS = {
     "gearbox": True,
-    "geometry": True,
-    "material": True,
+    "geometry": False,
+    "material": False,
     "sensors": True,
-    "operating": True,
+    "operating": False,
     "analysis": False,
-    "dynamics": True,
+    "dynamics": False,
     "alarms": False,
     "bearings": False,
 }
+TWIN_SECTIONS = ("geometry", "material", "operating", "dynamics")
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,15 +202,42 @@ class Gearbox:
     path: str
     id: str
     description: str
-    geometry: GearDrawing
-    material: GearMaterial
+    geometry: GearDrawing | None  # None: a rig without a gear mesh (bearings only)
+    material: GearMaterial | None  # the twin's sections: None where the file leaves them out
     sensors: dict[str, SensorConfig]
-    operating: OperatingConfig
+    operating: OperatingConfig | None
     analysis: AnalysisSettings
-    dynamics: DynamicsSpec
+    dynamics: DynamicsSpec | None
     alarms: dict[str, AlarmLimit] = field(default_factory=dict)
     bearings: dict[str, BearingSpec] = field(default_factory=dict)
     dbc: str | None = None  # the CAN database of the rig's CAN logs (resolved path)
+    twin_missing: tuple[ConfigProblem, ...] = ()  # what the twin's commands would miss
+
+    def twin_geometry(self) -> GearDrawing:
+        """The pair's whole drawing (what paper c's model and the ISO stiffness need).
+
+        Raises
+        ------
+        ConfigError
+            Naming the missing ``[geometry]`` keys.
+        """
+        missing = [p for p in self.twin_missing if p.key.startswith("[geometry]")]
+        if self.geometry is None or missing:
+            raise ConfigError(missing)
+        return self.geometry
+
+    def twin_parts(self) -> tuple[GearDrawing, GearMaterial, OperatingConfig, DynamicsSpec]:
+        """The sections the twin and the rig simulator need.
+
+        Raises
+        ------
+        ConfigError
+            Naming every missing section and key (file, ``[section] key``, what is expected).
+        """
+        g, m, op, d = self.geometry, self.material, self.operating, self.dynamics
+        if self.twin_missing or g is None or m is None or op is None or d is None:
+            raise ConfigError(list(self.twin_missing))
+        return g, m, op, d
 
     def sensors_of(self, kind: str) -> list[SensorConfig]:
         """Sensors of one kind, in file order."""
@@ -236,18 +267,25 @@ class Gearbox:
         shaft = self.measured_shaft
         mate = "gear" if shaft == "pinion" else "pinion"
         return self.analysis.window_settings(
-            measured_teeth=self.geometry.teeth_on(shaft),
-            mate_teeth=self.geometry.teeth_on(mate),
+            measured_teeth=self.teeth_on(shaft),
+            mate_teeth=self.teeth_on(mate),
             measured_shaft=shaft,
             bearings=tuple(self.bearings.values()),
         )
 
-    def teeth_on(self, shaft: str) -> int:
-        """Tooth count of the gear on `shaft` (``"pinion"`` or ``"gear"``)."""
-        return self.geometry.teeth_on(shaft)
+    def teeth_on(self, shaft: str) -> int | None:
+        """Tooth count of the gear on `shaft` (``"pinion"`` or ``"gear"``); None without a mesh."""
+        return self.geometry.teeth_on(shaft) if self.geometry is not None else None
 
     def eight_dof(self, *, torque_nm: float | None = None) -> tuple[EightDof, IsoStiffness]:
         """The twin's linear 8-DOF model of this gearbox at the ISO 10300 mesh stiffness under
-        `torque_nm` on the pinion (default: the rated torque), with that stiffness."""
-        torque = self.operating.rated_torque_nm if torque_nm is None else torque_nm
-        return eight_dof(self.geometry, self.dynamics, torque_nm=torque)
+        `torque_nm` on the pinion (default: the rated torque), with that stiffness.
+
+        Raises
+        ------
+        ConfigError
+            When the config lacks what the twin needs (every missing key named).
+        """
+        geometry, _, operating, dynamics = self.twin_parts()
+        torque = operating.rated_torque_nm if torque_nm is None else torque_nm
+        return eight_dof(geometry, dynamics, torque_nm=torque)

@@ -70,6 +70,7 @@ class Key:
     choices: tuple[str, ...] | None = None
     length: int | None = None
     increasing: bool = False
+    needed_by: str = ""  # "": every command; "twin": only the twin's commands and simulate
 
     def but(self, **changes: Any) -> Key:
         """This key with some attributes changed (a default or choices that depend on other values)."""
@@ -116,6 +117,8 @@ class Checker:
     def __init__(self, path: str) -> None:
         self.path = path
         self.problems: list[ConfigProblem] = []
+        # keys missing that only some commands need: reported when one of those runs
+        self.deferred: list[ConfigProblem] = []
 
     def problem(self, key: str, value: Any, expected: str) -> None:
         self.problems.append(ConfigProblem(self.path, key, value, expected))
@@ -157,6 +160,9 @@ class Checker:
         where = f"[{section}] {key.name}"
         value = table.get(key.name, MISSING)
         if value is MISSING:
+            if key.needed_by:
+                self.deferred.append(ConfigProblem(self.path, where, MISSING, f"{key.expected()} (needed by {key.needed_by})"))
+                return None
             if key.default is MISSING:
                 self.problem(where, MISSING, key.expected())
                 return _stand_in(key)
