@@ -3,14 +3,19 @@
 What a file does not say is given by the caller (``gearwatch analyze --rate-hz --unit``, or the
 gearbox config's sensor ``rate_hz`` and ``unit``):
 
-* **CSV**: one column per channel, a header row naming them (else ``ch0``, ``ch1``, ...). A column
+* **CSV** (also ``.csv.gz``, ``.csv.bz2``, ``.csv.xz``, ``.csv.zst``): one column per channel,
+  separated by commas, semicolons (with a decimal comma where the cells use one) or tabs, a header
+  row naming them (else ``ch0``, ``ch1``, ...); a file of one column needs no separator. A column
   named ``time``, ``time_s`` or ``t`` (seconds) gives the rate when none is given, and is checked
   for uniform steps. A CSV that is python-can's CAN log layout goes to the CAN reader instead.
 * **WAV**: the rate is in the file; integer PCM is scaled to +-1 full scale, then by ``scale``
   (for example 9.80665 * g at full scale); channels ``ch0``, ``ch1``, ...
-* **.mat** (MATLAB v5-v7.2 through scipy): every numeric vector or matrix is a channel (a matrix's
-  columns ``name_0``, ``name_1``, ...); a scalar named ``fs``, ``Fs``, ``rate``, ``sample_rate`` or
-  ``rate_hz`` gives the rate.
+* **.mat** (MATLAB v5-v7.2 through scipy, v7.3 through h5py): the signals are the numeric vectors
+  and matrices of the longest length (a matrix's columns ``name_0``, ``name_1``, ...); shorter
+  arrays, scalars and structs beside them are metadata. A scalar named like a rate (``fs``, ``Fs``,
+  ``sample_rate``, ...) or such a field of a header struct gives the rate, and a scalar whose name
+  holds ``rpm`` a constant speed; each is noted with where it came from. A variable written several
+  times (segment after segment) is read whole, its segments joined in order.
 * **.npy**: a vector, or a (samples, channels) matrix; channels ``ch0``, ...
 
 Times start at ``start_ns`` (default 0: the files hold no absolute time). Blocks are ``block_s`` long.
@@ -22,18 +27,18 @@ import os
 import struct
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .blocks import DataQuality, SampleBlock
-from .errors import CorruptLogError, IngestError
+from .errors import CorruptLogError, IngestError, UnsupportedLogError
 from .source import Closing
 
 __all__ = ["ARRAY_SUFFIXES", "ArraySource"]
 
-ARRAY_SUFFIXES = (".csv", ".wav", ".mat", ".npy")
+ARRAY_SUFFIXES = (".csv", ".wav", ".mat", ".npy", ".csv.gz", ".csv.bz2", ".csv.xz", ".csv.zst")
 TIME_COLUMNS = ("time", "time_s", "t")
-RATE_NAMES = ("fs", "Fs", "FS", "rate", "sample_rate", "rate_hz")
 
 
 def _rate_from_time(path: str, t: np.ndarray) -> float:
@@ -88,6 +93,7 @@ class ArraySource(Closing):
         if not p.is_file():
             raise IngestError(f"{self.path}: no such file")
         self.quality = DataQuality(self.path, bytes_total=p.stat().st_size)
+        self.speed_rpm: float | None = None  # a constant speed the file states (a MATLAB ...RPM scalar)
         self.unit = unit
         self.start_ns = int(start_ns)
         self.block_s = block_s
@@ -129,11 +135,11 @@ class ArraySource(Closing):
                 return names, data, float(rate)
             if suffix == ".mat":
                 return self._mat(p)
-            if suffix == ".csv":
+            if suffix == ".csv" or (suffix in COMPRESSED and p.suffixes[-2:-1] == [".csv"]):
                 return self._csv(p)
         except IngestError:
             raise
-        except (OSError, ValueError, EOFError, TypeError, NotImplementedError, struct.error) as exc:
+        except (OSError, ValueError, EOFError, TypeError, NotImplementedError, struct.error, KeyError) as exc:
             raise CorruptLogError(self.path, None, f"cannot read it as {suffix}: {type(exc).__name__}: {exc}") from None
         raise IngestError(f"{self.path}: not an array file ({', '.join(ARRAY_SUFFIXES)})")
 
@@ -148,38 +154,86 @@ class ArraySource(Closing):
         return names or [f"ch{i}" for i in range(a.shape[1])], a, None
 
     def _mat(self, p: Path) -> tuple[list[str], np.ndarray, float | None]:
-        from scipy.io import loadmat
+        with open(p, "rb") as f:
+            head = f.read(128)
+        if head[:10] == b"MATLAB 7.3" or head.startswith(b"\x89HDF"):
+            variables = _mat73_variables(p)
+        else:
+            variables = self._mat5_variables(p)
+        if not variables:
+            raise IngestError(f"{self.path}: a MATLAB file with no variables")
+        return self._signals(variables)
 
-        content = {k: v for k, v in loadmat(p).items() if not k.startswith("__")}
-        rate = None
+    def _mat5_variables(self, p: Path) -> list[tuple[str, Any]]:
+        """Every variable in file order, each time it is written (scipy's loadmat keeps the last)."""
+        from scipy.io.matlab import loadmat, varmats_from_mat
+
+        out: list[tuple[str, Any]] = []
+        with open(p, "rb") as f:
+            for name, stream in varmats_from_mat(f):
+                value = loadmat(stream, simplify_cells=True).get(name)
+                out.append((name, value))
+        return out
+
+    def _signals(self, variables: list[tuple[str, Any]]) -> tuple[list[str], np.ndarray, float | None]:
+        """The signal channels of a MATLAB file's variables; the rate and speed it holds, noted."""
+        q = self.quality
+        joined: dict[str, list[np.ndarray]] = {}
+        rate: tuple[float, str] | None = None
+        for name, value in variables:
+            if isinstance(value, dict):
+                found = _rate_field(value, name)
+                if found is not None and rate is None:
+                    rate = found
+                continue
+            v = np.asarray(value)
+            if not np.issubdtype(v.dtype, np.number) or v.size == 0:
+                continue
+            if v.size == 1:
+                x = float(v.ravel()[0])
+                if _is_rate_name(name) and rate is None:
+                    rate = (x, f"variable {name!r}")
+                elif "rpm" in name.lower() and self.speed_rpm is None and x > 0:
+                    self.speed_rpm = x
+                    q.notes.append(f"{self.path}: a constant speed of {x:g} rpm from variable {name!r}")
+                continue
+            joined.setdefault(name, []).append(v)
         cols: list[np.ndarray] = []
         names: list[str] = []
-        for key, value in content.items():
-            v = np.asarray(value)
-            if not np.issubdtype(v.dtype, np.number):
-                continue
-            if v.size == 1 and key in RATE_NAMES:
-                rate = float(v.ravel()[0])
-                continue
-            if v.ndim == 2 and 1 in v.shape:
-                cols.append(v.ravel().astype(np.float64))
-                names.append(key)
-            elif v.ndim == 2 and v.size > 1:
-                m = v if v.shape[0] >= v.shape[1] else v.T
-                for j in range(m.shape[1]):
-                    cols.append(m[:, j].astype(np.float64))
-                    names.append(f"{key}_{j}")
+        for name, parts in joined.items():
+            if len(parts) > 1:
+                try:
+                    whole = np.concatenate([_as_columns(v) for v in parts], axis=0)
+                except ValueError:
+                    q.error(f"{self.path}: variable {name!r} is written {len(parts)} times with different widths; the last kept")
+                    whole = _as_columns(parts[-1])
+                else:
+                    q.notes.append(f"{self.path}: variable {name!r} is written {len(parts)} times; its segments joined in order")
+            else:
+                whole = _as_columns(parts[0])
+            for j in range(whole.shape[1]):
+                cols.append(whole[:, j].astype(np.float64))
+                names.append(name if whole.shape[1] == 1 else f"{name}_{j}")
         if not cols:
-            raise IngestError(f"{self.path}: no numeric vector or matrix in it (variables {sorted(content)})")
-        n = min(len(c) for c in cols)
-        if any(len(c) != n for c in cols):
-            self.quality.error(f"{self.path}: variables of different lengths; each cut to {n} samples")
-        return names, np.stack([c[:n] for c in cols], axis=1), rate
+            raise IngestError(f"{self.path}: no numeric vector or matrix in it (variables {sorted({n for n, _ in variables})})")
+        n = max(len(c) for c in cols)
+        keep = [i for i, c in enumerate(cols) if len(c) == n]
+        for i in (i for i in range(len(cols)) if len(cols[i]) != n):
+            q.notes.append(f"{self.path}: {names[i]!r} ({len(cols[i])} values) left out: shorter than the signals ({n} samples)")
+        if rate is not None:
+            q.notes.append(f"{self.path}: the sampling rate {rate[0]:g} Hz from {rate[1]}")
+        return [names[i] for i in keep], np.stack([cols[i] for i in keep], axis=1), rate[0] if rate else None
 
     def _csv(self, p: Path) -> tuple[list[str], np.ndarray, float | None]:
         import pandas as pd
 
-        df = pd.read_csv(p, header=0, sep=None, engine="python") if _has_header(p) else pd.read_csv(p, header=None)
+        with open_text(p) as f:
+            lines = [f.readline() for _ in range(3)]
+        first = lines[0]
+        sep = _separator(first)
+        decimal = "," if sep == ";" and _decimal_comma(lines[1] if _has_header(first, sep) else first, sep) else "."
+        header = 0 if _has_header(first, sep) else None
+        df = pd.read_csv(p, sep=sep, header=header, decimal=decimal, engine="c", skipinitialspace=True)
         if df.empty:
             raise IngestError(f"{self.path}: no rows")
         df.columns = [str(c).strip() if isinstance(c, str) else f"ch{c}" for c in df.columns]
@@ -189,6 +243,7 @@ class ArraySource(Closing):
             t = pd.to_numeric(df[time_col], errors="coerce").to_numpy(dtype=np.float64)
             rate = _rate_from_time(self.path, t)
             df = df.drop(columns=[time_col])
+            self.quality.notes.append(f"{self.path}: the sampling rate {rate:g} Hz from its {time_col!r} column")
         values = df.apply(pd.to_numeric, errors="coerce").to_numpy(dtype=np.float64)
         bad = ~np.isfinite(values)
         if bad.any():
@@ -207,12 +262,106 @@ class ArraySource(Closing):
             self.quality.messages_by_channel[name] = n
 
 
-def _has_header(p: Path) -> bool:
-    with open(p, encoding="utf-8", errors="replace") as f:
-        first = f.readline()
-    cells = [c.strip() for c in first.replace(";", ",").split(",")]
+COMPRESSED = (".gz", ".bz2", ".xz", ".zst")
+RATE_NAMES = ("fs", "samplerate", "sample_rate", "samplingrate", "sampling_rate", "samplingfrequency",
+              "sampling_frequency", "samplefrequency", "srate", "rate", "rate_hz", "fs_hz")  # fmt: skip
+
+
+def open_text(p: Path) -> Any:
+    """A text file, read through the decompressor its suffix names (.gz, .bz2, .xz, .zst)."""
+    suffix = p.suffix.lower()
+    if suffix == ".gz":
+        import gzip
+
+        return gzip.open(p, "rt", encoding="utf-8", errors="replace")
+    if suffix == ".bz2":
+        import bz2
+
+        return bz2.open(p, "rt", encoding="utf-8", errors="replace")
+    if suffix == ".xz":
+        import lzma
+
+        return lzma.open(p, "rt", encoding="utf-8", errors="replace")
+    if suffix == ".zst":
+        import io
+
+        import zstandard
+
+        return io.TextIOWrapper(zstandard.open(p, "rb"), encoding="utf-8", errors="replace")
+    return open(p, encoding="utf-8", errors="replace")
+
+
+def _separator(line: str) -> str:
+    """The column separator of a CSV's first line: tab, semicolon or comma; a comma for one column."""
+    for sep in ("\t", ";", ","):
+        if sep in line:
+            return sep
+    return ","
+
+
+def _decimal_comma(line: str, sep: str) -> bool:
+    cells = [c.strip() for c in line.strip().split(sep) if c.strip()]
+    return (
+        bool(cells)
+        and all(c.replace(",", ".", 1).replace("-", "", 1).replace(".", "", 1).isdigit() for c in cells)
+        and any("," in c for c in cells)
+    )
+
+
+def _has_header(first: str, sep: str) -> bool:
+    cells = [c.strip() for c in first.strip().split(sep)]
     try:
-        [float(c) for c in cells if c]
+        [float(c.replace(",", ".")) for c in cells if c]
     except ValueError:
         return True
     return False
+
+
+def _is_rate_name(name: str) -> bool:
+    return name.lower() in RATE_NAMES
+
+
+def _rate_field(struct: dict[str, Any], path: str, depth: int = 0) -> tuple[float, str] | None:
+    """A sampling rate among a header struct's fields (two levels deep), with where it was found."""
+    for key, value in struct.items():
+        where = f"{path}.{key}"
+        if isinstance(value, dict) and depth < 1:
+            found = _rate_field(value, where, depth + 1)
+            if found is not None:
+                return found
+            continue
+        v = np.asarray(value)
+        if _is_rate_name(key) and np.issubdtype(v.dtype, np.number) and v.size == 1 and float(v.ravel()[0]) > 0:
+            return float(v.ravel()[0]), f"struct field {where!r}"
+    return None
+
+
+def _as_columns(v: np.ndarray) -> np.ndarray:
+    """A vector as one column, a matrix as (samples, channels) with the samples on its longer axis."""
+    a = np.asarray(v)
+    if a.ndim == 1 or 1 in a.shape:
+        return a.reshape(-1, 1)
+    a = a.reshape(a.shape[0], -1)
+    return a if a.shape[0] >= a.shape[1] else a.T
+
+
+def _mat73_variables(p: Path) -> list[tuple[str, Any]]:
+    """The variables of a MATLAB v7.3 (HDF5) file: numeric datasets (MATLAB stores them transposed)
+    and structs (groups) of them."""
+    try:
+        import h5py
+    except ImportError:
+        raise UnsupportedLogError(f"{p}: a MATLAB v7.3 file needs h5py (pip install h5py)") from None
+
+    def value(obj: Any) -> Any:
+        if isinstance(obj, h5py.Group):
+            return {k: value(v) for k, v in obj.items() if not k.startswith("#")}
+        if obj.attrs.get("MATLAB_class", b"") in (b"char", b"cell"):
+            return None
+        return np.asarray(obj).T
+
+    try:
+        with h5py.File(p, "r") as f:
+            return [(k, value(v)) for k, v in f.items() if not k.startswith("#")]
+    except OSError as exc:
+        raise CorruptLogError(str(p), None, f"cannot read it as MATLAB v7.3 (HDF5): {exc}") from None

@@ -97,6 +97,8 @@ class DataQuality:
     dropped_frames_by_channel: dict[str, int] = field(default_factory=dict)
     # per counter-clocked channel: anchor, drift against the log clock, timestamp jitter
     clock_by_channel: dict[str, dict[str, float | int]] = field(default_factory=dict)
+    # what a reader decided that a user should know (where a rate came from, which variables it used)
+    notes: list[str] = field(default_factory=list)
 
     max_errors_kept = 50
 
@@ -134,4 +136,5 @@ class DataQuality:
             "clock_by_channel": dict(sorted(self.clock_by_channel.items())),
             "truncated": self.truncated,
             "errors": list(self.errors),
+            "notes": list(self.notes),
         }

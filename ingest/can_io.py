@@ -117,13 +117,15 @@ def is_can_log(path: str | os.PathLike[str]) -> bool:
 
 
 def is_can_csv(path: str | os.PathLike[str]) -> bool:
-    """Whether a CSV file is in python-can's CAN log layout (its header row)."""
+    """Whether a CSV file (compressed ones too) is in python-can's CAN log layout (its header row)."""
+    from .arrays import open_text
+
     try:
-        with open(path, encoding="utf-8", errors="replace") as f:
+        with open_text(Path(path)) as f:
             first = f.readline().strip().replace(" ", "")
-    except OSError:
+    except (OSError, EOFError, ValueError):
         return False
-    return first.startswith(CAN_CSV_HEADER)
+    return bool(first.startswith(CAN_CSV_HEADER))
 
 
 def read_can_log(path: str | os.PathLike[str]) -> CanFrames:

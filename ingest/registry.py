@@ -68,7 +68,10 @@ READERS: dict[str, str] = {
     ".asc": "can",
     ".log": "can",
     ".trc": "can",
-    ".gz": "can",  # .asc.gz and friends
+    ".gz": "can",  # .asc.gz and friends (.csv.gz and the other compressed CSVs: arrays)
+    ".bz2": "arrays",  # .csv.bz2
+    ".xz": "arrays",  # .csv.xz
+    ".zst": "arrays",  # .csv.zst
     ".mf4": "can",  # through asammdf (the mf4 extra)
     # plain arrays; a CSV with python-can's CAN header row is a CAN log
     ".csv": "arrays",
@@ -112,10 +115,13 @@ def log_kind(path: str | os.PathLike[str]) -> str:
         known = ", ".join(sorted(READERS))
         what = f"{p.suffix!r} files" if p.suffix else "files without a suffix"
         raise UnsupportedLogError(f"{p}: no reader for {what} (known: {known})")
-    if p.suffix.lower() == ".csv":
+    suffixes = [x.lower() for x in p.suffixes[-2:]]
+    if p.suffix.lower() == ".csv" or (len(suffixes) == 2 and suffixes[0] == ".csv"):
         from .can_io import is_can_csv
 
         return "can" if is_can_csv(p) else "arrays"
+    if kind == "arrays" and p.suffix.lower() in (".bz2", ".xz", ".zst"):
+        raise UnsupportedLogError(f"{p}: a compressed file gearwatch reads only as .csv{p.suffix.lower()}")
     return kind
 
 

@@ -81,6 +81,12 @@ def analyze_log(
     file's rate, unit and scale; a file with one column feeds a config's only accelerometer.
     """
     with open_log(path, options if options is not None else source_options(config)) as source:
+        stated = getattr(source, "speed_rpm", None)  # a speed the file itself states (MATLAB exports)
+        speed = config.speed_sensor
+        has_speed = speed is not None and speed.topic in (getattr(source, "channels", None) or ())
+        if constant_speed_rpm is None and stated is not None and not has_speed:
+            constant_speed_rpm = stated
+            source.quality.notes.append(f"{source.path}: analyzed at the file's constant speed of {stated:g} rpm")
         pipeline = Pipeline(config, quality=source.quality, constant_speed_rpm=constant_speed_rpm, keep_spectra=keep_spectra)
         channels = getattr(source, "channels", None)
         if channels is not None:

@@ -9,6 +9,7 @@ live service feed the same object and get the same frames. Time comes from the d
 
 from __future__ import annotations
 
+import fnmatch
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -109,6 +110,9 @@ class Pipeline:
         self.report = PipelineReport()
         self._by_topic = {s.topic: s for s in gearbox.sensors.values()}
         self._by_topic.update({s.can_signal: s for s in gearbox.sensors.values() if s.can_signal})
+        # topics given as glob patterns ("*_accel"): one config for a family of files whose variable
+        # names differ; a channel takes the first sensor whose pattern it matches
+        self._patterns = [(s.topic, s) for s in gearbox.sensors.values() if any(ch in s.topic for ch in "*?[")]
         self._extractor = StreamingExtractor(
             extractor_config(gearbox, constant_speed_rpm=constant_speed_rpm), keep_spectra=keep_spectra
         )
@@ -117,11 +121,20 @@ class Pipeline:
         self._seen: set[str] = set()
         self._closed = False
 
+    def _sensor(self, channel: str) -> SensorConfig | None:
+        sensor = self._by_topic.get(channel)
+        if sensor is None and self._patterns:
+            sensor = next((s for pattern, s in self._patterns if fnmatch.fnmatchcase(channel, pattern)), None)
+            if sensor is not None:
+                self._by_topic[channel] = sensor
+                self.report.aliases[channel] = sensor.name
+        return sensor
+
     def map_channels(self, channels: Sequence[str]) -> None:
         """Tell the pipeline a source's channels up front: a source with one channel that no sensor
         names feeds the gearbox's only accelerometer (a one-column array file)."""
         accels = self.gearbox.sensors_of("accelerometer")
-        if len(channels) == 1 and len(accels) == 1 and channels[0] not in self._by_topic:
+        if len(channels) == 1 and len(accels) == 1 and self._sensor(channels[0]) is None:
             self._by_topic[channels[0]] = accels[0]
             self.report.aliases[channels[0]] = accels[0].name
 
@@ -129,7 +142,7 @@ class Pipeline:
         """Take one item of a source; the frames it completed, in time order."""
         if self._closed:
             raise RuntimeError("Pipeline.feed after close()")
-        sensor = self._by_topic.get(item.channel)
+        sensor = self._sensor(item.channel)
         rep = self.report
         if sensor is None:
             rep.unmapped_topics[item.channel] = rep.unmapped_topics.get(item.channel, 0) + 1

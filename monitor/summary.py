@@ -48,17 +48,14 @@ class LogAnalysis:
 def quality_notes(a: LogAnalysis) -> list[str]:
     """One line per data-quality problem of an analyzed log (its error messages not included)."""
     q = a.quality
-    notes = []
+    notes = list(q.notes)
     if q.truncated:
         notes.append("file damaged or truncated; the readable part was analyzed")
     notes.extend(f"skipped {n}: {reason}" for reason, n in q.skipped_by_reason.items())
     notes.extend(f"{n} gap(s) in {ch}" for ch, n in q.gaps_by_channel.items())
     notes.extend(f"{n} item(s) on topic {t} that no sensor in the config names" for t, n in a.unmapped_topics.items())
     notes.extend(f"no data for sensor {name}" for name in a.silent_sensors)
-    notes.extend(
-        f"column {col!r} taken as sensor {name} (the file's only column, the config's only accelerometer)"
-        for col, name in a.aliases.items()
-    )
+    notes.extend(f"channel {col!r} taken as sensor {name}" for col, name in a.aliases.items())
     return notes
 
 

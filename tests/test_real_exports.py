@@ -1,0 +1,151 @@
+"""Array files shaped as rig engineers' exports are: MATLAB files with the signal beside scalars and a
+header struct, v7.3 (HDF5), a variable written in segments, variable names that differ per file;
+compressed, one-column, semicolon and tab CSVs. Closed-form signals, so every number is exact."""
+
+from __future__ import annotations
+
+import gzip
+import json
+
+import numpy as np
+import pytest
+from scipy.io import savemat
+
+from ingest.arrays import ArraySource
+from monitor.cli import main
+
+FS_FILE = 12000.0  # the file's own rate, not the config's 20 kHz
+RPM = 1797.0  # a speed scalar as the CWRU bearing files carry it
+MESH_HZ = 16 * RPM / 60.0  # the 16-tooth pinion: 479.2 Hz (z n / 60)
+T = np.arange(int(3 * FS_FILE)) / FS_FILE
+SIGNAL = 2.0 * np.sin(2 * np.pi * MESH_HZ * T)
+
+GLOB_CONFIG = """
+[gearbox]
+id = "drive-end"
+
+[geometry]
+pinion_teeth = 16
+gear_teeth = 27
+
+[sensors.de]
+kind = "accelerometer"
+topic = "*_DE_time"
+unit = "m/s^2"
+rate_hz = 12000
+"""
+
+
+def _analyze(path, tmp_path, capsys, gearbox="scuffing-rig", *extra):
+    out = tmp_path / f"out-{path.name}"
+    assert main(["analyze", str(path), "--gearbox", str(gearbox), "--out", str(out), "--json", *extra]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def _mesh(summary, channel="accel_pinion"):
+    return summary["channels"][channel]["mesh_measured_hz"]
+
+
+def test_a_matlab_export_with_scalars_and_a_header_struct(tmp_path, capsys):
+    path = tmp_path / "X097.mat"
+    header = {"SamplingFrequency": FS_FILE, "Units": "m/s^2", "Channels": 1.0}
+    savemat(path, {"X097_DE_time": SIGNAL[:, None], "X097RPM": RPM, "counter": 7.0, "info": header, "label": "drive end"})
+    src = ArraySource(path)
+    assert src.channels == ["X097_DE_time"] and src.rates["X097_DE_time"] == FS_FILE
+    assert src.speed_rpm == RPM
+    summary = _analyze(path, tmp_path, capsys)  # no --rate-hz, no --speed-rpm
+    assert summary["logs"][0]["frames"] == 5  # 3 s in 1 s windows at 50 % overlap
+    assert _mesh(summary) == pytest.approx(MESH_HZ, abs=0.02)
+    notes = " | ".join(summary["logs"][0]["notes"])
+    assert "12000 Hz from struct field 'info.SamplingFrequency'" in notes
+    assert "constant speed of 1797 rpm from variable 'X097RPM'" in notes
+
+
+def test_a_rate_variable_beside_the_signal(tmp_path):
+    path = tmp_path / "rec.mat"
+    savemat(path, {"vib": SIGNAL, "Fs": FS_FILE, "short": np.arange(10.0)})
+    src = ArraySource(path)
+    assert src.channels == ["vib"] and src.rates["vib"] == FS_FILE  # not cut to the 10-value array
+    assert len(src.data) == len(SIGNAL)
+    assert any("'short' (10 values) left out" in n for n in src.quality.notes)
+
+
+def test_a_variable_written_in_segments_is_read_whole(tmp_path):
+    # some DAQ exporters append the same variable segment after segment; scipy's loadmat keeps the last
+    first, second = tmp_path / "a.mat", tmp_path / "b.mat"
+    savemat(first, {"fs": FS_FILE, "vib": SIGNAL[: len(SIGNAL) // 2, None]})
+    savemat(second, {"vib": SIGNAL[len(SIGNAL) // 2 :, None]})
+    path = tmp_path / "segments.mat"
+    path.write_bytes(first.read_bytes() + second.read_bytes()[128:])  # the second file's data elements
+    src = ArraySource(path)
+    np.testing.assert_array_equal(src.data[:, 0], SIGNAL)
+    assert any("'vib' is written 2 times; its segments joined in order" in n for n in src.quality.notes)
+
+
+def test_a_matlab_v73_file(tmp_path, capsys):
+    h5py = pytest.importorskip("h5py", reason="h5py reads MATLAB v7.3 files")
+    path = tmp_path / "v73.mat"
+    with h5py.File(path, "w", userblock_size=512) as f:
+        f.create_dataset("vib", data=SIGNAL[None, :])  # MATLAB writes an N x 1 column as 1 x N
+        f["vib"].attrs["MATLAB_class"] = np.bytes_("double")
+        f.create_dataset("fs", data=np.array([[FS_FILE]]))
+        f.create_dataset("X097RPM", data=np.array([[RPM]]))
+    with open(path, "r+b") as f:
+        f.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Wed Dec 16 2026 HDF5 schema 1.00 .")
+    summary = _analyze(path, tmp_path, capsys)
+    assert summary["logs"][0]["frames"] == 5
+    assert _mesh(summary) == pytest.approx(MESH_HZ, abs=0.02)
+
+
+def test_one_config_for_files_whose_variable_names_differ(tmp_path, capsys):
+    cfg = tmp_path / "de.toml"
+    cfg.write_text(GLOB_CONFIG)
+    for name in ("X097", "X105"):
+        path = tmp_path / f"{name}.mat"
+        savemat(path, {f"{name}_DE_time": SIGNAL[:, None], f"{name}RPM": RPM, "fs": FS_FILE})
+        summary = _analyze(path, tmp_path, capsys, cfg)
+        assert summary["logs"][0]["frames"] == 5
+        assert _mesh(summary, "de") == pytest.approx(MESH_HZ, abs=0.02)
+        assert any(f"'{name}_DE_time' taken as sensor de" in n for n in summary["logs"][0]["notes"])
+
+
+def _csv_text(sep=",", decimal=".", header=True, time=True):
+    rows = []
+    if header:
+        rows.append(sep.join((["time_s"] if time else []) + ["vib"]))
+    for t, x in zip(T, SIGNAL, strict=True):
+        cells = ([f"{t:.9f}"] if time else []) + [f"{x:.12f}"]
+        rows.append(sep.join(c.replace(".", decimal) for c in cells))
+    return "\n".join(rows) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("name", "text"),
+    [
+        ("rec.csv.gz", _csv_text()),
+        ("semicolon-decimal-comma.csv", _csv_text(sep=";", decimal=",")),
+        ("tabs.csv", _csv_text(sep="\t")),
+    ],
+)
+def test_csv_shapes_with_a_time_column(name, text, tmp_path, capsys):
+    path = tmp_path / name
+    if name.endswith(".gz"):
+        path.write_bytes(gzip.compress(text.encode()))
+    else:
+        path.write_text(text)
+    summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(RPM))
+    assert summary["logs"][0]["frames"] == 5  # the rate (12 kHz) from the time column
+    assert _mesh(summary) == pytest.approx(MESH_HZ, abs=0.02)
+
+
+@pytest.mark.parametrize("header", [True, False])
+def test_a_one_column_csv(header, tmp_path, capsys):
+    path = tmp_path / "one.csv"
+    path.write_text(_csv_text(header=header, time=False))
+    # no rate in the file: the config's accelerometer rate (20 kHz) is used, so 3 s of 12 kHz
+    # samples read as 1.8 s: 2 windows, and the line at 479.2 * 20/12 Hz
+    summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(RPM * 20 / 12))
+    assert summary["logs"][0]["frames"] == 2
+    assert _mesh(summary) == pytest.approx(MESH_HZ * 20 / 12, abs=0.05)
+    summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(RPM), "--rate-hz", str(FS_FILE))
+    assert summary["logs"][0]["frames"] == 5 and _mesh(summary) == pytest.approx(MESH_HZ, abs=0.02)
