@@ -41,6 +41,12 @@ class AnalysisOutputs:
     report: Path
     unreadable: list[str] = field(default_factory=list)  # logs with nothing readable (the others analyzed)
 
+    @property
+    def summary_warnings(self) -> list[str]:
+        """What suggests the config does not fit the logs (the summary's ``warnings``)."""
+        found = self.summary.get("warnings", [])
+        return [str(w) for w in found] if isinstance(found, list) else []
+
 
 def source_options(
     config: GearboxConfig,
@@ -102,7 +108,7 @@ def analyze_log(
             progress(q.bytes_read, q.bytes_total)
     r = pipeline.report
     return LogAnalysis(
-        source.path, frames, q, pipeline.spectra, r.start_ns, r.end_ns, r.unmapped_topics, r.silent_sensors, r.aliases
+        source.path, frames, q, pipeline.spectra, r.start_ns, r.end_ns, r.unmapped_topics, r.silent_sensors, r.aliases, r.rates_hz
     )
 
 

@@ -62,6 +62,7 @@ class PipelineReport:
     unmapped_topics: dict[str, int] = field(default_factory=dict)
     silent_sensors: list[str] = field(default_factory=list)
     aliases: dict[str, str] = field(default_factory=dict)  # channel -> the sensor it was taken as
+    rates_hz: dict[str, float] = field(default_factory=dict)  # sensor -> the sample rate its blocks carry
 
     @property
     def duration_s(self) -> float:
@@ -179,6 +180,7 @@ class Pipeline:
                 f"but [sensors.{sensor.name}] is a {sensor.kind}",
             )
             return False
+        self.report.rates_hz.setdefault(sensor.name, item.rate_hz)
         block = self._timeline.accept(item)
         if block is None:
             return False

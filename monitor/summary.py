@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,7 @@ class LogAnalysis:
     unmapped_topics: dict[str, int] = field(default_factory=dict)
     silent_sensors: list[str] = field(default_factory=list)
     aliases: dict[str, str] = field(default_factory=dict)  # array column -> the sensor it was taken as
+    rates_hz: dict[str, float] = field(default_factory=dict)  # sensor -> the rate its blocks carried
 
     @property
     def duration_s(self) -> float:
@@ -84,7 +86,15 @@ def _temperature_column(config: GearboxConfig, df: pd.DataFrame) -> str | None:
 
 
 def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, object]:
-    """The JSON summary: per log and channel, the temperature-step table, and data quality."""
+    """The JSON summary: per log and channel, the temperature-step table, data quality and what
+    suggests the config does not fit (``warnings``)."""
+    with warnings.catch_warnings():  # empty columns (no speed): fit_warnings says so in words
+        warnings.filterwarnings("ignore", message="All-NaN slice encountered", category=RuntimeWarning)
+        warnings.filterwarnings("ignore", message="Mean of empty slice", category=RuntimeWarning)
+        return _summarize(config, analyses, df)
+
+
+def _summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, object]:
     logs = []
     for a in analyses:
         logs.append(
@@ -112,10 +122,46 @@ def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFra
         "logs": logs,
         "channels": channels,
     }
+    summary["warnings"] = fit_warnings(config, analyses, df)
     tcol = _temperature_column(config, df)
     if tcol is not None:
         summary["temperature_steps"] = temperature_steps(df, config, tcol)
     return summary
+
+
+# a real mesh line sits within slip and speed-reading error of z n / 60 (well under 0.5 %); a median
+# shift beyond this says the config's teeth or the speed do not belong to the log
+MESH_FIT_REL = 0.005
+
+
+def fit_warnings(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> list[str]:
+    """What suggests the config does not fit the logs: a sample rate other than the sensor's, a mesh
+    line away from z n / 60, no shaft speed for the speed-dependent indicators."""
+    out: list[str] = []
+    for a in analyses:
+        for name, rate in a.rates_hz.items():
+            want = config.sensors[name].rate_hz
+            if want and abs(rate - want) > 1e-3 * want:
+                out.append(f"{a.path}: {name} is sampled at {rate:g} Hz, not the {want:g} Hz of [sensors.{name}] rate_hz")
+    for s in config.sensors_of("accelerometer"):
+        shift = df.get(f"{s.name}.mesh_shift_rel")
+        if shift is None:
+            continue
+        finite = shift.to_numpy(dtype=float)
+        finite = finite[np.isfinite(finite)]
+        if not len(finite):
+            out.append(
+                f"{s.name}: no shaft speed in any window (no speed channel in the log for the config's speed "
+                "sensor, and no --speed-rpm): the mesh, sideband and other speed-dependent indicators are empty"
+            )
+        elif float(np.median(np.abs(finite))) > MESH_FIT_REL:
+            exp = float(np.nanmedian(df[f"{s.name}.mesh_expected_hz"]))
+            meas = float(np.nanmedian(df[f"{s.name}.mesh_measured_hz"]))
+            out.append(
+                f"{s.name}: the mesh line expected at {exp:.2f} Hz (z n / 60) is measured at {meas:.2f} Hz "
+                f"({100 * float(np.median(finite)):+.2f} %): the config's teeth or the speed do not fit this log"
+            )
+    return out
 
 
 def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict[str, object]:

@@ -66,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:
         err(f"error: {why}")
+    for warning in res.summary_warnings:
+        err(f"warning: {warning}")
     for a in res.analyses:
         for e in a.quality.errors[:3]:
             err(f"warning: {e}")

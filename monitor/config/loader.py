@@ -7,6 +7,7 @@ each naming the file, the ``[section] key``, the bad value and what was expected
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 import tomllib
@@ -68,7 +69,11 @@ def load_config(path: str | os.PathLike[str]) -> Gearbox:
     try:
         text = Path(spath).read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError([ConfigProblem(spath, "(file)", MISSING, "an existing gearbox config file")]) from None
+        shipped = sorted(builtin_configs())
+        near = difflib.get_close_matches(Path(spath).stem, shipped, n=1, cutoff=0.6)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        expected = f"an existing gearbox config file, or a shipped one by name: {', '.join(shipped)}{hint}"
+        raise ConfigError([ConfigProblem(spath, "(file)", MISSING, expected)]) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError([ConfigProblem(spath, "(file)", str(exc), "a readable UTF-8 text file")]) from None
     try:
