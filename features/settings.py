@@ -22,6 +22,7 @@ __all__ = [
     "FeatureSettings",
     "band_name",
     "indicator_names",
+    "indicator_unit",
 ]
 
 GEAR_INDICATORS = (
@@ -182,3 +183,25 @@ class AnalysisSettings:
             bearings=bearings,
             baseline_records=self.baseline_records,
         )
+
+
+_DIMENSIONLESS = ("crest_factor", "kurtosis", "shift_rel", "sk", "prominence", "fm0", "fm4", "m6a", "m8a", "na4", "nb4",
+                  "er", "rahmonic")  # fmt: skip
+
+
+def indicator_unit(name: str) -> str:
+    """The SI unit of a per-channel indicator of :func:`indicator_names` (accelerations in m/s**2,
+    as the pipeline converts every input; ``"1"`` for ratios and moments).
+
+    >>> indicator_unit("rms"), indicator_unit("mesh_measured_hz"), indicator_unit("pinion_fm4")
+    ('m/s^2', 'Hz', '1')
+    """
+    if name.endswith("_hz"):
+        return "Hz"
+    if name.endswith("_mm_s"):
+        return "mm/s"
+    if name.startswith("ser_") or any(name.endswith(k) or f"_{k}_" in name for k in _DIMENSIONLESS):
+        return "1"
+    if name.endswith(("_tsa_kurtosis", "_tsa_crest_factor", "_star")):
+        return "1"
+    return "m/s^2"

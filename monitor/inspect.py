@@ -45,6 +45,7 @@ def inspect_log(
                 },
             )
             entry["messages"] = int(entry["messages"]) + 1
+            _span(entry, msg.log_time, msg.log_time)
             t_min = msg.log_time if t_min is None else min(t_min, msg.log_time)
             t_max = msg.log_time if t_max is None else max(t_max, msg.log_time)
     # Decode once more for sample counts, rates and units of the kinds gearwatch knows; per-sample
@@ -64,7 +65,9 @@ def inspect_log(
         if isinstance(item, SampleBlock):
             entry["samples"] = int(entry.get("samples", 0)) + len(item.samples)
             entry["rate_hz"] = item.rate_hz
+            _span(entry, item.start_ns, item.end_ns)
             t_max = max(t_max or item.end_ns, item.end_ns)
+    _scalar_rates(channels)
     q = source.quality
     merged = {**q.to_dict()}
     dq = decoded.quality.to_dict()
@@ -84,6 +87,21 @@ def inspect_log(
     }
 
 
+def _span(entry: dict[str, Any], first: int, last: int) -> None:
+    """Widen a topic's time span (ns) to [first, last]."""
+    entry["start_ns"] = first if entry.get("start_ns") is None else min(int(entry["start_ns"]), first)
+    entry["end_ns"] = last if entry.get("end_ns") is None else max(int(entry["end_ns"]), last)
+    entry["duration_s"] = (int(entry["end_ns"]) - int(entry["start_ns"])) / 1e9
+
+
+def _scalar_rates(channels: dict[str, dict[str, Any]]) -> None:
+    """A slow topic's mean message rate over its span (sample-block topics carry their own)."""
+    for entry in channels.values():
+        n, span = int(entry.get("values", entry["messages"])), float(entry.get("duration_s", 0.0))
+        if "rate_hz" not in entry and n > 1 and span > 0:
+            entry["rate_hz"] = (n - 1) / span
+
+
 def _inspect_items(source: Any) -> dict[str, Any]:
     """Any other source (plain arrays): its channels from the items it yields."""
     channels: dict[str, dict[str, Any]] = {}
@@ -99,8 +117,11 @@ def _inspect_items(source: Any) -> dict[str, Any]:
             first, last = item.start_ns, item.end_ns
         else:
             first, last = int(item.time_ns[0]), int(item.time_ns[-1])
+            entry["values"] = int(entry.get("values", 0)) + len(item.time_ns)
+        _span(entry, first, last)
         t_min = first if t_min is None else min(t_min, first)
         t_max = last if t_max is None else max(t_max, last)
+    _scalar_rates(channels)
     q = source.quality
     return {
         "path": source.path,

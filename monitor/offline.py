@@ -108,7 +108,17 @@ def analyze_log(
             progress(q.bytes_read, q.bytes_total)
     r = pipeline.report
     return LogAnalysis(
-        source.path, frames, q, pipeline.spectra, r.start_ns, r.end_ns, r.unmapped_topics, r.silent_sensors, r.aliases, r.rates_hz
+        source.path,
+        frames,
+        q,
+        pipeline.spectra,
+        r.start_ns,
+        r.end_ns,
+        r.unmapped_topics,
+        r.silent_sensors,
+        r.aliases,
+        r.rates_hz,
+        r.input_units,
     )
 
 

@@ -63,6 +63,7 @@ class PipelineReport:
     silent_sensors: list[str] = field(default_factory=list)
     aliases: dict[str, str] = field(default_factory=dict)  # channel -> the sensor it was taken as
     rates_hz: dict[str, float] = field(default_factory=dict)  # sensor -> the sample rate its blocks carry
+    input_units: dict[str, str] = field(default_factory=dict)  # sensor -> the unit its values came in
 
     @property
     def duration_s(self) -> float:
@@ -149,6 +150,7 @@ class Pipeline:
             rep.unmapped_topics[item.channel] = rep.unmapped_topics.get(item.channel, 0) + 1
             return []
         self._seen.add(sensor.name)
+        rep.input_units.setdefault(sensor.name, item.unit or sensor.unit)
         key = f"{sensor.name}|{item.unit}"
         si = self._scales.get(key)
         if si is None:

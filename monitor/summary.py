@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from features import FeatureFrame, SpectrumSummary
+from features.settings import indicator_unit
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
@@ -39,6 +40,7 @@ class LogAnalysis:
     silent_sensors: list[str] = field(default_factory=list)
     aliases: dict[str, str] = field(default_factory=dict)  # array column -> the sensor it was taken as
     rates_hz: dict[str, float] = field(default_factory=dict)  # sensor -> the rate its blocks carried
+    input_units: dict[str, str] = field(default_factory=dict)  # sensor -> the unit its values came in
 
     @property
     def duration_s(self) -> float:
@@ -112,6 +114,8 @@ def _summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFr
     for s in config.sensors_of("accelerometer"):
         entry = _channel_summary(config, df, s.name)
         if entry:
+            came_in = sorted({a.input_units[s.name] for a in analyses if s.name in a.input_units})
+            entry = {"unit": "m/s^2", "input_units": came_in, **entry}  # every input is converted to SI
             channels[s.name] = entry
     summary: dict[str, object] = {
         "gearbox": config.id,
@@ -187,7 +191,13 @@ def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict
         )
     entry.update(_severity(config, df, name))
     entry["indicators"] = {
-        c.split(".", 1)[1]: {"median": _f(df[c].median()), "max": _f(df[c].max()), "last": _f(df[c].iloc[-1])} for c in cols
+        c.split(".", 1)[1]: {
+            "median": _f(df[c].median()),
+            "max": _f(df[c].max()),
+            "last": _f(df[c].iloc[-1]),
+            "unit": indicator_unit(c.split(".", 1)[1]),
+        }
+        for c in cols
     }
     return entry
 

@@ -149,3 +149,31 @@ def test_a_one_column_csv(header, tmp_path, capsys):
     assert _mesh(summary) == pytest.approx(MESH_HZ * 20 / 12, abs=0.05)
     summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(RPM), "--rate-hz", str(FS_FILE))
     assert summary["logs"][0]["frames"] == 5 and _mesh(summary) == pytest.approx(MESH_HZ, abs=0.02)
+
+
+def test_units_leave_the_program_with_every_number(tmp_path, capsys):
+    # an input in g comes back in m/s^2 (1 g = 9.80665 m/s^2, ISO 80000-3), and the summary says so
+    path = tmp_path / "in_g.npy"
+    t = np.arange(60000) / 20000.0
+    np.save(path, np.sqrt(2) * np.sin(2 * np.pi * 320.0 * t))  # RMS 1 g over whole periods
+    summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--rate-hz", "20000", "--unit", "g", "--speed-rpm", "1200")
+    ch = summary["channels"]["accel_pinion"]
+    assert ch["unit"] == "m/s^2" and ch["input_units"] == ["g"]
+    assert ch["rms_mean"] == pytest.approx(9.80665, rel=1e-9)
+    ind = ch["indicators"]
+    assert (ind["rms"]["unit"], ind["kurtosis"]["unit"], ind["mesh_measured_hz"]["unit"]) == ("m/s^2", "1", "Hz")
+    assert ind["velocity_rms_mm_s"]["unit"] == "mm/s"
+
+
+def test_inspect_shows_each_topics_rate_and_span(short_rig_log, capsys):
+    assert main(["inspect", str(short_rig_log), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    by_topic = {c["topic"]: c for c in report["channels"]}
+    accel = by_topic["/rig/accel/pinion_housing"]
+    assert accel["rate_hz"] == 20000.0 and accel["duration_s"] == pytest.approx(12.0, abs=1e-9)
+    temp = by_topic["/rig/oil/spray_temp"]  # the simulator writes slow channels at 10 Hz
+    assert temp["rate_hz"] == pytest.approx(10.0, rel=1e-6) and temp["duration_s"] == pytest.approx(11.9, abs=1e-6)
+    assert main(["inspect", str(short_rig_log)]) == 0
+    assert (
+        "/rig/oil/spray_temp: 120 messages [gearwatch.Scalar / json], 10 Hz, 11.900 s from t = 0.000 s" in capsys.readouterr().out
+    )

@@ -43,7 +43,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {m['id']} {m['message']} (by PGN or transport protocol):")
         _print_signals(m["signals"])
     for ch in report.get("channels", []):
-        rate = f", {ch['rate_hz']:g} Hz" if ch.get("rate_hz") else ""
+        rate = f", {ch['rate_hz']:.6g} Hz" if ch.get("rate_hz") else ""
+        if ch.get("start_ns") is not None and report.get("start_ns") is not None:
+            t0 = (ch["start_ns"] - report["start_ns"]) / 1e9
+            rate += f", {ch['duration_s']:.3f} s from t = {t0:.3f} s"
         samples = f", {ch['samples']} samples" if ch.get("samples") else ""
         unit = f", unit {ch['unit']}" if ch.get("unit") else ""
         print(f"  {ch['topic']}: {ch['messages']} messages [{ch['schema']} / {ch['encoding']}]{samples}{rate}{unit}")
