@@ -115,3 +115,26 @@ def test_config_check_says_what_the_twin_would_miss(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     missing = doc["configs"][0]["missing_for_twin"]
     assert len(missing) == 7  # 3 sections and 4 drawing values
+
+
+@pytest.mark.parametrize("teeth", [["--teeth", "16:27"], []], ids=["pair", "no-mesh"])
+def test_the_template_config_analyzes_as_it_is(teeth, tmp_path, short_rig_log, capsys):
+    assert main(["config", "new", *teeth, "--accelerometer", "/rig/accel/pinion_housing", "--id", "from-template"]) == 0
+    cfg = _write(tmp_path, capsys.readouterr().out, "template.toml")
+    args = ["analyze", str(short_rig_log), "--gearbox", str(cfg), "--speed-rpm", "1200", "--out", str(tmp_path / "o"), "--json"]
+    assert main(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["gearbox"] == "from-template" and summary["frames"] == 23
+    channel = summary["channels"]["rig_accel_pinion_housing"]
+    assert ("mesh_measured_hz" in channel) == bool(teeth)
+
+
+def test_the_config_reference_is_current():
+    from pathlib import Path
+
+    from monitor.config.template import config_reference
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "config-reference.md"
+    assert doc.read_text() == config_reference(), "regenerate: gearwatch config reference > docs/config-reference.md"
+    for key in ("pinion_teeth", "rate_hz", "window_s", "features", "ball_diameter_mm", "bearing_stiffness_n_m", "warn"):
+        assert f"| `{key}` |" in doc.read_text()
