@@ -169,8 +169,44 @@ def read_can_log(path: str | os.PathLike[str]) -> CanFrames:
                 stop()
             except Exception:  # closing a damaged file may fail again; the read is done
                 pass
+    _check_text_end(p, q, rows)
     q.bytes_read = q.bytes_total if not q.truncated else 0
     return rows.columns(str(p), q)
+
+
+def _text_tail(p: Path, size: int = 512) -> bytes:
+    """The last `size` bytes of a text log's content (decompressed for .gz)."""
+    if p.suffix.lower() == ".gz":
+        import gzip
+
+        with gzip.open(p, "rb") as f:
+            data = f.read()
+        return data[-size:]
+    with open(p, "rb") as f:
+        f.seek(max(p.stat().st_size - size, 0))
+        return f.read()
+
+
+def _check_text_end(p: Path, q: DataQuality, rows: _Rows) -> None:
+    """A text log cut short. A last frame with fewer data bytes than its length says was cut inside
+    its line: it is left out, counted, and the file marked damaged. A last line without its line
+    end, and an ASC log without its closing ``End TriggerBlock``, are noted (real logs end so too)."""
+    try:
+        tail = _text_tail(p)
+    except (OSError, EOFError):
+        return
+    if not tail:
+        return
+    if not tail.endswith((b"\n", b"\r")):
+        last = tail.splitlines()[-1].decode("utf-8", "replace").strip() if tail.splitlines() else ""
+        if rows.payloads and len(rows.payloads[-1]) < rows.dlcs[-1]:
+            rows.drop_last()
+            q.truncated = True
+            q.skip("frame cut at the end of the file", f"{p}: the file ends inside its last frame ({last[:80]!r}); left out")
+        else:
+            q.notes.append(f"{p}: the last line has no line end ({last[:80]!r}): the file may have been cut there")
+    if _can_suffix(p) == ".asc" and b"end triggerblock" not in tail.lower():
+        q.notes.append(f"{p}: no 'End TriggerBlock' at its end: the log may have been cut short")
 
 
 def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
@@ -264,6 +300,9 @@ def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:
             q.error(f"{p}: {problem}")
         q.truncated = damaged
     else:
+        if raw and not raw.endswith((b"\n", b"\r")):  # candump gives no length to check a cut line by
+            last = raw[max(raw.rfind(b"\n"), raw.rfind(b"\r")) + 1 :].decode("utf-8", "replace").strip()
+            q.notes.append(f"{p}: the last line has no line end ({last[:80]!r}): the file may have been cut there")
         cols, names, bad_lines, n_bad = _can_fast.parse_candump(raw)
         channel = np.array(names, dtype=object)
         if n_bad:
@@ -305,8 +344,14 @@ class _Rows:
         self.flags: list[tuple[bool, bool, bool, bool]] = []
         self.channels: list[object] = []
         self.payloads: list[bytes] = []
+        self.dlcs: list[int] = []
+
+    def drop_last(self) -> None:
+        for column in (self.times, self.ids, self.flags, self.channels, self.payloads, self.dlcs):
+            column.pop()
 
     def add(self, msg: Any) -> None:
+        self.dlcs.append(0 if msg.is_remote_frame or msg.is_error_frame else int(msg.dlc or 0))
         self.times.append(float(msg.timestamp))
         self.ids.append(int(msg.arbitration_id))
         self.flags.append((bool(msg.is_extended_id), bool(msg.is_fd), bool(msg.is_remote_frame), bool(msg.is_error_frame)))
