@@ -15,9 +15,12 @@ Frames shorter than their DBC message are not decoded; they are counted per id.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import os
-from collections.abc import Iterable
+import struct
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -212,29 +215,25 @@ def _check_text_end(p: Path, q: DataQuality, rows: _Rows) -> None:
 def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
     """An ASAM MDF 4 bus-logging file (CAN_DataFrame, CAN_RemoteFrame, CAN_ErrorFrame groups, as
     CAN loggers write them) through asammdf, column by column; times are the file's start time
-    plus each frame's offset, as python-can's MF4Reader gives them."""
+    plus each frame's offset, as python-can's MF4Reader gives them. What asammdf prints or logs is
+    kept out of stdout and stderr (its messages go to the data-quality report); a group cut short
+    keeps the frames all its columns hold, the rest counted as lost."""
     try:
         from asammdf import MDF
     except ImportError:
         raise UnsupportedLogError(f"{p}: reading MF4 needs asammdf (pip install 'gearwatch[mf4]')") from None
-    try:
-        mdf = MDF(str(p))
-    except Exception as exc:  # asammdf raises many types on damaged files
-        raise IngestError(f"{p}: asammdf could not open it: {type(exc).__name__}: {exc}") from None
-    start_ns = round(mdf.header.start_time.timestamp() * 1e6) * 1000  # the header holds microseconds
-    parts: list[dict[str, np.ndarray]] = []
-    for gi, group in enumerate(mdf.groups):
-        names = {c.name for c in group.channels}  # type: ignore[attr-defined]
-        kind = next((k for k in ("CAN_DataFrame", "CAN_RemoteFrame", "CAN_ErrorFrame") if k in names), None)
-        n = int(group.channel_group.cycles_nr)  # type: ignore[attr-defined]
-        if kind is None or n == 0:
-            continue
+    with _quiet_asammdf(p, q):
         try:
-            parts.append(_mf4_group(mdf, gi, kind, names, n, start_ns))
-        except Exception as exc:  # a damaged group: keep the others
-            q.truncated = True
-            q.error(f"{p}: MF4 group {gi} ({kind}) could not be read: {type(exc).__name__}: {exc}")
-    mdf.close()
+            mdf = MDF(str(p))
+        except Exception as exc:  # asammdf raises many types on damaged files
+            raise IngestError(f"{p}: asammdf could not open it: {type(exc).__name__}: {exc}") from None
+        try:
+            start_ns = round(mdf.header.start_time.timestamp() * 1e6) * 1000  # the header holds microseconds
+            parts = _mf4_parts(mdf, p, q, start_ns)
+            cut = _mf4_open_records_cut(mdf, p)
+        finally:
+            mdf.close()
+            del mdf
     if parts:
         cols = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
         order = np.argsort(cols["time_ns"], kind="stable")
@@ -243,6 +242,10 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
         cols = {"time_ns": np.zeros(0, np.int64), "id": np.zeros(0, np.uint32), "ext": np.zeros(0, bool), "fd": np.zeros(0, bool),
                 "remote": np.zeros(0, bool), "error": np.zeros(0, bool), "channel": np.zeros(0, np.int64),
                 "length": np.zeros(0, np.uint8), "data": np.zeros((0, MAX_DATA), np.uint8)}  # fmt: skip
+    cut = cut or _mf4_block_past_end(p)
+    if cut is not None:  # asammdf reads a cut block as far as it goes, silently
+        q.truncated = True
+        q.error(f"{p}: {cut}; the frames before the damage were kept")
     q.bytes_read = q.bytes_total if not q.truncated else 0
     q.records = q.messages = len(cols["time_ns"])
     channel = np.array(cols["channel"].tolist(), dtype=object)
@@ -254,35 +257,153 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
     return frames
 
 
-def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start_ns: int) -> dict[str, np.ndarray]:
-    """The columns of one CAN frame group of an MF4 file."""
+def _mf4_open_records_cut(mdf: Any, p: Path) -> str | None:
+    """Where a streaming logger's open data block (``##DT`` of length 24: records up to the end of
+    the file) ends inside a record: its records are walked by their ids and sizes (a size of 0 is a
+    variable-length record with a uint32 length first)."""
+    raw = p.read_bytes()
+    n = len(raw)
+    walked: set[int] = set()
+    for g in mdf.groups:
+        dg = g.data_group
+        at = int(getattr(dg, "data_block_addr", 0) or 0)
+        if at in walked or at < 64 or at + 24 > n or raw[at : at + 4] != b"##DT":
+            continue
+        walked.add(at)
+        if struct.unpack_from("<Q", raw, at + 8)[0] != 24:  # a closed block: its length is checked elsewhere
+            continue
+        sizes, id_len = dict(g.record_size), int(dg.record_id_len)
+        if id_len not in (1, 2, 4, 8):
+            continue
+        pos = at + 24
+        while pos < n:
+            start = pos
+            if pos + id_len > n:
+                return f"cut inside a record at byte {start} of its open data block"
+            rid = int.from_bytes(raw[pos : pos + id_len], "little")
+            pos += id_len
+            size = sizes.get(rid)
+            if size is None:
+                return f"an unknown record id {rid} at byte {start} of its open data block (damaged there)"
+            if size == 0:
+                if pos + 4 > n:
+                    return f"cut inside a record at byte {start} of its open data block"
+                size = int.from_bytes(raw[pos : pos + 4], "little") + 4
+            pos += size
+            if pos > n:
+                return f"cut inside a record at byte {start} of its open data block ({pos - n} of its bytes missing)"
+    return None
 
-    def values(field: str, dtype: Any, default: Any = 0) -> np.ndarray:
+
+def _mf4_block_past_end(p: Path) -> str | None:
+    """Where an MDF 4 file is cut: the first block whose declared length runs past the end of the
+    file (block headers ``##XX``, 8-byte aligned: id, 4 reserved bytes, uint64 length, uint64 link
+    count; a streaming logger's open ``##DT`` of length 24 has no end to check)."""
+    raw = p.read_bytes()
+    n = len(raw)
+    pos = raw.find(b"##", 64)
+    while pos != -1 and pos + 24 <= n:
+        tag = raw[pos + 2 : pos + 4]
+        if pos % 8 == 0 and tag.isalpha() and tag.isupper():
+            length, links = struct.unpack_from("<QQ", raw, pos + 8)
+            if 24 + 8 * links <= length < 1 << 40 and pos + length > n:
+                return f"cut inside its ##{tag.decode()} block at byte {pos} ({pos + length - n} of its {length} bytes missing)"
+        pos = raw.find(b"##", pos + 1)
+    return None
+
+
+@contextlib.contextmanager
+def _quiet_asammdf(p: Path, q: DataQuality) -> Iterator[None]:
+    """asammdf's prints (stdout) and log records (stderr) during a read, into the quality report."""
+    import logging
+
+    class Keep(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            q.error(f"{p}: asammdf: {record.getMessage()}")
+
+    logger = logging.getLogger("asammdf")
+    handler, propagate, handlers = Keep(), logger.propagate, list(logger.handlers)
+    for h in handlers:
+        logger.removeHandler(h)
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        logger.removeHandler(handler)
+        for h in handlers:
+            logger.addHandler(h)
+        logger.propagate = propagate
+
+
+def _mf4_parts(mdf: Any, p: Path, q: DataQuality, start_ns: int) -> list[dict[str, np.ndarray]]:
+    parts: list[dict[str, np.ndarray]] = []
+    for gi, group in enumerate(mdf.groups):
+        names = {c.name for c in group.channels}
+        kind = next((k for k in ("CAN_DataFrame", "CAN_RemoteFrame", "CAN_ErrorFrame") if k in names), None)
+        n = int(group.channel_group.cycles_nr)
+        if kind is None or n == 0:
+            continue
+        try:
+            part, kept = _mf4_group(mdf, gi, kind, names, n, start_ns)
+        except Exception as exc:  # a group asammdf cannot read at all: keep the others
+            q.truncated = True
+            q.error(f"{p}: MF4 group {gi} ({kind}) could not be read: {type(exc).__name__}: {exc}")
+            continue
+        if kept < n:  # a column ends early: the file is cut inside this group's records
+            q.truncated = True
+            q.skipped_by_reason["MF4 frames lost at the damage"] = (
+                q.skipped_by_reason.get("MF4 frames lost at the damage", 0) + n - kept
+            )
+            q.error(f"{p}: MF4 group {gi} ({kind}) holds {kept} of its {n} frames whole; the last {n - kept} are lost")
+        parts.append(part)
+    return parts
+
+
+def _mf4_group(mdf: Any, gi: int, kind: str, names: set[str], n: int, start_ns: int) -> tuple[dict[str, np.ndarray], int]:
+    """The columns of one CAN frame group of an MF4 file, cut to the rows every column holds (a
+    damaged file's columns can end early), and that row count."""
+    raw: dict[str, np.ndarray] = {}
+
+    def column(field: str) -> np.ndarray | None:
         name = f"{kind}.{field}"
         if name not in names:
-            return np.full(n, default, dtype=dtype)
-        return np.asarray(mdf.get(name, group=gi).samples).astype(dtype).reshape(n, -1)[:, 0]
+            return None
+        if name not in raw:
+            raw[name] = np.asarray(mdf.get(name, group=gi, samples_only=True)[0])
+        return raw[name]
 
-    ref = f"{kind}.ID" if f"{kind}.ID" in names else kind
-    t = seconds_to_ns(mdf.get(ref, group=gi).timestamps, start_ns)
-    data = np.zeros((n, MAX_DATA), dtype=np.uint8)
-    length = np.zeros(n, dtype=np.uint8)
-    if kind == "CAN_DataFrame" and f"{kind}.DataBytes" in names:
-        b = np.asarray(mdf.get(f"{kind}.DataBytes", group=gi).samples, dtype=np.uint8).reshape(n, -1)[:, :MAX_DATA]
+    t = np.asarray(mdf.get_master(gi), dtype=np.float64)
+    present = [c for c in (column(f) for f in ("ID", "IDE", "EDL", "BusChannel", "DataLength", "DataBytes")) if c is not None]
+    kept = min([len(t), n, *(len(c) for c in present)])
+
+    def values(field: str, dtype: Any, default: Any = 0) -> np.ndarray:
+        c = column(field)
+        if c is None:
+            return np.full(kept, default, dtype=dtype)
+        return c[:kept].astype(dtype).reshape(kept, -1)[:, 0]
+
+    data = np.zeros((kept, MAX_DATA), dtype=np.uint8)
+    length = np.zeros(kept, dtype=np.uint8)
+    b_all = column("DataBytes") if kind == "CAN_DataFrame" else None
+    if b_all is not None:
+        b = b_all[:kept].astype(np.uint8).reshape(kept, -1)[:, :MAX_DATA]
         length = np.minimum(values("DataLength", np.int64, b.shape[1]), b.shape[1]).astype(np.uint8)
         data[:, : b.shape[1]] = b
         data[np.arange(MAX_DATA)[None, :] >= length[:, None]] = 0
-    return {
-        "time_ns": t,
+    part = {
+        "time_ns": seconds_to_ns(t[:kept], start_ns),
         "id": (values("ID", np.uint64) & np.uint64(0x1FFFFFFF)).astype(np.uint32),
         "ext": values("IDE", bool, False),
         "fd": values("EDL", bool, False),
-        "remote": np.full(n, kind == "CAN_RemoteFrame"),
-        "error": np.full(n, kind == "CAN_ErrorFrame"),
+        "remote": np.full(kept, kind == "CAN_RemoteFrame"),
+        "error": np.full(kept, kind == "CAN_ErrorFrame"),
         "channel": values("BusChannel", np.int64),
         "length": length,
         "data": data,
     }
+    return part, kept
 
 
 def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:

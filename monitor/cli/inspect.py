@@ -30,6 +30,8 @@ def run(args: argparse.Namespace) -> int:
     report = inspect_log(args.log, dbc=args.dbc, rate_hz=args.rate_hz)
     # a file with no readable record is not a log, whatever its suffix (exit 1, the report still shown)
     code = 0 if report["messages"] else 1
+    if code:
+        err(f"error: {report['path']}: nothing readable in it")
     if args.json:
         print_json(report)
         return code
@@ -56,8 +58,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"  skipped {n}: {reason}")
     for e in q["errors"][:10]:
         print(f"  {e}")
-    if code:
-        err(f"error: {report['path']}: nothing readable in it")
     return code
 
 
