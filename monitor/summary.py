@@ -21,7 +21,7 @@ from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
 from .config import GearboxConfig
-from .pipeline import column_for
+from .pipeline import column_for, span_s
 
 __all__ = ["LogAnalysis", "frames_table", "quality_notes", "summarize", "temperature_steps"]
 
@@ -44,9 +44,7 @@ class LogAnalysis:
 
     @property
     def duration_s(self) -> float:
-        if self.start_ns is None or self.end_ns is None:
-            return 0.0
-        return (self.end_ns - self.start_ns) / 1e9
+        return span_s(self.start_ns, self.end_ns)
 
 
 def quality_notes(a: LogAnalysis) -> list[str]:
