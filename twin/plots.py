@@ -35,7 +35,7 @@ def response_png(study: Any, title: str) -> bytes:
     from .studies import housing_spectrum
 
     r, mesh_hz = study.response, study.mesh_hz
-    fig, axes = figure(3, 1, (9, 8))
+    fig, axes = figure(3, 1, (9, 8), layout="constrained")
     ax_f, ax_d, ax_s = axes[:, 0]
     t_ms = (r.time_s - r.time_s[0]) * 1e3
     ax_f.plot(t_ms, r.mesh_force_n, color="C0", linewidth=0.8)
