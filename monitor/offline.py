@@ -88,13 +88,13 @@ def analyze_log(
     """
     with open_log(path, options if options is not None else source_options(config)) as source:
         stated = getattr(source, "speed_rpm", None)  # a speed the file itself states (MATLAB exports)
+        channels = getattr(source, "channels", None)  # known up front for array files
         speed = config.speed_sensor
-        has_speed = speed is not None and speed.topic in (getattr(source, "channels", None) or ())
+        has_speed = speed is not None and speed.topic in (channels or ())
         if constant_speed_rpm is None and stated is not None and not has_speed:
             constant_speed_rpm = stated
             source.quality.notes.append(f"{source.path}: analyzed at the file's constant speed of {stated:g} rpm")
         pipeline = Pipeline(config, quality=source.quality, constant_speed_rpm=constant_speed_rpm, keep_spectra=keep_spectra)
-        channels = getattr(source, "channels", None)
         if channels is not None:
             pipeline.map_channels(list(channels))
         frames = []
@@ -106,20 +106,7 @@ def analyze_log(
         frames.extend(pipeline.close())
         if progress is not None:
             progress(q.bytes_read, q.bytes_total)
-    r = pipeline.report
-    return LogAnalysis(
-        source.path,
-        frames,
-        q,
-        pipeline.spectra,
-        r.start_ns,
-        r.end_ns,
-        r.unmapped_topics,
-        r.silent_sensors,
-        r.aliases,
-        r.rates_hz,
-        r.input_units,
-    )
+    return LogAnalysis(source.path, frames, q, pipeline.spectra, pipeline.report)
 
 
 def _progress_bar(path: str, enabled: bool) -> tuple[Any, Callable[[int, int], None] | None]:
@@ -164,10 +151,11 @@ def _why_no_windows(a: LogAnalysis, config: GearboxConfig) -> str:
     if a.quality.messages == 0:
         first = f" ({a.quality.errors[0]})" if a.quality.errors else ""
         return f"{a.path}: nothing readable in it{first}"
-    if a.unmapped_topics and not a.frames and len(a.silent_sensors) == len(config.sensors):
-        topics = ", ".join(sorted(a.unmapped_topics)[:8])
+    r = a.report
+    if r.unmapped_topics and not a.frames and len(r.silent_sensors) == len(config.sensors):
+        topics = ", ".join(sorted(r.unmapped_topics)[:8])
         return f"{a.path}: no topic of it is a sensor of {config.id} (it holds {topics}); check the sensors' topic keys"
-    return f"{a.path}: {a.duration_s:.3f} s of data gave no {config.analysis.window_s:g} s analysis window"
+    return f"{a.path}: {r.duration_s:.3f} s of data gave no {config.analysis.window_s:g} s analysis window"
 
 
 def _publish(out: Path, write: Callable[[Path], None]) -> None:

@@ -20,7 +20,7 @@ from ingest.timeline import BlockTimeline, clean_samples
 
 from .config import GearboxConfig, SensorConfig, to_si
 
-__all__ = ["Pipeline", "PipelineReport", "column_for", "extractor_config", "span_s"]
+__all__ = ["Pipeline", "PipelineReport", "column_for", "extractor_config"]
 
 
 def column_for(sensor: SensorConfig) -> str:
@@ -67,12 +67,9 @@ class PipelineReport:
 
     @property
     def duration_s(self) -> float:
-        return span_s(self.start_ns, self.end_ns)
-
-
-def span_s(start_ns: int | None, end_ns: int | None) -> float:
-    """Seconds from `start_ns` to `end_ns` (0 when either is unknown)."""
-    return 0.0 if start_ns is None or end_ns is None else (end_ns - start_ns) / 1e9
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) / 1e9
 
 
 class Pipeline:

@@ -248,9 +248,11 @@ def write_report(
     ]
     for a in analyses:
         q = a.quality
-        state = "<span class='ok'>clean</span>" if q.clean and not a.unmapped_topics else "<span class='bad'>problems</span>"
+        state = (
+            "<span class='ok'>clean</span>" if q.clean and not a.report.unmapped_topics else "<span class='bad'>problems</span>"
+        )
         parts.append(
-            f"<p><code>{html.escape(a.path)}</code>: {a.duration_s:.2f} s, {len(a.frames)} windows, "
+            f"<p><code>{html.escape(a.path)}</code>: {a.report.duration_s:.2f} s, {len(a.frames)} windows, "
             f"{q.messages} messages — {state}</p>"
         )
         details = quality_notes(a)

@@ -21,7 +21,7 @@ from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
 from .config import GearboxConfig
-from .pipeline import column_for, span_s
+from .pipeline import PipelineReport, column_for
 
 __all__ = ["LogAnalysis", "frames_table", "quality_notes", "summarize", "temperature_steps"]
 
@@ -34,17 +34,8 @@ class LogAnalysis:
     frames: list[FeatureFrame]
     quality: DataQuality
     spectra: dict[str, SpectrumSummary]
-    start_ns: int | None = None
-    end_ns: int | None = None
-    unmapped_topics: dict[str, int] = field(default_factory=dict)
-    silent_sensors: list[str] = field(default_factory=list)
-    aliases: dict[str, str] = field(default_factory=dict)  # array column -> the sensor it was taken as
-    rates_hz: dict[str, float] = field(default_factory=dict)  # sensor -> the rate its blocks carried
-    input_units: dict[str, str] = field(default_factory=dict)  # sensor -> the unit its values came in
-
-    @property
-    def duration_s(self) -> float:
-        return span_s(self.start_ns, self.end_ns)
+    # what the pipeline saw besides the frames: time span, unmapped topics, silent sensors, ...
+    report: PipelineReport = field(default_factory=PipelineReport)
 
 
 def quality_notes(a: LogAnalysis) -> list[str]:
@@ -55,9 +46,9 @@ def quality_notes(a: LogAnalysis) -> list[str]:
         notes.append("file damaged or truncated; the readable part was analyzed")
     notes.extend(f"skipped {n}: {reason}" for reason, n in q.skipped_by_reason.items())
     notes.extend(f"{n} gap(s) in {ch}" for ch, n in q.gaps_by_channel.items())
-    notes.extend(f"{n} item(s) on topic {t} that no sensor in the config names" for t, n in a.unmapped_topics.items())
-    notes.extend(f"no data for sensor {name}" for name in a.silent_sensors)
-    notes.extend(f"channel {col!r} taken as sensor {name}" for col, name in a.aliases.items())
+    notes.extend(f"{n} item(s) on topic {t} that no sensor in the config names" for t, n in a.report.unmapped_topics.items())
+    notes.extend(f"no data for sensor {name}" for name in a.report.silent_sensors)
+    notes.extend(f"channel {col!r} taken as sensor {name}" for col, name in a.report.aliases.items())
     return notes
 
 
@@ -100,11 +91,11 @@ def _summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFr
         logs.append(
             {
                 "path": a.path,
-                "duration_s": round(a.duration_s, 6),
+                "duration_s": round(a.report.duration_s, 6),
                 "frames": len(a.frames),
                 "quality": a.quality.to_dict(),
-                "unmapped_topics": a.unmapped_topics,
-                "silent_sensors": a.silent_sensors,
+                "unmapped_topics": a.report.unmapped_topics,
+                "silent_sensors": a.report.silent_sensors,
                 "notes": quality_notes(a),
             }
         )
@@ -112,7 +103,7 @@ def _summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFr
     for s in config.sensors_of("accelerometer"):
         entry = _channel_summary(config, df, s.name)
         if entry:
-            came_in = sorted({a.input_units[s.name] for a in analyses if s.name in a.input_units})
+            came_in = sorted({a.report.input_units[s.name] for a in analyses if s.name in a.report.input_units})
             entry = {"unit": "m/s^2", "input_units": came_in, **entry}  # every input is converted to SI
             channels[s.name] = entry
     summary: dict[str, object] = {
@@ -141,7 +132,7 @@ def fit_warnings(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
     line away from z n / 60, no shaft speed for the speed-dependent indicators."""
     out: list[str] = []
     for a in analyses:
-        for name, rate in a.rates_hz.items():
+        for name, rate in a.report.rates_hz.items():
             want = config.sensors[name].rate_hz
             if want and abs(rate - want) > 1e-3 * want:
                 out.append(f"{a.path}: {name} is sampled at {rate:g} Hz, not the {want:g} Hz of [sensors.{name}] rate_hz")

@@ -54,7 +54,7 @@ def test_replayed_log_fed_block_by_block_gives_the_frames_of_analyze(short_rig_l
                 frames.extend(pipeline.feed(piece))
         frames.extend(pipeline.close())
     _same(_rows(offline.frames), _rows(frames))
-    assert pipeline.report.silent_sensors == offline.silent_sensors
+    assert pipeline.report.silent_sensors == offline.report.silent_sensors
     assert source.quality.gaps_by_channel == {}  # the pieces continue each other on the sample grid
 
 

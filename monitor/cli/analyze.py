@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         for e in a.quality.errors[:3]:
             err(f"warning: {e}")
         if a.quality.truncated:
-            err(f"warning: {a.path} is damaged; analyzed the readable {a.duration_s:.2f} s ({len(a.frames)} windows)")
+            err(f"warning: {a.path} is damaged; analyzed the readable {a.report.duration_s:.2f} s ({len(a.frames)} windows)")
     if args.json:
         print_json(res.summary)
     else:
