@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the names as type checkers and IDEs should see them
     from . import can_io
-    from ._files import atomic_write
+    from ._files import atomic_write, publish
     from .blocks import DataQuality, SampleBlock, ScalarSeries, sample_times_ns
     from .errors import CorruptLogError, IngestError, UnsupportedLogError
     from .mcap_io import (
@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # the names as type checkers and IDEs should see them
 
 _WHERE = {
     "atomic_write": "_files",
+    "publish": "_files",
     "DataQuality": "blocks",
     "SampleBlock": "blocks",
     "ScalarSeries": "blocks",
@@ -69,6 +70,7 @@ __all__ = [
     "iter_raw_messages",
     "log_kind",
     "open_log",
+    "publish",
     "sample_times_ns",
 ]
 

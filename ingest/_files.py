@@ -9,12 +9,13 @@ from pathlib import Path
 __all__ = ["atomic_write", "publish"]
 
 
-def publish(tmp: str | os.PathLike[str], final: str | os.PathLike[str]) -> None:
-    """Give `tmp` (from ``tempfile.mkstemp``, mode 0600) the permissions a new file gets under the
-    process umask, then rename it to `final` atomically."""
+def publish(tmp: str | os.PathLike[str], final: str | os.PathLike[str], *, mode: int = 0o666) -> None:
+    """Give `tmp` (from ``tempfile.mkstemp`` or ``mkdtemp``, mode 0600 or 0700) the permissions a new
+    file (`mode` 0o666) or folder (0o777) gets under the process umask, then rename it to `final`
+    atomically."""
     mask = os.umask(0)
     os.umask(mask)
-    os.chmod(tmp, 0o666 & ~mask)
+    os.chmod(tmp, mode & ~mask)
     os.replace(tmp, Path(final))
 
 

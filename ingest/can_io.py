@@ -190,6 +190,15 @@ def _text_tail(p: Path, size: int = 512) -> bytes:
         return f.read()
 
 
+def _last_line(text: bytes) -> str:
+    """The last line of a log's bytes, decoded and shortened for a message."""
+    return text[max(text.rfind(b"\n"), text.rfind(b"\r")) + 1 :].decode("utf-8", "replace").strip()[:80]
+
+
+def _note_no_line_end(p: Path, q: DataQuality, text: bytes) -> None:
+    q.notes.append(f"{p}: the last line has no line end ({_last_line(text)!r}): the file may have been cut there")
+
+
 def _check_text_end(p: Path, q: DataQuality, rows: _Rows) -> None:
     """A text log cut short. A last frame with fewer data bytes than its length says was cut inside
     its line: it is left out, counted, and the file marked damaged. A last line without its line
@@ -201,13 +210,13 @@ def _check_text_end(p: Path, q: DataQuality, rows: _Rows) -> None:
     if not tail:
         return
     if not tail.endswith((b"\n", b"\r")):
-        last = tail.splitlines()[-1].decode("utf-8", "replace").strip() if tail.splitlines() else ""
         if rows.payloads and len(rows.payloads[-1]) < rows.dlcs[-1]:
             rows.drop_last()
             q.truncated = True
-            q.skip("frame cut at the end of the file", f"{p}: the file ends inside its last frame ({last[:80]!r}); left out")
+            last = _last_line(tail)
+            q.skip("frame cut at the end of the file", f"{p}: the file ends inside its last frame ({last!r}); left out")
         else:
-            q.notes.append(f"{p}: the last line has no line end ({last[:80]!r}): the file may have been cut there")
+            _note_no_line_end(p, q, tail)
     if _can_suffix(p) == ".asc" and b"end triggerblock" not in tail.lower():
         q.notes.append(f"{p}: no 'End TriggerBlock' at its end: the log may have been cut short")
 
@@ -230,7 +239,8 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
         try:
             start_ns = round(mdf.header.start_time.timestamp() * 1e6) * 1000  # the header holds microseconds
             parts = _mf4_parts(mdf, p, q, start_ns)
-            cut = _mf4_open_records_cut(mdf, p)
+            raw = p.read_bytes()  # for the cut checks below, read once
+            cut = _mf4_open_records_cut(mdf, raw) or _mf4_block_past_end(raw)
         finally:
             mdf.close()
             del mdf
@@ -242,7 +252,6 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
         cols = {"time_ns": np.zeros(0, np.int64), "id": np.zeros(0, np.uint32), "ext": np.zeros(0, bool), "fd": np.zeros(0, bool),
                 "remote": np.zeros(0, bool), "error": np.zeros(0, bool), "channel": np.zeros(0, np.int64),
                 "length": np.zeros(0, np.uint8), "data": np.zeros((0, MAX_DATA), np.uint8)}  # fmt: skip
-    cut = cut or _mf4_block_past_end(p)
     if cut is not None:  # asammdf reads a cut block as far as it goes, silently
         q.truncated = True
         q.error(f"{p}: {cut}; the frames before the damage were kept")
@@ -257,11 +266,10 @@ def _read_mf4(p: Path, q: DataQuality) -> CanFrames:
     return frames
 
 
-def _mf4_open_records_cut(mdf: Any, p: Path) -> str | None:
+def _mf4_open_records_cut(mdf: Any, raw: bytes) -> str | None:
     """Where a streaming logger's open data block (``##DT`` of length 24: records up to the end of
     the file) ends inside a record: its records are walked by their ids and sizes (a size of 0 is a
     variable-length record with a uint32 length first)."""
-    raw = p.read_bytes()
     n = len(raw)
     walked: set[int] = set()
     for g in mdf.groups:
@@ -295,11 +303,10 @@ def _mf4_open_records_cut(mdf: Any, p: Path) -> str | None:
     return None
 
 
-def _mf4_block_past_end(p: Path) -> str | None:
+def _mf4_block_past_end(raw: bytes) -> str | None:
     """Where an MDF 4 file is cut: the first block whose declared length runs past the end of the
     file (block headers ``##XX``, 8-byte aligned: id, 4 reserved bytes, uint64 length, uint64 link
     count; a streaming logger's open ``##DT`` of length 24 has no end to check)."""
-    raw = p.read_bytes()
     n = len(raw)
     pos = raw.find(b"##", 64)
     while pos != -1 and pos + 24 <= n:
@@ -422,8 +429,7 @@ def _read_fast(p: Path, q: DataQuality, suffix: str) -> CanFrames:
         q.truncated = damaged
     else:
         if raw and not raw.endswith((b"\n", b"\r")):  # candump gives no length to check a cut line by
-            last = raw[max(raw.rfind(b"\n"), raw.rfind(b"\r")) + 1 :].decode("utf-8", "replace").strip()
-            q.notes.append(f"{p}: the last line has no line end ({last[:80]!r}): the file may have been cut there")
+            _note_no_line_end(p, q, raw)
         cols, names, bad_lines, n_bad = _can_fast.parse_candump(raw)
         channel = np.array(names, dtype=object)
         if n_bad:

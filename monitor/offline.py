@@ -19,7 +19,7 @@ from typing import Any
 
 import pandas as pd
 
-from ingest import IngestError, SourceOptions, atomic_write, open_log
+from ingest import IngestError, SourceOptions, atomic_write, open_log, publish
 
 from .config import GearboxConfig
 from .pipeline import Pipeline
@@ -164,12 +164,9 @@ def _publish(out: Path, write: Callable[[Path], None]) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o777 & ~mask)
         write(tmp)
         if not out.exists():
-            os.replace(tmp, out)
+            publish(tmp, out, mode=0o777)
             return
         for f in sorted(tmp.iterdir()):
             os.replace(f, out / f.name)
