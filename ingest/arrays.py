@@ -228,11 +228,11 @@ class ArraySource(Closing):
         import pandas as pd
 
         with open_text(p) as f:
-            lines = [f.readline() for _ in range(3)]
-        first = lines[0]
+            first, second = f.readline(), f.readline()
         sep = _separator(first)
-        decimal = "," if sep == ";" and _decimal_comma(lines[1] if _has_header(first, sep) else first, sep) else "."
-        header = 0 if _has_header(first, sep) else None
+        has_header = _has_header(first, sep)
+        decimal = "," if sep == ";" and _decimal_comma(second if has_header else first, sep) else "."
+        header = 0 if has_header else None
         df = pd.read_csv(p, sep=sep, header=header, decimal=decimal, engine="c", skipinitialspace=True)
         if df.empty:
             raise IngestError(f"{self.path}: no rows")

@@ -49,7 +49,7 @@ class SourceOptions:
     scale: float = 1.0
 
     def for_reader(self, *names: str) -> dict[str, Any]:
-        """The options named (keyword arguments of one reader), those left at their defaults omitted."""
+        """The options named, as the keyword arguments of one reader."""
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             if f.name in names:

@@ -34,10 +34,6 @@ def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], *
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
-def _png(fig: Any) -> bytes:
-    return png_bytes(fig)
-
-
 def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, bytes]:
     """The report's figures as PNG bytes, by name."""
     plots: dict[str, bytes] = {}
@@ -63,7 +59,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
         else:
             ax.legend(loc="upper left", fontsize=8)
         ax.set_title(f"{ch}: RMS and SD per {config.analysis.window_s:g} s window")
-        plots[f"{ch}-rms-time"] = _png(fig)
+        plots[f"{ch}-rms-time"] = png_bytes(fig)
 
         if temps:
             tc = next((c for c in temps if "oil" in c), temps[0])
@@ -82,7 +78,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
             ax.set_title(f"{ch}: RMS and SD against temperature")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
-            plots[f"{ch}-rms-temperature"] = _png(fig)
+            plots[f"{ch}-rms-temperature"] = png_bytes(fig)
 
         owners = [a for a in analyses if ch in a.spectra and a.spectra[ch].count]
         if owners:
@@ -103,7 +99,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
             ax.set_title(f"{ch}: mean amplitude spectrum, mesh harmonics of {mesh:.2f} Hz marked", pad=14)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=8, loc="upper right")
-            plots[f"{ch}-spectrum"] = _png(fig)
+            plots[f"{ch}-spectrum"] = png_bytes(fig)
 
             if sp.spectrogram_db:
                 z = np.array(sp.spectrogram_db).T
@@ -117,7 +113,7 @@ def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 ax.set_xlabel("window start (s)")
                 ax.set_ylabel("frequency (Hz)")
                 ax.set_title(f"{ch}: spectrogram ({config.analysis.window_s:g} s Hann windows)")
-                plots[f"{ch}-spectrogram"] = _png(fig)
+                plots[f"{ch}-spectrogram"] = png_bytes(fig)
             order_map = _order_map_plot(config, sp, df[df["log"] == os.path.basename(owners[0].path)], ch)
             if order_map is not None:
                 plots[f"{ch}-order-map"] = order_map
@@ -155,7 +151,7 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
     ax.set_xlabel(f"order of the {shaft} shaft (mesh = {teeth})")
     ax.set_ylabel(f"{shaft} speed (rpm)")
     ax.set_title(f"{ch}: order–rpm map from the {config.analysis.window_s:g} s windows")
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes | None:
@@ -209,7 +205,7 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
         ax.grid(alpha=0.3, which="both")
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def _table(rows: list[dict[str, object]], columns: list[tuple[str, str, str]]) -> str:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from features.spectral import amplitude_spectrum
+from features.spectral import amplitude_spectrum, power_spectrum
 
 from .dynamics import DOF_NAMES, DynamicsSpec, EightDof, eight_dof
 from .errors import TwinError
@@ -143,7 +143,9 @@ def response_study(model: GearPairModel, *, speed_rpm: float, periods: int = 32,
     mesh_hz = float(r.mesh_hz[0])
     force = r.mesh_force_n[:-1]  # whole mesh periods: the last sample repeats the first
     dt = float(r.time_s[1] - r.time_s[0])
-    freq, amp = _line_spectrum(force - np.mean(force), 1.0 / dt)
+    # a whole number of mesh periods: each line sits on a bin of the rectangular-window spectrum
+    freq, mean_square = power_spectrum(force - np.mean(force), fs_hz=1.0 / dt)
+    amp = np.sqrt(2.0 * mean_square)
     lines = [float(amp[np.argmin(np.abs(freq - k * mesh_hz))]) for k in range(1, 6) if k * mesh_hz < freq[-1]]
     report = {
         "speed_rpm": speed_rpm,
@@ -160,14 +162,6 @@ def response_study(model: GearPairModel, *, speed_rpm: float, periods: int = 32,
         "housing_accel_rms_m_s2": float(rms(a)),
     }
     return ResponseStudy(report, r, a, mesh_hz)
-
-
-def _line_spectrum(x: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """Amplitudes of a periodic record's lines: over whole periods the rectangular window is exact
-    (a line sits on a bin); the Hann spectrum (features) is for records that are not periodic."""
-    n = len(x)
-    amp = np.abs(np.fft.rfft(x)) * 2.0 / n
-    return np.fft.rfftfreq(n, 1.0 / fs_hz), amp
 
 
 def housing_spectrum(study: ResponseStudy) -> tuple[np.ndarray, np.ndarray]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import gearbox, non_negative_float, positive_float, positive_int, print_json, sweep_range, write_png
+from ._common import UsageError, gearbox, non_negative_float, positive_float, positive_int, print_json, sweep_range, write_png
 
 __all__ = ["register"]
 
@@ -191,7 +191,7 @@ def sweep(args: argparse.Namespace) -> int:
 
     lo, hi, n = args.range
     if not lo > 0:
-        raise _usage(f"--range {lo:g}:{hi:g}:{n}: the speeds must be > 0 rpm (the twin has no steady state at rest)")
+        raise UsageError(f"--range {lo:g}:{hi:g}:{n}: the speeds must be > 0 rpm (the twin has no steady state at rest)")
     config, model = _pair(args)
     report = {"gearbox": config.id, **sweep_study(model, speeds_rpm=speeds_rpm(lo, hi, n), steps_per_mesh=args.steps_per_mesh)}
     if args.plot:
@@ -214,7 +214,7 @@ def runup(args: argparse.Namespace) -> int:
     from twin.studies import runup_study
 
     if args.to_rpm <= args.from_rpm:
-        raise _usage(f"--to-rpm {args.to_rpm:g} must be above --from-rpm {args.from_rpm:g} for a run-up")
+        raise UsageError(f"--to-rpm {args.to_rpm:g} must be above --from-rpm {args.from_rpm:g} for a run-up")
     config, model = _pair(args)
     study = runup_study(
         model, from_rpm=args.from_rpm, to_rpm=args.to_rpm, duration_s=args.duration_s, steps_per_mesh=args.steps_per_mesh
@@ -271,9 +271,3 @@ def thermal(args: argparse.Namespace) -> int:
             f"    {100 * r['sd_rise']:8.2f} % / {ps:>8}"
         )
     return 0
-
-
-def _usage(message: str) -> Exception:
-    from ._common import UsageError
-
-    return UsageError(message)
