@@ -202,6 +202,4 @@ def indicator_unit(name: str) -> str:
         return "mm/s"
     if name.startswith("ser_") or any(name.endswith(k) or f"_{k}_" in name for k in _DIMENSIONLESS):
         return "1"
-    if name.endswith(("_tsa_kurtosis", "_tsa_crest_factor", "_star")):
-        return "1"
     return "m/s^2"
