@@ -21,6 +21,9 @@ import pandas as pd
 
 from ingest import IngestError, SourceOptions, atomic_write, open_log, publish
 
+from .alarms.inputs import inputs_from_table
+from .alarms.session import AlarmRun, evaluate_alarms
+from .alarms.store import open_store
 from .config import GearboxConfig
 from .pipeline import Pipeline
 from .report import write_report
@@ -40,6 +43,7 @@ class AnalysisOutputs:
     summary_json: Path
     report: Path
     unreadable: list[str] = field(default_factory=list)  # logs with nothing readable (the others analyzed)
+    alarms: AlarmRun | None = None
 
     @property
     def summary_warnings(self) -> list[str]:
@@ -185,9 +189,14 @@ def run_analysis(
     rate_hz: float | None = None,
     unit: str | None = None,
     scale: float = 1.0,
+    db: str | os.PathLike[str] | None = None,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
     into `out_dir` (all at the end, through a temporary folder).
+
+    The config's alarm rules are evaluated over the windows of all logs in time order; with `db`
+    (a SQLite file, created if missing) they continue from the states and baselines stored there,
+    and the events, states, baselines and feature frames are saved to it.
 
     Raises
     ------
@@ -210,6 +219,15 @@ def run_analysis(
     unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0]
     table = frames_table(analyses)
     summary = summarize(config, analyses, table)
+    store = open_store(db) if db is not None else None
+    try:
+        alarms = evaluate_alarms(config, inputs_from_table(config, table), store)
+        if store is not None:
+            store.add_frames(config.id, _frame_rows(table))
+    finally:
+        if store is not None:
+            store.close()
+    summary["alarms"] = alarms.to_dict()
     names = {"features": "features.parquet", "summary": "summary.json", "report": "report.html"}
     summary["outputs"] = {k: str(out / v) for k, v in names.items()}
     summary["unreadable_logs"] = unreadable
@@ -218,9 +236,19 @@ def run_analysis(
     def write(folder: Path) -> None:
         write_features(folder / names["features"], table, config, analyses)
         atomic_write(folder / names["summary"], json.dumps(summary, indent=2))
-        write_report(folder / names["report"], config, analyses, table, summary)
+        write_report(folder / names["report"], config, analyses, table, summary, alarms)
 
     _publish(out, write)
     return AnalysisOutputs(
-        analyses, table, summary, out / names["features"], out / names["summary"], out / names["report"], unreadable
+        analyses, table, summary, out / names["features"], out / names["summary"], out / names["report"], unreadable, alarms
     )
+
+
+def _frame_rows(table: pd.DataFrame) -> list[dict[str, Any]]:
+    """The feature table's rows for the store, each with its frame id (``log#window``)."""
+    rows: list[dict[str, Any]] = [
+        {str(k): v for k, v in r.items()} for r in table.drop(columns=[c for c in ("time_s",) if c in table]).to_dict("records")
+    ]
+    for r in rows:
+        r["frame"] = f"{r.get('log', '')}#{int(r['window'])}"
+    return rows

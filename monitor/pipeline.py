@@ -14,6 +14,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingExtractor
 from ingest import DataQuality, SampleBlock, ScalarSeries
 from ingest.timeline import BlockTimeline, clean_samples
@@ -122,6 +124,8 @@ class Pipeline:
         self._scales: dict[str, tuple[float, float]] = {}
         self._seen: set[str] = set()
         self._closed = False
+        self._counted: dict[str, int] = {}  # the quality counts the last frame was stamped at
+        self._slow_times: dict[str, list[np.ndarray]] = {}  # recent sample times of each slow sensor
 
     def _sensor(self, channel: str) -> SensorConfig | None:
         sensor = self._by_topic.get(channel)
@@ -169,10 +173,44 @@ class Pipeline:
                 return []
             factor, offset = si
             self._extractor.add_scalars(column_for(sensor), item.time_ns, item.values * factor + offset)
+            self._slow_times.setdefault(sensor.name, []).append(np.asarray(item.time_ns, dtype=np.int64))
             first, last = int(item.time_ns[0]), int(item.time_ns[-1])
         rep.start_ns = first if rep.start_ns is None else min(rep.start_ns, first)
         rep.end_ns = last if rep.end_ns is None else max(rep.end_ns, last)
-        return list(self._extractor.frames())
+        return self._stamp(list(self._extractor.frames()))
+
+    def _stamp(self, frames: list[FeatureFrame]) -> list[FeatureFrame]:
+        """Add each frame's data-quality signals to its ``operating`` values (the alarm rules'
+        ``quality`` inputs): ``quality.clipped``, ``.gaps``, ``.dropped_frames``, ``.skipped`` --
+        what was counted since the frame before -- and ``quality.<sensor>.silent``, 1 where the
+        sensor has no data in the window."""
+        q = self.quality
+        for f in frames:
+            counts = {
+                "clipped": sum(v for k, v in q.skipped_by_reason.items() if k.startswith("clipped")),
+                "gaps": sum(q.gaps_by_channel.values()) + sum(self._extractor.gaps.values()),
+                "dropped_frames": sum(q.dropped_frames_by_channel.values()),
+                "skipped": sum(q.skipped_by_reason.values()),
+            }
+            for key, count in counts.items():
+                f.operating[f"quality.{key}"] = float(count - self._counted.get(key, 0))
+            self._counted = counts
+            for sensor in self.gearbox.sensors.values():
+                if sensor.kind in ("accelerometer", "tach"):
+                    silent = sensor.kind == "accelerometer" and sensor.name not in f.channels
+                else:
+                    silent = not self._slow_sample_in(sensor.name, f.start_ns, f.end_ns)
+                f.operating[f"quality.{sensor.name}.silent"] = float(silent)
+        return frames
+
+    def _slow_sample_in(self, name: str, start_ns: int, end_ns: int) -> bool:
+        kept = self._slow_times.get(name)
+        if not kept:
+            return False
+        t = np.concatenate(kept) if len(kept) > 1 else kept[0]
+        t = t[t >= start_ns]  # frames come in time order: older samples are no longer needed
+        self._slow_times[name] = [t]
+        return bool(np.any(t < end_ns))
 
     def _feed_block(self, sensor: SensorConfig, item: SampleBlock, si: tuple[float, float]) -> bool:
         if sensor.kind not in ("accelerometer", "tach"):
@@ -201,7 +239,7 @@ class Pipeline:
         if self._closed:
             return []
         self._closed = True
-        frames = self._extractor.flush()
+        frames = self._stamp(self._extractor.flush())
         q = self.quality
         for ch, n in self._extractor.gaps.items():
             q.gaps_by_channel[ch] = q.gaps_by_channel.get(ch, 0) + n

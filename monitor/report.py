@@ -19,6 +19,8 @@ from features.severity import ISO20816_3_ZONES
 from ingest import atomic_write
 from twin.plots import png as png_bytes
 
+from .alarm_report import alarm_section
+from .alarms.session import AlarmRun
 from .config import GearboxConfig
 from .pipeline import column_for
 from .summary import LogAnalysis, quality_notes
@@ -226,6 +228,7 @@ def write_report(
     analyses: list[LogAnalysis],
     df: pd.DataFrame,
     summary: dict[str, object],
+    alarms: AlarmRun | None = None,
 ) -> Path:
     """Write the self-contained HTML report to `path`."""
     plots = render_plots(config, analyses, df)
@@ -321,6 +324,7 @@ def write_report(
                     f"{fit.get('rms_rise_per_40k_pct', float('nan')):+.2f} % per 40 K, SD "
                     f"{fit.get('sd_rise_per_40k_pct', float('nan')):+.2f} % per 40 K.</p>"
                 )
+    parts += alarm_section(alarms, int(df["start_ns"].min()) if len(df) else 0)
     parts.append("<h2>Plots</h2>")
     for name, png in plots.items():
         b64 = base64.b64encode(png).decode("ascii")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import os
 import warnings
 from dataclasses import dataclass
@@ -18,7 +20,16 @@ from twin.rig import tach_pulses
 
 from .config import UNITS, GearboxConfig, SensorConfig
 
-__all__ = ["MODELS", "RUN_EPOCH_NS", "rig_run_spec", "simulate_run", "simulate_to_log", "write_run"]
+__all__ = [
+    "MODELS",
+    "RUN_EPOCH_NS",
+    "Episode",
+    "rig_run_spec",
+    "simulate_episode",
+    "simulate_run",
+    "simulate_to_log",
+    "write_run",
+]
 
 # Simulated runs start at a fixed UTC time (2025-02-13T00:00:00Z, paper b's publication date) so
 # the same command always writes the same bytes.
@@ -36,7 +47,7 @@ class _Channel:
 
     sensor: SensorConfig
     values: np.ndarray
-    time_ns: np.ndarray | None = None  # slow channels; None: high rate from RUN_EPOCH_NS
+    time_ns: np.ndarray | None = None  # slow channels; None: high rate from the run's start
 
 
 def _resolution(db: Any, sensor: SensorConfig) -> float | None:
@@ -51,7 +62,7 @@ def _resolution(db: Any, sensor: SensorConfig) -> float | None:
     return float(sig.scale) if sig is not None and not sig.is_float else None
 
 
-def _channels(run: RigRun, config: GearboxConfig, db: Any) -> list[_Channel]:
+def _channels(run: RigRun, config: GearboxConfig, db: Any, epoch_ns: int) -> list[_Channel]:
     spec = run.spec
     accels = config.sensors_of("accelerometer")
     if not accels:
@@ -71,7 +82,7 @@ def _channels(run: RigRun, config: GearboxConfig, db: Any) -> list[_Channel]:
             high_v = 1.0 if s.unit == "1" else 5.0
             out.append(_Channel(s, tach_pulses(spec, shaft=s.shaft or "pinion", pulses_per_rev=s.pulses_per_rev, high_v=high_v)))
         if scalar is not None:
-            out.append(_Channel(s, _from_si(s.unit, scalar[1]), RUN_EPOCH_NS + np.round(scalar[0] * 1e9).astype(np.int64)))
+            out.append(_Channel(s, _from_si(s.unit, scalar[1]), epoch_ns + np.round(scalar[0] * 1e9).astype(np.int64)))
     for ch in out:
         step = _resolution(db, ch.sensor)
         if step:  # the sensor's resolution on the rig's CAN layout, for every output format alike
@@ -79,24 +90,28 @@ def _channels(run: RigRun, config: GearboxConfig, db: Any) -> list[_Channel]:
     return out
 
 
-def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], *, block_s: float = 0.1) -> Path:
+def write_run(
+    run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], *, block_s: float = 0.1, start_s: float = 0.0
+) -> Path:
     """Write `run` as a rig log at `path`: MCAP with `config`'s topics and units, or a CAN log
     (``.blf``, ``.log`` candump, ``.asc``) in the layout of the config's DBC.
 
     The first accelerometer gets the signal; a tach sensor gets the shaft's TTL pulses (MCAP only:
     the CAN layout has no tach). Values are quantized to the resolution of the DBC signal each
     sensor maps to, in every format, so an MCAP and a CAN log of one run hold the same numbers.
+    The run starts `start_s` after :data:`RUN_EPOCH_NS` (a later run of the rig).
     """
     out = Path(path)
+    epoch_ns = RUN_EPOCH_NS + round(start_s * 1e9)
     suffix = out.suffix.lower()
     if suffix not in (".mcap", ".blf", ".log", ".asc"):
         raise ValueError(f"{out}: simulated logs are written as .mcap, .blf, .log (candump) or .asc")
     db = load_dbc(config.dbc) if config.dbc else None
-    channels = _channels(run, config, db)
+    channels = _channels(run, config, db, epoch_ns)
     if suffix != ".mcap":
         if db is None:
             raise ValueError(f"{config.path}: CAN output needs [gearbox] dbc and can_signal on each sensor")
-        return write_can_log(out, _can_messages(run, channels, db))
+        return write_can_log(out, _can_messages(run, channels, db, epoch_ns))
     spec = run.spec
     rate = spec.rate_hz
     high = [c for c in channels if c.time_ns is None]
@@ -114,7 +129,7 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
     cursor = [0] * len(slow)
     with McapLogWriter(out, metadata=metadata) as w:
         for seq, i in enumerate(range(0, len(high[0].values), n_block)):
-            start_ns = RUN_EPOCH_NS + round(i * 1e9 / rate)
+            start_ns = epoch_ns + round(i * 1e9 / rate)
             for j, c in enumerate(slow):
                 assert c.time_ns is not None
                 while cursor[j] < len(c.time_ns) and c.time_ns[cursor[j]] <= start_ns:
@@ -129,13 +144,13 @@ def write_run(run: RigRun, config: GearboxConfig, path: str | os.PathLike[str], 
     return out
 
 
-def _can_messages(run: RigRun, channels: list[_Channel], db: Any) -> list[Any]:
+def _can_messages(run: RigRun, channels: list[_Channel], db: Any, epoch_ns: int) -> list[Any]:
     """The run as python-can messages in time order: sample-run frames for the high-rate channel
     (counter, packed samples; sent when their last sample is taken) and the slow messages at the
     slow channels' times."""
     import can
 
-    epoch_s = RUN_EPOCH_NS / 1e9
+    epoch_s = epoch_ns / 1e9
     msgs: list[tuple[float, int, Any]] = []
     layouts = {lay.name: lay for lay in sample_run_layouts(db, {}).values()}
     for c in channels:
@@ -235,6 +250,59 @@ def simulate_run(config: GearboxConfig, spec: RigRunSpec, *, model: str = "twin"
     return simulate_twin_rig(spec, linear, single_stiffness_n_m=stiffness.single_stiffness_n_m)
 
 
-def simulate_to_log(config: GearboxConfig, spec: RigRunSpec, path: str | os.PathLike[str], *, model: str = "signal") -> Path:
-    """Simulate `spec` (with :func:`simulate_run`'s `model`) and write it to `path`."""
-    return write_run(simulate_run(config, spec, model=model), config, path)
+@dataclass(frozen=True, slots=True)
+class Episode:
+    """A stretch of a run at another torque (a fault or overload episode): ``[start_s, end_s)``."""
+
+    start_s: float
+    end_s: float
+    torque_nm: float
+
+
+def _joined(parts: list[RigRun], spec: RigRunSpec) -> RigRun:
+    """Runs one after another as one run of `spec` (each part's slow channels shifted to its start)."""
+    accel = np.concatenate([p.accel for p in parts])
+    scalars: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    offset = 0.0
+    for p in parts:
+        for name, (t, v) in p.scalars.items():
+            old = scalars.get(name, (np.zeros(0), np.zeros(0)))
+            scalars[name] = (np.concatenate((old[0], t + offset)), np.concatenate((old[1], v)))
+        offset += len(p.accel) / spec.rate_hz
+    return RigRun(spec, accel, scalars, parts[0].model)
+
+
+def simulate_episode(config: GearboxConfig, spec: RigRunSpec, episode: Episode, *, model: str = "twin") -> RigRun:
+    """`spec` with the torque at ``episode.torque_nm`` during the episode: three runs of the twin
+    (before, during, after), each at its constant torque, joined end to end; the oil temperature
+    ramp goes on across them."""
+    if not 0 <= episode.start_s < episode.end_s <= spec.duration_s:
+        raise ValueError(f"episode {episode.start_s:g}-{episode.end_s:g} s must lie inside the run's 0-{spec.duration_s:g} s")
+    edges = [0.0, episode.start_s, episode.end_s, spec.duration_s]
+    t0, t1 = spec.oil_temp_start_c, spec.oil_temp_end_c
+    parts = []
+    for k, (a, b) in enumerate(itertools.pairwise(edges)):
+        if b - a <= 0:
+            continue
+        temps = (t0 + (t1 - t0) * a / spec.duration_s, t0 + (t1 - t0) * b / spec.duration_s)
+        torque = episode.torque_nm if k == 1 else spec.torque_nm
+        part = dataclasses.replace(
+            spec, torque_nm=torque, duration_s=b - a, oil_temp_start_c=temps[0], oil_temp_end_c=temps[1], seed=spec.seed + k
+        )
+        parts.append(simulate_run(config, part, model=model))
+    return _joined(parts, spec)
+
+
+def simulate_to_log(
+    config: GearboxConfig,
+    spec: RigRunSpec,
+    path: str | os.PathLike[str],
+    *,
+    model: str = "signal",
+    episode: Episode | None = None,
+    start_s: float = 0.0,
+) -> Path:
+    """Simulate `spec` (with :func:`simulate_run`'s `model`, and the torque `episode` if given)
+    and write it to `path`."""
+    run = simulate_run(config, spec, model=model) if episode is None else simulate_episode(config, spec, episode, model=model)
+    return write_run(run, config, path, start_s=start_s)

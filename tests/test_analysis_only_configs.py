@@ -136,5 +136,5 @@ def test_the_config_reference_is_current():
 
     doc = Path(__file__).resolve().parents[1] / "docs" / "config-reference.md"
     assert doc.read_text() == config_reference(), "regenerate: gearwatch config reference > docs/config-reference.md"
-    for key in ("pinion_teeth", "rate_hz", "window_s", "features", "ball_diameter_mm", "bearing_stiffness_n_m", "warn"):
+    for key in ("pinion_teeth", "rate_hz", "window_s", "features", "ball_diameter_mm", "bearing_stiffness_n_m", "alert_high"):
         assert f"| `{key}` |" in doc.read_text()

@@ -132,13 +132,13 @@ def test_same_hand_spiral_pair(tmp_path):
 
 
 def test_alarm_limits_out_of_order(tmp_path):
-    path = _write_variant(tmp_path, lambda t: t.replace("warn = 6.0", "warn = 12.0"))
-    _one(path, "[alarms.rms_high] alarm", "above warn = 12")
+    path = _write_variant(tmp_path, lambda t: t.replace("alert_high = 6.0", "alert_high = 12.0"))
+    _one(path, "[alarms.rms_high] limits", "danger_high = 10 above alert_high = 12")
 
 
 def test_alarm_names_unknown_channel(tmp_path):
     path = _write_variant(
-        tmp_path, lambda t: t.replace('channel = "accel_pinion"\nwarn = 6.0', 'channel = "accel_gear"\nwarn = 6.0')
+        tmp_path, lambda t: t.replace('channel = "accel_pinion"\nalert_high = 6.0', 'channel = "accel_gear"\nalert_high = 6.0')
     )
     _one(path, "[alarms.rms_high] channel", "'accel_gear'", "accel_pinion")
 
@@ -177,7 +177,7 @@ def test_all_problems_reported_at_once(tmp_path, capsys):
         return (
             t.replace("pinion_teeth = 16", "pinion_teeth = 2")
             .replace("poisson_ratio = 0.29", "poisson_ratio = -1")
-            .replace("warn = 6.0", "warn = 60.0")
+            .replace("alert_high = 6.0", "alert_high = 60.0")
         )
 
     path = _write_variant(tmp_path, edit)
@@ -185,7 +185,7 @@ def test_all_problems_reported_at_once(tmp_path, capsys):
     code = main(["config", "check", str(path), str(SHIPPED["helicopter-stage1"])])
     out = capsys.readouterr().out
     assert code == 2
-    assert "pinion_teeth = 2" in out and "poisson_ratio = -1" in out and "warn = 60" in out
+    assert "pinion_teeth = 2" in out and "poisson_ratio = -1" in out and "alert_high = 60" in out
     assert "helicopter-stage1.toml: ok" in out
     assert "Traceback" not in out
 
@@ -235,6 +235,6 @@ def test_alarms_may_name_any_indicator_the_config_computes(tmp_path):
     # pinion_fm4 comes with the "tsa" group; input_bpfo_amp with the bearing named "input".
     for indicator in ("pinion_fm4", "input_bpfo_amp", "band_800_1200_rms", "velocity_rms_mm_s"):
         path = _write_variant(tmp_path, lambda t, i=indicator: t.replace('indicator = "kurtosis"', f'indicator = "{i}"'))
-        assert load_config(path).alarms["kurtosis_high"].indicator == indicator
+        assert load_config(path).alarms["kurtosis_high"].input == f"accel_pinion.{indicator}"
     path = _write_variant(tmp_path, lambda t: t.replace('indicator = "kurtosis"', 'indicator = "output_bpfo_amp"'))
     _one(path, "[alarms.kurtosis_high] indicator", "output_bpfo_amp")

@@ -47,8 +47,11 @@ BAD_VALUES = [
     (["twin", "orbit", "--set", "omega=-1"], "--set omega"),
     (["twin", "modes", "--gearbox", "helicopter-stage1", "--torque-nm", "-1"], "--torque-nm"),
     (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--rate-hz", "0"], "--rate-hz"),
-    # no abbreviations: --db is not taken as --dbc
-    (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--db", "x.db"], "--db"),
+    # no abbreviations: --fail is not taken as --fail-on, nor --sca as --scale
+    (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--fail", "alert"], "--fail"),
+    (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--sca", "2"], "--sca"),
+    (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--fail-on", "warn"], "--fail-on"),
+    (["alarms", "shelve", "rms_high", "--db", "x.db", "--for-s", "0"], "--for-s"),
 ]
 
 

@@ -2,8 +2,9 @@
 
 Every command has ``--help``. With ``--json`` a command prints one JSON document on stdout and
 everything else on stderr. Exit codes: 0 done; 1 the work failed (nothing readable, a damaged log
-under ``--strict``, an output that cannot be written); 2 a usage or config error (the flag or key
-named). A programming error is not dressed up as a user error: it shows its traceback.
+under ``--strict``, an output or store that cannot be written); 2 a usage or config error (the flag
+or key named); 3 ``analyze --fail-on`` saw an alarm of that severity raised (and nothing failed).
+A programming error is not dressed up as a user error: it shows its traceback.
 
 Compiled kernels are cached per user (``$XDG_CACHE_HOME/gearwatch/numba``, or ``NUMBA_CACHE_DIR``
 when set), never beside the installed code, so a second process does not recompile and an install
@@ -17,12 +18,12 @@ import os
 import sys
 from pathlib import Path
 
-from . import analyze, config, demo, inspect, simulate, twin
+from . import alarms, analyze, config, demo, inspect, simulate, twin
 from ._common import UsageError, err
 
 __all__ = ["build_parser", "kernel_cache_dir", "main"]
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_ALARM = 0, 1, 2, 3
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,11 +33,12 @@ def build_parser() -> argparse.ArgumentParser:
         prog="gearwatch",
         description="Condition monitoring of gearbox vibration with a physics twin of a spiral bevel gear pair.",
         epilog=f"shipped gearbox configs (use the name or a path): {', '.join(sorted(builtin_configs()))}. "
-        "Exit codes: 0 done, 1 the work failed, 2 a usage or config error.",
+        "Exit codes: 0 done, 1 the work failed, 2 a usage or config error, "
+        "3 an alarm of the --fail-on severity was raised (analyze).",
         allow_abbrev=False,
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for group in (demo, analyze, simulate, inspect, config, twin):
+    for group in (demo, analyze, simulate, inspect, config, twin, alarms):
         group.register(sub)
     _no_abbreviations(p)
     return p
@@ -105,6 +107,7 @@ def _run(argv: list[str] | None) -> int:
         return EXIT_USAGE
     from ingest.errors import IngestError
 
+    from ..alarms.errors import StoreError
     from ..config import ConfigError
 
     if getattr(args, "compiles", False):
@@ -114,7 +117,7 @@ def _run(argv: list[str] | None) -> int:
     except (UsageError, ConfigError) as exc:
         err(f"error: {exc}")
         return EXIT_USAGE
-    except IngestError as exc:
+    except (IngestError, StoreError) as exc:
         err(f"error: {exc}")
         return EXIT_FAILED
     except OSError as exc:

@@ -91,6 +91,19 @@ def range_a_b(text: str) -> tuple[float, float]:
     return (values[0], values[-1])
 
 
+def episode(text: str) -> Any:
+    """``START:END:TORQUE``: a torque episode of ``simulate``."""
+    from ..simulate import Episode
+
+    try:
+        a, b, tq = (_number(p) for p in text.split(":"))
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected START:END:TORQUE, for example 20:60:100") from None
+    if not (0 <= a < b and tq >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: needs 0 <= START < END and TORQUE >= 0")
+    return Episode(a, b, tq)
+
+
 def sweep_range(text: str) -> tuple[float, float, int]:
     """``A:B:N``: N values from A to B."""
     try:

@@ -43,6 +43,19 @@ def register(sub: Any) -> None:
         help="constant pinion-side speed to assume when the log has no speed channel",
     )
     a.add_argument("--strict", action="store_true", help="exit 1 when a log is damaged (the readable part is still analyzed)")
+    a.add_argument(
+        "--db",
+        metavar="FILE",
+        default=None,
+        help="alarm store (SQLite, created if missing): continue from its alarm states and baselines, and save "
+        "the events, states, baselines and feature frames there",
+    )
+    a.add_argument(
+        "--fail-on",
+        choices=("alert", "danger"),
+        default=None,
+        help="exit 3 when an alarm of this severity (or worse) was raised, for rig checks in CI",
+    )
     a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     a.set_defaults(func=run, compiles=True)
 
@@ -62,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         rate_hz=args.rate_hz,
         unit=args.unit,
         scale=args.scale,
+        db=args.db,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:
@@ -78,8 +92,30 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"analyzed {len(args.logs)} log(s), {len(res.table)} windows in {time.perf_counter() - t0:.1f} s")
         print_summary(res.summary)
+        _print_alarms(res.alarms)
         print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
-    return 1 if res.unreadable or (args.strict and damaged) else 0
+        if args.db:
+            print(f"alarms:   {args.db}")
+    if res.unreadable or (args.strict and damaged):
+        return 1
+    if args.fail_on and res.alarms is not None and res.alarms.raised(args.fail_on):
+        raised = res.alarms.raised(args.fail_on)
+        err(f"fail-on {args.fail_on}: {len(raised)} alarm(s) raised ({', '.join(sorted({e.alarm for e in raised}))})")
+        return 3
+    return 0
+
+
+def _print_alarms(run: Any) -> None:
+    from ..alarms.session import alarm_table
+
+    if run is None or not run.states:
+        return
+    raised = {s: len(run.raised(s)) for s in ("alert", "danger")}
+    print(f"\nalarms: {raised['alert']} raised at alert or worse, {raised['danger']} at danger, {run.floods} flood(s)")
+    for line in alarm_table(run):
+        print(f"  {line}")
+    for name, why in run.missing_inputs.items():
+        print(f"  {name}: not evaluated: {why}")
 
 
 def print_summary(summary: dict[str, Any], out: Any = None) -> None:

@@ -83,7 +83,7 @@ def check(args: argparse.Namespace) -> int:
             g = cfg.geometry
             pair = f"{g.pinion_teeth}/{g.gear_teeth} teeth" if g is not None else "no gear mesh"
             note = f"; {len(twin)} key(s) the twin would need are not given" if twin else ""
-            print(f"{path}: ok ({cfg.id}: {pair}, {len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm limits{note})")
+            print(f"{path}: ok ({cfg.id}: {pair}, {len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm rules{note})")
     bad = sum(not r["ok"] for r in results)
     if args.json:
         print_json({"ok": bad == 0, "configs": results})

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import err, gearbox, positive_float, print_json, range_a_b
+from ._common import UsageError, episode, err, gearbox, positive_float, print_json, range_a_b
 
 __all__ = ["register"]
 
@@ -27,6 +27,20 @@ def register(sub: Any) -> None:
         help="oil temperature, constant or ramping from A to B (°C; default 40)",
     )
     s.add_argument("--duration-s", type=positive_float, default=30.0, help="seconds (default: %(default)s)")
+    s.add_argument(
+        "--episode",
+        type=episode,
+        default=None,
+        metavar="START:END:TORQUE",
+        help="a torque episode: the torque at TORQUE N·m from START to END s (a fault or overload to test alarms on)",
+    )
+    s.add_argument(
+        "--start-s",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="start the run this long after the simulator's epoch, 2025-02-13T00:00Z (a later run; default: 0)",
+    )
     s.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     s.add_argument(
         "--model",
@@ -53,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
         duration_s=args.duration_s,
         seed=args.seed,
     )
-    path = simulate_to_log(config, spec, args.out, model=args.model)
+    if args.episode is not None and args.episode.end_s > args.duration_s:
+        raise UsageError(f"--episode ends at {args.episode.end_s:g} s, after the run's --duration-s {args.duration_s:g}")
+    path = simulate_to_log(config, spec, args.out, model=args.model, episode=args.episode, start_s=args.start_s)
     err(f"wrote {path} ({spec.duration_s:g} s at {spec.rate_hz:g} Hz, {spec.speed_rpm:g} rpm, {spec.torque_nm:g} N·m)")
     if args.json:
         print_json({"out": str(path), "bytes": path.stat().st_size})

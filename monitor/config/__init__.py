@@ -10,7 +10,7 @@ from __future__ import annotations
 from twin.geometry import pitch_cone_angles_deg
 
 from .loader import builtin_configs, builtin_dbcs, load_config, resolve_config_path
-from .schema import SENSOR_KINDS, AlarmLimit, Gearbox, OperatingConfig, SensorConfig
+from .schema import SENSOR_KINDS, Gearbox, OperatingConfig, SensorConfig
 from .units import UNITS, to_si
 from .validation import ConfigError, ConfigProblem
 
@@ -19,7 +19,6 @@ GearboxConfig = Gearbox  # the name before the config types moved into the packa
 __all__ = [
     "SENSOR_KINDS",
     "UNITS",
-    "AlarmLimit",
     "ConfigError",
     "ConfigProblem",
     "Gearbox",

@@ -28,8 +28,8 @@ from twin.dynamics import DynamicsSpec
 from twin.geometry import GearDrawing, pitch_cone_angles_deg
 from twin.material import GearMaterial
 
+from .alarm_rules import ZONE_INDICATOR, parse_alarms
 from .schema import (
-    ALARM_KEYS,
     ANALYSIS_KEYS,
     BEARING_KEYS,
     DYNAMICS_KEYS,
@@ -41,7 +41,6 @@ from .schema import (
     SENSOR_KEYS,
     TWIN,
     TWIN_SECTIONS,
-    AlarmLimit,
     Gearbox,
     OperatingConfig,
     SensorConfig,
@@ -50,9 +49,6 @@ from .units import TACH_DEFAULT_THRESHOLD, units_for
 from .validation import MISSING, Checker, ConfigError, ConfigProblem, Key
 
 __all__ = ["builtin_configs", "builtin_dbcs", "load_config", "resolve_config_path"]
-
-# indicators an alarm may name before the [analysis] section is known to be valid
-_BASIC_INDICATORS = ("rms", "sd", "peak", "crest_factor", "kurtosis", "mesh_h1_amp", "mesh_shift_rel")
 
 
 def load_config(path: str | os.PathLike[str]) -> Gearbox:
@@ -99,8 +95,11 @@ def load_config(path: str | os.PathLike[str]) -> Gearbox:
     dynamics = _twin_section(c, tables["dynamics"], "dynamics", DYNAMICS_KEYS, DynamicsSpec)
     parts = (geometry, material, sensors, operating, analysis, dynamics)
     gearbox = Gearbox(spath, gid, gb["description"], *parts, {}, bearings, dbc, tuple(c.deferred))
-    allowed = _BASIC_INDICATORS if c.problems else tuple(indicator_names(gearbox.feature_settings))
-    alarms = _alarms(c, tables["alarms"], sensors, allowed)
+    # the indicators rules may name (None: unknown while other sections have problems; not checked)
+    allowed = None if c.problems else tuple(indicator_names(gearbox.feature_settings))
+    if allowed is not None and "velocity_rms_mm_s" in allowed:
+        allowed += (ZONE_INDICATOR,)
+    alarms = parse_alarms(c, tables["alarms"], sensors, allowed)
     _cross_checks(c, geometry, sensors, operating, analysis, bearings)
     _can_checks(c, dbc, sensors)
     if c.problems:
@@ -224,21 +223,6 @@ def _bearings(c: Checker, t: dict[str, Any]) -> dict[str, BearingSpec]:
         if math.isfinite(ball) and math.isfinite(pitch) and not ball < pitch:
             c.problem(f"[{sec}] pitch_diameter_mm", pitch, f"more than ball_diameter_mm = {ball:g}")
         out[name] = BearingSpec(name=name, **v)
-    return out
-
-
-def _alarms(c: Checker, t: dict[str, Any], sensors: dict[str, SensorConfig], allowed: tuple[str, ...]) -> dict[str, AlarmLimit]:
-    out: dict[str, AlarmLimit] = {}
-    accels = tuple(s.name for s in sensors.values() if s.kind == "accelerometer")
-    keys = {k.name: k for k in ALARM_KEYS}
-    keys["indicator"] = keys["indicator"].but(choices=allowed)
-    keys["channel"] = keys["channel"].but(choices=accels or None)
-    for name, sec, at in c.subtables(t, "alarms"):
-        v = c.read(at, sec, tuple(keys.values()))
-        warn, alarm = v["warn"], v["alarm"]
-        if math.isfinite(warn) and math.isfinite(alarm) and not warn < alarm:
-            c.problem(f"[{sec}] alarm", alarm, f"a value above warn = {warn:g}")
-        out[name] = AlarmLimit(name=name, **v)
     return out
 
 

@@ -19,9 +19,11 @@ from twin.geometry import GearDrawing
 from twin.material import GearMaterial
 from twin.stiffness import IsoStiffness
 
+from ..alarms.rules import QUALITY_INPUTS, TWIN_INPUTS, AlarmRule
 from .validation import ConfigError, ConfigProblem, Key
 
 __all__ = [
+    "ALARM_CLASS_KEYS",
     "ALARM_KEYS",
     "ANALYSIS_KEYS",
     "BEARING_KEYS",
@@ -33,7 +35,6 @@ __all__ = [
     "SECTIONS",
     "SENSOR_KEYS",
     "SENSOR_KINDS",
-    "AlarmLimit",
     "Gearbox",
     "OperatingConfig",
     "SensorConfig",
@@ -130,10 +131,42 @@ DYNAMICS_KEYS = (
     Key("mesh_damping_ratio", ge=0, lt=1, needed_by=TWIN),
 )
 ALARM_KEYS = (
-    Key("indicator", "string"),  # choices: the indicators the config computes (the loader)
-    Key("channel", "string"),  # choices: the config's accelerometers
-    Key("warn"),
-    Key("alarm"),
+    # the input: exactly one of indicator (of `channel`), signal, quality, twin
+    Key("indicator", "string", default=None),  # choices: the indicators the config computes (the loader)
+    Key("channel", "string", default=None),  # an accelerometer (indicator), any sensor (quality "silent")
+    Key("signal", "string", default=None),  # a slow sensor: its value (speed in rpm)
+    Key("quality", "string", default=None, choices=QUALITY_INPUTS),
+    Key("twin", "string", default=None, choices=TWIN_INPUTS),
+    Key("alert_high", default=None),
+    Key("danger_high", default=None),
+    Key("alert_low", default=None),
+    Key("danger_low", default=None),
+    Key("deadband", default=0.0, ge=0),
+    Key("on_delay_s", default=0.0, ge=0, unit="s"),
+    Key("off_delay_s", default=0.0, ge=0, unit="s"),
+    Key("vote", "numbers", default=(1, 1), length=2, ge=1),
+    Key("measure", "string", default="value", choices=("value", "rate")),
+    Key("rate_window_s", default=60.0, gt=0, unit="s"),
+    Key("baseline_windows", "integer", default=0, ge=0),
+    Key("alert_k", default=None, gt=0),
+    Key("danger_k", default=None, gt=0),
+    Key("baseline_side", "string", default="high", choices=("high", "low", "both")),
+    Key("startup_s", default=0.0, ge=0, unit="s"),
+    Key("running_above_rpm", default=10.0, ge=0, unit="rpm"),
+    Key("steady_pct", default=None, gt=0, unit="%"),
+    Key("latch", "boolean", default=False),
+    Key("class_temperature", "string", default=None),  # the temperature sensor of the classes' bands
+    Key("description", "string", default=""),
+)
+ALARM_CLASS_KEYS = (
+    Key("name", "string"),
+    Key("speed_rpm", "numbers", default=None, length=2, ge=0, increasing=True),
+    Key("torque_nm", "numbers", default=None, length=2, increasing=True),
+    Key("temperature_c", "numbers", default=None, length=2, increasing=True),
+    Key("alert_high", default=None),
+    Key("danger_high", default=None),
+    Key("alert_low", default=None),
+    Key("danger_low", default=None),
 )
 # top-level tables: name -> required by every command (analysis needs the gearbox id and its
 # sensors; a rig without a gear mesh has no [geometry]; the twin's sections are asked for by the
@@ -185,17 +218,6 @@ class OperatingConfig:
 
 
 @dataclass(frozen=True, slots=True)
-class AlarmLimit:
-    """A two-level limit on one indicator of one accelerometer."""
-
-    name: str
-    indicator: str
-    channel: str
-    warn: float
-    alarm: float
-
-
-@dataclass(frozen=True, slots=True)
 class Gearbox:
     """A whole gearbox config, validated: each section as its package's own type."""
 
@@ -208,7 +230,7 @@ class Gearbox:
     operating: OperatingConfig | None
     analysis: AnalysisSettings
     dynamics: DynamicsSpec | None
-    alarms: dict[str, AlarmLimit] = field(default_factory=dict)
+    alarms: dict[str, AlarmRule] = field(default_factory=dict)
     bearings: dict[str, BearingSpec] = field(default_factory=dict)
     dbc: str | None = None  # the CAN database of the rig's CAN logs (resolved path)
     twin_missing: tuple[ConfigProblem, ...] = ()  # what the twin's commands would miss

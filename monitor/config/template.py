@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .schema import (
+    ALARM_CLASS_KEYS,
     ALARM_KEYS,
     ANALYSIS_KEYS,
     BEARING_KEYS,
@@ -78,11 +79,14 @@ def config_template(
         "overlap = 0.5",
         f"features = {_groups(teeth is not None)}",
         "",
-        "# [alarms.rms_high]",
+        "# [alarms.rms_high]             # docs/alarms.md",
         '# indicator = "rms"',
         f'# channel = "{sensor_name(accelerometers[0]) if accelerometers else "accel"}"',
-        "# warn = 6.0",
-        "# alarm = 10.0",
+        "# alert_high = 6.0",
+        "# danger_high = 10.0",
+        "# deadband = 0.5",
+        "# on_delay_s = 3",
+        "# off_delay_s = 10",
     ]
     return "\n".join(lines) + "\n"
 
@@ -109,6 +113,7 @@ def _describe(k: Key) -> tuple[str, str, str, str]:
         "number": "number",
         "integer": "integer",
         "string": "string",
+        "boolean": "boolean",
         "numbers": "list of numbers",
         "bands": "list of [low, high]",
     }[k.kind]
@@ -127,6 +132,10 @@ def _describe(k: Key) -> tuple[str, str, str, str]:
         default = "required"
     elif k.default is None:
         default = "from the tooth counts and the shaft angle" if k.name.startswith("pitch_cone") else "(none)"
+    elif isinstance(k.default, tuple) and all(isinstance(v, int | float) for v in k.default):
+        default = f"`[{', '.join(f'{v:g}' for v in k.default)}]`"
+    elif isinstance(k.default, bool):
+        default = f"`{str(k.default).lower()}`"
     else:
         default = f"`{k.default!r}`".replace("'", '"')
     return kind, k.unit, bounds, default
@@ -148,7 +157,22 @@ def config_reference() -> str:
         ("[analysis]", ANALYSIS_KEYS, "analysis windows and indicator groups (`features`: a list of the groups)"),
         ("[bearings.NAME]", BEARING_KEYS, "a rolling-element bearing, for its defect lines in the envelope"),
         ("[dynamics]", DYNAMICS_KEYS, "the twin's lumped masses, inertias, bearing stiffness and damping"),
-        ("[alarms.NAME]", ALARM_KEYS, "a two-level limit on an indicator the config computes, of one accelerometer"),
+        (
+            "[alarms.NAME]",
+            ALARM_KEYS,
+            "an alarm rule (docs/alarms.md): its input is exactly one of `indicator` (of the accelerometer "
+            "`channel`), `signal` (a slow sensor; speed in rpm), `quality` (`silent` of the sensor `channel`) "
+            "or `twin`; alert and danger levels on either side, fixed or learned from a baseline "
+            '(`baseline_windows` with `alert_k`/`danger_k`); `vote` is [M, N]; `measure = "rate"` sets '
+            "the limits in the input's unit per hour",
+        ),
+        (
+            "[[alarms.NAME.classes]]",
+            ALARM_CLASS_KEYS,
+            "an operating class of a rule: the bands ([low, high)) of speed, torque and temperature it "
+            "covers and its own limits (unset: the rule's); classes of one rule may not overlap, and a "
+            "rule with classes is not evaluated outside all of them",
+        ),
     ]
     out = [
         "# Gearbox config reference",

@@ -54,7 +54,7 @@ class ConfigError(ValueError):
 class Key:
     """One key of a config section: its name, what type of value it takes, its bounds and default.
 
-    ``kind`` is ``"number"``, ``"integer"``, ``"string"``, ``"numbers"`` (a list; ``length`` fixes
+    ``kind`` is ``"number"``, ``"integer"``, ``"string"``, ``"boolean"``, ``"numbers"`` (a list; ``length`` fixes
     its length, a length-2 list becomes a pair) or ``"bands"`` (a list of [low, high] pairs).
     ``default`` MISSING makes the key required.
     """
@@ -81,6 +81,8 @@ class Key:
             return f"one of {list(self.choices)}" if self.choices else "a string"
         if self.kind == "bands":
             return "a list of [low, high] pairs in Hz"
+        if self.kind == "boolean":
+            return "true or false"
         bounds = _bounds_text(self.gt, self.ge, self.lt, self.le)
         if self.kind == "numbers":
             shape = f"a list of {self.length} numbers" if self.length else "a list of numbers"
@@ -167,6 +169,11 @@ class Checker:
                 self.problem(where, MISSING, key.expected())
                 return _stand_in(key)
             return key.default
+        if key.kind == "boolean":
+            if not isinstance(value, bool):
+                self.problem(where, value, key.expected())
+                return False
+            return value
         read = {"number": self._number, "integer": self._number, "string": self._string}.get(key.kind)
         if read is not None:
             return read(where, key, value)
@@ -235,6 +242,8 @@ def _stand_in(key: Key) -> Any:
         return 0
     if key.kind == "string":
         return ""
+    if key.kind == "boolean":
+        return False
     if key.kind == "numbers":
         return (math.nan,) * key.length if key.length else ()
     if key.kind == "bands":

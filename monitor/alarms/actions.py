@@ -1,0 +1,84 @@
+"""Operator actions on stored alarms (``gearwatch alarms ack|shelve|unshelve|...``).
+
+An action needs no rules: it is a stimulus to the alarm's ISA-18.2 state machine
+(:class:`~monitor.alarms.states.AlarmStatus`), applied to the state the store holds and written
+back with its event in one transaction. Its time is the gearbox's clock -- the end of the last
+window the engine evaluated -- so a shelf's expiry is measured in the same time as the frames;
+the wall-clock time goes into the event's note.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any
+
+from .engine import AlarmEvent
+from .errors import StoreError
+from .rules import severity_name
+from .states import AlarmStatus, Transition
+from .store import AlarmStore
+
+__all__ = ["ACTIONS", "apply_action", "resolve_gearbox"]
+
+ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service")
+_NS = 1_000_000_000
+
+
+def resolve_gearbox(store: AlarmStore, gearbox: str | None) -> str:
+    """The gearbox an action or listing is about: the one given, or the store's only one."""
+    known = store.gearboxes()
+    if gearbox is not None:
+        if gearbox not in known:
+            raise StoreError(f"the store has no gearbox {gearbox!r} (it has {', '.join(known) or 'none'})")
+        return gearbox
+    if len(known) != 1:
+        raise StoreError(f"the store holds {len(known)} gearboxes ({', '.join(known) or 'none'}): name one with --gearbox")
+    return known[0]
+
+
+def apply_action(
+    store: AlarmStore, gearbox: str, alarm: str, action: str, *, note: str = "", duration_s: float | None = None
+) -> AlarmEvent | None:
+    """Apply `action` to the stored `alarm`; the event it made (None when it changed nothing:
+    acknowledging an acknowledged alarm, unshelving one that is not shelved)."""
+    if action not in ACTIONS:
+        raise ValueError(f"{action=} must be one of {ACTIONS}")
+    state = store.engine_state(gearbox)
+    rules = (state or {}).get("rules", {})
+    if alarm not in rules:
+        raise StoreError(f"gearbox {gearbox!r} has no stored alarm {alarm!r} (it has {', '.join(rules) or 'none'})")
+    assert state is not None
+    entry = rules[alarm]
+    status = AlarmStatus.from_dict(entry["status"])
+    now = int(state.get("last_time_ns") or 0)
+    step: Transition | None
+    if action == "shelve":
+        step = status.shelve(None if duration_s is None else now + round(duration_s * _NS))
+    else:
+        step = getattr(status, action)()
+    if step is None:
+        return None
+    kind, before, after = step
+    wall = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+    text = f"by operator at {wall}" + (f": {note}" if note else "")
+    if action == "shelve":
+        text += " (until unshelved)" if duration_s is None else f" (for {duration_s:g} s)"
+    event = AlarmEvent(
+        gearbox, alarm, now, kind, str(before), str(after), severity_name(status.level), _direction(status.level), note=text
+    )
+    entry["status"] = status.to_dict()
+    entry["since_ns"] = now
+    row: dict[str, Any] = {
+        "state": str(status.state()),
+        "severity": severity_name(status.level),
+        "direction": _direction(status.level),
+        "since_ns": now,
+        "last_value": entry.get("last_value"),
+        "raised": entry.get("raised", 0),
+    }
+    store.save(gearbox, state, [event], {alarm: row})
+    return event
+
+
+def _direction(level: int) -> str:
+    return "" if level == 0 else ("high" if level > 0 else "low")

@@ -1,0 +1,129 @@
+"""Alarm rules: what one ``[alarms.NAME]`` section of a gearbox config says, as types.
+
+A rule watches one input column of the feature frames: an indicator of an accelerometer
+(``accel_pinion.rms``), a slow signal (``oil_temp_c``), a data-quality count (``quality.clipped``),
+an ISO 20816 zone (``accel_pinion.iso20816_zone``, zones A-D as 1-4) or a twin output
+(``twin.s_b``). Its limits are two levels on each side -- *alert* and *danger*, the names of
+Bently Nevada's and SKF's racks (survey section 3) -- fixed, or learned from a baseline as
+median + k sigma (sigma from the median absolute deviation, so outliers in the learning period do
+not lift the limit), or set per operating class.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["INPUT_KINDS", "QUALITY_INPUTS", "TWIN_INPUTS", "AlarmRule", "Limits", "OperatingClass", "severity_name"]
+
+INPUT_KINDS = ("indicator", "signal", "quality", "zone", "twin")
+# data-quality inputs: counts of what the pipeline found in a window (the gearbox's readers and the
+# sample cleaning), and "silent" (1 where a sensor has no data in the window)
+QUALITY_INPUTS = ("clipped", "gaps", "dropped_frames", "skipped", "silent")
+# the twin's per-frame outputs (DESIGN's TwinEstimate); frames carry them once the Kalman twin runs
+TWIN_INPUTS = ("stiffness_dev_rel", "residual_rms", "residual_sd", "s_b", "risk_level")
+
+_NAN = math.nan
+
+
+def severity_name(level: int) -> str:
+    """``"alert"``/``"danger"`` of a signed condition level (+-1, +-2); ``""`` for 0."""
+    return ("", "alert", "danger")[min(abs(level), 2)]
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """Alert and danger levels on both sides; NaN where a level is not set.
+
+    A high level is reached at ``value >= limit``, a low one at ``value <= limit``.
+    """
+
+    alert_high: float = _NAN
+    danger_high: float = _NAN
+    alert_low: float = _NAN
+    danger_low: float = _NAN
+
+    def levels(self) -> tuple[float, float, float, float]:
+        return (self.alert_high, self.danger_high, self.alert_low, self.danger_low)
+
+    def any(self) -> bool:
+        return any(math.isfinite(v) for v in self.levels())
+
+    def order_problem(self) -> str | None:
+        """What is out of order (danger_low < alert_low < alert_high < danger_high, where set)."""
+        chain = [("danger_low", self.danger_low), ("alert_low", self.alert_low)]
+        chain += [("alert_high", self.alert_high), ("danger_high", self.danger_high)]
+        set_ = [(n, v) for n, v in chain if math.isfinite(v)]
+        for (n1, v1), (n2, v2) in itertools.pairwise(set_):
+            if not v1 < v2:
+                return f"{n2} = {v2:g} above {n1} = {v1:g}"
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class OperatingClass:
+    """A band of the operating point with its own limits (SKF's "operating classes", the racks'
+    speed bands). Ranges are ``[low, high)``; None: any value."""
+
+    name: str
+    speed_rpm: tuple[float, float] | None = None
+    torque_nm: tuple[float, float] | None = None
+    temperature_c: tuple[float, float] | None = None
+    limits: Limits | None = None  # None: the rule's limits (fixed or learned for this class)
+
+    def bands(self) -> dict[str, tuple[float, float]]:
+        out = {"speed_rpm": self.speed_rpm, "torque_nm": self.torque_nm, "temperature_c": self.temperature_c}
+        return {k: v for k, v in out.items() if v is not None}
+
+    def overlaps(self, other: OperatingClass) -> bool:
+        """Whether some operating point lies in both (a dimension either leaves open overlaps)."""
+        for key in ("speed_rpm", "torque_nm", "temperature_c"):
+            a, b = getattr(self, key), getattr(other, key)
+            if a is not None and b is not None and not (a[0] < b[1] and b[0] < a[1]):
+                return False
+        return True
+
+
+@dataclass(frozen=True, slots=True)
+class AlarmRule:
+    """One alarm of a gearbox: its input, limits and the logic that turns values into a condition.
+
+    ``measure = "rate"`` alarms on the input's least-squares slope over the last ``rate_window_s``
+    (limits then in the input's unit per hour) instead of its value. ``baseline_windows`` > 0 learns
+    the limits the rule leaves unset from the first that many evaluated windows (per operating
+    class): median + ``alert_k``/``danger_k`` sigma (``baseline_side`` "low" or "both" for the low
+    side). ``vote = (M, N)``: a level counts when M of the last N windows reach it. Delays in
+    seconds of frame time. ``startup_s``: suppressed by design for that long after the machine
+    starts (the speed rises above ``running_above_rpm``); no evaluation while stopped.
+    ``steady_pct``: no evaluation while the speed changed by more than that from the last window.
+    """
+
+    name: str
+    kind: str  # one of INPUT_KINDS
+    input: str  # the frames' column the rule reads
+    unit: str = ""
+    limits: Limits = field(default_factory=Limits)
+    deadband: float = 0.0
+    on_delay_s: float = 0.0
+    off_delay_s: float = 0.0
+    vote: tuple[int, int] = (1, 1)
+    measure: str = "value"
+    rate_window_s: float = 60.0
+    baseline_windows: int = 0
+    alert_k: float = _NAN
+    danger_k: float = _NAN
+    baseline_side: str = "high"
+    startup_s: float = 0.0
+    running_above_rpm: float = 10.0
+    steady_pct: float | None = None
+    latch: bool = False
+    classes: tuple[OperatingClass, ...] = ()
+    speed_column: str | None = None  # the frames' columns that place a window in a class
+    torque_column: str | None = None
+    temperature_column: str | None = None
+    description: str = ""
+
+    @property
+    def learns(self) -> bool:
+        return self.baseline_windows > 0 and (math.isfinite(self.alert_k) or math.isfinite(self.danger_k))

@@ -1,0 +1,300 @@
+"""The alarm event store: alarm events, alarm states, learned baselines and feature frames.
+
+:class:`AlarmStore` is the interface (``analyze --db``, ``gearwatch alarms`` and the service use
+nothing else), so another store -- the fleet's PostgreSQL -- can stand in; :class:`SqliteStore`
+is the one here. SQLite in WAL mode (readers never block the writer), one writer at a time (each
+write is one ``BEGIN IMMEDIATE`` transaction; a second writer waits up to ``busy_timeout_s``), and
+the schema versioned in ``PRAGMA user_version`` with forward migrations: opening an older file
+migrates it, a newer one is refused with a clear error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sqlite3
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Protocol
+
+from .engine import AlarmEvent
+from .errors import StoreError
+
+__all__ = ["SCHEMA_VERSION", "AlarmStore", "SqliteStore", "StoreError", "open_store"]
+
+# each migration takes the schema from version i to i + 1
+MIGRATIONS: tuple[str, ...] = (
+    # 1: the tables
+    """
+    CREATE TABLE alarm_events (
+        id INTEGER PRIMARY KEY AUTOINCREMENT,
+        gearbox TEXT NOT NULL,
+        alarm TEXT NOT NULL,
+        time_ns INTEGER NOT NULL,
+        kind TEXT NOT NULL,
+        state_before TEXT NOT NULL,
+        state_after TEXT NOT NULL,
+        severity TEXT NOT NULL,
+        direction TEXT NOT NULL,
+        value REAL,
+        limit_value REAL,
+        op_class TEXT NOT NULL,
+        frame TEXT NOT NULL,
+        note TEXT NOT NULL
+    );
+    CREATE TABLE engine_states (
+        gearbox TEXT PRIMARY KEY,
+        data TEXT NOT NULL,
+        updated_ns INTEGER
+    );
+    CREATE TABLE alarm_states (
+        gearbox TEXT NOT NULL,
+        alarm TEXT NOT NULL,
+        state TEXT NOT NULL,
+        severity TEXT NOT NULL,
+        direction TEXT NOT NULL,
+        since_ns INTEGER,
+        last_value REAL,
+        raised INTEGER NOT NULL,
+        PRIMARY KEY (gearbox, alarm)
+    );
+    CREATE TABLE baselines (
+        gearbox TEXT NOT NULL,
+        alarm TEXT NOT NULL,
+        op_class TEXT NOT NULL,
+        median REAL NOT NULL,
+        sigma REAL NOT NULL,
+        learned_ns INTEGER NOT NULL,
+        PRIMARY KEY (gearbox, alarm, op_class)
+    );
+    CREATE TABLE feature_frames (
+        gearbox TEXT NOT NULL,
+        frame TEXT NOT NULL,
+        start_ns INTEGER NOT NULL,
+        end_ns INTEGER NOT NULL,
+        data TEXT NOT NULL,
+        PRIMARY KEY (gearbox, frame)
+    );
+    """,
+    # 2: the lookups `alarms show` and the service make
+    """
+    CREATE INDEX alarm_events_by_alarm ON alarm_events (gearbox, alarm, time_ns);
+    CREATE INDEX feature_frames_by_time ON feature_frames (gearbox, end_ns);
+    """,
+)
+SCHEMA_VERSION = len(MIGRATIONS)
+
+
+class AlarmStore(Protocol):
+    """What gearwatch needs of an alarm store."""
+
+    def engine_state(self, gearbox: str) -> dict[str, Any] | None: ...
+
+    def save(
+        self, gearbox: str, state: Mapping[str, Any], events: Sequence[AlarmEvent], states: Mapping[str, Mapping[str, Any]]
+    ) -> None: ...
+
+    def add_frames(self, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int: ...
+
+    def events(self, gearbox: str | None = None, alarm: str | None = None, limit: int | None = None) -> list[AlarmEvent]: ...
+
+    def alarm_states(self, gearbox: str | None = None) -> list[dict[str, Any]]: ...
+
+    def gearboxes(self) -> list[str]: ...
+
+    def close(self) -> None: ...
+
+
+def _num(x: Any) -> float | None:
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
+
+
+class SqliteStore:
+    """An :class:`AlarmStore` in one SQLite file (created on first use)."""
+
+    def __init__(self, path: str | os.PathLike[str], *, busy_timeout_s: float = 10.0) -> None:
+        self.path = os.fspath(path)
+        if Path(self.path).is_dir():
+            raise StoreError(f"{self.path}: is a folder; --db takes a SQLite file (created if missing)")
+        try:
+            self._db = sqlite3.connect(self.path, timeout=busy_timeout_s, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA foreign_keys=ON")
+            self._migrate()
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{self.path}: not a usable SQLite store ({exc})") from None
+
+    def __enter__(self) -> SqliteStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._db.close()
+
+    @property
+    def version(self) -> int:
+        return int(self._db.execute("PRAGMA user_version").fetchone()[0])
+
+    def _migrate(self) -> None:
+        with self._write():
+            have = self.version
+            if have > SCHEMA_VERSION:
+                raise StoreError(
+                    f"{self.path}: store schema version {have} is newer than this gearwatch's "
+                    f"({SCHEMA_VERSION}); upgrade gearwatch"
+                )
+            if have == 0 and self._db.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]:
+                raise StoreError(
+                    f"{self.path}: a SQLite file that is not a gearwatch store (it has tables but no schema version)"
+                )
+            for version in range(have, SCHEMA_VERSION):
+                for statement in MIGRATIONS[version].split(";"):
+                    if statement.strip():
+                        self._db.execute(statement)
+                self._db.execute(f"PRAGMA user_version = {version + 1}")
+
+    @contextmanager
+    def _write(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction (BEGIN IMMEDIATE: the one writer; others wait for the lock)."""
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as exc:
+            raise StoreError(f"{self.path}: cannot take the write lock ({exc}); is another gearwatch writing to it?") from None
+        try:
+            yield self._db
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+        self._db.execute("COMMIT")
+
+    # -- writing ----------------------------------------------------------------------------
+
+    def save(
+        self, gearbox: str, state: Mapping[str, Any], events: Sequence[AlarmEvent], states: Mapping[str, Mapping[str, Any]]
+    ) -> None:
+        """The engine's state, its new events and each alarm's state, in one transaction."""
+        with self._write() as db:
+            db.execute(
+                "INSERT OR REPLACE INTO engine_states (gearbox, data, updated_ns) VALUES (?, ?, ?)",
+                (gearbox, json.dumps(state), state.get("last_time_ns")),
+            )
+            db.executemany(
+                "INSERT INTO alarm_events (gearbox, alarm, time_ns, kind, state_before, state_after, severity, "
+                "direction, value, limit_value, op_class, frame, note) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                [
+                    (
+                        e.gearbox,
+                        e.alarm,
+                        e.time_ns,
+                        e.kind,
+                        e.state_before,
+                        e.state_after,
+                        e.severity,
+                        e.direction,
+                        _num(e.value),
+                        _num(e.limit),
+                        e.op_class,
+                        e.frame,
+                        e.note,
+                    )
+                    for e in events
+                ],
+            )
+            for alarm, s in states.items():
+                db.execute(
+                    "INSERT OR REPLACE INTO alarm_states "
+                    "(gearbox, alarm, state, severity, direction, since_ns, last_value, raised) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    (
+                        gearbox,
+                        alarm,
+                        s["state"],
+                        s["severity"],
+                        s["direction"],
+                        s["since_ns"],
+                        _num(s["last_value"]),
+                        s["raised"],
+                    ),
+                )
+                for op_class, b in s.get("baselines", {}).items():
+                    db.execute(
+                        "INSERT OR REPLACE INTO baselines (gearbox, alarm, op_class, median, sigma, learned_ns) "
+                        "VALUES (?, ?, ?, ?, ?, ?)",
+                        (gearbox, alarm, op_class, b["median"], b["sigma"], b["learned_ns"]),
+                    )
+
+    def add_frames(self, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
+        """Feature frames (one table row each: ``frame``, ``start_ns``, ``end_ns`` and values);
+        a frame stored before is replaced. Returns how many were written."""
+        data = [
+            (
+                gearbox,
+                str(r["frame"]),
+                int(r["start_ns"]),
+                int(r["end_ns"]),
+                json.dumps({k: _num(v) if isinstance(v, float) else v for k, v in r.items()}),
+            )
+            for r in rows
+        ]
+        with self._write() as db:
+            db.executemany(
+                "INSERT OR REPLACE INTO feature_frames (gearbox, frame, start_ns, end_ns, data) VALUES (?, ?, ?, ?, ?)", data
+            )
+        return len(data)
+
+    # -- reading ----------------------------------------------------------------------------
+
+    def engine_state(self, gearbox: str) -> dict[str, Any] | None:
+        row = self._db.execute("SELECT data FROM engine_states WHERE gearbox = ?", (gearbox,)).fetchone()
+        return None if row is None else dict(json.loads(row[0]))
+
+    def events(self, gearbox: str | None = None, alarm: str | None = None, limit: int | None = None) -> list[AlarmEvent]:
+        """Events in the order they happened (the last `limit` of them)."""
+        where, args = _where(gearbox=gearbox, alarm=alarm)
+        sql = (
+            "SELECT gearbox, alarm, time_ns, kind, state_before, state_after, severity, direction, value, limit_value, "
+            f"op_class, frame, note FROM alarm_events{where} ORDER BY time_ns DESC, id DESC"
+        )
+        if limit is not None:
+            sql += f" LIMIT {int(limit)}"
+        out = [
+            AlarmEvent(g, a, t, k, sb, sa, sev, d, math.nan if v is None else v, math.nan if lim is None else lim, oc, fr, no)
+            for g, a, t, k, sb, sa, sev, d, v, lim, oc, fr, no in self._db.execute(sql, args)
+        ]
+        return out[::-1]
+
+    def alarm_states(self, gearbox: str | None = None) -> list[dict[str, Any]]:
+        where, args = _where(gearbox=gearbox)
+        cols = ("gearbox", "alarm", "state", "severity", "direction", "since_ns", "last_value", "raised")
+        rows = self._db.execute(f"SELECT {', '.join(cols)} FROM alarm_states{where} ORDER BY gearbox, alarm", args)
+        return [dict(zip(cols, r, strict=True)) for r in rows]
+
+    def baselines(self, gearbox: str | None = None) -> list[dict[str, Any]]:
+        where, args = _where(gearbox=gearbox)
+        cols = ("gearbox", "alarm", "op_class", "median", "sigma", "learned_ns")
+        rows = self._db.execute(f"SELECT {', '.join(cols)} FROM baselines{where} ORDER BY gearbox, alarm, op_class", args)
+        return [dict(zip(cols, r, strict=True)) for r in rows]
+
+    def frame_count(self, gearbox: str | None = None) -> int:
+        where, args = _where(gearbox=gearbox)
+        return int(self._db.execute(f"SELECT count(*) FROM feature_frames{where}", args).fetchone()[0])
+
+    def gearboxes(self) -> list[str]:
+        rows = self._db.execute("SELECT gearbox FROM engine_states UNION SELECT gearbox FROM alarm_states ORDER BY 1")
+        return [r[0] for r in rows]
+
+
+def _where(**equal: str | None) -> tuple[str, tuple[str, ...]]:
+    used = {k: v for k, v in equal.items() if v is not None}
+    if not used:
+        return "", ()
+    return " WHERE " + " AND ".join(f"{k} = ?" for k in used), tuple(used.values())
+
+
+def open_store(path: str | os.PathLike[str]) -> SqliteStore:
+    """The store at `path` (a SQLite file, created with the current schema if missing)."""
+    return SqliteStore(path)

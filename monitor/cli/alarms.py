@@ -1,0 +1,117 @@
+"""``gearwatch alarms``: the alarms an alarm store holds, and an operator's actions on them."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ._common import UsageError, err, positive_float, print_json
+
+__all__ = ["register"]
+
+_ACTIONS = {
+    "ack": ("acknowledge", "acknowledge an alarm (resets a latched one)"),
+    "shelve": ("shelve", "shelve an alarm: not annunciated until unshelved or the shelf expires"),
+    "unshelve": ("unshelve", "unshelve an alarm"),
+    "disable": ("remove_from_service", "take an alarm out of service"),
+    "enable": ("return_to_service", "return an alarm to service"),
+}
+
+
+def _common(p: Any, *, alarm: bool) -> None:
+    p.add_argument("--db", required=True, metavar="FILE", help="the alarm store (SQLite) that analyze --db wrote")
+    p.add_argument("--gearbox", metavar="ID", default=None, help="the gearbox id (default: the store's only gearbox)")
+    if alarm:
+        p.add_argument("alarm", metavar="ALARM", help="the alarm's name (its [alarms.NAME] section)")
+    p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+
+
+def register(sub: Any) -> None:
+    a = sub.add_parser(
+        "alarms",
+        help="list, show, acknowledge and shelve stored alarms",
+        description="The alarms of an alarm store (analyze --db FILE) and operator actions on them. "
+        "States follow ISA-18.2: normal, unacknowledged, acknowledged, rtn_unacknowledged, latched, shelved, "
+        "suppressed_by_design, out_of_service. An action's time is the gearbox's last evaluated window.",
+    )
+    s = a.add_subparsers(dest="alarms_command", metavar="ACTION", required=True)
+    p = s.add_parser("list", help="each alarm's state", description="Each stored alarm's state, severity and raise count.")
+    _common(p, alarm=False)
+    p.add_argument("--active", action="store_true", help="only alarms not in the normal state")
+    p.set_defaults(func=run_list)
+    p = s.add_parser("show", help="one alarm's state and events", description="One alarm's state and its events.")
+    _common(p, alarm=True)
+    p.add_argument("--limit", type=int, default=50, help="the last N events (default: %(default)s)")
+    p.set_defaults(func=run_show)
+    for name, (action, what) in _ACTIONS.items():
+        p = s.add_parser(name, help=what, description=what[0].upper() + what[1:] + ".")
+        _common(p, alarm=True)
+        p.add_argument("--note", default="", help="a note for the event (who, why)")
+        if name == "shelve":
+            group = p.add_mutually_exclusive_group(required=True)
+            group.add_argument("--for-s", type=positive_float, metavar="SECONDS", help="shelve for this long (frame time)")
+            group.add_argument("--until-unshelved", action="store_true", help="a one-shot shelve, until unshelve")
+        p.set_defaults(func=run_action, action=action)
+
+
+def _open(args: argparse.Namespace) -> Any:
+    from pathlib import Path
+
+    from ..alarms.store import open_store
+
+    if not Path(args.db).is_file():
+        raise UsageError(f"--db {args.db}: no such alarm store (analyze --db {args.db} writes one)")
+    return open_store(args.db)
+
+
+def run_list(args: argparse.Namespace) -> int:
+    from ..alarms.actions import resolve_gearbox
+
+    with _open(args) as store:
+        gearbox = resolve_gearbox(store, args.gearbox) if args.gearbox else None
+        rows = [r for r in store.alarm_states(gearbox) if not args.active or r["state"] != "normal"]
+    if args.json:
+        print_json({"alarms": rows})
+        return 0
+    print(f"{'gearbox':<18} {'alarm':<20} {'state':<20} {'severity':<8} {'raised':>6}  last value")
+    for r in rows:
+        last = "" if r["last_value"] is None else f"{r['last_value']:.4g}"
+        print(f"{r['gearbox']:<18} {r['alarm']:<20} {r['state']:<20} {r['severity'] or '-':<8} {r['raised']:>6}  {last}")
+    return 0
+
+
+def run_show(args: argparse.Namespace) -> int:
+    from ..alarms.actions import resolve_gearbox
+
+    with _open(args) as store:
+        gearbox = resolve_gearbox(store, args.gearbox)
+        state = next((r for r in store.alarm_states(gearbox) if r["alarm"] == args.alarm), None)
+        if state is None:
+            raise UsageError(f"gearbox {gearbox!r} has no stored alarm {args.alarm!r}")
+        events = store.events(gearbox, args.alarm, limit=args.limit)
+    if args.json:
+        print_json({"state": state, "events": [e.to_dict() for e in events]})
+        return 0
+    print(f"{gearbox} / {args.alarm}: {state['state']} {state['severity']} (raised {state['raised']} times)")
+    for e in events:
+        value = "" if e.value != e.value else f" value {e.value:.4g}"
+        limit = "" if e.limit != e.limit else f" limit {e.limit:.4g}"
+        line = f"  {e.time_ns / 1e9:.3f} s  {e.kind:<20} -> {e.state_after:<20} {e.severity}{value}{limit}"
+        print(f"{line} {e.frame} {e.note}".rstrip())
+    return 0
+
+
+def run_action(args: argparse.Namespace) -> int:
+    from ..alarms.actions import apply_action, resolve_gearbox
+
+    with _open(args) as store:
+        gearbox = resolve_gearbox(store, args.gearbox)
+        duration = getattr(args, "for_s", None)
+        event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration)
+    if event is None:
+        err(f"{gearbox} / {args.alarm}: nothing to {args.alarms_command} (its state did not change)")
+    elif not args.json:
+        print(f"{gearbox} / {args.alarm}: {event.kind}: {event.state_before} -> {event.state_after}")
+    if args.json:
+        print_json({"event": None if event is None else event.to_dict()})
+    return 0
