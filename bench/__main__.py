@@ -478,6 +478,81 @@ def bench_analyze_end_to_end(quick: bool) -> dict[str, object]:
     return _result("analyze_end_to_end", "samples/s", n_samples / t_ours, n_samples / t_bare, what)
 
 
+def _alarm_inputs(n: int) -> object:
+    """`n` frames of the scuffing rig's alarm inputs: noise about a healthy level with overload
+    episodes (RMS and kurtosis over their limits), a slow resonance drift, torque steps."""
+    from monitor.alarms.engine import AlarmInputs
+
+    rng = np.random.default_rng(1)
+    k = np.arange(n)
+    episode = (k // 400) % 5 == 4
+    torque = np.where((k // 1000) % 2 == 0, 20.0, 100.0)
+    cols = {
+        "accel_pinion.rms": 3.6 + 0.1 * rng.standard_normal(n) + 5.0 * episode,
+        "accel_pinion.kurtosis": 3.2 + 0.2 * rng.standard_normal(n) + 3.0 * episode,
+        "accel_pinion.resonance_hz": 1000.0 - 0.002 * k + rng.standard_normal(n),
+        "quality.clipped": (rng.random(n) < 0.001).astype(float),
+        "quality.oil_temp.silent": np.zeros(n),
+        "speed_rpm": np.full(n, 1200.0),
+        "torque_nm": torque,
+        "oil_temp_c": 40.0 + 40.0 * k / n,
+    }
+    t = (np.arange(n, dtype=np.int64) + 2) * 500_000_000
+    return AlarmInputs(t, [str(i) for i in range(n)], cols)
+
+
+def bench_alarm_rules(quick: bool) -> dict[str, object]:
+    """The scuffing rig's 5 alarm rules (deadband, votes, delays, start-up, operating classes, a
+    learned baseline) over frames in one batch (the analyze path): rule-window evaluations per second,
+    against the same condition logic as a plain Python loop (the kernel's reference). Also the
+    streaming figure, one frame per call as the service feeds them."""
+    from monitor.alarms.engine import AlarmEngine
+    from monitor.alarms.kernel import condition_levels_ref, new_state
+    from monitor.config import builtin_configs, load_config
+
+    rules = load_config(builtin_configs()["scuffing-rig"]).alarms
+    n = 50_000 if quick else 400_000
+    inputs = _alarm_inputs(n)
+    AlarmEngine("rig", rules).process(_alarm_inputs(100))  # compile (or load) the kernel first
+    repeats = 3 if quick else 5
+    t_ours = _median_time(lambda: AlarmEngine("rig", rules).process(inputs), repeats)
+    n_ref = n // 10
+    limits = np.tile([6.0, 10.0, np.nan, np.nan], (n_ref, 1))
+    values = np.asarray(inputs.columns["accel_pinion.rms"][:n_ref])
+    ok = np.ones(n_ref, dtype=bool)
+
+    def reference() -> None:
+        for _ in range(len(rules)):
+            state, ring = new_state(3)
+            condition_levels_ref(
+                values,
+                inputs.time_ns[:n_ref],
+                ok,
+                limits,
+                deadband=0.3,
+                vote_m=2,
+                on_delay_ns=3 * 10**9,
+                off_delay_ns=10 * 10**9,
+                state=state,
+                ring=ring,
+            )
+
+    t_ref = _median_time(reference, repeats)
+    stream = _alarm_inputs(2000)
+    engine = AlarmEngine("rig", rules)
+    t0 = time.perf_counter()
+    for i in range(len(stream)):
+        engine.process(stream.slice(i, i + 1))
+    t_stream = (time.perf_counter() - t0) / len(stream)
+    ours = n * len(rules) / t_ours
+    what = (
+        f"{len(rules)} rules x {n} windows in {t_ours:.3f} s (goal 1e6 rule-windows/s per core); streaming one "
+        f"frame per call: {t_stream * 1e6:.0f} us per frame for all {len(rules)} rules "
+        f"({len(rules) / t_stream:.3g} rule-windows/s)"
+    )
+    return _result("alarm_rules", "rule-windows/s", ours, n_ref * len(rules) / t_ref, what)
+
+
 def _result(name: str, unit: str, ours: float, baseline: float, what: str) -> dict[str, object]:
     return {"name": name, "unit": unit, "ours": ours, "baseline": baseline, "ratio": ours / baseline, "what": what}
 
@@ -494,6 +569,7 @@ BENCHMARKS = {
     "kv_sweep": bench_kv_sweep,
     "analyze_end_to_end": bench_analyze_end_to_end,
     "cli_startup": bench_cli_startup,
+    "alarm_rules": bench_alarm_rules,
 }
 
 

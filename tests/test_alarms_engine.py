@@ -330,10 +330,10 @@ def test_a_stream_cut_anywhere_and_restarted_from_its_saved_state_gives_the_same
     _, expected = run(r, whole)
     cut = min(cut, len(v))
     engine = AlarmEngine("gb", {"r": r})
-    got = engine.process(AlarmInputs(whole.time_ns[:cut], whole.frame_ids[:cut], {"x": whole.columns["x"][:cut]}))
+    got = engine.process(whole.slice(0, cut))
     saved = json.loads(json.dumps(engine.state_dict()))  # through JSON, as the store keeps it
     again = AlarmEngine("gb", {"r": r}, saved)
-    got += again.process(whole.tail(cut))
+    got += again.process(whole.slice(cut))
     assert got == expected
 
 

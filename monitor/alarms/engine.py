@@ -57,8 +57,10 @@ class AlarmInputs:
             return None
         return np.asarray(self.columns[name], dtype=np.float64)
 
-    def tail(self, start: int) -> AlarmInputs:
-        return AlarmInputs(self.time_ns[start:], self.frame_ids[start:], {k: v[start:] for k, v in self.columns.items()})
+    def slice(self, start: int, stop: int | None = None) -> AlarmInputs:
+        """Frames ``start`` to ``stop`` (the rest with no ``stop``)."""
+        cut = slice(start, stop)
+        return AlarmInputs(self.time_ns[cut], self.frame_ids[cut], {k: v[cut] for k, v in self.columns.items()})
 
 
 @dataclass(frozen=True, slots=True)
@@ -321,7 +323,7 @@ class AlarmEngine:
         if self.last_time_ns is not None and len(t_all):
             first_new = int(np.searchsorted(t_all, self.last_time_ns, side="right"))
             self.already_evaluated += first_new
-            inputs = inputs.tail(first_new)
+            inputs = inputs.slice(first_new)
         if not len(inputs):
             return []
         events: list[AlarmEvent] = []

@@ -9,7 +9,7 @@ from typing import Any
 
 from ._common import err, gearbox, positive_float, print_json
 
-__all__ = ["print_summary", "register"]
+__all__ = ["print_alarms", "print_summary", "register"]
 
 
 def register(sub: Any) -> None:
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"analyzed {len(args.logs)} log(s), {len(res.table)} windows in {time.perf_counter() - t0:.1f} s")
         print_summary(res.summary)
-        _print_alarms(res.alarms)
+        print_alarms(res.alarms)
         print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
         if args.db:
             print(f"alarms:   {args.db}")
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_alarms(run: Any) -> None:
+def print_alarms(run: Any) -> None:
     from ..alarms.session import alarm_table
 
     if run is None or not run.states:

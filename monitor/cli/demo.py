@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ._common import err, positive_float, print_json
-from .analyze import print_summary
+from .analyze import print_alarms, print_summary
 
 __all__ = ["register"]
 
@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
         f"{len(res.table)} windows of {config.analysis.window_s:g} s)"
     )
     print_summary(res.summary)
+    print_alarms(res.alarms)
     print(
         f"\npaper b (Zheng et al. 2025) measured at 1200 rpm / 20 N·m for 40→80 °C oil: "
         f"RMS +{100 * PAPER_B_RMS_RISE[(1200.0, 20.0)]:.2f} %, SD +{100 * PAPER_B_SD_RISE[(1200.0, 20.0)]:.2f} %"
