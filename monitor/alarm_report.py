@@ -80,6 +80,10 @@ def alarm_section(run: AlarmRun | None, t0_ns: int) -> list[str]:
         )
         + ".</p>"
     )
+    bad = run.bad_actors
+    if bad["top"]:
+        top = ", ".join(f"{html.escape(b['alarm'])} ({b['raised']})" for b in bad["top"])
+        parts.append(f"<p>Raised most often: {top} — {100 * bad['top_share']:.0f} % of all {bad['total_raised']} raises.</p>")
     rows = "".join(
         f"<tr><td style='text-align:left'>{html.escape(n)}</td><td>{html.escape(s['state'])}</td><td>{s['severity'] or '-'}</td>"
         f"<td>{s['raised']}</td><td>{s['evaluated']}</td><td style='text-align:left'>"

@@ -223,7 +223,8 @@ def temperature_steps(df: pd.DataFrame, config: GearboxConfig, tcol: str, step_c
 
     The fit is RMS (and SD) linear in temperature over all windows; ``rise_per_40k`` is its slope
     times 40 K over its value at the lowest temperature -- comparable with paper b's 40->80 degC
-    increases.
+    increases. It is made only when the temperature spans at least one step: a slope over a
+    fraction of a kelvin (a constant-temperature run's sensor noise) says nothing about 40 K.
     """
     out: dict[str, object] = {"temperature_column": tcol, "step_c": step_c, "channels": {}}
     temps = df[tcol].to_numpy(dtype=float)
@@ -257,10 +258,13 @@ def temperature_steps(df: pd.DataFrame, config: GearboxConfig, tcol: str, step_c
         for ind in ("rms", "sd"):
             y = df[f"{s.name}.{ind}"].to_numpy(dtype=float)
             good = ok & np.isfinite(y)
-            if good.sum() >= 3 and np.ptp(temps[good]) > 0:
+            if good.sum() >= 3 and np.ptp(temps[good]) >= step_c:
                 slope, icept = np.polyfit(temps[good], y[good], 1)
                 fit[f"{ind}_slope_per_k"] = float(slope)
                 fit[f"{ind}_rise_per_40k_pct"] = float(100.0 * slope * 40.0 / (icept + slope * tmin))
-        table[s.name] = {"steps": rows, "fit": fit}
+        entry_out: dict[str, object] = {"steps": rows, "fit": fit}
+        if not fit:
+            entry_out["fit_note"] = f"no fit: {tcol} spans {float(np.ptp(temps[ok])):.2f} K, under one {step_c:g} K step"
+        table[s.name] = entry_out
     out["channels"] = table
     return out

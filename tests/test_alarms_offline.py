@@ -89,6 +89,9 @@ def test_a_healthy_run_raises_no_alarm(logs, tmp_path, capsys):
     assert kinds == {"suppress", "unsuppress"}  # the start-up suppression of each rule that has one
     assert summary["alarms"]["raised"] == {"alert": 0, "danger": 0}
     assert all(s["state"] == "normal" for s in summary["alarms"]["states"].values())
+    # at a constant 40 degC the oil temperature spans its sensor's noise only: no slope per 40 K
+    steps = summary["temperature_steps"]["channels"]["accel_pinion"]
+    assert steps["fit"] == {} and "under one 10 K step" in steps["fit_note"]
 
 
 def test_fail_on_exits_3_on_a_raised_alarm_of_that_severity(logs, tmp_path):
@@ -150,6 +153,19 @@ def test_shelve_list_and_show_through_the_command_line(logs, tmp_path, capsys):
     assert main(["alarms", "ack", "nosuch", "--db", str(db)]) == 1
     assert "no stored alarm 'nosuch'" in capsys.readouterr().err
     assert main(["alarms", "list", "--db", str(tmp_path / "missing.db")]) == 2
+    assert main(["alarms", "unshelve", "kurtosis_high", "--db", str(db)]) == 0
+    assert main(["alarms", "disable", "rms_high", "--db", str(db), "--json"]) == 0
+    capsys.readouterr()
+    assert main(["alarms", "list", "--db", str(db), "--json"]) == 0
+    states = {r["alarm"]: r["state"] for r in json.loads(capsys.readouterr().out)["alarms"]}
+    assert (states["kurtosis_high"], states["rms_high"]) == ("normal", "out_of_service")
+    assert main(["alarms", "enable", "rms_high", "--db", str(db)]) == 0
+    assert "return_to_service: out_of_service -> normal" in capsys.readouterr().out  # it had cleared
+    assert (
+        main(["analyze", str(logs["fault"]), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "x"), "--db", str(tmp_path)])
+        == 1
+    )
+    assert "is a folder; --db takes a SQLite file" in capsys.readouterr().err
 
 
 def test_store_schema_migrates_forward_and_refuses_newer_or_foreign_files(tmp_path):

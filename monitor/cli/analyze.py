@@ -158,6 +158,8 @@ def _print_steps(steps: dict[str, Any], out: Any) -> None:
                 file=out,
             )
         fit = entry.get("fit", {})
+        if entry.get("fit_note"):
+            print(f"  {entry['fit_note']}", file=out)
         if fit:
             print(
                 f"  linear fit: RMS {fit['rms_rise_per_40k_pct']:+.2f} % and SD {fit['sd_rise_per_40k_pct']:+.2f} % per 40 K",
