@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from .contact import ToothContact, contact_force, contact_gaps
 from .dynamics import EightDof
 from .errors import TwinError
 
@@ -112,6 +113,7 @@ class GearPairModel:
     load_torque_nm: float = 0.0  # on the gear
     backlash_m: float = 0.0  # total, along the line of action; 0: teeth may still separate (one-sided contact)
     allow_separation: bool = True  # False: a linear spring in tension too (the smooth test case)
+    contact: ToothContact | None = None  # the loaded tooth contact (twin.contact), instead of `excitation`
 
     @property
     def static_mesh_force_n(self) -> float:
@@ -143,6 +145,19 @@ class GearPairModel:
             eps_load, g.face_contact_ratio, harmonics=harmonics, te_amplitude_m=te_amplitude_m
         )
         return cls(linear, ex, load_torque_nm=load_torque_nm, backlash_m=backlash_m)
+
+    @classmethod
+    def with_contact(
+        cls, linear: EightDof, contact: ToothContact, *, load_torque_nm: float, backlash_m: float = 1e-4
+    ) -> GearPairModel:
+        """The pair under a gear load with its loaded tooth contact (:mod:`twin.contact`); the linear
+        model's mesh stiffness (its modes, the mesh damper) becomes the contact's mean loaded one."""
+        import dataclasses
+
+        force = load_torque_nm / linear.rotation_radii_m[1]
+        _, stiffness, _ = contact.loaded(force, points=64)
+        lin = dataclasses.replace(linear, mesh_stiffness_n_m=float(np.mean(stiffness)))
+        return cls(lin, MeshExcitation(), load_torque_nm=load_torque_nm, backlash_m=backlash_m, contact=contact)
 
     def matrices(self) -> tuple[np.ndarray, ...]:
         lin = self.linear
@@ -337,6 +352,114 @@ def _integrate(
     return ts[:rec], ys[:rec], ds[:rec], fs[:rec], ws[:rec], open_steps
 
 
+@nb.njit(cache=True, inline="always")
+def _rhs_contact(
+    y: np.ndarray, acc: float, p: np.ndarray, m: np.ndarray, kb: np.ndarray, cb: np.ndarray, v: np.ndarray,
+    kc: np.ndarray, gc: np.ndarray, row: int, out: np.ndarray,
+) -> tuple[float, float, bool]:  # fmt: skip
+    """dy/dt into `out` with the tooth contact's slice-pairs (row `row` of `kc`, `gc`) carrying the
+    mesh: (delta, mesh force, drive flanks touching). The coast flanks touch a full backlash behind."""
+    ratio, jg, load = p[P_RADII_RATIO], p[P_GEAR_INERTIA], p[P_LOAD]
+    km, ch, backlash = p[P_K_MESH], p[P_C_MESH], p[P_BACKLASH]
+    delta = 0.0
+    ddelta = 0.0
+    for i in range(8):
+        delta += v[i] * y[i]
+        ddelta += v[i] * y[8 + i]
+    elastic, _ = contact_force(delta, kc, gc, row)
+    touching = elastic > 0.0
+    if touching:
+        force = elastic + ch * ddelta
+    elif delta < -backlash:
+        force = km * (delta + backlash) + ch * ddelta
+    else:
+        force = 0.0
+    carried = load + jg * ratio * acc
+    for i in range(8):
+        out[i] = y[8 + i]
+        drive = 0.0
+        if i == 3:
+            drive = ratio * carried
+        elif i == 7:
+            drive = carried
+        out[8 + i] = (drive - cb[i] * y[8 + i] - kb[i] * y[i] - v[i] * force) / m[i]
+    return delta, force, touching
+
+
+@nb.njit(cache=True)
+def _contact_stage(t: float, p: np.ndarray, cp: np.ndarray, kc: np.ndarray, gc: np.ndarray) -> float:
+    """The contact's gaps at time t into row 0 of `kc`, `gc`; returns the kinematic acceleration."""
+    angle, _, acc = _kinematics(t, p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX])
+    contact_gaps(p[P_TEETH] * angle / (2.0 * math.pi), cp, kc[0], gc[0])
+    return acc
+
+
+@nb.njit(cache=True)
+def _integrate_contact(
+    y0: np.ndarray, t0: float, dt: float, n_steps: int, record_every: int, p: np.ndarray, m: np.ndarray,
+    kb: np.ndarray, cb: np.ndarray, v: np.ndarray, cp: np.ndarray, ktab: np.ndarray, gtab: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
+    """:func:`_integrate` with the tooth contact: at constant speed `ktab`, `gtab` (2n rows: the half
+    steps of one mesh period from t0) hold the slice-pairs' stiffnesses and gaps; with no rows they
+    are computed at each stage from `cp`."""
+    n_rec = n_steps // record_every + 1
+    ts = np.empty(n_rec)
+    ys = np.empty((n_rec, 16))
+    ds = np.empty(n_rec)
+    fs = np.empty(n_rec)
+    ws = np.empty(n_rec)
+    y = y0.copy()
+    k1 = np.empty(16)
+    k2 = np.empty(16)
+    k3 = np.empty(16)
+    k4 = np.empty(16)
+    tmp = np.empty(16)
+    n_tab = ktab.shape[0]
+    kc = np.empty((1, ktab.shape[1]))
+    gc = np.empty((1, ktab.shape[1]))
+    open_steps = 0
+    rec = 0
+    t = t0
+    for step in range(n_steps + 1):
+        if n_tab > 0:
+            ka, ga, ra, acc = ktab, gtab, (2 * step) % n_tab, 0.0
+        else:
+            ka, ga, ra, acc = kc, gc, 0, _contact_stage(t, p, cp, kc, gc)
+        d, f, touching = _rhs_contact(y, acc, p, m, kb, cb, v, ka, ga, ra, k1)
+        if not touching:
+            open_steps += 1
+        if step % record_every == 0:
+            ts[rec] = t
+            ys[rec] = y
+            ds[rec] = d
+            fs[rec] = f
+            ws[rec] = _kinematics(t, p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX])[1]
+            rec += 1
+        if step == n_steps:
+            break
+        if n_tab == 0:
+            acc = _contact_stage(t + 0.5 * dt, p, cp, kc, gc)
+        else:
+            ra = (2 * step + 1) % n_tab
+        for i in range(16):
+            tmp[i] = y[i] + 0.5 * dt * k1[i]
+        _rhs_contact(tmp, acc, p, m, kb, cb, v, ka, ga, ra, k2)
+        for i in range(16):
+            tmp[i] = y[i] + 0.5 * dt * k2[i]
+        _rhs_contact(tmp, acc, p, m, kb, cb, v, ka, ga, ra, k3)
+        for i in range(16):
+            tmp[i] = y[i] + dt * k3[i]
+        if n_tab == 0:
+            acc = _contact_stage(t + dt, p, cp, kc, gc)
+        else:
+            ra = (2 * step + 2) % n_tab
+        _rhs_contact(tmp, acc, p, m, kb, cb, v, ka, ga, ra, k4)
+        for i in range(16):
+            y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        t = t0 + (step + 1) * dt
+    return ts[:rec], ys[:rec], ds[:rec], fs[:rec], ws[:rec], open_steps
+
+
 def _pack(model: GearPairModel, omega0: float, alpha: float, omega_max: float) -> tuple[np.ndarray, ...]:
     lin = model.linear
     m, kb, cb, v, ch = model.matrices()
@@ -364,8 +487,12 @@ def static_state(model: GearPairModel) -> np.ndarray:
     if kb > 0:
         y[:3] = -v[:3] * f / kb
         y[4:7] = -v[4:7] * f / kb
-    # the rotations share the remaining stretch so that delta = f / k_m + half the backlash
-    stretch = f / lin.mesh_stiffness_n_m + 0.5 * model.backlash_m + model.excitation.te_mean_m
+    # the rotations share the remaining stretch so that delta = f / k_m + half the backlash (with
+    # the tooth contact: the deflection that carries f at mesh phase 0)
+    if model.contact is not None:
+        stretch = model.contact.deflection(f, 0.0)
+    else:
+        stretch = f / lin.mesh_stiffness_n_m + 0.5 * model.backlash_m + model.excitation.te_mean_m
     translated = float(v[:3] @ y[:3] + v[4:7] @ y[4:7])
     y[3] = (stretch - translated) / v[3]
     return y
@@ -409,7 +536,16 @@ def simulate(
         e0, er, pe = ex.te_mean_m, ex.te_amplitude_m, ex.te_phase_rad
         table = np.column_stack([ex.stiffness_factor(phi), e0 + er * np.cos(phi + pe), -er * np.sin(phi + pe) * z1 * omega0])
     start = static_state(model) if y0 is None else np.asarray(y0, dtype=np.float64)
-    ts, ys, ds, fs, ws, open_steps = _integrate(start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph, table)
+    if model.contact is not None:
+        c = model.contact
+        cp = c.params()
+        if alpha == 0.0 and omega0 > 0:
+            ktab, gtab = c.table((z1 * omega0 * t0 + np.arange(2 * per_mesh) * (math.pi / per_mesh)) / (2.0 * math.pi))
+        else:
+            ktab, gtab = np.zeros((0, c.size)), np.zeros((0, c.size))
+        ts, ys, ds, fs, ws, open_steps = _integrate_contact(start, t0, dt, n, record_every, p, m, kb, cb, v, cp, ktab, gtab)
+    else:
+        ts, ys, ds, fs, ws, open_steps = _integrate(start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph, table)
     return Response(ts, ys[:, :8], ys[:, 8:], ds, fs, z1 * ws / (2.0 * math.pi), open_steps)
 
 
@@ -513,9 +649,20 @@ def reference_response(
         de = -te[1] * math.sin(phi + te[2]) * z1 * omega
         return float(v @ y[:8]) - e, float(v @ y[8:]) - de, kf
 
+    contact = model.contact
+
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         d, dd, kf = dte(t, y)
-        if not model.allow_separation:
+        if contact is not None:
+            k, g = contact.gaps(z1 * omega * t / (2.0 * math.pi))
+            engaged = d > g
+            if np.any(engaged):
+                force = float(np.sum(k[engaged] * (d - g[engaged]))) + ch[0] * dd
+            elif d < -model.backlash_m:
+                force = km * (d + model.backlash_m) + ch[0] * dd
+            else:
+                force = 0.0
+        elif not model.allow_separation:
             force = km * kf * d + ch[0] * dd
         elif d > half:
             force = km * kf * (d - half) + ch[0] * dd

@@ -1,0 +1,83 @@
+"""The loaded tooth contact (twin.contact): the slice model against geometry it must reproduce, and
+the compiled integrator with it against scipy's solve_ivp on the same equations.
+
+Oracles: the load sharing of a spur pair
+(one pair carries F / k1, two pairs F / (2 k1)), and a helical-type mesh with a whole face contact
+ratio, whose total contact length is constant (ISO 6336-1's reason c_gamma has no mesh-frequency
+ripple there)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twin.contact import ToothContact, contact_gaps
+
+
+def _spur(**kw):
+    base = {"profile_ratio": 1.6, "face_ratio": 0.0, "base_pitch_m": 0.01, "single_stiffness_n_m": 2e8}
+    base |= {"approach_radius_m": 0.01, "recess_radius_m": 0.03, "slices": 1}
+    return ToothContact(**(base | kw))
+
+
+def test_compiled_gaps_equal_the_numpy_reference():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        tc = ToothContact(
+            profile_ratio=1.0 + rng.random(), face_ratio=3 * rng.random(), base_pitch_m=0.005 + 0.01 * rng.random(),
+            single_stiffness_n_m=1e8 + 1e9 * rng.random(), approach_radius_m=0.005 + 0.05 * rng.random(),
+            recess_radius_m=0.005 + 0.05 * rng.random(), tip_relief_m=2e-5 * rng.random(),
+            relief_fraction=0.5 * rng.random(), lead_crowning_m=2e-5 * rng.random(), slices=int(rng.integers(1, 40)),
+        )  # fmt: skip
+        u = float(rng.uniform(-3, 3))
+        k, g = tc.gaps(u)
+        kc, gc = np.empty(tc.size), np.empty(tc.size)
+        contact_gaps(u, tc.params(), kc, gc)
+        assert np.allclose(k, kc, rtol=1e-15) and np.allclose(g, gc, rtol=1e-12, atol=1e-18)
+
+
+def test_spur_load_sharing_one_pair_then_two():
+    tc = _spur()
+    f = 1000.0
+    # eps 1.6: two pairs for u in [0, 0.6) (a second pair at s = u + 1 in [1, 1.6]), one for [0.6, 1)
+    assert tc.deflection(f, 0.3) == pytest.approx(f / (2 * 2e8), rel=1e-12)
+    assert tc.deflection(f, 0.8) == pytest.approx(f / 2e8, rel=1e-12)
+
+
+def test_a_whole_face_contact_ratio_gives_a_constant_contact_length():
+    # eps_b = 2 exactly: at every phase the slices hold eps_a pairs in total (to one slice in N)
+    n = 400
+    tc = _spur(face_ratio=2.0, slices=n)
+    for u in np.linspace(0, 1, 7):
+        _, g = tc.gaps(float(u))
+        engaged = np.count_nonzero(g <= 0.0) / n
+        assert engaged == pytest.approx(1.6, abs=1.0 / n)
+
+
+def test_load_extends_the_contact_beyond_the_path():
+    tc = _spur()
+    k1 = 2e8
+    light, heavy = 10.0, 20000.0  # N: 0.05 um and 100 um of deflection
+    _, _, pairs_light = tc.loaded(light, points=2000)
+    _, _, pairs_heavy = tc.loaded(heavy, points=2000)
+    assert np.mean(pairs_light) == pytest.approx(1.6, abs=0.01)  # the theoretical contact ratio
+    assert np.mean(pairs_heavy) > 1.6 + 0.05  # pairs engage early and leave late under load
+    assert tc.deflection(heavy, 0.8) < heavy / k1  # the neighbour carries part of the load
+
+
+def test_compiled_integrator_with_the_contact_matches_solve_ivp():
+    from monitor.config import builtin_configs, load_config
+    from twin.response import GearPairModel, reference_response, simulate
+
+    c = load_config(builtin_configs()["helicopter-stage1"])
+    lin, st = c.eight_dof(torque_nm=300 * 23 / 75)
+    tc = ToothContact.of_pair(lin.geometry, st.single_stiffness_n_m, slices=24, tip_relief_m=10e-6, lead_crowning_m=10e-6)
+    model = GearPairModel.with_contact(lin, tc, load_torque_nm=300.0)
+    speed = 5000.0
+    period = 60.0 / (23 * speed)
+    r = simulate(model, speed_rpm=speed, duration_s=1.5 * period, steps_per_mesh=1024, record_every=16)
+    _, dte = reference_response(
+        model, speed_rpm=speed, duration_s=float(r.time_s[-1]), t_eval=r.time_s, rtol=1e-12, atol=1e-16, method="DOP853"
+    )
+    assert np.max(np.abs(dte - r.dte_m)) / np.max(np.abs(dte)) < 1e-6
+    assert r.separated_steps == 0

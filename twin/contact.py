@@ -1,0 +1,226 @@
+"""The loaded tooth contact of the pair: a slice model of the contact lines, with extended contact.
+
+The mesh of the virtual cylindrical gears (ISO 10300-1 geometry: profile contact ratio eps_a, face
+contact ratio eps_b, transverse base pitch p_b) is cut into ``slices`` thin gears across the face
+width. In slice j (face position zeta_j in (0, 1)) the tooth pairs sit at roll positions
+
+    s_ij = frac(u - eps_b zeta_j) + i - 1         (in base pitches; u = mesh phase / 2 pi)
+
+along the path of contact, the theoretical contact running from s = 0 (the gear's tip meets the
+pinion's flank) to s = eps_a. Each slice-pair is a spring of c' b / slices (ISO's single-pair
+stiffness c' times the face width, shared by the slices) with an initial gap g_ij along the line of
+action, and carries force only once the mesh deflection delta closes it:
+
+    F(u, delta) = sum_ij k_j max(delta - g_ij(u), 0)
+
+* inside the theoretical contact, g is the flank modification: tip relief C_a (parabolic over the
+  first and last ``relief_fraction`` of eps_a) plus lead crowning C_b (2 zeta - 1)^2;
+* outside it -- paper a's off-line-of-action contact (§2.2-2.3: "tooth pair I enters meshing before
+  the theoretical meshing-in point, tooth pair III exits after the meshing-out point") -- the gap is
+  paper a's GTSD, the separation of the pair about to mesh (or just out of mesh): the tip corner
+  leaves the mating involute by d^2 / (2 rho) at a distance d along the line of action beyond the
+  end of the path, rho the mating flank's radius of curvature there (the involute taken as its
+  osculating circle; for small d), plus the relief at the tip. A pair outside engages when the
+  loaded pair's deflection closes that gap: the contact is state-dependent, and the more load, the
+  earlier the engagement and the later the release.
+
+The time-varying mesh stiffness is dF/d delta (the engaged springs) and the loaded transmission
+error the deflection that carries the static load at each phase; both come out of the contact with
+all their harmonics. :func:`contact_gaps` is compiled (the integrator calls it at every stage of a
+run-up); :meth:`ToothContact.gaps` is the same computation in numpy, which the tests hold it to.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from .errors import TwinError
+from .geometry import BevelGeometry
+
+__all__ = ["ToothContact", "contact_force", "contact_gaps"]
+
+# the compiled function's parameter vector
+(C_EPS_A, C_EPS_B, C_PITCH, C_K_SLICE, C_RELIEF, C_RELIEF_LEN, C_CROWN, C_RHO_IN, C_RHO_OUT, C_SLICES,
+ C_PAIRS) = range(11)  # fmt: skip
+N_CONTACT_PARAMS = 11
+
+
+@nb.njit(cache=True, nogil=True)
+def contact_gaps(u: float, cp: np.ndarray, k_out: np.ndarray, g_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Each slice-pair's stiffness and gap (m) at mesh phase ``u`` (in mesh periods), into the
+    outputs (length slices x pairs); module docstring."""
+    eps_a, eps_b, pb = cp[C_EPS_A], cp[C_EPS_B], cp[C_PITCH]
+    k_slice, ca, rl, cb = cp[C_K_SLICE], cp[C_RELIEF], cp[C_RELIEF_LEN], cp[C_CROWN]
+    rho_in, rho_out = cp[C_RHO_IN], cp[C_RHO_OUT]
+    n_slices, n_pairs = int(cp[C_SLICES]), int(cp[C_PAIRS])
+    c = 0
+    for j in range(n_slices):
+        z = (j + 0.5) / n_slices
+        crown = cb * (2.0 * z - 1.0) ** 2
+        x = u - eps_b * z
+        base = x - math.floor(x)
+        for i in range(n_pairs):
+            s = base + i - 1.0
+            if s < 0.0:
+                d = -s * pb
+                g = ca + d * d / (2.0 * rho_in)
+            elif s > eps_a:
+                d = (s - eps_a) * pb
+                g = ca + d * d / (2.0 * rho_out)
+            elif rl > 0.0 and s < rl:
+                g = ca * ((rl - s) / rl) ** 2
+            elif rl > 0.0 and s > eps_a - rl:
+                g = ca * ((s - eps_a + rl) / rl) ** 2
+            else:
+                g = 0.0
+            k_out[c] = k_slice
+            g_out[c] = g + crown
+            c += 1
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def contact_force(delta: float, k: np.ndarray, g: np.ndarray, row: int) -> tuple[float, float]:  # pragma: no cover - compiled
+    """(elastic force, engaged stiffness) of the slice-pairs in row `row` of `k` and `g` (2-D) at
+    deflection ``delta`` (rows, not views: no reference counting in the integrator's loop)."""
+    f = 0.0
+    kk = 0.0
+    for c in range(k.shape[1]):
+        if delta > g[row, c]:
+            f += k[row, c] * (delta - g[row, c])
+            kk += k[row, c]
+    return f, kk
+
+
+@dataclass(frozen=True, slots=True)
+class ToothContact:
+    """The slice model of one pair's loaded contact (module docstring). SI units."""
+
+    profile_ratio: float  # eps_a of the virtual cylindrical gears
+    face_ratio: float  # eps_b
+    base_pitch_m: float  # transverse base pitch p_b
+    single_stiffness_n_m: float  # c' b: one tooth pair over the whole face width
+    approach_radius_m: float  # rho of the pinion flank where the path of contact starts (GTSD before it)
+    recess_radius_m: float  # rho of the gear flank where it ends (GTSD after it)
+    tip_relief_m: float = 0.0
+    relief_fraction: float = 0.25  # the share of eps_a each relief covers, from either end of the path
+    lead_crowning_m: float = 0.0
+    slices: int = 16
+
+    def __post_init__(self) -> None:
+        if not (self.profile_ratio >= 1.0 and self.face_ratio >= 0 and self.base_pitch_m > 0 and self.single_stiffness_n_m > 0):
+            raise TwinError(f"contact: eps_a {self.profile_ratio} (>= 1), eps_b {self.face_ratio} (>= 0), pitch, stiffness (> 0)")
+        if not (self.approach_radius_m > 0 and self.recess_radius_m > 0):
+            raise TwinError("contact: the flank radii of curvature at the ends of the path must be > 0")
+        if self.tip_relief_m < 0 or self.lead_crowning_m < 0 or not 0 <= self.relief_fraction <= 0.5 or self.slices < 1:
+            raise TwinError("contact: relief and crowning >= 0, relief_fraction in [0, 0.5], slices >= 1")
+
+    @classmethod
+    def of_pair(
+        cls,
+        g: BevelGeometry,
+        single_stiffness_n_m: float,
+        *,
+        tip_relief_m: float = 0.0,
+        relief_fraction: float = 0.25,
+        lead_crowning_m: float = 0.0,
+        slices: int = 16,
+    ) -> ToothContact:
+        """The contact of `g`'s virtual cylindrical gears (ISO 10300-1: r_v = r_m / cos d, standard
+        addendum m_mn); the flank radii of curvature at the ends of the path from the involute:
+        rho = sqrt(r^2 - r_b^2) at the mating tip circle's intersection with the line of action."""
+        r1, r2 = g.mean_pitch_radii_m
+        rv1, rv2 = r1 / math.cos(g.pitch_cone_pinion_rad), r2 / math.cos(g.pitch_cone_gear_rad)
+        mn = g.mean_normal_module_m
+        at = math.atan(math.tan(g.normal_pressure_angle_rad) / math.cos(g.mean_spiral_angle_rad))
+        rb1, rb2 = rv1 * math.cos(at), rv2 * math.cos(at)
+        ra1, ra2 = rv1 + mn, rv2 + mn
+        line = (rv1 + rv2) * math.sin(at)  # the tangent length between the base circles
+        rho_in = line - math.sqrt(ra2 * ra2 - rb2 * rb2)  # pinion flank where the gear's tip enters
+        rho_out = line - math.sqrt(ra1 * ra1 - rb1 * rb1)  # gear flank where the pinion's tip leaves
+        return cls(
+            g.transverse_contact_ratio, g.face_contact_ratio, g.transverse_base_pitch_m, single_stiffness_n_m,
+            rho_in, rho_out, tip_relief_m, relief_fraction, lead_crowning_m, slices,
+        )  # fmt: skip
+
+    @property
+    def pairs(self) -> int:
+        """Tooth pairs per slice followed: every pair within one base pitch of the path's ends."""
+        return math.ceil(self.profile_ratio) + 3
+
+    @property
+    def size(self) -> int:
+        return self.slices * self.pairs
+
+    def params(self) -> np.ndarray:
+        cp = np.empty(N_CONTACT_PARAMS)
+        cp[C_EPS_A], cp[C_EPS_B], cp[C_PITCH] = self.profile_ratio, self.face_ratio, self.base_pitch_m
+        cp[C_K_SLICE] = self.single_stiffness_n_m / self.slices
+        cp[C_RELIEF], cp[C_RELIEF_LEN], cp[C_CROWN] = (
+            self.tip_relief_m,
+            self.relief_fraction * self.profile_ratio,
+            self.lead_crowning_m,
+        )
+        cp[C_RHO_IN], cp[C_RHO_OUT] = self.approach_radius_m, self.recess_radius_m
+        cp[C_SLICES], cp[C_PAIRS] = self.slices, self.pairs
+        return cp
+
+    def gaps(self, u: float) -> tuple[np.ndarray, np.ndarray]:
+        """(stiffness, gap) of each slice-pair at mesh phase `u` (in mesh periods), in numpy: the
+        reference of :func:`contact_gaps`."""
+        z = (np.arange(self.slices) + 0.5) / self.slices
+        base = np.mod(u - self.face_ratio * z, 1.0)
+        s = base[:, None] + np.arange(self.pairs)[None, :] - 1.0
+        ea, pb, ca = self.profile_ratio, self.base_pitch_m, self.tip_relief_m
+        rl = self.relief_fraction * ea
+        g = np.zeros_like(s)
+        before, after = s < 0, s > ea
+        g[before] = ca + (s[before] * pb) ** 2 / (2 * self.approach_radius_m)
+        g[after] = ca + ((s[after] - ea) * pb) ** 2 / (2 * self.recess_radius_m)
+        if rl > 0:
+            near_in = ~before & ~after & (s < rl)
+            near_out = ~before & ~after & ~near_in & (s > ea - rl)
+            g[near_in] = ca * ((rl - s[near_in]) / rl) ** 2
+            g[near_out] = ca * ((s[near_out] - ea + rl) / rl) ** 2
+        g += self.lead_crowning_m * ((2 * z - 1) ** 2)[:, None]
+        return np.full(s.size, self.single_stiffness_n_m / self.slices), g.ravel()
+
+    def table(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and gap rows at each phase of `u` (compiled), shape (len(u), size)."""
+        cp = self.params()
+        k = np.empty((len(u), self.size))
+        g = np.empty((len(u), self.size))
+        for row, x in enumerate(np.asarray(u, dtype=np.float64)):
+            contact_gaps(float(x), cp, k[row], g[row])
+        return k, g
+
+    def deflection(self, force_n: float, u: float) -> float:
+        """The mesh deflection delta that carries `force_n` at phase `u` (F is piecewise linear and
+        increasing in delta: solved exactly between its breakpoints)."""
+        k, g = self.gaps(u)
+        order = np.argsort(g)
+        gs, ks = g[order], k[order]
+        for n in range(1, len(gs) + 1):
+            ksum = float(np.sum(ks[:n]))
+            delta = (force_n + float(np.sum(ks[:n] * gs[:n]))) / ksum
+            if n == len(gs) or delta <= gs[n]:
+                return delta
+        raise AssertionError("unreachable")
+
+    def loaded(self, force_n: float, points: int = 256) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Over one mesh period (`points` phases u): the loaded deflection delta(u) (its variation is
+        the loaded transmission error), the mesh stiffness dF/d delta there, and the number of
+        tooth pairs in contact (slice-pairs engaged / slices)."""
+        u = np.arange(points) / points
+        delta = np.array([self.deflection(force_n, float(x)) for x in u])
+        stiff = np.empty(points)
+        pairs = np.empty(points)
+        for i, x in enumerate(u):
+            k, g = self.gaps(float(x))
+            on = g < delta[i]
+            stiff[i] = float(np.sum(k[on]))
+            pairs[i] = np.count_nonzero(on) / self.slices
+        return delta, stiff, pairs
