@@ -402,6 +402,44 @@ def bench_twin_integrator(quick: bool) -> dict[str, object]:
     return _result("twin_integrator", "mesh periods/s", n_periods / t_ours, n_periods / t_base, what)
 
 
+def bench_twin_contact(quick: bool) -> dict[str, object]:
+    """The compiled RK4 with the loaded tooth contact (twin.contact, 64 slices, 10 um tip relief and
+    lead crowning, 2 um transmission error) on paper a's case at 5000 rpm, at the twin issue's
+    accuracy -- DTE within 1e-6 of its range from DOP853 at rtol 1e-12 -- against solve_ivp RK45
+    (rtol 1e-8) on the same equations (the contact in numpy), over the same span."""
+    from monitor.config import builtin_configs, load_config
+    from twin.contact import ToothContact
+    from twin.response import GearPairModel, reference_response, simulate
+
+    lin, stiffness = load_config(builtin_configs()["helicopter-stage1"]).eight_dof(torque_nm=300 * 23 / 75)
+    contact = ToothContact.of_pair(
+        lin.geometry, stiffness.single_stiffness_n_m, slices=64, tip_relief_m=10e-6, lead_crowning_m=10e-6
+    )
+    model = GearPairModel.with_contact(lin, contact, load_torque_nm=300.0, te_amplitude_m=2e-6)
+    period = 60.0 / (23 * 5000.0)
+    span = (2 if quick else 8) * period
+    steps = 1024
+    first = simulate(model, speed_rpm=5000.0, duration_s=span, steps_per_mesh=steps, record_every=steps // 8)
+    t_eval = first.time_s
+    _, truth = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-12,
+                                  atol=1e-16, method="DOP853")  # fmt: skip
+    scale = float(np.max(np.abs(truth)))
+    err = float(np.max(np.abs(first.dte_m - truth))) / scale
+    t_ours = _median_time(lambda: simulate(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), steps_per_mesh=steps,
+                                           record_every=steps // 8), 5)  # fmt: skip
+    t0 = time.perf_counter()
+    _, rk45 = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-8, atol=1e-14)
+    t_base = time.perf_counter() - t0
+    err45 = float(np.max(np.abs(rk45 - truth))) / scale
+    n_periods = round(float(t_eval[-1]) / period)
+    what = (
+        f"{n_periods} mesh periods at 5000 rpm, {contact.size} slice-pairs; {steps} RK4 steps per mesh period: "
+        f"DTE error {err:.1e} of its range (goal 1e-6; RK45's {err45:.1e}); the gap table built once (cached); "
+        "baseline: solve_ivp RK45 rtol 1e-8"
+    )
+    return _result("twin_contact", "mesh periods/s", n_periods / t_ours, n_periods / t_base, what)
+
+
 def bench_kv_sweep(quick: bool) -> dict[str, object]:
     """A 100-speed Kv sweep (50-5000 rpm, steady state detected at each) of paper a's case, against
     the 30 s the twin issue allows (the baseline figure is 100 speeds / 30 s)."""
@@ -566,6 +604,7 @@ BENCHMARKS = {
     "can_ingest_candump": bench_can_ingest_candump,
     "ros2_imu": bench_ros2_imu,
     "twin_integrator": bench_twin_integrator,
+    "twin_contact": bench_twin_contact,
     "kv_sweep": bench_kv_sweep,
     "analyze_end_to_end": bench_analyze_end_to_end,
     "cli_startup": bench_cli_startup,

@@ -72,7 +72,7 @@ def test_compiled_integrator_with_the_contact_matches_solve_ivp():
     c = load_config(builtin_configs()["helicopter-stage1"])
     lin, st = c.eight_dof(torque_nm=300 * 23 / 75)
     tc = ToothContact.of_pair(lin.geometry, st.single_stiffness_n_m, slices=24, tip_relief_m=10e-6, lead_crowning_m=10e-6)
-    model = GearPairModel.with_contact(lin, tc, load_torque_nm=300.0)
+    model = GearPairModel.with_contact(lin, tc, load_torque_nm=300.0, te_amplitude_m=2e-6)
     speed = 5000.0
     period = 60.0 / (23 * speed)
     r = simulate(model, speed_rpm=speed, duration_s=1.5 * period, steps_per_mesh=1024, record_every=16)
@@ -81,3 +81,48 @@ def test_compiled_integrator_with_the_contact_matches_solve_ivp():
     )
     assert np.max(np.abs(dte - r.dte_m)) / np.max(np.abs(dte)) < 1e-6
     assert r.separated_steps == 0
+
+
+def test_a_run_up_with_the_contact_matches_solve_ivp_at_its_start():
+    """The stage-by-stage path (the gaps computed at each stage, not tabulated) on a short run-up."""
+    from monitor.config import builtin_configs, load_config
+    from twin.response import GearPairModel, simulate
+
+    c = load_config(builtin_configs()["helicopter-stage1"])
+    lin, st = c.eight_dof(torque_nm=300 * 23 / 75)
+    tc = ToothContact.of_pair(lin.geometry, st.single_stiffness_n_m, slices=24, tip_relief_m=10e-6)
+    model = GearPairModel.with_contact(lin, tc, load_torque_nm=300.0)
+    speed = 3000.0
+    period = 60.0 / (23 * speed)
+    steady = simulate(model, speed_rpm=speed, duration_s=period, steps_per_mesh=512)
+    # accelerating at 1e-9 rpm/s: the stage-by-stage path, the same motion as the tabulated one
+    creeping = simulate(
+        model, speed_rpm=speed, duration_s=period, steps_per_mesh=512, accel_rpm_s=1e-9, max_speed_rpm=speed + 1e-9
+    )
+    assert np.max(np.abs(creeping.dte_m - steady.dte_m)) / np.max(np.abs(steady.dte_m)) < 1e-9
+
+
+def test_kv_peaks_are_matched_to_the_mode_and_harmonic_that_cross_there():
+    """A Kv curve with resonance peaks placed at critical speeds n = 60 f_mode / (h z1) (the crossing
+    condition h x mesh = mode): each peak comes back with its mode and harmonic."""
+    from monitor.config import builtin_configs, load_config
+    from twin.response import GearPairModel
+    from twin.studies import kv_peaks
+
+    c = load_config(builtin_configs()["helicopter-stage1"])
+    lin, _ = c.eight_dof(torque_nm=92.0)
+    model = GearPairModel.loaded(lin, load_torque_nm=300.0)
+    md = lin.modes()
+    energy = lin.mesh_energy_fractions(md)
+    mesh_mode = float(md.frequency_hz[int(np.argmax(energy))])
+    bearing_mode = float(md.frequency_hz[1])  # 1433 Hz, 2.8 % of its strain energy in the mesh
+    z1 = lin.geometry.pinion_teeth
+    crossings = [(bearing_mode, 1), (mesh_mode, 4), (mesh_mode, 6)]
+    speeds = np.linspace(50, 5000, 991)
+    kv = np.ones_like(speeds)
+    for f, h in crossings:
+        n_c = 60.0 * f / (h * z1)
+        kv += 0.05 / (1.0 + ((speeds - n_c) / 15.0) ** 2)
+    peaks = kv_peaks(model, speeds, kv)
+    assert [(p["mode_hz"], p["harmonic"]) for p in peaks] == sorted(crossings, key=lambda x: 60 * x[0] / (x[1] * z1))
+    assert all(p["mismatch_rel"] < 0.005 for p in peaks)

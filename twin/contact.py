@@ -41,7 +41,7 @@ import numpy as np
 from .errors import TwinError
 from .geometry import BevelGeometry
 
-__all__ = ["ToothContact", "contact_force", "contact_gaps"]
+__all__ = ["ToothContact", "contact_force", "contact_gaps", "sorted_force"]
 
 # the compiled function's parameter vector
 (C_EPS_A, C_EPS_B, C_PITCH, C_K_SLICE, C_RELIEF, C_RELIEF_LEN, C_CROWN, C_RHO_IN, C_RHO_OUT, C_SLICES,
@@ -82,6 +82,12 @@ def contact_gaps(u: float, cp: np.ndarray, k_out: np.ndarray, g_out: np.ndarray)
             c += 1
 
 
+@nb.njit(cache=True, nogil=True)
+def _contact_table(u: np.ndarray, cp: np.ndarray, k: np.ndarray, g: np.ndarray) -> None:  # pragma: no cover - compiled
+    for row in range(len(u)):
+        contact_gaps(u[row], cp, k[row], g[row])
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def contact_force(delta: float, k: np.ndarray, g: np.ndarray, row: int) -> tuple[float, float]:  # pragma: no cover - compiled
     """(elastic force, engaged stiffness) of the slice-pairs in row `row` of `k` and `g` (2-D) at
@@ -93,6 +99,24 @@ def contact_force(delta: float, k: np.ndarray, g: np.ndarray, row: int) -> tuple
             f += k[row, c] * (delta - g[row, c])
             kk += k[row, c]
     return f, kk
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def sorted_force(delta: float, gs: np.ndarray, cs: np.ndarray, row: int, k_slice: float) -> float:  # pragma: no cover - compiled
+    """The elastic force of a row of gaps sorted ascending (`gs`) with their running sums (`cs`,
+    cs[n] = the sum of the first n gaps): all slice-pairs have the stiffness `k_slice`, so
+    F = k (n delta - cs[n]) with n the gaps below delta, found by bisection -- O(log slices x pairs)
+    instead of a pass over all of them."""
+    lo = 0
+    hi = gs.shape[1]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if gs[row, mid] < delta:
+            lo = mid + 1
+        else:
+            hi = mid
+    force: float = k_slice * (lo * delta - cs[row, lo])
+    return force
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,12 +214,19 @@ class ToothContact:
 
     def table(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Stiffness and gap rows at each phase of `u` (compiled), shape (len(u), size)."""
-        cp = self.params()
+        u = np.ascontiguousarray(u, dtype=np.float64)
         k = np.empty((len(u), self.size))
         g = np.empty((len(u), self.size))
-        for row, x in enumerate(np.asarray(u, dtype=np.float64)):
-            contact_gaps(float(x), cp, k[row], g[row])
+        _contact_table(u, self.params(), k, g)
         return k, g
+
+    def sorted_table(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`table`'s gaps sorted per row, and their running sums (one more column, from 0):
+        what :func:`sorted_force` reads."""
+        _, g = self.table(u)
+        gs = np.sort(g, axis=1)
+        cs = np.concatenate([np.zeros((len(gs), 1)), np.cumsum(gs, axis=1)], axis=1)
+        return gs, cs
 
     def deflection(self, force_n: float, u: float) -> float:
         """The mesh deflection delta that carries `force_n` at phase `u` (F is piecewise linear and

@@ -22,13 +22,14 @@ of steps per mesh period; :func:`reference_response` integrates the same equatio
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
 
-from .contact import ToothContact, contact_force, contact_gaps
+from .contact import C_K_SLICE, C_PAIRS, C_SLICES, ToothContact, contact_force, contact_gaps, sorted_force
 from .dynamics import EightDof
 from .errors import TwinError
 
@@ -148,16 +149,25 @@ class GearPairModel:
 
     @classmethod
     def with_contact(
-        cls, linear: EightDof, contact: ToothContact, *, load_torque_nm: float, backlash_m: float = 1e-4
+        cls,
+        linear: EightDof,
+        contact: ToothContact,
+        *,
+        load_torque_nm: float,
+        backlash_m: float = 1e-4,
+        te_amplitude_m: float = 0.0,
     ) -> GearPairModel:
-        """The pair under a gear load with its loaded tooth contact (:mod:`twin.contact`); the linear
-        model's mesh stiffness (its modes, the mesh damper) becomes the contact's mean loaded one."""
+        """The pair under a gear load with its loaded tooth contact (:mod:`twin.contact`) and a
+        once-per-mesh manufacturing transmission error of `te_amplitude_m` on top of the flank
+        geometry; the linear model's mesh stiffness (its modes, the mesh damper) becomes the
+        contact's mean loaded one."""
         import dataclasses
 
         force = load_torque_nm / linear.rotation_radii_m[1]
         _, stiffness, _ = contact.loaded(force, points=64)
         lin = dataclasses.replace(linear, mesh_stiffness_n_m=float(np.mean(stiffness)))
-        return cls(lin, MeshExcitation(), load_torque_nm=load_torque_nm, backlash_m=backlash_m, contact=contact)
+        ex = MeshExcitation(te_amplitude_m=te_amplitude_m)
+        return cls(lin, ex, load_torque_nm=load_torque_nm, backlash_m=backlash_m, contact=contact)
 
     def matrices(self) -> tuple[np.ndarray, ...]:
         lin = self.linear
@@ -354,19 +364,24 @@ def _integrate(
 
 @nb.njit(cache=True, inline="always")
 def _rhs_contact(
-    y: np.ndarray, acc: float, p: np.ndarray, m: np.ndarray, kb: np.ndarray, cb: np.ndarray, v: np.ndarray,
-    kc: np.ndarray, gc: np.ndarray, row: int, out: np.ndarray,
+    y: np.ndarray, e: float, de: float, acc: float, p: np.ndarray, m: np.ndarray, kb: np.ndarray, cb: np.ndarray,
+    v: np.ndarray, elastic_of: np.ndarray, row: int, k_slice: float, aux: np.ndarray, sorted_rows: bool, out: np.ndarray,
 ) -> tuple[float, float, bool]:  # fmt: skip
-    """dy/dt into `out` with the tooth contact's slice-pairs (row `row` of `kc`, `gc`) carrying the
-    mesh: (delta, mesh force, drive flanks touching). The coast flanks touch a full backlash behind."""
+    """dy/dt into `out` with the tooth contact carrying the mesh: (delta, mesh force, drive flanks
+    touching). The slice-pairs are row `row` of `elastic_of` -- sorted gaps with their running sums
+    in `aux` (``sorted_rows``), or stiffnesses with the gaps in `aux`; `e`, `de` the manufacturing
+    transmission error on top of the flank geometry. The coast flanks touch a full backlash behind."""
     ratio, jg, load = p[P_RADII_RATIO], p[P_GEAR_INERTIA], p[P_LOAD]
     km, ch, backlash = p[P_K_MESH], p[P_C_MESH], p[P_BACKLASH]
-    delta = 0.0
-    ddelta = 0.0
+    delta = -e
+    ddelta = -de
     for i in range(8):
         delta += v[i] * y[i]
         ddelta += v[i] * y[8 + i]
-    elastic, _ = contact_force(delta, kc, gc, row)
+    if sorted_rows:
+        elastic = sorted_force(delta, elastic_of, aux, row, k_slice)
+    else:
+        elastic = contact_force(delta, elastic_of, aux, row)[0]
     touching = elastic > 0.0
     if touching:
         force = elastic + ch * ddelta
@@ -387,21 +402,26 @@ def _rhs_contact(
 
 
 @nb.njit(cache=True)
-def _contact_stage(t: float, p: np.ndarray, cp: np.ndarray, kc: np.ndarray, gc: np.ndarray) -> float:
-    """The contact's gaps at time t into row 0 of `kc`, `gc`; returns the kinematic acceleration."""
-    angle, _, acc = _kinematics(t, p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX])
+def _contact_stage(
+    t: float, p: np.ndarray, a: np.ndarray, ph: np.ndarray, cp: np.ndarray, kc: np.ndarray, gc: np.ndarray
+) -> tuple[float, float, float]:
+    """The contact's gaps at time t into row 0 of `kc`, `gc`; returns (e, de/dt, kinematic acceleration)."""
+    angle = _kinematics(t, p[P_OMEGA0], p[P_ALPHA], p[P_OMEGA_MAX])[0]
     contact_gaps(p[P_TEETH] * angle / (2.0 * math.pi), cp, kc[0], gc[0])
-    return acc
+    _, e, de, acc = _mesh_terms(t, p, a, ph)
+    return e, de, acc
 
 
 @nb.njit(cache=True)
 def _integrate_contact(
     y0: np.ndarray, t0: float, dt: float, n_steps: int, record_every: int, p: np.ndarray, m: np.ndarray,
-    kb: np.ndarray, cb: np.ndarray, v: np.ndarray, cp: np.ndarray, ktab: np.ndarray, gtab: np.ndarray,
+    kb: np.ndarray, cb: np.ndarray, v: np.ndarray, a: np.ndarray, ph: np.ndarray, table: np.ndarray,
+    cp: np.ndarray, gs: np.ndarray, cs: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:  # fmt: skip
-    """:func:`_integrate` with the tooth contact: at constant speed `ktab`, `gtab` (2n rows: the half
-    steps of one mesh period from t0) hold the slice-pairs' stiffnesses and gaps; with no rows they
-    are computed at each stage from `cp`."""
+    """:func:`_integrate` with the tooth contact: at constant speed `gs`, `cs` (2n rows: the half
+    steps of one mesh period from t0) hold the slice-pairs' sorted gaps and their running sums
+    (:meth:`ToothContact.sorted_table`) and `table` the transmission error; with no rows both are
+    computed at each stage (from `cp`, `a`, `ph`)."""
     n_rec = n_steps // record_every + 1
     ts = np.empty(n_rec)
     ys = np.empty((n_rec, 16))
@@ -414,18 +434,24 @@ def _integrate_contact(
     k3 = np.empty(16)
     k4 = np.empty(16)
     tmp = np.empty(16)
-    n_tab = ktab.shape[0]
-    kc = np.empty((1, ktab.shape[1]))
-    gc = np.empty((1, ktab.shape[1]))
+    n_tab = gs.shape[0]
+    n_c = int(cp[C_SLICES]) * int(cp[C_PAIRS]) if n_tab == 0 else 0
+    kc = np.empty((1, n_c))
+    gc = np.empty((1, n_c))
+    k_slice = cp[C_K_SLICE]
     open_steps = 0
     rec = 0
     t = t0
     for step in range(n_steps + 1):
-        if n_tab > 0:
-            ka, ga, ra, acc = ktab, gtab, (2 * step) % n_tab, 0.0
+        srt = n_tab > 0
+        if srt:
+            ra = (2 * step) % n_tab
+            ka, ga, e, de, acc = gs, cs, table[ra, 1], table[ra, 2], 0.0
         else:
-            ka, ga, ra, acc = kc, gc, 0, _contact_stage(t, p, cp, kc, gc)
-        d, f, touching = _rhs_contact(y, acc, p, m, kb, cb, v, ka, ga, ra, k1)
+            ra = 0
+            ka, ga = kc, gc
+            e, de, acc = _contact_stage(t, p, a, ph, cp, kc, gc)
+        d, f, touching = _rhs_contact(y, e, de, acc, p, m, kb, cb, v, ka, ra, k_slice, ga, srt, k1)
         if not touching:
             open_steps += 1
         if step % record_every == 0:
@@ -438,22 +464,24 @@ def _integrate_contact(
         if step == n_steps:
             break
         if n_tab == 0:
-            acc = _contact_stage(t + 0.5 * dt, p, cp, kc, gc)
+            e, de, acc = _contact_stage(t + 0.5 * dt, p, a, ph, cp, kc, gc)
         else:
             ra = (2 * step + 1) % n_tab
+            e, de = table[ra, 1], table[ra, 2]
         for i in range(16):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        _rhs_contact(tmp, acc, p, m, kb, cb, v, ka, ga, ra, k2)
+        _rhs_contact(tmp, e, de, acc, p, m, kb, cb, v, ka, ra, k_slice, ga, srt, k2)
         for i in range(16):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        _rhs_contact(tmp, acc, p, m, kb, cb, v, ka, ga, ra, k3)
+        _rhs_contact(tmp, e, de, acc, p, m, kb, cb, v, ka, ra, k_slice, ga, srt, k3)
         for i in range(16):
             tmp[i] = y[i] + dt * k3[i]
         if n_tab == 0:
-            acc = _contact_stage(t + dt, p, cp, kc, gc)
+            e, de, acc = _contact_stage(t + dt, p, a, ph, cp, kc, gc)
         else:
             ra = (2 * step + 2) % n_tab
-        _rhs_contact(tmp, acc, p, m, kb, cb, v, ka, ga, ra, k4)
+            e, de = table[ra, 1], table[ra, 2]
+        _rhs_contact(tmp, e, de, acc, p, m, kb, cb, v, ka, ra, k_slice, ga, srt, k4)
         for i in range(16):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         t = t0 + (step + 1) * dt
@@ -474,6 +502,22 @@ def _pack(model: GearPairModel, omega0: float, alpha: float, omega_max: float) -
     p[P_BACKLASH] = model.backlash_m
     p[P_LINEAR] = 0.0 if model.allow_separation else 1.0
     return p, m, kb, cb, v, a, ph
+
+
+@functools.lru_cache(maxsize=8)
+def _contact_rows(contact: ToothContact, per_mesh: int, u0_key: float) -> tuple[np.ndarray, np.ndarray]:
+    gs, cs = contact.sorted_table(u0_key + np.arange(2 * per_mesh) / (2.0 * per_mesh))
+    gs.flags.writeable = False
+    cs.flags.writeable = False
+    return gs, cs
+
+
+def _contact_table(contact: ToothContact, per_mesh: int, u0: float) -> tuple[np.ndarray, np.ndarray]:
+    """The contact's sorted gap rows at the half steps of one mesh period from phase `u0` (mesh
+    periods), kept for the next chunk of a steady state: chunks start at whole mesh periods, so the
+    same few tables recur."""
+    frac = u0 - math.floor(u0)
+    return _contact_rows(contact, per_mesh, round(frac, 9) % 1.0)
 
 
 def static_state(model: GearPairModel) -> np.ndarray:
@@ -540,10 +584,12 @@ def simulate(
         c = model.contact
         cp = c.params()
         if alpha == 0.0 and omega0 > 0:
-            ktab, gtab = c.table((z1 * omega0 * t0 + np.arange(2 * per_mesh) * (math.pi / per_mesh)) / (2.0 * math.pi))
+            gs, cs = _contact_table(c, per_mesh, z1 * omega0 * t0 / (2.0 * math.pi))
         else:
-            ktab, gtab = np.zeros((0, c.size)), np.zeros((0, c.size))
-        ts, ys, ds, fs, ws, open_steps = _integrate_contact(start, t0, dt, n, record_every, p, m, kb, cb, v, cp, ktab, gtab)
+            gs, cs = np.zeros((0, c.size)), np.zeros((0, c.size + 1))
+        ts, ys, ds, fs, ws, open_steps = _integrate_contact(
+            start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph, table, cp, gs, cs
+        )
     else:
         ts, ys, ds, fs, ws, open_steps = _integrate(start, t0, dt, n, record_every, p, m, kb, cb, v, a, ph, table)
     return Response(ts, ys[:, :8], ys[:, 8:], ds, fs, z1 * ws / (2.0 * math.pi), open_steps)

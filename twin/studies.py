@@ -188,8 +188,42 @@ def sweep_study(model: GearPairModel, *, speeds_rpm: np.ndarray, steps_per_mesh:
         "transient_periods": periods.tolist(),
         "mesh_mode_hz": f_mode,
         "critical_rpm": {k: 60 * f_mode / (k * z1) for k in range(1, 6)},
+        "peaks": kv_peaks(model, speeds_rpm, kv),
         "seconds": elapsed,
     }
+
+
+def kv_peaks(
+    model: GearPairModel, speeds_rpm: np.ndarray, kv: np.ndarray, *, max_harmonic: int = 10, min_energy: float = 0.01
+) -> list[dict[str, Any]]:
+    """The Kv curve's peaks, each with the crossing that explains it: the mode (of those holding at
+    least `min_energy` of their strain energy in the mesh) and mesh harmonic h <= `max_harmonic`
+    whose h x mesh frequency at the peak's speed is nearest the mode's frequency. A peak needs a
+    prominence of 5 % of the curve's range (and at least 1e-4) to count."""
+    from scipy.signal import find_peaks
+
+    kv = np.asarray(kv, dtype=np.float64)
+    if len(kv) < 3:
+        return []
+    prominence = max(0.05 * float(np.ptp(kv)), 1e-4)
+    found, props = find_peaks(kv, prominence=prominence)
+    md = model.linear.modes()
+    energy = model.linear.mesh_energy_fractions(md)
+    modes = [(float(f), float(e)) for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= min_energy]
+    z1 = model.linear.geometry.pinion_teeth
+    out: list[dict[str, Any]] = []
+    for i, prom in zip(found.tolist(), props["prominences"].tolist(), strict=True):
+        mesh_hz = z1 * float(speeds_rpm[i]) / 60.0
+        best = min(
+            ((abs(h * mesh_hz - f) / f, h, f, e) for f, e in modes for h in range(1, max_harmonic + 1)),
+            default=None,
+        )
+        entry: dict[str, Any] = {"speed_rpm": float(speeds_rpm[i]), "kv": float(kv[i]), "prominence": float(prom)}
+        if best is not None:
+            mismatch, h, f, e = best
+            entry |= {"mode_hz": f, "harmonic": h, "mode_mesh_energy": e, "mismatch_rel": mismatch}
+        out.append(entry)
+    return out
 
 
 def runup_study(
