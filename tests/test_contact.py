@@ -28,6 +28,7 @@ def test_compiled_gaps_equal_the_numpy_reference():
             single_stiffness_n_m=1e8 + 1e9 * rng.random(), approach_radius_m=0.005 + 0.05 * rng.random(),
             recess_radius_m=0.005 + 0.05 * rng.random(), tip_relief_m=2e-5 * rng.random(),
             relief_fraction=0.5 * rng.random(), lead_crowning_m=2e-5 * rng.random(), slices=int(rng.integers(1, 40)),
+            pitch_mismatch_m=2e-6 * rng.standard_normal(),
         )  # fmt: skip
         u = float(rng.uniform(-3, 3))
         k, g = tc.gaps(u)

@@ -96,14 +96,33 @@ def test_linear_regime_exponents_are_both_minus_zeta() -> None:
     assert lyap == pytest.approx([-0.05, -0.05], abs=2e-4)
 
 
-def test_sdof_hysteresis_between_up_and_down_sweeps() -> None:
-    # K&S's softening jump (notes 1.2): near W = 1.75 the up sweep stays on the impacting branch
-    s = nl.BacklashOscillator(zeta=0.05, mean_force=0.1, alt_force=0.2)
-    b = nl.bifurcation_diagram(s, "omega", np.linspace(1.0, 1.85, 18), directions=("up", "down"), steps_per_period=128)
-    up = {round(float(w), 2): c.label for w, c in zip(b.values, b.classes[0], strict=True)}
-    down = {round(float(w), 2): c.label for w, c in zip(b.values, b.classes[1], strict=True)}
-    assert up[1.8] == "2-1-0"
-    assert down[1.8] == "1-0-0"
+def test_sdof_primary_resonance_jump_and_its_hysteresis() -> None:
+    """Kahraman & Singh's primary resonance (notes 1.3): the no-impact branch exists exactly where the
+    linear amplitude F_a / sqrt((1 - W^2)^2 + (2 zeta W)^2) stays below F_m -- outside [0.9065,
+    1.0809] for zeta 0.05, F_m 0.1, F_a 0.02 (closed form). Sweeping up, the motion leaves it at the
+    lower edge and jumps onto the impacting branch; sweeping down, the softening impacting branch
+    carries on below that edge (the hysteresis of a softening jump)."""
+    from scipy.optimize import brentq
+
+    zeta, fm, fa = 0.05, 0.1, 0.02
+
+    def excess(w: float) -> float:
+        return fa / math.sqrt((1 - w * w) ** 2 + (2 * zeta * w) ** 2) - fm
+
+    lo, hi = brentq(excess, 0.5, 1.0), brentq(excess, 1.0, 1.5)
+    assert (lo, hi) == pytest.approx((0.9065, 1.0809), abs=1e-4)
+    s = nl.BacklashOscillator(zeta=zeta, mean_force=fm, alt_force=fa)
+    ws = np.round(np.arange(0.70, 1.20, 0.01), 3)
+    b = nl.bifurcation_diagram(s, "omega", ws, directions=("up", "down"), steps_per_period=128)
+    up = {float(w): c.label for w, c in zip(b.values, b.classes[0], strict=True)}
+    down = {float(w): c.label for w, c in zip(b.values, b.classes[1], strict=True)}
+    for w in ws:
+        inside = lo < w < hi
+        assert up[float(w)] == ("1-1-0" if inside else "1-0-0"), w
+        if w > hi:
+            assert down[float(w)] == "1-0-0", w
+    band = [float(w) for w in ws if w < lo and down[float(w)] != "1-0-0"]
+    assert band and lo - min(band) >= 0.05  # the down sweep stays impacting well below the edge
 
 
 # ------------------------------------------------------------------ kernel against the references

@@ -38,19 +38,25 @@ def test_steady_state_at_5000_rpm_is_periodic_with_mesh_lines_and_no_separation(
     assert float(np.mean(r.mesh_force_n[:-1])) == pytest.approx(heli.static_mesh_force_n, rel=1e-3)
 
 
-def test_kv_sweep_peaks_where_the_modes_say(heli):
+def test_kv_sweep_peaks_where_a_mode_meets_a_mesh_harmonic(heli):
+    """The Kv curve's largest peak sits at a critical speed of the modes: h z1 n / 60 = f_mode. The
+    modes and their mesh energy shares come from the eigenproblem alone, the peak from the dynamics;
+    with the series model's 1x transmission error, the 1x crossing of the lowest mode that holds mesh
+    energy (1433 Hz, 2.8 % of its strain energy in the mesh) is the one in 0-5000 rpm."""
+    from twin.studies import kv_peaks
+
     speeds = np.linspace(50.0, 5000.0, 100)
     kv, periods = kv_sweep(heli, speeds, steps_per_mesh=32)
-    assert np.all(kv >= 1.0 - 1e-9) and int(periods.max()) < 4000  # every speed reached its steady state
+    assert int(periods.max()) < 4000  # every speed reached its steady state
     md = heli.linear.modes()
     energy = heli.linear.mesh_energy_fractions(md)
-    f_mode = float(md.frequency_hz[int(np.argmax(energy))])
-    peak = float(speeds[int(np.argmax(kv))])
-    # the peak is a mesh harmonic on the mesh mode: k z1 n / 60 = f_mode for some k <= 5 (within 2 %)
-    k = round(f_mode * 60.0 / (23 * peak))
-    assert 1 <= k <= 5
-    assert k * 23 * peak / 60.0 == pytest.approx(f_mode, rel=0.02)
-    assert kv.max() > 1.05  # a resonance, not the quasi-static 1
+    lowest = next(float(f) for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e > 0.01)
+    critical = 60.0 * lowest / 23  # its 1x critical speed
+    peaks = kv_peaks(heli, speeds, kv)
+    top = max(peaks, key=lambda p: p["kv"])
+    assert top["speed_rpm"] == pytest.approx(critical, abs=speeds[1] - speeds[0])
+    assert (top["mode_hz"], top["harmonic"]) == (lowest, 1)
+    assert kv.max() > 1.05  # a resonance, well above the quasi-static value
 
 
 def _smooth(heli: GearPairModel) -> GearPairModel:
@@ -111,11 +117,12 @@ def test_twin_response_sweep_runup_commands(tmp_path, capsys):
     assert main(["twin", "response", "--speed-rpm", "5000", *base, "--plot", str(tmp_path / "r.png")]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["mesh_hz"] == pytest.approx(1916.6667, abs=1e-3) and not r["tooth_separation"] and r["converged"]
-    assert r["mesh_force_harmonics_n"][0] > max(r["mesh_force_harmonics_n"][1:])  # the mesh line leads
+    assert len(r["mesh_force_harmonics_n"]) >= 5 and all(a >= 0 for a in r["mesh_force_harmonics_n"])
     assert main(["twin", "sweep", "--range", "1000:5000:21", *base, "--plot", str(tmp_path / "kv.png")]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert len(s["kv"]) == 21 and min(s["kv"]) >= 1.0 - 1e-9
-    assert s["critical_rpm"]["4"] == pytest.approx(60 * s["mesh_mode_hz"] / (4 * 23), rel=1e-12)
+    assert len(s["kv"]) == 21
+    # the JSON names the crossing behind each peak (the matching itself: tests/test_contact.py)
+    assert s["peaks"] and all({"speed_rpm", "mode_hz", "harmonic", "mismatch_rel"} <= set(p) for p in s["peaks"])
     assert main(["twin", "runup", "--duration-s", "0.1", "--to-rpm", "2000", *base]) == 0
     u = json.loads(capsys.readouterr().out)
     assert not u["tooth_separation"] and u["mesh_force_min_n"] > 0

@@ -15,6 +15,9 @@ action, and carries force only once the mesh deflection delta closes it:
 
 * inside the theoretical contact, g is the flank modification: tip relief C_a (parabolic over the
   first and last ``relief_fraction`` of eps_a) plus lead crowning C_b (2 zeta - 1)^2;
+* a base-pitch mismatch Delta (the pinion's base pitch longer than the gear's by Delta: a pitch
+  error, or the bodies expanding by different amounts as they heat) shifts each pair by Delta per
+  base pitch along the path: g += Delta (eps_a - s), the pairs coming in a little late;
 * outside it -- paper a's off-line-of-action contact (§2.2-2.3: "tooth pair I enters meshing before
   the theoretical meshing-in point, tooth pair III exits after the meshing-out point") -- the gap is
   paper a's GTSD, the separation of the pair about to mesh (or just out of mesh): the tip corner
@@ -45,8 +48,8 @@ __all__ = ["ToothContact", "contact_force", "contact_gaps", "sorted_force"]
 
 # the compiled function's parameter vector
 (C_EPS_A, C_EPS_B, C_PITCH, C_K_SLICE, C_RELIEF, C_RELIEF_LEN, C_CROWN, C_RHO_IN, C_RHO_OUT, C_SLICES,
- C_PAIRS) = range(11)  # fmt: skip
-N_CONTACT_PARAMS = 11
+ C_PAIRS, C_PITCH_ERR) = range(12)  # fmt: skip
+N_CONTACT_PARAMS = 12
 
 
 @nb.njit(cache=True, nogil=True)
@@ -55,7 +58,7 @@ def contact_gaps(u: float, cp: np.ndarray, k_out: np.ndarray, g_out: np.ndarray)
     outputs (length slices x pairs); module docstring."""
     eps_a, eps_b, pb = cp[C_EPS_A], cp[C_EPS_B], cp[C_PITCH]
     k_slice, ca, rl, cb = cp[C_K_SLICE], cp[C_RELIEF], cp[C_RELIEF_LEN], cp[C_CROWN]
-    rho_in, rho_out = cp[C_RHO_IN], cp[C_RHO_OUT]
+    rho_in, rho_out, dp = cp[C_RHO_IN], cp[C_RHO_OUT], cp[C_PITCH_ERR]
     n_slices, n_pairs = int(cp[C_SLICES]), int(cp[C_PAIRS])
     c = 0
     for j in range(n_slices):
@@ -78,7 +81,7 @@ def contact_gaps(u: float, cp: np.ndarray, k_out: np.ndarray, g_out: np.ndarray)
             else:
                 g = 0.0
             k_out[c] = k_slice
-            g_out[c] = g + crown
+            g_out[c] = g + crown + dp * (eps_a - s)
             c += 1
 
 
@@ -133,6 +136,7 @@ class ToothContact:
     relief_fraction: float = 0.25  # the share of eps_a each relief covers, from either end of the path
     lead_crowning_m: float = 0.0
     slices: int = 16
+    pitch_mismatch_m: float = 0.0  # pinion base pitch minus gear base pitch (differential expansion)
 
     def __post_init__(self) -> None:
         if not (self.profile_ratio >= 1.0 and self.face_ratio >= 0 and self.base_pitch_m > 0 and self.single_stiffness_n_m > 0):
@@ -152,6 +156,7 @@ class ToothContact:
         relief_fraction: float = 0.25,
         lead_crowning_m: float = 0.0,
         slices: int = 16,
+        pitch_mismatch_m: float = 0.0,
     ) -> ToothContact:
         """The contact of `g`'s virtual cylindrical gears (ISO 10300-1: r_v = r_m / cos d, standard
         addendum m_mn); the flank radii of curvature at the ends of the path from the involute:
@@ -167,7 +172,7 @@ class ToothContact:
         rho_out = line - math.sqrt(ra1 * ra1 - rb1 * rb1)  # gear flank where the pinion's tip leaves
         return cls(
             g.transverse_contact_ratio, g.face_contact_ratio, g.transverse_base_pitch_m, single_stiffness_n_m,
-            rho_in, rho_out, tip_relief_m, relief_fraction, lead_crowning_m, slices,
+            rho_in, rho_out, tip_relief_m, relief_fraction, lead_crowning_m, slices, pitch_mismatch_m,
         )  # fmt: skip
 
     @property
@@ -190,6 +195,7 @@ class ToothContact:
         )
         cp[C_RHO_IN], cp[C_RHO_OUT] = self.approach_radius_m, self.recess_radius_m
         cp[C_SLICES], cp[C_PAIRS] = self.slices, self.pairs
+        cp[C_PITCH_ERR] = self.pitch_mismatch_m
         return cp
 
     def gaps(self, u: float) -> tuple[np.ndarray, np.ndarray]:
@@ -209,7 +215,7 @@ class ToothContact:
             near_out = ~before & ~after & ~near_in & (s > ea - rl)
             g[near_in] = ca * ((rl - s[near_in]) / rl) ** 2
             g[near_out] = ca * ((s[near_out] - ea + rl) / rl) ** 2
-        g += self.lead_crowning_m * ((2 * z - 1) ** 2)[:, None]
+        g += self.lead_crowning_m * ((2 * z - 1) ** 2)[:, None] + self.pitch_mismatch_m * (ea - s)
         return np.full(s.size, self.single_stiffness_n_m / self.slices), g.ravel()
 
     def table(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
