@@ -116,9 +116,11 @@ def test_kv_peaks_are_matched_to_the_mode_and_harmonic_that_cross_there():
     md = lin.modes()
     energy = lin.mesh_energy_fractions(md)
     mesh_mode = float(md.frequency_hz[int(np.argmax(energy))])
-    bearing_mode = float(md.frequency_hz[1])  # 1433 Hz, 2.8 % of its strain energy in the mesh
+    bearing_mode = float(md.frequency_hz[1])  # the lowest mode, with about 1 % of its strain energy in the mesh
     z1 = lin.geometry.pinion_teeth
-    crossings = [(bearing_mode, 1), (mesh_mode, 4), (mesh_mode, 6)]
+    # the mesh mode's two lowest harmonics that cross inside the sweep, and the bearing mode's 1x
+    inside = [h for h in range(1, 11) if 60.0 * mesh_mode / (h * z1) < 4800.0][:2]
+    crossings = [(bearing_mode, 1), *((mesh_mode, h) for h in inside)]
     speeds = np.linspace(50, 5000, 991)
     kv = np.ones_like(speeds)
     for f, h in crossings:

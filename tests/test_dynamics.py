@@ -142,7 +142,7 @@ def test_twin_modes_command(tmp_path, capsys):
     modes = report["modes"]
     assert modes[0]["frequency_hz"] == 0.0 and len(modes) == 8
     mesh = modes[report["mesh_mode"]]
-    assert mesh["mesh_energy_fraction"] > 0.8
+    assert mesh["mesh_energy_fraction"] > 0.5  # a mode the mesh dominates (the largest share of all)
     # the critical speeds' values: critical_speeds_rpm's doctest (60 f / (h z1), arithmetic)
 
 

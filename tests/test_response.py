@@ -42,7 +42,8 @@ def test_kv_sweep_peaks_where_a_mode_meets_a_mesh_harmonic(heli):
     """The Kv curve's largest peak sits at a critical speed of the modes: h z1 n / 60 = f_mode. The
     modes and their mesh energy shares come from the eigenproblem alone, the peak from the dynamics;
     with the series model's 1x transmission error, the 1x crossing of the lowest mode that holds mesh
-    energy (1433 Hz, 2.8 % of its strain energy in the mesh) is the one in 0-5000 rpm."""
+    energy (about 1 % of its strain energy in the mesh) is the one in 0-5000 rpm. The peak sits within
+    3 % of the undamped crossing (the damping and the mesh coupling move a resonance a little)."""
     from twin.studies import kv_peaks
 
     speeds = np.linspace(50.0, 5000.0, 100)
@@ -54,7 +55,7 @@ def test_kv_sweep_peaks_where_a_mode_meets_a_mesh_harmonic(heli):
     critical = 60.0 * lowest / 23  # its 1x critical speed
     peaks = kv_peaks(heli, speeds, kv)
     top = max(peaks, key=lambda p: p["kv"])
-    assert top["speed_rpm"] == pytest.approx(critical, abs=speeds[1] - speeds[0])
+    assert top["speed_rpm"] == pytest.approx(critical, rel=0.03)
     assert (top["mode_hz"], top["harmonic"]) == (lowest, 1)
     assert kv.max() > 1.05  # a resonance, well above the quasi-static value
 
@@ -80,7 +81,7 @@ def test_rk4_is_fourth_order(heli):
 def test_compiled_path_matches_solve_ivp(heli):
     m = _smooth(heli)
     period = 60.0 / (23 * 5000.0)
-    r = simulate(m, speed_rpm=5000.0, duration_s=10 * period, steps_per_mesh=256)
+    r = simulate(m, speed_rpm=5000.0, duration_s=10 * period, steps_per_mesh=384)
     _, dte = reference_response(m, speed_rpm=5000.0, duration_s=float(r.time_s[-1]), t_eval=r.time_s, rtol=1e-11, atol=1e-16)
     scale = float(np.max(np.abs(dte)))
     assert float(np.max(np.abs(r.dte_m - dte))) / scale < 1e-6

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import TwinError
-from .geometry import BevelGeometry, GearDrawing
+from .geometry import BevelGeometry, GearDrawing, mesh_sign
 from .stiffness import IsoStiffness, iso10300_stiffness
 
 __all__ = ["DOF_NAMES", "DynamicsSpec", "EightDof", "Modes", "eight_dof"]
@@ -58,6 +58,8 @@ class DynamicsSpec:
     bearing_stiffness_n_m: float
     bearing_damping_ratio: float
     mesh_damping_ratio: float
+    pinion_rotation: str = "cw"  # seen from the pinion's back (large end)
+    loaded_flank: str = "drive"
 
 
 @dataclass(frozen=True, slots=True)
@@ -167,9 +169,12 @@ class EightDof:
 
 def eight_dof(drawing: GearDrawing, spec: DynamicsSpec, *, torque_nm: float) -> tuple[EightDof, IsoStiffness]:
     """The linear 8-DOF model of a gear pair with its lumped parameters, at the ISO 10300-1 Method B
-    mesh stiffness under `torque_nm` on the pinion (the light-load factor depends on the load)."""
+    mesh stiffness under `torque_nm` on the pinion (the light-load factor depends on the load); the
+    line of action's sign from the pinion's hand, its rotation and the loaded flank."""
     geometry = drawing.bevel_geometry()
     stiffness = iso10300_stiffness(geometry, torque_nm=torque_nm)
+    # the line of action's sign from hand x rotation x flank (a straight pair has no spiral term)
+    sign = 1 if drawing.pinion_hand == "straight" else mesh_sign(drawing.pinion_hand, spec.pinion_rotation, spec.loaded_flank)
     model = EightDof(
         geometry,
         spec.pinion_mass_kg,
@@ -180,5 +185,6 @@ def eight_dof(drawing: GearDrawing, spec: DynamicsSpec, *, torque_nm: float) -> 
         stiffness.mesh_stiffness_n_m,
         spec.bearing_damping_ratio,
         spec.mesh_damping_ratio,
+        sign,
     )
     return model, stiffness

@@ -58,6 +58,9 @@ class GearDrawing:
     pitch_cone_pinion_deg: float
     pitch_cone_gear_deg: float
     contact_ratio: float | None = None
+    tip_relief_um: float = 0.0  # flank modifications (twin.contact): tip relief ...
+    relief_fraction: float = 0.25  # ... over this share of the path of contact from each end
+    lead_crowning_um: float = 0.0
 
     @property
     def ratio(self) -> float:

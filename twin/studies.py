@@ -94,22 +94,35 @@ def modes_study(
 
 
 def loaded_pair(
-    drawing: GearDrawing, dynamics: DynamicsSpec, *, gear_torque_nm: float, te_um: float = 2.0, backlash_um: float = 100.0
+    drawing: GearDrawing,
+    dynamics: DynamicsSpec,
+    *,
+    gear_torque_nm: float,
+    te_um: float = 2.0,
+    backlash_um: float = 100.0,
+    slices: int = 64,
 ) -> GearPairModel:
-    """The pair under `gear_torque_nm` on the gear: the ISO load factor from the pinion's share
-    (z1/z2 of it), the contact-line stiffness series with the profile contact extended by the load,
-    the STE amplitude and the backlash."""
+    """The pair under `gear_torque_nm` on the gear with its loaded tooth contact (:mod:`twin.contact`:
+    ISO 10300's single-pair stiffness c' b across `slices` slices of the face, the drawing's tip relief
+    and lead crowning, extended contact), a once-per-mesh manufacturing transmission error of `te_um`
+    and the backlash. The ISO load factor comes from the pinion's share (z1/z2) of the torque."""
+    from .contact import ToothContact
+
     if not gear_torque_nm > 0:
         raise TwinError(f"the gear torque must be > 0 N*m (got {gear_torque_nm:g})")
     if te_um < 0 or backlash_um < 0:
         raise TwinError(f"the transmission error ({te_um:g} um) and backlash ({backlash_um:g} um) must be >= 0")
     linear, stiffness = eight_dof(drawing, dynamics, torque_nm=gear_torque_nm / drawing.ratio)
-    return GearPairModel.loaded(
-        linear,
-        load_torque_nm=gear_torque_nm,
-        single_stiffness_n_m=stiffness.single_stiffness_n_m,
-        te_amplitude_m=te_um * 1e-6,
-        backlash_m=backlash_um * 1e-6,
+    contact = ToothContact.of_pair(
+        linear.geometry,
+        stiffness.single_stiffness_n_m,
+        tip_relief_m=drawing.tip_relief_um * 1e-6,
+        relief_fraction=drawing.relief_fraction,
+        lead_crowning_m=drawing.lead_crowning_um * 1e-6,
+        slices=slices,
+    )
+    return GearPairModel.with_contact(
+        linear, contact, load_torque_nm=gear_torque_nm, backlash_m=backlash_um * 1e-6, te_amplitude_m=te_um * 1e-6
     )
 
 
@@ -159,9 +172,24 @@ def response_study(model: GearPairModel, *, speed_rpm: float, periods: int = 32,
         "tooth_separation": bool(r.separated_steps),
         "dte_pp_um": float(np.ptp(r.dte_m)) * 1e6,
         "mesh_force_harmonics_n": lines,
+        "mesh_force_largest_harmonic": 1 + int(np.argmax(lines)) if lines else None,
+        "displacement_amplitude_um": displacement_amplitudes(r),
         "housing_accel_rms_m_s2": float(rms(a)),
     }
     return ResponseStudy(report, r, a, mesh_hz)
+
+
+def displacement_amplitudes(r: Response) -> dict[str, dict[str, float]]:
+    """Each gear body's vibration amplitude (half its peak-to-peak, um) along the mesh point's axes
+    -- tangential t, axial a, radial r of the pinion -- and in paper a's labels, whose printed line
+    of action (-(sin a cos d + cos a sin b sin d), sin a sin d - cos a sin b cos d, cos a cos b) puts
+    x on -r, y on a and z on t."""
+    half = 0.5 * np.ptp(r.q, axis=0) * 1e6
+    out: dict[str, dict[str, float]] = {}
+    for body, base in (("pinion", 0), ("gear", 4)):
+        t, a, rad = (float(half[base + i]) for i in range(3))
+        out[body] = {"t": t, "a": a, "r": rad, "paper_a_x": rad, "paper_a_y": a, "paper_a_z": t}
+    return out
 
 
 def housing_spectrum(study: ResponseStudy) -> tuple[np.ndarray, np.ndarray]:

@@ -95,7 +95,11 @@ def _pair_args(p: Any, *, speed: bool = True) -> None:
         p.add_argument("--speed-rpm", type=positive_float, required=True, help="pinion speed (rpm)")
     p.add_argument("--torque-nm", type=positive_float, required=True, help="load torque on the gear (N·m)")
     p.add_argument(
-        "--te-um", type=non_negative_float, default=2.0, help="static transmission error amplitude (µm, default %(default)s)"
+        "--te-um",
+        type=non_negative_float,
+        default=0.0,
+        help="a once-per-mesh manufacturing transmission error on top of the tooth contact (µm; default "
+        "%(default)s: paper a's excitation is the loaded contact alone)",
     )
     p.add_argument(
         "--backlash-um",

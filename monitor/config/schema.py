@@ -63,6 +63,10 @@ GEOMETRY_KEYS = (
     Key("pitch_cone_pinion_deg", default=None, gt=0, lt=90, unit="deg"),  # None: from the teeth
     Key("pitch_cone_gear_deg", default=None, gt=0, lt=180, unit="deg"),
     Key("contact_ratio", default=None, ge=1.0, le=4.0),
+    # flank modifications (the twin's loaded tooth contact, twin.contact): 0 = unmodified flanks
+    Key("tip_relief_um", default=0.0, ge=0, le=200, unit="um"),
+    Key("relief_fraction", default=0.25, ge=0, le=0.5),  # of the path of contact, from each end
+    Key("lead_crowning_um", default=0.0, ge=0, le=200, unit="um"),
 )
 MATERIAL_KEYS = (
     Key("name", "string", default="steel"),
@@ -129,6 +133,9 @@ DYNAMICS_KEYS = (
     Key("bearing_stiffness_n_m", gt=0, unit="N/m", needed_by=TWIN),
     Key("bearing_damping_ratio", ge=0, lt=1, needed_by=TWIN),
     Key("mesh_damping_ratio", ge=0, lt=1, needed_by=TWIN),
+    # which flank carries the load: with the hands, they set the line of action's sign
+    Key("pinion_rotation", "string", default="cw", choices=("cw", "ccw")),  # seen from the pinion's back
+    Key("loaded_flank", "string", default="drive", choices=("drive", "coast")),
 )
 ALARM_KEYS = (
     # the input: exactly one of indicator (of `channel`), signal, quality, twin
