@@ -227,7 +227,10 @@ def kv_peaks(
     """The Kv curve's peaks, each with the crossing that explains it: the mode (of those holding at
     least `min_energy` of their strain energy in the mesh) and mesh harmonic h <= `max_harmonic`
     whose h x mesh frequency at the peak's speed is nearest the mode's frequency. A peak needs a
-    prominence of 5 % of the curve's range (and at least 1e-4) to count."""
+    prominence of 5 % of the curve's range (and at least 1e-4) to count. It is ``explained`` when
+    the crossing lies within 3 % (damping and the mesh coupling move a resonance a little from the
+    undamped crossing) or within the sweep's own speed step there; a peak no single crossing
+    explains (a combination or parametric resonance) is listed with ``explained`` false."""
     from scipy.signal import find_peaks
 
     kv = np.asarray(kv, dtype=np.float64)
@@ -247,9 +250,11 @@ def kv_peaks(
             default=None,
         )
         entry: dict[str, Any] = {"speed_rpm": float(speeds_rpm[i]), "kv": float(kv[i]), "prominence": float(prom)}
+        step = 0.5 * float(speeds_rpm[min(i + 1, len(kv) - 1)] - speeds_rpm[max(i - 1, 0)])
         if best is not None:
             mismatch, h, f, e = best
-            entry |= {"mode_hz": f, "harmonic": h, "mode_mesh_energy": e, "mismatch_rel": mismatch}
+            explained = mismatch <= max(0.03, step / float(speeds_rpm[i]))
+            entry |= {"mode_hz": f, "harmonic": h, "mode_mesh_energy": e, "mismatch_rel": mismatch, "explained": explained}
         out.append(entry)
     return out
 

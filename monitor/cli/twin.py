@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import twin_linear, twin_nonlinear
+from . import twin_linear, twin_nonlinear, twin_sensitivity
 
 __all__ = ["register"]
 
@@ -18,3 +18,4 @@ def register(sub: Any) -> None:
     tsub = t.add_subparsers(dest="twin_command", metavar="SUBCOMMAND")
     twin_nonlinear.register(tsub)
     twin_linear.register(tsub)
+    twin_sensitivity.register(tsub)
