@@ -137,7 +137,11 @@ def test_twin_modes_command(tmp_path, capsys):
     assert main(["twin", "modes", "--gearbox", "helicopter-stage1", "--json", "--plot", str(plot)]) == 0
     report = json.loads(capsys.readouterr().out)
     assert plot.read_bytes()[:4] == b"\x89PNG"
-    assert report["mesh_stiffness_n_m"] == pytest.approx(6.46e8, rel=1e-3)  # c_gamma 20 x 0.85 x 38 mm
+    # ISO 10300-1 Method B by hand: the rated 300 N*m on the gear is 92 N*m on the pinion; F_mt = 92 /
+    # r_m1 (31.8 mm) = 2893 N over b_eff = 0.85 x 38 = 32.3 mm is 89.6 N/mm < 100: C_F = 0.896,
+    # c_gamma = 20 C_F = 17.9 N/(mm um), k = 17.9 x 32.3 mm = 5.79e8 N/m
+    assert (report["gear_torque_nm"], report["pinion_torque_nm"]) == (300.0, pytest.approx(92.0))
+    assert report["mesh_stiffness_n_m"] == pytest.approx(5.79e8, rel=2e-3)
     assert report["iso10300_resonance_rpm"] == pytest.approx(16_330, rel=0.01)  # research notes §3.1
     modes = report["modes"]
     assert modes[0]["frequency_hz"] == 0.0 and len(modes) == 8

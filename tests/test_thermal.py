@@ -41,7 +41,8 @@ def test_twin_vibration_rises_with_temperature_less_at_higher_torque(capsys):
     assert main(["twin", "thermal", "--gearbox", "scuffing-rig", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     rises = [r["rms_rise"] for r in rows]
-    assert [r["torque_nm"] for r in rows] == [20.0, 60.0, 100.0]
+    assert [r["pinion_torque_nm"] for r in rows] == [20.0, 60.0, 100.0]  # the rig's test torques (pinion)
+    assert [r["gear_torque_nm"] for r in rows] == pytest.approx([20 * 27 / 16, 60 * 27 / 16, 100 * 27 / 16])
     assert all(x > 0 for x in rises) and rises[0] > rises[1] > rises[2]
     assert all(r["mesh_mode_hot_hz"] < r["mesh_mode_cold_hz"] for r in rows)  # the mesh mode falls with heat
 

@@ -297,7 +297,7 @@ def thermal_study(
         _positive("each torque (N*m)", tq)
         rows += thermal_vibration_table(model_at(tq), speed_rpm=speed_rpm, torques_nm=(tq,), body_temps_c=temps)
     for r in rows:
-        key = (float(speed_rpm), r["torque_nm"])
+        key = (float(speed_rpm), r["pinion_torque_nm"])
         r["paper_b_rms_rise"] = PAPER_B_RMS_RISE.get(key)
         r["paper_b_sd_rise"] = PAPER_B_SD_RISE.get(key)
     return rows

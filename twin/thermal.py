@@ -124,7 +124,8 @@ def thermal_vibration_table(
             stats.append((th.thermal_n_m, lin.mesh_mode_hz(), float(rms(a)), float(standard_deviation(a))))
         (k0, f0, rms0, sd0), (k1, f1, rms1, sd1) = stats
         rows.append({
-            "torque_nm": float(torque), "k_mesh_cold_n_m": k0, "k_mesh_hot_n_m": k1, "mesh_mode_cold_hz": f0,
+            "pinion_torque_nm": float(torque), "gear_torque_nm": float(torque) * ratio,
+            "k_mesh_cold_n_m": k0, "k_mesh_hot_n_m": k1, "mesh_mode_cold_hz": f0,
             "mesh_mode_hot_hz": f1, "rms_rise": rms1 / rms0 - 1.0, "sd_rise": sd1 / sd0 - 1.0,
         })  # fmt: skip
     return rows

@@ -20,7 +20,10 @@ def register(tsub: Any) -> None:
     )
     m.add_argument("--gearbox", required=True, metavar="CFG", help="gearbox config (path or shipped name)")
     m.add_argument(
-        "--torque-nm", type=positive_float, default=None, help="pinion torque for the ISO load factor (default: rated)"
+        "--torque-nm",
+        type=positive_float,
+        default=None,
+        help="load torque on the gear (N·m; default: the config's rated torque, as the gear's) for the ISO load factor",
     )
     m.add_argument("--plot", metavar="FILE", help="write the Campbell diagram as PNG")
     m.add_argument("--json", action="store_true", help="print the modes as JSON on stdout")
@@ -76,7 +79,13 @@ def _register_thermal(tsub: Any) -> None:
     )
     th.add_argument("--gearbox", default="scuffing-rig", metavar="CFG", help="gearbox config (default: %(default)s)")
     th.add_argument("--speed-rpm", type=positive_float, default=1200.0, help="pinion speed (default: %(default)s)")
-    th.add_argument("--torques", type=positive_float, nargs="+", default=None, help="pinion torques (default: the test torques)")
+    th.add_argument(
+        "--torques",
+        type=positive_float,
+        nargs="+",
+        default=None,
+        help="load torques on the gear (N·m; default: the config's test torques, as the gear's)",
+    )
     th.add_argument(
         "--oil-temp-c",
         type=float,
@@ -112,6 +121,12 @@ def _pair_args(p: Any, *, speed: bool = True) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
+def _torques(gear_torque_nm: float, model: Any) -> dict[str, float]:
+    """Both shafts' torques for the JSON (every twin command takes the gear's)."""
+    g = model.linear.geometry
+    return {"gear_torque_nm": gear_torque_nm, "pinion_torque_nm": gear_torque_nm * g.pinion_teeth / g.gear_teeth}
+
+
 def _pair(args: argparse.Namespace) -> tuple[Any, Any]:
     from twin.studies import loaded_pair
 
@@ -127,17 +142,19 @@ def modes(args: argparse.Namespace) -> int:
 
     config = gearbox(args.gearbox)
     geometry, material, operating, dynamics = config.twin_parts()  # exit 2 naming what the config lacks
-    torque = operating.rated_torque_nm if args.torque_nm is None else args.torque_nm
+    gear_torque = (
+        operating.gear_torque_nm(operating.rated_torque_nm, geometry.ratio) if args.torque_nm is None else args.torque_nm
+    )
     lo_hi, n_h = operating.speed_range_rpm, config.analysis.n_harmonics
     report, freqs, energy = modes_study(
         geometry,
         dynamics,
-        torque_nm=torque,
+        torque_nm=gear_torque / geometry.ratio,
         speed_range_rpm=lo_hi,
         n_harmonics=n_h,
         density_kg_m3=material.density_kg_m3,
     )
-    report = {"gearbox": config.id, **report}
+    report = {"gearbox": config.id, "gear_torque_nm": gear_torque, "pinion_torque_nm": gear_torque / geometry.ratio, **report}
     if args.plot:
         title = f"{config.id}: 8-DOF modes (red: mesh mode) and mesh harmonics"
         write_png(
@@ -167,7 +184,7 @@ def response(args: argparse.Namespace) -> int:
 
     config, model = _pair(args)
     study = response_study(model, speed_rpm=args.speed_rpm, periods=args.periods, steps_per_mesh=args.steps_per_mesh)
-    report = {"gearbox": config.id, "gear_torque_nm": args.torque_nm, **study.report}
+    report = {"gearbox": config.id, **_torques(args.torque_nm, model), **study.report}
     if args.plot:
         write_png(args.plot, response_png(study, f"{config.id}: {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m on the gear"))
     if args.json:
@@ -197,7 +214,8 @@ def sweep(args: argparse.Namespace) -> int:
     if not lo > 0:
         raise UsageError(f"--range {lo:g}:{hi:g}:{n}: the speeds must be > 0 rpm (the twin has no steady state at rest)")
     config, model = _pair(args)
-    report = {"gearbox": config.id, **sweep_study(model, speeds_rpm=speeds_rpm(lo, hi, n), steps_per_mesh=args.steps_per_mesh)}
+    study = sweep_study(model, speeds_rpm=speeds_rpm(lo, hi, n), steps_per_mesh=args.steps_per_mesh)
+    report = {"gearbox": config.id, **_torques(args.torque_nm, model), **study}
     if args.plot:
         write_png(args.plot, sweep_png(report, f"{config.id}: dynamic load factor"))
     if args.json:
@@ -223,7 +241,7 @@ def runup(args: argparse.Namespace) -> int:
     study = runup_study(
         model, from_rpm=args.from_rpm, to_rpm=args.to_rpm, duration_s=args.duration_s, steps_per_mesh=args.steps_per_mesh
     )
-    report = {"gearbox": config.id, **study.report}
+    report = {"gearbox": config.id, **_torques(args.torque_nm, model), **study.report}
     title = f"{config.id}: run-up {args.from_rpm:g} -> {args.to_rpm:g} rpm in {args.duration_s:g} s"
     if args.plot:
         write_png(args.plot, response_png(study, title))
@@ -242,8 +260,13 @@ def thermal(args: argparse.Namespace) -> int:
     from twin.thermal import E_T_DEFAULT
 
     config = gearbox(args.gearbox)
-    operating = config.twin_parts()[2]  # exit 2 naming what the config lacks
-    torques = tuple(args.torques) if args.torques else tuple(operating.test_torques_nm)
+    geometry, _, operating, _ = config.twin_parts()  # exit 2 naming what the config lacks
+    gear_torques = (
+        tuple(args.torques)
+        if args.torques
+        else tuple(operating.gear_torque_nm(t, geometry.ratio) for t in operating.test_torques_nm)
+    )
+    torques = tuple(t / geometry.ratio for t in gear_torques)  # the thermal study speaks pinion torque, as paper b
     rows = thermal_study(
         lambda tq: config.eight_dof(torque_nm=tq)[0],
         speed_rpm=args.speed_rpm,
@@ -261,17 +284,26 @@ def thermal(args: argparse.Namespace) -> int:
             }
         )
         return 0
+    _print_thermal(config.id, args, rows)
+    return 0
+
+
+def _print_thermal(gearbox_id: str, args: argparse.Namespace, rows: list[dict[str, Any]]) -> None:
+    from twin.thermal import E_T_DEFAULT
+
     print(
-        f"{config.id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC "
+        f"{gearbox_id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC "
         f"(E_t = {E_T_DEFAULT:g}, uncalibrated): twin beside paper b section 4"
     )
-    print("  torque   k_mesh cold -> hot (MN/m)   mesh mode (Hz)    RMS rise: twin / paper   SD rise: twin / paper")
+    print(
+        "  torque gear / pinion (N·m)   k_mesh cold -> hot (MN/m)   mesh mode (Hz)    "
+        "RMS rise: twin / paper   SD rise: twin / paper"
+    )
     for r in rows:
         pr = f"{100 * r['paper_b_rms_rise']:.2f} %" if r["paper_b_rms_rise"] is not None else "-"
         ps = f"{100 * r['paper_b_sd_rise']:.2f} %" if r["paper_b_sd_rise"] is not None else "-"
         print(
-            f"  {r['torque_nm']:5.0f}   {r['k_mesh_cold_n_m'] / 1e6:8.1f} -> {r['k_mesh_hot_n_m'] / 1e6:6.1f}"
-            f"        {r['mesh_mode_cold_hz']:6.0f} -> {r['mesh_mode_hot_hz']:6.0f}   {100 * r['rms_rise']:8.2f} % / {pr:>8}"
-            f"    {100 * r['sd_rise']:8.2f} % / {ps:>8}"
+            f"  {r['gear_torque_nm']:8.1f} / {r['pinion_torque_nm']:5.0f}        {r['k_mesh_cold_n_m'] / 1e6:8.1f} -> "
+            f"{r['k_mesh_hot_n_m'] / 1e6:6.1f}        {r['mesh_mode_cold_hz']:6.0f} -> {r['mesh_mode_hot_hz']:6.0f}   "
+            f"{100 * r['rms_rise']:8.2f} % / {pr:>8}    {100 * r['sd_rise']:8.2f} % / {ps:>8}"
         )
-    return 0

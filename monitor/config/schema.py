@@ -101,6 +101,8 @@ OPERATING_KEYS = (
     Key("test_speeds_rpm", "numbers", default=(), ge=0),
     Key("test_torques_nm", "numbers", default=()),
     Key("test_oil_temps_c", "numbers", default=()),
+    # the shaft the rated, range and test torques are on (every twin command takes the gear's torque)
+    Key("torque_shaft", "string", default="pinion", choices=SHAFTS),
 )
 ANALYSIS_KEYS = (
     Key("window_s", default=1.0, gt=0, le=60, unit="s"),
@@ -222,6 +224,11 @@ class OperatingConfig:
     test_speeds_rpm: tuple[float, ...] = ()
     test_torques_nm: tuple[float, ...] = ()
     test_oil_temps_c: tuple[float, ...] = ()
+    torque_shaft: str = "pinion"
+
+    def gear_torque_nm(self, torque_nm: float, ratio: float) -> float:
+        """A torque of this section (on ``torque_shaft``) as the gear's, for a pair of ratio z2/z1."""
+        return torque_nm * ratio if self.torque_shaft == "pinion" else torque_nm
 
 
 @dataclass(frozen=True, slots=True)
