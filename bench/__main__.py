@@ -371,8 +371,11 @@ def bench_twin_integrator(quick: bool) -> dict[str, object]:
     model = _heli_pair(smooth=True)
     period = 60.0 / (23 * 5000.0)
     span = (10 if quick else 40) * period
-    fine = simulate(model, speed_rpm=5000.0, duration_s=span, steps_per_mesh=64)  # compile outside the timing
-    t_eval = fine.time_s[:: 64 // 8]
+    # the integrator takes at least 16 steps per period of the highest mode: search from there, in
+    # multiples of 8 so the records fall on the same times
+    floor = 8 * math.ceil(16.0 * float(np.max(model.linear.modes().frequency_hz)) * period / 8)
+    fine = simulate(model, speed_rpm=5000.0, duration_s=span, steps_per_mesh=floor)  # compile outside the timing
+    t_eval = fine.time_s[:: floor // 8]
     _, truth = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-12,
                                   atol=1e-18, method="DOP853")  # fmt: skip
     _, rk45 = reference_response(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), t_eval=t_eval, rtol=1e-8, atol=1e-14)
@@ -382,7 +385,7 @@ def bench_twin_integrator(quick: bool) -> dict[str, object]:
         r = simulate(model, speed_rpm=5000.0, duration_s=float(t_eval[-1]), steps_per_mesh=steps, record_every=steps // 8)
         return float(np.max(np.abs(r.dte_m[: len(truth)] - truth)))
 
-    lo, hi = 8, 8  # steps per mesh period, in multiples of 8 (the records fall on the same times)
+    lo, hi = floor, floor  # steps per mesh period
     while error(hi) > err_rk45 and hi < 8192:
         lo, hi = hi, hi * 2
     while hi - lo > 8:  # the fewest steps whose error is no larger than RK45's
