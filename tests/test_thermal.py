@@ -67,3 +67,23 @@ def test_simulated_rig_rms_and_sd_rise_with_oil_temperature_less_at_higher_torqu
         rises[torque] = (stats[1][0] / stats[0][0] - 1, stats[1][1] / stats[0][1] - 1)
     for k in (0, 1):  # RMS and SD
         assert rises[20.0][k] > rises[60.0][k] > rises[100.0][k] > 0
+
+
+def test_direction_and_ordering_hold_over_the_whole_e_t_range():
+    """Paper b §4: at 1200 and 800 rpm, 40 -> 80 degC oil, the RMS rises and rises less at a larger
+    torque (20 > 60 > 100 N*m) -- for E_t anywhere in its calibration range, not at one value."""
+    from monitor.config import builtin_configs, load_config
+    from twin.thermal import E_T_RANGE, thermal_vibration_table
+
+    cfg = load_config(builtin_configs()["scuffing-rig"])
+    lo, hi = E_T_RANGE
+    for e_t in (lo, (lo * hi) ** 0.5, hi):
+        for speed in (1200.0, 800.0):
+            rises = []
+            for torque in (20.0, 60.0, 100.0):
+                (row,) = thermal_vibration_table(
+                    cfg.eight_dof(torque_nm=torque)[0], speed_rpm=speed, torques_nm=(torque,), body_temps_c=(42.0, 82.0),
+                    record_periods=16, e_t=e_t,
+                )  # fmt: skip
+                rises.append(row["rms_rise"])
+            assert 0 < rises[2] < rises[1] < rises[0], (e_t, speed, rises)

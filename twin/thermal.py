@@ -24,9 +24,10 @@ from dataclasses import dataclass
 
 from .geometry import BevelGeometry
 
-__all__ = ["E_T_DEFAULT", "ThermalStiffness", "thermal_mesh_stiffness", "thermal_vibration_table"]
+__all__ = ["E_T_DEFAULT", "E_T_RANGE", "ThermalStiffness", "thermal_mesh_stiffness", "thermal_vibration_table"]
 
 E_T_DEFAULT = 0.1
+E_T_RANGE = (0.02, 0.3)  # the calibration's range for E_t (paper b gives no value; the twin issue's sweep)
 DE_DT_REL = -3.3e-4  # 1/K
 
 
@@ -93,6 +94,7 @@ def thermal_vibration_table(
     te_amplitude_m: float = 2e-6,
     backlash_m: float = 1e-4,
     record_periods: int = 64,
+    e_t: float = E_T_DEFAULT,
 ) -> list[dict[str, float]]:
     """Housing acceleration RMS and SD of the 8-DOF twin at two body temperatures per torque, and their
     relative rise (paper b §4's comparison). `linear` is the :class:`twin.dynamics.EightDof` at the
@@ -113,7 +115,7 @@ def thermal_vibration_table(
         stats = []
         for temp in body_temps_c:
             th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=linear.mesh_stiffness_n_m, pinion_torque_nm=torque,
-                                        pinion_temp_c=temp)  # fmt: skip
+                                        pinion_temp_c=temp, e_t=e_t)  # fmt: skip
             lin = dataclasses.replace(linear, mesh_stiffness_n_m=th.thermal_n_m)
             ex = MeshExcitation.from_contact_ratios(
                 g.transverse_contact_ratio, g.face_contact_ratio, te_amplitude_m=te_amplitude_m
