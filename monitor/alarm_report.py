@@ -69,7 +69,7 @@ def alarm_section(run: AlarmRun | None, t0_ns: int) -> list[str]:
     import base64
 
     parts = ["<h2>Alarms</h2>"]
-    raised = run.to_dict()["raised"]
+    raised = run.raised_counts()
     parts.append(
         f"<p>{len(run.states)} rules over {run.windows} windows: {raised['alert']} alarms raised at alert or worse, "
         f"{raised['danger']} at danger; {run.floods} alarm flood(s)"

@@ -14,7 +14,7 @@ from typing import Any
 
 from .engine import AlarmEvent
 from .errors import StoreError
-from .rules import severity_name
+from .rules import direction_name, severity_name
 from .states import AlarmStatus, Transition
 from .store import AlarmStore
 
@@ -64,21 +64,17 @@ def apply_action(
     if action == "shelve":
         text += " (until unshelved)" if duration_s is None else f" (for {duration_s:g} s)"
     event = AlarmEvent(
-        gearbox, alarm, now, kind, str(before), str(after), severity_name(status.level), _direction(status.level), note=text
+        gearbox, alarm, now, kind, str(before), str(after), severity_name(status.level), direction_name(status.level), note=text
     )
     entry["status"] = status.to_dict()
     entry["since_ns"] = now
     row: dict[str, Any] = {
         "state": str(status.state()),
         "severity": severity_name(status.level),
-        "direction": _direction(status.level),
+        "direction": direction_name(status.level),
         "since_ns": now,
         "last_value": entry.get("last_value"),
         "raised": entry.get("raised", 0),
     }
     store.save(gearbox, state, [event], {alarm: row})
     return event
-
-
-def _direction(level: int) -> str:
-    return "" if level == 0 else ("high" if level > 0 else "low")

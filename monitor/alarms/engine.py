@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .kernel import condition_levels, new_state
-from .rules import AlarmRule, Limits, severity_name
+from .rules import AlarmRule, Limits, direction_name, severity_name
 from .states import AlarmStatus, Transition
 
 __all__ = ["FLOOD_END", "FLOOD_START", "FLOOD_WINDOW_S", "AlarmEngine", "AlarmEvent", "AlarmInputs"]
@@ -288,7 +288,7 @@ class AlarmEngine:
         lv = st.status.level
         return [
             AlarmEvent(
-                self.gearbox, alarm, int(time_ns), kind, str(before), str(after), severity_name(lv), _direction(lv), note=note
+                self.gearbox, alarm, int(time_ns), kind, str(before), str(after), severity_name(lv), direction_name(lv), note=note
             )
         ]
 
@@ -489,7 +489,7 @@ class AlarmEngine:
                         str(before),
                         str(after),
                         severity_name(lv) if kind in ("raise", "escalate", "deescalate", "clear") else severity_name(s.level),
-                        _direction(lv),
+                        direction_name(lv),
                         float(values[i]),
                         float(limits[i, col]) if col is not None else math.nan,
                         names[int(cls[i])] if names and cls[i] >= 0 else "",
@@ -522,10 +522,6 @@ class AlarmEngine:
         self._recent_raises = [int(v) for v in recent if v > last - window]
         out.sort(key=lambda e: (e.time_ns, e.alarm != "", e.alarm))
         return out
-
-
-def _direction(level: int) -> str:
-    return "" if level == 0 else ("high" if level > 0 else "low")
 
 
 def _limit_slot(level: int) -> int | None:

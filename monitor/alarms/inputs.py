@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from features import FeatureFrame
-from features.severity import ISO20816_3_ZONES
+from features.severity import ISO20816_3_ZONES, zone
 
 from ..config import GearboxConfig
 from ..pipeline import column_for
@@ -27,10 +27,8 @@ _ZONES = {"A": 1.0, "B": 2.0, "C": 3.0, "D": 4.0}
 
 
 def _zones(velocity_mm_s: np.ndarray, boundaries: tuple[float, float, float]) -> np.ndarray:
-    ab, bc, cd = boundaries
-    v = np.asarray(velocity_mm_s, dtype=np.float64)
-    out = np.where(v < ab, 1.0, np.where(v < bc, 2.0, np.where(v < cd, 3.0, 4.0)))
-    return np.where(np.isfinite(v), out, math.nan)
+    """Each window's zone (features.severity.zone, the summary's), A-D as 1-4, NaN without a value."""
+    return np.array([_ZONES.get(zone(float(v), boundaries), math.nan) for v in velocity_mm_s])
 
 
 def _derive(config: GearboxConfig, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

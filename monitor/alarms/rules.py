@@ -15,7 +15,16 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["INPUT_KINDS", "QUALITY_INPUTS", "TWIN_INPUTS", "AlarmRule", "Limits", "OperatingClass", "severity_name"]
+__all__ = [
+    "INPUT_KINDS",
+    "QUALITY_INPUTS",
+    "TWIN_INPUTS",
+    "AlarmRule",
+    "Limits",
+    "OperatingClass",
+    "direction_name",
+    "severity_name",
+]
 
 INPUT_KINDS = ("indicator", "signal", "quality", "zone", "twin")
 # data-quality inputs: counts of what the pipeline found in a window (the gearbox's readers and the
@@ -30,6 +39,11 @@ _NAN = math.nan
 def severity_name(level: int) -> str:
     """``"alert"``/``"danger"`` of a signed condition level (+-1, +-2); ``""`` for 0."""
     return ("", "alert", "danger")[min(abs(level), 2)]
+
+
+def direction_name(level: int) -> str:
+    """``"high"``/``"low"`` of a signed condition level; ``""`` for 0."""
+    return "" if level == 0 else ("high" if level > 0 else "low")
 
 
 @dataclass(frozen=True, slots=True)

@@ -40,13 +40,17 @@ class AlarmRun:
         worst = SEVERITIES.index(severity)
         return [e for e in self.events if e.kind in ("raise", "escalate") and SEVERITIES.index(e.severity) >= worst]
 
+    def raised_counts(self) -> dict[str, int]:
+        """How many raises (and escalations) of each severity or worse this run had."""
+        return {s: len(self.raised(s)) for s in SEVERITIES}
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "rules": len(self.states),
             "windows_evaluated": self.windows,
             "windows_already_in_store": self.already_evaluated,
             "continued_from_store": self.continued,
-            "raised": {s: len(self.raised(s)) for s in SEVERITIES},
+            "raised": self.raised_counts(),
             "events": [e.to_dict() for e in self.events],
             "states": self.states,
             "floods": self.floods,

@@ -110,7 +110,7 @@ def print_alarms(run: Any) -> None:
 
     if run is None or not run.states:
         return
-    raised = {s: len(run.raised(s)) for s in ("alert", "danger")}
+    raised = run.raised_counts()
     print(f"\nalarms: {raised['alert']} raised at alert or worse, {raised['danger']} at danger, {run.floods} flood(s)")
     for line in alarm_table(run):
         print(f"  {line}")
