@@ -21,7 +21,8 @@ __all__ = ["ZONE_INDICATOR", "parse_alarms"]
 ZONE_INDICATOR = "iso20816_zone"  # derived from velocity_rms_mm_s: zones A-D as 1-4
 _INPUTS = ("indicator", "signal", "quality", "twin")
 _RENAMED = {"warn": "alert_high", "alarm": "danger_high"}
-_SLOW = {"temperature": "_c", "torque": "_nm", "speed": "_rpm"}
+# a slow sensor's column suffix and unit, as rules read it (speed in rpm)
+_SLOW = {"temperature": ("_c", "degC"), "torque": ("_nm", "N*m"), "speed": ("_rpm", "rpm")}
 
 
 def _limits(v: dict[str, Any]) -> Limits:
@@ -65,7 +66,8 @@ def _input(
         if sensor is None or sensor.kind not in _SLOW:
             c.problem(f"[{sec}] signal", name, f"one of the config's slow sensors {slow}")
             return kind, "", ""
-        return kind, name + _SLOW[sensor.kind], {"temperature": "degC", "torque": "N*m", "speed": "rpm"}[sensor.kind]
+        suffix, unit = _SLOW[sensor.kind]
+        return kind, name + suffix, unit
     if kind == "quality":
         if name == "silent":
             if channel not in sensors:
