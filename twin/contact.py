@@ -237,27 +237,28 @@ class ToothContact:
     def deflection(self, force_n: float, u: float) -> float:
         """The mesh deflection delta that carries `force_n` at phase `u` (F is piecewise linear and
         increasing in delta: solved exactly between its breakpoints)."""
-        k, g = self.gaps(u)
-        order = np.argsort(g)
-        gs, ks = g[order], k[order]
-        for n in range(1, len(gs) + 1):
-            ksum = float(np.sum(ks[:n]))
-            delta = (force_n + float(np.sum(ks[:n] * gs[:n]))) / ksum
-            if n == len(gs) or delta <= gs[n]:
-                return delta
-        raise AssertionError("unreachable")
+        return _carrying(force_n, *self.gaps(u))
 
     def loaded(self, force_n: float, points: int = 256) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Over one mesh period (`points` phases u): the loaded deflection delta(u) (its variation is
         the loaded transmission error), the mesh stiffness dF/d delta there, and the number of
         tooth pairs in contact (slice-pairs engaged / slices)."""
-        u = np.arange(points) / points
-        delta = np.array([self.deflection(force_n, float(x)) for x in u])
-        stiff = np.empty(points)
-        pairs = np.empty(points)
-        for i, x in enumerate(u):
-            k, g = self.gaps(float(x))
+        delta, stiff, pairs = np.empty(points), np.empty(points), np.empty(points)
+        for i in range(points):
+            k, g = self.gaps(i / points)
+            delta[i] = _carrying(force_n, k, g)
             on = g < delta[i]
             stiff[i] = float(np.sum(k[on]))
             pairs[i] = np.count_nonzero(on) / self.slices
         return delta, stiff, pairs
+
+
+def _carrying(force_n: float, k: np.ndarray, g: np.ndarray) -> float:
+    """The deflection at which the springs `k` behind the gaps `g` carry `force_n`."""
+    order = np.argsort(g)
+    gs, ks = g[order], k[order]
+    for n in range(1, len(gs) + 1):
+        delta = (force_n + float(np.sum(ks[:n] * gs[:n]))) / float(np.sum(ks[:n]))
+        if n == len(gs) or delta <= gs[n]:
+            return delta
+    raise AssertionError("unreachable")
