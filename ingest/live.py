@@ -46,7 +46,8 @@ class CanBusSource(Closing):
     batch_s : float
         Frames are gathered this long (bus time) before a batch is decoded.
     idle_timeout_s : float
-        The stream ends after this long without a frame.
+        The stream ends after this long without a frame (with `end_on_idle`; otherwise the frames
+        gathered so far are decoded then, and the stream waits on until `stop`).
     max_frames : int, optional
         End after this many frames.
     stop : threading.Event, optional
@@ -65,6 +66,7 @@ class CanBusSource(Closing):
         idle_timeout_s: float = 1.0,
         max_frames: int | None = None,
         stop: threading.Event | None = None,
+        end_on_idle: bool = True,
     ) -> None:
         import can
 
@@ -78,6 +80,7 @@ class CanBusSource(Closing):
         self.idle_timeout_s = idle_timeout_s
         self.max_frames = max_frames
         self.stop = stop or threading.Event()
+        self.end_on_idle = end_on_idle
         self.quality = DataQuality(self.path)
         self.frames_seen = 0
         self._closed = False
@@ -91,7 +94,12 @@ class CanBusSource(Closing):
             while not self.stop.is_set():
                 msg = self.bus.recv(timeout=self.idle_timeout_s)
                 if msg is None:
-                    break
+                    if self.end_on_idle:
+                        break
+                    if pending:  # a quiet bus: what came so far is decoded now, not at the next frame
+                        yield from self._decode(pending, states, seqs)
+                        pending, first_t = [], None
+                    continue
                 self.frames_seen += 1
                 pending.append(msg)
                 if first_t is None:

@@ -125,6 +125,9 @@ class Pipeline:
         self._seen: set[str] = set()
         self._closed = False
         self._counted: dict[str, int] = {}  # the quality counts the last frame was stamped at
+        self.shed_samples = 0  # samples a live service shed before they reached the pipeline
+        # a live source's own report (dropped CAN frames, damaged records), when it is not `quality`
+        self.source_quality: DataQuality | None = None
         self._slow_times: dict[str, list[np.ndarray]] = {}  # recent sample times of each slow sensor
 
     def _sensor(self, channel: str) -> SensorConfig | None:
@@ -181,17 +184,23 @@ class Pipeline:
 
     def _stamp(self, frames: list[FeatureFrame]) -> list[FeatureFrame]:
         """Add each frame's data-quality signals to its ``operating`` values (the alarm rules'
-        ``quality`` inputs): ``quality.clipped``, ``.gaps``, ``.dropped_frames``, ``.skipped`` --
+        ``quality`` inputs): ``quality.clipped``, ``.gaps``, ``.dropped_frames``, ``.skipped``, ``.shed`` --
         what was counted since the frame before -- and ``quality.<sensor>.silent``, 1 where the
         sensor has no data in the window."""
         q = self.quality
         for f in frames:
+            src = self.source_quality
             counts = {
                 "clipped": sum(v for k, v in q.skipped_by_reason.items() if k.startswith("clipped")),
                 "gaps": sum(q.gaps_by_channel.values()) + sum(self._extractor.gaps.values()),
                 "dropped_frames": sum(q.dropped_frames_by_channel.values()),
                 "skipped": sum(q.skipped_by_reason.values()),
+                "shed": self.shed_samples,
             }
+            if src is not None and src is not q:
+                counts["dropped_frames"] += sum(src.dropped_frames_by_channel.values())
+                counts["gaps"] += sum(src.gaps_by_channel.values())
+                counts["skipped"] += sum(src.skipped_by_reason.values())
             for key, count in counts.items():
                 f.operating[f"quality.{key}"] = float(count - self._counted.get(key, 0))
             self._counted = counts

@@ -24,7 +24,16 @@ from .cache import user_cache_dir
 from .config import ConfigError, GearboxConfig
 from .summary import operating_points
 
-__all__ = ["TWIN_COLUMNS", "TwinFrames", "surface_cache_dir", "twin_columns", "twin_frames"]
+__all__ = [
+    "TWIN_COLUMNS",
+    "TwinFrames",
+    "TwinSetup",
+    "TwinTracker",
+    "surface_cache_dir",
+    "twin_columns",
+    "twin_frames",
+    "twin_setup",
+]
 
 TWIN_COLUMNS = (
     "twin.stiffness_dev_rel", "twin.stiffness_dev_sd", "twin.stiffness_dev_smoothed", "twin.stiffness_factor",
@@ -74,6 +83,18 @@ def _combined_risk(scuffing: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarr
 
 
 @dataclass(frozen=True)
+class TwinSetup:
+    """A gearbox's twin: its drawing and material, the (cached) response surface and the indicators
+    it is measured on."""
+
+    drawing: Any
+    material: Any
+    surface: Any
+    built: bool
+    indicators: list[str]
+
+
+@dataclass(frozen=True)
 class TwinFrames:
     """What the twin reads from a frames table, per frame (pinion speed and torque, body
     temperature, the indicators), and the gearbox's surface."""
@@ -90,8 +111,9 @@ class TwinFrames:
     sd: np.ndarray  # the accelerometer's SD per frame
 
 
-def twin_frames(config: GearboxConfig, df: pd.DataFrame, *, progress: bool = False) -> TwinFrames | str:
-    """The twin's inputs from `df` with the config's (cached) response surface, or why there are none."""
+def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | str:
+    """The config's twin with its response surface (built once per config and cached), or why there
+    is none."""
     from twin.surface import SurfaceGrid, cached_surface
 
     try:
@@ -99,14 +121,9 @@ def twin_frames(config: GearboxConfig, df: pd.DataFrame, *, progress: bool = Fal
     except ConfigError as exc:
         return f"the twin's sections are incomplete ({exc.problems[0].key})"
     accels = config.sensors_of("accelerometer")
-    points = operating_points(config, df, drawing.ratio)
-    missing = points if isinstance(points, list) else []
-    indicators = [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")] if accels else []
-    missing += [c for c in indicators if c not in df]
-    if missing or not accels or isinstance(points, list):
-        return "the frames lack " + ", ".join(missing or ["an accelerometer"])
-    ratio = drawing.ratio
-    to_pinion = (1.0 / ratio) if operating.torque_shaft == "gear" else 1.0
+    if not accels:
+        return "the frames lack an accelerometer"
+    to_pinion = (1.0 / drawing.ratio) if operating.torque_shaft == "gear" else 1.0
     lo_t, hi_t = operating.torque_range_nm
     grid = SurfaceGrid.spanning(
         operating.speed_range_rpm,
@@ -122,10 +139,109 @@ def twin_frames(config: GearboxConfig, df: pd.DataFrame, *, progress: bool = Fal
     finally:
         for bar in bars:
             bar.close()
+    indicators = [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")]
+    return TwinSetup(drawing, material, surface, built, indicators)
+
+
+def twin_frames(
+    config: GearboxConfig, df: pd.DataFrame, *, progress: bool = False, setup: TwinSetup | None = None
+) -> TwinFrames | str:
+    """The twin's inputs from `df` with the config's (cached) response surface, or why there are none."""
+    accels = config.sensors_of("accelerometer")
+    if setup is None:
+        try:
+            drawing = config.twin_parts()[0]
+        except ConfigError as exc:
+            return f"the twin's sections are incomplete ({exc.problems[0].key})"
+    else:
+        drawing = setup.drawing
+    points = operating_points(config, df, drawing.ratio)
+    missing = points if isinstance(points, list) else []
+    indicators = [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")] if accels else []
+    missing += [c for c in indicators if c not in df]
+    if missing or not accels or isinstance(points, list):
+        return "the frames lack " + ", ".join(missing or ["an accelerometer"])
+    if setup is None:
+        got = twin_setup(config, progress=progress)
+        if isinstance(got, str):
+            return got
+        setup = got
     meas = np.column_stack([df[c].to_numpy(dtype=np.float64) for c in indicators])
     sd = df[f"{accels[0].name}.sd"].to_numpy(dtype=np.float64) if f"{accels[0].name}.sd" in df else meas[:, 0]
-    return TwinFrames(drawing, material, surface, built, indicators, points.pinion_speed_rpm, points.pinion_torque_nm,
-                      points.body_temp_c, meas, sd)  # fmt: skip
+    return TwinFrames(setup.drawing, setup.material, setup.surface, setup.built, indicators, points.pinion_speed_rpm,
+                      points.pinion_torque_nm, points.body_temp_c, meas, sd)  # fmt: skip
+
+
+class TwinTracker:
+    """The Kalman twin over frames as they come (the service) or all at once (``analyze``): one
+    filter, continued from a saved :meth:`state_dict` when given, stepped over each table's frames
+    in time order; the response surface is loaded (or built) once, with the first frames."""
+
+    def __init__(self, config: GearboxConfig, *, state: dict[str, Any] | None = None, progress: bool = False) -> None:
+        self.config = config
+        self.setup: TwinSetup | None = None
+        self._state = state
+        self._progress = progress
+        self.filter: Any = None
+        self.steps: list[tuple[int, np.ndarray, np.ndarray]] = []  # (row, x, P) of the last columns() call
+        self.indicators: list[str] = []
+
+    def _start(self, setup: TwinSetup) -> None:
+        from twin.kalman import StiffnessFilter
+
+        self.setup = setup
+        state = self._state if self._state and self._state.get("surface") == setup.surface.key else None
+        self.filter = StiffnessFilter(setup.surface, state=state)
+
+    def state_dict(self) -> dict[str, Any] | None:
+        return None if self.filter is None else dict(self.filter.to_dict())
+
+    def columns(self, df: pd.DataFrame) -> tuple[dict[str, np.ndarray], str | None]:
+        """The ``twin.*`` columns of `df` (frames after the filter's last one only: a frame seen
+        before is left NaN), or why there are none."""
+        from twin.stiffness import iso10300_stiffness
+        from twin.thermal import thermal_mesh_stiffness
+
+        self.steps = []
+        if not len(df):
+            return {}, "no frames"
+        tf = twin_frames(self.config, df, progress=self._progress, setup=self.setup)
+        if isinstance(tf, str):
+            return {}, tf
+        if self.filter is None:
+            self._start(TwinSetup(tf.drawing, tf.material, tf.surface, tf.built, tf.indicators))
+        self.indicators = tf.indicators
+        f, material = self.filter, tf.material
+        torque, speed, body, meas, sd = tf.torque_nm, tf.speed_rpm, tf.body_temp_c, tf.measured, tf.sd
+        g = tf.drawing.bevel_geometry()
+        k_ref = iso10300_stiffness(g).mesh_stiffness_n_m
+        ends = df["end_ns"].to_numpy(dtype=np.int64)
+        out = {c: np.full(len(df), math.nan) for c in TWIN_COLUMNS}
+        for i in np.argsort(ends, kind="stable").tolist():
+            if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
+                continue
+            if f.t_ns is not None and int(ends[i]) <= f.t_ns:
+                continue
+            th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=k_ref, pinion_torque_nm=float(torque[i]),
+                                        pinion_temp_c=float(body[i]), expansion_per_k=material.thermal_expansion_per_k,
+                                        path=self.config.thermal)  # fmt: skip
+            e = f.step(int(ends[i]), meas[i], speed_rpm=float(speed[i]), torque_nm=float(torque[i]),
+                       thermal_factor=th.thermal_n_m / k_ref)  # fmt: skip
+            self.steps.append((i, f.x, f.P))
+            iso = iso10300_stiffness(g, torque_nm=float(torque[i])).mesh_stiffness_n_m
+            pred = e.predicted["rms"]
+            out["twin.stiffness_dev_rel"][i], out["twin.stiffness_dev_sd"][i] = e.stiffness_dev_rel, e.stiffness_dev_sd
+            out["twin.stiffness_factor"][i], out["twin.thermal_factor"][i] = e.stiffness_factor, e.thermal_factor
+            out["twin.stiffness_n_m"][i] = e.stiffness_factor * iso
+            out["twin.predicted_rms"][i], out["twin.residual_rms"][i] = pred, e.residual_norm["rms"]
+            # the SD against the predicted RMS (the twin's housing signal has no mean: its SD is its RMS)
+            out["twin.residual_sd"][i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
+            out["twin.gated"][i] = float(e.gated)
+        if "twin.risk_level" in df:
+            out["twin.risk_level"] = _combined_risk(df["twin.risk_level"].to_numpy(dtype=np.float64), out)
+        else:  # no scuffing rating: no risk level
+            out.pop("twin.risk_level")
+        return out, None
 
 
 def twin_columns(
@@ -133,47 +249,15 @@ def twin_columns(
 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """The ``twin.*`` columns of the frames table `df` and the summary's ``twin`` section (with
     ``ran`` false and why when the twin cannot run on these frames)."""
-    from twin.kalman import StiffnessFilter, rts_smooth
-    from twin.stiffness import iso10300_stiffness
+    from twin.kalman import rts_smooth
     from twin.surface import describe
-    from twin.thermal import thermal_mesh_stiffness
 
-    tf = twin_frames(config, df, progress=progress)
-    if isinstance(tf, str):
-        return {}, {"ran": False, "why": tf}
-    surface, built, indicators, material = tf.surface, tf.built, tf.indicators, tf.material
-    torque, speed, body, meas, sd = tf.torque_nm, tf.speed_rpm, tf.body_temp_c, tf.measured, tf.sd
-    g = tf.drawing.bevel_geometry()
-    k_ref = iso10300_stiffness(g).mesh_stiffness_n_m
-    order = np.argsort(df["end_ns"].to_numpy(dtype=np.int64), kind="stable")
-    out = {c: np.full(len(df), math.nan) for c in TWIN_COLUMNS}
-    f = StiffnessFilter(surface)
-    steps: list[tuple[int, np.ndarray, np.ndarray]] = []
+    tracker = TwinTracker(config, progress=progress)
+    out, why = tracker.columns(df)
+    if why is not None or tracker.setup is None:
+        return {}, {"ran": False, "why": why}
+    f, steps, surface = tracker.filter, tracker.steps, tracker.setup.surface
     ends = df["end_ns"].to_numpy(dtype=np.int64)
-    for i in order.tolist():
-        if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
-            continue
-        th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=k_ref, pinion_torque_nm=float(torque[i]),
-                                    pinion_temp_c=float(body[i]), expansion_per_k=material.thermal_expansion_per_k,
-                                    path=config.thermal)  # fmt: skip
-        e = f.step(
-            int(ends[i]), meas[i], speed_rpm=float(speed[i]), torque_nm=float(torque[i]), thermal_factor=th.thermal_n_m / k_ref
-        )
-        steps.append((i, f.x, f.P))
-        iso = iso10300_stiffness(g, torque_nm=float(torque[i])).mesh_stiffness_n_m
-        pred = e.predicted["rms"]
-        norm = e.residual_norm["rms"]
-        out["twin.stiffness_dev_rel"][i], out["twin.stiffness_dev_sd"][i] = e.stiffness_dev_rel, e.stiffness_dev_sd
-        out["twin.stiffness_factor"][i], out["twin.thermal_factor"][i] = e.stiffness_factor, e.thermal_factor
-        out["twin.stiffness_n_m"][i] = e.stiffness_factor * iso
-        out["twin.predicted_rms"][i], out["twin.residual_rms"][i] = pred, norm
-        # the SD against the predicted RMS (the twin's housing signal has no mean: its SD is its RMS)
-        out["twin.residual_sd"][i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
-        out["twin.gated"][i] = float(e.gated)
-    if "twin.risk_level" in df:
-        out["twin.risk_level"] = _combined_risk(df["twin.risk_level"].to_numpy(dtype=np.float64), out)
-    else:  # no scuffing rating: no risk level
-        out.pop("twin.risk_level")
     if len(steps) >= 2:
         idx = [s[0] for s in steps]
         times = ends[idx] * 1e-9
@@ -181,6 +265,7 @@ def twin_columns(
         smoothed, _ = rts_smooth(np.array([s[1] for s in steps]), np.array([s[2] for s in steps]),
                                  np.array([m for m, _ in fq]), np.array([q for _, q in fq]))  # fmt: skip
         out["twin.stiffness_dev_smoothed"][idx] = smoothed[:, 0]
+    built, indicators = tracker.setup.built, tracker.indicators
     summary: dict[str, Any] = {
         "ran": bool(steps), "surface": describe(surface), "surface_built_now": built, "frames": len(steps),
         "updates": f.updates, "gated": f.gated, "indicators": indicators, "state": f.to_dict(),

@@ -36,7 +36,8 @@ def _one(tmp_path: Path, rules: str, *needles: str) -> None:
 
 def test_the_shipped_rig_rules_parse_as_written():
     rules = load_config(RIG).alarms
-    assert list(rules) == ["rms_high", "kurtosis_high", "resonance_shift", "accel_clipping", "oil_temp_silent"]
+    assert list(rules) == ["rms_high", "kurtosis_high", "resonance_shift", "accel_clipping", "can_dropped_frames",
+                           "accel_silent", "stream_shed", "oil_temp_silent"]  # fmt: skip
     rms = rules["rms_high"]
     assert (rms.input, rms.unit, rms.limits) == ("accel_pinion.rms", "m/s^2", Limits(alert_high=6.0, danger_high=12.0))
     assert (rms.deadband, rms.on_delay_s, rms.off_delay_s, rms.vote, rms.startup_s) == (0.3, 3.0, 10.0, (2, 3), 10.0)

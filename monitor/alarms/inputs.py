@@ -21,7 +21,7 @@ from ..config import GearboxConfig
 from ..pipeline import column_for
 from .engine import AlarmInputs
 
-__all__ = ["inputs_from_frames", "inputs_from_table"]
+__all__ = ["inputs_from_frames", "inputs_from_rows", "inputs_from_table"]
 
 _ZONES = {"A": 1.0, "B": 2.0, "C": 3.0, "D": 4.0}
 
@@ -58,6 +58,16 @@ def inputs_from_table(config: GearboxConfig, df: pd.DataFrame) -> AlarmInputs:
     ids = [f"{log}#{int(w)}" for log, w in zip(logs, d["window"].to_numpy(), strict=True)]
     numeric = {c: d[c].to_numpy(dtype=np.float64) for c in d.columns if c not in ("log",) and pd.api.types.is_numeric_dtype(d[c])}
     return AlarmInputs(d["end_ns"].to_numpy(dtype=np.int64), ids, _derive(config, numeric))
+
+
+def inputs_from_rows(config: GearboxConfig, rows: Sequence[dict[str, object]]) -> AlarmInputs:
+    """Inputs from table rows already in time order (the service's frames, one batch): the same
+    values as :func:`inputs_from_table` of their table, without building one."""
+    names = dict.fromkeys(k for r in rows for k, v in r.items() if isinstance(v, int | float) and not isinstance(v, bool))
+    columns = {k: np.asarray([r.get(k, math.nan) for r in rows], dtype=np.float64) for k in names}
+    t = np.asarray([r["end_ns"] for r in rows], dtype=np.int64)
+    ids = [f"{r.get('log', '')}#{r['window']}" for r in rows]
+    return AlarmInputs(t, ids, _derive(config, columns))
 
 
 def inputs_from_frames(config: GearboxConfig, frames: Sequence[FeatureFrame], source: str = "") -> AlarmInputs:

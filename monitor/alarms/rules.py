@@ -29,7 +29,7 @@ __all__ = [
 INPUT_KINDS = ("indicator", "signal", "quality", "zone", "twin")
 # data-quality inputs: counts of what the pipeline found in a window (the gearbox's readers and the
 # sample cleaning), and "silent" (1 where a sensor has no data in the window)
-QUALITY_INPUTS = ("clipped", "gaps", "dropped_frames", "skipped", "silent")
+QUALITY_INPUTS = ("clipped", "gaps", "dropped_frames", "skipped", "shed", "silent")
 # the twin's per-frame outputs (DESIGN's TwinEstimate); frames carry them once the Kalman twin runs
 TWIN_INPUTS = ("stiffness_dev_rel", "residual_rms", "residual_sd", "s_b", "risk_level")
 

@@ -10,19 +10,21 @@ migrates it, a newer one is refused with a clear error.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 import sqlite3
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 from .engine import AlarmEvent
 from .errors import StoreError
 
-__all__ = ["SCHEMA_VERSION", "AlarmStore", "SqliteStore", "StoreError", "open_store"]
+__all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id", "open_store"]
 
 # each migration takes the schema from version i to i + 1
 MIGRATIONS: tuple[str, ...] = (
@@ -83,8 +85,39 @@ MIGRATIONS: tuple[str, ...] = (
     CREATE INDEX alarm_events_by_alarm ON alarm_events (gearbox, alarm, time_ns);
     CREATE INDEX feature_frames_by_time ON feature_frames (gearbox, end_ns);
     """,
+    # 3: the service -- idempotent event ids (a replay after a crash writes no event twice), the
+    # twin's filter state, and the outbox of messages for the broker (written in the same
+    # transaction as the events, so no event is published that was not stored, or lost between)
+    """
+    ALTER TABLE alarm_events ADD COLUMN event_id TEXT;
+    CREATE UNIQUE INDEX alarm_events_by_id ON alarm_events (event_id);
+    CREATE TABLE service_states (
+        gearbox TEXT NOT NULL,
+        key TEXT NOT NULL,
+        data TEXT NOT NULL,
+        PRIMARY KEY (gearbox, key)
+    );
+    CREATE TABLE outbox (
+        id INTEGER PRIMARY KEY AUTOINCREMENT,
+        topic TEXT NOT NULL,
+        payload TEXT NOT NULL,
+        qos INTEGER NOT NULL,
+        retain INTEGER NOT NULL
+    );
+    """,
 )
 SCHEMA_VERSION = len(MIGRATIONS)
+
+
+@dataclass(frozen=True, slots=True)
+class OutboxMessage:
+    """A message for the broker, kept in the store until the broker has it (QoS 1 acknowledged)."""
+
+    topic: str
+    payload: str
+    qos: int = 0
+    retain: bool = False
+    id: int = 0
 
 
 class AlarmStore(Protocol):
@@ -93,8 +126,16 @@ class AlarmStore(Protocol):
     def engine_state(self, gearbox: str) -> dict[str, Any] | None: ...
 
     def save(
-        self, gearbox: str, state: Mapping[str, Any], events: Sequence[AlarmEvent], states: Mapping[str, Mapping[str, Any]]
-    ) -> None: ...
+        self,
+        gearbox: str,
+        state: Mapping[str, Any],
+        events: Sequence[AlarmEvent],
+        states: Mapping[str, Mapping[str, Any]],
+        *,
+        frames: Iterable[Mapping[str, Any]] = (),
+        service: Mapping[str, Any] | None = None,
+        outbox: Sequence[tuple[OutboxMessage, AlarmEvent | None]] = (),
+    ) -> list[AlarmEvent]: ...
 
     def add_frames(self, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int: ...
 
@@ -107,6 +148,13 @@ class AlarmStore(Protocol):
     def close(self) -> None: ...
 
 
+def event_id(e: AlarmEvent) -> str:
+    """An event's identity: the same state change of the same alarm at the same frame time has the
+    same id, so a frame evaluated twice (a restart replaying its source) stores its event once."""
+    key = f"{e.gearbox}\x1f{e.alarm}\x1f{e.time_ns}\x1f{e.kind}\x1f{e.frame}"
+    return hashlib.sha256(key.encode()).hexdigest()[:24]
+
+
 def _num(x: Any) -> float | None:
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
 
@@ -114,12 +162,16 @@ def _num(x: Any) -> float | None:
 class SqliteStore:
     """An :class:`AlarmStore` in one SQLite file (created on first use)."""
 
-    def __init__(self, path: str | os.PathLike[str], *, busy_timeout_s: float = 10.0) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, busy_timeout_s: float = 10.0, reader: bool = False) -> None:
+        """`reader`: a connection for reading only, usable from any thread (one at a time), that
+        neither creates nor migrates the file (the service's HTTP API, beside the writers)."""
         self.path = os.fspath(path)
         if Path(self.path).is_dir():
             raise StoreError(f"{self.path}: is a folder; --db takes a SQLite file (created if missing)")
         try:
-            self._db = sqlite3.connect(self.path, timeout=busy_timeout_s, isolation_level=None)
+            self._db = sqlite3.connect(self.path, timeout=busy_timeout_s, isolation_level=None, check_same_thread=not reader)
+            if reader:
+                return
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA foreign_keys=ON")
             self._migrate()
@@ -174,77 +226,116 @@ class SqliteStore:
     # -- writing ----------------------------------------------------------------------------
 
     def save(
-        self, gearbox: str, state: Mapping[str, Any], events: Sequence[AlarmEvent], states: Mapping[str, Mapping[str, Any]]
-    ) -> None:
-        """The engine's state, its new events and each alarm's state, in one transaction."""
+        self,
+        gearbox: str,
+        state: Mapping[str, Any],
+        events: Sequence[AlarmEvent],
+        states: Mapping[str, Mapping[str, Any]],
+        *,
+        frames: Iterable[Mapping[str, Any]] = (),
+        service: Mapping[str, Any] | None = None,
+        outbox: Sequence[tuple[OutboxMessage, AlarmEvent | None]] = (),
+    ) -> list[AlarmEvent]:
+        """The engine's state, its new events and each alarm's state -- with the service's frames,
+        its state (``service``: key -> JSON-ready value) and its broker messages -- in one
+        transaction: after a crash the store holds all of a batch or none of it. An event already
+        stored (same :func:`event_id`) is not stored again, and a message whose event was already
+        stored is not queued again. Returns the events stored now."""
         with self._write() as db:
             db.execute(
                 "INSERT OR REPLACE INTO engine_states (gearbox, data, updated_ns) VALUES (?, ?, ?)",
                 (gearbox, json.dumps(state), state.get("last_time_ns")),
             )
+            stored = [e for e in events if self._insert_event(db, e)]
+            kept = {id(e) for e in stored}
             db.executemany(
-                "INSERT INTO alarm_events (gearbox, alarm, time_ns, kind, state_before, state_after, severity, "
-                "direction, value, limit_value, op_class, frame, note) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [
-                    (
-                        e.gearbox,
-                        e.alarm,
-                        e.time_ns,
-                        e.kind,
-                        e.state_before,
-                        e.state_after,
-                        e.severity,
-                        e.direction,
-                        _num(e.value),
-                        _num(e.limit),
-                        e.op_class,
-                        e.frame,
-                        e.note,
-                    )
-                    for e in events
-                ],
+                "INSERT INTO outbox (topic, payload, qos, retain) VALUES (?, ?, ?, ?)",
+                [(m.topic, m.payload, m.qos, int(m.retain)) for m, e in outbox if e is None or id(e) in kept],
             )
-            for alarm, s in states.items():
+            self._save_states(db, gearbox, states)
+            self._insert_frames(db, gearbox, frames)
+            for key, value in (service or {}).items():
                 db.execute(
-                    "INSERT OR REPLACE INTO alarm_states "
-                    "(gearbox, alarm, state, severity, direction, since_ns, last_value, raised) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                    (
-                        gearbox,
-                        alarm,
-                        s["state"],
-                        s["severity"],
-                        s["direction"],
-                        s["since_ns"],
-                        _num(s["last_value"]),
-                        s["raised"],
-                    ),
+                    "INSERT OR REPLACE INTO service_states (gearbox, key, data) VALUES (?, ?, ?)",
+                    (gearbox, key, json.dumps(value)),
                 )
-                for op_class, b in s.get("baselines", {}).items():
-                    db.execute(
-                        "INSERT OR REPLACE INTO baselines (gearbox, alarm, op_class, median, sigma, learned_ns) "
-                        "VALUES (?, ?, ?, ?, ?, ?)",
-                        (gearbox, alarm, op_class, b["median"], b["sigma"], b["learned_ns"]),
-                    )
+        return stored
+
+    @staticmethod
+    def _insert_event(db: sqlite3.Connection, e: AlarmEvent) -> bool:
+        cur = db.execute(
+            "INSERT OR IGNORE INTO alarm_events (gearbox, alarm, time_ns, kind, state_before, state_after, severity, "
+            "direction, value, limit_value, op_class, frame, note, event_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (e.gearbox, e.alarm, e.time_ns, e.kind, e.state_before, e.state_after, e.severity, e.direction,
+             _num(e.value), _num(e.limit), e.op_class, e.frame, e.note, event_id(e)),
+        )  # fmt: skip
+        return cur.rowcount == 1
+
+    @staticmethod
+    def _save_states(db: sqlite3.Connection, gearbox: str, states: Mapping[str, Mapping[str, Any]]) -> None:
+        for alarm, s in states.items():
+            db.execute(
+                "INSERT OR REPLACE INTO alarm_states (gearbox, alarm, state, severity, direction, since_ns, last_value, raised) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (gearbox, alarm, s["state"], s["severity"], s["direction"], s["since_ns"], _num(s["last_value"]), s["raised"]),
+            )
+            for op_class, b in s.get("baselines", {}).items():
+                db.execute(
+                    "INSERT OR REPLACE INTO baselines (gearbox, alarm, op_class, median, sigma, learned_ns) "
+                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    (gearbox, alarm, op_class, b["median"], b["sigma"], b["learned_ns"]),
+                )
+
+    @staticmethod
+    def _insert_frames(db: sqlite3.Connection, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
+        data = [
+            (gearbox, str(r["frame"]), int(r["start_ns"]), int(r["end_ns"]),
+             json.dumps({k: _num(v) if isinstance(v, float) else v for k, v in r.items()}))
+            for r in rows
+        ]  # fmt: skip
+        db.executemany(
+            "INSERT OR REPLACE INTO feature_frames (gearbox, frame, start_ns, end_ns, data) VALUES (?, ?, ?, ?, ?)", data
+        )
+        return len(data)
 
     def add_frames(self, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
         """Feature frames (one table row each: ``frame``, ``start_ns``, ``end_ns`` and values);
         a frame stored before is replaced. Returns how many were written."""
-        data = [
-            (
-                gearbox,
-                str(r["frame"]),
-                int(r["start_ns"]),
-                int(r["end_ns"]),
-                json.dumps({k: _num(v) if isinstance(v, float) else v for k, v in r.items()}),
-            )
-            for r in rows
-        ]
         with self._write() as db:
-            db.executemany(
-                "INSERT OR REPLACE INTO feature_frames (gearbox, frame, start_ns, end_ns, data) VALUES (?, ?, ?, ?, ?)", data
+            return self._insert_frames(db, gearbox, rows)
+
+    # -- the service's state and outbox -----------------------------------------------------
+
+    def service_state(self, gearbox: str, key: str) -> Any:
+        """A value the service saved with :meth:`save` (None when there is none)."""
+        row = self._db.execute("SELECT data FROM service_states WHERE gearbox = ? AND key = ?", (gearbox, key)).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def outbox(self, limit: int = 100) -> list[OutboxMessage]:
+        """The oldest messages not yet delivered, in the order they were queued."""
+        rows = self._db.execute("SELECT id, topic, payload, qos, retain FROM outbox ORDER BY id LIMIT ?", (int(limit),))
+        return [OutboxMessage(t, pl, int(q), bool(r), int(i)) for i, t, pl, q, r in rows]
+
+    def outbox_done(self, ids: Sequence[int]) -> None:
+        """Messages the broker has (QoS 1: acknowledged; QoS 0: handed to the socket)."""
+        with self._write() as db:
+            db.executemany("DELETE FROM outbox WHERE id = ?", [(int(i),) for i in ids])
+
+    def outbox_size(self) -> int:
+        return int(self._db.execute("SELECT count(*) FROM outbox").fetchone()[0])
+
+    def trim_outbox(self, max_messages: int) -> int:
+        """Keep the outbox within `max_messages`: the oldest QoS 0 messages (feature updates, whose
+        retained successors say the same) go first, alarm events (QoS 1) never. Returns how many
+        were dropped."""
+        excess = self.outbox_size() - max_messages
+        if excess <= 0:
+            return 0
+        with self._write() as db:
+            cur = db.execute(
+                "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE qos = 0 ORDER BY id LIMIT ?)", (excess,)
             )
-        return len(data)
+        return int(cur.rowcount)
 
     # -- reading ----------------------------------------------------------------------------
 

@@ -18,7 +18,7 @@ import os
 import sys
 from pathlib import Path
 
-from . import alarms, analyze, config, demo, inspect, simulate, twin
+from . import alarms, analyze, config, demo, inspect, serve, simulate, twin
 from ._common import UsageError, err
 
 __all__ = ["build_parser", "kernel_cache_dir", "main"]
@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
         allow_abbrev=False,
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for group in (demo, analyze, simulate, inspect, config, twin, alarms):
+    for group in (demo, analyze, simulate, inspect, config, twin, alarms, serve):
         group.register(sub)
     _no_abbreviations(p)
     return p

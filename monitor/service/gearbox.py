@@ -1,0 +1,394 @@
+"""One gearbox inside ``gearwatch serve``: its pipeline, twin and alarm engine on their own thread.
+
+A :class:`GearboxWorker` takes a live source's items from a bounded queue and runs the same core as
+``analyze``: :class:`~monitor.pipeline.Pipeline` frames, the scuffing rating and the Kalman twin
+(:class:`~monitor.twin_run.TwinTracker`) on each frame, the :class:`~monitor.alarms.AlarmEngine`.
+After each batch of frames it writes, in one store transaction, the frames, the alarm events and
+states, the engine's and the filter's state and the broker messages (the outbox), so a restart --
+kill -9 included -- continues from the last committed batch: frames up to the stored engine time
+are recognised when the source replays them and are not evaluated again, and event ids make a
+second write of an event a no-op.
+
+The queue is the backpressure point: a paced source (a bus, a replay at real time) that finds it
+full sheds the item rather than fall behind; every shed sample is counted (the pipeline stamps them
+on the next frame as its ``quality.shed`` input, for a data-quality alarm; a metric; a log line).
+Operator actions (acknowledge, shelve, ...) and config reloads come from other threads as commands
+the worker runs between items.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures
+import json
+import logging
+import math
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import pandas as pd
+
+from ..alarms.engine import AlarmEngine, AlarmEvent
+from ..alarms.inputs import inputs_from_rows
+from ..alarms.store import OutboxMessage, SqliteStore, event_id
+from ..config import GearboxConfig
+from ..pipeline import Pipeline
+from ..scuffing import scuffing_columns
+from ..twin_run import TwinTracker
+
+__all__ = ["ACTIONS", "GearboxWorker", "LiveState", "topic_prefix"]
+
+log = logging.getLogger("gearwatch.serve")
+
+ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service")
+END = object()  # the source has ended
+TREND_POINTS = 7200  # an hour of 0.5 s hops
+_STATE_KEYS = ("state", "severity", "since_ns", "last_value", "raised")
+
+
+def topic_prefix(gearbox: str, root: str = "gearwatch") -> str:
+    """The gearbox's MQTT topic tree: ``<root>/<gearbox>/...`` (``+ # /`` in an id become ``_``)."""
+    safe = "".join("_" if ch in "+#/" else ch for ch in gearbox)
+    return f"{root}/{safe}"
+
+
+def _sample_count(item: Any) -> int:
+    samples = getattr(item, "samples", None)
+    return int(samples.size) if samples is not None else len(getattr(item, "values", ()))
+
+
+def _num(v: Any) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+@dataclass
+class LiveState:
+    """What the HTTP API and the dashboard read (a snapshot under the worker's lock)."""
+
+    frames: int = 0
+    resumed_frames: int = 0  # frames of a replayed source that the store had already evaluated
+    shed_samples: int = 0
+    shed_items: int = 0
+    last_end_ns: int | None = None
+    latest: dict[str, Any] = field(default_factory=dict)
+    trend: collections.deque[dict[str, Any]] = field(default_factory=lambda: collections.deque(maxlen=TREND_POINTS))
+    recent: collections.deque[dict[str, Any]] = field(default_factory=lambda: collections.deque(maxlen=120))
+    source_ended: bool = False
+    error: str | None = None
+    latency_s: collections.deque[float] = field(default_factory=lambda: collections.deque(maxlen=4096))
+
+
+class GearboxWorker:
+    """One gearbox of the service (module docstring).
+
+    Parameters
+    ----------
+    config : GearboxConfig
+    db_path : path
+        The SQLite store (opened on the worker's own thread).
+    source_name : str
+        The name the frames carry (their ids are ``name#window``).
+    queue_items : int
+        The bounded queue's length, in items.
+    paced : bool
+        Whether the source comes at the pace of time (a full queue sheds) or can wait (it blocks).
+    on_update : callable, optional
+        Called (on the worker's thread) with the gearbox id and the new trend points and events after
+        each batch: the dashboard's live stream.
+    metrics : object, optional
+        :class:`~monitor.service.metrics.ServiceMetrics`.
+    """
+
+    engine: AlarmEngine  # these four are opened on the worker's thread
+    store: SqliteStore
+    twin: TwinTracker
+    pipeline: Pipeline
+
+    def __init__(
+        self,
+        config: GearboxConfig,
+        db_path: str,
+        source_name: str,
+        *,
+        queue_items: int = 256,
+        paced: bool = True,
+        on_update: Callable[[str, list[dict[str, Any]], list[dict[str, Any]]], None] | None = None,
+        metrics: Any = None,
+        mqtt_root: str = "gearwatch",
+    ) -> None:
+        self.config = config
+        self.id = config.id
+        self.db_path = db_path
+        self.source_name = source_name
+        self.queue: queue.Queue[Any] = queue.Queue(maxsize=queue_items)
+        self.paced = paced
+        self.on_update = on_update
+        self.metrics = metrics
+        self.prefix = topic_prefix(config.id, mqtt_root)
+        self.state = LiveState()
+        self.lock = threading.RLock()
+        self._commands: queue.Queue[tuple[Callable[[], Any], concurrent.futures.Future[Any]]] = queue.Queue()
+        self._stop = threading.Event()
+        self._done = threading.Event()
+        self._states: dict[str, Any] = {}
+        self.thread = threading.Thread(target=self._run, name=f"gearbox-{config.id}", daemon=True)
+        self._accel = next((s.name for s in config.sensors_of("accelerometer")), "")
+
+    # -- the source's side ------------------------------------------------------------------
+
+    def offer(self, item: Any, *, wait: bool = False) -> bool:
+        """Put one item of the source on the queue; a paced source that finds it full sheds the
+        item (counted) unless told to `wait` (a replay catching up after a restart). False when it
+        was shed."""
+        entry = (time.monotonic(), item)
+        if wait or not self.paced:
+            while not self._stop.is_set():
+                try:
+                    self.queue.put(entry, timeout=0.2)
+                    return True
+                except queue.Full:
+                    continue
+            return False
+        try:
+            self.queue.put_nowait(entry)
+            return True
+        except queue.Full:
+            n = _sample_count(item)
+            with self.lock:
+                self.state.shed_samples += n
+                self.state.shed_items += 1
+            pipeline = getattr(self, "pipeline", None)
+            if pipeline is not None:
+                pipeline.shed_samples += n
+            if self.metrics is not None:
+                self.metrics.shed(self.id, n)
+            if self.state.shed_items == 1 or self.state.shed_items % 100 == 0:
+                log.warning("falling behind: shed items", extra={"gearbox": self.id, "shed_items": self.state.shed_items,
+                                                                  "shed_samples": self.state.shed_samples})  # fmt: skip
+            return False
+
+    def end(self) -> None:
+        """The source has ended: the worker closes the pipeline after what is queued."""
+        while not self._stop.is_set():
+            try:
+                self.queue.put((time.monotonic(), END), timeout=0.2)
+                return
+            except queue.Full:
+                continue
+
+    # -- other threads' side ----------------------------------------------------------------
+
+    def call(self, fn: Callable[[], Any], timeout_s: float = 10.0) -> Any:
+        """Run `fn` on the worker's thread between items (it owns the engine and the store); its
+        result, or its exception."""
+        fut: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        self._commands.put((fn, fut))
+        return fut.result(timeout=timeout_s)
+
+    def act(self, action: str, alarm: str, *, note: str = "", duration_s: float | None = None) -> list[dict[str, Any]]:
+        """An operator action on one alarm at the stream's current time; the events it caused
+        (stored, and queued for the broker). KeyError for an alarm the gearbox does not have."""
+        if action not in ACTIONS:
+            raise ValueError(f"unknown action {action!r} (one of {', '.join(ACTIONS)})")
+
+        def run() -> list[dict[str, Any]]:
+            t = self.state.last_end_ns or 0
+            if action == "shelve":
+                events = self.engine.shelve(alarm, t, duration_s, note)
+            else:
+                events = getattr(self.engine, action)(alarm, t, note)
+            self._commit(events, [])
+            return [e.to_dict() | {"event_id": event_id(e)} for e in events]
+
+        result: list[dict[str, Any]] = self.call(run)
+        return result
+
+    def reload(self, config: GearboxConfig) -> None:
+        """Use `config`'s alarm rules from now on (states of rules kept by name continue)."""
+
+        def run() -> None:
+            saved = self.engine.state_dict()
+            saved["rules"] = {k: v for k, v in saved["rules"].items() if k in config.alarms}
+            self.engine = AlarmEngine(config.id, config.alarms, saved)
+            self.config = config
+            with self.lock:
+                self._states = self.engine.states()
+
+        self.call(run)
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        return self._done.wait(timeout_s)
+
+    def snapshot(self, trend_points: int = TREND_POINTS) -> dict[str, Any]:
+        """The live state as JSON-ready data."""
+        with self.lock:
+            s = self.state
+            trend = list(s.trend)[-trend_points:]
+            return {
+                "gearbox": self.id, "source": self.source_name, "frames": s.frames, "resumed_frames": s.resumed_frames,
+                "shed_samples": s.shed_samples, "shed_items": s.shed_items, "queue_items": self.queue.qsize(),
+                "queue_capacity": self.queue.maxsize, "last_end_ns": s.last_end_ns, "source_ended": s.source_ended,
+                "error": s.error, "latest": dict(s.latest), "alarms": self.alarm_states(), "trend": trend,
+            }  # fmt: skip
+
+    def alarm_states(self) -> dict[str, Any]:
+        with self.lock:
+            return {k: {kk: vv for kk, vv in v.items() if kk != "baselines"} for k, v in self._states.items()}
+
+    # -- the worker's thread ----------------------------------------------------------------
+
+    def start(self) -> None:
+        self.thread.start()
+
+    def _open(self) -> None:
+        self.store = SqliteStore(self.db_path)
+        saved = self.store.engine_state(self.id)
+        self.engine = AlarmEngine(self.id, self.config.alarms, saved)
+        self._states = self.engine.states()
+        self.resume_ns: int | None = saved.get("last_time_ns") if saved else None
+        self.twin = TwinTracker(self.config, state=self.store.service_state(self.id, "twin"))
+        self.pipeline = Pipeline(self.config, keep_spectra=False)
+        if self.resume_ns is not None:
+            log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": self.resume_ns})
+
+    def _run(self) -> None:
+        try:
+            self._open()
+            while not (self._stop.is_set() and self.queue.empty()):
+                self._run_commands()
+                try:
+                    t_in, item = self.queue.get(timeout=0.05)
+                except queue.Empty:
+                    continue
+                if item is END:
+                    self._process(self.pipeline.close(), t_in)
+                    with self.lock:
+                        self.state.source_ended = True
+                    log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
+                    continue
+                frames = self.pipeline.feed(item)
+                if frames:
+                    self._process(frames, t_in)
+            self._run_commands()
+        except Exception as exc:  # a worker that dies says why, on the API and in the log
+            log.exception("gearbox worker failed", extra={"gearbox": self.id})
+            with self.lock:
+                self.state.error = f"{type(exc).__name__}: {exc}"
+        finally:
+            store = getattr(self, "store", None)
+            if store is not None:
+                store.close()
+            self._done.set()
+
+    def _run_commands(self) -> None:
+        while True:
+            try:
+                fn, fut = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                fut.set_result(fn())
+            except Exception as exc:
+                fut.set_exception(exc)
+
+    def _process(self, frames: list[Any], t_in: float) -> None:
+        if self.resume_ns is not None:
+            fresh = [f for f in frames if f.end_ns > self.resume_ns]
+            with self.lock:
+                self.state.resumed_frames += len(frames) - len(fresh)
+            frames = fresh
+        if not frames:
+            return
+        records: list[dict[str, Any]] = []
+        for f in frames:
+            row: dict[str, Any] = {"log": self.source_name}
+            row.update(f.to_row())
+            if "speed_rad_s" in row:
+                row["speed_rpm"] = row["speed_rad_s"] * 30.0 / math.pi
+            records.append(row)
+        # the scuffing rating and the twin read the operating point and the first accelerometer: a
+        # narrow table of those (a frame has a few hundred columns; pandas would cost more than both)
+        keys = dict.fromkeys(k for r in records for k in r if "." not in k or k.startswith(self._accel + "."))
+        df = pd.DataFrame([{k: r.get(k, math.nan) for k in keys} for r in records])
+        scuffing, _ = scuffing_columns(self.config, df)
+        df = df.assign(**scuffing) if scuffing else df
+        twin, _ = self.twin.columns(df)
+        for name, values in {**scuffing, **twin}.items():
+            for r, v in zip(records, values.tolist(), strict=True):
+                r[name] = v
+        events = self.engine.process(inputs_from_rows(self.config, records))
+        for r in records:
+            r["frame"] = f"{r['log']}#{int(r['window'])}"
+        self._commit(events, records)
+        latency = time.monotonic() - t_in
+        self._publish_live(records, events, latency)
+
+    def _messages(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> list[tuple[OutboxMessage, Any]]:
+        out: list[tuple[OutboxMessage, Any]] = []
+        for r in records:
+            for ch in (s.name for s in self.config.sensors_of("accelerometer")):
+                values = {k.split(".", 1)[1]: _num(v) for k, v in r.items() if k.startswith(ch + ".")}
+                doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), "values": values}
+                out.append((OutboxMessage(f"{self.prefix}/features/{ch}", json.dumps(doc), 0, True), None))
+            twin = {k[5:]: _num(v) for k, v in r.items() if k.startswith("twin.")}
+            if twin:
+                doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), **twin}
+                out.append((OutboxMessage(f"{self.prefix}/twin", json.dumps(doc), 0, True), None))
+        for e in events:
+            doc = e.to_dict() | {"event_id": event_id(e)}
+            topic = f"{self.prefix}/alarms/{e.alarm or '_gearbox'}"
+            out.append((OutboxMessage(topic, json.dumps(doc), 1, False), e))
+        return out
+
+    def _commit(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> None:
+        states = self.engine.states()
+        last = records[-1] if records else None
+        state_doc = {
+            "gearbox": self.id, "online": True, "frame": last["frame"] if last else None,
+            "end_ns": int(last["end_ns"]) if last else self.state.last_end_ns,
+            "alarms": {k: {kk: v[kk] for kk in _STATE_KEYS} for k, v in states.items()},
+        }  # fmt: skip
+        outbox = [*self._messages(events, records), (OutboxMessage(f"{self.prefix}/state", json.dumps(state_doc), 1, True), None)]
+        twin_state = self.twin.state_dict()
+        stored = self.store.save(self.id, self.engine.state_dict(), events, states, frames=records,
+                                 service={"twin": twin_state} if twin_state else None, outbox=outbox)  # fmt: skip
+        with self.lock:
+            self._states = states
+            if records:
+                self.state.last_end_ns = int(records[-1]["end_ns"])
+        if self.metrics is not None:
+            self.metrics.events(self.id, stored, states)
+
+    def _publish_live(self, records: list[dict[str, Any]], events: list[AlarmEvent], latency_s: float) -> None:
+        a = self._accel
+        points = []
+        for r in records:
+            shift, dev = _num(r.get(f"{a}.mesh_shift_rel")), _num(r.get("twin.stiffness_dev_rel"))
+            points.append({
+                "t_ns": int(r["end_ns"]), "rms": _num(r.get(f"{a}.rms")), "sd": _num(r.get(f"{a}.sd")),
+                "mesh_shift_pct": None if shift is None else 100.0 * shift,
+                "stiffness_dev_pct": None if dev is None else 100.0 * dev, "s_b": _num(r.get("twin.s_b")),
+            })  # fmt: skip
+        evs = [e.to_dict() | {"event_id": event_id(e)} for e in events]
+        with self.lock:
+            s = self.state
+            s.frames += len(records)
+            s.trend.extend(points)
+            s.recent.extend(records)
+            s.latest = {k: (_num(v) if not isinstance(v, str) else v) for k, v in records[-1].items()}
+            s.latency_s.append(latency_s)
+        if self.metrics is not None:
+            self.metrics.frames(self.id, len(records), latency_s, records[-1], self.queue.qsize())
+        if self.on_update is not None:
+            self.on_update(self.id, points, evs)

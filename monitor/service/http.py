@@ -1,0 +1,285 @@
+"""The service's HTTP side (aiohttp): the JSON API, Prometheus ``/metrics``, the live dashboard and
+its server-sent event stream.
+
+Why aiohttp: one maintained dependency is the HTTP server, the router and the streaming response
+the dashboard's server-sent events need, on the asyncio loop, with no separate ASGI server to run
+and configure (Starlette or FastAPI would need uvicorn beside them).
+
+=========================================================  ======================================
+``GET /``                                                  the dashboard
+``GET /api/health``                                        ``ok`` or ``degraded`` (a worker died)
+``GET /api/gearboxes``                                     each gearbox's summary
+``GET /api/gearboxes/{id}``                                its current state and indicators
+``GET /api/gearboxes/{id}/features?limit=N``               the last N frames (default 20)
+``GET /api/gearboxes/{id}/trend?points=N``                 trend points (RMS, SD, shifts, S_B)
+``GET /api/gearboxes/{id}/alarms``                         each alarm's ISA-18.2 state
+``GET /api/gearboxes/{id}/events?limit=N``                 the last N alarm events, from the store
+``POST /api/gearboxes/{id}/alarms/{alarm}/{action}``       acknowledge, shelve (``{"duration_s":
+                                                           600}``), unshelve, remove_from_service,
+                                                           return_to_service -- token needed
+``POST /api/reload``                                       re-read the configs -- token needed
+``GET /api/stream``                                        server-sent events: ``frame``, ``alarm``
+``GET /metrics``                                           Prometheus text format
+=========================================================  ======================================
+
+Writes need ``Authorization: Bearer <token>`` (compared in constant time); with no token configured
+they are refused (403: writes are off). Every error is a JSON ``{"error": ...}`` with a 4xx status;
+an unexpected fault is logged and answered 500 without a traceback.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import json
+import logging
+import math
+from collections.abc import Awaitable, Callable
+from importlib import resources
+from typing import Any
+
+from aiohttp import web
+
+__all__ = ["build_app"]
+
+log = logging.getLogger("gearwatch.serve")
+
+Handler = Callable[[web.Request], Awaitable[web.StreamResponse]]
+
+
+def _json(data: Any, status: int = 200) -> web.Response:
+    return web.Response(text=json.dumps(data, allow_nan=False, default=str), status=status, content_type="application/json")
+
+
+def _error(status: int, message: str) -> web.Response:
+    return _json({"error": message}, status)
+
+
+def _clean(x: Any) -> Any:
+    """JSON without NaN/inf (null instead): a browser's JSON.parse refuses them."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    return x
+
+
+@web.middleware
+async def _errors(request: web.Request, handler: Handler) -> web.StreamResponse:
+    try:
+        return await handler(request)
+    except web.HTTPException as exc:
+        if exc.status < 400:
+            raise
+        return _error(exc.status, exc.reason)
+    except Exception:
+        log.exception("an HTTP request failed", extra={"path": request.path})
+        return _error(500, "internal error (logged)")
+
+
+def _int_query(request: web.Request, name: str, default: int, upper: int) -> int:
+    raw = request.query.get(name)
+    if raw is None:
+        return default
+    try:
+        value = int(raw)
+    except ValueError:
+        raise web.HTTPBadRequest(reason=f"{name}={raw!r} is not a whole number") from None
+    if not 1 <= value <= upper:
+        raise web.HTTPBadRequest(reason=f"{name}={value} must be 1..{upper}")
+    return value
+
+
+class Api:
+    """The handlers over a running :class:`~monitor.service.runtime.Service`."""
+
+    def __init__(self, service: Any) -> None:
+        self.service = service
+        self.clients: set[asyncio.Queue[str | None]] = set()
+        self.loop: asyncio.AbstractEventLoop | None = None
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _worker(self, request: web.Request) -> Any:
+        gid = request.match_info["gearbox"]
+        worker = self.service.workers.get(gid)
+        if worker is None:
+            raise web.HTTPNotFound(reason=f"no gearbox {gid!r} (this service runs {', '.join(self.service.workers)})")
+        return worker
+
+    def _authorize(self, request: web.Request) -> None:
+        token = self.service.token
+        if not token:
+            raise web.HTTPForbidden(reason="writes are off: no API token is configured (GEARWATCH_API_TOKEN or --token-file)")
+        got = request.headers.get("Authorization", "")
+        scheme, _, given = got.partition(" ")
+        if scheme.lower() != "bearer" or not given:
+            raise web.HTTPUnauthorized(
+                reason="this request needs Authorization: Bearer <token>", headers={"WWW-Authenticate": "Bearer"}
+            )
+        if not hmac.compare_digest(given.strip().encode(), token.encode()):
+            raise web.HTTPForbidden(reason="the token is not this service's")
+
+    async def _body(self, request: web.Request) -> dict[str, Any]:
+        if not request.can_read_body:
+            return {}
+        try:
+            body = await request.json()
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise web.HTTPBadRequest(reason="the request body is not JSON") from None
+        if not isinstance(body, dict):
+            raise web.HTTPBadRequest(reason="the request body must be a JSON object")
+        return body
+
+    # -- reading ----------------------------------------------------------------------------
+
+    async def index(self, request: web.Request) -> web.StreamResponse:
+        page = resources.files("monitor.service").joinpath("static/dashboard.html").read_text(encoding="utf-8")
+        return web.Response(text=page, content_type="text/html")
+
+    async def static(self, request: web.Request) -> web.StreamResponse:
+        name = request.match_info["name"]
+        types = {"dashboard.js": "application/javascript", "dashboard.css": "text/css"}
+        if name not in types:
+            raise web.HTTPNotFound(reason=f"no file {name!r}")
+        text = resources.files("monitor.service").joinpath(f"static/{name}").read_text(encoding="utf-8")
+        return web.Response(text=text, content_type=types[name])
+
+    async def health(self, request: web.Request) -> web.StreamResponse:
+        return _json(self.service.health())
+
+    async def gearboxes(self, request: web.Request) -> web.StreamResponse:
+        out = []
+        for w in self.service.workers.values():
+            snap = w.snapshot(trend_points=1)
+            snap.pop("trend")
+            snap.pop("latest")
+            out.append(snap)
+        return _json(_clean(out))
+
+    async def gearbox(self, request: web.Request) -> web.StreamResponse:
+        snap = self._worker(request).snapshot(trend_points=1)
+        snap.pop("trend")
+        return _json(_clean(snap))
+
+    async def features(self, request: web.Request) -> web.StreamResponse:
+        w = self._worker(request)
+        limit = _int_query(request, "limit", 20, 1000)
+        with w.lock:
+            rows = list(w.state.recent)[-limit:]
+        return _json(_clean(rows))
+
+    async def trend(self, request: web.Request) -> web.StreamResponse:
+        w = self._worker(request)
+        points = _int_query(request, "points", 7200, 7200)
+        return _json(_clean(w.snapshot(trend_points=points)["trend"]))
+
+    async def alarms(self, request: web.Request) -> web.StreamResponse:
+        return _json(_clean(self._worker(request).alarm_states()))
+
+    async def events(self, request: web.Request) -> web.StreamResponse:
+        w = self._worker(request)
+        limit = _int_query(request, "limit", 100, 10000)
+        rows = await asyncio.get_running_loop().run_in_executor(None, self.service.read_events, w.id, limit)
+        return _json(_clean(rows))
+
+    async def metrics(self, request: web.Request) -> web.StreamResponse:
+        body, ctype = self.service.metrics.exposition()
+        return web.Response(body=body, headers={"Content-Type": ctype})
+
+    # -- writing ----------------------------------------------------------------------------
+
+    async def action(self, request: web.Request) -> web.StreamResponse:
+        from .gearbox import ACTIONS
+
+        self._authorize(request)
+        w = self._worker(request)
+        action, alarm = request.match_info["action"], request.match_info["alarm"]
+        if action not in ACTIONS:
+            raise web.HTTPNotFound(reason=f"no action {action!r} (one of {', '.join(ACTIONS)})")
+        if alarm not in w.config.alarms:
+            raise web.HTTPNotFound(reason=f"gearbox {w.id!r} has no alarm {alarm!r}")
+        body = await self._body(request)
+        note = body.get("note", "")
+        duration = body.get("duration_s")
+        if not isinstance(note, str):
+            raise web.HTTPBadRequest(reason="note must be a string")
+        if duration is not None and not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+            raise web.HTTPBadRequest(reason=f"duration_s={duration!r} must be a number of seconds > 0")
+        events = await asyncio.get_running_loop().run_in_executor(
+            None, lambda: w.act(action, alarm, note=note, duration_s=None if duration is None else float(duration))
+        )
+        state = w.alarm_states().get(alarm, {})
+        return _json(_clean({"alarm": alarm, "action": action, "events": events, "state": state}))
+
+    async def reload(self, request: web.Request) -> web.StreamResponse:
+        self._authorize(request)
+        result = await asyncio.get_running_loop().run_in_executor(None, self.service.reload)
+        return _json(result, 200 if result["reloaded"] else 422)
+
+    # -- the live stream --------------------------------------------------------------------
+
+    def close(self) -> None:
+        """End every stream (on the loop's thread): the service is stopping."""
+        for q in list(self.clients):
+            q.put_nowait(None)
+
+    def broadcast(self, gearbox: str, points: list[dict[str, Any]], events: list[dict[str, Any]]) -> None:
+        """From a worker's thread: the new points and events to every stream client."""
+        if self.loop is None or not self.clients:
+            return
+        messages = [f"event: frame\ndata: {json.dumps(_clean({'gearbox': gearbox, **p}))}\n\n" for p in points]
+        messages += [f"event: alarm\ndata: {json.dumps(_clean(e))}\n\n" for e in events]
+
+        def put() -> None:
+            for q in list(self.clients):
+                for m in messages:
+                    if q.qsize() < 1000:  # a stalled client loses its oldest-first backlog, not the service
+                        q.put_nowait(m)
+
+        self.loop.call_soon_threadsafe(put)
+
+    async def stream(self, request: web.Request) -> web.StreamResponse:
+        resp = web.StreamResponse(headers={"Content-Type": "text/event-stream", "Cache-Control": "no-cache"})
+        await resp.prepare(request)
+        q: asyncio.Queue[str | None] = asyncio.Queue()
+        self.clients.add(q)
+        try:
+            await resp.write(b": connected\n\n")
+            while True:
+                try:
+                    msg = await asyncio.wait_for(q.get(), timeout=15.0)
+                except TimeoutError:
+                    msg = ": keep-alive\n\n"
+                if msg is None:  # the service is stopping
+                    break
+                await resp.write(msg.encode())
+        except (ConnectionResetError, asyncio.CancelledError):
+            pass
+        finally:
+            self.clients.discard(q)
+        return resp
+
+
+def build_app(service: Any) -> tuple[web.Application, Api]:
+    """The aiohttp application over `service`, and its :class:`Api` (whose ``broadcast`` the
+    workers call)."""
+    api = Api(service)
+    app = web.Application(middlewares=[_errors], client_max_size=64 * 1024)
+    r = app.router
+    r.add_get("/", api.index)
+    r.add_get("/static/{name}", api.static)
+    r.add_get("/api/health", api.health)
+    r.add_get("/api/gearboxes", api.gearboxes)
+    r.add_get("/api/gearboxes/{gearbox}", api.gearbox)
+    r.add_get("/api/gearboxes/{gearbox}/features", api.features)
+    r.add_get("/api/gearboxes/{gearbox}/trend", api.trend)
+    r.add_get("/api/gearboxes/{gearbox}/alarms", api.alarms)
+    r.add_get("/api/gearboxes/{gearbox}/events", api.events)
+    r.add_post("/api/gearboxes/{gearbox}/alarms/{alarm}/{action}", api.action)
+    r.add_post("/api/reload", api.reload)
+    r.add_get("/api/stream", api.stream)
+    r.add_get("/metrics", api.metrics)
+    return app, api

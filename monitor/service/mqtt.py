@@ -1,0 +1,174 @@
+"""MQTT fan-out of the service (paho-mqtt), from the store's outbox.
+
+The gearbox workers never talk to the broker: they queue each message in the store's ``outbox``
+in the same transaction as the events it reports. :class:`MqttPublisher` drains the outbox in
+order on its own thread -- an alarm event (QoS 1) is deleted only when the broker has acknowledged
+it (PUBACK), a feature update (QoS 0) when it is handed to the socket. While the broker is away the
+messages wait on disk, bounded (``max_outbox``: the oldest feature updates are dropped first,
+counted; alarm events never), and go out in their order when it returns; a kill -9 of the service
+loses none either. Delivery is at least once: a message whose PUBACK was lost with the connection
+is sent again, and every alarm message carries its ``event_id`` so a subscriber can drop the
+repeat.
+
+Topics (``gearwatch/<gearbox>/...``): ``state`` (retained, QoS 1: the alarm states and the last
+frame), ``features/<channel>`` (retained, QoS 0: the last frame's indicators), ``twin`` (retained,
+QoS 0), ``alarms/<alarm>`` (QoS 1, not retained: each event once). ``gearwatch/status`` is
+``online`` (retained) while the service is connected and ``offline`` -- the last will, so the
+broker says it when the service dies -- after.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import uuid
+from typing import Any
+from urllib.parse import urlsplit
+
+from ..alarms.store import SqliteStore
+
+__all__ = ["MqttPublisher", "parse_mqtt_uri"]
+
+log = logging.getLogger("gearwatch.serve")
+
+
+class MqttUriError(ValueError):
+    """A ``--mqtt`` the service cannot use."""
+
+
+def parse_mqtt_uri(uri: str) -> dict[str, Any]:
+    """``mqtt://[user:password@]host[:port][/root]`` as paho's connection settings."""
+    p = urlsplit(uri)
+    if p.scheme not in ("mqtt", "tcp") or not p.hostname:
+        raise MqttUriError(f"--mqtt {uri!r}: expected mqtt://HOST[:PORT][/ROOT], for example mqtt://127.0.0.1:1883")
+    try:
+        port = p.port or 1883
+    except ValueError:
+        raise MqttUriError(f"--mqtt {uri!r}: the port is not a number") from None
+    root = p.path.strip("/") or "gearwatch"
+    return {"host": p.hostname, "port": port, "username": p.username, "password": p.password, "root": root}
+
+
+class MqttPublisher:
+    """Drains the outbox of the store at `db_path` to the broker (module docstring)."""
+
+    def __init__(
+        self,
+        uri: str,
+        db_path: str,
+        *,
+        client_id: str | None = None,
+        max_outbox: int = 100_000,
+        metrics: Any = None,
+        ack_timeout_s: float = 5.0,
+    ) -> None:
+        import paho.mqtt.client as mqtt
+
+        self.settings = parse_mqtt_uri(uri)
+        self.db_path = db_path
+        self.max_outbox = max_outbox
+        self.metrics = metrics
+        self.ack_timeout_s = ack_timeout_s
+        self.status_topic = f"{self.settings['root']}/status"
+        self.delivered = 0
+        self.dropped = 0
+        self._stop = threading.Event()
+        self._connected = threading.Event()
+        self.client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id or f"gearwatch-{uuid.uuid4().hex[:8]}")
+        if self.settings["username"]:
+            self.client.username_pw_set(self.settings["username"], self.settings["password"])
+        self.client.will_set(self.status_topic, "offline", qos=1, retain=True)
+        self.client.reconnect_delay_set(min_delay=1, max_delay=4)
+        self.client.on_connect = self._on_connect
+        self.client.on_disconnect = self._on_disconnect
+        self.thread = threading.Thread(target=self._run, name="mqtt-publisher", daemon=True)
+
+    @property
+    def connected(self) -> bool:
+        return self._connected.is_set()
+
+    def _on_connect(self, client: Any, userdata: Any, flags: Any, reason: Any, properties: Any) -> None:
+        if getattr(reason, "is_failure", False):
+            log.warning("broker refused the connection", extra={"reason": str(reason)})
+            return
+        client.publish(self.status_topic, "online", qos=1, retain=True)
+        self._connected.set()
+        log.info("connected to the broker", extra={"host": self.settings["host"], "port": self.settings["port"]})
+
+    def _on_disconnect(self, client: Any, userdata: Any, flags: Any, reason: Any, properties: Any) -> None:
+        if self._connected.is_set() and not self._stop.is_set():
+            log.warning("lost the broker; messages wait in the outbox", extra={"reason": str(reason)})
+        self._connected.clear()
+
+    def start(self) -> None:
+        self.client.connect_async(self.settings["host"], self.settings["port"], keepalive=10)
+        self.client.loop_start()
+        self.thread.start()
+
+    def stop(self, drain_s: float = 5.0) -> None:
+        """Deliver what is queued (up to `drain_s` while connected), say ``offline``, disconnect."""
+        deadline = time.monotonic() + drain_s
+        while time.monotonic() < deadline and self.connected and self._pending() > 0:
+            time.sleep(0.05)
+        self._stop.set()
+        self.thread.join(timeout=5)
+        if self.connected:
+            self.client.publish(self.status_topic, "offline", qos=1, retain=True).wait_for_publish(timeout=2)
+        self.client.disconnect()
+        self.client.loop_stop()
+
+    def _pending(self) -> int:
+        with SqliteStore(self.db_path) as store:
+            return store.outbox_size()
+
+    def _run(self) -> None:
+        store = SqliteStore(self.db_path)
+        try:
+            while not self._stop.is_set():
+                dropped = store.trim_outbox(self.max_outbox)
+                if dropped:
+                    self.dropped += dropped
+                    if self.metrics is not None:
+                        self.metrics.mqtt_dropped.inc(dropped)
+                    log.warning("outbox full: dropped the oldest feature updates", extra={"dropped": dropped})
+                if self.metrics is not None:
+                    self.metrics.mqtt_outbox.set(store.outbox_size())
+                    self.metrics.mqtt_connected.set(1.0 if self.connected else 0.0)
+                if not self.connected:
+                    self._connected.wait(0.2)
+                    continue
+                batch = store.outbox(200)
+                if not batch:
+                    self._stop.wait(0.05)
+                    continue
+                done = self._send(batch)
+                if done:
+                    store.outbox_done(done)
+                    self.delivered += len(done)
+        except Exception:
+            log.exception("the MQTT publisher failed")
+        finally:
+            store.close()
+
+    def _send(self, batch: list[Any]) -> list[int]:
+        """Publish `batch` in order; the ids the broker has. Stops at the first message that is not
+        acknowledged (the rest wait, so the order holds)."""
+        import paho.mqtt.client as mqtt
+
+        done: list[int] = []
+        for m in batch:
+            if not self.connected:
+                break
+            info = self.client.publish(m.topic, m.payload, qos=m.qos, retain=m.retain)
+            if info.rc != mqtt.MQTT_ERR_SUCCESS:
+                break
+            if m.qos > 0:
+                try:
+                    info.wait_for_publish(timeout=self.ack_timeout_s)
+                except (RuntimeError, ValueError):
+                    break
+                if not info.is_published():
+                    break
+            done.append(m.id)
+        return done

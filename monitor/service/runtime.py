@@ -1,0 +1,321 @@
+"""``gearwatch serve``: live sources -> one pipeline per gearbox -> store / broker / HTTP.
+
+Threads: one per source (it reads and hands each item to its gearboxes' bounded queues), one per
+gearbox (:class:`~monitor.service.gearbox.GearboxWorker`), the MQTT publisher draining the store's
+outbox, and the asyncio loop on the main thread serving HTTP. SIGTERM and SIGINT stop the sources,
+let the workers finish what is queued and commit it, deliver the outbox while the broker is there,
+and close the store; SIGHUP (or ``POST /api/reload``) re-reads the configs, validated first.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import json
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from ..alarms.store import SqliteStore
+from ..config import ConfigError, GearboxConfig, load_config, resolve_config_path
+from ..offline import source_options
+from .gearbox import GearboxWorker
+from .metrics import ServiceMetrics
+from .sources import SourceSpec, end_ns, open_source
+
+__all__ = ["GearboxSpec", "Service", "configure_logging", "parse_http_address"]
+
+log = logging.getLogger("gearwatch.serve")
+
+_STANDARD = set(vars(logging.makeLogRecord({}))) | {"message", "asctime", "taskName"}
+
+
+class _JsonFormatter(logging.Formatter):
+    """One JSON object per line: time, level, logger, message and the record's extra fields."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        doc: dict[str, Any] = {
+            "time": self.formatTime(record, "%Y-%m-%dT%H:%M:%S") + f".{int(record.msecs):03d}Z",
+            "level": record.levelname.lower(),
+            "logger": record.name,
+            "message": record.getMessage(),
+        }
+        doc.update({k: v for k, v in vars(record).items() if k not in _STANDARD})
+        if record.exc_info:
+            doc["exception"] = self.formatException(record.exc_info)
+        return json.dumps(doc, default=str)
+
+
+class _TextFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        extra = " ".join(f"{k}={v}" for k, v in vars(record).items() if k not in _STANDARD)
+        text = f"{self.formatTime(record, '%H:%M:%S')} {record.levelname.lower():7} {record.getMessage()}"
+        text = f"{text}  {extra}" if extra else text
+        return text + ("\n" + self.formatException(record.exc_info) if record.exc_info else "")
+
+
+def configure_logging(fmt: str = "text", level: int = logging.INFO) -> None:
+    """The service's log on stderr: plain lines, or JSON lines (``--log-format json``)."""
+    import time as _time
+
+    handler = logging.StreamHandler(sys.stderr)
+    formatter: logging.Formatter = _JsonFormatter() if fmt == "json" else _TextFormatter()
+    formatter.converter = _time.gmtime
+    handler.setFormatter(formatter)
+    root = logging.getLogger("gearwatch")
+    root.handlers[:] = [handler]
+    root.setLevel(level)
+    root.propagate = False
+
+
+def parse_http_address(text: str) -> tuple[str, int]:
+    """``HOST:PORT``, ``:PORT`` (loopback) or ``[::1]:PORT`` as (host, port)."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        raise ValueError(f"--http {text!r}: expected HOST:PORT, for example 127.0.0.1:8765")
+    host = host.strip("[]") or "127.0.0.1"
+    try:
+        number = int(port)
+    except ValueError:
+        raise ValueError(f"--http {text!r}: the port {port!r} is not a number") from None
+    if not 0 <= number <= 65535:
+        raise ValueError(f"--http {text!r}: the port must be 0..65535")
+    return host, number
+
+
+@dataclass(frozen=True)
+class GearboxSpec:
+    """One ``--gearbox``: its config files (the first, then overlays) and the loaded config."""
+
+    files: tuple[str, ...]
+    config: GearboxConfig
+
+    def reloaded(self) -> GearboxSpec:
+        """The same files read again (ConfigError with every problem when they no longer validate)."""
+        config = load_config(resolve_config_path(self.files[0]), [resolve_config_path(f) for f in self.files[1:]])
+        return GearboxSpec(self.files, config)
+
+
+class Service:
+    """The running service (module docstring)."""
+
+    def __init__(
+        self,
+        gearboxes: list[GearboxSpec],
+        sources: list[SourceSpec],
+        *,
+        db_path: str,
+        http: tuple[str, int] | None = ("127.0.0.1", 8765),
+        mqtt_uri: str | None = None,
+        token: str | None = None,
+        queue_items: int = 256,
+        exit_when_done: bool = False,
+    ) -> None:
+        if len(sources) not in (1, len(gearboxes)):
+            raise ValueError(f"{len(sources)} --source for {len(gearboxes)} --gearbox: give one source for all, or one each")
+        ids = [g.config.id for g in gearboxes]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"two --gearbox configs have the same id ({', '.join(ids)}): each gearbox needs its own")
+        self.specs = {g.config.id: g for g in gearboxes}
+        self.sources = sources
+        self.db_path = db_path
+        self.http = http
+        self.token = token
+        self.exit_when_done = exit_when_done
+        self.metrics = ServiceMetrics()
+        self.started = time.monotonic()
+        self.stopping = threading.Event()
+        self.url: str | None = None
+        SqliteStore(db_path).close()  # create or migrate the store once, before the threads open theirs
+        self._reader = SqliteStore(db_path, reader=True)
+        self._reader_lock = threading.Lock()
+        self.api: Any = None
+        self.workers: dict[str, GearboxWorker] = {}
+        for i, g in enumerate(gearboxes):
+            src = sources[i if len(sources) > 1 else 0]
+            self.workers[g.config.id] = GearboxWorker(
+                g.config, db_path, src.name, queue_items=queue_items, paced=src.paced, on_update=self._update,
+                metrics=self.metrics, mqtt_root="gearwatch",
+            )  # fmt: skip
+        self.publisher: Any = None
+        if mqtt_uri is not None:
+            from .mqtt import MqttPublisher
+
+            self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics)
+            for w in self.workers.values():
+                w.prefix = w.prefix.replace("gearwatch/", self.publisher.settings["root"] + "/", 1)
+        self._source_threads: list[threading.Thread] = []
+        self._source_stop = threading.Event()
+
+    # -- what the HTTP API asks -------------------------------------------------------------
+
+    def _update(self, gearbox: str, points: list[dict[str, Any]], events: list[dict[str, Any]]) -> None:
+        if self.api is not None:
+            self.api.broadcast(gearbox, points, events)
+
+    def health(self) -> dict[str, Any]:
+        boxes = {gid: {"frames": w.state.frames, "error": w.state.error, "source_ended": w.state.source_ended,
+                       "shed_samples": w.state.shed_samples} for gid, w in self.workers.items()}  # fmt: skip
+        bad = any(b["error"] for b in boxes.values())
+        mqtt = None
+        if self.publisher is not None:
+            p = self.publisher
+            mqtt = {"connected": p.connected, "delivered": p.delivered, "dropped": p.dropped}
+        return {"status": "degraded" if bad else "ok", "uptime_s": round(time.monotonic() - self.started, 3),
+                "gearboxes": boxes, "mqtt": mqtt, "writes": bool(self.token)}  # fmt: skip
+
+    def read_events(self, gearbox: str, limit: int) -> list[dict[str, Any]]:
+        from ..alarms.store import event_id
+
+        with self._reader_lock:
+            events = self._reader.events(gearbox, limit=limit)
+        return [e.to_dict() | {"event_id": event_id(e)} for e in events]
+
+    def reload(self) -> dict[str, Any]:
+        """Re-read every gearbox's config; apply the alarm rules of all only if all validate."""
+        fresh: dict[str, GearboxSpec] = {}
+        errors: list[str] = []
+        for gid, spec in self.specs.items():
+            try:
+                new = spec.reloaded()
+            except ConfigError as exc:
+                errors += [str(p) for p in exc.problems] or [str(exc)]
+                continue
+            if new.config.id != gid:
+                errors.append(f"{spec.files[0]}: the gearbox id changed from {gid!r} to {new.config.id!r} (restart to rename)")
+            fresh[gid] = new
+        if errors:
+            log.warning("config reload rejected; the running config is kept", extra={"errors": errors})
+            return {"reloaded": False, "errors": errors}
+        restart: dict[str, list[str]] = {}
+        for gid, new in fresh.items():
+            old = self.specs[gid].config
+            changed = [
+                f.name
+                for f in dataclasses.fields(old)
+                if f.name != "alarms" and getattr(old, f.name) != getattr(new.config, f.name)
+            ]
+            if changed:
+                restart[gid] = changed
+            self.workers[gid].reload(new.config)
+            self.specs[gid] = new
+        log.info("config reloaded", extra={"gearboxes": list(fresh), "restart_needed": restart})
+        return {"reloaded": True, "errors": [], "alarm_rules": {g: sorted(s.config.alarms) for g, s in fresh.items()},
+                "restart_needed": restart}  # fmt: skip
+
+    # -- running ----------------------------------------------------------------------------
+
+    def _read_source(self, spec: SourceSpec, workers: list[GearboxWorker]) -> None:
+        config = workers[0].config
+        resume = [getattr(w, "engine", None) for w in workers]
+        times = [e.last_time_ns for e in resume if e is not None and e.last_time_ns is not None]
+        fast_until = min(times) if times and len(times) == len(workers) else None
+        try:
+            items, quality = open_source(spec, options=source_options(config), stop=self._source_stop, fast_until_ns=fast_until)
+            log.info("reading the source", extra={"source": spec.uri, "gearboxes": [w.id for w in workers]})
+            for w in workers:  # what the source itself counts (dropped CAN frames) reaches the frames
+                w.pipeline.source_quality = quality
+            for item in items:
+                catching_up = fast_until is not None and end_ns(item) <= fast_until
+                for w in workers:
+                    w.offer(item, wait=catching_up)
+            if quality.errors:
+                log.warning("the source had damage", extra={"source": spec.uri, "errors": quality.errors[:5]})
+        except Exception as exc:
+            log.error("the source failed", extra={"source": spec.uri, "error": f"{type(exc).__name__}: {exc}"})
+        finally:
+            for w in workers:
+                w.end()
+
+    def start_pipelines(self) -> None:
+        for w in self.workers.values():
+            w.start()
+        for w in self.workers.values():  # the engines exist (and hold the resume point) once opened
+            while getattr(w, "engine", None) is None and w.state.error is None and not w.wait(0.01):
+                pass
+        if self.publisher is not None:
+            self.publisher.start()
+        groups = [list(self.workers.values())] if len(self.sources) == 1 else [[w] for w in self.workers.values()]
+        for spec, workers in zip(self.sources, groups, strict=True):
+            t = threading.Thread(target=self._read_source, args=(spec, workers), name=f"source-{spec.name}", daemon=True)
+            t.start()
+            self._source_threads.append(t)
+
+    def done(self) -> bool:
+        """Every source ended and every worker has committed its last frame (or died)."""
+        workers_done = all(w.state.source_ended or w.state.error is not None for w in self.workers.values())
+        return workers_done and not any(t.is_alive() for t in self._source_threads)
+
+    def shutdown(self) -> None:
+        """Stop the sources, let the workers commit what is queued, deliver the outbox, close."""
+        self._source_stop.set()
+        for t in self._source_threads:
+            t.join(timeout=5)
+        for w in self.workers.values():
+            w.stop()
+        for w in self.workers.values():
+            w.wait(30)
+        if self.publisher is not None:
+            self.publisher.stop()
+        with self._reader_lock:
+            self._reader.close()
+        log.info("stopped", extra={"frames": {g: w.state.frames for g, w in self.workers.items()}})
+
+    async def _serve(self) -> None:
+        from aiohttp import web
+
+        from .http import build_app
+
+        loop = asyncio.get_running_loop()
+        if threading.current_thread() is threading.main_thread():  # a service inside a test runs on a thread
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                loop.add_signal_handler(sig, self.stopping.set)
+            loop.add_signal_handler(signal.SIGHUP, lambda: loop.run_in_executor(None, self.reload))
+        runner = None
+        if self.http is not None:
+            app, self.api = build_app(self)
+            self.api.loop = loop
+            runner = web.AppRunner(app, access_log=None, handle_signals=False, shutdown_timeout=2.0)
+            await runner.setup()
+            host, port = self.http
+            site = web.TCPSite(runner, host, port)
+            await site.start()
+            sockets = getattr(site._server, "sockets", None) or ()
+            bound = sockets[0].getsockname() if sockets else (host, port)
+            shown = f"[{bound[0]}]" if ":" in str(bound[0]) else str(bound[0])
+            self.url = f"http://{shown}:{bound[1]}/"
+            log.info("listening", extra={"url": self.url})
+        self.start_pipelines()
+        try:
+            while not self.stopping.is_set():
+                await asyncio.sleep(0.1)
+                if self.exit_when_done and self.done():
+                    break
+        finally:
+            if self.api is not None:
+                self.api.close()
+            await loop.run_in_executor(None, self.shutdown)
+            if runner is not None:
+                await runner.cleanup()
+
+    def run(self) -> int:
+        """Serve until SIGTERM/SIGINT (or, with ``exit_when_done``, the sources' end); 1 when a
+        worker died, else 0."""
+        with contextlib.suppress(KeyboardInterrupt):
+            asyncio.run(self._serve())
+        return 1 if any(w.state.error for w in self.workers.values()) else 0
+
+
+def token_from(env: str = "GEARWATCH_API_TOKEN", path: str | None = None) -> str | None:
+    """The API token: from the file at `path` (first line), else the environment; None: writes off."""
+    if path is not None:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.readline().strip()
+        return text or None
+    return os.environ.get(env) or None

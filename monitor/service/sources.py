@@ -1,0 +1,146 @@
+"""``serve --source URI``: what a live source's address means, and the source it opens.
+
+============================================  ===================================================
+``replay://PATH?speed=4``                     any log gearwatch reads, released at 4x real time
+                                              (``speed=1``: real time; ``speed=0``: as fast as the
+                                              pipelines take it, which never sheds)
+``follow://PATH.mcap``                        an MCAP file while a recorder writes it; ends when
+                                              the file is finished or stops growing (``idle_s=``)
+``can://INTERFACE/CHANNEL``                   a python-can bus (``virtual``, ``socketcan``,
+                                              ``udp_multicast``, vendor interfaces), decoded with
+                                              the gearbox's DBC (``?dbc=FILE`` to name another;
+                                              ``&bitrate=`` and other ``can.Bus`` keywords pass on)
+============================================  ===================================================
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+from urllib.parse import parse_qsl, unquote, urlsplit
+
+__all__ = ["SCHEMES", "SourceError", "SourceSpec", "end_ns", "open_source", "parse_source"]
+
+SCHEMES = ("replay", "follow", "can")
+
+
+class SourceError(ValueError):
+    """A ``--source`` the service cannot open; the message names the URI and what is wrong."""
+
+
+@dataclass(frozen=True, slots=True)
+class SourceSpec:
+    """A parsed ``--source``."""
+
+    uri: str
+    scheme: str
+    target: str  # the path, or the CAN interface
+    channel: str = ""  # the CAN channel
+    options: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        """The name frames carry as their ``log`` (a frame id is ``name#window``)."""
+        if self.scheme == "can":
+            return f"can:{self.target}/{self.channel}"
+        return os.path.basename(self.target)
+
+    @property
+    def paced(self) -> bool:
+        """Whether items come at the pace of time (then a full queue sheds rather than waits)."""
+        return self.scheme == "can" or (self.scheme == "replay" and float(self.options.get("speed", "1")) > 0)
+
+
+def parse_source(uri: str) -> SourceSpec:
+    """``--source``'s URI as a :class:`SourceSpec` (module docstring), or a :class:`SourceError`."""
+    parts = urlsplit(uri)
+    if parts.scheme not in SCHEMES:
+        raise SourceError(f"--source {uri!r}: the scheme must be one of {', '.join(s + '://' for s in SCHEMES)}")
+    options = dict(parse_qsl(parts.query, keep_blank_values=True))
+    if parts.scheme == "can":
+        channel = parts.path.strip("/")
+        if not parts.netloc or not channel:
+            raise SourceError(f"--source {uri!r}: a CAN source is can://INTERFACE/CHANNEL, for example can://virtual/rig")
+        return SourceSpec(uri, "can", parts.netloc, unquote(channel), options)
+    path = unquote(parts.netloc + parts.path)
+    if not path:
+        raise SourceError(f"--source {uri!r}: no file named (for example {parts.scheme}://run.mcap)")
+    if parts.scheme == "replay":
+        speed = options.get("speed", "1")
+        try:
+            ok = float(speed) >= 0
+        except ValueError:
+            ok = False
+        if not ok:
+            raise SourceError(f"--source {uri!r}: speed={speed!r} must be a number >= 0 (0: as fast as possible)")
+    if parts.scheme == "follow" and not path.endswith(".mcap"):
+        raise SourceError(f"--source {uri!r}: follow:// reads a growing MCAP file (.mcap)")
+    return SourceSpec(uri, parts.scheme, path, "", options)
+
+
+def open_source(
+    spec: SourceSpec, *, options: Any, stop: threading.Event, fast_until_ns: int | None = None
+) -> tuple[Iterator[Any], Any]:
+    """The items of `spec` and its :class:`~ingest.DataQuality` (`options`: the readers'
+    :class:`~ingest.SourceOptions` from the gearbox config). The iteration ends when `stop` is
+    set, at the next item. A replay releases the items that end before `fast_until_ns` (what a
+    restarted service had already evaluated) at once, and paces the rest."""
+    from ingest import open_log
+    from ingest.live import CanBusSource, follow_mcap
+
+    if spec.scheme == "can":
+        dbc = spec.options.get("dbc") or options.dbc
+        if dbc is None:
+            raise SourceError(f"--source {spec.uri!r}: a CAN source needs a DBC: the gearbox's dbc key, or ?dbc=FILE")
+        bus_kwargs: dict[str, Any] = {"interface": spec.target, "channel": spec.channel}
+        for key, value in spec.options.items():
+            if key != "dbc":
+                bus_kwargs[key] = int(value) if value.isdigit() else value
+        # a quiet bus does not end the service's stream: it waits (checking `stop` every 0.2 s)
+        bus = CanBusSource(bus_kwargs, dbc, sample_rates_hz=options.sample_rates_hz, stop=stop, idle_timeout_s=0.2,
+                           end_on_idle=False)  # fmt: skip
+        return _until(iter(bus), stop, bus), bus.quality
+    if spec.scheme == "follow":
+        src = follow_mcap(spec.target, stop=stop, idle_timeout_s=float(spec.options.get("idle_s", "5")))
+        return _until(iter(src), stop, src), src.quality
+    src = open_log(spec.target, options)
+    speed = float(spec.options.get("speed", "1"))
+    return _until(_paced(iter(src), speed, fast_until_ns, stop), stop, src), src.quality
+
+
+def end_ns(item: Any) -> int:
+    if hasattr(item, "end_ns"):
+        return int(item.end_ns)
+    return int(item.time_ns[-1]) if len(item.time_ns) else 0
+
+
+def _paced(items: Iterator[Any], speed: float, fast_until_ns: int | None, stop: threading.Event) -> Iterator[Any]:
+    """Each item when its last sample's time comes at `speed` x real time (0: at once); items
+    ending before `fast_until_ns` at once."""
+    start_wall: float | None = None
+    start_t = 0
+    for item in items:
+        t = end_ns(item)
+        if speed > 0 and (fast_until_ns is None or t > fast_until_ns):
+            if start_wall is None:
+                start_wall, start_t = time.monotonic(), t
+            wait = (t - start_t) / 1e9 / speed - (time.monotonic() - start_wall)
+            if wait > 0 and stop.wait(wait):
+                return
+        yield item
+
+
+def _until(items: Iterator[Any], stop: threading.Event, owner: Any) -> Iterator[Any]:
+    try:
+        for item in items:
+            if stop.is_set():
+                break
+            yield item
+    finally:
+        close = getattr(owner, "close", None)
+        if close is not None:
+            close()

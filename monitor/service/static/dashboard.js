@@ -1,0 +1,204 @@
+// gearwatch live dashboard: no build step, no third-party code. Reads the service's JSON API and
+// its server-sent event stream (/api/stream); draws the trends on <canvas> itself.
+"use strict";
+
+const HOUR_NS = 3600e9;
+const state = { gearboxes: [], current: null, trend: {}, stream: null };
+
+function fmt(v, digits) {
+  if (v === null || v === undefined || !isFinite(v)) return "–";
+  const a = Math.abs(v);
+  if (a !== 0 && (a < 1e-3 || a >= 1e5)) return v.toExponential(2);
+  return v.toFixed(digits === undefined ? 3 : digits);
+}
+
+function dataTime(ns) {
+  if (ns === null || ns === undefined) return "–";
+  return new Date(ns / 1e6).toISOString().replace("T", " ").replace(/\.\d+Z$/, "Z");
+}
+
+async function getJson(path) {
+  const r = await fetch(path, { headers: { Accept: "application/json" } });
+  if (!r.ok) throw new Error(`${path}: ${r.status}`);
+  return r.json();
+}
+
+// ---------------------------------------------------------------------------- charts
+function drawChart(canvas, series, opts) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = canvas.clientWidth || canvas.width, h = canvas.clientHeight || canvas.height;
+  if (canvas.width !== Math.round(w * dpr)) { canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr); }
+  const ctx = canvas.getContext("2d");
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  const pad = { l: 52, r: 10, t: 8, b: 22 };
+  let t0 = Infinity, t1 = -Infinity, y0 = Infinity, y1 = -Infinity;
+  for (const s of series) for (const [t, y] of s.points) {
+    if (y === null || !isFinite(y)) continue;
+    t0 = Math.min(t0, t); t1 = Math.max(t1, t); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
+  }
+  for (const ref of opts.refs || []) { y0 = Math.min(y0, ref.y); y1 = Math.max(y1, ref.y); }
+  ctx.font = "11px system-ui, sans-serif";
+  ctx.fillStyle = "#65707c";
+  if (!isFinite(t0)) { ctx.fillText("no data yet", pad.l, h / 2); return; }
+  if (y1 - y0 < 1e-12) { y0 -= 0.5 * (Math.abs(y0) || 1) * 0.1; y1 += 0.5 * (Math.abs(y1) || 1) * 0.1; }
+  const span = y1 - y0; y0 -= 0.06 * span; y1 += 0.06 * span;
+  if (t1 === t0) t1 = t0 + 1e9;
+  const X = (t) => pad.l + (t - t0) / (t1 - t0) * (w - pad.l - pad.r);
+  const Y = (y) => h - pad.b - (y - y0) / (y1 - y0) * (h - pad.t - pad.b);
+  ctx.strokeStyle = "#e3e7eb"; ctx.lineWidth = 1;
+  for (let i = 0; i <= 4; i++) {
+    const y = y0 + (y1 - y0) * i / 4, py = Y(y);
+    ctx.beginPath(); ctx.moveTo(pad.l, py); ctx.lineTo(w - pad.r, py); ctx.stroke();
+    ctx.fillText(fmt(y, 2), 4, py + 4);
+  }
+  const minutes = (t1 - t0) / 60e9;
+  ctx.fillText(`last ${minutes < 1 ? Math.round(minutes * 60) + " s" : minutes.toFixed(1) + " min"} (data time)`, pad.l, h - 6);
+  for (const ref of opts.refs || []) {
+    ctx.strokeStyle = ref.color; ctx.setLineDash([4, 3]);
+    ctx.beginPath(); ctx.moveTo(pad.l, Y(ref.y)); ctx.lineTo(w - pad.r, Y(ref.y)); ctx.stroke();
+    ctx.setLineDash([]); ctx.fillStyle = ref.color; ctx.fillText(ref.label, w - pad.r - ctx.measureText(ref.label).width, Y(ref.y) - 3);
+  }
+  let lx = pad.l + 6;
+  for (const s of series) {
+    ctx.strokeStyle = s.color; ctx.lineWidth = s.width || 1.5; ctx.setLineDash(s.dash || []);
+    ctx.beginPath(); let up = false;
+    for (const [t, y] of s.points) {
+      if (y === null || !isFinite(y)) { up = false; continue; }
+      if (up) ctx.lineTo(X(t), Y(y)); else { ctx.moveTo(X(t), Y(y)); up = true; }
+    }
+    ctx.stroke(); ctx.setLineDash([]);
+    if (series.length > 1) { ctx.fillStyle = s.color; ctx.fillText(s.label, lx, pad.t + 10); lx += ctx.measureText(s.label).width + 14; }
+  }
+}
+
+function drawCharts() {
+  const pts = state.trend[state.current] || [];
+  const col = (k) => pts.map((p) => [p.t_ns, p[k]]);
+  drawChart(document.getElementById("chart-rms"), [
+    { label: "RMS", color: "#1f6fb2", points: col("rms"), width: 2 },
+    { label: "SD (AC-coupled sensor: equal to RMS)", color: "#c77700", points: col("sd"), dash: [5, 3] },
+  ], {});
+  drawChart(document.getElementById("chart-mesh"), [{ label: "shift", color: "#6a3fb2", points: col("mesh_shift_pct") }], {});
+  drawChart(document.getElementById("chart-stiffness"), [{ label: "deviation", color: "#2e7d32", points: col("stiffness_dev_pct") }], {});
+  drawChart(document.getElementById("chart-sb"), [{ label: "S_B", color: "#b3261e", points: col("s_b"), width: 2 }],
+    { refs: [{ y: 1.0, label: "S_B = 1", color: "#b3261e" }] });
+}
+
+// ---------------------------------------------------------------------------- state
+function showLatest(snap) {
+  const l = snap.latest || {};
+  const accel = Object.keys(l).find((k) => k.endsWith(".rms"));
+  const ch = accel ? accel.slice(0, -4) : "";
+  const pct = (v) => (v === null || v === undefined ? "–" : fmt(100 * v, 3) + " %");
+  document.getElementById("rms-value").textContent = fmt(l[ch + ".rms"]);
+  document.getElementById("sd-value").textContent = fmt(l[ch + ".sd"]);
+  document.getElementById("kurtosis-value").textContent = fmt(l[ch + ".kurtosis"], 2);
+  document.getElementById("mesh-value").textContent = pct(l[ch + ".mesh_shift_rel"]);
+  document.getElementById("stiffness-value").textContent = pct(l["twin.stiffness_dev_rel"]);
+  document.getElementById("sb-value").textContent = fmt(l["twin.s_b"], 2);
+  const rpm = l.speed_rpm, tq = l.torque_nm, oil = l.oil_temp_c;
+  document.getElementById("op-value").textContent = `${fmt(rpm, 0)} rpm · ${fmt(tq, 1)} N·m · oil ${fmt(oil, 1)} °C`;
+  document.getElementById("frames-value").textContent = `${snap.frames} · ${snap.shed_samples}`;
+}
+
+function showAlarms(alarms) {
+  const body = document.getElementById("alarm-rows");
+  body.textContent = "";
+  for (const [name, a] of Object.entries(alarms)) {
+    const tr = document.createElement("tr");
+    tr.dataset.alarm = name; tr.className = a.state;
+    const cells = [name, a.state, a.severity || "–", dataTime(a.since_ns), fmt(a.last_value), String(a.raised)];
+    cells.forEach((text, i) => {
+      const td = document.createElement("td"); td.textContent = text;
+      if (i === 1) td.className = "state"; if (i >= 4) td.className = "num";
+      tr.appendChild(td);
+    });
+    const td = document.createElement("td");
+    const ack = document.createElement("button");
+    ack.textContent = "Acknowledge"; ack.className = "ack";
+    ack.disabled = !(a.state === "unacknowledged" || a.state === "rtn_unacknowledged" || a.state === "latched");
+    ack.onclick = () => act(name, "acknowledge", {});
+    const shelve = document.createElement("button");
+    const shelved = a.state === "shelved";
+    shelve.textContent = shelved ? "Unshelve" : "Shelve 1 h"; shelve.className = "shelve";
+    shelve.onclick = () => act(name, shelved ? "unshelve" : "shelve", shelved ? {} : { duration_s: 3600 });
+    td.append(ack, shelve); tr.appendChild(td); body.appendChild(tr);
+  }
+}
+
+function token() {
+  let t = sessionStorage.getItem("gearwatch-token");
+  if (!t) {
+    t = window.prompt("API token of this gearwatch service (asked once per session):");
+    if (t) sessionStorage.setItem("gearwatch-token", t);
+  }
+  return t;
+}
+
+async function act(alarm, action, body) {
+  const status = document.getElementById("action-status");
+  const t = token();
+  if (!t) { status.textContent = "no token given: nothing changed"; return; }
+  const r = await fetch(`/api/gearboxes/${encodeURIComponent(state.current)}/alarms/${encodeURIComponent(alarm)}/${action}`, {
+    method: "POST", headers: { "Content-Type": "application/json", Authorization: `Bearer ${t}` }, body: JSON.stringify(body),
+  });
+  const doc = await r.json().catch(() => ({}));
+  if (!r.ok) {
+    if (r.status === 401 || r.status === 403) sessionStorage.removeItem("gearwatch-token");
+    status.textContent = `${action} ${alarm}: ${doc.error || r.status}`;
+    return;
+  }
+  status.textContent = `${action} ${alarm}: now ${doc.state.state}`;
+  await refresh();
+}
+
+async function refresh() {
+  if (!state.current) return;
+  const snap = await getJson(`/api/gearboxes/${encodeURIComponent(state.current)}`);
+  showLatest(snap);
+  showAlarms(snap.alarms || {});
+}
+
+async function select(id) {
+  state.current = id;
+  for (const b of document.querySelectorAll("#tabs button")) b.classList.toggle("active", b.dataset.gearbox === id);
+  state.trend[id] = await getJson(`/api/gearboxes/${encodeURIComponent(id)}/trend`);
+  await refresh();
+  drawCharts();
+}
+
+function connect() {
+  const link = document.getElementById("link");
+  const es = new EventSource("/api/stream");
+  state.stream = es;
+  es.onopen = () => { link.textContent = "live"; link.className = "link up"; };
+  es.onerror = () => { link.textContent = "reconnecting…"; link.className = "link down"; };
+  let pending = false;
+  es.addEventListener("frame", (ev) => {
+    const p = JSON.parse(ev.data);
+    const list = state.trend[p.gearbox] || (state.trend[p.gearbox] = []);
+    list.push(p);
+    while (list.length && p.t_ns - list[0].t_ns > HOUR_NS) list.shift();
+    if (p.gearbox === state.current && !pending) {
+      pending = true;
+      setTimeout(async () => { pending = false; drawCharts(); await refresh().catch(() => {}); }, 250);
+    }
+  });
+  es.addEventListener("alarm", () => { refresh().catch(() => {}); });
+}
+
+async function start() {
+  state.gearboxes = await getJson("/api/gearboxes");
+  const tabs = document.getElementById("tabs");
+  for (const g of state.gearboxes) {
+    const b = document.createElement("button");
+    b.textContent = g.gearbox; b.dataset.gearbox = g.gearbox; b.onclick = () => select(g.gearbox);
+    tabs.appendChild(b);
+  }
+  if (state.gearboxes.length) await select(state.gearboxes[0].gearbox);
+  connect();
+  window.addEventListener("resize", drawCharts);
+}
+
+start().catch((e) => { document.getElementById("link").textContent = `error: ${e.message}`; });

@@ -1,0 +1,175 @@
+"""What the service tests share: a real Mosquitto on a loopback port, a ``gearwatch serve``
+subprocess, a paho subscriber, and the scuffing-episode log."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+MOSQUITTO = shutil.which("mosquitto") or ("/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
+
+# The scuffing rig with an oil of FZG load stage 6 (theta_S = 161 degC) and an S_B rule, as in
+# tests/test_scuffing.py: a 40 s run at 1200 rpm whose torque steps 20 -> 100 N*m at 12 s while
+# the oil ramps 60 -> 110 degC crosses S_B = 1.5 right after the step (tested there).
+SCUFFING_OVERLAY = """
+[oil]
+fzg_load_stage = 6
+
+[alarms.scuffing]
+twin = "s_b"
+alert_low = 1.5
+danger_low = 1.0
+"""
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Broker:
+    """A Mosquitto on 127.0.0.1:`port`, with persistence in `folder` (sessions survive a restart)."""
+
+    def __init__(self, folder: Path, port: int | None = None) -> None:
+        if MOSQUITTO is None:
+            pytest.skip("mosquitto is not installed (.ci/run installs Debian's mosquitto package)")
+        self.folder = folder
+        self.port = port or free_port()
+        self.proc: subprocess.Popen[bytes] | None = None
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "mosquitto.conf").write_text(
+            f"listener {self.port} 127.0.0.1\nallow_anonymous true\npersistence true\n"
+            f"persistence_location {folder}/\nautosave_interval 1\n"
+        )
+
+    def start(self) -> Broker:
+        assert MOSQUITTO is not None
+        self.proc = subprocess.Popen([MOSQUITTO, "-c", str(self.folder / "mosquitto.conf")], stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL)  # fmt: skip
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", self.port), timeout=0.2):
+                return self
+            time.sleep(0.05)
+        raise RuntimeError(f"mosquitto did not listen on 127.0.0.1:{self.port}")
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(timeout=10)
+        self.proc = None
+
+
+class Subscriber:
+    """A paho client on ``gearwatch/#`` (QoS 1, a persistent session) collecting every message."""
+
+    def __init__(self, port: int, client_id: str = "gearwatch-test-sub") -> None:
+        import paho.mqtt.client as mqtt
+
+        self.messages: list[tuple[str, bytes, bool]] = []
+        self.lock = threading.Lock()
+        self.subscribed = threading.Event()
+        self.client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id, clean_session=False)
+        self.client.on_connect = lambda c, u, f, rc, p: c.subscribe("gearwatch/#", qos=1)
+        self.client.on_subscribe = lambda *a: self.subscribed.set()
+        self.client.on_message = self._on_message
+        self.client.reconnect_delay_set(min_delay=1, max_delay=1)
+        self.client.connect_async("127.0.0.1", port, keepalive=5)
+        self.client.loop_start()
+        assert self.subscribed.wait(10), "the test subscriber could not subscribe"
+
+    def _on_message(self, client: Any, userdata: Any, msg: Any) -> None:
+        with self.lock:
+            self.messages.append((msg.topic, bytes(msg.payload), bool(msg.retain)))
+
+    def alarm_events(self) -> list[dict[str, Any]]:
+        with self.lock:
+            return [json.loads(p) for t, p, _ in self.messages if "/alarms/" in t]
+
+    def close(self) -> None:
+        self.client.loop_stop()
+        self.client.disconnect()
+
+
+def http(url: str, method: str = "GET", body: Any = None, token: str | None = None, raw: bytes | None = None) -> tuple[int, Any]:
+    """(status, decoded JSON or text) of one request."""
+    data = raw if raw is not None else (json.dumps(body).encode() if body is not None else None)
+    req = urllib.request.Request(url, data=data, method=method)
+    if data is not None:
+        req.add_header("Content-Type", "application/json")
+    if token is not None:
+        req.add_header("Authorization", f"Bearer {token}")
+    try:
+        with urllib.request.urlopen(req, timeout=10) as r:
+            status, text, ctype = r.status, r.read().decode(), r.headers.get("Content-Type", "")
+    except urllib.error.HTTPError as e:
+        status, text, ctype = e.code, e.read().decode(), e.headers.get("Content-Type", "")
+    return status, json.loads(text) if "json" in ctype else text
+
+
+class Serve:
+    """``gearwatch serve`` as a subprocess (its stderr kept in a file)."""
+
+    def __init__(self, args: list[str], folder: Path, *, token: str | None = "t0ken", http_port: int | None = None) -> None:
+        self.port = http_port or free_port()
+        self.log = folder / f"serve-{time.monotonic_ns()}.log"
+        env = {k: v for k, v in os.environ.items() if k != "GEARWATCH_API_TOKEN"}
+        if token is not None:
+            env["GEARWATCH_API_TOKEN"] = token
+        cmd = [sys.executable, "-m", "monitor.cli", "serve", "--http", f"127.0.0.1:{self.port}", *args]
+        self._err = open(self.log, "wb")  # closed in stop()
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self._err, env=env, cwd=folder)
+        self.base = f"http://127.0.0.1:{self.port}"
+        deadline = time.monotonic() + 120  # a first run may build the twin's response surface
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise AssertionError(f"serve exited with {self.proc.returncode}:\n{self.log.read_text()}")
+            with contextlib.suppress(OSError):
+                if http(self.base + "/api/health")[0] == 200:
+                    return
+            time.sleep(0.1)
+        raise AssertionError(f"serve did not answer on {self.base}:\n{self.log.read_text()}")
+
+    def get(self, path: str) -> Any:
+        status, doc = http(self.base + path)
+        assert status == 200, (path, status, doc)
+        return doc
+
+    def wait_for(self, predicate: Any, timeout_s: float = 120.0, what: str = "") -> Any:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            got = predicate()
+            if got:
+                return got
+            if self.proc.poll() is not None:
+                raise AssertionError(f"serve exited with {self.proc.returncode} waiting for {what}:\n{self.log.read_text()}")
+            time.sleep(0.1)
+        raise AssertionError(f"timed out waiting for {what}:\n{self.log.read_text()[-3000:]}")
+
+    def source_ended(self, gearbox: str) -> bool:
+        return bool(self.get(f"/api/gearboxes/{gearbox}")["source_ended"])
+
+    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 60.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        code = self.proc.wait(timeout=timeout_s)
+        self._err.close()
+        return code
+
+    def log_text(self) -> str:
+        return self.log.read_text()

@@ -1,0 +1,108 @@
+"""The live dashboard in a real headless Chromium (Debian's chromium and chromedriver, driven by
+Selenium): the page loads, its RMS tile updates as frames arrive, and the Acknowledge button
+changes the alarm's state in the store, asking for the token once."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sqlite3
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.service_helpers import SCUFFING_OVERLAY, Serve
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+TOKEN = "dash-t0ken"
+
+
+@pytest.fixture()
+def browser():
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
+    os.environ.setdefault("SE_OFFLINE", "true")  # Selenium Manager: never look for drivers online
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service as DriverService
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1400,1100"):
+        options.add_argument(arg)
+    driver = webdriver.Chrome(service=DriverService(CHROMEDRIVER), options=options)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+def _poll(fn, timeout_s=60.0, what=""):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        got = fn()
+        if got:
+            return got
+        time.sleep(0.2)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_dashboard_updates_live_and_acknowledges_an_alarm(browser, tmp_path):
+    from selenium.common.exceptions import NoAlertPresentException
+    from selenium.webdriver.common.by import By
+
+    from monitor.config import builtin_configs, load_config
+    from monitor.simulate import Episode, rig_run_spec, simulate_to_log
+
+    overlay = tmp_path / "scuffing-oil.toml"
+    overlay.write_text(SCUFFING_OVERLAY)
+    cfg = load_config(builtin_configs()["scuffing-rig"], [overlay])
+    log = tmp_path / "episode.mcap"
+    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 110.0), duration_s=40.0)
+    simulate_to_log(cfg, spec, log, model="twin", episode=Episode(4.0, 40.0, 100.0))
+    db = tmp_path / "store.sqlite"
+    serve = Serve([f"--gearbox=scuffing-rig,{overlay}", f"--source=replay://{log}?speed=2", f"--db={db}"], tmp_path, token=TOKEN)
+    try:
+        browser.get(serve.base + "/")
+        rms = lambda: browser.find_element(By.ID, "rms-value").text  # noqa: E731
+        first = _poll(lambda: rms() not in ("", "–") and rms(), 60, "a first RMS value")
+        assert float(first) > 0
+        # the tile follows the stream: a later frame's RMS (the torque step at 4 s lifts it)
+        _poll(lambda: rms() not in (first, "–"), 60, "the RMS to update")
+        assert float(rms()) > 0
+        assert _poll(lambda: browser.find_element(By.ID, "frames-value").text.split(" ")[0] not in ("", "0"), 10, "frames")
+        row = "tr[data-alarm='scuffing']"
+        _poll(lambda: browser.find_elements(By.CSS_SELECTOR, f"{row}.unacknowledged"), 60, "the scuffing alarm")
+        button = browser.find_element(By.CSS_SELECTOR, f"{row} button.ack")
+        assert button.is_enabled()
+        button.click()
+        prompt = _poll(lambda: _alert(browser, NoAlertPresentException), 10, "the token prompt")
+        prompt.send_keys(TOKEN)
+        prompt.accept()
+        _poll(lambda: browser.find_elements(By.CSS_SELECTOR, f"{row}.acknowledged"), 20, "the acknowledged row")
+        con = sqlite3.connect(db)
+        assert con.execute("SELECT state FROM alarm_states WHERE alarm = 'scuffing'").fetchone() == ("acknowledged",)
+        assert con.execute("SELECT count(*) FROM alarm_events WHERE alarm = 'scuffing' AND kind = 'acknowledge'").fetchone() == (
+            1,
+        )
+        # the token is asked once per session: shelving needs no second prompt
+        browser.find_element(By.CSS_SELECTOR, f"{row} button.shelve").click()
+        _poll(lambda: browser.find_elements(By.CSS_SELECTOR, f"{row}.shelved"), 20, "the shelved row")
+        assert _alert(browser, NoAlertPresentException) is None
+        shot = os.environ.get("GEARWATCH_DASHBOARD_SCREENSHOT")  # docs/figures/dashboard.png is made this way
+        if shot:
+            time.sleep(3)
+            Path(shot).parent.mkdir(parents=True, exist_ok=True)
+            browser.save_screenshot(shot)
+    finally:
+        serve.stop()
+
+
+def _alert(browser, missing):
+    try:
+        alert = browser.switch_to.alert
+        _ = alert.text
+        return alert
+    except missing:
+        return None
