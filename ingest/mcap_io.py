@@ -21,7 +21,7 @@ import struct
 import tempfile
 import time
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -163,6 +163,7 @@ class McapLogWriter:
         self._block_schema = self._writer.register_schema(BLOCK_SCHEMA_NAME, "ros2msg", BLOCK_SCHEMA_TEXT.encode())
         self._scalar_schema = self._writer.register_schema(SCALAR_SCHEMA_NAME, "jsonschema", json.dumps(SCALAR_SCHEMA).encode())
         self._channels: dict[str, int] = {}
+        self._json_schemas: dict[str, int] = {}
         self._sequence: dict[str, int] = {}
         if metadata:
             self._writer.add_metadata("gearwatch", {str(k): str(v) for k, v in metadata.items()})
@@ -181,6 +182,18 @@ class McapLogWriter:
         seq = self._sequence.get(block.channel, 0)
         self._sequence[block.channel] = seq + 1
         self._writer.add_message(cid, int(block.start_ns), encode_block_cdr(block), int(block.start_ns), seq)
+
+    def write_json(self, topic: str, schema_name: str, schema: Mapping[str, object], time_ns: int, doc: object) -> None:
+        """Append one JSON message on `topic`, described by the JSON Schema `schema` (registered once
+        under `schema_name`): self-describing for Foxglove and the other MCAP readers."""
+        sid = self._json_schemas.get(schema_name)
+        if sid is None:
+            sid = self._json_schemas[schema_name] = self._writer.register_schema(
+                schema_name, "jsonschema", json.dumps(schema).encode()
+            )
+        cid = self._channel(topic, sid, "json")
+        payload = json.dumps(doc, allow_nan=False).encode()
+        self._writer.add_message(cid, int(time_ns), payload, int(time_ns))
 
     def write_scalar(self, channel: str, time_ns: int, value: float, unit: str) -> None:
         """Append one value of a slow channel."""

@@ -84,6 +84,7 @@ def analyze_log(
     constant_speed_rpm: float | None = None,
     keep_spectra: bool = True,
     progress: Progress | None = None,
+    sink: Callable[[Any], None] | None = None,
 ) -> LogAnalysis:
     """Analyze one rig log with `config`.
 
@@ -91,6 +92,7 @@ def analyze_log(
     recorded in the returned ``quality``: everything before it is analyzed. `options` (default:
     :func:`source_options` of the config) say what the file may not: a CAN log's DBC, an array
     file's rate, unit and scale; a file with one column feeds a config's only accelerometer.
+    `sink` gets every item as it is read (``--mcap-out`` copies the raw channels).
     """
     with open_log(path, options if options is not None else source_options(config)) as source:
         stated = getattr(source, "speed_rpm", None)  # a speed the file itself states (MATLAB exports)
@@ -106,6 +108,8 @@ def analyze_log(
         frames = []
         q = source.quality
         for step, item in enumerate(source, 1):
+            if sink is not None:
+                sink(item)
             frames.extend(pipeline.feed(item))
             if progress is not None and step % 64 == 0:
                 progress(q.bytes_read, q.bytes_total)
@@ -192,13 +196,15 @@ def run_analysis(
     unit: str | None = None,
     scale: float = 1.0,
     db: str | os.PathLike[str] | None = None,
+    mcap_out: str | os.PathLike[str] | None = None,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
     into `out_dir` (all at the end, through a temporary folder).
 
     The config's alarm rules are evaluated over the windows of all logs in time order; with `db`
     (a SQLite file, created if missing) they continue from the states and baselines stored there,
-    and the events, states, baselines and feature frames are saved to it.
+    and the events, states, baselines and feature frames are saved to it. With `mcap_out`, the logs'
+    raw channels and the results go to that MCAP file as well (:mod:`monitor.mcap_out`).
 
     Raises
     ------
@@ -208,11 +214,39 @@ def run_analysis(
     out = Path(out_dir)
     show = sys.stderr.isatty() if progress is None else progress
     options = source_options(config, dbc=dbc, rate_hz=rate_hz, unit=unit, scale=scale)
+    results = None
+    if mcap_out is not None:
+        from .mcap_out import ResultsMcap
+
+        results = ResultsMcap(mcap_out, {"gearbox": config.id, "logs": ", ".join(os.path.basename(str(x)) for x in logs)})
+    try:
+        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results)
+    except BaseException:
+        if results is not None:
+            results.abort()
+        raise
+    if results is not None:
+        results.close()
+    return out_doc
+
+
+def _run(
+    logs: list[str],
+    config: GearboxConfig,
+    out: Path,
+    options: SourceOptions,
+    show: bool,
+    constant_speed_rpm: float | None,
+    db: str | os.PathLike[str] | None,
+    results: Any,
+) -> AnalysisOutputs:
     analyses = []
+    sink = results.item if results is not None else None
     for log in logs:
         bar, update = _progress_bar(log, show)
         try:
-            analyses.append(analyze_log(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update))
+            analyses.append(analyze_log(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update,
+                                        sink=sink))  # fmt: skip
         finally:
             if bar is not None:
                 bar.close()
@@ -238,6 +272,10 @@ def run_analysis(
     summary["alarms"] = alarms.to_dict()
     names = {"features": "features.parquet", "summary": "summary.json", "report": "report.html"}
     summary["outputs"] = {k: str(out / v) for k, v in names.items()}
+    if results is not None:
+        results.results(config, table, alarms)
+        summary["outputs"] = {**summary["outputs"], "mcap": str(results.path)}  # type: ignore[dict-item]
+        summary["mcap_out"] = {"path": str(results.path), "messages_by_topic": dict(sorted(results.counts.items()))}
     summary["unreadable_logs"] = unreadable
     table.attrs = {}
 

@@ -57,6 +57,8 @@ def register(sub: Any) -> None:
         default=None,
         help="exit 3 when an alarm of this severity (or worse) was raised, for rig checks in CI",
     )
+    a.add_argument("--mcap-out", metavar="FILE", default=None,
+                   help="also write the raw channels and the results (features, twin, alarms) as MCAP (Foxglove)")  # fmt: skip
     a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     a.set_defaults(func=run, compiles=True)
 
@@ -77,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         unit=args.unit,
         scale=args.scale,
         db=args.db,
+        mcap_out=args.mcap_out,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:

@@ -1,0 +1,128 @@
+"""``analyze --mcap-out FILE``: the results as MCAP beside the raw channels, for Foxglove.
+
+The file holds the logs' raw channels as read (high-rate channels in gearwatch's block schema, slow
+ones as JSON values) and, on the same timeline, one JSON channel per result, each with a JSON
+Schema so any MCAP reader can decode it:
+
+======================================  ==========================================================
+``/gearwatch/features/<channel>``       each window's indicators of one accelerometer (at the
+                                        window's end)
+``/gearwatch/operating``                each window's speed, torque, temperatures and data quality
+``/gearwatch/twin``                     the Kalman twin and the scuffing rating (``twin.*``)
+``/gearwatch/limits/<alarm>``           each window's value of the rule's input, its four limits
+                                        (learned ones included) and the condition level
+``/gearwatch/alarms``                   every alarm event (raise, clear, acknowledge, ...)
+======================================  ==========================================================
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ["ResultsMcap"]
+
+_NUMBER = {"type": ["number", "null"]}
+_EVENT_SCHEMA = {
+    "type": "object",
+    "title": "gearwatch alarm event",
+    "properties": {k: {"type": ["string", "number", "null"]} for k in (
+        "gearbox", "alarm", "time_ns", "kind", "state_before", "state_after", "severity", "direction", "value", "limit",
+        "op_class", "frame", "note", "event_id")},
+}  # fmt: skip
+_LIMITS_SCHEMA = {
+    "type": "object",
+    "title": "gearwatch alarm limits",
+    "properties": {"frame": {"type": "string"}, "value": _NUMBER, "alert_high": _NUMBER, "danger_high": _NUMBER,
+                   "alert_low": _NUMBER, "danger_low": _NUMBER, "level": {"type": "integer"}},
+}  # fmt: skip
+
+
+def _num(v: Any) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _schema(title: str, names: list[str]) -> dict[str, Any]:
+    props: dict[str, Any] = {"frame": {"type": "string"}, "window": {"type": "integer"},
+                             "start_ns": {"type": "integer"}, "end_ns": {"type": "integer"}}  # fmt: skip
+    props |= {n: _NUMBER for n in names}
+    return {"type": "object", "title": title, "properties": props}
+
+
+class ResultsMcap:
+    """An MCAP results file being written: :meth:`item` for each raw item as it is read, then
+    :meth:`results` once; ``counts`` is the messages written per topic."""
+
+    def __init__(self, path: str | os.PathLike[str], metadata: Mapping[str, str] | None = None) -> None:
+        from ingest import McapLogWriter
+
+        self.writer = McapLogWriter(path, metadata=dict(metadata or {}))
+        self.path = self.writer.path
+        self.counts: dict[str, int] = {}
+
+    def _count(self, topic: str, n: int = 1) -> None:
+        self.counts[topic] = self.counts.get(topic, 0) + n
+
+    def item(self, item: Any) -> None:
+        """One raw item of a log (a block or a series of slow values)."""
+        from ingest import SampleBlock
+
+        if isinstance(item, SampleBlock):
+            self.writer.write_block(item)
+            self._count(item.channel)
+            return
+        for t, v in zip(item.time_ns.tolist(), item.values.tolist(), strict=True):
+            self.writer.write_scalar(item.channel, int(t), float(v), item.unit)
+        self._count(item.channel, len(item.time_ns))
+
+    def results(self, config: Any, table: Any, alarms: Any) -> None:
+        """The frames table's rows, the alarm engine's per-window limits and its events."""
+        from .alarms.store import event_id
+
+        rows = table.to_dict("records")
+        accels = [s.name for s in config.sensors_of("accelerometer")]
+        columns = [str(c) for c in table.columns]
+        groups: dict[str, list[str]] = {f"/gearwatch/features/{a}": [c for c in columns if c.startswith(a + ".")] for a in accels}
+        groups["/gearwatch/twin"] = [c for c in columns if c.startswith("twin.")]
+        taken = {c for cols in groups.values() for c in cols}
+        skip = taken | {"log", "window", "start_ns", "end_ns"}
+        groups["/gearwatch/operating"] = [c for c in columns if c not in skip and table[c].dtype.kind in "fiub"]
+        for topic, cols in groups.items():
+            if not cols:
+                continue
+            prefix = topic.rsplit("/", 1)[-1] + "." if topic.startswith("/gearwatch/features/") else ""
+            names = [c[len(prefix) :] if prefix and c.startswith(prefix) else c for c in cols]
+            schema = _schema(f"gearwatch {topic.rsplit('/', 1)[-1]}", names)
+            for r in sorted(rows, key=lambda r: int(r["end_ns"])):
+                doc = {"frame": f"{r.get('log', '')}#{int(r['window'])}", "window": int(r["window"]),
+                       "start_ns": int(r["start_ns"]), "end_ns": int(r["end_ns"])}  # fmt: skip
+                doc |= {n: _num(r[c]) for n, c in zip(names, cols, strict=True)}
+                self.writer.write_json(topic, topic.replace("/", "_").strip("_"), schema, int(r["end_ns"]), doc)
+                self._count(topic)
+        if alarms is None:
+            return
+        frame_ids = {int(r["end_ns"]): f"{r.get('log', '')}#{int(r['window'])}" for r in rows}
+        for name, (t, values, limits, levels) in alarms.trace.items():
+            topic = f"/gearwatch/limits/{name}"
+            for k in range(len(t)):
+                lim = [_num(x) for x in limits[k]]
+                doc = {"frame": frame_ids.get(int(t[k]), ""), "value": _num(values[k]), "alert_high": lim[0],
+                       "danger_high": lim[1], "alert_low": lim[2], "danger_low": lim[3], "level": int(levels[k])}  # fmt: skip
+                self.writer.write_json(topic, "gearwatch_limits", _LIMITS_SCHEMA, int(t[k]), doc)
+                self._count(topic)
+        for e in alarms.events:
+            doc = e.to_dict() | {"event_id": event_id(e)}
+            self.writer.write_json("/gearwatch/alarms", "gearwatch_alarm_event", _EVENT_SCHEMA, int(e.time_ns), doc)
+            self._count("/gearwatch/alarms")
+
+    def close(self) -> None:
+        self.writer.close()
+
+    def abort(self) -> None:
+        self.writer.abort()
