@@ -21,9 +21,9 @@ import pandas as pd
 
 from ingest import IngestError, SourceOptions, atomic_write, open_log, publish
 
+from .alarms.backends import open_store
 from .alarms.inputs import inputs_from_table
 from .alarms.session import AlarmRun, evaluate_alarms
-from .alarms.store import open_store
 from .config import GearboxConfig
 from .pipeline import Pipeline
 from .report import write_report
@@ -197,6 +197,8 @@ def run_analysis(
     scale: float = 1.0,
     db: str | os.PathLike[str] | None = None,
     mcap_out: str | os.PathLike[str] | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
     into `out_dir` (all at the end, through a temporary folder).
@@ -204,7 +206,9 @@ def run_analysis(
     The config's alarm rules are evaluated over the windows of all logs in time order; with `db`
     (a SQLite file, created if missing) they continue from the states and baselines stored there,
     and the events, states, baselines and feature frames are saved to it. With `mcap_out`, the logs'
-    raw channels and the results go to that MCAP file as well (:mod:`monitor.mcap_out`).
+    raw channels and the results go to that MCAP file as well (:mod:`monitor.mcap_out`). With
+    `workers` or `scheduler` the logs are read on Dask, one task each (:mod:`monitor.distributed`):
+    the same outputs; a log whose task failed is reported in ``unreadable`` and left out.
 
     Raises
     ------
@@ -219,8 +223,20 @@ def run_analysis(
         from .mcap_out import ResultsMcap
 
         results = ResultsMcap(mcap_out, {"gearbox": config.id, "logs": ", ".join(os.path.basename(str(x)) for x in logs)})
+    failed: list[str] = []
+    analyses = None
+    if workers is not None or scheduler is not None:
+        if results is not None:
+            raise ValueError("--mcap-out copies the raw channels as the logs are read: it runs without --workers/--scheduler")
+        from .distributed import analyze_distributed
+
+        run = analyze_distributed(analyze_log, logs, config, options, constant_speed_rpm=constant_speed_rpm, workers=workers,
+                                  scheduler=scheduler, progress=show)  # fmt: skip
+        analyses, failed = run.analyses, run.failures
+        if not analyses:
+            raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(failed))
     try:
-        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results)
+        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed)
     except BaseException:
         if results is not None:
             results.abort()
@@ -239,10 +255,12 @@ def _run(
     constant_speed_rpm: float | None,
     db: str | os.PathLike[str] | None,
     results: Any,
+    done: list[LogAnalysis] | None = None,
+    failed: list[str] | None = None,
 ) -> AnalysisOutputs:
-    analyses = []
+    analyses = list(done) if done is not None else []
     sink = results.item if results is not None else None
-    for log in logs:
+    for log in logs if done is None else []:
         bar, update = _progress_bar(log, show)
         try:
             analyses.append(analyze_log(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update,
@@ -252,7 +270,7 @@ def _run(
                 bar.close()
     if not any(a.frames for a in analyses):
         raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(_why_no_windows(a, config) for a in analyses))
-    unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0]
+    unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0] + list(failed or [])
     table = frames_table(analyses)
     scuffing, why_not = scuffing_columns(config, table)
     table = table.assign(**scuffing) if scuffing else table

@@ -173,3 +173,69 @@ class Serve:
 
     def log_text(self) -> str:
         return self.log.read_text()
+
+
+def _pg_bin(name: str) -> str | None:
+    found = shutil.which(name)
+    if found:
+        return found
+    for folder in sorted(Path("/usr/lib/postgresql").glob("*/bin"), reverse=True):
+        if (folder / name).exists():
+            return str(folder / name)
+    return None
+
+
+class Postgres:
+    """A PostgreSQL server of its own in a temporary data directory, on 127.0.0.1:`port` (started
+    as the ``postgres`` user when the tests run as root: the server refuses root)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.initdb, self.pg_ctl = _pg_bin("initdb"), _pg_bin("pg_ctl")
+        if self.initdb is None or self.pg_ctl is None:
+            pytest.skip("PostgreSQL's server is not installed (.ci/run installs Debian's postgresql package)")
+        self.folder = folder
+        self.data = folder / "data"
+        self.port = free_port()
+        self.prefix: list[str] = []
+        if os.geteuid() == 0:
+            import pwd
+
+            try:
+                user = pwd.getpwnam("postgres")
+            except KeyError:
+                pytest.skip("running as root and there is no postgres user to run the server as")
+            self.prefix = ["runuser", "-u", "postgres", "--"]
+            # pytest's folders are root's alone (0700): the server's lives directly under /tmp
+            import tempfile
+
+            self.folder = folder = Path(tempfile.mkdtemp(prefix="gearwatch-pg-"))
+            self.data = folder / "data"
+            os.chown(folder, user.pw_uid, user.pw_gid)
+        self.url = f"postgresql://postgres@127.0.0.1:{self.port}/postgres"
+
+    def _run(self, *args: str) -> None:
+        proc = subprocess.run([*self.prefix, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=120, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(args[:1])} failed ({proc.returncode}): {proc.stderr.strip()}")
+
+    def start(self) -> Postgres:
+        assert self.initdb is not None and self.pg_ctl is not None
+        if not self.data.exists():
+            self._run(self.initdb, "-D", str(self.data), "-U", "postgres", "--auth=trust", "-E", "UTF8")
+        opts = f"-p {self.port} -c listen_addresses=127.0.0.1 -k {self.folder} -c fsync=off"
+        self._run(self.pg_ctl, "-D", str(self.data), "-o", opts, "-l", str(self.folder / "server.log"), "-w", "start")
+        return self
+
+    def stop(self) -> None:
+        assert self.pg_ctl is not None
+        with contextlib.suppress(RuntimeError):
+            self._run(self.pg_ctl, "-D", str(self.data), "-m", "fast", "-w", "stop")
+        if self.prefix:
+            shutil.rmtree(self.folder, ignore_errors=True)
+
+    def query(self, sql: str, *args: Any, url: str | None = None) -> list[tuple[Any, ...]]:
+        import psycopg
+
+        with psycopg.connect(url or self.url, autocommit=True) as conn:
+            cur = conn.execute(sql, args)
+            return list(cur.fetchall()) if cur.description is not None else []

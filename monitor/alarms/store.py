@@ -24,7 +24,7 @@ from typing import Any, Protocol
 from .engine import AlarmEvent
 from .errors import StoreError
 
-__all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id", "open_store"]
+__all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id"]
 
 # each migration takes the schema from version i to i + 1
 MIGRATIONS: tuple[str, ...] = (
@@ -104,6 +104,11 @@ MIGRATIONS: tuple[str, ...] = (
         qos INTEGER NOT NULL,
         retain INTEGER NOT NULL
     );
+    """,
+    # 4: whose messages: several services (one per test cell) may share a fleet store, and each
+    # delivers only its own gearboxes' messages
+    """
+    ALTER TABLE outbox ADD COLUMN gearbox TEXT NOT NULL DEFAULT '';
     """,
 )
 SCHEMA_VERSION = len(MIGRATIONS)
@@ -249,8 +254,8 @@ class SqliteStore:
             stored = [e for e in events if self._insert_event(db, e)]
             kept = {id(e) for e in stored}
             db.executemany(
-                "INSERT INTO outbox (topic, payload, qos, retain) VALUES (?, ?, ?, ?)",
-                [(m.topic, m.payload, m.qos, int(m.retain)) for m, e in outbox if e is None or id(e) in kept],
+                "INSERT INTO outbox (gearbox, topic, payload, qos, retain) VALUES (?, ?, ?, ?, ?)",
+                [(gearbox, m.topic, m.payload, m.qos, int(m.retain)) for m, e in outbox if e is None or id(e) in kept],
             )
             self._save_states(db, gearbox, states)
             self._insert_frames(db, gearbox, frames)
@@ -311,9 +316,13 @@ class SqliteStore:
         row = self._db.execute("SELECT data FROM service_states WHERE gearbox = ? AND key = ?", (gearbox, key)).fetchone()
         return None if row is None else json.loads(row[0])
 
-    def outbox(self, limit: int = 100) -> list[OutboxMessage]:
-        """The oldest messages not yet delivered, in the order they were queued."""
-        rows = self._db.execute("SELECT id, topic, payload, qos, retain FROM outbox ORDER BY id LIMIT ?", (int(limit),))
+    def outbox(self, limit: int = 100, gearboxes: Sequence[str] | None = None) -> list[OutboxMessage]:
+        """The oldest messages not yet delivered (of `gearboxes`, default all), in the order they
+        were queued."""
+        where, args = _among(gearboxes)
+        rows = self._db.execute(
+            f"SELECT id, topic, payload, qos, retain FROM outbox{where} ORDER BY id LIMIT ?", (*args, int(limit))
+        )
         return [OutboxMessage(t, pl, int(q), bool(r), int(i)) for i, t, pl, q, r in rows]
 
     def outbox_done(self, ids: Sequence[int]) -> None:
@@ -321,20 +330,21 @@ class SqliteStore:
         with self._write() as db:
             db.executemany("DELETE FROM outbox WHERE id = ?", [(int(i),) for i in ids])
 
-    def outbox_size(self) -> int:
-        return int(self._db.execute("SELECT count(*) FROM outbox").fetchone()[0])
+    def outbox_size(self, gearboxes: Sequence[str] | None = None) -> int:
+        where, args = _among(gearboxes)
+        return int(self._db.execute(f"SELECT count(*) FROM outbox{where}", args).fetchone()[0])
 
-    def trim_outbox(self, max_messages: int) -> int:
-        """Keep the outbox within `max_messages`: the oldest QoS 0 messages (feature updates, whose
-        retained successors say the same) go first, alarm events (QoS 1) never. Returns how many
-        were dropped."""
-        excess = self.outbox_size() - max_messages
+    def trim_outbox(self, max_messages: int, gearboxes: Sequence[str] | None = None) -> int:
+        """Keep the outbox (of `gearboxes`) within `max_messages`: the oldest QoS 0 messages
+        (feature updates, whose retained successors say the same) go first, alarm events (QoS 1)
+        never. Returns how many were dropped."""
+        excess = self.outbox_size(gearboxes) - max_messages
         if excess <= 0:
             return 0
+        where, args = _among(gearboxes)
+        qos0 = f"{where} AND qos = 0" if where else " WHERE qos = 0"
         with self._write() as db:
-            cur = db.execute(
-                "DELETE FROM outbox WHERE id IN (SELECT id FROM outbox WHERE qos = 0 ORDER BY id LIMIT ?)", (excess,)
-            )
+            cur = db.execute(f"DELETE FROM outbox WHERE id IN (SELECT id FROM outbox{qos0} ORDER BY id LIMIT ?)", (*args, excess))
         return int(cur.rowcount)
 
     # -- reading ----------------------------------------------------------------------------
@@ -386,6 +396,7 @@ def _where(**equal: str | None) -> tuple[str, tuple[str, ...]]:
     return " WHERE " + " AND ".join(f"{k} = ?" for k in used), tuple(used.values())
 
 
-def open_store(path: str | os.PathLike[str]) -> SqliteStore:
-    """The store at `path` (a SQLite file, created with the current schema if missing)."""
-    return SqliteStore(path)
+def _among(gearboxes: Sequence[str] | None) -> tuple[str, tuple[str, ...]]:
+    if gearboxes is None:
+        return "", ()
+    return f" WHERE gearbox IN ({', '.join('?' for _ in gearboxes)})", tuple(gearboxes)

@@ -57,7 +57,7 @@ def register(sub: Any) -> None:
 def _open(args: argparse.Namespace) -> Any:
     from pathlib import Path
 
-    from ..alarms.store import open_store
+    from ..alarms.backends import open_store
 
     if not Path(args.db).is_file():
         raise UsageError(f"--db {args.db}: no such alarm store (analyze --db {args.db} writes one)")

@@ -8,7 +8,7 @@ import sys
 import time
 from typing import Any
 
-from ._common import add_gearbox_argument, err, gearbox, positive_float, print_json
+from ._common import UsageError, add_gearbox_argument, err, gearbox, positive_float, positive_int, print_json
 
 __all__ = ["print_alarms", "print_summary", "register"]
 
@@ -48,8 +48,8 @@ def register(sub: Any) -> None:
         "--db",
         metavar="FILE",
         default=None,
-        help="alarm store (SQLite, created if missing): continue from its alarm states and baselines, and save "
-        "the events, states, baselines and feature frames there",
+        help="alarm store (a SQLite file, created if missing, or postgresql://... for the fleet store): continue "
+        "from its alarm states and baselines, and save the events, states, baselines and feature frames there",
     )
     a.add_argument(
         "--fail-on",
@@ -59,6 +59,10 @@ def register(sub: Any) -> None:
     )
     a.add_argument("--mcap-out", metavar="FILE", default=None,
                    help="also write the raw channels and the results (features, twin, alarms) as MCAP (Foxglove)")  # fmt: skip
+    where = a.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="N",
+                       help="read the logs on a local Dask cluster of N worker processes (one log per task)")  # fmt: skip
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="read the logs on a running Dask cluster")
     a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     a.set_defaults(func=run, compiles=True)
 
@@ -67,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
     from ..offline import run_analysis
 
     config = gearbox(args.gearbox)
+    if args.mcap_out and (args.workers or args.scheduler):
+        raise UsageError("--mcap-out copies the raw channels as the logs are read: use it without --workers/--scheduler")
     t0 = time.perf_counter()
     res = run_analysis(
         args.logs,
@@ -80,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
         scale=args.scale,
         db=args.db,
         mcap_out=args.mcap_out,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:

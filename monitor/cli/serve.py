@@ -27,7 +27,12 @@ def register(sub: Any) -> None:
                    help="one source for all gearboxes, or one per --gearbox in the same order")  # fmt: skip
     s.add_argument("--http", default="127.0.0.1:8765", metavar="HOST:PORT",
                    help="where the HTTP API and dashboard listen (default: %(default)s, loopback; 'off': none)")  # fmt: skip
-    s.add_argument("--db", default="gearwatch-serve.sqlite", metavar="PATH", help="the SQLite store (default: %(default)s)")
+    s.add_argument(
+        "--db",
+        default="gearwatch-serve.sqlite",
+        metavar="PATH",
+        help="the store: a SQLite file or postgresql://... (default: %(default)s)",
+    )
     s.add_argument("--mqtt", metavar="URI",
                    help="an MQTT broker: mqtt://HOST[:PORT][/ROOT] (topics under ROOT; default gearwatch)")  # fmt: skip
     s.add_argument("--token-file", metavar="FILE", help="a file whose first line is the API token (else GEARWATCH_API_TOKEN)")

@@ -32,6 +32,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..alarms.backends import open_store
 from ..alarms.engine import AlarmEngine, AlarmEvent
 from ..alarms.inputs import inputs_from_rows
 from ..alarms.store import OutboxMessage, SqliteStore, event_id
@@ -138,6 +139,7 @@ class GearboxWorker:
         self._commands: queue.Queue[tuple[Callable[[], Any], concurrent.futures.Future[Any]]] = queue.Queue()
         self._stop = threading.Event()
         self._done = threading.Event()
+        self.ready = threading.Event()  # the store, engine, twin and pipeline are open
         self._states: dict[str, Any] = {}
         self.thread = threading.Thread(target=self._run, name=f"gearbox-{config.id}", daemon=True)
         self._accel = next((s.name for s in config.sensors_of("accelerometer")), "")
@@ -252,7 +254,7 @@ class GearboxWorker:
         self.thread.start()
 
     def _open(self) -> None:
-        self.store = SqliteStore(self.db_path)
+        self.store = open_store(self.db_path)
         saved = self.store.engine_state(self.id)
         self.engine = AlarmEngine(self.id, self.config.alarms, saved)
         self._states = self.engine.states()
@@ -261,6 +263,7 @@ class GearboxWorker:
         self.pipeline = Pipeline(self.config, keep_spectra=False)
         if self.resume_ns is not None:
             log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": self.resume_ns})
+        self.ready.set()
 
     def _run(self) -> None:
         try:

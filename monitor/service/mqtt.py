@@ -26,7 +26,7 @@ import uuid
 from typing import Any
 from urllib.parse import urlsplit
 
-from ..alarms.store import SqliteStore
+from ..alarms.backends import open_store
 
 __all__ = ["MqttPublisher", "parse_mqtt_uri"]
 
@@ -62,12 +62,14 @@ class MqttPublisher:
         max_outbox: int = 100_000,
         metrics: Any = None,
         ack_timeout_s: float = 5.0,
+        gearboxes: list[str] | None = None,
     ) -> None:
         import paho.mqtt.client as mqtt
 
         self.settings = parse_mqtt_uri(uri)
         self.db_path = db_path
         self.max_outbox = max_outbox
+        self.gearboxes = gearboxes  # whose messages this publisher delivers (a fleet store holds others')
         self.metrics = metrics
         self.ack_timeout_s = ack_timeout_s
         self.status_topic = f"{self.settings['root']}/status"
@@ -119,26 +121,29 @@ class MqttPublisher:
         self.client.loop_stop()
 
     def _pending(self) -> int:
-        with SqliteStore(self.db_path) as store:
-            return store.outbox_size()
+        store = open_store(self.db_path, reader=True)
+        try:
+            return store.outbox_size(self.gearboxes)
+        finally:
+            store.close()
 
     def _run(self) -> None:
-        store = SqliteStore(self.db_path)
+        store = open_store(self.db_path)
         try:
             while not self._stop.is_set():
-                dropped = store.trim_outbox(self.max_outbox)
+                dropped = store.trim_outbox(self.max_outbox, self.gearboxes)
                 if dropped:
                     self.dropped += dropped
                     if self.metrics is not None:
                         self.metrics.mqtt_dropped.inc(dropped)
                     log.warning("outbox full: dropped the oldest feature updates", extra={"dropped": dropped})
                 if self.metrics is not None:
-                    self.metrics.mqtt_outbox.set(store.outbox_size())
+                    self.metrics.mqtt_outbox.set(store.outbox_size(self.gearboxes))
                     self.metrics.mqtt_connected.set(1.0 if self.connected else 0.0)
                 if not self.connected:
                     self._connected.wait(0.2)
                     continue
-                batch = store.outbox(200)
+                batch = store.outbox(200, self.gearboxes)
                 if not batch:
                     self._stop.wait(0.05)
                     continue

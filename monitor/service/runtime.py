@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from ..alarms.store import SqliteStore
+from ..alarms.backends import open_store
 from ..config import ConfigError, GearboxConfig, load_config, resolve_config_path
 from ..offline import source_options
 from .gearbox import GearboxWorker
@@ -132,8 +132,8 @@ class Service:
         self.started = time.monotonic()
         self.stopping = threading.Event()
         self.url: str | None = None
-        SqliteStore(db_path).close()  # create or migrate the store once, before the threads open theirs
-        self._reader = SqliteStore(db_path, reader=True)
+        open_store(db_path).close()  # create or migrate the store once, before the threads open theirs
+        self._reader = open_store(db_path, reader=True)
         self._reader_lock = threading.Lock()
         self.api: Any = None
         self.workers: dict[str, GearboxWorker] = {}
@@ -147,7 +147,7 @@ class Service:
         if mqtt_uri is not None:
             from .mqtt import MqttPublisher
 
-            self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics)
+            self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics, gearboxes=list(self.specs))
             for w in self.workers.values():
                 w.prefix = w.prefix.replace("gearwatch/", self.publisher.settings["root"] + "/", 1)
         self._source_threads: list[threading.Thread] = []
@@ -220,7 +220,8 @@ class Service:
             items, quality = open_source(spec, options=source_options(config), stop=self._source_stop, fast_until_ns=fast_until)
             log.info("reading the source", extra={"source": spec.uri, "gearboxes": [w.id for w in workers]})
             for w in workers:  # what the source itself counts (dropped CAN frames) reaches the frames
-                w.pipeline.source_quality = quality
+                if w.ready.is_set():
+                    w.pipeline.source_quality = quality
             for item in items:
                 catching_up = fast_until is not None and end_ns(item) <= fast_until
                 for w in workers:
@@ -236,8 +237,8 @@ class Service:
     def start_pipelines(self) -> None:
         for w in self.workers.values():
             w.start()
-        for w in self.workers.values():  # the engines exist (and hold the resume point) once opened
-            while getattr(w, "engine", None) is None and w.state.error is None and not w.wait(0.01):
+        for w in self.workers.values():  # opened: the engines hold the resume point, the pipelines exist
+            while not w.ready.wait(0.01) and w.state.error is None and not w.wait(0):
                 pass
         if self.publisher is not None:
             self.publisher.start()

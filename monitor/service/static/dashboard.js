@@ -102,29 +102,39 @@ function showLatest(snap) {
   document.getElementById("frames-value").textContent = `${snap.frames} · ${snap.shed_samples}`;
 }
 
+function alarmRow(body, name) {
+  // one row per alarm, made once and updated in place: a button never vanishes under the pointer
+  let tr = body.querySelector(`tr[data-alarm="${CSS.escape(name)}"]`);
+  if (tr) return tr;
+  tr = document.createElement("tr");
+  tr.dataset.alarm = name;
+  for (let i = 0; i < 6; i++) {
+    const td = document.createElement("td");
+    if (i === 1) td.className = "state"; if (i >= 4) td.className = "num";
+    tr.appendChild(td);
+  }
+  const td = document.createElement("td");
+  const ack = document.createElement("button");
+  ack.textContent = "Acknowledge"; ack.className = "ack";
+  ack.onclick = () => act(name, "acknowledge", {});
+  const shelve = document.createElement("button");
+  shelve.className = "shelve";
+  shelve.onclick = () => (tr.classList.contains("shelved") ? act(name, "unshelve", {}) : act(name, "shelve", { duration_s: 3600 }));
+  td.append(ack, shelve); tr.appendChild(td); body.appendChild(tr);
+  return tr;
+}
+
 function showAlarms(alarms) {
   const body = document.getElementById("alarm-rows");
-  body.textContent = "";
   for (const [name, a] of Object.entries(alarms)) {
-    const tr = document.createElement("tr");
-    tr.dataset.alarm = name; tr.className = a.state;
+    const tr = alarmRow(body, name);
+    tr.className = a.state;
     const cells = [name, a.state, a.severity || "–", dataTime(a.since_ns), fmt(a.last_value), String(a.raised)];
-    cells.forEach((text, i) => {
-      const td = document.createElement("td"); td.textContent = text;
-      if (i === 1) td.className = "state"; if (i >= 4) td.className = "num";
-      tr.appendChild(td);
-    });
-    const td = document.createElement("td");
-    const ack = document.createElement("button");
-    ack.textContent = "Acknowledge"; ack.className = "ack";
-    ack.disabled = !(a.state === "unacknowledged" || a.state === "rtn_unacknowledged" || a.state === "latched");
-    ack.onclick = () => act(name, "acknowledge", {});
-    const shelve = document.createElement("button");
-    const shelved = a.state === "shelved";
-    shelve.textContent = shelved ? "Unshelve" : "Shelve 1 h"; shelve.className = "shelve";
-    shelve.onclick = () => act(name, shelved ? "unshelve" : "shelve", shelved ? {} : { duration_s: 3600 });
-    td.append(ack, shelve); tr.appendChild(td); body.appendChild(tr);
+    cells.forEach((text, i) => { if (tr.cells[i].textContent !== text) tr.cells[i].textContent = text; });
+    tr.querySelector("button.ack").disabled = !(a.state === "unacknowledged" || a.state === "rtn_unacknowledged" || a.state === "latched");
+    tr.querySelector("button.shelve").textContent = a.state === "shelved" ? "Unshelve" : "Shelve 1 h";
   }
+  for (const tr of [...body.rows]) if (!(tr.dataset.alarm in alarms)) tr.remove();
 }
 
 function token() {

@@ -1,0 +1,71 @@
+"""``analyze --workers N`` / ``--scheduler``: one log per task on a real Dask cluster (scheduler and
+worker processes on 127.0.0.1), the same output files as the serial path, and one bad log reported
+while the others finish."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("distributed")
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory, rig_config):
+    from monitor.simulate import rig_run_spec, simulate_to_log
+
+    folder = tmp_path_factory.mktemp("campaign")
+    out = []
+    for i, (torque, oil) in enumerate(((20.0, (40.0, 60.0)), (60.0, (50.0, 70.0)), (100.0, (60.0, 80.0)))):
+        path = folder / f"run-{i}.mcap"
+        spec = rig_run_spec(rig_config, speed_rpm=1200.0, torque_nm=torque, oil_temp_c=oil, duration_s=6.0)
+        simulate_to_log(rig_config, spec, path, model="signal", start_s=10.0 * i)
+        out.append(str(path))
+    return out
+
+
+def _outputs(folder):
+    summary = json.loads((folder / "summary.json").read_text())
+    summary.pop("outputs")
+    return (folder / "features.parquet").read_bytes(), summary
+
+
+def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path):
+    from monitor.offline import run_analysis
+
+    serial = run_analysis(logs, rig_config, tmp_path / "serial", progress=False)
+    dask = run_analysis(logs, rig_config, tmp_path / "dask", progress=False, workers=2)
+    assert len(serial.table) == len(dask.table) == 3 * 11  # three 6 s runs, 1 s windows at 0.5 s hops
+    parquet_a, summary_a = _outputs(tmp_path / "serial")
+    parquet_b, summary_b = _outputs(tmp_path / "dask")
+    assert parquet_a == parquet_b
+    assert summary_a == summary_b
+
+
+def test_one_bad_log_is_reported_and_the_others_finish_on_a_running_cluster(logs, rig_config, tmp_path, capsys):
+    from dask.distributed import LocalCluster
+
+    from monitor.cli import main
+
+    text = tmp_path / "notes.mcap"
+    text.write_text("this is not an MCAP file\n")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        code = main(["analyze", logs[0], str(tmp_path / "gone.mcap"), logs[2], str(text), "--gearbox", "scuffing-rig",
+                     "--out", str(tmp_path / "out"), "--scheduler", cluster.scheduler_address, "--json"])  # fmt: skip
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert code == 1  # a log could not be analyzed
+    assert "gone.mcap: IngestError" in captured.err and "no such file" in captured.err
+    assert "notes.mcap" in captured.err  # read, nothing readable in it: named as the serial path names it
+    assert sorted(log["path"].rsplit("/", 1)[-1] for log in summary["logs"]) == ["notes.mcap", "run-0.mcap", "run-2.mcap"]
+    assert summary["frames"] == 2 * 11  # the two good 6 s runs
+    assert any("gone.mcap" in u for u in summary["unreadable_logs"])
+
+
+def test_mcap_out_and_workers_together_is_a_usage_error(logs, capsys):
+    from monitor.cli import main
+
+    assert main(["analyze", logs[0], "--gearbox", "scuffing-rig", "--workers", "2", "--mcap-out", "x.mcap"]) == 2
+    assert "--mcap-out" in capsys.readouterr().err
