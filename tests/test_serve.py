@@ -343,3 +343,18 @@ def test_serve_follows_a_growing_mcap_file(tmp_path):
     thread.join(60)
     assert not thread.is_alive() and worker.state.source_ended
     assert half < worker.state.frames == 19  # 10 s: 1 s windows at 0.5 s hops
+
+
+def test_a_source_that_cannot_be_read_is_a_failed_run_not_a_success(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "monitor.cli", "serve", "--gearbox", GEARBOX, "--source",
+                           f"replay://{tmp_path / 'gone.mcap'}", "--db", str(tmp_path / "s.sqlite"), "--http", "off",
+                           "--exit-when-done"], capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 1
+    assert "the source failed" in proc.stderr and "gone.mcap: no such file" in proc.stderr
+    for bad, flag in (("bogus://x", "scheme"), ("replay://x.mcap?speed=fast", "speed='fast'"), ("can://virtual", "CHANNEL")):
+        proc = subprocess.run([sys.executable, "-m", "monitor.cli", "serve", "--gearbox", GEARBOX, "--source", bad, "--http", "off"],
+                              capture_output=True, text=True, timeout=60)  # fmt: skip
+        assert proc.returncode == 2 and flag in proc.stderr and "Traceback" not in proc.stderr

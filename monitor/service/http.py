@@ -201,6 +201,8 @@ class Api:
             raise web.HTTPNotFound(reason=f"no action {action!r} (one of {', '.join(ACTIONS)})")
         if alarm not in w.config.alarms:
             raise web.HTTPNotFound(reason=f"gearbox {w.id!r} has no alarm {alarm!r}")
+        if not w.ready.is_set() or w.state.error is not None:
+            raise web.HTTPServiceUnavailable(reason=f"gearbox {w.id!r} is {'starting' if w.state.error is None else 'stopped'}")
         body = await self._body(request)
         note = body.get("note", "")
         duration = body.get("duration_s")

@@ -151,6 +151,7 @@ class Service:
             for w in self.workers.values():
                 w.prefix = w.prefix.replace("gearwatch/", self.publisher.settings["root"] + "/", 1)
         self._source_threads: list[threading.Thread] = []
+        self.source_errors: dict[str, str] = {}  # source URI -> why it failed
         self._source_stop = threading.Event()
 
     # -- what the HTTP API asks -------------------------------------------------------------
@@ -162,13 +163,14 @@ class Service:
     def health(self) -> dict[str, Any]:
         boxes = {gid: {"frames": w.state.frames, "error": w.state.error, "source_ended": w.state.source_ended,
                        "shed_samples": w.state.shed_samples} for gid, w in self.workers.items()}  # fmt: skip
-        bad = any(b["error"] for b in boxes.values())
+        bad = any(b["error"] for b in boxes.values()) or bool(self.source_errors)
         mqtt = None
         if self.publisher is not None:
             p = self.publisher
             mqtt = {"connected": p.connected, "delivered": p.delivered, "dropped": p.dropped}
         return {"status": "degraded" if bad else "ok", "uptime_s": round(time.monotonic() - self.started, 3),
-                "gearboxes": boxes, "mqtt": mqtt, "writes": bool(self.token)}  # fmt: skip
+                "gearboxes": boxes, "sources": {s.uri: self.source_errors.get(s.uri, "ok") for s in self.sources},
+                "mqtt": mqtt, "writes": bool(self.token)}  # fmt: skip
 
     def read_events(self, gearbox: str, limit: int) -> list[dict[str, Any]]:
         from ..alarms.store import event_id
@@ -229,7 +231,8 @@ class Service:
             if quality.errors:
                 log.warning("the source had damage", extra={"source": spec.uri, "errors": quality.errors[:5]})
         except Exception as exc:
-            log.error("the source failed", extra={"source": spec.uri, "error": f"{type(exc).__name__}: {exc}"})
+            self.source_errors[spec.uri] = f"{type(exc).__name__}: {exc}"
+            log.error("the source failed", extra={"source": spec.uri, "error": self.source_errors[spec.uri]})
         finally:
             for w in workers:
                 w.end()
@@ -307,10 +310,10 @@ class Service:
 
     def run(self) -> int:
         """Serve until SIGTERM/SIGINT (or, with ``exit_when_done``, the sources' end); 1 when a
-        worker died, else 0."""
+        source failed or a worker died, else 0."""
         with contextlib.suppress(KeyboardInterrupt):
             asyncio.run(self._serve())
-        return 1 if any(w.state.error for w in self.workers.values()) else 0
+        return 1 if self.source_errors or any(w.state.error for w in self.workers.values()) else 0
 
 
 def token_from(env: str = "GEARWATCH_API_TOKEN", path: str | None = None) -> str | None:
