@@ -46,13 +46,13 @@ def bench_serve(quick: bool) -> dict[str, object]:
     items (``analyze``'s core: one batch, one transaction). Then N gearboxes at real-time pace in one
     process: p50/p99 latency from the arrival of a window's last sample to its committed alarm
     evaluation."""
+    from ingest.live import item_time_ns
     from monitor.alarms.backends import open_store
     from monitor.alarms.inputs import inputs_from_table
     from monitor.alarms.session import evaluate_alarms
     from monitor.pipeline import Pipeline
     from monitor.scuffing import scuffing_columns
     from monitor.service.gearbox import GearboxWorker
-    from monitor.service.sources import end_ns
     from monitor.summary import LogAnalysis, frames_table
     from monitor.twin_run import twin_columns
 
@@ -99,8 +99,8 @@ def bench_serve(quick: bool) -> dict[str, object]:
         per_core = seconds / t_stream
         # N gearboxes at real-time pace, one feeder thread for them all, one store
         span = 8.0 if quick else 30.0
-        t_first = min(end_ns(it) for it in items)
-        live = [it for it in items if end_ns(it) - t_first <= span * 1e9]
+        t_first = min(item_time_ns(it) for it in items)
+        live = [it for it in items if item_time_ns(it) - t_first <= span * 1e9]
         paced = {n: _paced_gearboxes(gearbox, live, n, t_first, span, tmp / f"live{n}.sqlite") for n in (1, 10, 20)}
     what = (
         f"one gearbox = 4 x 20 kHz accelerometers + 4 slow channels, default indicators, twin and {len(gearbox.alarms)} "
@@ -117,8 +117,8 @@ def _paced_gearboxes(gearbox: object, items: list[object], n: int, t_first: int,
     """`n` gearbox workers fed `items` at real-time pace: latency quantiles and shed samples."""
     import dataclasses
 
+    from ingest.live import item_time_ns
     from monitor.service.gearbox import GearboxWorker
-    from monitor.service.sources import end_ns
 
     workers = [GearboxWorker(dataclasses.replace(gearbox, id=f"rig-{i:02d}"), str(db), "bench", paced=True,  # type: ignore[type-var]
                              queue_items=256) for i in range(n)]  # fmt: skip
@@ -126,7 +126,7 @@ def _paced_gearboxes(gearbox: object, items: list[object], n: int, t_first: int,
         w.start()
     t0 = time.monotonic()
     for it in items:
-        wait = (end_ns(it) - t_first) / 1e9 - (time.monotonic() - t0)
+        wait = (item_time_ns(it) - t_first) / 1e9 - (time.monotonic() - t0)
         if wait > 0:
             time.sleep(wait)
         for w in workers:

@@ -28,7 +28,7 @@ from .can_source import RunState, _SlowDb, log_time_ns, run_blocks, sample_run_l
 from .mcap_io import Follow, McapSource
 from .source import Closing
 
-__all__ = ["CanBusSource", "follow_mcap", "replay", "send_log"]
+__all__ = ["CanBusSource", "follow_mcap", "item_time_ns", "replay", "send_log"]
 
 Item = SampleBlock | ScalarSeries
 
@@ -153,25 +153,38 @@ def follow_mcap(
     return McapSource(path, follow=Follow(poll_s, idle_timeout_s, stop), **options)
 
 
-def _item_time_s(item: Item) -> float:
+def item_time_ns(item: Item) -> int:
+    """When a live source would have `item`: a block at its end (when its last sample exists), a
+    series at its first value."""
     if isinstance(item, SampleBlock):
-        return item.start_ns / 1e9
-    return float(item.time_ns[0]) / 1e9 if len(item.time_ns) else 0.0
+        return int(item.end_ns)
+    return int(item.time_ns[0]) if len(item.time_ns) else 0
 
 
-def replay(items: Iterable[Item], *, speed: float | None = 1.0) -> Iterator[Item]:
-    """The items of a source, each released when its time comes at `speed` x real time (None: as
-    fast as they come). A block is released at its end (when its last sample would exist)."""
+def replay(
+    items: Iterable[Item],
+    *,
+    speed: float | None = 1.0,
+    stop: threading.Event | None = None,
+    unpaced_until_ns: int | None = None,
+) -> Iterator[Item]:
+    """The items of a source, each released when its time (:func:`item_time_ns`) comes at `speed` x
+    real time (None: as fast as they come). Items up to `unpaced_until_ns` are released at once (a
+    restarted service catching up on what it had evaluated); setting `stop` ends the wait and the
+    stream."""
     start_wall: float | None = None
-    start_t: float | None = None
+    start_t = 0
     for item in items:
-        t = item.end_ns / 1e9 if isinstance(item, SampleBlock) else _item_time_s(item)
-        if speed is not None:
-            if start_wall is None or start_t is None:
+        t = item_time_ns(item)
+        if speed is not None and (unpaced_until_ns is None or t > unpaced_until_ns):
+            if start_wall is None:
                 start_wall, start_t = time.monotonic(), t
-            wait = (t - start_t) / speed - (time.monotonic() - start_wall)
+            wait = (t - start_t) / 1e9 / speed - (time.monotonic() - start_wall)
             if wait > 0:
-                time.sleep(wait)
+                if stop is None:
+                    time.sleep(wait)
+                elif stop.wait(wait):
+                    return
         yield item
 
 

@@ -17,10 +17,11 @@ Schema so any MCAP reader can decode it:
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from typing import Any
+
+from .alarms.store import finite_or_none
 
 __all__ = ["ResultsMcap"]
 
@@ -38,14 +39,6 @@ _LIMITS_SCHEMA = {
     "properties": {"frame": {"type": "string"}, "value": _NUMBER, "alert_high": _NUMBER, "danger_high": _NUMBER,
                    "alert_low": _NUMBER, "danger_low": _NUMBER, "level": {"type": "integer"}},
 }  # fmt: skip
-
-
-def _num(v: Any) -> float | None:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
 
 
 def _schema(title: str, names: list[str]) -> dict[str, Any]:
@@ -102,7 +95,7 @@ class ResultsMcap:
             for r in sorted(rows, key=lambda r: int(r["end_ns"])):
                 doc = {"frame": f"{r.get('log', '')}#{int(r['window'])}", "window": int(r["window"]),
                        "start_ns": int(r["start_ns"]), "end_ns": int(r["end_ns"])}  # fmt: skip
-                doc |= {n: _num(r[c]) for n, c in zip(names, cols, strict=True)}
+                doc |= {n: finite_or_none(r[c]) for n, c in zip(names, cols, strict=True)}
                 self.writer.write_json(topic, topic.replace("/", "_").strip("_"), schema, int(r["end_ns"]), doc)
                 self._count(topic)
         if alarms is None:
@@ -111,8 +104,8 @@ class ResultsMcap:
         for name, (t, values, limits, levels) in alarms.trace.items():
             topic = f"/gearwatch/limits/{name}"
             for k in range(len(t)):
-                lim = [_num(x) for x in limits[k]]
-                doc = {"frame": frame_ids.get(int(t[k]), ""), "value": _num(values[k]), "alert_high": lim[0],
+                lim = [finite_or_none(x) for x in limits[k]]
+                doc = {"frame": frame_ids.get(int(t[k]), ""), "value": finite_or_none(values[k]), "alert_high": lim[0],
                        "danger_high": lim[1], "alert_low": lim[2], "danger_low": lim[3], "level": int(levels[k])}  # fmt: skip
                 self.writer.write_json(topic, "gearwatch_limits", _LIMITS_SCHEMA, int(t[k]), doc)
                 self._count(topic)

@@ -97,18 +97,36 @@ class TwinSetup:
 @dataclass(frozen=True)
 class TwinFrames:
     """What the twin reads from a frames table, per frame (pinion speed and torque, body
-    temperature, the indicators), and the gearbox's surface."""
+    temperature, the indicators), and the gearbox's twin."""
 
-    drawing: Any
-    material: Any
-    surface: Any
-    built: bool
-    indicators: list[str]
+    setup: TwinSetup
     speed_rpm: np.ndarray
     torque_nm: np.ndarray
     body_temp_c: np.ndarray
     measured: np.ndarray  # (frames, indicators)
     sd: np.ndarray  # the accelerometer's SD per frame
+
+    @property
+    def drawing(self) -> Any:
+        return self.setup.drawing
+
+    @property
+    def material(self) -> Any:
+        return self.setup.material
+
+    @property
+    def surface(self) -> Any:
+        return self.setup.surface
+
+    @property
+    def indicators(self) -> list[str]:
+        return self.setup.indicators
+
+
+def _indicators(config: GearboxConfig) -> list[str]:
+    """What the twin is measured on: the first accelerometer's RMS and first two mesh lines."""
+    accels = config.sensors_of("accelerometer")
+    return [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")] if accels else []
 
 
 def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | str:
@@ -139,8 +157,7 @@ def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | 
     finally:
         for bar in bars:
             bar.close()
-    indicators = [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")]
-    return TwinSetup(drawing, material, surface, built, indicators)
+    return TwinSetup(drawing, material, surface, built, _indicators(config))
 
 
 def twin_frames(
@@ -157,7 +174,7 @@ def twin_frames(
         drawing = setup.drawing
     points = operating_points(config, df, drawing.ratio)
     missing = points if isinstance(points, list) else []
-    indicators = [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")] if accels else []
+    indicators = _indicators(config)
     missing += [c for c in indicators if c not in df]
     if missing or not accels or isinstance(points, list):
         return "the frames lack " + ", ".join(missing or ["an accelerometer"])
@@ -168,8 +185,7 @@ def twin_frames(
         setup = got
     meas = np.column_stack([df[c].to_numpy(dtype=np.float64) for c in indicators])
     sd = df[f"{accels[0].name}.sd"].to_numpy(dtype=np.float64) if f"{accels[0].name}.sd" in df else meas[:, 0]
-    return TwinFrames(setup.drawing, setup.material, setup.surface, setup.built, indicators, points.pinion_speed_rpm,
-                      points.pinion_torque_nm, points.body_temp_c, meas, sd)  # fmt: skip
+    return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, points.body_temp_c, meas, sd)
 
 
 class TwinTracker:
@@ -184,12 +200,15 @@ class TwinTracker:
         self._progress = progress
         self.filter: Any = None
         self.steps: list[tuple[int, np.ndarray, np.ndarray]] = []  # (row, x, P) of the last columns() call
-        self.indicators: list[str] = []
 
     def _start(self, setup: TwinSetup) -> None:
         from twin.kalman import StiffnessFilter
+        from twin.stiffness import iso10300_stiffness
 
         self.setup = setup
+        # the pair and its full-load reference stiffness, once: the service calls columns() per frame
+        self._geometry = setup.drawing.bevel_geometry()
+        self._k_ref = iso10300_stiffness(self._geometry).mesh_stiffness_n_m
         state = self._state if self._state and self._state.get("surface") == setup.surface.key else None
         self.filter = StiffnessFilter(setup.surface, state=state)
 
@@ -209,12 +228,10 @@ class TwinTracker:
         if isinstance(tf, str):
             return {}, tf
         if self.filter is None:
-            self._start(TwinSetup(tf.drawing, tf.material, tf.surface, tf.built, tf.indicators))
-        self.indicators = tf.indicators
+            self._start(tf.setup)
         f, material = self.filter, tf.material
         torque, speed, body, meas, sd = tf.torque_nm, tf.speed_rpm, tf.body_temp_c, tf.measured, tf.sd
-        g = tf.drawing.bevel_geometry()
-        k_ref = iso10300_stiffness(g).mesh_stiffness_n_m
+        g, k_ref = self._geometry, self._k_ref
         ends = df["end_ns"].to_numpy(dtype=np.int64)
         out = {c: np.full(len(df), math.nan) for c in TWIN_COLUMNS}
         for i in np.argsort(ends, kind="stable").tolist():
@@ -265,7 +282,7 @@ def twin_columns(
         smoothed, _ = rts_smooth(np.array([s[1] for s in steps]), np.array([s[2] for s in steps]),
                                  np.array([m for m, _ in fq]), np.array([q for _, q in fq]))  # fmt: skip
         out["twin.stiffness_dev_smoothed"][idx] = smoothed[:, 0]
-    built, indicators = tracker.setup.built, tracker.indicators
+    built, indicators = tracker.setup.built, tracker.setup.indicators
     summary: dict[str, Any] = {
         "ran": bool(steps), "surface": describe(surface), "surface_built_now": built, "frames": len(steps),
         "updates": f.updates, "gated": f.gated, "indicators": indicators, "state": f.to_dict(),

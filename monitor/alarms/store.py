@@ -24,7 +24,7 @@ from typing import Any, Protocol
 from .engine import AlarmEvent
 from .errors import StoreError
 
-__all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id"]
+__all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id", "finite_or_none"]
 
 # each migration takes the schema from version i to i + 1
 MIGRATIONS: tuple[str, ...] = (
@@ -160,8 +160,13 @@ def event_id(e: AlarmEvent) -> str:
     return hashlib.sha256(key.encode()).hexdigest()[:24]
 
 
-def _num(x: Any) -> float | None:
-    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
+def finite_or_none(x: Any) -> float | None:
+    """`x` as a JSON-ready number: a float, or None for a missing, non-finite or non-numeric value."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
 
 
 class SqliteStore:
@@ -272,7 +277,7 @@ class SqliteStore:
             "INSERT OR IGNORE INTO alarm_events (gearbox, alarm, time_ns, kind, state_before, state_after, severity, "
             "direction, value, limit_value, op_class, frame, note, event_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             (e.gearbox, e.alarm, e.time_ns, e.kind, e.state_before, e.state_after, e.severity, e.direction,
-             _num(e.value), _num(e.limit), e.op_class, e.frame, e.note, event_id(e)),
+             finite_or_none(e.value), finite_or_none(e.limit), e.op_class, e.frame, e.note, event_id(e)),
         )  # fmt: skip
         return cur.rowcount == 1
 
@@ -282,7 +287,16 @@ class SqliteStore:
             db.execute(
                 "INSERT OR REPLACE INTO alarm_states (gearbox, alarm, state, severity, direction, since_ns, last_value, raised) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                (gearbox, alarm, s["state"], s["severity"], s["direction"], s["since_ns"], _num(s["last_value"]), s["raised"]),
+                (
+                    gearbox,
+                    alarm,
+                    s["state"],
+                    s["severity"],
+                    s["direction"],
+                    s["since_ns"],
+                    finite_or_none(s["last_value"]),
+                    s["raised"],
+                ),
             )
             for op_class, b in s.get("baselines", {}).items():
                 db.execute(
@@ -295,7 +309,7 @@ class SqliteStore:
     def _insert_frames(db: sqlite3.Connection, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
         data = [
             (gearbox, str(r["frame"]), int(r["start_ns"]), int(r["end_ns"]),
-             json.dumps({k: _num(v) if isinstance(v, float) else v for k, v in r.items()}))
+             json.dumps({k: finite_or_none(v) if isinstance(v, float) else v for k, v in r.items()}))
             for r in rows
         ]  # fmt: skip
         db.executemany(

@@ -35,7 +35,7 @@ import pandas as pd
 from ..alarms.backends import open_store
 from ..alarms.engine import AlarmEngine, AlarmEvent
 from ..alarms.inputs import inputs_from_rows
-from ..alarms.store import OutboxMessage, SqliteStore, event_id
+from ..alarms.store import OutboxMessage, SqliteStore, event_id, finite_or_none
 from ..config import GearboxConfig
 from ..pipeline import Pipeline
 from ..scuffing import scuffing_columns
@@ -60,14 +60,6 @@ def topic_prefix(gearbox: str, root: str = "gearwatch") -> str:
 def _sample_count(item: Any) -> int:
     samples = getattr(item, "samples", None)
     return int(samples.size) if samples is not None else len(getattr(item, "values", ()))
-
-
-def _num(v: Any) -> float | None:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
 
 
 @dataclass
@@ -341,10 +333,10 @@ class GearboxWorker:
         out: list[tuple[OutboxMessage, Any]] = []
         for r in records:
             for ch in (s.name for s in self.config.sensors_of("accelerometer")):
-                values = {k.split(".", 1)[1]: _num(v) for k, v in r.items() if k.startswith(ch + ".")}
+                values = {k.split(".", 1)[1]: finite_or_none(v) for k, v in r.items() if k.startswith(ch + ".")}
                 doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), "values": values}
                 out.append((OutboxMessage(f"{self.prefix}/features/{ch}", json.dumps(doc), 0, True), None))
-            twin = {k[5:]: _num(v) for k, v in r.items() if k.startswith("twin.")}
+            twin = {k[5:]: finite_or_none(v) for k, v in r.items() if k.startswith("twin.")}
             if twin:
                 doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), **twin}
                 out.append((OutboxMessage(f"{self.prefix}/twin", json.dumps(doc), 0, True), None))
@@ -377,11 +369,11 @@ class GearboxWorker:
         a = self._accel
         points = []
         for r in records:
-            shift, dev = _num(r.get(f"{a}.mesh_shift_rel")), _num(r.get("twin.stiffness_dev_rel"))
+            shift, dev = finite_or_none(r.get(f"{a}.mesh_shift_rel")), finite_or_none(r.get("twin.stiffness_dev_rel"))
             points.append({
-                "t_ns": int(r["end_ns"]), "rms": _num(r.get(f"{a}.rms")), "sd": _num(r.get(f"{a}.sd")),
+                "t_ns": int(r["end_ns"]), "rms": finite_or_none(r.get(f"{a}.rms")), "sd": finite_or_none(r.get(f"{a}.sd")),
                 "mesh_shift_pct": None if shift is None else 100.0 * shift,
-                "stiffness_dev_pct": None if dev is None else 100.0 * dev, "s_b": _num(r.get("twin.s_b")),
+                "stiffness_dev_pct": None if dev is None else 100.0 * dev, "s_b": finite_or_none(r.get("twin.s_b")),
             })  # fmt: skip
         evs = [e.to_dict() | {"event_id": event_id(e)} for e in events]
         with self.lock:
@@ -389,7 +381,7 @@ class GearboxWorker:
             s.frames += len(records)
             s.trend.extend(points)
             s.recent.extend(records)
-            s.latest = {k: (_num(v) if not isinstance(v, str) else v) for k, v in records[-1].items()}
+            s.latest = {k: (finite_or_none(v) if not isinstance(v, str) else v) for k, v in records[-1].items()}
             s.latency_s.append(latency_s)
         if self.metrics is not None:
             self.metrics.frames(self.id, len(records), latency_s, records[-1], self.queue.qsize())

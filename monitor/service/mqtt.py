@@ -111,21 +111,18 @@ class MqttPublisher:
     def stop(self, drain_s: float = 5.0) -> None:
         """Deliver what is queued (up to `drain_s` while connected), say ``offline``, disconnect."""
         deadline = time.monotonic() + drain_s
-        while time.monotonic() < deadline and self.connected and self._pending() > 0:
-            time.sleep(0.05)
+        store = open_store(self.db_path, reader=True)
+        try:
+            while time.monotonic() < deadline and self.connected and store.outbox_size(self.gearboxes) > 0:
+                time.sleep(0.05)
+        finally:
+            store.close()
         self._stop.set()
         self.thread.join(timeout=5)
         if self.connected:
             self.client.publish(self.status_topic, "offline", qos=1, retain=True).wait_for_publish(timeout=2)
         self.client.disconnect()
         self.client.loop_stop()
-
-    def _pending(self) -> int:
-        store = open_store(self.db_path, reader=True)
-        try:
-            return store.outbox_size(self.gearboxes)
-        finally:
-            store.close()
 
     def _run(self) -> None:
         store = open_store(self.db_path)

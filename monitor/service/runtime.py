@@ -27,7 +27,7 @@ from ..config import ConfigError, GearboxConfig, load_config, resolve_config_pat
 from ..offline import source_options
 from .gearbox import GearboxWorker
 from .metrics import ServiceMetrics
-from .sources import SourceSpec, end_ns, open_source
+from .sources import SourceSpec, open_source
 
 __all__ = ["GearboxSpec", "Service", "configure_logging", "parse_http_address"]
 
@@ -136,20 +136,19 @@ class Service:
         self._reader = open_store(db_path, reader=True)
         self._reader_lock = threading.Lock()
         self.api: Any = None
-        self.workers: dict[str, GearboxWorker] = {}
-        for i, g in enumerate(gearboxes):
-            src = sources[i if len(sources) > 1 else 0]
-            self.workers[g.config.id] = GearboxWorker(
-                g.config, db_path, src.name, queue_items=queue_items, paced=src.paced, on_update=self._update,
-                metrics=self.metrics, mqtt_root="gearwatch",
-            )  # fmt: skip
         self.publisher: Any = None
         if mqtt_uri is not None:
             from .mqtt import MqttPublisher
 
             self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics, gearboxes=list(self.specs))
-            for w in self.workers.values():
-                w.prefix = w.prefix.replace("gearwatch/", self.publisher.settings["root"] + "/", 1)
+        root = self.publisher.settings["root"] if self.publisher is not None else "gearwatch"
+        self.workers: dict[str, GearboxWorker] = {}
+        for i, g in enumerate(gearboxes):
+            src = sources[i if len(sources) > 1 else 0]
+            self.workers[g.config.id] = GearboxWorker(
+                g.config, db_path, src.name, queue_items=queue_items, paced=src.paced, on_update=self._update,
+                metrics=self.metrics, mqtt_root=root,
+            )  # fmt: skip
         self._source_threads: list[threading.Thread] = []
         self.source_errors: dict[str, str] = {}  # source URI -> why it failed
         self._source_stop = threading.Event()
@@ -214,6 +213,8 @@ class Service:
     # -- running ----------------------------------------------------------------------------
 
     def _read_source(self, spec: SourceSpec, workers: list[GearboxWorker]) -> None:
+        from ingest.live import item_time_ns
+
         config = workers[0].config
         resume = [getattr(w, "engine", None) for w in workers]
         times = [e.last_time_ns for e in resume if e is not None and e.last_time_ns is not None]
@@ -225,7 +226,7 @@ class Service:
                 if w.ready.is_set():
                     w.pipeline.source_quality = quality
             for item in items:
-                catching_up = fast_until is not None and end_ns(item) <= fast_until
+                catching_up = fast_until is not None and item_time_ns(item) <= fast_until
                 for w in workers:
                     w.offer(item, wait=catching_up)
             if quality.errors:

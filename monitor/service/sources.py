@@ -17,13 +17,12 @@ from __future__ import annotations
 
 import os
 import threading
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import parse_qsl, unquote, urlsplit
 
-__all__ = ["SCHEMES", "SourceError", "SourceSpec", "end_ns", "open_source", "parse_source"]
+__all__ = ["SCHEMES", "SourceError", "SourceSpec", "open_source", "parse_source"]
 
 SCHEMES = ("replay", "follow", "can")
 
@@ -90,7 +89,7 @@ def open_source(
     set, at the next item. A replay releases the items that end before `fast_until_ns` (what a
     restarted service had already evaluated) at once, and paces the rest."""
     from ingest import open_log
-    from ingest.live import CanBusSource, follow_mcap
+    from ingest.live import CanBusSource, follow_mcap, replay
 
     if spec.scheme == "can":
         dbc = spec.options.get("dbc") or options.dbc
@@ -109,29 +108,8 @@ def open_source(
         return _until(iter(src), stop, src), src.quality
     src = open_log(spec.target, options)
     speed = float(spec.options.get("speed", "1"))
-    return _until(_paced(iter(src), speed, fast_until_ns, stop), stop, src), src.quality
-
-
-def end_ns(item: Any) -> int:
-    if hasattr(item, "end_ns"):
-        return int(item.end_ns)
-    return int(item.time_ns[-1]) if len(item.time_ns) else 0
-
-
-def _paced(items: Iterator[Any], speed: float, fast_until_ns: int | None, stop: threading.Event) -> Iterator[Any]:
-    """Each item when its last sample's time comes at `speed` x real time (0: at once); items
-    ending before `fast_until_ns` at once."""
-    start_wall: float | None = None
-    start_t = 0
-    for item in items:
-        t = end_ns(item)
-        if speed > 0 and (fast_until_ns is None or t > fast_until_ns):
-            if start_wall is None:
-                start_wall, start_t = time.monotonic(), t
-            wait = (t - start_t) / 1e9 / speed - (time.monotonic() - start_wall)
-            if wait > 0 and stop.wait(wait):
-                return
-        yield item
+    paced = replay(iter(src), speed=speed if speed > 0 else None, stop=stop, unpaced_until_ns=fast_until_ns)
+    return _until(paced, stop, src), src.quality
 
 
 def _until(items: Iterator[Any], stop: threading.Event, owner: Any) -> Iterator[Any]:
