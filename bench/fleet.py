@@ -14,9 +14,12 @@ from ._common import _result
 
 def _serve_rig(tmp: Path, seconds: float) -> tuple[object, list[object]]:
     """The scuffing rig with four 20 kHz accelerometers (the simulated pinion signal on each, as a
-    rig's four housing positions) plus its temperatures, speed and torque, and the items of a run."""
+    rig's four housing positions) plus its temperatures, speed and torque, computing the default
+    indicator groups (the issue's "default feature set": the rig's config adds TSA, envelope and
+    cepstrum, which none of its alarm rules read), and the items of a run."""
     import dataclasses
 
+    from features.settings import DEFAULT_GROUPS
     from ingest import SampleBlock, open_log
     from monitor.config import builtin_configs, load_config
     from monitor.offline import source_options
@@ -26,7 +29,8 @@ def _serve_rig(tmp: Path, seconds: float) -> tuple[object, list[object]]:
     accel = rig.sensors["accel_pinion"]
     extra = {f"accel_{c}": dataclasses.replace(accel, name=f"accel_{c}", topic=f"/rig/accel/{c}", can_signal=None)
              for c in (2, 3, 4)}  # fmt: skip
-    gearbox = dataclasses.replace(rig, sensors={**rig.sensors, **extra})
+    analysis = dataclasses.replace(rig.analysis, features=DEFAULT_GROUPS)
+    gearbox = dataclasses.replace(rig, sensors={**rig.sensors, **extra}, analysis=analysis)
     path = tmp / "serve-bench.mcap"
     simulate_to_log(rig, rig_run_spec(rig, speed_rpm=1200.0, torque_nm=60.0, oil_temp_c=(40.0, 80.0),
                                       duration_s=seconds), path, model="signal")  # fmt: skip
@@ -103,7 +107,8 @@ def bench_serve(quick: bool) -> dict[str, object]:
         live = [it for it in items if item_time_ns(it) - t_first <= span * 1e9]
         paced = {n: _paced_gearboxes(gearbox, live, n, t_first, span, tmp / f"live{n}.sqlite") for n in (1, 10, 20)}
     what = (
-        f"one gearbox = 4 x 20 kHz accelerometers + 4 slow channels, default indicators, twin and {len(gearbox.alarms)} "
+        f"one gearbox = 4 x 20 kHz accelerometers + 4 slow channels, the default indicator groups "
+        f"({', '.join(gearbox.analysis.features)}), twin and {len(gearbox.alarms)} "
         f"alarm rules; {seconds:g} s of data in {t_stream:.2f} s streaming vs {t_off:.2f} s offline (medians of "
         f"{len(pairs)}): {per_core:.1f} gearboxes per core in real time (goal 20). At real-time pace for {span:g} s, "
         "latency from a window's last sample to its committed alarm evaluation (goal p99 250 ms): "

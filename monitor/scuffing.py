@@ -13,14 +13,14 @@ import pandas as pd
 from twin.scuffing import RISK_LEVELS, risk_level, scuffing_rating
 
 from .config import ConfigError, GearboxConfig
-from .summary import operating_points
+from .summary import Columns, operating_points
 
 __all__ = ["SCUFFING_COLUMNS", "scuffing_columns", "scuffing_summary"]
 
 SCUFFING_COLUMNS = ("twin.s_b", "twin.contact_temp_c", "twin.flash_temp_max_k", "twin.bulk_temp_c", "twin.risk_level")
 
 
-def scuffing_columns(config: GearboxConfig, df: pd.DataFrame) -> tuple[dict[str, np.ndarray], str | None]:
+def scuffing_columns(config: GearboxConfig, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
     """The ``twin.*`` scuffing columns of the frames table `df` (NaN where a window is not rated:
     no load or no speed), and why nothing was rated (None when something was)."""
     if config.oil is None:
@@ -34,7 +34,7 @@ def scuffing_columns(config: GearboxConfig, df: pd.DataFrame) -> tuple[dict[str,
         return {}, "the frames lack " + ", ".join(got)
     torque, speed, oil_temp = got.pinion_torque_nm, got.pinion_speed_rpm, got.oil_temp_c
     g = geometry.bevel_geometry()
-    out = {c: np.full(len(df), math.nan) for c in SCUFFING_COLUMNS}
+    out = {c: np.full(len(torque), math.nan) for c in SCUFFING_COLUMNS}
     for i, (tq, n, temp) in enumerate(zip(torque.tolist(), speed.tolist(), oil_temp.tolist(), strict=True)):
         if not (tq > 0 and n > 0 and math.isfinite(temp)):
             continue

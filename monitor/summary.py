@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -24,14 +26,26 @@ from .config import GearboxConfig
 from .pipeline import PipelineReport, column_for
 
 __all__ = [
+    "Columns",
     "LogAnalysis",
     "OperatingPoints",
+    "column",
     "frames_table",
     "operating_points",
     "quality_notes",
     "summarize",
     "temperature_steps",
 ]
+
+
+Columns = pd.DataFrame | Mapping[str, Any]
+"""A frames table as the twin and the scuffing rating read it: a DataFrame, or (the service, where
+pandas would cost more than both) column name -> 1-D array of the same length."""
+
+
+def column(df: Columns, name: str, dtype: type = np.float64) -> np.ndarray:
+    """Column `name` of `df` as an array of `dtype`."""
+    return np.asarray(df[name], dtype=dtype)
 
 
 @dataclass(slots=True)
@@ -76,7 +90,7 @@ def frames_table(analyses: list[LogAnalysis]) -> pd.DataFrame:
     return df
 
 
-def _temperature_column(config: GearboxConfig, df: pd.DataFrame) -> str | None:
+def _temperature_column(config: GearboxConfig, df: Columns) -> str | None:
     temps = [s for s in config.sensors_of("temperature") if column_for(s) in df]
     if not temps:
         return None
@@ -94,7 +108,7 @@ class OperatingPoints:
     body_temp_c: np.ndarray  # a "body"-named temperature sensor's, else the oil's + 2 K (the rig's excess)
 
 
-def operating_points(config: GearboxConfig, df: pd.DataFrame, ratio: float) -> OperatingPoints | list[str]:
+def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> OperatingPoints | list[str]:
     """The windows' pinion torque and speed (from the sensors' shafts, `ratio` = z2/z1), oil and body
     temperatures; or what the frames lack. The oil's is the ``[oil]`` section's sensor where the
     config names one, else the temperature the summary's steps use."""
@@ -106,11 +120,11 @@ def operating_points(config: GearboxConfig, df: pd.DataFrame, ratio: float) -> O
     if missing:
         return missing
     assert torque is not None and oil_col is not None
-    t = df[column_for(torque)].to_numpy(dtype=np.float64) / (ratio if torque.shaft == "gear" else 1.0)
-    n = df["speed_rad_s"].to_numpy(dtype=np.float64) * 30.0 / math.pi * (ratio if config.measured_shaft == "gear" else 1.0)
-    oil = df[oil_col].to_numpy(dtype=np.float64)
+    t = column(df, column_for(torque)) / (ratio if torque.shaft == "gear" else 1.0)
+    n = column(df, "speed_rad_s") * 30.0 / math.pi * (ratio if config.measured_shaft == "gear" else 1.0)
+    oil = column(df, oil_col)
     body = next((column_for(s) for s in config.sensors_of("temperature") if "body" in s.name and column_for(s) in df), None)
-    return OperatingPoints(t, n, oil, df[body].to_numpy(dtype=np.float64) if body else oil + 2.0)
+    return OperatingPoints(t, n, oil, column(df, body) if body else oil + 2.0)
 
 
 def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, object]:

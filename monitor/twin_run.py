@@ -22,7 +22,7 @@ import pandas as pd
 
 from .cache import user_cache_dir
 from .config import ConfigError, GearboxConfig
-from .summary import operating_points
+from .summary import Columns, column, operating_points
 
 __all__ = [
     "TWIN_COLUMNS",
@@ -161,7 +161,7 @@ def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | 
 
 
 def twin_frames(
-    config: GearboxConfig, df: pd.DataFrame, *, progress: bool = False, setup: TwinSetup | None = None
+    config: GearboxConfig, df: Columns, *, progress: bool = False, setup: TwinSetup | None = None
 ) -> TwinFrames | str:
     """The twin's inputs from `df` with the config's (cached) response surface, or why there are none."""
     accels = config.sensors_of("accelerometer")
@@ -183,8 +183,8 @@ def twin_frames(
         if isinstance(got, str):
             return got
         setup = got
-    meas = np.column_stack([df[c].to_numpy(dtype=np.float64) for c in indicators])
-    sd = df[f"{accels[0].name}.sd"].to_numpy(dtype=np.float64) if f"{accels[0].name}.sd" in df else meas[:, 0]
+    meas = np.column_stack([column(df, c) for c in indicators])
+    sd = column(df, f"{accels[0].name}.sd") if f"{accels[0].name}.sd" in df else meas[:, 0]
     return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, points.body_temp_c, meas, sd)
 
 
@@ -212,17 +212,29 @@ class TwinTracker:
         state = self._state if self._state and self._state.get("surface") == setup.surface.key else None
         self.filter = StiffnessFilter(setup.surface, state=state)
 
+    def prepare(self) -> str | None:
+        """Load (or build) the response surface and start the filter now, not with the first frames
+        (the service, before its sources start: the first window is then as fast as the rest); why
+        the twin cannot run, or None."""
+        if self.filter is not None:
+            return None
+        got = twin_setup(self.config, progress=self._progress)
+        if isinstance(got, str):
+            return got
+        self._start(got)
+        return None
+
     def state_dict(self) -> dict[str, Any] | None:
         return None if self.filter is None else dict(self.filter.to_dict())
 
-    def columns(self, df: pd.DataFrame) -> tuple[dict[str, np.ndarray], str | None]:
+    def columns(self, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
         """The ``twin.*`` columns of `df` (frames after the filter's last one only: a frame seen
         before is left NaN), or why there are none."""
         from twin.stiffness import iso10300_stiffness
         from twin.thermal import thermal_mesh_stiffness
 
         self.steps = []
-        if not len(df):
+        if "end_ns" not in df or not len(df["end_ns"]):
             return {}, "no frames"
         tf = twin_frames(self.config, df, progress=self._progress, setup=self.setup)
         if isinstance(tf, str):
@@ -232,8 +244,8 @@ class TwinTracker:
         f, material = self.filter, tf.material
         torque, speed, body, meas, sd = tf.torque_nm, tf.speed_rpm, tf.body_temp_c, tf.measured, tf.sd
         g, k_ref = self._geometry, self._k_ref
-        ends = df["end_ns"].to_numpy(dtype=np.int64)
-        out = {c: np.full(len(df), math.nan) for c in TWIN_COLUMNS}
+        ends = column(df, "end_ns", np.int64)
+        out = {c: np.full(len(ends), math.nan) for c in TWIN_COLUMNS}
         for i in np.argsort(ends, kind="stable").tolist():
             if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
                 continue
@@ -255,7 +267,7 @@ class TwinTracker:
             out["twin.residual_sd"][i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
             out["twin.gated"][i] = float(e.gated)
         if "twin.risk_level" in df:
-            out["twin.risk_level"] = _combined_risk(df["twin.risk_level"].to_numpy(dtype=np.float64), out)
+            out["twin.risk_level"] = _combined_risk(column(df, "twin.risk_level"), out)
         else:  # no scuffing rating: no risk level
             out.pop("twin.risk_level")
         return out, None

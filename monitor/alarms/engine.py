@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -85,7 +85,7 @@ class AlarmEvent:
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}  # all scalars: asdict's deep copy costs
         for k in ("value", "limit"):
             d[k] = None if not math.isfinite(d[k]) else d[k]
         return d
@@ -107,6 +107,9 @@ class _Baseline:
 
     def learned(self) -> bool:
         return self.learned_ns is not None
+
+    def to_dict(self) -> dict[str, Any]:  # asdict's deep copy costs the service per frame
+        return {"values": list(self.values), "median": self.median, "sigma": self.sigma, "learned_ns": self.learned_ns}
 
     def finish(self, time_ns: int) -> None:
         x = np.asarray(self.values)
@@ -139,7 +142,7 @@ class _RuleState:
             "status": self.status.to_dict(),
             "cond": self.cond.tolist(),
             "ring": self.ring.tolist(),
-            "baselines": {k: asdict(b) for k, b in self.baselines.items()},
+            "baselines": {k: b.to_dict() for k, b in self.baselines.items()},
             "rate_t": self.rate_t,
             "rate_v": self.rate_v,
             "running_since_ns": self.running_since_ns,

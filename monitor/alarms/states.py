@@ -12,7 +12,7 @@ drive it.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
@@ -165,7 +165,7 @@ class AlarmStatus:
         return self._reveal("return_to_service", before)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}  # all scalars: asdict's deep copy costs
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AlarmStatus:

@@ -15,6 +15,7 @@ import json
 import math
 import os
 import sqlite3
+import threading
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -169,8 +170,23 @@ def finite_or_none(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
+_PATH_LOCKS: dict[str, threading.RLock] = {}
+_PATH_LOCKS_GUARD = threading.Lock()
+
+
+def _path_lock(path: str) -> threading.RLock:
+    """One lock per SQLite file in this process: writers of the same file (the service's gearbox
+    threads) queue on it and are woken the moment it is free, where SQLite's own busy handler would
+    poll with sleeps growing to 100 ms -- the tail of the service's latency."""
+    key = os.path.realpath(path)
+    with _PATH_LOCKS_GUARD:
+        return _PATH_LOCKS.setdefault(key, threading.RLock())
+
+
 class SqliteStore:
     """An :class:`AlarmStore` in one SQLite file (created on first use)."""
+
+    _wlock: threading.RLock | None = None  # the file's in-process writer lock (none: PostgreSQL)
 
     def __init__(self, path: str | os.PathLike[str], *, busy_timeout_s: float = 10.0, reader: bool = False) -> None:
         """`reader`: a connection for reading only, usable from any thread (one at a time), that
@@ -182,9 +198,11 @@ class SqliteStore:
             self._db = sqlite3.connect(self.path, timeout=busy_timeout_s, isolation_level=None, check_same_thread=not reader)
             if reader:
                 return
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA foreign_keys=ON")
-            self._migrate()
+            self._wlock = _path_lock(self.path)
+            with self._wlock:  # two threads setting WAL at once: one gets "database is locked"
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.execute("PRAGMA foreign_keys=ON")
+                self._migrate()
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path}: not a usable SQLite store ({exc})") from None
 
@@ -221,7 +239,15 @@ class SqliteStore:
 
     @contextmanager
     def _write(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction (BEGIN IMMEDIATE: the one writer; others wait for the lock)."""
+        """One write transaction (BEGIN IMMEDIATE: the one writer; others wait for the lock, those
+        of this process on :func:`_path_lock` first)."""
+        if self._wlock is None:
+            yield from self._transaction()
+        else:
+            with self._wlock:
+                yield from self._transaction()
+
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
         try:
             self._db.execute("BEGIN IMMEDIATE")
         except sqlite3.OperationalError as exc:

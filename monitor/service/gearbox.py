@@ -14,6 +14,17 @@ full sheds the item rather than fall behind; every shed sample is counted (the p
 on the next frame as its ``quality.shed`` input, for a data-quality alarm; a metric; a log line).
 Operator actions (acknowledge, shelve, ...) and config reloads come from other threads as commands
 the worker runs between items.
+
+The workers of one process share one compute lane (:data:`COMPUTE_LANE`): a worker holds it while
+its pipeline takes an item and while its frames go through the twin, the alarm engine and the
+store's commit. Under CPython's GIL the workers' Python code runs one at a time
+anyway; without the lane, the gearboxes whose windows close together (a test floor on one clock,
+one replayed campaign) share the interpreter in 5 ms turns, every one of them finishes near the end
+of the whole batch and the hand-overs cost CPU of their own. With it they are served first come,
+first served: at 20 synchronised 4-channel gearboxes the p99 latency fell from about 240 ms to
+about 130 ms and the process's CPU from 48 % to 29 % of a core (``python -m bench serve``). For
+more gearboxes than one core carries, run one ``serve`` process per core (one store file each, or
+one PostgreSQL store).
 """
 
 from __future__ import annotations
@@ -30,7 +41,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import pandas as pd
+import numpy as np
 
 from ..alarms.backends import open_store
 from ..alarms.engine import AlarmEngine, AlarmEvent
@@ -49,6 +60,10 @@ ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_t
 END = object()  # the source has ended
 TREND_POINTS = 7200  # an hour of 0.5 s hops
 _STATE_KEYS = ("state", "severity", "since_ns", "last_value", "raised")
+
+
+COMPUTE_LANE = threading.Lock()
+"""The one compute lane of this process's gearbox workers (module docstring)."""
 
 
 def topic_prefix(gearbox: str, root: str = "gearwatch") -> str:
@@ -252,6 +267,9 @@ class GearboxWorker:
         self._states = self.engine.states()
         self.resume_ns: int | None = saved.get("last_time_ns") if saved else None
         self.twin = TwinTracker(self.config, state=self.store.service_state(self.id, "twin"))
+        why_not = self.twin.prepare()
+        if why_not is not None:
+            log.info("the twin is off", extra={"gearbox": self.id, "why": why_not})
         self.pipeline = Pipeline(self.config, keep_spectra=False)
         if self.resume_ns is not None:
             log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": self.resume_ns})
@@ -267,14 +285,14 @@ class GearboxWorker:
                 except queue.Empty:
                     continue
                 if item is END:
-                    self._process(self.pipeline.close(), t_in)
+                    with COMPUTE_LANE:
+                        self._process(self.pipeline.close(), t_in)
                     with self.lock:
                         self.state.source_ended = True
                     log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
                     continue
-                frames = self.pipeline.feed(item)
-                if frames:
-                    self._process(frames, t_in)
+                with COMPUTE_LANE:
+                    self._process(self.pipeline.feed(item), t_in)
             self._run_commands()
         except Exception as exc:  # a worker that dies says why, on the API and in the log
             log.exception("gearbox worker failed", extra={"gearbox": self.id})
@@ -298,13 +316,26 @@ class GearboxWorker:
                 fut.set_exception(exc)
 
     def _process(self, frames: list[Any], t_in: float) -> None:
+        """Frames through the scuffing rating, the twin and the alarm engine and into the store (the
+        caller holds the compute lane from the item that closed the window to the commit: measured,
+        a commit outside it -- waiting for the GIL behind the next worker -- or a second turn in the
+        lane after the features each put 15-20 ms on the p99 latency)."""
+        got = self._evaluate(frames) if frames else None
+        if got is None:
+            return
+        events, records = got
+        self._commit(events, records)
+        latency = time.monotonic() - t_in
+        self._publish_live(records, events, latency)
+
+    def _evaluate(self, frames: list[Any]) -> tuple[list[AlarmEvent], list[dict[str, Any]]] | None:
         if self.resume_ns is not None:
             fresh = [f for f in frames if f.end_ns > self.resume_ns]
             with self.lock:
                 self.state.resumed_frames += len(frames) - len(fresh)
             frames = fresh
         if not frames:
-            return
+            return None
         records: list[dict[str, Any]] = []
         for f in frames:
             row: dict[str, Any] = {"log": self.source_name}
@@ -313,30 +344,36 @@ class GearboxWorker:
                 row["speed_rpm"] = row["speed_rad_s"] * 30.0 / math.pi
             records.append(row)
         # the scuffing rating and the twin read the operating point and the first accelerometer: a
-        # narrow table of those (a frame has a few hundred columns; pandas would cost more than both)
+        # narrow table of those as arrays (a frame has a few hundred columns; a DataFrame would cost
+        # more than the rating and the twin together)
         keys = dict.fromkeys(k for r in records for k in r if "." not in k or k.startswith(self._accel + "."))
-        df = pd.DataFrame([{k: r.get(k, math.nan) for k in keys} for r in records])
-        scuffing, _ = scuffing_columns(self.config, df)
-        df = df.assign(**scuffing) if scuffing else df
-        twin, _ = self.twin.columns(df)
+        cols = {k: np.array([r.get(k, math.nan) for r in records]) for k in keys if k != "log"}
+        scuffing, _ = scuffing_columns(self.config, cols)
+        twin, _ = self.twin.columns({**cols, **scuffing})
         for name, values in {**scuffing, **twin}.items():
             for r, v in zip(records, values.tolist(), strict=True):
                 r[name] = v
         events = self.engine.process(inputs_from_rows(self.config, records))
         for r in records:
             r["frame"] = f"{r['log']}#{int(r['window'])}"
-        self._commit(events, records)
-        latency = time.monotonic() - t_in
-        self._publish_live(records, events, latency)
+        return events, records
 
     def _messages(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> list[tuple[OutboxMessage, Any]]:
         out: list[tuple[OutboxMessage, Any]] = []
         for r in records:
-            for ch in (s.name for s in self.config.sensors_of("accelerometer")):
-                values = {k.split(".", 1)[1]: finite_or_none(v) for k, v in r.items() if k.startswith(ch + ".")}
+            by_ch: dict[str, dict[str, float | None]] = {s.name: {} for s in self.config.sensors_of("accelerometer")}
+            twin: dict[str, float | None] = {}
+            for k, v in r.items():  # one pass over the frame's few hundred columns
+                ch, dot, name = k.partition(".")
+                if not dot:
+                    continue
+                if ch in by_ch:
+                    by_ch[ch][name] = finite_or_none(v)
+                elif ch == "twin":
+                    twin[name] = finite_or_none(v)
+            for ch, values in by_ch.items():
                 doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), "values": values}
                 out.append((OutboxMessage(f"{self.prefix}/features/{ch}", json.dumps(doc), 0, True), None))
-            twin = {k[5:]: finite_or_none(v) for k, v in r.items() if k.startswith("twin.")}
             if twin:
                 doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), **twin}
                 out.append((OutboxMessage(f"{self.prefix}/twin", json.dumps(doc), 0, True), None))
