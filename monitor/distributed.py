@@ -77,7 +77,12 @@ def analyze_distributed(
         # Dask's nannies set MALLOC_TRIM_THRESHOLD_ to 64 KiB so workers hand memory back, which
         # makes glibc map and unmap every window's arrays: the same analysis ran 1.8x slower in a
         # worker than in one process (measured). 128 MiB keeps the allocations in the heap.
-        with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 << 20}):
+        with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 << 20,
+                              "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 << 20,
+                              "distributed.worker.profile.enabled": False,
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.system-monitor.interval": "2s",
+                              "distributed.admin.tick.interval": "200ms"}):  # fmt: skip
             cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.CRITICAL,
                                    env={k: v for k, v in env.items() if v})  # fmt: skip

@@ -1,4 +1,5 @@
-"""``analyze --mcap-out FILE``: the results as MCAP beside the raw channels, for Foxglove.
+"""``analyze --mcap-out FILE`` and ``serve --record DIR``: the results as MCAP beside the raw
+channels, for Foxglove.
 
 The file holds the logs' raw channels as read (high-rate channels in gearwatch's block schema, slow
 ones as JSON values) and, on the same timeline, one JSON channel per result, each with a JSON
@@ -52,10 +53,12 @@ class ResultsMcap:
     """An MCAP results file being written: :meth:`item` for each raw item as it is read, then
     :meth:`results` once; ``counts`` is the messages written per topic."""
 
-    def __init__(self, path: str | os.PathLike[str], metadata: Mapping[str, str] | None = None) -> None:
+    def __init__(self, path: str | os.PathLike[str], metadata: Mapping[str, str] | None = None, *, atomic: bool = True) -> None:
+        """`atomic`: written under a temporary name and moved into place by :meth:`close` (``analyze``);
+        False writes in place (``serve --record``: a killed service leaves what it had written)."""
         from ingest import McapLogWriter
 
-        self.writer = McapLogWriter(path, metadata=dict(metadata or {}))
+        self.writer = McapLogWriter(path, metadata=dict(metadata or {}), atomic=atomic)
         self.path = self.writer.path
         self.counts: dict[str, int] = {}
 
@@ -76,32 +79,47 @@ class ResultsMcap:
 
     def results(self, config: Any, table: Any, alarms: Any) -> None:
         """The frames table's rows, the alarm engine's per-window limits and its events."""
-        from .alarms.store import event_id
-
         rows = table.to_dict("records")
-        accels = [s.name for s in config.sensors_of("accelerometer")]
         columns = [str(c) for c in table.columns]
-        groups: dict[str, list[str]] = {f"/gearwatch/features/{a}": [c for c in columns if c.startswith(a + ".")] for a in accels}
-        groups["/gearwatch/twin"] = [c for c in columns if c.startswith("twin.")]
-        taken = {c for cols in groups.values() for c in cols}
+        numeric = {c for c in columns if table[c].dtype.kind in "fiub"}
+        self.frames(rows, self.groups(config, columns, numeric))
+        if alarms is None:
+            return
+        frame_ids = {int(r["end_ns"]): f"{r.get('log', '')}#{int(r['window'])}" for r in rows}
+        self.limits(alarms.trace, frame_ids)
+        self.events(alarms.events)
+
+    @staticmethod
+    def groups(config: Any, columns: list[str], numeric: set[str]) -> dict[str, tuple[list[str], list[str]]]:
+        """Topic -> (the columns it carries, their names in its messages): one per accelerometer, the
+        twin, and the operating point (the other numeric columns)."""
+        accels = [s.name for s in config.sensors_of("accelerometer")]
+        cols: dict[str, list[str]] = {f"/gearwatch/features/{a}": [c for c in columns if c.startswith(a + ".")] for a in accels}
+        cols["/gearwatch/twin"] = [c for c in columns if c.startswith("twin.")]
+        taken = {c for group in cols.values() for c in group}
         skip = taken | {"log", "window", "start_ns", "end_ns"}
-        groups["/gearwatch/operating"] = [c for c in columns if c not in skip and table[c].dtype.kind in "fiub"]
-        for topic, cols in groups.items():
-            if not cols:
-                continue
-            prefix = topic.rsplit("/", 1)[-1] + "." if topic.startswith("/gearwatch/features/") else ""
-            names = [c[len(prefix) :] if prefix and c.startswith(prefix) else c for c in cols]
+        cols["/gearwatch/operating"] = [c for c in columns if c not in skip and c in numeric]
+        out: dict[str, tuple[list[str], list[str]]] = {}
+        for topic, group in cols.items():
+            if group:
+                prefix = topic.rsplit("/", 1)[-1] + "." if topic.startswith("/gearwatch/features/") else ""
+                out[topic] = (group, [c[len(prefix) :] if prefix and c.startswith(prefix) else c for c in group])
+        return out
+
+    def frames(self, rows: list[Mapping[str, Any]], groups: Mapping[str, tuple[list[str], list[str]]]) -> None:
+        """Frames (table rows) on the :meth:`groups` topics, in time order."""
+        for topic, (cols, names) in groups.items():
             schema = _schema(f"gearwatch {topic.rsplit('/', 1)[-1]}", names)
             for r in sorted(rows, key=lambda r: int(r["end_ns"])):
                 doc = {"frame": f"{r.get('log', '')}#{int(r['window'])}", "window": int(r["window"]),
                        "start_ns": int(r["start_ns"]), "end_ns": int(r["end_ns"])}  # fmt: skip
-                doc |= {n: finite_or_none(r[c]) for n, c in zip(names, cols, strict=True)}
+                doc |= {n: finite_or_none(r.get(c)) for n, c in zip(names, cols, strict=True)}
                 self.writer.write_json(topic, topic.replace("/", "_").strip("_"), schema, int(r["end_ns"]), doc)
                 self._count(topic)
-        if alarms is None:
-            return
-        frame_ids = {int(r["end_ns"]): f"{r.get('log', '')}#{int(r['window'])}" for r in rows}
-        for name, (t, values, limits, levels) in alarms.trace.items():
+
+    def limits(self, trace: Mapping[str, Any], frame_ids: Mapping[int, str]) -> None:
+        """Each rule's input value, four limits and condition level per window (the engine's trace)."""
+        for name, (t, values, limits, levels) in trace.items():
             topic = f"/gearwatch/limits/{name}"
             for k in range(len(t)):
                 lim = [finite_or_none(x) for x in limits[k]]
@@ -109,7 +127,12 @@ class ResultsMcap:
                        "danger_high": lim[1], "alert_low": lim[2], "danger_low": lim[3], "level": int(levels[k])}  # fmt: skip
                 self.writer.write_json(topic, "gearwatch_limits", _LIMITS_SCHEMA, int(t[k]), doc)
                 self._count(topic)
-        for e in alarms.events:
+
+    def events(self, events: Any) -> None:
+        """Alarm events on ``/gearwatch/alarms``."""
+        from .alarms.store import event_id
+
+        for e in events:
             doc = e.to_dict() | {"event_id": event_id(e)}
             self.writer.write_json("/gearwatch/alarms", "gearwatch_alarm_event", _EVENT_SCHEMA, int(e.time_ns), doc)
             self._count("/gearwatch/alarms")

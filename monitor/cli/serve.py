@@ -36,6 +36,9 @@ def register(sub: Any) -> None:
     s.add_argument("--mqtt", metavar="URI",
                    help="an MQTT broker: mqtt://HOST[:PORT][/ROOT] (topics under ROOT; default gearwatch)")  # fmt: skip
     s.add_argument("--token-file", metavar="FILE", help="a file whose first line is the API token (else GEARWATCH_API_TOKEN)")
+    s.add_argument("--record", metavar="DIR",
+                   help="record each gearbox's raw channels and results (features, twin, alarm limits, events) as "
+                        "MCAP in DIR, one GEARBOX-START.mcap per run, for Foxglove")  # fmt: skip
     s.add_argument("--queue-items", type=positive_int, default=256, help="each gearbox's input queue (default: %(default)s)")
     s.add_argument("--log-format", choices=("text", "json"), default="text", help="log lines on stderr (default: %(default)s)")
     s.add_argument("--exit-when-done", action="store_true", help="stop when every source has ended (replays, tests)")
@@ -57,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         http = None if args.http == "off" else parse_http_address(args.http)
         service = Service(specs, sources, db_path=args.db, http=http, mqtt_uri=args.mqtt,
                           token=token_from(path=args.token_file), queue_items=args.queue_items,
-                          exit_when_done=args.exit_when_done)  # fmt: skip
+                          exit_when_done=args.exit_when_done, record_dir=args.record)  # fmt: skip
     except (SourceError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     if http is not None and http[0] not in ("127.0.0.1", "::1", "localhost"):

@@ -39,6 +39,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -113,6 +114,9 @@ class GearboxWorker:
         each batch: the dashboard's live stream.
     metrics : object, optional
         :class:`~monitor.service.metrics.ServiceMetrics`.
+    record_dir : path, optional
+        Record the raw items and the results (frames, twin, per-window limits, events) as MCAP in this
+        folder, one file per run (:meth:`_open_recording`).
     """
 
     engine: AlarmEngine  # these four are opened on the worker's thread
@@ -131,8 +135,12 @@ class GearboxWorker:
         on_update: Callable[[str, list[dict[str, Any]], list[dict[str, Any]]], None] | None = None,
         metrics: Any = None,
         mqtt_root: str = "gearwatch",
+        record_dir: str | None = None,
     ) -> None:
         self.config = config
+        self.record_dir = record_dir
+        self.recorder: Any = None
+        self._record_groups: dict[str, tuple[list[str], list[str]]] | None = None
         self.id = config.id
         self.db_path = db_path
         self.source_name = source_name
@@ -271,9 +279,39 @@ class GearboxWorker:
         if why_not is not None:
             log.info("the twin is off", extra={"gearbox": self.id, "why": why_not})
         self.pipeline = Pipeline(self.config, keep_spectra=False)
+        if self.record_dir is not None:
+            self._open_recording(Path(self.record_dir))
         if self.resume_ns is not None:
             log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": self.resume_ns})
         self.ready.set()
+
+    def _open_recording(self, folder: Path) -> None:
+        """``GEARBOX-YYYYmmddTHHMMSSZ.mcap`` in `folder` (``-2``, ``-3`` ... when taken): a new file
+        per run, so a restart never overwrites what the killed run recorded. Written in place (not
+        under a temporary name): a run killed -9 leaves the chunks it had already written."""
+        from ..mcap_out import ResultsMcap
+
+        folder.mkdir(parents=True, exist_ok=True)
+        stem = f"{self.id}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+        path, n = folder / f"{stem}.mcap", 1
+        while path.exists():
+            n += 1
+            path = folder / f"{stem}-{n}.mcap"
+        meta = {"gearbox": self.id, "source": self.source_name, "started": stem.rsplit("-", 1)[-1]}
+        self.recorder = ResultsMcap(path, meta, atomic=False)
+        log.info("recording", extra={"gearbox": self.id, "path": str(path)})
+
+    def _record(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> None:
+        """The batch's frames, the rules' limits at them and the events, into the recording."""
+        rec = self.recorder
+        if records:
+            if self._record_groups is None:  # the topics and their schemas, from the first frames
+                columns = list(dict.fromkeys(k for r in records for k in r))
+                numeric = {k for k in columns if isinstance(records[0].get(k), int | float | np.number)}
+                self._record_groups = rec.groups(self.config, columns, numeric)
+            rec.frames(records, self._record_groups)
+            rec.limits(self.engine.trace, {int(r["end_ns"]): r["frame"] for r in records})
+        rec.events(events)
 
     def _run(self) -> None:
         try:
@@ -292,6 +330,8 @@ class GearboxWorker:
                     log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
                     continue
                 with COMPUTE_LANE:
+                    if self.recorder is not None:
+                        self.recorder.item(item)
                     self._process(self.pipeline.feed(item), t_in)
             self._run_commands()
         except Exception as exc:  # a worker that dies says why, on the API and in the log
@@ -302,6 +342,8 @@ class GearboxWorker:
             store = getattr(self, "store", None)
             if store is not None:
                 store.close()
+            if self.recorder is not None:
+                self.recorder.close()
             self._done.set()
 
     def _run_commands(self) -> None:
@@ -353,6 +395,7 @@ class GearboxWorker:
         for name, values in {**scuffing, **twin}.items():
             for r, v in zip(records, values.tolist(), strict=True):
                 r[name] = v
+        self.engine.trace = {}  # this batch's limits only (the recording's)
         events = self.engine.process(inputs_from_rows(self.config, records))
         for r in records:
             r["frame"] = f"{r['log']}#{int(r['window'])}"
@@ -395,6 +438,8 @@ class GearboxWorker:
         twin_state = self.twin.state_dict()
         stored = self.store.save(self.id, self.engine.state_dict(), events, states, frames=records,
                                  service={"twin": twin_state} if twin_state else None, outbox=outbox)  # fmt: skip
+        if self.recorder is not None:
+            self._record(events, records)
         with self.lock:
             self._states = states
             if records:

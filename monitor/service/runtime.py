@@ -116,6 +116,7 @@ class Service:
         token: str | None = None,
         queue_items: int = 256,
         exit_when_done: bool = False,
+        record_dir: str | None = None,
     ) -> None:
         if len(sources) not in (1, len(gearboxes)):
             raise ValueError(f"{len(sources)} --source for {len(gearboxes)} --gearbox: give one source for all, or one each")
@@ -147,7 +148,7 @@ class Service:
             src = sources[i if len(sources) > 1 else 0]
             self.workers[g.config.id] = GearboxWorker(
                 g.config, db_path, src.name, queue_items=queue_items, paced=src.paced, on_update=self._update,
-                metrics=self.metrics, mqtt_root=root,
+                metrics=self.metrics, mqtt_root=root, record_dir=record_dir,
             )  # fmt: skip
         self._source_threads: list[threading.Thread] = []
         self.source_errors: dict[str, str] = {}  # source URI -> why it failed
