@@ -76,7 +76,10 @@ def analyze_distributed(
         env = {"NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", "")}
         # Dask's nannies set MALLOC_TRIM_THRESHOLD_ to 64 KiB so workers hand memory back, which
         # makes glibc map and unmap every window's arrays: the same analysis ran 1.8x slower in a
-        # worker than in one process (measured). 128 MiB keeps the allocations in the heap.
+        # worker than in one process (measured). 128 MiB keeps the allocations in the heap; and as
+        # setting it switches off glibc's adaptive mmap threshold, that is set too (32 MiB, its
+        # ceiling): with the trim threshold alone the tasks still took 24 % more CPU (measured).
+        # Dask's statistical profiler (a stack sample every 10 ms) is off: nobody sees it here.
         with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 << 20,
                               "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 << 20,
                               "distributed.worker.profile.enabled": False,

@@ -69,3 +69,42 @@ def test_mcap_out_and_workers_together_is_a_usage_error(logs, capsys):
 
     assert main(["analyze", logs[0], "--gearbox", "scuffing-rig", "--workers", "2", "--mcap-out", "x.mcap"]) == 2
     assert "--mcap-out" in capsys.readouterr().err
+
+
+def _dies_once(log, config, **kwargs):
+    """analyze_log, except that the first task of run-1 kills its worker process (os._exit, as a
+    worker lost to the OOM killer or a node going away): the marker file says it already died."""
+    import os
+    from pathlib import Path
+
+    from monitor.offline import analyze_log
+
+    marker = Path(log + ".died")
+    if log.endswith("run-1.mcap") and not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os._exit(1)
+    return analyze_log(log, config, **kwargs)
+
+
+def test_a_task_whose_worker_dies_runs_again_elsewhere(logs, rig_config, tmp_path):
+    import sys
+    from pathlib import Path
+
+    import cloudpickle
+    from dask.distributed import LocalCluster
+
+    from monitor.distributed import analyze_distributed
+    from monitor.offline import analyze_log, source_options
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
+    options = source_options(rig_config)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
+        run = analyze_distributed(_dies_once, logs, rig_config, options, scheduler=cluster.scheduler_address)
+    died = Path(logs[1] + ".died")
+    assert died.exists()  # the worker did die ...
+    died.unlink()
+    assert run.failures == []  # ... and its log was analyzed all the same, on another worker
+    serial = [analyze_log(log, rig_config, options=options) for log in logs]
+    assert [a.path for a in run.analyses] == logs
+    for a, b in zip(run.analyses, serial, strict=True):
+        assert [f.to_row() for f in a.frames] == [f.to_row() for f in b.frames]
