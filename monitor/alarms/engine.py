@@ -323,6 +323,7 @@ class AlarmEngine:
         t_all = np.asarray(inputs.time_ns, dtype=np.int64)
         if len(t_all) and np.any(np.diff(t_all) < 0):
             raise ValueError("AlarmEngine.process: frames must come in time order (time_ns increasing)")
+        self.trace = {}  # this call's only (a rule not evaluated now has no stale entry)
         if self.last_time_ns is not None and len(t_all):
             first_new = int(np.searchsorted(t_all, self.last_time_ns, side="right"))
             self.already_evaluated += first_new

@@ -176,8 +176,9 @@ _PATH_LOCKS_GUARD = threading.Lock()
 
 def _path_lock(path: str) -> threading.RLock:
     """One lock per SQLite file in this process: writers of the same file (the service's gearbox
-    threads) queue on it and are woken the moment it is free, where SQLite's own busy handler would
-    poll with sleeps growing to 100 ms -- the tail of the service's latency."""
+    threads) queue on it and are woken the moment it is free instead of polling in SQLite's busy
+    handler, and two of them opening a new file cannot both try to set WAL ("database is locked").
+    (Measured: the service's latency did not change with it; the WAL race was real.)"""
     key = os.path.realpath(path)
     with _PATH_LOCKS_GUARD:
         return _PATH_LOCKS.setdefault(key, threading.RLock())

@@ -395,7 +395,6 @@ class GearboxWorker:
         for name, values in {**scuffing, **twin}.items():
             for r, v in zip(records, values.tolist(), strict=True):
                 r[name] = v
-        self.engine.trace = {}  # this batch's limits only (the recording's)
         events = self.engine.process(inputs_from_rows(self.config, records))
         for r in records:
             r["frame"] = f"{r['log']}#{int(r['window'])}"
