@@ -4,13 +4,12 @@ as the frames' ``twin.*`` columns (the alarm engine's twin inputs) and a summary
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from twin.scuffing import RISK_LEVELS, risk_level, scuffing_rating
+from twin.scuffing import RISK_LEVELS, scuffing_ratings
 
 from .config import ConfigError, GearboxConfig
 from .summary import Columns, operating_points
@@ -32,18 +31,10 @@ def scuffing_columns(config: GearboxConfig, df: Columns) -> tuple[dict[str, np.n
     got = operating_points(config, df, geometry.ratio)
     if isinstance(got, list):
         return {}, "the frames lack " + ", ".join(got)
-    torque, speed, oil_temp = got.pinion_torque_nm, got.pinion_speed_rpm, got.oil_temp_c
-    g = geometry.bevel_geometry()
-    out = {c: np.full(len(torque), math.nan) for c in SCUFFING_COLUMNS}
-    for i, (tq, n, temp) in enumerate(zip(torque.tolist(), speed.tolist(), oil_temp.tolist(), strict=True)):
-        if not (tq > 0 and n > 0 and math.isfinite(temp)):
-            continue
-        r = scuffing_rating(g, material, config.oil, pinion_torque_nm=tq, pinion_speed_rpm=n, oil_temp_c=temp)
-        out["twin.s_b"][i] = r.safety
-        out["twin.contact_temp_c"][i] = r.contact_temp_max_c
-        out["twin.flash_temp_max_k"][i] = r.flash_max_k
-        out["twin.bulk_temp_c"][i] = r.bulk_temp_c
-        out["twin.risk_level"][i] = RISK_LEVELS.index(risk_level(r.safety))
+    r = scuffing_ratings(geometry.bevel_geometry(), material, config.oil, pinion_torque_nm=got.pinion_torque_nm,
+                         pinion_speed_rpm=got.pinion_speed_rpm, oil_temp_c=got.oil_temp_c)  # fmt: skip
+    out = {"twin.s_b": r.safety, "twin.contact_temp_c": r.contact_temp_max_c, "twin.flash_temp_max_k": r.flash_max_k,
+           "twin.bulk_temp_c": r.bulk_temp_c, "twin.risk_level": r.risk_index}  # fmt: skip
     return out, None
 
 

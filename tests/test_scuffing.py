@@ -13,7 +13,7 @@ import pytest
 from monitor.cli import main
 from monitor.config import builtin_configs, load_config
 from monitor.simulate import RUN_EPOCH_NS, rig_run_spec, simulate_to_log
-from twin.scuffing import Lubricant, blok_flash_temperature_k, risk_level, scuffing_rating
+from twin.scuffing import RISK_LEVELS, Lubricant, blok_flash_temperature_k, risk_level, scuffing_rating, scuffing_ratings
 
 RIG = builtin_configs()["scuffing-rig"]
 
@@ -36,6 +36,35 @@ def test_scuffing_temperature_and_risk_levels():
     assert Lubricant(fzg_load_stage=8).scuffing_temp_c == pytest.approx(224.0)
     assert Lubricant(fzg_load_stage=12).scuffing_temp_c == pytest.approx(404.0)
     assert [risk_level(s) for s in (0.9, 1.2, 1.7, 2.5, math.inf)] == ["critical", "high", "elevated", "low", "low"]
+
+
+def test_the_array_rating_rates_each_point_alone_and_skips_the_unrated():
+    """An analysis rates all its windows in one call: each row must be the point's own rating (no
+    mixing between rows), points without load, speed or oil temperature NaN, the risk index
+    risk_level's at and around its 1 / 1.5 / 2 boundaries."""
+    cfg = load_config(RIG)
+    drawing, material, _, _ = cfg.twin_parts()
+    g, oil = drawing.bevel_geometry(), Lubricant(fzg_load_stage=6)  # theta_S 161 degC: every level is reached
+    torque = np.array([20.0, 0.0, 100.0, 60.0, 60.0, 100.0, 100.0, -5.0])
+    speed = np.array([800.0, 1200.0, 1200.0, 400.0, 1200.0, 1200.0, 1200.0, 1200.0])
+    temp = np.array([40.0, 60.0, 40.0, math.nan, 60.0, 80.0, 20.0, 60.0])
+    r = scuffing_ratings(g, material, oil, pinion_torque_nm=torque, pinion_speed_rpm=speed, oil_temp_c=temp)
+    rated = [0, 2, 4, 5, 6]
+    assert np.isnan(r.safety[[1, 3, 7]]).all() and np.isnan(r.risk_index[[1, 3, 7]]).all()
+    for i in rated:
+        one = scuffing_rating(g, material, oil, pinion_torque_nm=torque[i], pinion_speed_rpm=speed[i], oil_temp_c=temp[i])
+        assert r.safety[i] == pytest.approx(one.safety, rel=1e-12)
+        assert r.contact_temp_max_c[i] == pytest.approx(one.contact_temp_max_c, rel=1e-12)
+        assert r.flash_max_k[i] == pytest.approx(one.flash_max_k, rel=1e-12)
+        assert RISK_LEVELS[int(r.risk_index[i])] == risk_level(one.safety)
+    assert {RISK_LEVELS[int(r.risk_index[i])] for i in rated} == set(RISK_LEVELS)  # the points span the levels
+    # the boundaries themselves: S_B exactly 1, 1.5, 2 belong to the level above, as risk_level says
+    from twin.scuffing import ScuffingRatings
+
+    s = np.array([0.999, 1.0, 1.499, 1.5, 1.999, 2.0, math.inf, math.nan])
+    idx = ScuffingRatings(s, s, s, s).risk_index
+    assert [RISK_LEVELS[int(k)] for k in idx[:-1]] == [risk_level(float(v)) for v in s[:-1]]
+    assert math.isnan(idx[-1])
 
 
 def test_flash_temperature_along_the_path_matches_a_hand_computation():

@@ -45,9 +45,11 @@ __all__ = [
     "RISK_LEVELS",
     "Lubricant",
     "ScuffingRating",
+    "ScuffingRatings",
     "blok_flash_temperature_k",
     "risk_level",
     "scuffing_rating",
+    "scuffing_ratings",
 ]
 
 RISK_LEVELS = ("low", "elevated", "high", "critical")
@@ -159,6 +161,66 @@ def scuffing_rating(
     """The flash-temperature rating of the pair at one operating point (module docstring)."""
     if not (pinion_torque_nm > 0 and pinion_speed_rpm > 0):
         raise TwinError("the scuffing rating needs a torque > 0 and a speed > 0")
+    y, flash, friction, bulk, contact, safety = _rate(
+        g, material, oil, np.array([pinion_torque_nm], dtype=float), np.array([pinion_speed_rpm], dtype=float),
+        np.array([oil_temp_c], dtype=float), points,
+    )  # fmt: skip
+    return ScuffingRating(y, flash[0], float(friction[0]), float(bulk[0]), float(contact[0]), oil.scuffing_temp_c, oil_temp_c,
+                          float(safety[0]))  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True)
+class ScuffingRatings:
+    """:func:`scuffing_ratings` of many operating points: one value per point, NaN where a point has
+    no torque or no speed (not rated)."""
+
+    safety: np.ndarray  # S_B
+    contact_temp_max_c: np.ndarray  # theta_B,max
+    flash_max_k: np.ndarray
+    bulk_temp_c: np.ndarray  # theta_M
+
+    @property
+    def risk_index(self) -> np.ndarray:
+        """Each point's index in :data:`RISK_LEVELS` (:func:`risk_level`, NaN where not rated)."""
+        s = self.safety
+        index = np.select([s < 1.0, s < 1.5, s < 2.0], [3.0, 2.0, 1.0], default=0.0)
+        return np.where(np.isnan(s), math.nan, index)
+
+
+def scuffing_ratings(
+    g: BevelGeometry,
+    material: GearMaterial,
+    oil: Lubricant,
+    *,
+    pinion_torque_nm: np.ndarray,
+    pinion_speed_rpm: np.ndarray,
+    oil_temp_c: np.ndarray,
+    points: int = 41,
+) -> ScuffingRatings:
+    """:func:`scuffing_rating` of each operating point at once (the same formulas on arrays: an
+    analysis's thousands of windows in milliseconds); points without a torque > 0, a speed > 0 and
+    a finite oil temperature are NaN."""
+    torque, speed, temp = (np.asarray(a, dtype=float).ravel() for a in (pinion_torque_nm, pinion_speed_rpm, oil_temp_c))
+    out = [np.full(len(torque), math.nan) for _ in range(4)]
+    rated = (torque > 0) & (speed > 0) & np.isfinite(temp)
+    if rated.any():
+        _, flash, _, bulk, contact, safety = _rate(g, material, oil, torque[rated], speed[rated], temp[rated], points)
+        for column, values in zip(out, (safety, contact, np.max(flash, axis=1), bulk), strict=True):
+            column[rated] = values
+    return ScuffingRatings(*out)
+
+
+def _rate(
+    g: BevelGeometry,
+    material: GearMaterial,
+    oil: Lubricant,
+    torque: np.ndarray,
+    speed: np.ndarray,
+    oil_temp: np.ndarray,
+    points: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The module docstring's formulas at each operating point (one row of `flash` per point): the
+    path y, theta_fl(y), mu_m, theta_M, theta_B,max and S_B."""
     rv1, rv2 = g.virtual_radii_m
     ra1, ra2 = g.virtual_tip_radii_m
     at, bb = g.transverse_pressure_angle_rad, g.virtual_base_helix_rad
@@ -168,10 +230,10 @@ def scuffing_rating(
     rho_1e = math.sqrt(ra1 * ra1 - rb1 * rb1)
     y = np.linspace(0.0, rho_1e - rho_1a, points)
     rho1, rho2 = rho_1a + y, t1t2 - rho_1a - y
-    v_t = 2.0 * math.pi * pinion_speed_rpm / 60.0 * g.mean_pitch_radii_m[0]
+    v_t = (2.0 * math.pi / 60.0 * g.mean_pitch_radii_m[0]) * speed[:, None]
     v1, v2 = v_t / rv1 * rho1, v_t / rv2 * rho2
     red = rho1 * rho2 / (rho1 + rho2) / math.cos(bb)  # normal section
-    w_bt = pinion_torque_nm / g.mean_pitch_radii_m[0] / g.effective_face_width_m  # N/m
+    w_bt = torque[:, None] / g.mean_pitch_radii_m[0] / g.effective_face_width_m  # N/m
     w_n = _load_sharing(y, g.transverse_contact_ratio, g.face_contact_ratio, g.transverse_base_pitch_m)
     w_n = w_n * w_bt / (math.cos(at) * math.cos(bb))
     e_r = material.youngs_modulus_pa / (1.0 - material.poisson_ratio**2)
@@ -183,8 +245,9 @@ def scuffing_rating(
     slip = np.abs(np.sqrt(v1) - np.sqrt(v2))
     flash = 1.11 * friction * w_n * slip / (b_m * np.sqrt(2.0 * b_h))
     x_s = 1.2 if oil.spray else 1.0
-    bulk = oil_temp_c + 0.47 * x_s * 1.0 * float(np.mean(flash))  # X_mp = 1: one mesh per gear
-    contact = bulk + float(np.max(flash))
+    bulk = oil_temp + 0.47 * x_s * 1.0 * np.mean(flash, axis=1)  # X_mp = 1: one mesh per gear
+    contact = bulk + np.max(flash, axis=1)
     theta_s = oil.scuffing_temp_c
-    safety = (theta_s - oil_temp_c) / (contact - oil_temp_c) if contact > oil_temp_c else math.inf
-    return ScuffingRating(y, flash, friction, bulk, contact, theta_s, oil_temp_c, safety)
+    with np.errstate(divide="ignore"):
+        safety = np.where(contact > oil_temp, (theta_s - oil_temp) / (contact - oil_temp), math.inf)
+    return y, flash, friction[:, 0], bulk, contact, safety
