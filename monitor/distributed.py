@@ -4,7 +4,9 @@ Each log is one task: :func:`monitor.offline.analyze_log` on a worker process gi
 frames, data quality, spectra and pipeline report, and the client does the rest exactly as the
 serial path does (the table in the logs' order, the scuffing rating and the Kalman twin over all
 frames in time order, the alarms, the summary and the report), so the outputs are the same files,
-bit for bit (tested). A log whose task fails -- a file that vanished, a reader's fault -- is
+bit for bit (tested). The report's figures are drawn on the workers too (:class:`DaskSession`),
+those of the indicators while the client runs the twin: on two cores the client's serial part
+would otherwise leave one idle for seconds. A log whose task fails -- a file that vanished, a reader's fault -- is
 reported with its error and left out; the others finish. A worker lost mid-task has its task run
 again elsewhere (Dask's scheduler; ``retries`` covers a task that raised from a lost resource).
 
@@ -19,11 +21,13 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import threading
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["DistributedRun", "analyze_distributed"]
+__all__ = ["DaskSession", "DistributedRun", "analyze_distributed"]
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,164 @@ def _warm() -> str:
     return str(os.getpid())
 
 
+def _warm_figures() -> str:
+    """Import matplotlib and draw a first figure (fonts, the Agg canvas) in this worker process, so
+    the report's figures later cost only their drawing."""
+    from matplotlib.figure import Figure
+
+    from twin.plots import png
+
+    fig = Figure(figsize=(2, 1.5))
+    fig.subplots().plot([0.0, 1.0], label="warm")
+    png(fig)
+    return str(os.getpid())
+
+
+START_METHOD_VARIABLE = "GEARWATCH_DASK_START_METHOD"
+
+
+def start_method() -> str:
+    """How our LocalCluster starts its worker processes: ``fork`` on Linux, ``spawn`` elsewhere, or
+    what ``$GEARWATCH_DASK_START_METHOD`` says (fork, forkserver or spawn).
+
+    Forked workers start with this process's modules imported and its compiled kernels loaded, and
+    they end without a second interpreter shutdown: on this 2-core machine the cluster started in
+    0.09 s against 1.54 s spawned and closed in 0.02 against 0.41-0.55 s (measured), and the 64-log
+    campaign bench went from 26.2 to 23.4 s. Dask's default is spawn because a fork copies a process
+    whose other threads may hold locks; here they are Dask's own, waiting, when its event loop forks.
+    ``spawn`` is the safe choice where that is in doubt (e.g. after numba's parallel kernels ran
+    threads in this process) and the only one off Linux."""
+    chosen = os.environ.get(START_METHOD_VARIABLE, "").strip().lower()
+    if chosen:
+        if chosen not in ("fork", "forkserver", "spawn"):
+            raise ValueError(f"${START_METHOD_VARIABLE} must be fork, forkserver or spawn (got {chosen!r})")
+        return chosen
+    return "fork" if sys.platform.startswith("linux") else "spawn"
+
+
+class DaskSession:
+    """A Dask cluster held for one ``analyze``: the logs' tasks (:meth:`analyze`), then the report's
+    figures (:meth:`submit`) while the client runs the twin, then :meth:`release` once nothing more
+    is sent, so the cluster shuts down while the client writes the files.
+
+    With `scheduler` None, a ``LocalCluster`` of `workers` single-threaded processes on 127.0.0.1
+    (module docstring); else a client of the running cluster at `scheduler`.
+    """
+
+    def __init__(self, *, workers: int | None = None, scheduler: str | None = None) -> None:
+        import dask
+        from dask.distributed import Client, LocalCluster
+
+        self.cluster: Any = None
+        if scheduler is None:
+            env = {"NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", "")}
+            method = start_method()
+            # Dask's nannies set MALLOC_TRIM_THRESHOLD_ to 64 KiB so workers hand memory back, which
+            # makes glibc map and unmap every window's arrays: the same analysis ran 1.8x slower in a
+            # spawned worker than in one process (measured). 128 MiB keeps the allocations in the heap;
+            # and as setting it switches off glibc's adaptive mmap threshold, that is set too (32 MiB,
+            # its ceiling): with the trim threshold alone the tasks still took 24 % more CPU (measured).
+            # A forked worker keeps this process's allocator as it is (glibc reads them at start-up).
+            # Dask's statistical profiler (a stack sample every 10 ms) is off: nobody sees it here, and
+            # it cost 9 % of the tasks' time (measured).
+            settings = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 << 20,
+                        "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 << 20,
+                        "distributed.worker.profile.enabled": False,
+                        "distributed.worker.multiprocessing-method": method}  # fmt: skip
+            with dask.config.set(settings), warnings.catch_warnings():
+                # Python >= 3.12 warns of fork() in a process with threads (Dask's event loop forks);
+                # the other threads wait on events and hold no lock then (start_method)
+                warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
+                self.cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                            dashboard_address=None, silence_logs=logging.CRITICAL,
+                                            env={k: v for k, v in env.items() if v})  # fmt: skip
+        try:
+            self.client = Client(self.cluster if self.cluster is not None else scheduler)
+        except BaseException:
+            if self.cluster is not None:
+                self.cluster.close()
+            raise
+        self.address = str(self.client.scheduler.address) if self.client.scheduler is not None else str(scheduler)
+        self._closing: threading.Thread | None = None
+
+    def __enter__(self) -> DaskSession:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def analyze(
+        self,
+        analyze: Callable[..., Any],
+        logs: list[str],
+        config: Any,
+        options: Any,
+        *,
+        constant_speed_rpm: float | None = None,
+        progress: bool = False,
+        retries: int = 2,
+        on_done: Callable[[int], None] | None = None,
+    ) -> DistributedRun:
+        """``analyze(log, config, options=..., constant_speed_rpm=...)`` (:func:`monitor.offline.analyze_log`)
+        of each of `logs`, one task each (module docstring)."""
+        from dask.distributed import as_completed
+
+        client = self.client
+        workers = list(client.run(_warm))
+        futures = {
+            client.submit(analyze, log, config, options=options, constant_speed_rpm=constant_speed_rpm,
+                          key=f"gearwatch-analyze-{i}", retries=retries, pure=False): i
+            for i, log in enumerate(logs)
+        }  # fmt: skip
+        # each worker imports matplotlib once it has no log left (the tail, where the other still
+        # reads its last log), not while the logs wait
+        warm = [client.submit(_warm_figures, workers=[w], priority=-1, pure=False) for w in workers]
+        results: list[Any] = [None] * len(logs)
+        failures: list[str] = []
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=len(logs), unit="log", desc=f"analyzing on {len(workers)} Dask worker(s)", file=sys.stderr, leave=False
+            )
+        for fut in as_completed(list(futures)):
+            i = futures[fut]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:  # one log's failure is reported; the others go on
+                failures.append(f"{logs[i]}: {type(exc).__name__}: {exc}")
+            if bar is not None:
+                bar.update(1)
+            if on_done is not None:
+                on_done(i)
+        if bar is not None:
+            bar.close()
+        del warm  # not waited for: a worker that had no time for it imports matplotlib with its first figure
+        return DistributedRun([r for r in results if r is not None], sorted(failures), len(workers), self.address)
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
+        """Run ``fn(*args)`` on the cluster; the returned function waits for its value."""
+        return self.client.submit(fn, *args, pure=False).result
+
+    def release(self) -> None:
+        """Nothing more will be submitted: shut the client (and our cluster) down in the background."""
+        if self._closing is None:
+            self._closing = threading.Thread(target=self._shutdown, name="gearwatch-dask-close", daemon=True)
+            self._closing.start()
+
+    def close(self) -> None:
+        """Shut down (if :meth:`release` has not) and wait until it is done."""
+        self.release()
+        assert self._closing is not None
+        self._closing.join()
+
+    def _shutdown(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
 def analyze_distributed(
     analyze: Callable[..., Any],
     logs: list[str],
@@ -66,58 +228,7 @@ def analyze_distributed(
     retries: int = 2,
     on_done: Callable[[int], None] | None = None,
 ) -> DistributedRun:
-    """``analyze(log, config, options=..., constant_speed_rpm=...)`` (:func:`monitor.offline.analyze_log`)
-    of each of `logs`, one task each on Dask (module docstring)."""
-    import dask
-    from dask.distributed import Client, LocalCluster, as_completed
-
-    cluster = None
-    if scheduler is None:
-        env = {"NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", "")}
-        # Dask's nannies set MALLOC_TRIM_THRESHOLD_ to 64 KiB so workers hand memory back, which
-        # makes glibc map and unmap every window's arrays: the same analysis ran 1.8x slower in a
-        # worker than in one process (measured). 128 MiB keeps the allocations in the heap; and as
-        # setting it switches off glibc's adaptive mmap threshold, that is set too (32 MiB, its
-        # ceiling): with the trim threshold alone the tasks still took 24 % more CPU (measured).
-        # Dask's statistical profiler (a stack sample every 10 ms) is off: nobody sees it here, and
-        # it cost 9 % of the tasks' time (measured).
-        with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 << 20,
-                              "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 << 20,
-                              "distributed.worker.profile.enabled": False}):  # fmt: skip
-            cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.CRITICAL,
-                                   env={k: v for k, v in env.items() if v})  # fmt: skip
-    client = Client(cluster if cluster is not None else scheduler)
-    try:
-        client.run(_warm)
-        n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
-        futures = {
-            client.submit(analyze, log, config, options=options, constant_speed_rpm=constant_speed_rpm,
-                          key=f"gearwatch-analyze-{i}", retries=retries, pure=False): i
-            for i, log in enumerate(logs)
-        }  # fmt: skip
-        results: list[Any] = [None] * len(logs)
-        failures: list[str] = []
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(logs), unit="log", desc=f"analyzing on {n_workers} Dask worker(s)", file=sys.stderr, leave=False)
-        for fut in as_completed(list(futures)):
-            i = futures[fut]
-            try:
-                results[i] = fut.result()
-            except Exception as exc:  # one log's failure is reported; the others go on
-                failures.append(f"{logs[i]}: {type(exc).__name__}: {exc}")
-            if bar is not None:
-                bar.update(1)
-            if on_done is not None:
-                on_done(i)
-        if bar is not None:
-            bar.close()
-        address = str(client.scheduler.address) if client.scheduler is not None else str(scheduler)
-        return DistributedRun([r for r in results if r is not None], sorted(failures), n_workers, address)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    """:meth:`DaskSession.analyze` on a session of its own (closed when the logs are done)."""
+    with DaskSession(workers=workers, scheduler=scheduler) as session:
+        return session.analyze(analyze, logs, config, options, constant_speed_rpm=constant_speed_rpm, progress=progress,
+                               retries=retries, on_done=on_done)  # fmt: skip

@@ -21,12 +21,13 @@ import pandas as pd
 
 from ingest import IngestError, SourceOptions, atomic_write, open_log, publish
 
+from .alarm_report import alarm_timeline_png
 from .alarms.backends import open_store
 from .alarms.inputs import inputs_from_table
 from .alarms.session import AlarmRun, evaluate_alarms
 from .config import GearboxConfig
 from .pipeline import Pipeline
-from .report import write_report
+from .report import figure_jobs, twin_figure_job, write_report
 from .scuffing import scuffing_columns, scuffing_summary
 from .summary import LogAnalysis, frames_table, summarize
 from .twin_run import twin_columns
@@ -225,25 +226,35 @@ def run_analysis(
         results = ResultsMcap(mcap_out, {"gearbox": config.id, "logs": ", ".join(os.path.basename(str(x)) for x in logs)})
     failed: list[str] = []
     analyses = None
+    session = None
     if workers is not None or scheduler is not None:
         if results is not None:
             raise ValueError("--mcap-out copies the raw channels as the logs are read: it runs without --workers/--scheduler")
-        from .distributed import analyze_distributed
+        from .distributed import DaskSession
 
-        run = analyze_distributed(analyze_log, logs, config, options, constant_speed_rpm=constant_speed_rpm, workers=workers,
-                                  scheduler=scheduler, progress=show)  # fmt: skip
-        analyses, failed = run.analyses, run.failures
-        if not analyses:
-            raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(failed))
+        session = DaskSession(workers=workers, scheduler=scheduler)
     try:
-        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed)
+        if session is not None:
+            run = session.analyze(analyze_log, logs, config, options, constant_speed_rpm=constant_speed_rpm, progress=show)
+            analyses, failed = run.analyses, run.failures
+            if not analyses:
+                raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(failed))
+        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed, session)
     except BaseException:
         if results is not None:
             results.abort()
         raise
+    finally:
+        if session is not None:
+            session.close()
     if results is not None:
         results.close()
     return out_doc
+
+
+def _draw_here(draw: Callable[..., Any], *args: Any) -> Callable[[], Any]:
+    """A figure job of the serial path: drawn when its value is asked for."""
+    return lambda: draw(*args)
 
 
 def _run(
@@ -257,6 +268,7 @@ def _run(
     results: Any,
     done: list[LogAnalysis] | None = None,
     failed: list[str] | None = None,
+    session: Any = None,
 ) -> AnalysisOutputs:
     analyses = list(done) if done is not None else []
     sink = results.item if results is not None else None
@@ -272,10 +284,16 @@ def _run(
         raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(_why_no_windows(a, config) for a in analyses))
     unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0] + list(failed or [])
     table = frames_table(analyses)
+    # the figures: those of the indicators now, the twin's and the alarms' once they exist; on
+    # --workers they are drawn on the cluster while this process goes on (monitor.distributed)
+    draw = session.submit if session is not None else _draw_here
+    figures = [(name, draw(fn, *args)) for name, fn, args in figure_jobs(config, analyses, table)]
     scuffing, why_not = scuffing_columns(config, table)
     table = table.assign(**scuffing) if scuffing else table
     twin, twin_summary = twin_columns(config, table, progress=show)
     table = table.assign(**twin) if twin else table
+    name, fn, args = twin_figure_job(config, table)
+    figures.append((name, draw(fn, *args)))
     summary = summarize(config, analyses, table)
     summary["scuffing"] = scuffing_summary(config, table, why_not)
     summary["twin"] = twin_summary
@@ -288,6 +306,8 @@ def _run(
         if store is not None:
             store.close()
     summary["alarms"] = alarms.to_dict()
+    if alarms.states:
+        figures.append(("alarm timeline", draw(alarm_timeline_png, alarms, int(table["start_ns"].min()))))
     names = {"features": "features.parquet", "summary": "summary.json", "report": "report.html"}
     summary["outputs"] = {k: str(out / v) for k, v in names.items()}
     if results is not None:
@@ -300,7 +320,10 @@ def _run(
     def write(folder: Path) -> None:
         write_features(folder / names["features"], table, config, analyses)
         atomic_write(folder / names["summary"], json.dumps(summary, indent=2))
-        write_report(folder / names["report"], config, analyses, table, summary, alarms)
+        plots = {name: png for name, png in ((name, got()) for name, got in figures) if png is not None}
+        if session is not None:
+            session.release()  # the cluster shuts down while the report is written
+        write_report(folder / names["report"], config, analyses, table, summary, alarms, plots)
 
     _publish(out, write)
     return AnalysisOutputs(

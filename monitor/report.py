@@ -7,6 +7,7 @@ import html
 import json
 import math
 import os
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -19,13 +20,13 @@ from features.severity import ISO20816_3_ZONES
 from ingest import atomic_write
 from twin.plots import png as png_bytes
 
-from .alarm_report import alarm_section
+from .alarm_report import alarm_section, alarm_timeline_png
 from .alarms.session import AlarmRun
 from .config import GearboxConfig
 from .pipeline import column_for
 from .summary import LogAnalysis, quality_notes
 
-__all__ = ["render_plots", "write_report"]
+__all__ = ["FigureJob", "figure_jobs", "render_plots", "twin_figure_job", "write_report"]
 
 
 def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
@@ -36,96 +37,134 @@ def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], *
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
-def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, bytes]:
-    """The report's figures as PNG bytes, by name."""
-    plots: dict[str, bytes] = {}
+FigureJob = tuple[str, Callable[..., "bytes | None"], tuple[Any, ...]]
+
+
+def _columns(df: pd.DataFrame, *names: str) -> pd.DataFrame:
+    """The columns of `df` a figure draws (those present), so a figure job is cheap to send to
+    another process (the whole table is hundreds of columns)."""
+    return df[[c for c in dict.fromkeys(names) if c in df]]
+
+
+def figure_jobs(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> list[FigureJob]:
+    """The report's figures of each accelerometer as jobs, in the report's order: (name, function,
+    arguments); the function called with its arguments gives the PNG bytes, or None when the data
+    do not make the figure. The arguments hold only what the figure draws: ``analyze --workers``
+    renders the jobs on the Dask workers while the client runs the twin."""
+    jobs: list[FigureJob] = []
     temps = [column_for(s) for s in config.sensors_of("temperature") if column_for(s) in df]
     for s in config.sensors_of("accelerometer"):
         ch = s.name
         if f"{ch}.rms" not in df or not len(df):
             continue
-        t = df["time_s"].to_numpy()
-        fig, ax = _subplots(figsize=(9, 3.6))
-        ax.plot(t, df[f"{ch}.rms"], label="RMS", color="C0")
-        ax.plot(t, df[f"{ch}.sd"], label="SD", color="C1", linestyle="--")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("acceleration (m/s²)")
-        ax.grid(alpha=0.3)
-        if temps:
-            ax2 = ax.twinx()
-            for j, tc in enumerate(temps):
-                ax2.plot(t, df[tc], color=f"C{3 + j}", alpha=0.6, label=tc)
-            ax2.set_ylabel("temperature (°C)")
-            lines = ax.get_lines() + ax2.get_lines()
-            ax.legend(lines, [str(ln.get_label()) for ln in lines], loc="upper left", fontsize=8)
-        else:
-            ax.legend(loc="upper left", fontsize=8)
-        ax.set_title(f"{ch}: RMS and SD per {config.analysis.window_s:g} s window")
-        plots[f"{ch}-rms-time"] = png_bytes(fig)
-
+        rms, sd = f"{ch}.rms", f"{ch}.sd"
+        jobs.append((f"{ch}-rms-time", _rms_time_plot, (config, _columns(df, "time_s", rms, sd, *temps), ch, temps)))
         if temps:
             tc = next((c for c in temps if "oil" in c), temps[0])
-            fig, ax = _subplots(figsize=(6.5, 4))
-            x = df[tc].to_numpy(dtype=float)
-            for ind, color, marker in (("rms", "C0", "o"), ("sd", "C1", "s")):
-                y = df[f"{ch}.{ind}"].to_numpy(dtype=float)
-                ax.scatter(x, y, s=10, color=color, marker=marker, alpha=0.6, label=ind.upper())
-                good = np.isfinite(x) & np.isfinite(y)
-                if good.sum() >= 3 and np.ptp(x[good]) > 0:
-                    k, b = np.polyfit(x[good], y[good], 1)
-                    xs = np.linspace(x[good].min(), x[good].max(), 2)
-                    ax.plot(xs, k * xs + b, color=color, linewidth=1)
-            ax.set_xlabel(f"{tc} (°C)")
-            ax.set_ylabel("acceleration (m/s²)")
-            ax.set_title(f"{ch}: RMS and SD against temperature")
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-            plots[f"{ch}-rms-temperature"] = png_bytes(fig)
-
+            jobs.append((f"{ch}-rms-temperature", _rms_temperature_plot, (_columns(df, tc, rms, sd), ch, tc)))
         owners = [a for a in analyses if ch in a.spectra and a.spectra[ch].count]
         if owners:
             sp = owners[0].spectra[ch]
             mesh_col = f"{ch}.mesh_expected_hz"
             mesh = float(np.nanmedian(df[mesh_col])) if mesh_col in df and df[mesh_col].notna().any() else math.nan
             top = min(sp.freq_hz[-1], (config.analysis.n_harmonics + 1.5) * mesh if np.isfinite(mesh) else sp.freq_hz[-1])
-            sel = sp.freq_hz <= top
-            fig, ax = _subplots(figsize=(9, 3.8))
-            ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
-            if np.isfinite(mesh):
-                for h in range(1, config.analysis.n_harmonics + 1):
-                    ax.axvline(h * mesh, color="C3", alpha=0.5, linestyle=":")
-                    ax.text(h * mesh, ax.get_ylim()[1], f"{h}×", color="C3", ha="center", va="bottom", fontsize=8)
-            ax.axvspan(800, 1200, color="C2", alpha=0.08, label="800–1200 Hz (paper b)")
-            ax.set_xlabel("frequency (Hz)")
-            ax.set_ylabel("amplitude (m/s²)")
-            ax.set_title(f"{ch}: mean amplitude spectrum, mesh harmonics of {mesh:.2f} Hz marked", pad=14)
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=8, loc="upper right")
-            plots[f"{ch}-spectrum"] = png_bytes(fig)
-
+            jobs.append((f"{ch}-spectrum", _spectrum_plot, (config, sp, mesh, top, ch)))
             if sp.spectrogram_db:
-                z = np.array(sp.spectrogram_db).T
-                f = sp.spectrogram_freq_hz
-                ts = (np.array(sp.spectrogram_t_ns) - sp.spectrogram_t_ns[0]) / 1e9
-                fsel = f <= top
-                fig, ax = _subplots(figsize=(9, 3.8))
-                vmax = float(np.max(z[fsel]))
-                mesh_img = ax.pcolormesh(ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
-                fig.colorbar(mesh_img, ax=ax, label="power (dB re 1 (m/s²)²)")
-                ax.set_xlabel("window start (s)")
-                ax.set_ylabel("frequency (Hz)")
-                ax.set_title(f"{ch}: spectrogram ({config.analysis.window_s:g} s Hann windows)")
-                plots[f"{ch}-spectrogram"] = png_bytes(fig)
-            order_map = _order_map_plot(config, sp, df[df["log"] == os.path.basename(owners[0].path)], ch)
-            if order_map is not None:
-                plots[f"{ch}-order-map"] = order_map
-        diag = _diagnostics_plot(config, df, ch)
-        if diag is not None:
-            plots[f"{ch}-diagnostics"] = diag
-    twin = _twin_plot(config, df) if config.sensors_of("accelerometer") else None
-    if twin is not None:
-        plots["twin-stiffness-scuffing"] = twin
+                jobs.append((f"{ch}-spectrogram", _spectrogram_plot, (config, sp, top, ch)))
+            own = df[df["log"] == os.path.basename(owners[0].path)]
+            jobs.append((f"{ch}-order-map", _order_map_plot, (config, sp, _columns(own, "speed_rad_s"), ch)))
+        jobs.append((f"{ch}-diagnostics", _diagnostics_plot, (config, _columns(df, "time_s", *_diagnostics_columns(df, ch)), ch)))
+    return jobs
+
+
+def twin_figure_job(config: GearboxConfig, df: pd.DataFrame) -> FigureJob:
+    """The twin's figure as a job (:func:`figure_jobs`): it needs the twin's columns."""
+    accels = config.sensors_of("accelerometer")
+    rms = [f"{accels[0].name}.rms"] if accels else []
+    twin_cols = [str(c) for c in df if str(c).startswith("twin.")] if accels else []
+    return "twin-stiffness-scuffing", _twin_plot, (config, _columns(df, "end_ns", "time_s", *rms, *twin_cols))
+
+
+def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, bytes]:
+    """The report's figures as PNG bytes, by name."""
+    plots: dict[str, bytes] = {}
+    for name, draw, args in [*figure_jobs(config, analyses, df), twin_figure_job(config, df)]:
+        png = draw(*args)
+        if png is not None:
+            plots[name] = png
     return plots
+
+
+def _rms_time_plot(config: GearboxConfig, df: pd.DataFrame, ch: str, temps: list[str]) -> bytes:
+    t = df["time_s"].to_numpy()
+    fig, ax = _subplots(figsize=(9, 3.6))
+    ax.plot(t, df[f"{ch}.rms"], label="RMS", color="C0")
+    ax.plot(t, df[f"{ch}.sd"], label="SD", color="C1", linestyle="--")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("acceleration (m/s²)")
+    ax.grid(alpha=0.3)
+    if temps:
+        ax2 = ax.twinx()
+        for j, tc in enumerate(temps):
+            ax2.plot(t, df[tc], color=f"C{3 + j}", alpha=0.6, label=tc)
+        ax2.set_ylabel("temperature (°C)")
+        lines = ax.get_lines() + ax2.get_lines()
+        ax.legend(lines, [str(ln.get_label()) for ln in lines], loc="upper left", fontsize=8)
+    else:
+        ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"{ch}: RMS and SD per {config.analysis.window_s:g} s window")
+    return png_bytes(fig)
+
+
+def _rms_temperature_plot(df: pd.DataFrame, ch: str, tc: str) -> bytes:
+    fig, ax = _subplots(figsize=(6.5, 4))
+    x = df[tc].to_numpy(dtype=float)
+    for ind, color, marker in (("rms", "C0", "o"), ("sd", "C1", "s")):
+        y = df[f"{ch}.{ind}"].to_numpy(dtype=float)
+        ax.scatter(x, y, s=10, color=color, marker=marker, alpha=0.6, label=ind.upper())
+        good = np.isfinite(x) & np.isfinite(y)
+        if good.sum() >= 3 and np.ptp(x[good]) > 0:
+            k, b = np.polyfit(x[good], y[good], 1)
+            xs = np.linspace(x[good].min(), x[good].max(), 2)
+            ax.plot(xs, k * xs + b, color=color, linewidth=1)
+    ax.set_xlabel(f"{tc} (°C)")
+    ax.set_ylabel("acceleration (m/s²)")
+    ax.set_title(f"{ch}: RMS and SD against temperature")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return png_bytes(fig)
+
+
+def _spectrum_plot(config: GearboxConfig, sp: SpectrumSummary, mesh: float, top: float, ch: str) -> bytes:
+    sel = sp.freq_hz <= top
+    fig, ax = _subplots(figsize=(9, 3.8))
+    ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
+    if np.isfinite(mesh):
+        for h in range(1, config.analysis.n_harmonics + 1):
+            ax.axvline(h * mesh, color="C3", alpha=0.5, linestyle=":")
+            ax.text(h * mesh, ax.get_ylim()[1], f"{h}×", color="C3", ha="center", va="bottom", fontsize=8)
+    ax.axvspan(800, 1200, color="C2", alpha=0.08, label="800–1200 Hz (paper b)")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("amplitude (m/s²)")
+    ax.set_title(f"{ch}: mean amplitude spectrum, mesh harmonics of {mesh:.2f} Hz marked", pad=14)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="upper right")
+    return png_bytes(fig)
+
+
+def _spectrogram_plot(config: GearboxConfig, sp: SpectrumSummary, top: float, ch: str) -> bytes:
+    z = np.array(sp.spectrogram_db).T
+    f = sp.spectrogram_freq_hz
+    ts = (np.array(sp.spectrogram_t_ns) - sp.spectrogram_t_ns[0]) / 1e9
+    fsel = f <= top
+    fig, ax = _subplots(figsize=(9, 3.8))
+    vmax = float(np.max(z[fsel]))
+    mesh_img = ax.pcolormesh(ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
+    fig.colorbar(mesh_img, ax=ax, label="power (dB re 1 (m/s²)²)")
+    ax.set_xlabel("window start (s)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_title(f"{ch}: spectrogram ({config.analysis.window_s:g} s Hann windows)")
+    return png_bytes(fig)
 
 
 def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
@@ -204,13 +243,19 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
     return png_bytes(fig)
 
 
+def _diagnostics_columns(df: pd.DataFrame, ch: str) -> list[str]:
+    """The columns of `ch` that :func:`_diagnostics_plot` draws (those in `df`)."""
+    gear = [f"{ch}.{sh}_{k}" for sh in ("pinion", "gear") for k in ("fm4", "na4", "m6a")]
+    return [c for c in (f"{ch}.velocity_rms_mm_s", *gear, f"{ch}.mesh_shift_rel", f"{ch}.resonance_hz") if c in df]
+
+
 def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes | None:
     """Severity against its ISO zones, gear indicators of both shafts, mesh and resonance shift."""
     t = df["time_s"].to_numpy()
     panels = []
     if f"{ch}.velocity_rms_mm_s" in df:
         panels.append("severity")
-    gear_cols = [c for c in (f"{ch}.{sh}_{k}" for sh in ("pinion", "gear") for k in ("fm4", "na4", "m6a")) if c in df]
+    gear_cols = [c for c in _diagnostics_columns(df, ch) if c.endswith(("_fm4", "_na4", "_m6a"))]
     if gear_cols:
         panels.append("gear")
     if f"{ch}.mesh_shift_rel" in df:
@@ -255,7 +300,7 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
         ax.grid(alpha=0.3, which="both")
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    return png_bytes(fig)
+    return png_bytes(fig, tight=False)
 
 
 _CAPTIONS = {
@@ -299,9 +344,17 @@ def write_report(
     df: pd.DataFrame,
     summary: dict[str, object],
     alarms: AlarmRun | None = None,
+    plots: Mapping[str, bytes] | None = None,
 ) -> Path:
-    """Write the self-contained HTML report to `path`."""
-    plots = render_plots(config, analyses, df)
+    """Write the self-contained HTML report to `path`; with `plots` (the figures by name, the alarm
+    timeline under ``"alarm timeline"``, as ``analyze --workers`` renders them) none is drawn here."""
+    t0_ns = int(df["start_ns"].min()) if len(df) else 0
+    if plots is None:
+        plots = render_plots(config, analyses, df)
+        timeline = alarm_timeline_png(alarms, t0_ns) if alarms is not None and alarms.states else None
+    else:
+        plots = dict(plots)
+        timeline = plots.pop("alarm timeline", None)
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'>",
         f"<title>gearwatch report: {html.escape(config.id)}</title>",
@@ -394,7 +447,7 @@ def write_report(
                     f"{fit.get('rms_rise_per_40k_pct', float('nan')):+.2f} % per 40 K, SD "
                     f"{fit.get('sd_rise_per_40k_pct', float('nan')):+.2f} % per 40 K.</p>"
                 )
-    parts += alarm_section(alarms, int(df["start_ns"].min()) if len(df) else 0)
+    parts += alarm_section(alarms, t0_ns, timeline)
     parts.append("<h2>Plots</h2>")
     for name, png in plots.items():
         b64 = base64.b64encode(png).decode("ascii")

@@ -31,8 +31,12 @@ def _outputs(folder):
     return (folder / "features.parquet").read_bytes(), summary
 
 
-def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path):
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path, monkeypatch, method):
+    from monitor.distributed import START_METHOD_VARIABLE
     from monitor.offline import run_analysis
+
+    monkeypatch.setenv(START_METHOD_VARIABLE, method)  # forked workers (Linux's default) and spawned ones
 
     serial = run_analysis(logs, rig_config, tmp_path / "serial", progress=False)
     dask = run_analysis(logs, rig_config, tmp_path / "dask", progress=False, workers=2)
@@ -41,6 +45,26 @@ def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path):
     parquet_b, summary_b = _outputs(tmp_path / "dask")
     assert parquet_a == parquet_b
     assert summary_a == summary_b
+    # the report's figures were drawn on the workers, the serial ones here: the same PNG bytes (the
+    # two reports differ only in the paths of the outputs in their embedded summary)
+    figures = [_figures(folder / "report.html") for folder in (tmp_path / "serial", tmp_path / "dask")]
+    assert len(figures[0]) >= 6 and figures[0] == figures[1]
+
+
+def _figures(report):
+    import re
+
+    return re.findall(r"<img alt='([^']+)' src='data:image/png;base64,([^']+)'", report.read_text())
+
+
+def test_the_workers_start_method_is_checked(monkeypatch):
+    from monitor.distributed import START_METHOD_VARIABLE, start_method
+
+    monkeypatch.setenv(START_METHOD_VARIABLE, "Spawn ")
+    assert start_method() == "spawn"
+    monkeypatch.setenv(START_METHOD_VARIABLE, "threads")
+    with pytest.raises(ValueError, match=r"fork, forkserver or spawn.*'threads'"):
+        start_method()
 
 
 def test_one_bad_log_is_reported_and_the_others_finish_on_a_running_cluster(logs, rig_config, tmp_path, capsys):

@@ -23,10 +23,14 @@ def figure(nrows: int, ncols: int, size: tuple[float, float], **kwargs: Any) -> 
     return fig, axes
 
 
-def png(fig: Any, *, dpi: int = 110) -> bytes:
-    """The figure as PNG bytes."""
+def png(fig: Any, *, dpi: int = 110, tight: bool | None = None) -> bytes:
+    """The figure as PNG bytes, cropped to what it draws (``bbox_inches="tight"``) unless `tight` is
+    False or, with `tight` None, a layout engine already placed everything: cropping draws the
+    figure twice (a third of a many-axes figure's time, measured)."""
+    if tight is None:
+        tight = fig.get_layout_engine() is None
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight" if tight else None)
     return buf.getvalue()
 
 
