@@ -18,6 +18,7 @@ must have gearwatch installed and see the logs at the same paths.
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import sys
@@ -121,6 +122,11 @@ class DaskSession:
                         "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 32 << 20,
                         "distributed.worker.profile.enabled": False,
                         "distributed.worker.multiprocessing-method": method}  # fmt: skip
+            if method == "fork":
+                # the workers' garbage collector then skips what they inherit (copy-on-write pages stay
+                # shared); unfrozen here once they run
+                gc.collect()
+                gc.freeze()
             with dask.config.set(settings), warnings.catch_warnings():
                 # Python >= 3.12 warns of fork() in a process with threads (Dask's event loop forks);
                 # the other threads wait on events and hold no lock then (start_method)
@@ -128,6 +134,7 @@ class DaskSession:
                 self.cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
                                             dashboard_address=None, silence_logs=logging.CRITICAL,
                                             env={k: v for k, v in env.items() if v})  # fmt: skip
+            gc.unfreeze()
         try:
             self.client = Client(self.cluster if self.cluster is not None else scheduler)
         except BaseException:
@@ -192,6 +199,32 @@ class DaskSession:
             bar.close()
         del warm  # not waited for: a worker that had no time for it imports matplotlib with its first figure
         return DistributedRun([r for r in results if r is not None], sorted(failures), len(workers), self.address)
+
+    @property
+    def workers(self) -> int:
+        """How many workers the cluster has now."""
+        return max(1, len(self.client.scheduler_info(n_workers=-1)["workers"]))
+
+    def map(self, fn: Callable[..., Any], calls: list[tuple[Any, ...]], *, progress: str | None = None) -> list[Any]:
+        """``[fn(*args) for args in calls]``, one task each, in order; the first failure is raised
+        (a study is only whole with all its values). `progress`: a bar's title on stderr."""
+        from dask.distributed import as_completed
+
+        futures = [self.client.submit(fn, *args, pure=False, retries=2) for args in calls]
+        bar = None
+        if progress is not None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(futures), desc=progress, file=sys.stderr, leave=False)
+        try:
+            for fut in as_completed(futures):
+                fut.result()  # raises the first failure
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+        return [fut.result() for fut in futures]
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
         """Run ``fn(*args)`` on the cluster; the returned function waits for its value."""

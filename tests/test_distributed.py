@@ -132,3 +132,23 @@ def test_a_task_whose_worker_dies_runs_again_elsewhere(logs, rig_config, tmp_pat
     assert [a.path for a in run.analyses] == logs
     for a, b in zip(run.analyses, serial, strict=True):
         assert [f.to_row() for f in a.frames] == [f.to_row() for f in b.frames]
+
+
+@pytest.mark.parametrize("continuation", [True, False])
+def test_twin_bifurcation_on_dask_is_the_serial_diagram(capsys, continuation):
+    """``twin bifurcation --workers 2``: each direction a task (continuation) or runs of values
+    (none), joined: the same JSON as one process, value for value (paper c's bevel pair, its
+    1-0-0 -> 1-1-0 transition in the range, tests/test_nonlinear.py)."""
+    from monitor.cli import main
+
+    argv = ["twin", "bifurcation", "--range", "0.5:1.6:8", "--directions", "up,down", "--transient", "300",
+            "--record", "30", "--lyapunov", "--json"] + ([] if continuation else ["--no-continuation"])  # fmt: skip
+    docs = []
+    for extra in ([], ["--workers", "2"]):
+        assert main(argv + extra) == 0
+        doc = json.loads(capsys.readouterr().out)
+        doc.pop("elapsed_s")
+        docs.append(doc)
+    assert docs[0] == docs[1]
+    motions = docs[0]["directions"]["up"]["motion"]
+    assert motions[0] == "1-0-0" and "1-1-0" in motions  # the diagram has its transition, not a trivial one

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import fields, replace
 from typing import Any
 
@@ -21,7 +21,17 @@ from .nonlinear import (
     example_differential_bevel,
 )
 
-__all__ = ["MODELS", "SDOF_ALIASES", "bifurcation_sweep", "build_system", "parameter_name", "settings_of"]
+__all__ = [
+    "MODELS",
+    "SDOF_ALIASES",
+    "bifurcation_piece",
+    "bifurcation_pieces",
+    "bifurcation_sweep",
+    "build_system",
+    "join_bifurcations",
+    "parameter_name",
+    "settings_of",
+]
 
 MODELS = ("bevel", "sdof", "lorenz", "duffing")
 # names a user may say for the SDOF oscillator's parameters, as paper c names the bevel's
@@ -77,6 +87,62 @@ def settings_of(system: Any) -> dict[str, Any]:
     return {f.name: getattr(system, f.name) for f in fields(system)}
 
 
-def bifurcation_sweep(system: Any, param: str, lo: float, hi: float, n: int, **options: Any) -> Bifurcation:
-    """:func:`bifurcation_diagram` over `n` values of `param` evenly from `lo` to `hi`."""
-    return bifurcation_diagram(system, param, np.linspace(lo, hi, n), **options)
+def bifurcation_sweep(
+    system: Any,
+    param: str,
+    lo: float,
+    hi: float,
+    n: int,
+    *,
+    run_pieces: Callable[[list[tuple[Any, ...]]], list[Bifurcation]] | None = None,
+    pieces: int = 1,
+    **options: Any,
+) -> Bifurcation:
+    """:func:`bifurcation_diagram` over `n` values of `param` evenly from `lo` to `hi`; with
+    `run_pieces` (e.g. a Dask cluster's map of :func:`bifurcation_piece` over argument tuples) split
+    into :func:`bifurcation_pieces` run there and joined: the same diagram."""
+    values = np.linspace(lo, hi, n)
+    if run_pieces is None:
+        return bifurcation_diagram(system, param, values, **options)
+    directions = tuple(options.pop("directions", ("up",)))
+    continuation = bool(options.get("continuation", True))
+    split = bifurcation_pieces(values, directions, continuation=continuation, pieces=pieces)
+    return join_bifurcations(run_pieces([(system, param, v, d, options) for v, d in split]), continuation=continuation)
+
+
+def bifurcation_pieces(
+    values: np.ndarray, directions: tuple[str, ...], *, continuation: bool, pieces: int
+) -> list[tuple[np.ndarray, tuple[str, ...]]]:
+    """How a sweep splits into independent runs of :func:`bifurcation_diagram`, (values, directions)
+    each, for many processes: with continuation one per direction (each is one chain of states);
+    without, the sorted values cut into at most `pieces` contiguous runs. :func:`join_bifurcations`
+    puts the diagrams back together, equal to the one run's (tested)."""
+    vals = np.sort(np.asarray(values, dtype=float))
+    if continuation:
+        return [(vals, (d,)) for d in directions]
+    return [(chunk, directions) for chunk in np.array_split(vals, max(1, min(pieces, len(vals)))) if len(chunk)]
+
+
+def bifurcation_piece(
+    system: Any, param: str, values: np.ndarray, directions: tuple[str, ...], options: dict[str, Any]
+) -> Bifurcation:
+    """One of :func:`bifurcation_pieces` (a task's work)."""
+    return bifurcation_diagram(system, param, values, directions=directions, **options)  # type: ignore[arg-type]
+
+
+def join_bifurcations(parts: Sequence[Bifurcation], *, continuation: bool) -> Bifurcation:
+    """The diagram of :func:`bifurcation_pieces`'s runs, in their order: their directions side by
+    side (continuation) or their values end to end."""
+    first = parts[0]
+    if continuation:  # one direction each
+        return Bifurcation(
+            first.param, first.values, tuple(d for p in parts for d in p.directions), first.coordinate,
+            np.concatenate([p.points for p in parts]), tuple(c for p in parts for c in p.classes),
+            np.concatenate([p.lyapunov_max for p in parts]), np.concatenate([p.switches for p in parts]),
+        )  # fmt: skip
+    classes = tuple(tuple(c for p in parts for c in p.classes[d]) for d in range(len(first.directions)))
+    return Bifurcation(
+        first.param, np.concatenate([p.values for p in parts]), first.directions, first.coordinate,
+        np.concatenate([p.points for p in parts], axis=1), classes,
+        np.concatenate([p.lyapunov_max for p in parts], axis=1), np.concatenate([p.switches for p in parts], axis=1),
+    )  # fmt: skip

@@ -154,3 +154,12 @@ def write_png(path: str, data: bytes) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(out, data)
     err(f"plot: {out}")
+
+
+def cluster_options(p: argparse.ArgumentParser, what: str) -> None:
+    """``--workers N`` / ``--scheduler tcp://HOST:PORT``: run `what` on Dask (monitor.distributed)."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=positive_int, metavar="N", help=f"run {what} on a local Dask cluster of N worker processes"
+    )
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"run {what} on a running Dask cluster")

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from ._common import UsageError, err, gearbox, positive_int, print_json, setting, sweep_range, write_png
+from ._common import UsageError, cluster_options, err, gearbox, positive_int, print_json, setting, sweep_range, write_png
 
 __all__ = ["register"]
 
@@ -68,6 +69,7 @@ def register(tsub: Any) -> None:
     b.add_argument("--no-continuation", action="store_true", help="start every value from the static state")
     b.add_argument("--lyapunov", action="store_true", help="also compute the largest Lyapunov exponent per value")
     b.add_argument("--plot", metavar="FILE", help="write the diagram as PNG")
+    cluster_options(b, "the values (each direction a task with continuation; runs of values without)")
     b.set_defaults(func=bifurcation, compiles=True)
     ly = tsub.add_parser(
         "lyapunov",
@@ -131,19 +133,7 @@ def bifurcation(args: argparse.Namespace) -> int:
     if param in POSITIVE_PARAMS and not (lo > 0 and hi > 0):
         raise UsageError(f"--range {lo:g}:{hi:g}:{n}: {args.param} must be > 0 at every value (it sets the forcing period)")
     t0 = time.perf_counter()
-    b = setup.bifurcation_sweep(
-        system,
-        param,
-        lo,
-        hi,
-        n,
-        n_transient=args.transient,
-        n_record=args.record,
-        steps_per_period=args.steps,
-        directions=directions,
-        continuation=not args.no_continuation,
-        lyapunov=args.lyapunov,
-    )
+    b = _sweep(args, system, param, directions)
     elapsed = time.perf_counter() - t0
     err(f"{n} values x {len(directions)} direction(s) x {args.transient + args.record} periods in {elapsed:.2f} s")
     if args.plot:
@@ -162,6 +152,27 @@ def bifurcation(args: argparse.Namespace) -> int:
             cells.append(f"{c.label:>9s} sep {c.separations_per_period:4.2f} back {c.back_contacts_per_period:4.2f}{extra}")
         print(f"{v:10.4f}  " + "  ".join(f"{c:>30s}" for c in cells))
     return 0
+
+
+def _sweep(args: argparse.Namespace, system: Any, param: str, directions: tuple[str, ...]) -> Any:
+    """The bifurcation sweep, here (numba's threads) or with --workers/--scheduler on Dask: the same
+    diagram, value for value (tested)."""
+    from twin import nonlinear_setup as setup
+
+    lo, hi, n = args.range
+    options = {"n_transient": args.transient, "n_record": args.record, "steps_per_period": args.steps,
+               "directions": directions, "continuation": not args.no_continuation, "lyapunov": args.lyapunov}  # fmt: skip
+    if not (args.workers or args.scheduler):
+        return setup.bifurcation_sweep(system, param, lo, hi, n, **options)
+    from ..distributed import DaskSession
+
+    with DaskSession(workers=args.workers, scheduler=args.scheduler) as session:
+        bar = f"bifurcation on {session.workers} Dask worker(s)" if sys.stderr.isatty() else None
+
+        def run(calls: list[tuple[Any, ...]]) -> list[Any]:
+            return session.map(setup.bifurcation_piece, calls, progress=bar)
+
+        return setup.bifurcation_sweep(system, param, lo, hi, n, pieces=4 * session.workers, run_pieces=run, **options)
 
 
 def lyapunov(args: argparse.Namespace) -> int:
