@@ -33,17 +33,21 @@ TEMPS = (40.0, 60.0, 80.0)
 CALIBRATION_CASES = ((1200.0, 20.0), (800.0, 20.0))  # two of paper b's six: the light-load ones
 
 
-def _case(config: GearboxConfig, speed: float, torque: float, oil: float, seconds: float, folder: Path) -> tuple[float, float]:
-    """Mean RMS and SD of one simulated run through the analyze path."""
+Cases = Callable[[list[tuple[Any, ...]]], list[tuple[float, float]]]
+
+
+def _case(config: GearboxConfig, speed: float, torque: float, oil: float, seconds: float) -> tuple[float, float]:
+    """Mean RMS and SD of one simulated run through the analyze path (a task of its own: the log
+    lives in a temporary folder of the process that runs it)."""
     from .offline import analyze_log, source_options
     from .simulate import rig_run_spec, simulate_to_log
     from .summary import frames_table
 
-    log = folder / f"case-{speed:g}-{torque:g}-{oil:g}.mcap"
-    simulate_to_log(config, rig_run_spec(config, speed_rpm=speed, torque_nm=torque, oil_temp_c=(oil, oil), duration_s=seconds),
-                    log, model="twin")  # fmt: skip
-    a = analyze_log(log, config, options=source_options(config), keep_spectra=False)
-    log.unlink()
+    with tempfile.TemporaryDirectory(prefix="gearwatch-case-") as tmp:
+        log = Path(tmp) / f"case-{speed:g}-{torque:g}-{oil:g}.mcap"
+        spec = rig_run_spec(config, speed_rpm=speed, torque_nm=torque, oil_temp_c=(oil, oil), duration_s=seconds)
+        simulate_to_log(config, spec, log, model="twin")
+        a = analyze_log(log, config, options=source_options(config), keep_spectra=False)
     df = frames_table([a])
     ch = config.sensors_of("accelerometer")[0].name
     d = df[df["time_s"] >= 1.0] if (df["time_s"] >= 1.0).any() else df
@@ -54,37 +58,43 @@ def _with_e_t(config: GearboxConfig, e_t: float) -> GearboxConfig:
     return dataclasses.replace(config, thermal=config.thermal.with_values(e_t=e_t))
 
 
-def run_campaign(config: GearboxConfig, *, seconds: float = 4.0, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+def run_campaign(
+    config: GearboxConfig,
+    *,
+    seconds: float = 4.0,
+    progress: Callable[[str], None] | None = None,
+    run_cases: Cases | None = None,
+) -> dict[str, Any]:
     """The campaign (module docstring): the calibrated path, every case's RMS and SD, the six
     reported cases' rises beside paper b's with the differences in percentage points, and the
-    400 rpm rises the paper does not report."""
+    400 rpm rises the paper does not report. `run_cases` maps :func:`_case` over argument tuples,
+    in order (``twin campaign --workers``: a Dask cluster's); by default they run here in turn."""
     from scipy.optimize import minimize_scalar
 
     say = progress or (lambda _m: None)
-    with tempfile.TemporaryDirectory(prefix="gearwatch-campaign-") as tmp:
-        folder = Path(tmp)
+    cases: Cases = run_cases or (lambda calls: [_case(*c) for c in calls])
+    ends = (TEMPS[0], TEMPS[-1])
 
-        def rises(cfg: GearboxConfig, speed: float, torque: float) -> tuple[float, float]:
-            (r0, s0), (r1, s1) = (_case(cfg, speed, torque, t, seconds, folder) for t in (TEMPS[0], TEMPS[-1]))
-            return r1 / r0 - 1.0, s1 / s0 - 1.0
+    def cost(log_e_t: float) -> float:
+        cfg = _with_e_t(config, math.exp(log_e_t))
+        say(f"calibrating: E_t = {math.exp(log_e_t):.4g}")
+        got = cases([(cfg, sp, tq, t, seconds) for sp, tq in CALIBRATION_CASES for t in ends])
+        rms = {(key, t): got[2 * i + j][0] for i, key in enumerate(CALIBRATION_CASES) for j, t in enumerate(ends)}
+        return sum((rms[(key, ends[1])] / rms[(key, ends[0])] - 1.0 - PAPER_B_RMS_RISE[key]) ** 2 for key in CALIBRATION_CASES)
 
-        def cost(log_e_t: float) -> float:
-            cfg = _with_e_t(config, math.exp(log_e_t))
-            say(f"calibrating: E_t = {math.exp(log_e_t):.4g}")
-            return sum((rises(cfg, sp, tq)[0] - PAPER_B_RMS_RISE[(sp, tq)]) ** 2 for sp, tq in CALIBRATION_CASES)
-
-        lo, hi, _ = THERMAL_RANGES["e_t"]
-        res = minimize_scalar(cost, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 0.03})
-        e_t = float(min(max(math.exp(res.x), lo), hi))
-        cfg = _with_e_t(config, e_t)
-        table = []
-        for sp in SPEEDS:
-            for tq in TORQUES:
-                say(f"case {sp:g} rpm, {tq:g} N*m")
-                stats = {t: _case(cfg, sp, tq, t, seconds, folder) for t in TEMPS}
-                row: dict[str, float] = {"speed_rpm": sp, "torque_nm": tq}
-                row |= {f"rms_{t:g}c": stats[t][0] for t in TEMPS} | {f"sd_{t:g}c": stats[t][1] for t in TEMPS}
-                table.append(row)
+    lo, hi, _ = THERMAL_RANGES["e_t"]
+    res = minimize_scalar(cost, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 0.03})
+    e_t = float(min(max(math.exp(res.x), lo), hi))
+    cfg = _with_e_t(config, e_t)
+    say(f"the {len(SPEEDS) * len(TORQUES) * len(TEMPS)} cases")
+    grid = [(sp, tq) for sp in SPEEDS for tq in TORQUES]
+    stats = iter(cases([(cfg, sp, tq, t, seconds) for sp, tq in grid for t in TEMPS]))
+    table = []
+    for sp, tq in grid:
+        by_temp = {t: next(stats) for t in TEMPS}
+        row: dict[str, float] = {"speed_rpm": sp, "torque_nm": tq}
+        row |= {f"rms_{t:g}c": by_temp[t][0] for t in TEMPS} | {f"sd_{t:g}c": by_temp[t][1] for t in TEMPS}
+        table.append(row)
     reported, predicted = [], []
     for row in table:
         key = (row["speed_rpm"], row["torque_nm"])

@@ -152,3 +152,16 @@ def test_twin_bifurcation_on_dask_is_the_serial_diagram(capsys, continuation):
     assert docs[0] == docs[1]
     motions = docs[0]["directions"]["up"]["motion"]
     assert motions[0] == "1-0-0" and "1-1-0" in motions  # the diagram has its transition, not a trivial one
+
+
+def test_twin_campaign_on_dask_is_the_serial_campaign(capsys):
+    """``twin campaign --workers 2``: the calibration's four cases per step and then the 27 as tasks;
+    the same calibrated E_t and every case's RMS and SD as in one process (2 s per case here)."""
+    from monitor.cli import main
+
+    docs = []
+    for extra in ([], ["--workers", "2"]):
+        assert main(["twin", "campaign", "--seconds", "2", "--json", *extra]) == 0
+        docs.append(json.loads(capsys.readouterr().out))
+    assert docs[0] == docs[1]
+    assert len(docs[0]["cases"]) == 9 and 0.01 <= docs[0]["thermal_path"]["e_t"] <= 0.15  # THERMAL_RANGES' E_t

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import add_gearbox_argument, err, gearbox, positive_float, print_json, write_png
+from ._common import add_gearbox_argument, cluster_options, err, gearbox, positive_float, print_json, write_png
 
 __all__ = ["register"]
 
@@ -37,6 +37,7 @@ def register(tsub: Any) -> None:
     c.add_argument("--seconds", type=positive_float, default=4.0, help="seconds simulated per case (default %(default)s)")
     c.add_argument("--plot", metavar="FILE", help="write a PNG of the rises beside paper b's")
     c.add_argument("--json", action="store_true", help="print the campaign as JSON on stdout")
+    cluster_options(c, "the cases (each a task: the calibration's 4 per step, then the 27)")
     c.set_defaults(func=campaign, compiles=True)
 
 
@@ -45,7 +46,18 @@ def campaign(args: argparse.Namespace) -> int:
 
     config = gearbox(args.gearbox, args.gearbox_default)
     config.twin_parts()  # exit 2 naming what the config lacks
-    result = run_campaign(config, seconds=args.seconds, progress=lambda m: err(f"  {m} ..."))
+
+    def say(message: str) -> None:
+        err(f"  {message} ...")
+
+    if args.workers or args.scheduler:
+        from ..campaign import _case
+        from ..distributed import DaskSession
+
+        with DaskSession(workers=args.workers, scheduler=args.scheduler) as session:
+            result = run_campaign(config, seconds=args.seconds, progress=say, run_cases=lambda calls: session.map(_case, calls))
+    else:
+        result = run_campaign(config, seconds=args.seconds, progress=say)
     if args.plot:
         write_png(args.plot, _campaign_png(result))
     if args.json:
