@@ -35,10 +35,25 @@ class Kurtogram:
     band_hz: tuple[float, float]  # the band with the largest SK
     best_level: int
     best_kurtosis: float
+    bins: int = 0  # positive-frequency bins the bands were cut from
+    bin_hz: float = math.nan
 
     @property
     def centre_hz(self) -> float:
         return 0.5 * (self.band_hz[0] + self.band_hz[1])
+
+    def best_band(self, min_width_hz: float) -> tuple[tuple[float, float], int, float] | None:
+        """(band, level, SK) of the most impulsive band at least `min_width_hz` wide (the levels whose
+        bands are that wide), or None when even level 1's is narrower."""
+        best: tuple[tuple[float, float], int, float] | None = None
+        for level, sk in zip(self.levels.tolist(), self.kurtosis, strict=True):
+            m = self.bins // 2**level
+            if m * self.bin_hz < min_width_hz or not np.any(np.isfinite(sk)):
+                continue
+            k = int(np.nanargmax(sk))
+            if best is None or sk[k] > best[2]:
+                best = ((k * m * self.bin_hz, (k + 1) * m * self.bin_hz), int(level), float(sk[k]))
+        return best
 
 
 def kurtogram(x: ArrayLike, fs_hz: float, *, max_level: int = 7, min_level: int = 1) -> Kurtogram:
@@ -78,7 +93,7 @@ def kurtogram(x: ArrayLike, fs_hz: float, *, max_level: int = 7, min_level: int 
             k = int(np.nanargmax(sk))
             if sk[k] > best[0]:
                 best = (float(sk[k]), int(level), (k * m * df, (k + 1) * m * df))
-    return Kurtogram(levels, sks, best[2], best[1], best[0])
+    return Kurtogram(levels, sks, best[2], best[1], best[0], n_pos, df)
 
 
 @lru_cache(maxsize=8)

@@ -70,6 +70,7 @@ class FeatureSettings:
     severity_band_hz: tuple[float, float] = (10.0, 1000.0)
     kurtogram_levels: int = 7
     bearings: tuple[BearingSpec, ...] = ()
+    envelope_band_hz: tuple[float, float] | None = None  # a configured band instead of the kurtogram's
     tsa_harmonics: int = 3
     baseline_records: int = 10
 
@@ -125,6 +126,17 @@ def indicator_names(s: FeatureSettings) -> list[str]:
     if s.has("envelope"):
         names += ["kurtogram_fc_hz", "kurtogram_bw_hz", "kurtogram_sk", "envelope_rms"]
         names += [f"{b.name}_{k}_amp" for b in s.bearings for k in ("bpfo", "bpfi", "bsf", "ftf")]
+        if s.bearings:  # features.bearing's diagnosis, on a band wide enough for the defect lines
+            names += ["envelope_band_min_hz", "envelope_band_source"]
+            for b in s.bearings:
+                for k in ("bpfo", "bpfi", "bsf", "ftf"):
+                    names += [
+                        f"{b.name}_{k}_hz",
+                        f"{b.name}_{k}_prominence_db",
+                        f"{b.name}_{k}_harmonics",
+                        f"{b.name}_{k}_verdict",
+                    ]
+                names.append(f"{b.name}_bpfi_sideband_db")
     if s.has("mesh"):
         names += ["mesh_expected_hz", "mesh_measured_hz", "mesh_shift_rel"]
         names += [f"mesh_h{h}_amp" for h in range(1, s.n_harmonics + 1)]
@@ -198,6 +210,10 @@ def indicator_unit(name: str) -> str:
     """
     if name.endswith("_hz"):
         return "Hz"
+    if name.endswith("_db"):
+        return "dB"
+    if name.endswith(("_verdict", "_harmonics", "_source")):  # a verdict index, a count, a band's source code
+        return "1"
     if name.endswith("_mm_s"):
         return "mm/s"
     if name.startswith("ser_") or any(name.endswith(k) or f"_{k}_" in name for k in _DIMENSIONLESS):

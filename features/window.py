@@ -34,7 +34,8 @@ from functools import lru_cache
 import numpy as np
 
 from ._kernels import band_mean_square, resonance_centroid, spectral_lines, velocity_mean_square, window_moments
-from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
+from .bearing import DefectEvidence, defect_evidence, envelope_band_min_hz, resolve_shared_lines
+from .envelope import Kurtogram, bearing_frequencies, envelope_spectrum, kurtogram
 from .gear import GearEnsemble, gear_indicators, gear_signals, time_synchronous_average
 from .mesh import mesh_search_half_width_hz
 from .settings import (
@@ -76,6 +77,7 @@ class WindowSpectra:
     amplitude: np.ndarray  # Hann amplitude spectrum (peak)
     values: dict[str, float]
     envelope_amplitude: np.ndarray | None = None
+    kurtogram: Kurtogram | None = None  # with bearings: the band is chosen once the speed is known
 
 
 @dataclass(slots=True)
@@ -121,15 +123,80 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
         # slow sensor get fewer levels instead of failing)
         levels = max(1, min(s.kurtogram_levels, int(math.log2(max(n, 1))) - 4))
         kg = kurtogram(x, fs_hz, max_level=levels)
-        values["kurtogram_fc_hz"] = kg.centre_hz
-        values["kurtogram_bw_hz"] = kg.band_hz[1] - kg.band_hz[0]
-        values["kurtogram_sk"] = kg.best_kurtosis
-        _, env = envelope_spectrum(x, fs_hz, band_hz=kg.band_hz)
-        env_amp = np.zeros(len(freq))  # the envelope's bins have the window's spacing
-        env_amp[: min(len(env), len(freq))] = env[: len(freq)]
-        values["envelope_rms"] = float(np.sqrt(np.sum(env_amp * env_amp) / (2.0 * HANN_ENBW_BINS)))
+        if s.bearings:  # the band must carry the defect lines: chosen in speed_step
+            return WindowSpectra(x, freq, amp, values, None, kg)
+        env_amp = _envelope_values(values, x, fs_hz, kg.band_hz, kg.best_kurtosis)
     needs_wave = s.has("tsa")
     return WindowSpectra(x if needs_wave else None, freq, amp, values, env_amp)
+
+
+def _envelope_values(values: dict[str, float], x: np.ndarray, fs_hz: float, band: tuple[float, float], sk: float) -> np.ndarray:
+    """The envelope band's values and its envelope RMS into `values`; its envelope spectrum on the
+    window's bins."""
+    values["kurtogram_fc_hz"] = 0.5 * (band[0] + band[1])
+    values["kurtogram_bw_hz"] = band[1] - band[0]
+    values["kurtogram_sk"] = sk
+    _, env = envelope_spectrum(x, fs_hz, band_hz=band)
+    env_amp = np.zeros(len(x) // 2 + 1)  # the envelope's bins have the window's spacing
+    env_amp[: min(len(env), len(env_amp))] = env[: len(env_amp)]
+    values["envelope_rms"] = float(np.sqrt(np.sum(env_amp * env_amp) / (2.0 * HANN_ENBW_BINS)))
+    return env_amp
+
+
+def _bearing_band(w: WindowSpectra, fs_hz: float, need_hz: float, s: FeatureSettings) -> tuple[tuple[float, float], float, float]:
+    """(band, its SK, source) for the bearings' envelope: the configured band (source 2), else the
+    kurtogram's most impulsive band at least `need_hz` wide (0), else a band of that width centred
+    on the kurtogram's best (1: widened)."""
+    kg = w.kurtogram
+    assert kg is not None
+    if s.envelope_band_hz is not None:
+        return s.envelope_band_hz, math.nan, 2.0
+    got = kg.best_band(need_hz)
+    if got is not None:
+        return got[0], got[2], 0.0
+    nyquist = 0.5 * fs_hz
+    width = min(need_hz, nyquist - kg.bin_hz)
+    lo = min(max(kg.centre_hz - 0.5 * width, kg.bin_hz), nyquist - width)
+    return (lo, lo + width), math.nan, 1.0
+
+
+def _bearing_values(out: dict[str, float], w: WindowSpectra, fs_hz: float, f_shaft: float, s: FeatureSettings) -> None:
+    """The bearings' envelope values and each defect's evidence (:mod:`features.bearing`)."""
+    assert w.samples is not None and w.kurtogram is not None
+    nan = math.nan
+    ratio = dict((name, r) for name, _, r in s.shafts())
+    lines = {}
+    for b in s.bearings:
+        fr = f_shaft * ratio.get(b.shaft, nan)
+        if math.isfinite(fr) and fr > 0:
+            lines[b.name] = (fr, bearing_frequencies(fr, rolling_elements=b.rolling_elements, ball_diameter_mm=b.ball_diameter_mm,
+                                                      pitch_diameter_mm=b.pitch_diameter_mm,
+                                                      contact_angle_deg=b.contact_angle_deg).as_dict())  # fmt: skip
+    need = max((envelope_band_min_hz(d.values(), fr) for fr, d in lines.values()), default=0.0)
+    band, sk, source = _bearing_band(w, fs_hz, need, s) if lines else (w.kurtogram.band_hz, w.kurtogram.best_kurtosis, 0.0)
+    env = _envelope_values(out, w.samples, fs_hz, band, sk)
+    df = fs_hz / len(w.samples)
+    found: dict[str, dict[str, DefectEvidence | None]] = {}
+    for b in s.bearings:  # the names' order (features.settings.indicator_names): amplitudes first
+        fr, bf = lines.get(b.name, (nan, dict.fromkeys(("bpfo", "bpfi", "bsf", "ftf"), nan)))
+        centres = np.array(list(bf.values()))
+        amps = spectral_lines(env, df, centres, np.maximum(0.01 * centres, 2.0 * df))[:, 1] if b.name in lines else centres
+        found[b.name] = {}
+        for (k, f), a in zip(bf.items(), amps, strict=True):
+            out[f"{b.name}_{k}_amp"] = float(a)
+            found[b.name][k] = defect_evidence(env, df, k, f, shaft_hz=fr) if b.name in lines else None
+        if b.name in lines:
+            known = {k: e for k, e in found[b.name].items() if e is not None}
+            found[b.name].update(resolve_shared_lines(known, shaft_hz=lines[b.name][0]))
+    out["envelope_band_min_hz"], out["envelope_band_source"] = (need if lines else nan), source
+    for b in s.bearings:
+        for k, ev in found[b.name].items():
+            out[f"{b.name}_{k}_hz"] = ev.measured_hz if ev else nan
+            out[f"{b.name}_{k}_prominence_db"] = ev.prominence_db[0] if ev else nan
+            out[f"{b.name}_{k}_harmonics"] = float(ev.harmonics_found) if ev else nan
+            out[f"{b.name}_{k}_verdict"] = float(ev.verdict_index) if ev else nan
+        bpfi = found[b.name]["bpfi"]
+        out[f"{b.name}_bpfi_sideband_db"] = bpfi.sideband_db if bpfi else nan
 
 
 def speed_step(
@@ -152,25 +219,7 @@ def speed_step(
     df = float(w.freq_hz[1] - w.freq_hz[0])
     nan = math.nan
     if s.has("envelope") and s.bearings:
-        assert w.envelope_amplitude is not None
-        ratio = dict((name, r) for name, _, r in s.shafts())
-        for b in s.bearings:
-            fr = f_shaft * ratio.get(b.shaft, nan)
-            if math.isfinite(fr):
-                bf = bearing_frequencies(
-                    fr,
-                    rolling_elements=b.rolling_elements,
-                    ball_diameter_mm=b.ball_diameter_mm,
-                    pitch_diameter_mm=b.pitch_diameter_mm,
-                    contact_angle_deg=b.contact_angle_deg,
-                ).as_dict()
-                centres = np.array(list(bf.values()))
-                got = spectral_lines(w.envelope_amplitude, df, centres, np.maximum(0.01 * centres, 2.0 * df))
-                for (k, _), a in zip(bf.items(), got[:, 1], strict=True):
-                    out[f"{b.name}_{k}_amp"] = float(a)
-            else:
-                for k in ("bpfo", "bpfi", "bsf", "ftf"):
-                    out[f"{b.name}_{k}_amp"] = nan
+        _bearing_values(out, w, fs_hz, f_shaft, s)
     if s.has("mesh") or s.has("sidebands"):
         _lines(out, amp, df, f_shaft, mesh_hz, s)
     if s.has("resonance") and s.resonance_band_hz is not None:

@@ -230,6 +230,9 @@ def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict
             mesh_error_rel_max=_f(rel.abs().max()),
         )
     entry.update(_severity(config, df, name))
+    bearings = _bearings(config, df, name)
+    if bearings:
+        entry["bearings"] = bearings
     entry["indicators"] = {
         c.split(".", 1)[1]: {
             "median": _f(df[c].median()),
@@ -240,6 +243,47 @@ def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict
         for c in cols
     }
     return entry
+
+
+# a defect over a log: likely where half its rated windows say so; possible where a fifth say at
+# least possible -- healthy windows say possible in at most 5 % (tests/test_bearing.py)
+LOG_LIKELY_SHARE, LOG_POSSIBLE_SHARE = 0.5, 0.2
+
+
+def _bearings(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:
+    """Each configured bearing's defects over the log (features.bearing per window): the verdict
+    (LOG_LIKELY_SHARE / LOG_POSSIBLE_SHARE of the windows), the windows per verdict, the median
+    expected and measured line and the fundamental's median prominence; and the envelope band."""
+    from features.bearing import VERDICTS
+
+    out: dict[str, object] = {}
+    for b in config.bearings.values():
+        defects: dict[str, object] = {}
+        for k in ("bpfo", "bpfi", "bsf", "ftf"):
+            col = f"{channel}.{b.name}_{k}_verdict"
+            if col not in df:
+                continue
+            v = df[col].to_numpy(dtype=float)
+            rated = v[np.isfinite(v)]
+            counts = {name: int(np.count_nonzero(rated == i)) for i, name in enumerate(VERDICTS)}
+            n = len(rated)
+            verdict = "none"
+            if n and counts["likely"] >= LOG_LIKELY_SHARE * n:
+                verdict = "likely"
+            elif n and counts["likely"] + counts["possible"] >= LOG_POSSIBLE_SHARE * n:
+                verdict = "possible"
+            defects[k] = {"verdict": verdict, "windows": counts,
+                          "measured_hz_median": _f(df[f"{channel}.{b.name}_{k}_hz"].median()),
+                          "prominence_db_median": _f(df[f"{channel}.{b.name}_{k}_prominence_db"].median())}  # fmt: skip
+        if defects:
+            out[b.name] = {"shaft": b.shaft, "defects": defects}
+    band = f"{channel}.kurtogram_bw_hz"
+    if out and band in df:
+        med = {k: _f(df[f"{channel}.{c}"].median()) for k, c in
+               (("width_hz_median", "kurtogram_bw_hz"), ("centre_hz_median", "kurtogram_fc_hz"),
+                ("min_width_hz_median", "envelope_band_min_hz"))}  # fmt: skip
+        out["envelope_band"] = med
+    return out
 
 
 def _severity(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:

@@ -57,8 +57,9 @@ def test_can_logs_give_the_features_of_the_mcap_path(three_logs, tmp_path, capsy
             assert np.array_equal(a, b), col  # the same windows, on the same clock
         else:
             # MCAP holds float32 samples; the CAN path the int16 * 0.01 values they round from.
-            # The twin's residuals are differences of logs in sigma units: an absolute tolerance
-            atol = 1e-6 if col.startswith("twin.residual") else 1e-9
+            # The twin's residuals are differences of logs in sigma units, and a bearing line's
+            # prominence a log ratio in dB (2e-6 of an amplitude is 1.7e-5 dB): absolute tolerances
+            atol = 1e-6 if col.startswith("twin.residual") else 1e-4 if col.endswith("_db") else 1e-9
             np.testing.assert_allclose(b, a, rtol=2e-6, atol=atol, err_msg=col)
 
 

@@ -1,0 +1,175 @@
+"""Bearing diagnosis from the envelope spectrum: each defect's measured line, its harmonics, their
+prominence over the local noise floor, and a verdict with its evidence.
+
+A localized bearing defect strikes once per pass of a rolling element: a train of impulses at the
+defect frequency (BPFO, BPFI, BSF, FTF of :func:`features.envelope.bearing_frequencies`), each
+ringing a structural resonance. Demodulating the resonance's band gives an envelope whose spectrum
+holds the defect frequency and its harmonics (Randall & Antoni, "Rolling element bearing
+diagnostics -- a tutorial", MSSP 25, 2011, §2-3). The rolling elements slip: the impulses are not
+exactly periodic (1-2 % random jitter of the spacing, the tutorial's §2.1), so a line is searched
+within ``slip`` of each expected harmonic. An inner-race defect turns with the shaft and passes
+through the load zone once per revolution: its lines carry sidebands at the shaft frequency.
+
+The band must be wide enough to carry what is looked for: the envelope of a band of width W holds
+frequencies below W only, so the third harmonic of the highest defect line and its shaft sideband
+need ``W >= 3 f_defect + f_shaft`` (:func:`envelope_band_min_hz`, with 10 % margin).
+
+Prominence is the line's amplitude over the local floor, the median of the envelope spectrum in
+a band of +-15 % around it (the lines themselves are a few bins of it: the median ignores them),
+in dB. For a line-free envelope of Gaussian noise the bins are Rayleigh distributed: a bin exceeds
+its median by 10 dB with probability exp(-(3.16 * 1.177)^2 / 2) = 1e-3, by 6 dB with 0.014. The
+verdict (:data:`VERDICTS`):
+
+* ``likely``: the fundamental and at least one more harmonic at least :data:`LIKELY_DB` (10 dB)
+  over the floor -- and for the inner race a shaft sideband at least :data:`POSSIBLE_DB` over it;
+* ``possible``: the fundamental at least :data:`LIKELY_DB` over the floor, or two harmonics at least
+  :data:`POSSIBLE_DB` (8 dB): one line alone at 6 dB is what noise gives in 2-17 % of the searches
+  (the search spans a few bins per harmonic), measured as 35 % of healthy windows per defect;
+* ``none``: otherwise.
+
+The false-positive rates on healthy signals (no defect, 100 seeds: ``likely`` in at most 1 %,
+``possible`` in 1-5 % of one-second windows per defect) and the detection SNRs (outer and inner
+race ``likely`` in every window down to -12 dB of impulse-train RMS over the noise) are measured
+in tests/test_bearing.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "LIKELY_DB",
+    "POSSIBLE_DB",
+    "VERDICTS",
+    "DefectEvidence",
+    "defect_evidence",
+    "envelope_band_min_hz",
+    "resolve_shared_lines",
+]
+
+VERDICTS = ("none", "possible", "likely")
+LIKELY_DB = 10.0
+POSSIBLE_DB = 8.0
+FLOOR_SPAN = 0.15  # the floor's half-band, relative to the line's frequency
+
+
+def envelope_band_min_hz(defect_hz: Iterable[float], shaft_hz: float, *, harmonics: int = 3) -> float:
+    """The narrowest envelope band that carries the `harmonics`-th harmonic of every defect line and
+    its upper shaft sideband (module docstring), with 10 % margin; 0 when no line is finite.
+
+    >>> round(envelope_band_min_hz([107.4, 162.2], 20.0), 1)  # BPFI 162.2 Hz: 3 x 162.2 + 20 Hz, + 10 %
+    557.3
+    """
+    top = max((f for f in defect_hz if math.isfinite(f) and f > 0), default=0.0)
+    return 1.1 * (harmonics * top + (shaft_hz if math.isfinite(shaft_hz) else 0.0)) if top > 0 else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class DefectEvidence:
+    """One defect's lines in an envelope spectrum, and the verdict they give."""
+
+    name: str  # bpfo, bpfi, bsf, ftf
+    expected_hz: float
+    measured_hz: float  # the fundamental's peak within the slip tolerance (NaN: outside the spectrum)
+    amplitudes: tuple[float, ...]  # per harmonic 1..n, the peak within the tolerance (m/s^2)
+    prominence_db: tuple[float, ...]  # per harmonic, over the local floor
+    sideband_db: float  # the strongest +-shaft sideband of the first harmonic over the floor (NaN: none sought)
+    verdict: str
+
+    @property
+    def verdict_index(self) -> int:
+        return VERDICTS.index(self.verdict)
+
+    @property
+    def harmonics_found(self) -> int:
+        """How many harmonics stand at least :data:`POSSIBLE_DB` over the floor."""
+        return sum(1 for p in self.prominence_db if p >= POSSIBLE_DB)
+
+    def evidence(self) -> str:
+        """The verdict's evidence in words."""
+        lines = ", ".join(f"{h}x {p:+.1f} dB" for h, p in enumerate(self.prominence_db, 1) if math.isfinite(p))
+        side = f"; shaft sidebands {self.sideband_db:+.1f} dB" if math.isfinite(self.sideband_db) else ""
+        return f"{self.name.upper()} expected {self.expected_hz:.2f} Hz, measured {self.measured_hz:.2f} Hz: {lines}{side}"
+
+
+def _peak(amp: np.ndarray, df: float, f: float, slip: float) -> tuple[float, float, float]:
+    """(frequency, amplitude, prominence dB) of the largest bin within `slip` of `f`."""
+    n = len(amp)
+    if not (math.isfinite(f) and f > 0):
+        return math.nan, math.nan, math.nan
+    lo, hi = max(math.floor(f * (1 - slip) / df), 1), min(math.ceil(f * (1 + slip) / df), n - 1)
+    if lo > hi:
+        return math.nan, math.nan, math.nan
+    k = lo + int(np.argmax(amp[lo : hi + 1]))
+    f_lo, f_hi = max(math.floor(f * (1 - FLOOR_SPAN) / df), 1), min(math.ceil(f * (1 + FLOOR_SPAN) / df), n - 1)
+    floor = float(np.median(amp[f_lo : f_hi + 1]))
+    prominence = 20.0 * math.log10(amp[k] / floor) if floor > 0 and amp[k] > 0 else math.nan
+    return k * df, float(amp[k]), prominence
+
+
+def defect_evidence(
+    envelope_amp: np.ndarray,
+    df_hz: float,
+    name: str,
+    expected_hz: float,
+    *,
+    shaft_hz: float = math.nan,
+    harmonics: int = 3,
+    slip: float = 0.02,
+) -> DefectEvidence:
+    """The evidence for one defect in the envelope amplitude spectrum `envelope_amp` (bins of
+    `df_hz` from 0 Hz; module docstring). `shaft_hz` (the shaft carrying the rotating race) adds
+    the first harmonic's sidebands at +-shaft_hz, sought for the inner race (``bpfi``)."""
+    amp = np.asarray(envelope_amp, dtype=np.float64)
+    found = [_peak(amp, df_hz, h * expected_hz, slip) for h in range(1, harmonics + 1)]
+    side = math.nan
+    if name == "bpfi" and math.isfinite(shaft_hz) and shaft_hz > 0 and math.isfinite(found[0][0]):
+        side = max((p for _, _, p in (_peak(amp, df_hz, found[0][0] + s * shaft_hz, 0.5 * slip) for s in (-1, 1))
+                    if math.isfinite(p)), default=math.nan)  # fmt: skip
+    prom = tuple(p for _, _, p in found)
+    return DefectEvidence(name, expected_hz, found[0][0], tuple(a for _, a, _ in found), prom, side,
+                          _verdict(name, prom, side, shaft_hz))  # fmt: skip
+
+
+def _verdict(name: str, prom: tuple[float, ...], side: float, shaft_hz: float) -> str:
+    """The module docstring's rule on the harmonics' prominences (NaN: a harmonic that does not count)."""
+    strong = [math.isfinite(p) and p >= LIKELY_DB for p in prom]
+    fair = [math.isfinite(p) and p >= POSSIBLE_DB for p in prom]
+    inner_ok = name != "bpfi" or not math.isfinite(shaft_hz) or (math.isfinite(side) and side >= POSSIBLE_DB)
+    if strong and strong[0] and sum(strong) >= 2 and inner_ok:
+        return "likely"
+    if (strong and strong[0]) or sum(fair) >= 2:
+        return "possible"
+    return "none"
+
+
+def resolve_shared_lines(
+    found: dict[str, DefectEvidence], *, shaft_hz: float = math.nan, slip: float = 0.02
+) -> dict[str, DefectEvidence]:
+    """The verdicts again, a harmonic of one defect not counting where it falls (within `slip`) on a
+    harmonic -- or, for the inner race, a shaft sideband -- of a defect whose fundamental stands
+    higher: the line is that defect's evidence, not both's. (At 9 balls on a 39 mm pitch circle,
+    BPFO's third harmonic is BPFI's second: an inner-race defect would otherwise name the outer race
+    too.)"""
+    out = {}
+    for name, ev in found.items():
+        prom = list(ev.prominence_db)
+        for other in found.values():
+            if other is ev or not (other.prominence_db and math.isfinite(other.prominence_db[0])):
+                continue
+            if math.isfinite(ev.prominence_db[0]) and other.prominence_db[0] <= ev.prominence_db[0]:
+                continue
+            lines = [m * other.expected_hz for m in range(1, len(other.prominence_db) + 1)]
+            if other.name == "bpfi" and math.isfinite(shaft_hz):
+                lines += [other.expected_hz + s * shaft_hz for s in (-1, 1)]
+            for h in range(len(prom)):
+                f = (h + 1) * ev.expected_hz
+                if any(abs(f - g) <= slip * f for g in lines):
+                    prom[h] = math.nan
+        out[name] = dataclasses.replace(ev, verdict=_verdict(name, tuple(prom), ev.sideband_db, shaft_hz))
+    return out
