@@ -90,12 +90,6 @@ class DefectEvidence:
         """How many harmonics stand at least :data:`POSSIBLE_DB` over the floor."""
         return sum(1 for p in self.prominence_db if p >= POSSIBLE_DB)
 
-    def evidence(self) -> str:
-        """The verdict's evidence in words."""
-        lines = ", ".join(f"{h}x {p:+.1f} dB" for h, p in enumerate(self.prominence_db, 1) if math.isfinite(p))
-        side = f"; shaft sidebands {self.sideband_db:+.1f} dB" if math.isfinite(self.sideband_db) else ""
-        return f"{self.name.upper()} expected {self.expected_hz:.2f} Hz, measured {self.measured_hz:.2f} Hz: {lines}{side}"
-
 
 def _peak(amp: np.ndarray, df: float, f: float, slip: float) -> tuple[float, float, float]:
     """(frequency, amplitude, prominence dB) of the largest bin within `slip` of `f`."""

@@ -35,6 +35,7 @@ MESH_GROUPS = ("mesh", "sidebands", "tsa", "cepstrum")
 NO_MESH_GROUPS = ("time", "bands", "severity")
 ALL_GROUPS = (*DEFAULT_GROUPS, "tsa", "envelope", "cepstrum")
 TIME_NAMES = ("rms", "sd", "peak", "crest_factor", "kurtosis")
+BEARING_DEFECTS = ("bpfo", "bpfi", "bsf", "ftf")  # features.envelope.BearingFrequencies' lines
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,11 +126,11 @@ def indicator_names(s: FeatureSettings) -> list[str]:
         names.append("velocity_rms_mm_s")
     if s.has("envelope"):
         names += ["kurtogram_fc_hz", "kurtogram_bw_hz", "kurtogram_sk", "envelope_rms"]
-        names += [f"{b.name}_{k}_amp" for b in s.bearings for k in ("bpfo", "bpfi", "bsf", "ftf")]
+        names += [f"{b.name}_{k}_amp" for b in s.bearings for k in BEARING_DEFECTS]
         if s.bearings:  # features.bearing's diagnosis, on a band wide enough for the defect lines
             names += ["envelope_band_min_hz", "envelope_band_source"]
             for b in s.bearings:
-                for k in ("bpfo", "bpfi", "bsf", "ftf"):
+                for k in BEARING_DEFECTS:
                     names += [
                         f"{b.name}_{k}_hz",
                         f"{b.name}_{k}_prominence_db",

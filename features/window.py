@@ -40,6 +40,7 @@ from .gear import GearEnsemble, gear_indicators, gear_signals, time_synchronous_
 from .mesh import mesh_search_half_width_hz
 from .settings import (
     ALL_GROUPS,
+    BEARING_DEFECTS,
     DEFAULT_GROUPS,
     GEAR_INDICATORS,
     BearingSpec,
@@ -176,27 +177,28 @@ def _bearing_values(out: dict[str, float], w: WindowSpectra, fs_hz: float, f_sha
     band, sk, source = _bearing_band(w, fs_hz, need, s) if lines else (w.kurtogram.band_hz, w.kurtogram.best_kurtosis, 0.0)
     env = _envelope_values(out, w.samples, fs_hz, band, sk)
     df = fs_hz / len(w.samples)
-    found: dict[str, dict[str, DefectEvidence | None]] = {}
+    found: dict[str, dict[str, DefectEvidence]] = {}  # bearings without a speed: none
     for b in s.bearings:  # the names' order (features.settings.indicator_names): amplitudes first
-        fr, bf = lines.get(b.name, (nan, dict.fromkeys(("bpfo", "bpfi", "bsf", "ftf"), nan)))
-        centres = np.array(list(bf.values()))
-        amps = spectral_lines(env, df, centres, np.maximum(0.01 * centres, 2.0 * df))[:, 1] if b.name in lines else centres
-        found[b.name] = {}
-        for (k, f), a in zip(bf.items(), amps, strict=True):
-            out[f"{b.name}_{k}_amp"] = float(a)
-            found[b.name][k] = defect_evidence(env, df, k, f, shaft_hz=fr) if b.name in lines else None
-        if b.name in lines:
-            known = {k: e for k, e in found[b.name].items() if e is not None}
-            found[b.name].update(resolve_shared_lines(known, shaft_hz=lines[b.name][0]))
+        if b.name not in lines:
+            out.update({f"{b.name}_{k}_amp": nan for k in BEARING_DEFECTS})
+            continue
+        fr, bf = lines[b.name]
+        centres = np.array([bf[k] for k in BEARING_DEFECTS])
+        amps = spectral_lines(env, df, centres, np.maximum(0.01 * centres, 2.0 * df))[:, 1]
+        out.update({f"{b.name}_{k}_amp": float(a) for k, a in zip(BEARING_DEFECTS, amps, strict=True)})
+        found[b.name] = resolve_shared_lines(
+            {k: defect_evidence(env, df, k, bf[k], shaft_hz=fr) for k in BEARING_DEFECTS}, shaft_hz=fr
+        )
     out["envelope_band_min_hz"], out["envelope_band_source"] = (need if lines else nan), source
     for b in s.bearings:
-        for k, ev in found[b.name].items():
+        evidence = found.get(b.name, {})
+        for k in BEARING_DEFECTS:
+            ev = evidence.get(k)
             out[f"{b.name}_{k}_hz"] = ev.measured_hz if ev else nan
             out[f"{b.name}_{k}_prominence_db"] = ev.prominence_db[0] if ev else nan
             out[f"{b.name}_{k}_harmonics"] = float(ev.harmonics_found) if ev else nan
             out[f"{b.name}_{k}_verdict"] = float(ev.verdict_index) if ev else nan
-        bpfi = found[b.name]["bpfi"]
-        out[f"{b.name}_bpfi_sideband_db"] = bpfi.sideband_db if bpfi else nan
+        out[f"{b.name}_bpfi_sideband_db"] = evidence["bpfi"].sideband_db if evidence else nan
 
 
 def speed_step(

@@ -78,9 +78,9 @@ def run_campaign(
     def cost(log_e_t: float) -> float:
         cfg = _with_e_t(config, math.exp(log_e_t))
         say(f"calibrating: E_t = {math.exp(log_e_t):.4g}")
-        got = cases([(cfg, sp, tq, t, seconds) for sp, tq in CALIBRATION_CASES for t in ends])
-        rms = {(key, t): got[2 * i + j][0] for i, key in enumerate(CALIBRATION_CASES) for j, t in enumerate(ends)}
-        return sum((rms[(key, ends[1])] / rms[(key, ends[0])] - 1.0 - PAPER_B_RMS_RISE[key]) ** 2 for key in CALIBRATION_CASES)
+        got = iter(cases([(cfg, sp, tq, t, seconds) for sp, tq in CALIBRATION_CASES for t in ends]))
+        rms = {key: (next(got)[0], next(got)[0]) for key in CALIBRATION_CASES}  # (cold, hot), the calls' order
+        return sum((hot / cold - 1.0 - PAPER_B_RMS_RISE[key]) ** 2 for key, (cold, hot) in rms.items())
 
     lo, hi, _ = THERMAL_RANGES["e_t"]
     res = minimize_scalar(cost, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 0.03})

@@ -6,8 +6,8 @@ serial path does (the table in the logs' order, the scuffing rating and the Kalm
 frames in time order, the alarms, the summary and the report), so the outputs are the same files,
 bit for bit (tested). The report's figures are drawn on the workers too (:class:`DaskSession`),
 those of the indicators while the client runs the twin: on two cores the client's serial part
-would otherwise leave one idle for seconds. A log whose task fails -- a file that vanished, a reader's fault -- is
-reported with its error and left out; the others finish. A worker lost mid-task has its task run
+would otherwise leave one idle for seconds. A log whose task fails -- a file that vanished, a
+reader's fault -- is reported with its error and left out; the others finish. A worker lost mid-task has its task run
 again elsewhere (Dask's scheduler; ``retries`` covers a task that raised from a lost resource).
 
 ``--workers N`` starts a ``dask.distributed.LocalCluster`` of N single-threaded worker processes on
@@ -71,6 +71,13 @@ def _warm_figures() -> str:
     return str(os.getpid())
 
 
+def _bar(total: int, title: str, *, unit: str = "task") -> Any:
+    """A progress bar on stderr over `total` tasks."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, desc=title, file=sys.stderr, leave=False)
+
+
 START_METHOD_VARIABLE = "GEARWATCH_DASK_START_METHOD"
 
 
@@ -127,14 +134,16 @@ class DaskSession:
                 # shared); unfrozen here once they run
                 gc.collect()
                 gc.freeze()
-            with dask.config.set(settings), warnings.catch_warnings():
-                # Python >= 3.12 warns of fork() in a process with threads (Dask's event loop forks);
-                # the other threads wait on events and hold no lock then (start_method)
-                warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
-                self.cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                            dashboard_address=None, silence_logs=logging.CRITICAL,
-                                            env={k: v for k, v in env.items() if v})  # fmt: skip
-            gc.unfreeze()
+            try:
+                with dask.config.set(settings), warnings.catch_warnings():
+                    # Python >= 3.12 warns of fork() in a process with threads (Dask's event loop
+                    # forks); the other threads wait on events and hold no lock then (start_method)
+                    warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
+                    self.cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                                dashboard_address=None, silence_logs=logging.CRITICAL,
+                                                env={k: v for k, v in env.items() if v})  # fmt: skip
+            finally:
+                gc.unfreeze()
         try:
             self.client = Client(self.cluster if self.cluster is not None else scheduler)
         except BaseException:
@@ -178,13 +187,7 @@ class DaskSession:
         warm = [client.submit(_warm_figures, workers=[w], priority=-1, pure=False) for w in workers]
         results: list[Any] = [None] * len(logs)
         failures: list[str] = []
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(
-                total=len(logs), unit="log", desc=f"analyzing on {len(workers)} Dask worker(s)", file=sys.stderr, leave=False
-            )
+        bar = _bar(len(logs), f"analyzing on {len(workers)} Dask worker(s)", unit="log") if progress else None
         for fut in as_completed(list(futures)):
             i = futures[fut]
             try:
@@ -211,11 +214,7 @@ class DaskSession:
         from dask.distributed import as_completed
 
         futures = [self.client.submit(fn, *args, pure=False, retries=2) for args in calls]
-        bar = None
-        if progress is not None:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(futures), desc=progress, file=sys.stderr, leave=False)
+        bar = _bar(len(futures), progress) if progress is not None else None
         try:
             for fut in as_completed(futures):
                 fut.result()  # raises the first failure

@@ -253,13 +253,14 @@ LOG_LIKELY_SHARE, LOG_POSSIBLE_SHARE = 0.5, 0.2
 def _bearings(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:
     """Each configured bearing's defects over the log (features.bearing per window): the verdict
     (LOG_LIKELY_SHARE / LOG_POSSIBLE_SHARE of the windows), the windows per verdict, the median
-    expected and measured line and the fundamental's median prominence; and the envelope band."""
+    measured line and the fundamental's median prominence; and the envelope band."""
     from features.bearing import VERDICTS
+    from features.settings import BEARING_DEFECTS
 
     out: dict[str, object] = {}
     for b in config.bearings.values():
         defects: dict[str, object] = {}
-        for k in ("bpfo", "bpfi", "bsf", "ftf"):
+        for k in BEARING_DEFECTS:
             col = f"{channel}.{b.name}_{k}_verdict"
             if col not in df:
                 continue

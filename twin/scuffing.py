@@ -42,6 +42,7 @@ from .geometry import BevelGeometry
 from .material import GearMaterial
 
 __all__ = [
+    "RISK_BOUNDS",
     "RISK_LEVELS",
     "Lubricant",
     "ScuffingRating",
@@ -119,19 +120,18 @@ class ScuffingRating:
         return risk_level(self.safety)
 
 
+# S_B below each bound: critical, high, elevated (RISK_LEVELS[3], [2], [1]); at or above the last, low
+RISK_BOUNDS = (1.0, 1.5, 2.0)
+
+
 def risk_level(safety: float) -> str:
     """The scuffing risk of a safety factor S_B: ``critical`` below 1 (the contact reaches the oil's
     scuffing temperature), ``high`` below 1.5, ``elevated`` below 2, else ``low`` (the integral
-    method's reading of 1-2 as the band to watch, survey §4)."""
+    method's reading of 1-2 as the band to watch, survey §4; :data:`RISK_BOUNDS`)."""
     if not math.isfinite(safety):
         return "low" if safety > 0 else "critical"
-    if safety < 1.0:
-        return "critical"
-    if safety < 1.5:
-        return "high"
-    if safety < 2.0:
-        return "elevated"
-    return "low"
+    below = [safety < bound for bound in RISK_BOUNDS]
+    return RISK_LEVELS[len(RISK_BOUNDS) - below.index(True)] if any(below) else "low"
 
 
 def _load_sharing(y: np.ndarray, eps_a: float, eps_b: float, pitch: float) -> np.ndarray:
@@ -183,7 +183,8 @@ class ScuffingRatings:
     def risk_index(self) -> np.ndarray:
         """Each point's index in :data:`RISK_LEVELS` (:func:`risk_level`, NaN where not rated)."""
         s = self.safety
-        index = np.select([s < 1.0, s < 1.5, s < 2.0], [3.0, 2.0, 1.0], default=0.0)
+        n = len(RISK_BOUNDS)
+        index = np.select([s < bound for bound in RISK_BOUNDS], [float(n - i) for i in range(n)], default=0.0)
         return np.where(np.isnan(s), math.nan, index)
 
 
