@@ -28,7 +28,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["DaskSession", "DistributedRun", "analyze_distributed"]
+__all__ = ["ClusterError", "DaskSession", "DistributedRun", "StartMethodError", "analyze_distributed"]
+
+
+class ClusterError(Exception):
+    """The Dask cluster could not be started or reached: the command fails (exit 1), saying why."""
+
+
+class StartMethodError(ClusterError, ValueError):
+    """``$GEARWATCH_DASK_START_METHOD`` names no start method: a usage error (exit 2)."""
 
 
 @dataclass(frozen=True)
@@ -95,7 +103,7 @@ def start_method() -> str:
     chosen = os.environ.get(START_METHOD_VARIABLE, "").strip().lower()
     if chosen:
         if chosen not in ("fork", "forkserver", "spawn"):
-            raise ValueError(f"${START_METHOD_VARIABLE} must be fork, forkserver or spawn (got {chosen!r})")
+            raise StartMethodError(f"${START_METHOD_VARIABLE} must be fork, forkserver or spawn (got {chosen!r})")
         return chosen
     return "fork" if sys.platform.startswith("linux") else "spawn"
 
@@ -146,6 +154,10 @@ class DaskSession:
                 gc.unfreeze()
         try:
             self.client = Client(self.cluster if self.cluster is not None else scheduler)
+        except OSError as exc:  # dask's connection timeout is an OSError naming the address
+            if self.cluster is not None:
+                self.cluster.close()
+            raise ClusterError(f"no Dask scheduler answers at {scheduler or 'the local cluster'}: {exc}") from exc
         except BaseException:
             if self.cluster is not None:
                 self.cluster.close()

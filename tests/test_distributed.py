@@ -67,6 +67,26 @@ def test_the_workers_start_method_is_checked(monkeypatch):
         start_method()
 
 
+def test_cluster_errors_exit_with_a_message_not_a_traceback(logs, monkeypatch, capsys, tmp_path):
+    """A start method that does not exist is a usage error (2); a scheduler nobody answers at is a
+    failed run (1); each names what was wrong."""
+    import dask
+
+    from monitor.cli import main
+    from monitor.distributed import START_METHOD_VARIABLE
+
+    monkeypatch.setenv(START_METHOD_VARIABLE, "threads")
+    assert main(["twin", "bifurcation", "--range", "0.5:1.6:4", "--workers", "2"]) == 2
+    assert "GEARWATCH_DASK_START_METHOD must be fork, forkserver or spawn (got 'threads')" in capsys.readouterr().err
+    monkeypatch.delenv(START_METHOD_VARIABLE)
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        code = main(
+            ["analyze", logs[0], "--gearbox", "scuffing-rig", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "o")]
+        )
+    assert code == 1
+    assert "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err
+
+
 def test_one_bad_log_is_reported_and_the_others_finish_on_a_running_cluster(logs, rig_config, tmp_path, capsys):
     from dask.distributed import LocalCluster
 

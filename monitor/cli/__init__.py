@@ -108,6 +108,7 @@ def _run(argv: list[str] | None) -> int:
 
     from ..alarms.errors import StoreError
     from ..config import ConfigError
+    from ..distributed import ClusterError
 
     if getattr(args, "compiles", False):
         _announce_compilation(cache)
@@ -119,6 +120,9 @@ def _run(argv: list[str] | None) -> int:
     except (IngestError, StoreError, TwinError) as exc:  # the twin's own checks: the work failed, said so
         err(f"error: {exc}")
         return EXIT_FAILED
+    except ClusterError as exc:  # --workers/--scheduler: a bad start method is usage, no scheduler a failure
+        err(f"error: {exc}")
+        return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_FAILED
     except OSError as exc:
         if exc.filename is None:  # not about a file the user named: a real fault
             raise
