@@ -228,7 +228,10 @@ def test_config_reload_validates_first_and_keeps_the_running_config(episode, tmp
 def test_a_service_that_cannot_keep_up_sheds_counts_and_alarms(episode, tmp_path):
     log, overlay = episode
     db = tmp_path / "store.sqlite"
-    serve = Serve([f"--gearbox={GEARBOX},{overlay}", f"--source=replay://{log}?speed=200", "--queue-items=1", f"--db={db}"],
+    # a one-item queue sheds whatever arrives while a frame is computed (about 1600 items at any replay
+    # speed from 25x up); at 200x so little is left that 0-2 windows formed and in 1 run of 5 none, so
+    # the shed alarm had no frame to fire on. At 25x 28-54 windows form (measured over 5 runs each).
+    serve = Serve([f"--gearbox={GEARBOX},{overlay}", f"--source=replay://{log}?speed=25", "--queue-items=1", f"--db={db}"],
                   tmp_path)  # fmt: skip
     try:
         serve.wait_for(lambda: serve.source_ended(GEARBOX), what="the end of the replay")
@@ -238,7 +241,8 @@ def test_a_service_that_cannot_keep_up_sheds_counts_and_alarms(episode, tmp_path
             line for line in http(serve.base + "/metrics")[1].splitlines() if line.startswith("gearwatch_shed_samples_total{")
         ]
         assert shed_total and float(shed_total[0].split()[-1]) == snap["shed_samples"]
-        assert snap["alarms"]["stream_shed"]["raised"] >= 1  # the data-quality alarm (configs/scuffing-rig.toml)
+        # the data-quality alarm (configs/scuffing-rig.toml); the message says how many frames formed
+        assert snap["alarms"]["stream_shed"]["raised"] >= 1, {k: v for k, v in snap.items() if k != "alarms"}
         assert "falling behind" in serve.log_text()
     finally:
         serve.stop()
