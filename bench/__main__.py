@@ -130,7 +130,33 @@ def _features_bench(name: str, groups: tuple[str, ...], quick: bool, seconds: fl
         f"{len(groups)} groups ({', '.join(groups)}); 20 kHz, 1 s windows, 50 % overlap, one core; "
         "baseline: numpy RMS + rfft per window"
     )
+    if "envelope" in groups and "tsa" in groups and "cepstrum" in groups:
+        t_ffts = _median_time(lambda: _full_set_ffts(x, n, hop), repeats)
+        what += f"; floor: the FFTs the full set needs per window alone, {seconds / t_ffts:.0f}x real time"
     return _result(name, "x real time", seconds / t_ours, seconds / t_floor, what)
+
+
+def _full_set_ffts(x: np.ndarray, n: int, hop: int) -> None:
+    """The transforms the full indicator set cannot do without, per window of the features_full
+    bench (20 kHz, 1 s, bearings needing a 360 Hz envelope band): the plain rfft (Hann spectrum and
+    envelope), the kurtogram's tapered rfft and its levels 1-4 (complex64, 10000 points each), the
+    envelope's band inverse and its Hann rfft (1250 points), per shaft the TSA's rfft, two irffts and
+    the band envelope's ifft (1024 and 2048 points), and the cepstrum's irfft."""
+    import scipy.fft as sfft
+
+    count = (len(x) - n) // hop + 1
+    for w in np.lib.stride_tricks.sliding_window_view(x, n)[::hop][:count]:
+        spec = sfft.rfft(w)
+        tapered = sfft.rfft(w)
+        for level in range(1, 5):
+            m = (n // 2) // 2**level
+            sfft.ifft(tapered[: m * 2**level].reshape(2**level, m).astype(np.complex64), axis=1)
+        sfft.rfft(np.abs(sfft.ifft(spec[6875:7500], n=1250)))
+        for spr in (1024, 2048):
+            t = sfft.rfft(w[:spr])
+            sfft.irfft(np.stack((t, t)), n=spr, axis=1)
+            sfft.ifft(t[: spr // 16], n=spr)
+        sfft.irfft(np.log(np.abs(spec) + 1e-12), n=n)
 
 
 def bench_features(quick: bool) -> dict[str, object]:

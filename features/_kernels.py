@@ -285,3 +285,109 @@ def resonance_centroid(
     out[1] = width * df
     out[2] = sm[kmax] / floor if floor > 0.0 else np.inf
     return out
+
+
+@nb.njit(cache=True)
+def band_kurtosis(c: np.ndarray, edge: int) -> np.ndarray:
+    """Per row of the complex envelopes `c` (bands × samples): the spectral kurtosis
+    ``<|c|^4> / <|c|^2>^2 - 2`` over samples ``edge .. n - edge`` (NaN for a silent band), in one
+    pass (:func:`features.envelope.kurtogram`; its numpy form is ``kurtogram(..., compiled=False)``)."""
+    rows, n = c.shape
+    out = np.empty(rows)
+    count = n - 2 * edge
+    for i in range(rows):
+        s2 = 0.0
+        s4 = 0.0
+        for j in range(edge, n - edge):
+            re = c[i, j].real
+            im = c[i, j].imag
+            p = re * re + im * im
+            s2 += p
+            s4 += p * p
+        m2 = s2 / count
+        out[i] = (s4 / count) / (m2 * m2) - 2.0 if m2 > 0 else math.nan
+    return out
+
+
+@nb.njit(cache=True)
+def line_prominence(amplitude: np.ndarray, df: float, centre_hz: np.ndarray, slip: np.ndarray, floor_span: float) -> np.ndarray:
+    """Per expected line `centre_hz` (Hz): (frequency, amplitude, prominence in dB) of the largest
+    bin within ``slip`` (relative) of it, the prominence over the median of the bins within
+    ``floor_span`` (relative) of it; NaN rows for a line off the spectrum (its numpy form is
+    :func:`features.bearing.line_prominence_reference`)."""
+    n = len(amplitude)
+    out = np.full((len(centre_hz), 3), np.nan)
+    for i in range(len(centre_hz)):
+        f = centre_hz[i]
+        if not (math.isfinite(f) and f > 0):
+            continue
+        lo = max(math.floor(f * (1 - slip[i]) / df), 1)
+        hi = min(math.ceil(f * (1 + slip[i]) / df), n - 1)
+        if lo > hi:
+            continue
+        k = lo
+        for j in range(lo + 1, hi + 1):
+            if amplitude[j] > amplitude[k]:
+                k = j
+        f_lo = max(math.floor(f * (1 - floor_span) / df), 1)
+        f_hi = min(math.ceil(f * (1 + floor_span) / df), n - 1)
+        floor = np.median(amplitude[f_lo : f_hi + 1])
+        out[i, 0] = k * df
+        out[i, 1] = amplitude[k]
+        if floor > 0 and amplitude[k] > 0:
+            out[i, 2] = 20.0 * math.log10(amplitude[k] / floor)
+    return out
+
+
+@nb.njit(cache=True)
+def hann_magnitude(spectrum: np.ndarray, n: int, scale: np.ndarray) -> np.ndarray:
+    """``abs(rfft(x * hann)) * scale`` from ``spectrum = rfft(x)`` (length n // 2 + 1 of an n-sample
+    x): the periodic Hann window is ``(1 - cos)/2``, whose DFT is three taps, so the windowed
+    spectrum is ``X[k]/2 - (X[k-1] + X[k+1])/4`` with X's Hermitian wrap at 0 and n/2 (its numpy
+    form: :func:`features.spectral.amplitude_spectrum` on x)."""
+    m = len(spectrum)
+    out = np.empty(m)
+    for k in range(m):
+        lo = spectrum[k - 1] if k >= 1 else np.conj(spectrum[1])
+        if k + 1 < m:
+            hi = spectrum[k + 1]
+        else:  # X[n/2 + 1] = conj X[n/2 - 1] for even n; X[(n+1)/2] = conj X[(n-1)/2] for odd n
+            hi = np.conj(spectrum[m - 2]) if n % 2 == 0 else np.conj(spectrum[m - 1])
+        v = 0.5 * spectrum[k] - 0.25 * (lo + hi)
+        out[k] = math.sqrt(v.real * v.real + v.imag * v.imag) * scale[k]
+    return out
+
+
+@nb.njit(cache=True)
+def uniform_positions(count: int, step: float) -> np.ndarray:
+    """``np.arange(count) * step`` in one pass."""
+    out = np.empty(count)
+    for j in range(count):
+        out[j] = j * step
+    return out
+
+
+@nb.njit(cache=True)
+def synchronous_average(x: np.ndarray, positions: np.ndarray, revolutions: int, samples_per_rev: int) -> np.ndarray:
+    """The mean over `revolutions` of :func:`cubic_interpolate` of `x` at `positions` (revolution
+    after revolution, `samples_per_rev` each), without the resampled signal: the TSA's inner loop
+    (its numpy form: ``cubic_interpolate(x, positions).reshape(revolutions, -1).mean(axis=0)``)."""
+    out = np.zeros(samples_per_rev)
+    y = np.empty(samples_per_rev)
+    for r in range(revolutions):
+        y[:] = cubic_interpolate(x, positions[r * samples_per_rev : (r + 1) * samples_per_rev])
+        for j in range(samples_per_rev):
+            out[j] += y[j]
+    for j in range(samples_per_rev):
+        out[j] /= revolutions
+    return out
+
+
+@nb.njit(cache=True)
+def nan_argmax(a: np.ndarray) -> int:
+    """``np.nanargmax(a)`` (the first largest non-NaN element), or -1 where every element is NaN."""
+    k = -1
+    for i in range(len(a)):
+        if not math.isnan(a[i]) and (k < 0 or a[i] > a[k]):
+            k = i
+    return k

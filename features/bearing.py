@@ -42,6 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import line_prominence
+
 __all__ = [
     "LIKELY_DB",
     "POSSIBLE_DB",
@@ -49,6 +51,7 @@ __all__ = [
     "DefectEvidence",
     "defect_evidence",
     "envelope_band_min_hz",
+    "line_prominence_reference",
     "resolve_shared_lines",
 ]
 
@@ -91,8 +94,9 @@ class DefectEvidence:
         return sum(1 for p in self.prominence_db if p >= POSSIBLE_DB)
 
 
-def _peak(amp: np.ndarray, df: float, f: float, slip: float) -> tuple[float, float, float]:
-    """(frequency, amplitude, prominence dB) of the largest bin within `slip` of `f`."""
+def line_prominence_reference(amp: np.ndarray, df: float, f: float, slip: float) -> tuple[float, float, float]:
+    """(frequency, amplitude, prominence dB) of the largest bin within `slip` of `f`: the slow
+    numpy form of the compiled :func:`features._kernels.line_prominence` that the tests hold it to."""
     n = len(amp)
     if not (math.isfinite(f) and f > 0):
         return math.nan, math.nan, math.nan
@@ -104,6 +108,11 @@ def _peak(amp: np.ndarray, df: float, f: float, slip: float) -> tuple[float, flo
     floor = float(np.median(amp[f_lo : f_hi + 1]))
     prominence = 20.0 * math.log10(amp[k] / floor) if floor > 0 and amp[k] > 0 else math.nan
     return k * df, float(amp[k]), prominence
+
+
+def _peaks(amp: np.ndarray, df: float, centres: list[float], slip: float) -> list[tuple[float, float, float]]:
+    got = line_prominence(amp, df, np.asarray(centres, dtype=np.float64), np.full(len(centres), slip), FLOOR_SPAN)
+    return [(float(f), float(a), float(p)) for f, a, p in got]
 
 
 def defect_evidence(
@@ -120,11 +129,11 @@ def defect_evidence(
     `df_hz` from 0 Hz; module docstring). `shaft_hz` (the shaft carrying the rotating race) adds
     the first harmonic's sidebands at +-shaft_hz, sought for the inner race (``bpfi``)."""
     amp = np.asarray(envelope_amp, dtype=np.float64)
-    found = [_peak(amp, df_hz, h * expected_hz, slip) for h in range(1, harmonics + 1)]
+    found = _peaks(amp, df_hz, [h * expected_hz for h in range(1, harmonics + 1)], slip)
     side = math.nan
     if name == "bpfi" and math.isfinite(shaft_hz) and shaft_hz > 0 and math.isfinite(found[0][0]):
-        side = max((p for _, _, p in (_peak(amp, df_hz, found[0][0] + s * shaft_hz, 0.5 * slip) for s in (-1, 1))
-                    if math.isfinite(p)), default=math.nan)  # fmt: skip
+        sides = _peaks(amp, df_hz, [found[0][0] - shaft_hz, found[0][0] + shaft_hz], 0.5 * slip)
+        side = max((p for _, _, p in sides if math.isfinite(p)), default=math.nan)
     prom = tuple(p for _, _, p in found)
     return DefectEvidence(name, expected_hz, found[0][0], tuple(a for _, a, _ in found), prom, side,
                           _verdict(name, prom, side, shaft_hz))  # fmt: skip

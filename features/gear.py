@@ -24,12 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
-from ._kernels import central_moments, cubic_interpolate
+from ._kernels import central_moments, synchronous_average, uniform_positions
 from .errors import FeaturesError
 
 __all__ = [
@@ -93,13 +94,12 @@ def time_synchronous_average(
     mean_hz = total_rev / ((len(a) - 1) / fs_hz)
     if samples_per_rev is None:
         samples_per_rev = max(16, 1 << math.ceil(math.log2(fs_hz / mean_hz)))
-    angle = np.arange(revs * samples_per_rev) / samples_per_rev
-    if phase_rad is None:
-        positions = angle / rev_per_sample
+    if phase_rad is None:  # sample k of the average: revolution k / samples_per_rev
+        positions = uniform_positions(revs * samples_per_rev, 1.0 / (samples_per_rev * rev_per_sample))
     else:
+        angle = np.arange(revs * samples_per_rev) / samples_per_rev
         positions = np.interp(angle, rev, np.arange(len(a), dtype=np.float64))
-    y = cubic_interpolate(a, positions)
-    return TsaResult(y.reshape(revs, samples_per_rev).mean(axis=0), revs, mean_hz)
+    return TsaResult(synchronous_average(a, positions, revs, samples_per_rev), revs, mean_hz)
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,29 +129,36 @@ def gear_signals(
     if teeth < 1 or teeth + 1 > n_ord:
         raise FeaturesError(f"{teeth} teeth need more than {2 * (teeth + 1)} samples per revolution, not {m}")
     spec = sfft.rfft(x)
-    orders = np.arange(len(spec))
+    half = max(1, teeth // 2) if band_orders is None else band_orders
+    reg_mask, res_mask, (b0, b1) = _order_masks(len(spec), teeth, shaft_orders, half)
+    regular, residual = sfft.irfft(spec * np.stack((reg_mask, res_mask)), n=m, axis=1)
+    difference = x - x.mean() - regular
+    # envelope: analytic signal of the band teeth ± band_orders (positive orders only, doubled),
+    # shifted down to order 0 (a shift is a phase ramp: the magnitude is the same)
+    envelope = np.abs(sfft.ifft(2.0 * spec[b0:b1], n=m))
+    harmonics = np.arange(1, n_harmonics + 1) * teeth
+    harmonics = harmonics[harmonics < len(spec)]
+    scale = np.where((harmonics == 0) | (2 * harmonics == m), 1.0, 2.0) / m
+    return GearSignals(x, regular, difference, residual, envelope, np.abs(spec[harmonics]) * scale)
+
+
+@lru_cache(maxsize=64)
+def _order_masks(bins: int, teeth: int, shaft_orders: int, half: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """(regular, residual) 0/1 masks over a TSA spectrum of `bins` orders, and the envelope band
+    ``teeth ± half`` as a slice (module docstring)."""
+    orders = np.arange(bins)
     mesh = orders % teeth == 0
     mesh[0] = False
     side = ((orders % teeth == 1) | (orders % teeth == teeth - 1)) & (orders > 1)
     if teeth <= 2:
         side[:] = False
     shaft = (orders >= 1) & (orders <= shaft_orders)
-    reg_mask = mesh | side | shaft
     res_mask = ~(mesh | shaft)
     res_mask[0] = False
-    regular = sfft.irfft(np.where(reg_mask, spec, 0), n=m)
-    residual = sfft.irfft(np.where(res_mask, spec, 0), n=m)
-    difference = x - x.mean() - regular
-    # envelope: analytic signal of the band teeth ± band_orders (positive orders only, doubled)
-    half = max(1, teeth // 2) if band_orders is None else band_orders
-    band = (orders >= max(1, teeth - half)) & (orders <= teeth + half)
-    analytic = np.zeros(m, dtype=np.complex128)
-    analytic[: len(spec)] = np.where(band, 2.0 * spec, 0)
-    envelope = np.abs(sfft.ifft(analytic))
-    harmonics = np.arange(1, n_harmonics + 1) * teeth
-    harmonics = harmonics[harmonics < len(spec)]
-    scale = np.where((harmonics == 0) | (2 * harmonics == m), 1.0, 2.0) / m
-    return GearSignals(x, regular, difference, residual, envelope, np.abs(spec[harmonics]) * scale)
+    masks = (mesh | side | shaft).astype(np.float64), res_mask.astype(np.float64)
+    for a in masks:
+        a.setflags(write=False)
+    return masks[0], masks[1], (max(1, teeth - half), min(teeth + half, bins - 1) + 1)
 
 
 def _moments(x: np.ndarray) -> np.ndarray:
@@ -234,10 +241,9 @@ def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) 
     """Every indicator of one record (see the module docstring); `ensemble` carries the run's
     history for NA4, NB4, NA4* and FM4* and is updated (without one, the record is its own run)."""
     x = signals.tsa - signals.tsa.mean()
-    m_tsa = _moments(x)
-    m_d = _moments(signals.difference)
-    m_r = _moments(signals.residual)
-    m_e = _moments(signals.envelope)
+    # m2, m4, m6, m8 of the TSA, difference, residual, envelope and regular signal in one compiled call
+    rows = np.stack((signals.tsa, signals.difference, signals.residual, signals.envelope, signals.regular))
+    m_tsa, m_d, m_r, m_e, m_y = central_moments(rows, 8)[:, [0, 2, 4, 6]]
     ens = ensemble if ensemble is not None else GearEnsemble()
     var_r, var_e, base_r, base_d = ens.update(float(m_r[0]), float(m_e[0]), float(m_d[0]))
     rms_tsa = math.sqrt(float(m_tsa[0]))
@@ -258,5 +264,5 @@ def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) 
         "na4_star": ratio(float(m_r[1]), base_r**2),
         "fm4_star": ratio(float(m_d[1]), base_d**2),
         "nb4": ratio(float(m_e[1]), var_e**2),
-        "er": energy_ratio(signals.difference, signals.regular),
+        "er": ratio(math.sqrt(float(m_d[0])), math.sqrt(float(m_y[0]))),  # energy_ratio: y has no order 0
     }

@@ -56,16 +56,16 @@ def amplitude_spectrum(x: ArrayLike, *, fs_hz: float, axis: int = -1) -> tuple[n
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1:  # one window: magnitude and scale in one compiled pass
         n = len(a)
-        return _rfft_freq(n, float(fs_hz)), scaled_magnitude(sfft.rfft(a * hann_window(n), overwrite_x=True), _hann_scale(n))
+        return rfft_frequencies(n, float(fs_hz)), scaled_magnitude(sfft.rfft(a * hann_window(n), overwrite_x=True), hann_scale(n))
     a = np.moveaxis(a, axis, -1)
     n = a.shape[-1]
     spec = np.abs(sfft.rfft(a * hann_window(n), axis=-1))
-    spec *= _hann_scale(n)
-    return _rfft_freq(n, float(fs_hz)), spec
+    spec *= hann_scale(n)
+    return rfft_frequencies(n, float(fs_hz)), spec
 
 
 @lru_cache(maxsize=16)
-def _hann_scale(n: int) -> np.ndarray:
+def hann_scale(n: int) -> np.ndarray:
     """Per-bin factor turning |rfft(x * hann)| into peak amplitude (DC and Nyquist not doubled)."""
     scale = np.full(n // 2 + 1, 2.0 / hann_window(n).sum())
     scale[0] *= 0.5
@@ -76,7 +76,7 @@ def _hann_scale(n: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=16)
-def _rfft_freq(n: int, fs_hz: float) -> np.ndarray:
+def rfft_frequencies(n: int, fs_hz: float) -> np.ndarray:
     f = np.fft.rfftfreq(n, 1.0 / fs_hz)
     f.setflags(write=False)
     return f

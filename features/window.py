@@ -1,10 +1,11 @@
 """Every indicator of one analysis window, in two steps: what needs no speed, then what does.
 
 :func:`spectrum_step` runs as soon as a window's samples are complete (time-domain indicators, the
-Hann spectrum, band RMS, ISO 20816 velocity, the kurtogram band and its envelope spectrum);
-:func:`speed_step` runs once the window's shaft speed is known (mesh lines and their shift,
-sidebands of both shafts, the resonance near the mesh mode, TSA indicators of both shafts,
-bearing lines in the envelope, cepstral rahmonics). The batch and streaming extractors call both
+Hann spectrum, band RMS, ISO 20816 velocity, and without bearings the kurtogram band and its
+envelope spectrum); :func:`speed_step` runs once the window's shaft speed is known (mesh lines and
+their shift, sidebands of both shafts, the resonance near the mesh mode, TSA indicators of both
+shafts, with bearings the kurtogram -- only the levels whose bands can carry the defect lines --,
+the envelope and the bearing lines in it, cepstral rahmonics). The batch and streaming extractors call both
 for every window, one window at a time and in window order, so their numbers are identical.
 
 Indicator groups (selectable per gearbox, ``[analysis] features``):
@@ -32,10 +33,11 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+import scipy.fft as sfft
 
-from ._kernels import band_mean_square, resonance_centroid, spectral_lines, velocity_mean_square, window_moments
+from ._kernels import band_mean_square, hann_magnitude, resonance_centroid, spectral_lines, velocity_mean_square, window_moments
 from .bearing import DefectEvidence, defect_evidence, envelope_band_min_hz, resolve_shared_lines
-from .envelope import Kurtogram, bearing_frequencies, envelope_spectrum, kurtogram
+from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
 from .gear import GearEnsemble, gear_indicators, gear_signals, time_synchronous_average
 from .mesh import mesh_search_half_width_hz
 from .settings import (
@@ -50,9 +52,10 @@ from .settings import (
 )
 from .spectral import (
     HANN_ENBW_BINS,
-    amplitude_spectrum,
     cepstrum_of_spectrum,
+    hann_scale,
     hunting_tooth_frequency_hz,
+    rfft_frequencies,
 )
 
 __all__ = [
@@ -78,7 +81,7 @@ class WindowSpectra:
     amplitude: np.ndarray  # Hann amplitude spectrum (peak)
     values: dict[str, float]
     envelope_amplitude: np.ndarray | None = None
-    kurtogram: Kurtogram | None = None  # with bearings: the band is chosen once the speed is known
+    spectrum: np.ndarray | None = None  # rfft of the samples; with bearings, for the envelope whose band needs the speed
 
 
 @dataclass(slots=True)
@@ -108,7 +111,8 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
     values: dict[str, float] = {}
     if s.has("time"):
         values.update(time_values(window_moments(x.reshape(1, n))[0]))
-    freq, amp = amplitude_spectrum(x, fs_hz=fs_hz)
+    spectrum = sfft.rfft(x)  # one FFT for the Hann spectrum (three taps, exact) and the envelope
+    freq, amp = rfft_frequencies(n, float(fs_hz)), hann_magnitude(spectrum, n, hann_scale(n))
     df = float(fs_hz) / n
     if s.has("bands") and s.bands_hz:
         b = np.asarray(s.bands_hz, dtype=np.float64)
@@ -120,24 +124,33 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
         values["velocity_rms_mm_s"] = 1e3 * math.sqrt(velocity_mean_square(amp, df, lo, hi, HANN_ENBW_BINS))
     env_amp = None
     if s.has("envelope"):
-        # the deepest level a window can hold: bands of at least 16 samples (short windows of a
-        # slow sensor get fewer levels instead of failing)
-        levels = max(1, min(s.kurtogram_levels, int(math.log2(max(n, 1))) - 4))
-        kg = kurtogram(x, fs_hz, max_level=levels)
         if s.bearings:  # the band must carry the defect lines: chosen in speed_step
-            return WindowSpectra(x, freq, amp, values, None, kg)
-        env_amp = _envelope_values(values, x, fs_hz, kg.band_hz, kg.best_kurtosis)
+            return WindowSpectra(x, freq, amp, values, None, spectrum)
+        kg = kurtogram(x, fs_hz, max_level=_kurtogram_levels(n, s))
+        env_amp = _envelope_values(values, x, fs_hz, kg.band_hz, kg.best_kurtosis, spectrum)
     needs_wave = s.has("tsa")
     return WindowSpectra(x if needs_wave else None, freq, amp, values, env_amp)
 
 
-def _envelope_values(values: dict[str, float], x: np.ndarray, fs_hz: float, band: tuple[float, float], sk: float) -> np.ndarray:
+def _kurtogram_levels(n: int, s: FeatureSettings, fs_hz: float = math.nan, min_band_hz: float = 0.0) -> int:
+    """The deepest kurtogram level for a window of `n` samples: bands of at least 16 samples (short
+    windows of a slow sensor get fewer levels instead of failing), and, given `min_band_hz`, no
+    level whose bands (``fs / 2**(L+1)`` wide) are narrower than that: they could not be chosen."""
+    levels = max(1, min(s.kurtogram_levels, int(math.log2(max(n, 1))) - 4))
+    if min_band_hz > 0 and math.isfinite(fs_hz):
+        levels = max(1, min(levels, math.floor(math.log2(fs_hz / (2.0 * min_band_hz)))))
+    return levels
+
+
+def _envelope_values(
+    values: dict[str, float], x: np.ndarray, fs_hz: float, band: tuple[float, float], sk: float, spectrum: np.ndarray | None
+) -> np.ndarray:
     """The envelope band's values and its envelope RMS into `values`; its envelope spectrum on the
     window's bins."""
     values["kurtogram_fc_hz"] = 0.5 * (band[0] + band[1])
     values["kurtogram_bw_hz"] = band[1] - band[0]
     values["kurtogram_sk"] = sk
-    _, env = envelope_spectrum(x, fs_hz, band_hz=band)
+    _, env = envelope_spectrum(x, fs_hz, band_hz=band, spectrum=spectrum)
     env_amp = np.zeros(len(x) // 2 + 1)  # the envelope's bins have the window's spacing
     env_amp[: min(len(env), len(env_amp))] = env[: len(env_amp)]
     values["envelope_rms"] = float(np.sqrt(np.sum(env_amp * env_amp) / (2.0 * HANN_ENBW_BINS)))
@@ -148,10 +161,10 @@ def _bearing_band(w: WindowSpectra, fs_hz: float, need_hz: float, s: FeatureSett
     """(band, its SK, source) for the bearings' envelope: the configured band (source 2), else the
     kurtogram's most impulsive band at least `need_hz` wide (0), else a band of that width centred
     on the kurtogram's best (1: widened)."""
-    kg = w.kurtogram
-    assert kg is not None
     if s.envelope_band_hz is not None:
         return s.envelope_band_hz, math.nan, 2.0
+    assert w.samples is not None
+    kg = kurtogram(w.samples, fs_hz, max_level=_kurtogram_levels(len(w.samples), s, fs_hz, need_hz))
     got = kg.best_band(need_hz)
     if got is not None:
         return got[0], got[2], 0.0
@@ -163,7 +176,7 @@ def _bearing_band(w: WindowSpectra, fs_hz: float, need_hz: float, s: FeatureSett
 
 def _bearing_values(out: dict[str, float], w: WindowSpectra, fs_hz: float, f_shaft: float, s: FeatureSettings) -> None:
     """The bearings' envelope values and each defect's evidence (:mod:`features.bearing`)."""
-    assert w.samples is not None and w.kurtogram is not None
+    assert w.samples is not None
     nan = math.nan
     ratio = dict((name, r) for name, _, r in s.shafts())
     lines = {}
@@ -174,8 +187,8 @@ def _bearing_values(out: dict[str, float], w: WindowSpectra, fs_hz: float, f_sha
                                                       pitch_diameter_mm=b.pitch_diameter_mm,
                                                       contact_angle_deg=b.contact_angle_deg).as_dict())  # fmt: skip
     need = max((envelope_band_min_hz(d.values(), fr) for fr, d in lines.values()), default=0.0)
-    band, sk, source = _bearing_band(w, fs_hz, need, s) if lines else (w.kurtogram.band_hz, w.kurtogram.best_kurtosis, 0.0)
-    env = _envelope_values(out, w.samples, fs_hz, band, sk)
+    band, sk, source = _bearing_band(w, fs_hz, need, s)
+    env = _envelope_values(out, w.samples, fs_hz, band, sk, w.spectrum)
     df = fs_hz / len(w.samples)
     found: dict[str, dict[str, DefectEvidence]] = {}  # bearings without a speed: none
     for b in s.bearings:  # the names' order (features.settings.indicator_names): amplitudes first

@@ -53,6 +53,53 @@ def test_window_moments_kernel_equals_numpy():
     np.testing.assert_allclose(got[:, 3], np.max(np.abs(x), axis=1), rtol=0)
 
 
+@pytest.mark.parametrize("n", [20000, 4001])
+def test_hann_magnitude_kernel_equals_the_windowed_fft(n):
+    # the periodic Hann window's DFT is three taps (1/2, -1/4, -1/4): windowing in time == convolving X
+    from features._kernels import hann_magnitude
+    from features.spectral import amplitude_spectrum, hann_scale
+
+    x = np.random.default_rng(3).standard_normal(n) + 2.5
+    _, want = amplitude_spectrum(x, fs_hz=FS)
+    got = hann_magnitude(np.fft.rfft(x), n, hann_scale(n))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * want.max())
+
+
+def test_band_kurtosis_and_nan_argmax_kernels_equal_numpy():
+    from features._kernels import band_kurtosis, nan_argmax
+    from features.envelope import band_kurtosis_reference
+
+    rng = np.random.default_rng(4)
+    c = rng.standard_normal((6, 300)) + 1j * rng.standard_normal((6, 300))
+    c[2] = 0.0  # a silent band: NaN
+    c[4, 150] = 40.0  # an impulse: large SK
+    np.testing.assert_allclose(band_kurtosis(c, 30), band_kurtosis_reference(c, 30), rtol=1e-12)
+    for a in (np.array([np.nan, 1.0, 3.0, 3.0, np.nan]), rng.standard_normal(50), band_kurtosis(c, 30)):
+        assert nan_argmax(a) == np.nanargmax(a)
+    assert nan_argmax(np.full(3, np.nan)) == -1
+
+
+def test_line_prominence_kernel_equals_the_numpy_search():
+    from features._kernels import line_prominence
+    from features.bearing import FLOOR_SPAN, line_prominence_reference
+
+    amp = np.abs(np.random.default_rng(5).standard_normal(2001))
+    amp[[300, 601, 899]] = [5.0, 3.0, 2.0]
+    centres = np.array([300.0, 600.0, 900.0, 0.0, np.nan, 5000.0, 1999.5, 10.3])
+    got = line_prominence(amp, 0.5, centres, np.full(len(centres), 0.02), FLOOR_SPAN)
+    want = np.array([line_prominence_reference(amp, 0.5, f, 0.02) for f in centres])
+    np.testing.assert_array_equal(got, want)
+
+
+def test_synchronous_average_kernel_equals_resample_then_mean():
+    from features._kernels import synchronous_average
+
+    x = np.random.default_rng(6).standard_normal(5000)
+    positions = np.arange(7 * 512) * (4999.0 / (7 * 512))
+    want = cubic_interpolate(x, positions).reshape(7, 512).mean(axis=0)
+    np.testing.assert_allclose(synchronous_average(x, positions, 7, 512), want, rtol=1e-13, atol=1e-15)
+
+
 def test_central_moments_kernel_equals_numpy():
     x = np.random.default_rng(1).standard_normal((3, 2000))
     got = central_moments(x, 8)
@@ -356,8 +403,12 @@ def test_window_sidebands_equal_the_pure_functions():
     fg = 20.0 * 16 / 27
     x = (1 + 0.2 * np.cos(2 * np.pi * 20 * t)) * (1 + 0.1 * np.cos(2 * np.pi * fg * t)) * np.cos(2 * np.pi * 320.4 * t)
     s = FeatureSettings(measured_teeth=16, mate_teeth=27, groups=("mesh", "sidebands"), sideband_orders=2)
-    out = speed_step(spectrum_step(x, FS, s), FS, 20.0 * 2 * np.pi, s, WindowHistory())
+    w = spectrum_step(x, FS, s)
+    out = speed_step(w, FS, 20.0 * 2 * np.pi, s, WindowHistory())
     f, a = amplitude_spectrum(x, fs_hz=FS)
+    # the window's Hann spectrum comes from its plain FFT by three taps: the time-domain window's to rounding
+    np.testing.assert_allclose(w.amplitude, a, rtol=0, atol=1e-14 * a.max())
+    a = w.amplitude
     for shaft, fr in (("pinion", 20.0), ("gear", fg)):
         lower, upper, _ = sideband_lines(a, 1.0, 320.0, fr, harmonics=np.arange(1, 6), orders=2)
         assert [out[f"sb_{shaft}_h1_m{n}_amp"] for n in (1, 2)] == lower[0].tolist()
