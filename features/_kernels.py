@@ -359,15 +359,6 @@ def hann_magnitude(spectrum: np.ndarray, n: int, scale: np.ndarray) -> np.ndarra
 
 
 @nb.njit(cache=True)
-def uniform_positions(count: int, step: float) -> np.ndarray:
-    """``np.arange(count) * step`` in one pass."""
-    out = np.empty(count)
-    for j in range(count):
-        out[j] = j * step
-    return out
-
-
-@nb.njit(cache=True)
 def synchronous_average(x: np.ndarray, positions: np.ndarray, revolutions: int, samples_per_rev: int) -> np.ndarray:
     """The mean over `revolutions` of :func:`cubic_interpolate` of `x` at `positions` (revolution
     after revolution, `samples_per_rev` each), without the resampled signal: the TSA's inner loop
@@ -391,3 +382,158 @@ def nan_argmax(a: np.ndarray) -> int:
         if not math.isnan(a[i]) and (k < 0 or a[i] > a[k]):
             k = i
     return k
+
+
+@nb.njit(cache=True)
+def band_medians(amplitude: np.ndarray, df: float, lo_hz: np.ndarray, hi_hz: np.ndarray) -> np.ndarray:
+    """The median of the bins in each band ``[lo, hi]`` (Hz; NaN for a band off the spectrum or a
+    non-finite edge): a local noise floor (its numpy form: ``np.median(amplitude[lo:hi + 1])``)."""
+    n = len(amplitude)
+    out = np.full(len(lo_hz), np.nan)
+    for i in range(len(lo_hz)):
+        if not (math.isfinite(lo_hz[i]) and math.isfinite(hi_hz[i])):
+            continue
+        lo = max(int(math.floor(lo_hz[i] / df)), 1)
+        hi = min(int(math.ceil(hi_hz[i] / df)), n - 1)
+        if lo <= hi:
+            out[i] = np.median(amplitude[lo : hi + 1])
+    return out
+
+
+@nb.njit(cache=True)
+def sideband_peaks(
+    amplitude: np.ndarray, df: float, line_hz: np.ndarray, line_amp: np.ndarray, floor: np.ndarray, threshold_db: float
+) -> np.ndarray:
+    """Per row (a mesh harmonic) of the measured sidebands `line_hz`, `line_amp` (rows x lines) over
+    the row's `floor`: (frequency, prominence dB) of the most prominent that is a local maximum of
+    `amplitude` (bins of `df`), and how many such stand at least `threshold_db` over the floor; NaN
+    where none is a line (its numpy form: :func:`features.gear_diagnosis.sideband_evidence_reference`)."""
+    rows, m = line_hz.shape
+    n = len(amplitude)
+    out = np.full((rows, 3), np.nan)
+    for i in range(rows):
+        if not (floor[i] > 0):
+            continue
+        count = 0
+        best = -1
+        best_db = 0.0
+        for j in range(m):
+            f = line_hz[i, j]
+            a = line_amp[i, j]
+            if not (math.isfinite(f) and a > 0):
+                continue
+            k = min(max(int(np.rint(f / df)), 1), n - 2)
+            if amplitude[k] < amplitude[k - 1] or amplitude[k] < amplitude[k + 1]:
+                continue
+            db = 20.0 * math.log10(a / floor[i])
+            if db >= threshold_db:
+                count += 1
+            if best < 0 or db > best_db:
+                best, best_db = j, db
+        if best >= 0:
+            out[i, 0] = line_hz[i, best]
+            out[i, 1] = best_db
+            out[i, 2] = count
+    return out
+
+
+@nb.njit(cache=True)
+def synchronous_average_uniform(x: np.ndarray, step: float, revolutions: int, samples_per_rev: int) -> np.ndarray:
+    """:func:`synchronous_average` at the uniform positions ``j * step`` (a constant shaft speed),
+    without the positions array."""
+    n = len(x)
+    out = np.zeros(samples_per_rev)
+    for r in range(revolutions):
+        base = r * samples_per_rev
+        for j in range(samples_per_rev):
+            p = (base + j) * step
+            if p <= 0.0:
+                v = x[0]
+            elif p >= n - 1:
+                v = x[n - 1]
+            else:
+                i = int(p)
+                t = p - i
+                x1 = x[i]
+                x2 = x[i + 1]
+                x0 = x[i - 1] if i >= 1 else 2.0 * x1 - x2
+                x3 = x[i + 2] if i + 2 < n else 2.0 * x2 - x1
+                v = x1 + 0.5 * t * (x2 - x0 + t * (2.0 * x0 - 5.0 * x1 + 4.0 * x2 - x3 + t * (3.0 * (x1 - x2) + x3 - x0)))
+            out[j] += v
+    for j in range(samples_per_rev):
+        out[j] /= revolutions
+    return out
+
+
+@nb.njit(cache=True)
+def even_moments(rows: np.ndarray) -> np.ndarray:
+    """Per row: the central moments m2, m4, m6, m8, then (row 0 only meaningful) the largest
+    |x - mean|, max and min -- what :func:`features.gear.gear_indicators` takes from its signals in
+    one pass each (its numpy form: ``central_moments(rows, 8)[:, [0, 2, 4, 6]]``)."""
+    r, n = rows.shape
+    out = np.zeros((r, 7))
+    for i in range(r):
+        s = 0.0
+        hi = -np.inf
+        lo = np.inf
+        for j in range(n):
+            v = rows[i, j]
+            s += v
+            hi = max(hi, v)
+            lo = min(lo, v)
+        mean = s / n
+        s2 = s4 = s6 = s8 = 0.0
+        for j in range(n):
+            d = rows[i, j] - mean
+            d2 = d * d
+            d4 = d2 * d2
+            s2 += d2
+            s4 += d4
+            s6 += d4 * d2
+            s8 += d4 * d4
+        out[i, 0] = s2 / n
+        out[i, 1] = s4 / n
+        out[i, 2] = s6 / n
+        out[i, 3] = s8 / n
+        out[i, 4] = max(hi - mean, mean - lo)
+        out[i, 5] = hi
+        out[i, 6] = lo
+    return out
+
+
+@nb.njit(cache=True)
+def cepstrum_at(log_magnitude: np.ndarray, n: int, quefrencies: np.ndarray) -> np.ndarray:
+    """``irfft(log_magnitude, n)[q]`` at a few quefrencies (samples) only: the real inverse DFT
+    ``(L_0 + 2 sum_k L_k cos(2 pi k q / n) [+ (-1)^q L_{n/2}]) / n`` with each cosine from the
+    Chebyshev recurrence ``cos((k+1)a) = 2 cos a cos(ka) - cos((k-1)a)`` (restarted from cos every
+    256 bins, so its drift stays near rounding), all quefrencies in one pass over the bins (its
+    numpy form: :func:`features.spectral.cepstrum_of_spectrum`)."""
+    m = len(log_magnitude)
+    nq = len(quefrencies)
+    two_c = np.empty(nq)
+    prev = np.ones(nq)  # cos(0)
+    cur = np.empty(nq)
+    acc = np.zeros(nq)
+    for j in range(nq):
+        a = 2.0 * math.pi * quefrencies[j] / n
+        cur[j] = math.cos(a)
+        two_c[j] = 2.0 * cur[j]
+        acc[j] = log_magnitude[0]
+    even = n % 2 == 0
+    last = m - 1 if even else m  # the Nyquist bin (even n) counts once
+    for k in range(1, last):
+        if k % 256 == 0:  # the recurrence drifts (most near a = 0 or pi): start it again from cos
+            for j in range(nq):
+                a = 2.0 * math.pi * quefrencies[j] / n
+                cur[j] = math.cos(k * a)
+                prev[j] = math.cos((k - 1) * a)
+        lk = 2.0 * log_magnitude[k]
+        for j in range(nq):
+            acc[j] += lk * cur[j]
+            nxt = two_c[j] * cur[j] - prev[j]
+            prev[j] = cur[j]
+            cur[j] = nxt
+    if even:
+        for j in range(nq):
+            acc[j] += log_magnitude[m - 1] * (1.0 if int(quefrencies[j]) % 2 == 0 else -1.0)
+    return acc / n

@@ -83,6 +83,7 @@ class DefectEvidence:
     prominence_db: tuple[float, ...]  # per harmonic, over the local floor
     sideband_db: float  # the strongest +-shaft sideband of the first harmonic over the floor (NaN: none sought)
     verdict: str
+    shared: tuple[int, ...] = ()  # harmonics (0-based) that are another defect's line (resolve_shared_lines)
 
     @property
     def verdict_index(self) -> int:
@@ -90,8 +91,9 @@ class DefectEvidence:
 
     @property
     def harmonics_found(self) -> int:
-        """How many harmonics stand at least :data:`POSSIBLE_DB` over the floor."""
-        return sum(1 for p in self.prominence_db if p >= POSSIBLE_DB)
+        """How many harmonics stand at least :data:`POSSIBLE_DB` over the floor, those that are
+        another defect's line (:attr:`shared`) not counted."""
+        return sum(1 for h, p in enumerate(self.prominence_db) if p >= POSSIBLE_DB and h not in self.shared)
 
 
 def line_prominence_reference(amp: np.ndarray, df: float, f: float, slip: float) -> tuple[float, float, float]:
@@ -174,5 +176,8 @@ def resolve_shared_lines(
                 f = (h + 1) * ev.expected_hz
                 if any(abs(f - g) <= slip * f for g in lines):
                     prom[h] = math.nan
-        out[name] = dataclasses.replace(ev, verdict=_verdict(name, tuple(prom), ev.sideband_db, shaft_hz))
+        shared = tuple(
+            h for h, (p, q) in enumerate(zip(prom, ev.prominence_db, strict=True)) if math.isnan(p) and not math.isnan(q)
+        )
+        out[name] = dataclasses.replace(ev, verdict=_verdict(name, tuple(prom), ev.sideband_db, shaft_hz), shared=shared)
     return out

@@ -57,24 +57,39 @@ class Kurtogram:
         return best
 
 
-def kurtogram(x: ArrayLike, fs_hz: float, *, max_level: int = 7, min_level: int = 1) -> Kurtogram:
+UNTAPERED_MIN_SAMPLES = 512
+
+
+def kurtogram(
+    x: ArrayLike, fs_hz: float, *, max_level: int = 7, min_level: int = 1, spectrum: np.ndarray | None = None
+) -> Kurtogram:
     """Spectral kurtosis of every band of levels `min_level` .. `max_level` (see the module docstring).
 
     One real FFT of the whole signal; per level, the positive-frequency bins are cut into the
     level's bands and each band is inverse-transformed at its own width: the complex envelope at
     the band's critical rate, as in Antoni's decimated filter bank (a complex signal of bandwidth B
     needs B samples per second), in single precision (SK to about 1e-6, half the time).
+
+    The FFT sees the record as periodic: a tone that does not fit it whole jumps at the seam, and a
+    band-pass turns the jump into a transient whose envelope decays as J / (pi k) at k samples from
+    the seam -- an impulse that the narrow bands beside a strong tone would report as impulsive.
+    The record is tapered (Tukey, 10 % each end) and the first and last 10 % of each envelope are
+    left out of SK. Where every band keeps at least :data:`UNTAPERED_MIN_SAMPLES` (512) envelope
+    samples, the jump's transient is under J / (pi 51) = 0.6 % of the jump past the left-out 10 %,
+    and `spectrum`, the caller's ``rfft(x)`` without taper, is used instead of a second FFT
+    (tests/test_diagnostics.py holds the two to the same band choice and SK within 0.05 or 1 %).
     """
     a = np.asarray(x, dtype=np.float64)
     if not 1 <= min_level <= max_level:
         raise FeaturesError(f"levels {min_level}..{max_level}: need 1 <= min_level <= max_level")
     if len(a) < 2 ** (max_level + 4):
         raise FeaturesError(f"{len(a)} samples are too few for kurtogram level {max_level}")
-    # The FFT sees the record as periodic: a tone that does not fit it whole jumps at the seam,
-    # an impulse that the narrow bands beside the tone would report as impulsive. A Tukey taper
-    # removes the jump and the envelope's first and last 10 % (the taper) are left out of SK.
-    spec = sfft.rfft((a - a.mean()) * _tukey(len(a)))
     n_pos = len(a) // 2  # bins 0 .. n_pos - 1 (the Nyquist bin left out)
+    if spectrum is not None and n_pos // 2**max_level >= UNTAPERED_MIN_SAMPLES:
+        spec = spectrum[:n_pos].astype(np.complex64)
+        spec[0] = 0.0  # the mean
+    else:
+        spec = sfft.rfft((a - a.mean()) * _tukey(len(a))).astype(np.complex64)
     df = fs_hz / len(a)
     levels = np.arange(min_level, max_level + 1)
     sks: list[np.ndarray] = []
@@ -83,7 +98,7 @@ def kurtogram(x: ArrayLike, fs_hz: float, *, max_level: int = 7, min_level: int 
         bands = 2 ** int(level)
         m = n_pos // bands
         cut = spec[: m * bands].reshape(bands, m)
-        c = sfft.ifft(cut.astype(np.complex64), axis=1)
+        c = sfft.ifft(cut, axis=1)
         sk = band_kurtosis(c, max(1, m // 10))
         sks.append(sk)
         k = nan_argmax(sk)

@@ -17,10 +17,13 @@ import numpy as np
 
 from ._kernels import window_moments
 from .errors import FeaturesError
+from .gear import GearBaseline
 from .orders import shaft_phase
 from .settings import TIME_NAMES, FeatureSettings
 from .speed import interval_confidence, phase_from_edges, rising_edges, window_speed_from_spectrum
 from .window import (
+    EnvelopeView,
+    TsaView,
     WindowHistory,
     WindowSpectra,
     spectrum_step,
@@ -333,7 +336,13 @@ class StreamingExtractor:
     gap is counted in ``gaps``, and windows resume on the grid after it.
     """
 
-    def __init__(self, config: ExtractorConfig, *, keep_spectra: bool = False) -> None:
+    def __init__(
+        self,
+        config: ExtractorConfig,
+        *,
+        keep_spectra: bool = False,
+        gear_baselines: Mapping[str, Mapping[str, GearBaseline]] | None = None,
+    ) -> None:
         self.config = config
         self.keep_spectra = keep_spectra
         self.spectra: dict[str, SpectrumSummary] = {}
@@ -345,8 +354,23 @@ class StreamingExtractor:
         self._pending: dict[int, tuple[int, int, dict[str, _Pending]]] = {}
         self._ready: list[FeatureFrame] = []
         self.gaps: dict[str, int] = {}
-        self._history: dict[str, WindowHistory] = {}
+        # per channel; `gear_baselines` (channel -> shaft -> healthy state) holds NA4*/FM4* to healthy runs
+        bases = gear_baselines or {}
+        self._history: dict[str, WindowHistory] = {
+            ch: WindowHistory(baselines=dict(bases.get(ch, {})), keep_views=keep_spectra) for ch in config.accel_channels
+        }
         self._tach: _TachState | None = None
+
+    def views(self) -> dict[str, tuple[EnvelopeView | None, dict[str, TsaView]]]:
+        """Per channel (``keep_spectra``): the window with the strongest bearing evidence and, per
+        shaft, the one with the highest FM4 -- the report's diagnosis figures."""
+        return {ch: (h.envelope_view, dict(h.tsa_views)) for ch, h in self._history.items() if h.envelope_view or h.tsa_views}
+
+    def gear_baselines(self) -> dict[str, dict[str, GearBaseline]]:
+        """What this run gives as a healthy baseline: per channel and shaft, the mean residual and
+        difference variances of all its TSA records (:meth:`features.gear.GearEnsemble.as_baseline`)."""
+        return {ch: {shaft: e.as_baseline() for shaft, e in h.ensembles.items() if e.records}
+                for ch, h in self._history.items()}  # fmt: skip
 
     # -- input -----------------------------------------------------------------------------
     def add_scalars(self, channel: str, time_ns: np.ndarray, values: np.ndarray) -> None:
@@ -565,7 +589,14 @@ def _finish_frame(
             if wants_phase and speed_series is not None:
                 phase = _speed_phase(speed_series, p.start_ns, p.end_ns, p.n, p.rate_hz)
         hist = history.setdefault(ch, WindowHistory())
+        before = (hist.envelope_view, dict(hist.tsa_views)) if hist.keep_views else None
         ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, hist, phase_rad=phase)
+        if before is not None:  # a view this window replaced: stamp it with the window's time
+            if hist.envelope_view is not before[0] and hist.envelope_view is not None:
+                hist.envelope_view.start_ns = p.start_ns
+            for shaft, view in hist.tsa_views.items():
+                if view is not before[1].get(shaft):
+                    view.start_ns = p.start_ns
     return FeatureFrame(index, start_ns, end_ns, ordered, operating)
 
 

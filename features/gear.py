@@ -18,6 +18,7 @@ Handschuh & Zakrajsek 1994 for NA4*, FM4*; Lebold et al., MFPT 2000 for NB4):
 - NA4*, FM4*: the fourth moment over the square of a *baseline* variance, the mean over the
   run's first ``baseline_records`` records (taken as the healthy state), then held
 - ER = RMS(d) / RMS(y)
+- residual_rms_rel = RMS(r) / baseline RMS(r): the residual's growth over the healthy state
 """
 
 from __future__ import annotations
@@ -30,10 +31,11 @@ import numpy as np
 import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
-from ._kernels import central_moments, synchronous_average, uniform_positions
+from ._kernels import central_moments, even_moments, synchronous_average, synchronous_average_uniform
 from .errors import FeaturesError
 
 __all__ = [
+    "GearBaseline",
     "GearEnsemble",
     "GearSignals",
     "TsaResult",
@@ -95,10 +97,10 @@ def time_synchronous_average(
     if samples_per_rev is None:
         samples_per_rev = max(16, 1 << math.ceil(math.log2(fs_hz / mean_hz)))
     if phase_rad is None:  # sample k of the average: revolution k / samples_per_rev
-        positions = uniform_positions(revs * samples_per_rev, 1.0 / (samples_per_rev * rev_per_sample))
-    else:
-        angle = np.arange(revs * samples_per_rev) / samples_per_rev
-        positions = np.interp(angle, rev, np.arange(len(a), dtype=np.float64))
+        step = 1.0 / (samples_per_rev * rev_per_sample)
+        return TsaResult(synchronous_average_uniform(a, step, revs, samples_per_rev), revs, mean_hz)
+    angle = np.arange(revs * samples_per_rev) / samples_per_rev
+    positions = np.interp(angle, rev, np.arange(len(a), dtype=np.float64))
     return TsaResult(synchronous_average(a, positions, revs, samples_per_rev), revs, mean_hz)
 
 
@@ -130,22 +132,23 @@ def gear_signals(
         raise FeaturesError(f"{teeth} teeth need more than {2 * (teeth + 1)} samples per revolution, not {m}")
     spec = sfft.rfft(x)
     half = max(1, teeth // 2) if band_orders is None else band_orders
-    reg_mask, res_mask, (b0, b1) = _order_masks(len(spec), teeth, shaft_orders, half)
-    regular, residual = sfft.irfft(spec * np.stack((reg_mask, res_mask)), n=m, axis=1)
+    masks, (b0, b1), harmonics, scale = _order_masks(m, teeth, shaft_orders, half, n_harmonics)
+    regular, residual = sfft.irfft(spec * masks, n=m, axis=1)
     difference = x - x.mean() - regular
     # envelope: analytic signal of the band teeth ± band_orders (positive orders only, doubled),
     # shifted down to order 0 (a shift is a phase ramp: the magnitude is the same)
     envelope = np.abs(sfft.ifft(2.0 * spec[b0:b1], n=m))
-    harmonics = np.arange(1, n_harmonics + 1) * teeth
-    harmonics = harmonics[harmonics < len(spec)]
-    scale = np.where((harmonics == 0) | (2 * harmonics == m), 1.0, 2.0) / m
     return GearSignals(x, regular, difference, residual, envelope, np.abs(spec[harmonics]) * scale)
 
 
 @lru_cache(maxsize=64)
-def _order_masks(bins: int, teeth: int, shaft_orders: int, half: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
-    """(regular, residual) 0/1 masks over a TSA spectrum of `bins` orders, and the envelope band
-    ``teeth ± half`` as a slice (module docstring)."""
+def _order_masks(
+    m: int, teeth: int, shaft_orders: int, half: int, n_harmonics: int
+) -> tuple[np.ndarray, tuple[int, int], np.ndarray, np.ndarray]:
+    """For a TSA of `m` samples: the regular and residual 0/1 masks (rows) over its spectrum, the
+    envelope band ``teeth ± half`` as a slice, and the mesh harmonics' orders with the factor that
+    makes their bins peak amplitudes (module docstring)."""
+    bins = m // 2 + 1
     orders = np.arange(bins)
     mesh = orders % teeth == 0
     mesh[0] = False
@@ -155,10 +158,13 @@ def _order_masks(bins: int, teeth: int, shaft_orders: int, half: int) -> tuple[n
     shaft = (orders >= 1) & (orders <= shaft_orders)
     res_mask = ~(mesh | shaft)
     res_mask[0] = False
-    masks = (mesh | side | shaft).astype(np.float64), res_mask.astype(np.float64)
-    for a in masks:
+    masks = np.stack((mesh | side | shaft, res_mask)).astype(np.float64)
+    harmonics = np.arange(1, n_harmonics + 1) * teeth
+    harmonics = harmonics[harmonics < bins]
+    scale = np.where((harmonics == 0) | (2 * harmonics == m), 1.0, 2.0) / m
+    for a in (masks, harmonics, scale):
         a.setflags(write=False)
-    return masks[0], masks[1], (max(1, teeth - half), min(teeth + half, bins - 1) + 1)
+    return masks, (max(1, teeth - half), min(teeth + half, bins - 1) + 1), harmonics, scale
 
 
 def _moments(x: np.ndarray) -> np.ndarray:
@@ -205,26 +211,55 @@ def energy_ratio(d: ArrayLike, y: ArrayLike) -> float:
     return math.sqrt(float(np.mean((dy - dy.mean()) ** 2))) / den if den > 0 else math.nan
 
 
+@dataclass(frozen=True, slots=True)
+class GearBaseline:
+    """A shaft's healthy state for NA4*, FM4* and the residual's growth: the mean residual and
+    difference-signal variances over the `records` TSA records of healthy runs (``analyze
+    --baseline``), held for every record of the runs judged against it."""
+
+    residual_var: float
+    difference_var: float
+    records: int
+
+    @staticmethod
+    def pooled(parts: list[GearBaseline]) -> GearBaseline | None:
+        """The baseline of several runs: their variances weighted by their records (None: no records)."""
+        n = sum(p.records for p in parts)
+        if n == 0:
+            return None
+        res = sum(p.residual_var * p.records for p in parts) / n
+        return GearBaseline(res, sum(p.difference_var * p.records for p in parts) / n, n)
+
+
 @dataclass(slots=True)
 class GearEnsemble:
     """A run's history for NA4 and NB4 (mean variance over all records so far) and for NA4*/FM4*
-    (a baseline variance from the first `baseline_records` records, then held)."""
+    (a baseline variance from the first `baseline_records` records, then held -- or, given
+    `baseline`, that of healthy runs from the start)."""
 
     baseline_records: int = 10
     records: int = 0
     sum_residual_var: float = 0.0
     sum_envelope_var: float = 0.0
+    sum_difference_var: float = 0.0
     baseline_residual_var: float = 0.0
     baseline_difference_var: float = 0.0
+    baseline: GearBaseline | None = None
     _base_res: list[float] = field(default_factory=list)
     _base_diff: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.baseline is not None:
+            self.baseline_residual_var = self.baseline.residual_var
+            self.baseline_difference_var = self.baseline.difference_var
 
     def update(self, residual_var: float, envelope_var: float, difference_var: float) -> tuple[float, float, float, float]:
         """Add one record; (mean residual var, mean envelope var, baseline residual var, baseline difference var)."""
         self.records += 1
         self.sum_residual_var += residual_var
         self.sum_envelope_var += envelope_var
-        if len(self._base_res) < self.baseline_records:
+        self.sum_difference_var += difference_var
+        if self.baseline is None and len(self._base_res) < self.baseline_records:
             self._base_res.append(residual_var)
             self._base_diff.append(difference_var)
             self.baseline_residual_var = float(np.mean(self._base_res))
@@ -236,18 +271,25 @@ class GearEnsemble:
             self.baseline_difference_var,
         )
 
+    def as_baseline(self) -> GearBaseline:
+        """This run as a healthy baseline for others (its mean variances over all its records)."""
+        n = max(self.records, 1)
+        return GearBaseline(self.sum_residual_var / n, self.sum_difference_var / n, self.records)
+
 
 def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) -> dict[str, float]:
     """Every indicator of one record (see the module docstring); `ensemble` carries the run's
     history for NA4, NB4, NA4* and FM4* and is updated (without one, the record is its own run)."""
-    x = signals.tsa - signals.tsa.mean()
-    # m2, m4, m6, m8 of the TSA, difference, residual, envelope and regular signal in one compiled call
+    # m2, m4, m6, m8 of the TSA, difference, residual, envelope and regular signal in one compiled
+    # call, with the TSA's peak |x - mean|, max and min
     rows = np.stack((signals.tsa, signals.difference, signals.residual, signals.envelope, signals.regular))
-    m_tsa, m_d, m_r, m_e, m_y = central_moments(rows, 8)[:, [0, 2, 4, 6]]
+    got = even_moments(rows)
+    m_tsa, m_d, m_r, m_e, m_y = got[:, :4]
+    peak, tsa_max, tsa_min = float(got[0, 4]), float(got[0, 5]), float(got[0, 6])
     ens = ensemble if ensemble is not None else GearEnsemble()
     var_r, var_e, base_r, base_d = ens.update(float(m_r[0]), float(m_e[0]), float(m_d[0]))
     rms_tsa = math.sqrt(float(m_tsa[0]))
-    peak = float(np.max(np.abs(x)))
+    mesh_sum = float(np.sum(signals.mesh_amplitudes))
 
     def ratio(num: float, den: float) -> float:
         return num / den if den > 0 else math.nan
@@ -256,7 +298,7 @@ def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) 
         "tsa_rms": rms_tsa,
         "tsa_kurtosis": ratio(float(m_tsa[1]), float(m_tsa[0]) ** 2),
         "tsa_crest_factor": ratio(peak, rms_tsa),
-        "fm0": fm0(signals.tsa, signals.mesh_amplitudes),
+        "fm0": ratio(tsa_max - tsa_min, mesh_sum),  # fm0()
         "fm4": ratio(float(m_d[1]), float(m_d[0]) ** 2),
         "m6a": ratio(float(m_d[2]), float(m_d[0]) ** 3),
         "m8a": ratio(float(m_d[3]), float(m_d[0]) ** 4),
@@ -265,4 +307,5 @@ def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) 
         "fm4_star": ratio(float(m_d[1]), base_d**2),
         "nb4": ratio(float(m_e[1]), var_e**2),
         "er": ratio(math.sqrt(float(m_d[0])), math.sqrt(float(m_y[0]))),  # energy_ratio: y has no order 0
+        "residual_rms_rel": math.sqrt(ratio(float(m_r[0]), base_r)),
     }

@@ -27,6 +27,7 @@ __all__ = [
 
 GEAR_INDICATORS = (
     "tsa_rms", "tsa_kurtosis", "tsa_crest_factor", "fm0", "fm4", "m6a", "m8a", "na4", "na4_star", "fm4_star", "nb4", "er",
+    "residual_rms_rel",
 )  # fmt: skip
 
 DEFAULT_GROUPS = ("time", "mesh", "sidebands", "bands", "resonance", "severity")
@@ -147,12 +148,15 @@ def indicator_names(s: FeatureSettings) -> list[str]:
             for n in range(1, s.sideband_orders + 1):
                 names += [f"sb_{shaft}_h1_m{n}_amp", f"sb_{shaft}_h1_p{n}_amp"]
             names.append(f"ser_{shaft}")
+            for h in range(1, s.n_harmonics + 1):  # features.gear_diagnosis: the sidebands as measured lines
+                names += [f"sb_{shaft}_h{h}_peak_hz", f"sb_{shaft}_h{h}_peak_db", f"sb_{shaft}_h{h}_lines"]
         names.append("hunting_tooth_hz")
     if s.has("resonance") and s.resonance_band_hz is not None:
         names += ["resonance_hz", "resonance_width_hz", "resonance_prominence"]
     if s.has("tsa"):
         for shaft, _, _ in s.shafts():
             names += [f"{shaft}_{k}" for k in GEAR_INDICATORS]
+            names.append(f"{shaft}_verdict")  # features.gear_diagnosis.GEAR_VERDICTS
     if s.has("cepstrum"):
         names += [f"cepstrum_{shaft}_rahmonic" for shaft, _, _ in s.shafts()]
     return names
@@ -174,6 +178,7 @@ class AnalysisSettings:
     iso_machine_group: int = 2
     iso_support: str = "rigid"
     kurtogram_levels: int = 7
+    envelope_band_hz: tuple[float, float] | None = None
     baseline_records: int = 10
     speed_source: str = "channel"  # "channel", "tach" or "vibration" (tacholess)
     tacholess_range_rpm: tuple[float, float] | None = None
@@ -193,13 +198,14 @@ class AnalysisSettings:
             resonance_band_hz=self.resonance_band_hz,
             severity_band_hz=self.severity_band_hz,
             kurtogram_levels=self.kurtogram_levels,
+            envelope_band_hz=self.envelope_band_hz,
             bearings=bearings,
             baseline_records=self.baseline_records,
         )
 
 
 _DIMENSIONLESS = ("crest_factor", "kurtosis", "shift_rel", "sk", "prominence", "fm0", "fm4", "m6a", "m8a", "na4", "nb4",
-                  "er", "rahmonic")  # fmt: skip
+                  "er", "rahmonic", "rms_rel")  # fmt: skip
 
 
 def indicator_unit(name: str) -> str:
@@ -213,7 +219,7 @@ def indicator_unit(name: str) -> str:
         return "Hz"
     if name.endswith("_db"):
         return "dB"
-    if name.endswith(("_verdict", "_harmonics", "_source")):  # a verdict index, a count, a band's source code
+    if name.endswith(("_verdict", "_harmonics", "_source", "_lines")):  # a verdict index, a count, a band's source code
         return "1"
     if name.endswith("_mm_s"):
         return "mm/s"

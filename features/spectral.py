@@ -229,10 +229,16 @@ def hunting_tooth_frequency_hz(mesh_hz: float, pinion_teeth: int, gear_teeth: in
     return mesh_hz * math.gcd(pinion_teeth, gear_teeth) / (pinion_teeth * gear_teeth)
 
 
+def log_magnitude(magnitude: np.ndarray) -> np.ndarray:
+    """``log |X|`` with a floor of 1e-12 of the largest bin, so empty bins stay finite."""
+    result: np.ndarray = np.log(magnitude + 1e-12 * (float(magnitude.max()) + 1e-300))
+    return result
+
+
 def cepstrum_of_spectrum(magnitude: np.ndarray, n: int) -> np.ndarray:
-    """Real cepstrum ``irfft(log |X|)`` (length `n`) of a one-sided magnitude spectrum; a floor of
-    1e-12 of the largest bin keeps empty bins finite. A scale on `magnitude` only moves quefrency 0."""
-    result: np.ndarray = sfft.irfft(np.log(magnitude + 1e-12 * (float(magnitude.max()) + 1e-300)), n=n)
+    """Real cepstrum ``irfft(log |X|)`` (length `n`) of a one-sided magnitude spectrum
+    (:func:`log_magnitude`). A scale on `magnitude` only moves quefrency 0."""
+    result: np.ndarray = sfft.irfft(log_magnitude(magnitude), n=n)
     return result
 
 

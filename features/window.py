@@ -14,12 +14,14 @@ Indicator groups (selectable per gearbox, ``[analysis] features``):
 ``time``                rms, sd, peak, crest_factor, kurtosis
 ``mesh``                mesh_expected_hz, mesh_measured_hz, mesh_shift_rel, mesh_h<h>_amp
 ``sidebands``           sb_<shaft>_h<h>_amp (sum of ±1..n), sb_<shaft>_h1_{m,p}<n>_amp, ser_<shaft>,
-                        hunting_tooth_hz
+                        sb_<shaft>_h<h>_peak_hz, _peak_db, _lines (measured lines,
+                        features.gear_diagnosis), hunting_tooth_hz
 ``bands``               band_<lo>_<hi>_rms
 ``resonance``           resonance_hz, resonance_width_hz, resonance_prominence
 ``severity``            velocity_rms_mm_s (10-1000 Hz, ISO 20816)
 ``tsa``                 <shaft>_tsa_rms, _tsa_kurtosis, _tsa_crest_factor, _fm0, _fm4, _m6a, _m8a,
-                        _na4, _na4_star, _fm4_star, _nb4, _er  (both shafts)
+                        _na4, _na4_star, _fm4_star, _nb4, _er, _residual_rms_rel, _verdict
+                        (both shafts; the verdict of features.gear_diagnosis)
 ``envelope``            kurtogram_fc_hz, kurtogram_bw_hz, kurtogram_sk, envelope_rms,
                         <bearing>_{bpfo,bpfi,bsf,ftf}_amp
 ``cepstrum``            cepstrum_<shaft>_rahmonic
@@ -35,10 +37,19 @@ from functools import lru_cache
 import numpy as np
 import scipy.fft as sfft
 
-from ._kernels import band_mean_square, hann_magnitude, resonance_centroid, spectral_lines, velocity_mean_square, window_moments
+from ._kernels import (
+    band_mean_square,
+    cepstrum_at,
+    hann_magnitude,
+    resonance_centroid,
+    spectral_lines,
+    velocity_mean_square,
+    window_moments,
+)
 from .bearing import DefectEvidence, defect_evidence, envelope_band_min_hz, resolve_shared_lines
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
-from .gear import GearEnsemble, gear_indicators, gear_signals, time_synchronous_average
+from .gear import GearBaseline, GearEnsemble, GearSignals, gear_indicators, gear_signals, time_synchronous_average
+from .gear_diagnosis import gear_verdict, sideband_evidence
 from .mesh import mesh_search_half_width_hz
 from .settings import (
     ALL_GROUPS,
@@ -52,9 +63,9 @@ from .settings import (
 )
 from .spectral import (
     HANN_ENBW_BINS,
-    cepstrum_of_spectrum,
     hann_scale,
     hunting_tooth_frequency_hz,
+    log_magnitude,
     rfft_frequencies,
 )
 
@@ -85,10 +96,46 @@ class WindowSpectra:
 
 
 @dataclass(slots=True)
+class EnvelopeView:
+    """The envelope spectrum of the window whose bearing evidence is strongest, for the report."""
+
+    amplitude: np.ndarray  # Hann amplitude spectrum of the envelope, bins of `df_hz` from 0 Hz
+    df_hz: float
+    band_hz: tuple[float, float]
+    lines: dict[str, dict[str, float]]  # bearing_defect -> expected_hz, measured_hz, prominence_db, verdict
+    shaft_hz: float
+    score_db: float  # the strongest fundamental prominence: what made it the window kept
+    start_ns: int = 0
+
+
+@dataclass(slots=True)
+class TsaView:
+    """One shaft's TSA signals of the window whose FM4 is highest, for the report."""
+
+    signals: GearSignals
+    teeth: int
+    shaft_hz: float
+    fm4: float
+    start_ns: int = 0
+
+
+@dataclass(slots=True)
 class WindowHistory:
-    """One channel's run history (NA4-type ensembles per shaft)."""
+    """One channel's run history (NA4-type ensembles per shaft); with `keep_views`, the windows
+    that show the diagnosis best (the strongest bearing evidence, each shaft's highest FM4)."""
 
     ensembles: dict[str, GearEnsemble] = field(default_factory=dict)
+    baselines: dict[str, GearBaseline] = field(default_factory=dict)  # per shaft, from healthy runs
+    keep_views: bool = False
+    envelope_view: EnvelopeView | None = None
+    tsa_views: dict[str, TsaView] = field(default_factory=dict)
+
+    def ensemble(self, shaft: str, baseline_records: int) -> GearEnsemble:
+        """The shaft's ensemble, made on first use (held to its baseline when there is one)."""
+        ens = self.ensembles.get(shaft)
+        if ens is None:
+            ens = self.ensembles[shaft] = GearEnsemble(baseline_records, baseline=self.baselines.get(shaft))
+        return ens
 
 
 def time_values(moments: np.ndarray) -> dict[str, float]:
@@ -164,7 +211,7 @@ def _bearing_band(w: WindowSpectra, fs_hz: float, need_hz: float, s: FeatureSett
     if s.envelope_band_hz is not None:
         return s.envelope_band_hz, math.nan, 2.0
     assert w.samples is not None
-    kg = kurtogram(w.samples, fs_hz, max_level=_kurtogram_levels(len(w.samples), s, fs_hz, need_hz))
+    kg = kurtogram(w.samples, fs_hz, max_level=_kurtogram_levels(len(w.samples), s, fs_hz, need_hz), spectrum=w.spectrum)
     got = kg.best_band(need_hz)
     if got is not None:
         return got[0], got[2], 0.0
@@ -174,7 +221,9 @@ def _bearing_band(w: WindowSpectra, fs_hz: float, need_hz: float, s: FeatureSett
     return (lo, lo + width), math.nan, 1.0
 
 
-def _bearing_values(out: dict[str, float], w: WindowSpectra, fs_hz: float, f_shaft: float, s: FeatureSettings) -> None:
+def _bearing_values(
+    out: dict[str, float], w: WindowSpectra, fs_hz: float, f_shaft: float, s: FeatureSettings, history: WindowHistory
+) -> None:
     """The bearings' envelope values and each defect's evidence (:mod:`features.bearing`)."""
     assert w.samples is not None
     nan = math.nan
@@ -212,6 +261,24 @@ def _bearing_values(out: dict[str, float], w: WindowSpectra, fs_hz: float, f_sha
             out[f"{b.name}_{k}_harmonics"] = float(ev.harmonics_found) if ev else nan
             out[f"{b.name}_{k}_verdict"] = float(ev.verdict_index) if ev else nan
         out[f"{b.name}_bpfi_sideband_db"] = evidence["bpfi"].sideband_db if evidence else nan
+    if history.keep_views and found:
+        _keep_envelope(history, env, df, band, found, f_shaft)
+
+
+def _keep_envelope(
+    history: WindowHistory, env: np.ndarray, df: float, band: tuple[float, float], found: dict[str, dict[str, DefectEvidence]],
+    f_shaft: float,
+) -> None:  # fmt: skip
+    """Keep this window's envelope spectrum when its strongest defect fundamental stands higher
+    than the kept one's."""
+    proms = [ev.prominence_db[0] for d in found.values() for ev in d.values() if math.isfinite(ev.prominence_db[0])]
+    score = max(proms, default=-math.inf)
+    kept = history.envelope_view
+    if kept is not None and not score > kept.score_db:
+        return
+    lines = {f"{b}_{k}": {"expected_hz": ev.expected_hz, "measured_hz": ev.measured_hz, "prominence_db": ev.prominence_db[0],
+                          "verdict": float(ev.verdict_index)} for b, d in found.items() for k, ev in d.items()}  # fmt: skip
+    history.envelope_view = EnvelopeView(env.copy(), df, band, lines, f_shaft, score)
 
 
 def speed_step(
@@ -234,7 +301,7 @@ def speed_step(
     df = float(w.freq_hz[1] - w.freq_hz[0])
     nan = math.nan
     if s.has("envelope") and s.bearings:
-        _bearing_values(out, w, fs_hz, f_shaft, s)
+        _bearing_values(out, w, fs_hz, f_shaft, s, history)
     if s.has("mesh") or s.has("sidebands"):
         _lines(out, amp, df, f_shaft, mesh_hz, s)
     if s.has("resonance") and s.resonance_band_hz is not None:
@@ -244,7 +311,7 @@ def speed_step(
         out["resonance_hz"], out["resonance_width_hz"], out["resonance_prominence"] = (float(v) for v in got3)
     if s.has("tsa"):
         for shaft, teeth, ratio_ in s.shafts():
-            names = [f"{shaft}_{k}" for k in GEAR_INDICATORS]
+            names = _gear_names(shaft)
             vals = dict.fromkeys(names, nan)
             fr = f_shaft * ratio_
             if w.samples is not None and math.isfinite(fr):
@@ -257,22 +324,37 @@ def speed_step(
                 except ValueError:
                     sig = None
                 if sig is not None:
-                    ens = history.ensembles.setdefault(shaft, GearEnsemble(s.baseline_records))
-                    vals = {f"{shaft}_{k}": v for k, v in gear_indicators(sig, ens).items()}
+                    ens = history.ensemble(shaft, s.baseline_records)
+                    vals = dict(zip(names, gear_indicators(sig, ens).values(), strict=True))
+                    kept = history.tsa_views.get(shaft)
+                    fm4 = vals[f"{shaft}_fm4"]
+                    if history.keep_views and (kept is None or fm4 > kept.fm4):
+                        history.tsa_views[shaft] = TsaView(sig, teeth, fr, fm4)
+            vals[f"{shaft}_verdict"] = float(gear_verdict(vals[f"{shaft}_fm4"], vals[f"{shaft}_residual_rms_rel"]))
             out.update(vals)
     if s.has("cepstrum"):
-        # the real cepstrum of the window's Hann amplitude spectrum
+        # the real cepstrum of the window's Hann amplitude spectrum (cepstrum_of_spectrum), at the
+        # five quefrencies about each shaft's period only
         n = 2 * (len(amp) - 1)
-        ceps = cepstrum_of_spectrum(amp, n)
+        wanted: dict[str, int] = {}
         for shaft, _, ratio_ in s.shafts():
             fr = f_shaft * ratio_
-            v = nan
-            if math.isfinite(fr) and fr > 0:
-                q = round(fs_hz / fr)
-                if 2 < q < n // 2:
-                    v = float(np.max(ceps[q - 2 : q + 3]))
-            out[f"cepstrum_{shaft}_rahmonic"] = v
+            q = round(fs_hz / fr) if math.isfinite(fr) and fr > 0 else 0
+            if 2 < q < n // 2:
+                wanted[shaft] = q
+        got = np.zeros(0)
+        if wanted:
+            qs = np.array([q + d for q in wanted.values() for d in range(-2, 3)], dtype=np.float64)
+            got = cepstrum_at(log_magnitude(amp), n, qs).reshape(-1, 5).max(axis=1)
+        found = dict(zip(wanted, got.tolist(), strict=True))
+        for shaft, _, _ in s.shafts():
+            out[f"cepstrum_{shaft}_rahmonic"] = found.get(shaft, nan)
     return out
+
+
+@lru_cache(maxsize=32)
+def _gear_names(shaft: str) -> tuple[str, ...]:
+    return tuple(f"{shaft}_{k}" for k in GEAR_INDICATORS)
 
 
 @lru_cache(maxsize=32)
@@ -281,14 +363,19 @@ def _mesh_names(n_harmonics: int) -> tuple[str, ...]:
 
 
 @lru_cache(maxsize=32)
-def _sideband_names(s: FeatureSettings) -> tuple[tuple[list[str], list[str], str], ...]:
-    """Per shaft: the per-harmonic totals, the first harmonic's m1, p1, m2, p2, ... and the SER names."""
+def _sideband_names(s: FeatureSettings) -> tuple[tuple[list[str], list[str], str, list[tuple[str, str, str]]], ...]:
+    """Per shaft: the per-harmonic totals, the first harmonic's m1, p1, m2, p2, ..., the SER and the
+    per-harmonic measured-line names."""
     n = s.sideband_orders
     return tuple(
         (
             [f"sb_{shaft}_h{h}_amp" for h in range(1, s.n_harmonics + 1)],
             [f"sb_{shaft}_h1_{side}{j}_amp" for j in range(1, n + 1) for side in ("m", "p")],
             f"ser_{shaft}",
+            [
+                (f"sb_{shaft}_h{h}_peak_hz", f"sb_{shaft}_h{h}_peak_db", f"sb_{shaft}_h{h}_lines")
+                for h in range(1, s.n_harmonics + 1)
+            ],
         )
         for shaft, _, _ in s.shafts()
     )
@@ -327,7 +414,8 @@ def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, me
         return
     k = n_h
     size = n_h * n_ord
-    for (totals_names, first_names, ser_name), _ in zip(_sideband_names(s), shafts, strict=True):
+    for (totals_names, first_names, ser_name, line_names), (_, _, ratio) in zip(_sideband_names(s), shafts, strict=True):
+        k0 = k
         lo_amp = got[k : k + size, 1].reshape(n_h, n_ord)
         hi_amp = got[k + size : k + 2 * size, 1].reshape(n_h, n_ord)
         m1 = float(got[k + 2 * size, 1])
@@ -338,6 +426,10 @@ def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, me
         first[0::2], first[1::2] = lo_amp[0], hi_amp[0]
         out.update(zip(first_names, first.tolist(), strict=True))
         out[ser_name] = totals[0] / m1 if m1 > 0 else math.nan
+        below, above = got[k0 : k0 + size].reshape(n_h, n_ord, 2), got[k0 + size : k0 + 2 * size].reshape(n_h, n_ord, 2)
+        found = sideband_evidence(np.concatenate((below, above), axis=1), amp, df, mesh_centres, f_shaft * ratio, n_ord)
+        for h, names in enumerate(line_names):
+            out[names[0]], out[names[1]], out[names[2]] = found[h].tolist()
     if s.mate_teeth and s.measured_teeth:
         z1, z2 = (s.measured_teeth, s.mate_teeth) if s.measured_shaft == "pinion" else (s.mate_teeth, s.measured_teeth)
         out["hunting_tooth_hz"] = hunting_tooth_frequency_hz(mesh_hz, z1, z2) if math.isfinite(mesh_hz) else math.nan

@@ -108,6 +108,19 @@ def start_method() -> str:
     return "fork" if sys.platform.startswith("linux") else "spawn"
 
 
+WORKER_START_S = 120.0  # a nanny's limit for its worker to start (Dask's death_timeout)
+
+
+def _local_cluster(cls: Any, config: Any, workers: int, env: dict[str, str]) -> Any:
+    with config, warnings.catch_warnings():
+        # Python >= 3.12 warns of fork() in a process with threads (Dask's event loop forks); the
+        # other threads wait on events and hold no lock then (start_method)
+        warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
+        given = {k: v for k, v in env.items() if v}
+        return cls(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+                   silence_logs=logging.CRITICAL, env=given, death_timeout=WORKER_START_S)  # fmt: skip
+
+
 class DaskSession:
     """A Dask cluster held for one ``analyze``: the logs' tasks (:meth:`analyze`), then the report's
     figures (:meth:`submit`) while the client runs the twin, then :meth:`release` once nothing more
@@ -143,13 +156,17 @@ class DaskSession:
                 gc.collect()
                 gc.freeze()
             try:
-                with dask.config.set(settings), warnings.catch_warnings():
-                    # Python >= 3.12 warns of fork() in a process with threads (Dask's event loop
-                    # forks); the other threads wait on events and hold no lock then (start_method)
-                    warnings.filterwarnings("ignore", message=r".*fork\(\) may lead to deadlocks", category=DeprecationWarning)
-                    self.cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                                dashboard_address=None, silence_logs=logging.CRITICAL,
-                                                env={k: v for k, v in env.items() if v})  # fmt: skip
+                self.cluster = _local_cluster(LocalCluster, dask.config.set(settings), workers or 1, env)
+            except Exception as exc:
+                if method != "fork":
+                    raise
+                # a fork from a process whose other threads hold a lock (a host application's) can
+                # leave a worker stuck at start: its nanny gives up after WORKER_START_S, and the
+                # workers are spawned instead
+                print(f"gearwatch: forked Dask workers did not start ({exc}); spawning them", file=sys.stderr)
+                settings["distributed.worker.multiprocessing-method"] = "spawn"
+                gc.unfreeze()
+                self.cluster = _local_cluster(LocalCluster, dask.config.set(settings), workers or 1, env)
             finally:
                 gc.unfreeze()
         try:

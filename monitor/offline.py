@@ -7,6 +7,7 @@ feature table (Parquet), the JSON summary and the HTML report.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -86,6 +87,7 @@ def analyze_log(
     keep_spectra: bool = True,
     progress: Progress | None = None,
     sink: Callable[[Any], None] | None = None,
+    gear_baselines: dict[str, dict[str, Any]] | None = None,
 ) -> LogAnalysis:
     """Analyze one rig log with `config`.
 
@@ -93,7 +95,9 @@ def analyze_log(
     recorded in the returned ``quality``: everything before it is analyzed. `options` (default:
     :func:`source_options` of the config) say what the file may not: a CAN log's DBC, an array
     file's rate, unit and scale; a file with one column feeds a config's only accelerometer.
-    `sink` gets every item as it is read (``--mcap-out`` copies the raw channels).
+    `sink` gets every item as it is read (``--mcap-out`` copies the raw channels). `gear_baselines`
+    (channel -> shaft -> :class:`features.gear.GearBaseline`, from healthy runs) hold NA4*, FM4*
+    and the residual's growth to those runs instead of this log's first windows.
     """
     with open_log(path, options if options is not None else source_options(config)) as source:
         stated = getattr(source, "speed_rpm", None)  # a speed the file itself states (MATLAB exports)
@@ -103,7 +107,8 @@ def analyze_log(
         if constant_speed_rpm is None and stated is not None and not has_speed:
             constant_speed_rpm = stated
             source.quality.notes.append(f"{source.path}: analyzed at the file's constant speed of {stated:g} rpm")
-        pipeline = Pipeline(config, quality=source.quality, constant_speed_rpm=constant_speed_rpm, keep_spectra=keep_spectra)
+        pipeline = Pipeline(config, quality=source.quality, constant_speed_rpm=constant_speed_rpm, keep_spectra=keep_spectra,
+                            gear_baselines=gear_baselines)  # fmt: skip
         if channels is not None:
             pipeline.map_channels(list(channels))
         frames = []
@@ -117,7 +122,7 @@ def analyze_log(
         frames.extend(pipeline.close())
         if progress is not None:
             progress(q.bytes_read, q.bytes_total)
-    return LogAnalysis(source.path, frames, q, pipeline.spectra, pipeline.report)
+    return LogAnalysis(source.path, frames, q, pipeline.spectra, pipeline.report, pipeline.gear_baselines(), pipeline.views())
 
 
 def _progress_bar(path: str, enabled: bool) -> tuple[Any, Callable[[int, int], None] | None]:
@@ -200,6 +205,7 @@ def run_analysis(
     mcap_out: str | os.PathLike[str] | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
+    baseline_logs: list[str] | None = None,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
     into `out_dir` (all at the end, through a temporary folder).
@@ -209,7 +215,10 @@ def run_analysis(
     and the events, states, baselines and feature frames are saved to it. With `mcap_out`, the logs'
     raw channels and the results go to that MCAP file as well (:mod:`monitor.mcap_out`). With
     `workers` or `scheduler` the logs are read on Dask, one task each (:mod:`monitor.distributed`):
-    the same outputs; a log whose task failed is reported in ``unreadable`` and left out.
+    the same outputs; a log whose task failed is reported in ``unreadable`` and left out. With
+    `baseline_logs` (healthy runs of the same gearbox), NA4*, FM4*, the residual's growth and the
+    gear verdicts of every log are judged against those runs (:func:`gear_baseline`) instead of
+    each log's first windows; the summary's ``gear_baseline`` says which was used.
 
     Raises
     ------
@@ -234,12 +243,15 @@ def run_analysis(
 
         session = DaskSession(workers=workers, scheduler=scheduler)
     try:
+        baselines, baseline_doc = gear_baseline(baseline_logs or [], config, options, constant_speed_rpm, session)
+        analyze = functools.partial(analyze_log, gear_baselines=baselines)
         if session is not None:
-            run = session.analyze(analyze_log, logs, config, options, constant_speed_rpm=constant_speed_rpm, progress=show)
+            run = session.analyze(analyze, logs, config, options, constant_speed_rpm=constant_speed_rpm, progress=show)
             analyses, failed = run.analyses, run.failures
             if not analyses:
                 raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(failed))
-        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed, session)
+        out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed, session,
+                       (analyze, baseline_doc))  # fmt: skip
     except BaseException:
         if results is not None:
             results.abort()
@@ -250,6 +262,59 @@ def run_analysis(
     if results is not None:
         results.close()
     return out_doc
+
+
+def gear_baseline(
+    logs: list[str], config: GearboxConfig, options: SourceOptions, constant_speed_rpm: float | None, session: Any = None
+) -> tuple[dict[str, dict[str, Any]] | None, dict[str, Any]]:
+    """The healthy gear baseline of `logs` (``analyze --baseline``): per channel and shaft, the TSA
+    records of all of them pooled (:meth:`features.gear.GearBaseline.pooled`), and what the summary
+    says of it. (None, {}) without logs.
+
+    Raises
+    ------
+    NothingToAnalyzeError
+        When the baseline logs give no TSA record (no window, no speed, or no ``tsa`` group).
+    """
+    if not logs:
+        return None, {}
+    from features.gear import GearBaseline
+
+    if session is not None:
+        run = session.analyze(analyze_log, logs, config, options, constant_speed_rpm=constant_speed_rpm)
+        if run.failures:
+            raise NothingToAnalyzeError("a baseline log could not be read:\n  " + "\n  ".join(run.failures))
+        found = run.analyses
+    else:
+        found = [analyze_log(b, config, options=options, constant_speed_rpm=constant_speed_rpm, keep_spectra=False) for b in logs]
+    parts: dict[str, dict[str, list[GearBaseline]]] = {}
+    for a in found:
+        for ch, shafts in a.gear_baselines.items():
+            for shaft, b in shafts.items():
+                parts.setdefault(ch, {}).setdefault(shaft, []).append(b)
+    pooled: dict[str, dict[str, GearBaseline]] = {}
+    for ch, shafts in parts.items():
+        for shaft, bs in shafts.items():
+            if (p := GearBaseline.pooled(bs)) is not None:
+                pooled.setdefault(ch, {})[shaft] = p
+    if not pooled:
+        why = "the tsa group is off" if "tsa" not in config.analysis.features else "no window with a known speed"
+        raise NothingToAnalyzeError(f"the baseline logs give no TSA record ({why}): {', '.join(logs)}")
+    doc = {
+        "source": "baseline logs",
+        "logs": [str(x) for x in logs],
+        "channels": {ch: {sh: {"records": b.records, "residual_rms_m_s2": b.residual_var**0.5,
+                               "difference_rms_m_s2": b.difference_var**0.5} for sh, b in shafts.items()}
+                     for ch, shafts in pooled.items()},
+    }  # fmt: skip
+    return pooled, doc
+
+
+def _own_baseline(config: GearboxConfig) -> dict[str, Any]:
+    n = config.analysis.baseline_records
+    return {"source": "each log's first windows", "records": n,
+            "note": f"NA4*, FM4* and the residual's growth are relative to the first {n} windows of each log; "
+                    "give healthy runs with --baseline to judge against them"}  # fmt: skip
 
 
 def _draw_here(draw: Callable[..., Any], *args: Any) -> Callable[[], Any]:
@@ -269,14 +334,16 @@ def _run(
     done: list[LogAnalysis] | None = None,
     failed: list[str] | None = None,
     session: Any = None,
+    baseline: tuple[Callable[..., LogAnalysis], dict[str, Any]] = (analyze_log, {}),
 ) -> AnalysisOutputs:
     analyses = list(done) if done is not None else []
     sink = results.item if results is not None else None
+    analyze, baseline_doc = baseline
     for log in logs if done is None else []:
         bar, update = _progress_bar(log, show)
         try:
-            analyses.append(analyze_log(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update,
-                                        sink=sink))  # fmt: skip
+            analyses.append(analyze(log, config, options=options, constant_speed_rpm=constant_speed_rpm, progress=update,
+                                    sink=sink))  # fmt: skip
         finally:
             if bar is not None:
                 bar.close()
@@ -297,6 +364,7 @@ def _run(
     summary = summarize(config, analyses, table)
     summary["scuffing"] = scuffing_summary(config, table, why_not)
     summary["twin"] = twin_summary
+    summary["gear_baseline"] = baseline_doc or _own_baseline(config)
     store = open_store(db) if db is not None else None
     try:
         alarms = evaluate_alarms(config, inputs_from_table(config, table), store)

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import fnmatch
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingExtractor
+from features.gear import GearBaseline
 from ingest import DataQuality, SampleBlock, ScalarSeries
 from ingest.timeline import BlockTimeline, clean_samples
 
@@ -108,6 +110,7 @@ class Pipeline:
         quality: DataQuality | None = None,
         constant_speed_rpm: float | None = None,
         keep_spectra: bool = True,
+        gear_baselines: Mapping[str, Mapping[str, GearBaseline]] | None = None,
     ) -> None:
         self.gearbox = gearbox
         self.quality = quality if quality is not None else DataQuality("")
@@ -118,7 +121,9 @@ class Pipeline:
         # names differ; a channel takes the first sensor whose pattern it matches
         self._patterns = [(s.topic, s) for s in gearbox.sensors.values() if any(ch in s.topic for ch in "*?[")]
         self._extractor = StreamingExtractor(
-            extractor_config(gearbox, constant_speed_rpm=constant_speed_rpm), keep_spectra=keep_spectra
+            extractor_config(gearbox, constant_speed_rpm=constant_speed_rpm),
+            keep_spectra=keep_spectra,
+            gear_baselines=gear_baselines,
         )
         self._timeline = BlockTimeline(self.quality)
         self._scales: dict[str, tuple[float, float]] = {}
@@ -254,6 +259,14 @@ class Pipeline:
             q.gaps_by_channel[ch] = q.gaps_by_channel.get(ch, 0) + n
         self.report.silent_sensors = [name for name in self.gearbox.sensors if name not in self._seen]
         return frames
+
+    def views(self) -> dict[str, Any]:
+        """Per accelerometer, the windows the report's diagnosis figures draw (``keep_spectra``)."""
+        return self._extractor.views()
+
+    def gear_baselines(self) -> dict[str, dict[str, GearBaseline]]:
+        """This run as a healthy baseline for others (``analyze --baseline``), per channel and shaft."""
+        return self._extractor.gear_baselines()
 
     @property
     def spectra(self) -> dict[str, SpectrumSummary]:

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from features import SpectrumSummary
+from features.gear_diagnosis import FM4_LOCALIZED
 from features.orders import spectra_on_orders
 from features.severity import ISO20816_3_ZONES
 from ingest import atomic_write
@@ -24,7 +25,8 @@ from .alarm_report import alarm_section, alarm_timeline_png
 from .alarms.session import AlarmRun
 from .config import GearboxConfig
 from .pipeline import column_for
-from .summary import LogAnalysis, quality_notes
+from .report_diagnosis import diagnosis_figure_jobs, executive_summary, rms_sd_note, trend_section
+from .summary import LogAnalysis, quality_notes, shift_statistics
 
 __all__ = ["FigureJob", "figure_jobs", "render_plots", "twin_figure_job", "write_report"]
 
@@ -74,7 +76,8 @@ def figure_jobs(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataF
             own = df[df["log"] == os.path.basename(owners[0].path)]
             jobs.append((f"{ch}-order-map", _order_map_plot, (config, sp, _columns(own, "speed_rad_s"), ch)))
         jobs.append((f"{ch}-diagnostics", _diagnostics_plot, (config, _columns(df, "time_s", *_diagnostics_columns(df, ch)), ch)))
-    return jobs
+    t0_ns = int(df["start_ns"].min()) if len(df) else 0
+    return jobs + diagnosis_figure_jobs(config, analyses, t0_ns)
 
 
 def twin_figure_job(config: GearboxConfig, df: pd.DataFrame) -> FigureJob:
@@ -245,7 +248,7 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
 
 def _diagnostics_columns(df: pd.DataFrame, ch: str) -> list[str]:
     """The columns of `ch` that :func:`_diagnostics_plot` draws (those in `df`)."""
-    gear = [f"{ch}.{sh}_{k}" for sh in ("pinion", "gear") for k in ("fm4", "na4", "m6a")]
+    gear = [f"{ch}.{sh}_{k}" for sh in ("pinion", "gear") for k in ("fm4", "na4")]
     return [c for c in (f"{ch}.velocity_rms_mm_s", *gear, f"{ch}.mesh_shift_rel", f"{ch}.resonance_hz") if c in df]
 
 
@@ -255,7 +258,7 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
     panels = []
     if f"{ch}.velocity_rms_mm_s" in df:
         panels.append("severity")
-    gear_cols = [c for c in _diagnostics_columns(df, ch) if c.endswith(("_fm4", "_na4", "_m6a"))]
+    gear_cols = [c for c in _diagnostics_columns(df, ch) if c.endswith(("_fm4", "_na4"))]
     if gear_cols:
         panels.append("gear")
     if f"{ch}.mesh_shift_rel" in df:
@@ -282,21 +285,32 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
                 fontsize=10,
             )
         elif kind == "gear":
-            for j, c in enumerate(gear_cols):
-                ax.semilogy(t, df[c], label=c.split(".", 1)[1], color=f"C{j}", linewidth=1)
-            ax.axhline(3.0, color="k", linestyle=":", linewidth=0.8)
-            ax.set_ylabel("indicator")
-            ax.set_title(f"{ch}: TSA indicators (3 = Gaussian, the healthy FM4/NA4 level)", fontsize=10)
-            ax.legend(fontsize=7, ncol=3, loc="upper left")
+            for c in gear_cols:
+                shaft, kind = c.split(".", 1)[1].split("_", 1)
+                ax.plot(t, df[c], label=f"{shaft} {kind.upper()}", color="C0" if shaft == "pinion" else "C1",
+                        linestyle="-" if kind == "fm4" else "--", linewidth=1)  # fmt: skip
+            ax.axhline(3.0, color="k", linestyle=":", linewidth=0.8, label="3: Gaussian (healthy)")
+            ax.axhline(FM4_LOCALIZED, color="C3", linestyle=":", linewidth=1, label=f"{FM4_LOCALIZED:g}: localized fault (FM4)")
+            ax.set_ylabel("kurtosis-type indicator")
+            ax.set_title(f"{ch}: TSA indicators of each shaft (FM4 on the difference signal, NA4 on the residual)", fontsize=10)
+            ax.legend(fontsize=8, ncol=3, loc="upper left")
         else:
-            ax.plot(t, 100 * df[f"{ch}.mesh_shift_rel"], color="C3", label="mesh line − kinematic (%)")
+            series = [(100 * df[f"{ch}.mesh_shift_rel"].to_numpy(dtype=float), "C3", "mesh line − kinematic")]
             if f"{ch}.resonance_hz" in df:
                 r = df[f"{ch}.resonance_hz"].to_numpy(dtype=float)
                 ref = float(np.nanmedian(r[: max(3, len(r) // 10)])) if np.isfinite(r).any() else np.nan
-                ax.plot(t, 100 * (r / ref - 1), color="C4", label=f"resonance shift from {ref:.1f} Hz (%)")
+                series.append((100 * (r / ref - 1), "C4", f"resonance shift from {ref:.1f} Hz"))
+            for y, colour, label in series:
+                centre, sd, change, noise = shift_statistics(y)  # robust: windows that jump peaks do not widen it
+                if not math.isfinite(centre):
+                    continue
+                ax.axhspan(centre - 2 * sd, centre + 2 * sd, color=colour, alpha=0.12)
+                verdict = "within the noise" if not abs(change) > noise else "a real change"
+                ax.plot(t, y, color=colour, linewidth=1,
+                        label=f"{label}: {change:+.2g} % first→last tenth, noise ±{noise:.2g} % — {verdict}")  # fmt: skip
             ax.set_ylabel("shift (%)")
-            ax.set_title(f"{ch}: mesh-frequency and resonance shift", fontsize=10)
-            ax.legend(fontsize=7, loc="upper left")
+            ax.set_title(f"{ch}: mesh-frequency and resonance shift, ±2σ of the windows' scatter shaded", fontsize=10)
+            ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3, which="both")
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
@@ -304,12 +318,15 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
 
 
 _CAPTIONS = {
-    "rms-time": "{ch}: RMS and SD of the housing acceleration per window over time, with the temperatures",
+    "rms-time": "{ch}: RMS and SD of the housing acceleration per window over time (with the temperatures, where logged)",
     "rms-temperature": "{ch}: RMS against temperature",
     "spectrum": "{ch}: amplitude spectrum with the mesh harmonics",
     "spectrogram": "{ch}: spectrogram",
     "order-map": "{ch}: order map over the run",
-    "diagnostics": "{ch}: gear and bearing diagnostic indicators over time",
+    "diagnostics": "{ch}: severity against the ISO zones, TSA indicators of both shafts, mesh-frequency and resonance shift",
+    "envelope": "{ch}: bearing diagnosis — envelope spectrum of the window with the strongest evidence, defect lines marked",
+    "order-spectrum": "{ch}: gear diagnosis — order spectrum of the measured shaft's TSA, mesh orders and sidebands marked",
+    "tsa-residual": "{ch}: gear diagnosis — TSA residual of each shaft over one revolution, one grid cell per tooth",
 }
 
 
@@ -319,10 +336,14 @@ def _caption(name: str) -> str:
         return "the Kalman twin: mesh stiffness estimate with its 2σ band, predicted against measured RMS, scuffing safety S_B"
     if name == "alarm timeline":
         return "alarm inputs with their limits, alert and danger spans shaded"
-    for key, text in _CAPTIONS.items():
+    for key, text in sorted(_CAPTIONS.items(), key=lambda kv: -len(kv[0])):  # "order-spectrum" before "spectrum"
         if name.endswith("-" + key):
             return text.format(ch=name[: -len(key) - 1])
     return name
+
+
+def _pct(v: object) -> float | None:
+    return 100.0 * v if isinstance(v, float) and math.isfinite(v) else None
 
 
 def _table(rows: list[dict[str, object]], columns: list[tuple[str, str, str]]) -> str:
@@ -366,6 +387,8 @@ def write_report(
         f"<p>{html.escape(config.description)}<br>config <code>{html.escape(config.path)}</code>, "
         f"{summary['frames']} windows of {config.analysis.window_s:g} s "
         f"({100 * config.analysis.overlap:g} % overlap)</p>",
+        *executive_summary(config, analyses, df, summary, alarms),
+        *trend_section(config, df),
         "<h2>Logs and data quality</h2>",
     ]
     for a in analyses:
@@ -384,7 +407,7 @@ def write_report(
     channels = summary.get("channels", {})
     if isinstance(channels, dict) and channels:
         parts.append("<h2>Indicators</h2>")
-        rows = [{"channel": ch, **vals} for ch, vals in channels.items()]
+        rows = [{"channel": ch, **vals, "mesh_error_pct": _pct(vals.get("mesh_error_rel"))} for ch, vals in channels.items()]
         parts.append(
             _table(
                 rows,
@@ -396,10 +419,14 @@ def write_report(
                     ("kurtosis_mean", "kurtosis", ".3f"),
                     ("mesh_expected_hz", "mesh expected (Hz)", ".3f"),
                     ("mesh_measured_hz", "mesh measured (Hz)", ".3f"),
-                    ("mesh_error_rel", "rel. error", ".2e"),
+                    ("mesh_error_pct", "mesh error (%)", "+.4f"),
                 ],
             )
         )
+        for ch in channels:
+            note = rms_sd_note(summary, ch)
+            if note:
+                parts.append(f"<p>{html.escape(note)}</p>")
         for ch, vals in channels.items():
             if vals.get("iso20816_3_zone"):
                 parts.append(

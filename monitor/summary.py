@@ -58,6 +58,10 @@ class LogAnalysis:
     spectra: dict[str, SpectrumSummary]
     # what the pipeline saw besides the frames: time span, unmapped topics, silent sensors, ...
     report: PipelineReport = field(default_factory=PipelineReport)
+    # what the run gives as a healthy gear baseline: channel -> shaft -> GearBaseline
+    gear_baselines: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # per channel: (EnvelopeView | None, {shaft: TsaView}), the windows the diagnosis figures draw
+    views: dict[str, Any] = field(default_factory=dict)
 
 
 def quality_notes(a: LogAnalysis) -> list[str]:
@@ -233,6 +237,13 @@ def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict
     bearings = _bearings(config, df, name)
     if bearings:
         entry["bearings"] = bearings
+    gears = gear_diagnosis(config, df, name)
+    if gears:
+        entry["gears"] = gears
+    shifts = {k: v for k, v in ((k, _shift(df, f"{name}.{col}")) for k, col in
+                                (("mesh_shift", "mesh_shift_rel"), ("resonance", "resonance_hz"))) if v}  # fmt: skip
+    if shifts:
+        entry["shifts"] = shifts
     entry["indicators"] = {
         c.split(".", 1)[1]: {
             "median": _f(df[c].median()),
@@ -285,6 +296,71 @@ def _bearings(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str
                 ("min_width_hz_median", "envelope_band_min_hz"))}  # fmt: skip
         out["envelope_band"] = med
     return out
+
+
+def gear_diagnosis(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:
+    """Per shaft, the gear verdict over the windows (features.gear_diagnosis per window; a verdict
+    the log takes where at least LOG_LIKELY_SHARE of the rated windows give it, the worse first),
+    the windows per verdict and the evidence: the TSA indicators' medians and the sideband lines
+    about the first mesh harmonic. Which shaft's TSA each is computed on is the key."""
+    from features.gear_diagnosis import FM4_LOCALIZED, GEAR_VERDICTS, RESIDUAL_GROWTH
+
+    fs = config.feature_settings
+    out: dict[str, object] = {}
+    for shaft, teeth, _ in fs.shafts():
+        col = f"{channel}.{shaft}_verdict"
+        if col not in df or not teeth:
+            continue
+        v = df[col].to_numpy(dtype=float)
+        rated = v[np.isfinite(v)]
+        counts = {name: int(np.count_nonzero(rated == i)) for i, name in enumerate(GEAR_VERDICTS)}
+        verdict = "none"
+        for i in (2, 1):
+            if len(rated) and counts[GEAR_VERDICTS[i]] >= LOG_LIKELY_SHARE * len(rated):
+                verdict = GEAR_VERDICTS[i]
+                break
+        evidence = ("fm4", "na4", "na4_star", "fm4_star", "nb4", "er", "residual_rms_rel")
+        med = {k: _f(df[f"{channel}.{shaft}_{k}"].median()) for k in evidence if f"{channel}.{shaft}_{k}" in df}
+        lines = {k: _f(df[c].median()) for k, c in (("h1_lines", f"{channel}.sb_{shaft}_h1_lines"),
+                                                    ("h1_peak_db", f"{channel}.sb_{shaft}_h1_peak_db"),
+                                                    ("h1_peak_hz", f"{channel}.sb_{shaft}_h1_peak_hz")) if c in df}  # fmt: skip
+        out[shaft] = {
+            "tsa_on": f"the {shaft} shaft ({teeth} teeth)",
+            "verdict": verdict,
+            "windows": counts,
+            "medians": med,
+            "sidebands": lines,
+            "rule": f"localized tooth fault: FM4 >= {FM4_LOCALIZED:g}; distributed wear: residual RMS >= "
+            f"{RESIDUAL_GROWTH:g} x its baseline's; the log's verdict where {LOG_LIKELY_SHARE:.0%} of the windows give it",
+        }
+    return out
+
+
+def shift_statistics(values: np.ndarray) -> tuple[float, float, float, float]:
+    """(median, robust SD, change, noise) of a shift indicator over the windows: the SD from the
+    median absolute deviation (1.4826 MAD, so windows where the line search jumps to another peak
+    do not widen it), the change from the first to the last tenth of the windows as the difference
+    of their medians, and its noise, two standard errors of that difference (a median's is
+    1.2533 SD / sqrt(n)). A change within the noise is a wobble, not a trend."""
+    v = values[np.isfinite(values)]
+    if len(v) < 2:
+        return math.nan, math.nan, math.nan, math.nan
+    centre = float(np.median(v))
+    sd = 1.4826 * float(np.median(np.abs(v - centre)))
+    k = max(1, len(v) // 10)
+    change = float(np.median(v[-k:]) - np.median(v[:k]))
+    return centre, sd, change, 2 * 1.2533 * sd * math.sqrt(2.0 / k)
+
+
+def _shift(df: pd.DataFrame, col: str) -> dict[str, object]:
+    """A shift indicator over the windows with its uncertainty (:func:`shift_statistics`)."""
+    if col not in df:
+        return {}
+    centre, sd, change, noise = shift_statistics(df[col].to_numpy(dtype=float))
+    if not math.isfinite(centre):
+        return {}
+    return {"median": _f(centre), "sd_robust": _f(sd), "first_to_last": _f(change), "noise": _f(noise),
+            "significant": bool(abs(change) > noise)}  # fmt: skip
 
 
 def _severity(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dict[str, object]:

@@ -179,3 +179,34 @@ def test_analyze_names_the_defect_of_a_log(tmp_path, capsys, kind):
         assert defects[kind]["measured_hz_median"] == pytest.approx(_frequencies(20.0)[kind], rel=0.02)
         assert defects[kind]["windows"]["likely"] >= 0.5 * sum(defects[kind]["windows"].values())
     assert found["envelope_band"]["width_hz_median"] >= found["envelope_band"]["min_width_hz_median"] > 0
+
+
+def test_a_configured_envelope_band_is_used_and_reported(tmp_path, capsys):
+    """``[analysis] envelope_band_hz`` (a band about a known resonance) replaces the kurtogram's:
+    every window demodulates it (source 2), and the outer race is still named in it."""
+    from monitor.cli import main
+
+    rng = np.random.default_rng(43)
+    np.save(tmp_path / "run.npy", _faulty(rng, "bpfo", -6.0, n=int(6 * FS)).astype(np.float32))
+    (tmp_path / "rig.toml").write_text(
+        BEARING_RIG + '\n[analysis]\nfeatures = ["time", "envelope"]\nenvelope_band_hz = [3000, 4500]\n'
+    )
+    args = ["analyze", str(tmp_path / "run.npy"), "--gearbox", str(tmp_path / "rig.toml"), "--speed-rpm", "1200",
+            "--out", str(tmp_path / "o"), "--json"]  # fmt: skip
+    assert main(args) == 0
+    doc = json.loads(capsys.readouterr().out)["channels"]["de"]
+    band = doc["bearings"]["envelope_band"]
+    assert band["width_hz_median"] == 1500.0 and band["centre_hz_median"] == 3750.0
+    assert doc["indicators"]["envelope_band_source"]["max"] == 2.0
+    assert doc["bearings"]["input"]["defects"]["bpfo"]["verdict"] == "likely"
+
+
+def test_a_line_of_another_defect_is_not_counted_as_a_harmonic():
+    # at 1200 rpm BPFO's third harmonic (215.1 Hz) is BPFI's second (216.6 Hz, within the 2 % slip):
+    # on an inner-race defect that line is the inner race's, so the outer race counts no harmonic
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        out = _window(_faulty(rng, "bpfi", -6.0), 20.0)
+        assert _verdict(out, "bpfi") == "likely" and _verdict(out, "bpfo") == "none"
+        assert out["input_bpfi_harmonics"] >= 2
+        assert out["input_bpfo_harmonics"] == 0, out["input_bpfo_prominence_db"]

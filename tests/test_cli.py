@@ -27,9 +27,12 @@ def test_demo_runs_and_writes_its_report(tmp_path, capsys):
     assert "mesh frequency: expected 320.0" in text
     assert (out / "report.html").exists() and (out / "features.parquet").exists()
     html = (out / "report.html").read_text()
-    # rms-time, rms-temperature, spectrum, spectrogram, diagnostics, the twin and the alarm timeline
-    assert html.count("data:image/png;base64,") == 7
+    # rms-time, rms-temperature, spectrum, spectrogram, diagnostics, the three diagnosis figures
+    # (envelope, order spectrum, TSA residual), the twin and the alarm timeline
+    assert html.count("data:image/png;base64,") == 10
     assert "alt='alarm timeline'" in html
+    for diagnosis in ("envelope", "order-spectrum", "tsa-residual"):
+        assert f"alt='accel_pinion-{diagnosis}'" in html
     assert "ISO 20816-3 (group 2 rigid) zone A" in html  # 1.3-1.4 mm/s: below group 2 rigid A/B = 1.4 mm/s
     df = pd.read_parquet(out / "features.parquet")
     assert len(df) == 119  # 60 s in 1 s windows, 50 % overlap

@@ -92,12 +92,28 @@ def test_line_prominence_kernel_equals_the_numpy_search():
 
 
 def test_synchronous_average_kernel_equals_resample_then_mean():
-    from features._kernels import synchronous_average
+    from features._kernels import synchronous_average, synchronous_average_uniform
 
     x = np.random.default_rng(6).standard_normal(5000)
     positions = np.arange(7 * 512) * (4999.0 / (7 * 512))
     want = cubic_interpolate(x, positions).reshape(7, 512).mean(axis=0)
     np.testing.assert_allclose(synchronous_average(x, positions, 7, 512), want, rtol=1e-13, atol=1e-15)
+    step = 4999.0 / (7 * 512)
+    uniform = np.arange(7 * 512) * step
+    want = cubic_interpolate(x, uniform).reshape(7, 512).mean(axis=0)
+    np.testing.assert_allclose(synchronous_average_uniform(x, step, 7, 512), want, rtol=1e-12, atol=1e-14)
+
+
+def test_even_moments_kernel_equals_central_moments():
+    from features._kernels import even_moments
+
+    rows = np.random.default_rng(8).standard_normal((5, 1024)) * [[1.0], [2.0], [0.5], [3.0], [1.5]] + 4.0
+    got = even_moments(rows)
+    np.testing.assert_allclose(got[:, :4], central_moments(rows, 8)[:, [0, 2, 4, 6]], rtol=1e-10)
+    d = rows - rows.mean(axis=1, keepdims=True)
+    np.testing.assert_allclose(got[:, 4], np.abs(d).max(axis=1), rtol=1e-13)
+    np.testing.assert_array_equal(got[:, 5], rows.max(axis=1))
+    np.testing.assert_array_equal(got[:, 6], rows.min(axis=1))
 
 
 def test_central_moments_kernel_equals_numpy():
@@ -697,3 +713,44 @@ def test_feature_settings_reject_unknown_groups_and_bad_bands():
         FeatureSettings(measured_teeth=16, groups=("time", "wavelets"))
     with pytest.raises(ValueError, match="low < high"):
         FeatureSettings(measured_teeth=16, bands_hz=((1200.0, 800.0),))
+
+
+def test_the_kurtogram_without_taper_where_its_bands_are_wide():
+    # strong mesh tones that do not fit the record whole (a jump at the seam) over noise: with
+    # bands of >= 512 envelope samples (levels 1-4 of a 20000-sample window), the untapered
+    # spectrum gives the tapered kurtogram's band and its SK within 0.05 or 1 % (features.envelope)
+    from features.envelope import UNTAPERED_MIN_SAMPLES
+
+    rng = np.random.default_rng(11)
+    t = np.arange(20000) / FS
+    x = sum(3.0 / h * np.sin(2 * np.pi * h * 323.7 * t + h) for h in range(1, 6)) + 0.3 * rng.standard_normal(20000)
+    x[7000:7040] += 4.0 * np.sin(2 * np.pi * 6000 * t[:40])  # one burst: a band to find
+    spec = np.fft.rfft(x)
+    tapered, plain = kurtogram(x, FS, max_level=4), kurtogram(x, FS, max_level=4, spectrum=spec)
+    assert 10000 // 2**4 >= UNTAPERED_MIN_SAMPLES
+    assert plain.band_hz == tapered.band_hz and plain.best_level == tapered.best_level
+    for a, b in zip(plain.kurtosis, tapered.kurtosis, strict=True):
+        np.testing.assert_allclose(a, b, atol=0.05, rtol=0.01)
+    # narrower bands keep the taper: the spectrum given is not used
+    deep = kurtogram(x, FS, max_level=7, spectrum=spec)
+    for a, b in zip(deep.kurtosis, kurtogram(x, FS, max_level=7).kurtosis, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("n", [20000, 19999])
+def test_the_cepstrum_at_a_few_quefrencies_equals_the_inverse_fft(n):
+    from features._kernels import cepstrum_at
+    from features.spectral import cepstrum_of_spectrum, log_magnitude
+
+    mag = np.abs(np.fft.rfft(np.random.default_rng(12).standard_normal(n)))
+    q = np.array([3.0, 998, 999, 1000, 1001, 1002, 1688, n // 2 - 1])
+    want = cepstrum_of_spectrum(mag, n)[q.astype(int)]
+    np.testing.assert_allclose(cepstrum_at(log_magnitude(mag), n, q), want, rtol=0, atol=1e-12)
+
+
+def test_gear_indicators_come_in_the_names_order():
+    from features.settings import GEAR_INDICATORS
+
+    t = np.arange(2048) / 2048
+    sig = gear_signals(np.sin(2 * np.pi * 16 * t) + 0.1 * np.sin(2 * np.pi * 5 * t), 16)
+    assert tuple(gear_indicators(sig)) == GEAR_INDICATORS

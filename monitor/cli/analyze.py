@@ -57,6 +57,9 @@ def register(sub: Any) -> None:
         default=None,
         help="exit 3 when an alarm of this severity (or worse) was raised, for rig checks in CI",
     )
+    a.add_argument("--baseline", nargs="+", metavar="LOG", default=None,
+                   help="healthy runs of this gearbox: NA4*, FM4*, the residual's growth and the gear verdicts are judged "
+                        "against them (default: each log's first windows)")  # fmt: skip
     a.add_argument("--mcap-out", metavar="FILE", default=None,
                    help="also write the raw channels and the results (features, twin, alarms) as MCAP (Foxglove)")  # fmt: skip
     where = a.add_mutually_exclusive_group()
@@ -88,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         mcap_out=args.mcap_out,
         workers=args.workers,
         scheduler=args.scheduler,
+        baseline_logs=args.baseline,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:
@@ -145,6 +149,10 @@ def print_summary(summary: dict[str, Any], out: Any = None) -> None:
                 f"{c['mesh_measured_hz']:.3f} Hz, error {100 * c['mesh_error_rel']:+.4f} %",
                 file=out,
             )
+        _print_diagnosis(c, out)
+    base = summary.get("gear_baseline", {})
+    if base.get("source") == "baseline logs":
+        print(f"\ngear baseline: {len(base['logs'])} healthy log(s): {', '.join(base['logs'])}", file=out)
     steps = summary.get("temperature_steps")
     if isinstance(steps, dict):
         _print_steps(steps, out)
@@ -158,6 +166,25 @@ def print_summary(summary: dict[str, Any], out: Any = None) -> None:
                 print(f"  {note}", file=out)
             for e in q["errors"][:5]:
                 print(f"  {e}", file=out)
+
+
+_DEFECTS = {"bpfo": "outer race (BPFO)", "bpfi": "inner race (BPFI)", "bsf": "rolling element (BSF)", "ftf": "cage (FTF)"}
+
+
+def _print_diagnosis(c: dict[str, Any], out: Any) -> None:
+    """Each shaft's gear verdict and each bearing's named defects, with the evidence."""
+    for g in c.get("gears", {}).values():
+        med, windows = g.get("medians", {}), g.get("windows", {})
+        fm4 = med.get("fm4")
+        worst = g["verdict"]
+        say = f"FM4 median {fm4:.2f}" if isinstance(fm4, float) else "no FM4"
+        print(f"  gear, {g['tsa_on']}: {worst} ({say}; {windows.get(worst, 0)} of {sum(windows.values())} windows)", file=out)
+    for name, b in c.get("bearings", {}).items():
+        if name == "envelope_band":
+            continue
+        named = [f"{_DEFECTS.get(k, k)} {d['verdict']} at {d['measured_hz_median']:.1f} Hz ({d['prominence_db_median']:+.0f} dB)"
+                 for k, d in b["defects"].items() if d["verdict"] != "none"]  # fmt: skip
+        print(f"  bearing {name}: {', '.join(named) if named else 'no defect in the envelope'}", file=out)
 
 
 def _print_twin(tw: dict[str, Any] | None, out: Any) -> None:

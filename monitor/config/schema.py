@@ -131,6 +131,8 @@ ANALYSIS_KEYS = (
     Key("iso_machine_group", "integer", default=2, ge=1, le=2),
     Key("iso_support", "string", default="rigid", choices=("rigid", "flexible")),
     Key("kurtogram_levels", "integer", default=7, ge=1, le=10),
+    # the bearings' envelope band instead of the kurtogram's (e.g. about a known resonance)
+    Key("envelope_band_hz", "numbers", default=None, length=2, ge=0, increasing=True, unit="Hz"),
     Key("baseline_records", "integer", default=10, ge=1),
     Key("speed_source", "string", default="channel", choices=("channel", "vibration", "tach")),
     Key("tacholess_range_rpm", "numbers", default=None, length=2, ge=0, increasing=True),

@@ -1,0 +1,221 @@
+"""Gear diagnosis (features.gear_diagnosis through the window steps) on simulated gears: a 16-tooth
+pinion at 20 Hz meshing with a 27-tooth gear (mesh 320 Hz, three harmonics, 5 % amplitude
+modulation by each shaft for the healthy sidebands) under unit Gaussian noise.
+
+* A localized tooth fault is one damaged pinion tooth: once per pinion revolution its impact rings
+  a 3.5 kHz resonance (damping 0.04, the impulse-response model of a tooth impact in Randall,
+  "Vibration-based Condition Monitoring", Wiley 2011, §5.2). Its size is the burst's RMS over the
+  noise's RMS, in dB.
+* Distributed wear is a pattern locked to the pinion that the regular meshing does not explain:
+  one Gaussian profile repeated every revolution (so FM4 stays at the Gaussian 3), of RMS 0.6 m/s^2.
+
+The verdicts at stated sizes, the gear shaft (whose TSA averages the pinion's event away, 16/27
+not being whole) kept at "none", the false-positive rates of healthy windows over 100 seeds, and
+``analyze --baseline``."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from features.gear_diagnosis import FM4_LOCALIZED, GEAR_VERDICTS
+from features.settings import FeatureSettings
+from features.window import WindowHistory, spectrum_step, speed_step
+
+FS = 20000.0
+SHAFT_HZ = 20.0
+SETTINGS = FeatureSettings(measured_teeth=16, mate_teeth=27, groups=("mesh", "sidebands", "tsa"))
+
+
+def _healthy(rng, n):
+    t = np.arange(n) / FS
+    fg = SHAFT_HZ * 16 / 27
+    am = (1 + 0.05 * np.cos(2 * np.pi * SHAFT_HZ * t + rng.uniform(0, 2 * np.pi))) * (
+        1 + 0.05 * np.cos(2 * np.pi * fg * t + rng.uniform(0, 2 * np.pi))
+    )
+    tones = sum(1.0 / h * np.sin(2 * np.pi * h * 16 * SHAFT_HZ * t + rng.uniform(0, 2 * np.pi)) for h in range(1, 4))
+    return am * tones + rng.standard_normal(n)
+
+
+def _tooth_impacts(rng, n, res_hz=3500.0, zeta=0.04):
+    """One impact per pinion revolution (at a random first angle), ringing the resonance."""
+    h_t = np.arange(int(0.005 * FS)) / FS
+    w = 2 * np.pi * res_hz
+    ring = np.exp(-zeta * w * h_t) * np.sin(w * math.sqrt(1 - zeta**2) * h_t)
+    x = np.zeros(n)
+    at = ((rng.uniform(0, 1 / SHAFT_HZ) + np.arange(int(n / FS * SHAFT_HZ) + 1) / SHAFT_HZ) * FS).astype(int)
+    x[at[at < n]] = 1.0
+    return np.convolve(x, ring)[:n]
+
+
+def _damaged(rng, size_db, n):
+    f = _tooth_impacts(rng, n)
+    return _healthy(rng, n) + f * (10 ** (size_db / 20) / np.sqrt(np.mean(f**2)))
+
+
+def _worn(rng, n, rms=0.6):
+    profile = rng.standard_normal(1000) * rms  # one revolution at 20 Hz: 1000 samples
+    return _healthy(rng, n) + np.resize(profile, n)
+
+
+def _windows(x, history=None):
+    h = history if history is not None else WindowHistory()
+    return [speed_step(spectrum_step(x[i : i + 20000], FS, SETTINGS), FS, 2 * math.pi * SHAFT_HZ, SETTINGS, h)
+            for i in range(0, len(x) - 20000 + 1, 10000)]  # fmt: skip
+
+
+def _verdicts(windows, shaft):
+    return [GEAR_VERDICTS[int(w[f"{shaft}_verdict"])] for w in windows]
+
+
+@pytest.mark.parametrize("size_db", [-15.0, -10.0])
+def test_a_damaged_tooth_is_named_on_its_shaft_down_to_minus_15_db(size_db):
+    # every window of 5 seeds (5 windows of 1 s each) names the pinion; the gear's TSA stays clean
+    for seed in range(5):
+        w = _windows(_damaged(np.random.default_rng(seed), size_db, int(3 * FS)))
+        assert _verdicts(w, "pinion") == ["localized tooth fault"] * len(w), [x["pinion_fm4"] for x in w]
+        assert _verdicts(w, "gear") == ["none"] * len(w), [x["gear_fm4"] for x in w]
+
+
+def test_sidebands_are_measured_lines_with_their_prominence():
+    # 320 Hz mesh, 20 % AM at the pinion's 20 Hz: sidebands of 0.1 at 300 and 340 Hz over noise of
+    # SD 0.01. The Hann amplitude bins of white noise are Rayleigh with E[A^2] = 6 sigma^2 / N
+    # (N = 20000 samples, window sums N/2 and 3N/8), median sqrt(ln 2 * 6 / N) sigma = 1.442e-4:
+    # prominence 20 log10(0.1 / 1.442e-4) = 56.8 dB (the lines lift the floor's median by ~0.3 dB)
+    rng = np.random.default_rng(0)
+    t = np.arange(20000) / FS
+    x = (1 + 0.2 * np.cos(2 * np.pi * SHAFT_HZ * t)) * np.sin(2 * np.pi * 320 * t) + 0.01 * rng.standard_normal(20000)
+    (w,) = _windows(x)
+    assert w["sb_pinion_h1_peak_hz"] in (pytest.approx(300.0, abs=0.05), pytest.approx(340.0, abs=0.05))
+    assert w["sb_pinion_h1_peak_db"] == pytest.approx(56.8, abs=1.5)
+    assert w["sb_pinion_h1_lines"] == 2  # +-1 order; +-2, +-3 hold only noise
+    assert w["sb_gear_h1_lines"] == 0  # no modulation at the gear's 11.85 Hz
+
+
+def test_the_compiled_sideband_search_equals_its_numpy_form():
+    from features.gear_diagnosis import sideband_evidence, sideband_evidence_reference
+
+    rng = np.random.default_rng(9)
+    amp = np.abs(rng.standard_normal(2001)) * 0.01
+    amp[[600, 640, 680, 1260]] = [1.0, 0.2, 0.15, 0.3]
+    amp[641] = 0.25  # 640.5 Hz: a line between bins, 641 its largest bin
+    lines = np.array([[[640.0, 0.2], [680.0, 0.15], [560.0, 0.01], [np.nan, np.nan]],
+                      [[1240.0, 0.02], [1260.0, 0.3], [1300.0, 0.0], [1221.3, 0.05]],
+                      [[np.nan, np.nan]] * 4])  # fmt: skip
+    centres = np.array([620.0, 1250.0, np.nan])
+    got = sideband_evidence(lines, amp, 0.5, centres, 20.0, 3)
+    np.testing.assert_allclose(got, sideband_evidence_reference(lines, amp, 0.5, centres, 20.0, 3), rtol=1e-12)
+    assert np.isnan(got[2]).all() and got[0, 2] >= 1
+
+
+def test_a_tooth_fault_too_small_to_see_is_not_named():
+    # at -30 dB the impacts are lost in the averaged noise: FM4 stays near 3 (measured 3.04)
+    w = _windows(_damaged(np.random.default_rng(7), -30.0, int(3 * FS)))
+    assert set(_verdicts(w, "pinion")) == {"none"}
+
+
+def test_healthy_gears_false_positive_rate_over_100_seeds():
+    # 100 seeds x 5 windows x 2 shafts: measured no window other than "none" and FM4 at most 3.61
+    # (99th percentile 3.38) against the 4.0 of a localized fault
+    fm4, named = [], 0
+    for seed in range(100):
+        w = _windows(_healthy(np.random.default_rng(seed), int(3 * FS)))
+        named += sum(v != "none" for shaft in ("pinion", "gear") for v in _verdicts(w, shaft))
+        fm4 += [x[f"{shaft}_fm4"] for x in w for shaft in ("pinion", "gear")]
+    assert named == 0
+    assert 2.9 < float(np.median(fm4)) < 3.1  # Gaussian difference signal: kurtosis 3
+    assert max(fm4) < FM4_LOCALIZED
+
+
+def test_distributed_wear_needs_a_healthy_baseline():
+    from features.gear import GearEnsemble
+
+    healthy = _windows(_healthy(np.random.default_rng(1), int(6 * FS)))
+    h = WindowHistory()
+    _windows(_healthy(np.random.default_rng(2), int(6 * FS)), h)
+    baseline = h.ensembles["pinion"].as_baseline()
+    worn = _worn(np.random.default_rng(3), int(6 * FS))
+    # judged against its own first windows, a run worn from its start shows no growth ...
+    alone = _windows(worn)
+    assert set(_verdicts(alone, "pinion")) == {"none"}
+    # ... judged against the healthy run, its residual has grown (0.6 m/s^2 over the averaged noise)
+    against = _windows(worn, WindowHistory(baselines={"pinion": baseline}))
+    assert set(_verdicts(against, "pinion")) == {"distributed wear"}
+    assert all(x["pinion_fm4"] < FM4_LOCALIZED and x["pinion_residual_rms_rel"] > 2 for x in against)
+    assert set(_verdicts(healthy, "pinion")) == {"none"}
+    assert GearEnsemble(baseline=baseline).baseline_residual_var == baseline.residual_var
+
+
+GEAR_RIG = """
+[gearbox]
+id = "gear-rig"
+
+[geometry]
+pinion_teeth = 16
+gear_teeth = 27
+
+[sensors.de]
+kind = "accelerometer"
+topic = "de"
+unit = "m/s^2"
+rate_hz = 20000
+
+[analysis]
+features = ["time", "mesh", "sidebands", "tsa"]
+"""
+
+
+def _analyze(tmp_path, capsys, log, *baseline):
+    from monitor.cli import main
+
+    (tmp_path / "rig.toml").write_text(GEAR_RIG)
+    args = ["analyze", str(log), "--gearbox", str(tmp_path / "rig.toml"), "--speed-rpm", "1200", "--out",
+            str(tmp_path / "o"), "--json"]  # fmt: skip
+    if baseline:
+        args += ["--baseline", *map(str, baseline)]
+    assert main(args) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_analyze_baseline_changes_na4_star_and_fm4_star(tmp_path, capsys):
+    """A log with a damaged pinion tooth (-15 dB), analyzed alone and against two healthy logs:
+    alone, NA4* and FM4* are relative to its own first windows (the damage already in them); against
+    the healthy runs, they carry the residual's growth -- NA4* scales with the inverse square of
+    the baseline variance, (own / healthy)^2 -- and the summary names the baseline."""
+    for i, x in enumerate((_healthy(np.random.default_rng(10), int(8 * FS)), _healthy(np.random.default_rng(11), int(8 * FS)))):
+        np.save(tmp_path / f"healthy{i}.npy", x.astype(np.float32))
+    np.save(tmp_path / "damaged.npy", _damaged(np.random.default_rng(12), -15.0, int(8 * FS)).astype(np.float32))
+    alone = _analyze(tmp_path, capsys, tmp_path / "damaged.npy")
+    against = _analyze(tmp_path, capsys, tmp_path / "damaged.npy", tmp_path / "healthy0.npy", tmp_path / "healthy1.npy")
+    assert alone["gear_baseline"]["source"] == "each log's first windows"
+    base = against["gear_baseline"]
+    assert base["source"] == "baseline logs" and len(base["logs"]) == 2
+    assert base["channels"]["de"]["pinion"]["records"] == 2 * 15  # 15 one-second windows per 8 s log
+    g_alone, g_against = (d["channels"]["de"]["gears"]["pinion"] for d in (alone, against))
+    assert g_alone["verdict"] == g_against["verdict"] == "localized tooth fault"
+    assert g_alone["tsa_on"] == "the pinion shaft (16 teeth)"
+    assert g_alone["medians"]["residual_rms_rel"] == pytest.approx(1.0, abs=0.1)
+    growth = g_against["medians"]["residual_rms_rel"]
+    assert growth > 1.2  # the impacts raise the residual over the healthy runs' (measured 1.30)
+    na4_alone, na4_against = g_alone["medians"]["na4_star"], g_against["medians"]["na4_star"]
+    assert na4_against == pytest.approx(na4_alone * growth**4, rel=0.15)
+    assert g_against["medians"]["fm4_star"] > 1.5 * g_alone["medians"]["fm4_star"]
+    # a healthy log against the other healthy log: NA4* moves by little, nothing is named
+    same = _analyze(tmp_path, capsys, tmp_path / "healthy0.npy", tmp_path / "healthy1.npy")
+    g = same["channels"]["de"]["gears"]["pinion"]
+    assert g["verdict"] == "none" and g["medians"]["residual_rms_rel"] == pytest.approx(1.0, abs=0.1)
+
+
+def test_a_baseline_without_tsa_records_is_a_clear_error(tmp_path, capsys):
+    from monitor.cli import main
+
+    (tmp_path / "rig.toml").write_text(GEAR_RIG.replace('"tsa"]', '"mesh"]').replace('"mesh", "sidebands", "mesh"]', '"mesh"]'))
+    np.save(tmp_path / "a.npy", _healthy(np.random.default_rng(0), int(3 * FS)).astype(np.float32))
+    args = ["analyze", str(tmp_path / "a.npy"), "--gearbox", str(tmp_path / "rig.toml"), "--speed-rpm", "1200",
+            "--out", str(tmp_path / "o"), "--baseline", str(tmp_path / "a.npy")]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "the baseline logs give no TSA record (the tsa group is off)" in err and "a.npy" in err
