@@ -537,3 +537,25 @@ def cepstrum_at(log_magnitude: np.ndarray, n: int, quefrencies: np.ndarray) -> n
         for j in range(nq):
             acc[j] += log_magnitude[m - 1] * (1.0 if int(quefrencies[j]) % 2 == 0 else -1.0)
     return acc / n
+
+
+@nb.njit(cache=True)
+def sideband_block(
+    amplitude: np.ndarray, df: float, block: np.ndarray, harmonics: int, orders: int, mesh_hz: np.ndarray, shaft_hz: float,
+    threshold_db: float,
+) -> np.ndarray:  # fmt: skip
+    """:func:`sideband_peaks` over the floors of :func:`band_medians` (``mesh ± (orders + 1) shaft``)
+    straight from `block`, the (2 x harmonics x orders, 2) measured (frequency, amplitude) rows of a
+    shaft's lower sidebands (harmonic-major) then its upper ones, as :func:`spectral_lines` gives them."""
+    size = harmonics * orders
+    line_hz = np.empty((harmonics, 2 * orders))
+    line_amp = np.empty((harmonics, 2 * orders))
+    for h in range(harmonics):
+        for j in range(orders):
+            line_hz[h, j] = block[h * orders + j, 0]
+            line_amp[h, j] = block[h * orders + j, 1]
+            line_hz[h, orders + j] = block[size + h * orders + j, 0]
+            line_amp[h, orders + j] = block[size + h * orders + j, 1]
+    half = (orders + 1) * shaft_hz
+    floors = band_medians(amplitude, df, mesh_hz - half, mesh_hz + half)
+    return sideband_peaks(amplitude, df, line_hz, line_amp, floors, threshold_db)

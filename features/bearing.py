@@ -39,6 +39,7 @@ import dataclasses
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -50,6 +51,7 @@ __all__ = [
     "VERDICTS",
     "DefectEvidence",
     "defect_evidence",
+    "defect_evidences",
     "envelope_band_min_hz",
     "line_prominence_reference",
     "resolve_shared_lines",
@@ -130,15 +132,35 @@ def defect_evidence(
     """The evidence for one defect in the envelope amplitude spectrum `envelope_amp` (bins of
     `df_hz` from 0 Hz; module docstring). `shaft_hz` (the shaft carrying the rotating race) adds
     the first harmonic's sidebands at +-shaft_hz, sought for the inner race (``bpfi``)."""
+    return defect_evidences(envelope_amp, df_hz, {name: expected_hz}, shaft_hz=shaft_hz, harmonics=harmonics, slip=slip)[name]
+
+
+def defect_evidences(
+    envelope_amp: np.ndarray,
+    df_hz: float,
+    expected_hz: dict[str, float],
+    *,
+    shaft_hz: float = math.nan,
+    harmonics: int = 3,
+    slip: float = 0.02,
+) -> dict[str, DefectEvidence]:
+    """:func:`defect_evidence` of several defects (name -> expected Hz) from one compiled search of
+    all their harmonics (and a second for the inner race's sidebands)."""
     amp = np.asarray(envelope_amp, dtype=np.float64)
-    found = _peaks(amp, df_hz, [h * expected_hz for h in range(1, harmonics + 1)], slip)
-    side = math.nan
-    if name == "bpfi" and math.isfinite(shaft_hz) and shaft_hz > 0 and math.isfinite(found[0][0]):
-        sides = _peaks(amp, df_hz, [found[0][0] - shaft_hz, found[0][0] + shaft_hz], 0.5 * slip)
-        side = max((p for _, _, p in sides if math.isfinite(p)), default=math.nan)
-    prom = tuple(p for _, _, p in found)
-    return DefectEvidence(name, expected_hz, found[0][0], tuple(a for _, a, _ in found), prom, side,
-                          _verdict(name, prom, side, shaft_hz))  # fmt: skip
+    names = list(expected_hz)
+    centres = [h * expected_hz[k] for k in names for h in range(1, harmonics + 1)]
+    found = _peaks(amp, df_hz, centres, slip)
+    out = {}
+    for i, name in enumerate(names):
+        rows = found[i * harmonics : (i + 1) * harmonics]
+        side = math.nan
+        if name == "bpfi" and math.isfinite(shaft_hz) and shaft_hz > 0 and math.isfinite(rows[0][0]):
+            sides = _peaks(amp, df_hz, [rows[0][0] - shaft_hz, rows[0][0] + shaft_hz], 0.5 * slip)
+            side = max((p for _, _, p in sides if math.isfinite(p)), default=math.nan)
+        prom = tuple(p for _, _, p in rows)
+        out[name] = DefectEvidence(name, expected_hz[name], rows[0][0], tuple(a for _, a, _ in rows), prom, side,
+                                   _verdict(name, prom, side, shaft_hz))  # fmt: skip
+    return out
 
 
 def _verdict(name: str, prom: tuple[float, ...], side: float, shaft_hz: float) -> str:
@@ -160,24 +182,47 @@ def resolve_shared_lines(
     harmonic -- or, for the inner race, a shaft sideband -- of a defect whose fundamental stands
     higher: the line is that defect's evidence, not both's. (At 9 balls on a 39 mm pitch circle,
     BPFO's third harmonic is BPFI's second: an inner-race defect would otherwise name the outer race
-    too.)"""
+    too.) Which harmonics fall on which lines depends on the lines' ratios only, computed once per
+    bearing (:func:`_coinciding`)."""
+    scale = shaft_hz if math.isfinite(shaft_hz) and shaft_hz > 0 else 1.0
+    key = tuple((ev.name, round(ev.expected_hz / scale, 9), len(ev.prominence_db)) for ev in found.values())
+    pairs = _coinciding(key, math.isfinite(shaft_hz) and shaft_hz > 0, slip)
     out = {}
     for name, ev in found.items():
-        prom = list(ev.prominence_db)
-        for other in found.values():
-            if other is ev or not (other.prominence_db and math.isfinite(other.prominence_db[0])):
+        p0 = ev.prominence_db[0] if ev.prominence_db else math.nan
+        drop = set()
+        for other_name, h in pairs.get(name, ()):
+            q0 = found[other_name].prominence_db[0]
+            if math.isfinite(q0) and not (math.isfinite(p0) and q0 <= p0):
+                drop.add(h)
+        shared = tuple(h for h in sorted(drop) if not math.isnan(ev.prominence_db[h]))
+        if not shared:
+            out[name] = ev
+            continue
+        prom = tuple(math.nan if h in drop else p for h, p in enumerate(ev.prominence_db))
+        out[name] = dataclasses.replace(ev, verdict=_verdict(name, prom, ev.sideband_db, shaft_hz), shared=shared)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _coinciding(
+    defects: tuple[tuple[str, float, int], ...], with_shaft: bool, slip: float
+) -> dict[str, tuple[tuple[str, int], ...]]:
+    """Per defect: the (other defect, harmonic index) pairs where its harmonic falls within `slip`
+    on one of the other's harmonics or, for the inner race and `with_shaft`, its shaft sidebands
+    (frequencies in units of the shaft's)."""
+    out: dict[str, tuple[tuple[str, int], ...]] = {}
+    for name, f1, n1 in defects:
+        pairs = []
+        for other, f2, n2 in defects:
+            if other == name or not (math.isfinite(f1) and math.isfinite(f2)):
                 continue
-            if math.isfinite(ev.prominence_db[0]) and other.prominence_db[0] <= ev.prominence_db[0]:
-                continue
-            lines = [m * other.expected_hz for m in range(1, len(other.prominence_db) + 1)]
-            if other.name == "bpfi" and math.isfinite(shaft_hz):
-                lines += [other.expected_hz + s * shaft_hz for s in (-1, 1)]
-            for h in range(len(prom)):
-                f = (h + 1) * ev.expected_hz
+            lines = [m * f2 for m in range(1, n2 + 1)]
+            if other == "bpfi" and with_shaft:
+                lines += [f2 - 1.0, f2 + 1.0]
+            for h in range(n1):
+                f = (h + 1) * f1
                 if any(abs(f - g) <= slip * f for g in lines):
-                    prom[h] = math.nan
-        shared = tuple(
-            h for h, (p, q) in enumerate(zip(prom, ev.prominence_db, strict=True)) if math.isnan(p) and not math.isnan(q)
-        )
-        out[name] = dataclasses.replace(ev, verdict=_verdict(name, tuple(prom), ev.sideband_db, shaft_hz), shared=shared)
+                    pairs.append((other, h))
+        out[name] = tuple(pairs)
     return out

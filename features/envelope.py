@@ -20,9 +20,9 @@ import numpy as np
 import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
-from ._kernels import band_kurtosis, nan_argmax
+from ._kernels import band_kurtosis, nan_argmax, scaled_magnitude
 from .errors import FeaturesError
-from .spectral import amplitude_spectrum
+from .spectral import hann_scale, hann_window
 
 __all__ = ["BearingFrequencies", "Kurtogram", "bearing_frequencies", "envelope_spectrum", "kurtogram"]
 
@@ -138,7 +138,7 @@ def envelope_spectrum(
     The band-pass and the analytic signal are one step: the band's slice of the real spectrum,
     doubled and shifted to 0 Hz, is inverse-transformed at twice its width (the complex envelope,
     sampled above the envelope's Nyquist rate). The envelope's mean is removed before its Hann
-    spectrum, whose bins have the spacing of the input's (1 / duration) and reach the band width.
+    spectrum, whose bins have the spacing of the input's (1 / duration) and reach at least the band width.
     `spectrum`, ``rfft(x)`` when the caller has it, saves computing it again.
     """
     a = np.asarray(x, dtype=np.float64)
@@ -152,10 +152,13 @@ def envelope_spectrum(
     k1 = min(math.floor(hi / df), len(spec) - 1) + 1
     if k1 - k0 < 2:
         raise FeaturesError(f"band {lo:g}-{hi:g} Hz holds fewer than 2 bins of {df:g} Hz")
-    length = 2 * (k1 - k0)
+    # at least twice the band's bins (above the envelope's Nyquist rate), rounded up to a length
+    # whose FFT is fast (2 x 2501 = 5002 = 2 x 41 x 61 took 4x the time of 5040); the bins keep
+    # the input's spacing whatever the length
+    length = sfft.next_fast_len(2 * (k1 - k0), real=True)
     env = np.abs(sfft.ifft(2.0 * spec[k0:k1], n=length)) * (length / n)
     env -= env.mean()
-    _, amp = amplitude_spectrum(env, fs_hz=length * df)
+    amp = scaled_magnitude(sfft.rfft(env * hann_window(length), overwrite_x=True), hann_scale(length))  # amplitude_spectrum
     return np.arange(len(amp)) * df, amp
 
 

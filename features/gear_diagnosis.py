@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from ._kernels import band_medians, sideband_peaks
+from ._kernels import sideband_block
 
 __all__ = [
     "FM4_LOCALIZED",
@@ -78,10 +78,9 @@ def sideband_evidence(
     at least :data:`SIDEBAND_DB` over the floor) from `lines`, the (harmonics, 2 x orders, 2) array
     of measured (frequency, amplitude) of the lower and upper sidebands of each harmonic; shape
     (harmonics, 3), NaN rows where no sideband is a line."""
-    half = (orders + 1) * shaft_hz
-    floors = band_medians(amplitude, df, mesh_centres - half, mesh_centres + half)
-    return sideband_peaks(amplitude, df, np.ascontiguousarray(lines[:, :, 0]), np.ascontiguousarray(lines[:, :, 1]), floors,
-                          SIDEBAND_DB)  # fmt: skip
+    nh = len(mesh_centres)
+    block = np.concatenate((lines[:, :orders].reshape(-1, 2), lines[:, orders:].reshape(-1, 2)))
+    return sideband_block(amplitude, df, block, nh, orders, np.asarray(mesh_centres, dtype=np.float64), shaft_hz, SIDEBAND_DB)
 
 
 def sideband_evidence_reference(

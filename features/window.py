@@ -42,14 +42,15 @@ from ._kernels import (
     cepstrum_at,
     hann_magnitude,
     resonance_centroid,
+    sideband_block,
     spectral_lines,
     velocity_mean_square,
     window_moments,
 )
-from .bearing import DefectEvidence, defect_evidence, envelope_band_min_hz, resolve_shared_lines
+from .bearing import DefectEvidence, defect_evidences, envelope_band_min_hz, resolve_shared_lines
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
 from .gear import GearBaseline, GearEnsemble, GearSignals, gear_indicators, gear_signals, time_synchronous_average
-from .gear_diagnosis import gear_verdict, sideband_evidence
+from .gear_diagnosis import SIDEBAND_DB, gear_verdict
 from .mesh import mesh_search_half_width_hz
 from .settings import (
     ALL_GROUPS,
@@ -249,7 +250,7 @@ def _bearing_values(
         amps = spectral_lines(env, df, centres, np.maximum(0.01 * centres, 2.0 * df))[:, 1]
         out.update({f"{b.name}_{k}_amp": float(a) for k, a in zip(BEARING_DEFECTS, amps, strict=True)})
         found[b.name] = resolve_shared_lines(
-            {k: defect_evidence(env, df, k, bf[k], shaft_hz=fr) for k in BEARING_DEFECTS}, shaft_hz=fr
+            defect_evidences(env, df, {k: bf[k] for k in BEARING_DEFECTS}, shaft_hz=fr), shaft_hz=fr
         )
     out["envelope_band_min_hz"], out["envelope_band_source"] = (need if lines else nan), source
     for b in s.bearings:
@@ -426,8 +427,7 @@ def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, me
         first[0::2], first[1::2] = lo_amp[0], hi_amp[0]
         out.update(zip(first_names, first.tolist(), strict=True))
         out[ser_name] = totals[0] / m1 if m1 > 0 else math.nan
-        below, above = got[k0 : k0 + size].reshape(n_h, n_ord, 2), got[k0 + size : k0 + 2 * size].reshape(n_h, n_ord, 2)
-        found = sideband_evidence(np.concatenate((below, above), axis=1), amp, df, mesh_centres, f_shaft * ratio, n_ord)
+        found = sideband_block(amp, df, got[k0 : k0 + 2 * size], n_h, n_ord, mesh_centres, f_shaft * ratio, SIDEBAND_DB)
         for h, names in enumerate(line_names):
             out[names[0]], out[names[1]], out[names[2]] = found[h].tolist()
     if s.mate_teeth and s.measured_teeth:

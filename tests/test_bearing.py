@@ -108,8 +108,9 @@ def test_the_envelope_band_always_holds_the_third_harmonic():
 def test_a_race_defect_is_named_down_to_minus_12_db(kind):
     """20 seeds per SNR: at -12, -6 and 0 dB every window names the defect ``likely``, its line
     measured within the 2 % slip of the expected frequency, and no other defect ``likely``; the
-    inner race shows its shaft sidebands (>= 8 dB), the outer race not. At -20 dB it is below
-    what one window can tell (never ``likely``): the stated detection limit."""
+    inner race shows its shaft sidebands (>= 8 dB), the outer race not. Below that one window
+    tells less and less: at -20 dB at most 2 of 20 windows say ``likely`` (measured over 40 seeds:
+    outer race 2, inner race 0; at -16 dB 16 and 15), at -24 dB none -- the stated detection limit."""
     expected = _frequencies(20.0)[kind]
     for snr in (-12.0, -6.0, 0.0):
         for seed in range(20):
@@ -121,7 +122,9 @@ def test_a_race_defect_is_named_down_to_minus_12_db(kind):
             if kind == "bpfi":
                 assert out["input_bpfi_sideband_db"] >= 8.0
     faint = [_verdict(_window(_faulty(np.random.default_rng(seed), kind, -20.0), 20.0), kind) for seed in range(20)]
-    assert "likely" not in faint
+    assert faint.count("likely") <= 2, faint
+    lost = [_verdict(_window(_faulty(np.random.default_rng(seed), kind, -24.0), 20.0), kind) for seed in range(20)]
+    assert "likely" not in lost
 
 
 def test_healthy_windows_false_positive_rates_over_100_seeds():
@@ -210,3 +213,37 @@ def test_a_line_of_another_defect_is_not_counted_as_a_harmonic():
         assert _verdict(out, "bpfi") == "likely" and _verdict(out, "bpfo") == "none"
         assert out["input_bpfi_harmonics"] >= 2
         assert out["input_bpfo_harmonics"] == 0, out["input_bpfo_prominence_db"]
+
+
+def test_resolving_shared_lines_equals_the_pairwise_rule():
+    # the cached coincidence pattern gives what the rule says when applied pair by pair: random
+    # prominences on the 1200 rpm lines (BPFO x3 = BPFI x2; BPFI's shaft sidebands)
+    import dataclasses
+
+    from features.bearing import DefectEvidence, _verdict, resolve_shared_lines
+
+    f = _frequencies(20.0)
+    rng = np.random.default_rng(17)
+    for _ in range(200):
+        found = {}
+        for k in DEFECTS:
+            prom = tuple(float(v) for v in rng.uniform(0, 20, 3))
+            if rng.random() < 0.2:
+                prom = (math.nan, *prom[1:])
+            side = float(rng.uniform(0, 20)) if k == "bpfi" else math.nan
+            found[k] = DefectEvidence(k, f[k], f[k], (1.0, 1.0, 1.0), prom, side, _verdict(k, prom, side, 20.0))
+        want = {}
+        for name, ev in found.items():  # the rule, pair by pair
+            prom = list(ev.prominence_db)
+            for other in found.values():
+                q0, p0 = other.prominence_db[0], ev.prominence_db[0]
+                if other is ev or not math.isfinite(q0) or (math.isfinite(p0) and q0 <= p0):
+                    continue
+                lines = [m * other.expected_hz for m in (1, 2, 3)]
+                lines += [other.expected_hz - 20.0, other.expected_hz + 20.0] if other.name == "bpfi" else []
+                for h in range(3):
+                    if any(abs((h + 1) * ev.expected_hz - g) <= 0.02 * (h + 1) * ev.expected_hz for g in lines):
+                        prom[h] = math.nan
+            want[name] = dataclasses.replace(ev, verdict=_verdict(name, tuple(prom), ev.sideband_db, 20.0))
+        got = resolve_shared_lines(found, shaft_hz=20.0)
+        assert {k: v.verdict for k, v in got.items()} == {k: v.verdict for k, v in want.items()}
