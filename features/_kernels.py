@@ -100,29 +100,33 @@ def central_moments(x: np.ndarray, orders: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def keys_at(x: np.ndarray, p: float) -> float:
+    """Keys cubic convolution (a = -1/2) of the samples `x` at one fractional sample position `p`,
+    clamped to the ends (the ends' neighbours extrapolated linearly)."""
+    n = len(x)
+    if p <= 0.0:
+        return float(x[0])
+    if p >= n - 1:
+        return float(x[n - 1])
+    i = int(p)
+    t = p - i
+    x1 = x[i]
+    x2 = x[i + 1]
+    x0 = x[i - 1] if i >= 1 else 2.0 * x1 - x2
+    x3 = x[i + 2] if i + 2 < n else 2.0 * x2 - x1
+    return float(x1 + 0.5 * t * (x2 - x0 + t * (2.0 * x0 - 5.0 * x1 + 4.0 * x2 - x3 + t * (3.0 * (x1 - x2) + x3 - x0))))
+
+
+@nb.njit(cache=True)
 def cubic_interpolate(x: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Keys cubic convolution (a = -1/2) of the samples `x` at fractional sample `positions`.
 
     Third-order accurate, interpolating (passes through the samples), and with a flatter passband
     than linear interpolation. Positions outside ``[0, len(x) - 1]`` are clamped to the ends.
     """
-    n = len(x)
     out = np.empty(len(positions))
     for j in range(len(positions)):
-        p = positions[j]
-        if p <= 0.0:
-            out[j] = x[0]
-            continue
-        if p >= n - 1:
-            out[j] = x[n - 1]
-            continue
-        i = int(p)
-        t = p - i
-        x1 = x[i]
-        x2 = x[i + 1]
-        x0 = x[i - 1] if i >= 1 else 2.0 * x1 - x2
-        x3 = x[i + 2] if i + 2 < n else 2.0 * x2 - x1
-        out[j] = x1 + 0.5 * t * (x2 - x0 + t * (2.0 * x0 - 5.0 * x1 + 4.0 * x2 - x3 + t * (3.0 * (x1 - x2) + x3 - x0)))
+        out[j] = keys_at(x, positions[j])
     return out
 
 
@@ -364,11 +368,9 @@ def synchronous_average(x: np.ndarray, positions: np.ndarray, revolutions: int, 
     after revolution, `samples_per_rev` each), without the resampled signal: the TSA's inner loop
     (its numpy form: ``cubic_interpolate(x, positions).reshape(revolutions, -1).mean(axis=0)``)."""
     out = np.zeros(samples_per_rev)
-    y = np.empty(samples_per_rev)
     for r in range(revolutions):
-        y[:] = cubic_interpolate(x, positions[r * samples_per_rev : (r + 1) * samples_per_rev])
         for j in range(samples_per_rev):
-            out[j] += y[j]
+            out[j] += keys_at(x, positions[r * samples_per_rev + j])
     for j in range(samples_per_rev):
         out[j] /= revolutions
     return out
@@ -441,25 +443,11 @@ def sideband_peaks(
 def synchronous_average_uniform(x: np.ndarray, step: float, revolutions: int, samples_per_rev: int) -> np.ndarray:
     """:func:`synchronous_average` at the uniform positions ``j * step`` (a constant shaft speed),
     without the positions array."""
-    n = len(x)
     out = np.zeros(samples_per_rev)
     for r in range(revolutions):
         base = r * samples_per_rev
         for j in range(samples_per_rev):
-            p = (base + j) * step
-            if p <= 0.0:
-                v = x[0]
-            elif p >= n - 1:
-                v = x[n - 1]
-            else:
-                i = int(p)
-                t = p - i
-                x1 = x[i]
-                x2 = x[i + 1]
-                x0 = x[i - 1] if i >= 1 else 2.0 * x1 - x2
-                x3 = x[i + 2] if i + 2 < n else 2.0 * x2 - x1
-                v = x1 + 0.5 * t * (x2 - x0 + t * (2.0 * x0 - 5.0 * x1 + 4.0 * x2 - x3 + t * (3.0 * (x1 - x2) + x3 - x0)))
-            out[j] += v
+            out[j] += keys_at(x, (base + j) * step)
     for j in range(samples_per_rev):
         out[j] /= revolutions
     return out

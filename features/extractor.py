@@ -589,14 +589,8 @@ def _finish_frame(
             if wants_phase and speed_series is not None:
                 phase = _speed_phase(speed_series, p.start_ns, p.end_ns, p.n, p.rate_hz)
         hist = history.setdefault(ch, WindowHistory())
-        before = (hist.envelope_view, dict(hist.tsa_views)) if hist.keep_views else None
+        hist.start_ns = p.start_ns  # the time a view this window replaces is stamped with
         ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, hist, phase_rad=phase)
-        if before is not None:  # a view this window replaced: stamp it with the window's time
-            if hist.envelope_view is not before[0] and hist.envelope_view is not None:
-                hist.envelope_view.start_ns = p.start_ns
-            for shaft, view in hist.tsa_views.items():
-                if view is not before[1].get(shaft):
-                    view.start_ns = p.start_ns
     return FeatureFrame(index, start_ns, end_ns, ordered, operating)
 
 

@@ -40,6 +40,7 @@ import math
 import numpy as np
 
 from ._kernels import sideband_block
+from .errors import FeaturesError
 
 __all__ = [
     "FM4_LOCALIZED",
@@ -72,21 +73,27 @@ def gear_verdict(fm4: float, residual_rms_rel: float) -> int:
 
 
 def sideband_evidence(
-    lines: np.ndarray, amplitude: np.ndarray, df: float, mesh_centres: np.ndarray, shaft_hz: float, orders: int
+    amplitude: np.ndarray, df: float, block: np.ndarray, mesh_centres: np.ndarray, shaft_hz: float, orders: int
 ) -> np.ndarray:
     """Per mesh harmonic: (the strongest sideband's frequency Hz, its prominence dB, how many stand
-    at least :data:`SIDEBAND_DB` over the floor) from `lines`, the (harmonics, 2 x orders, 2) array
-    of measured (frequency, amplitude) of the lower and upper sidebands of each harmonic; shape
-    (harmonics, 3), NaN rows where no sideband is a line."""
-    nh = len(mesh_centres)
-    block = np.concatenate((lines[:, :orders].reshape(-1, 2), lines[:, orders:].reshape(-1, 2)))
-    return sideband_block(amplitude, df, block, nh, orders, np.asarray(mesh_centres, dtype=np.float64), shaft_hz, SIDEBAND_DB)
+    at least :data:`SIDEBAND_DB` over the floor), shape (harmonics, 3), NaN rows where no sideband
+    is a line. `block` is one shaft's rows of :func:`features._kernels.spectral_lines` --
+    (frequency, amplitude) of the lower sidebands of each harmonic (orders 1..`orders`), then the
+    upper ones."""
+    need = 2 * len(mesh_centres) * orders
+    if block.shape != (need, 2):  # the compiled loop does not check its indices
+        raise FeaturesError(
+            f"{len(mesh_centres)} harmonics x {orders} orders need ({need}, 2) sideband rows, not {block.shape[0]} rows"
+        )
+    return sideband_block(amplitude, df, block, len(mesh_centres), orders, mesh_centres, shaft_hz, SIDEBAND_DB)
 
 
 def sideband_evidence_reference(
     lines: np.ndarray, amplitude: np.ndarray, df: float, mesh_centres: np.ndarray, shaft_hz: float, orders: int
 ) -> np.ndarray:
-    """:func:`sideband_evidence` in numpy: the slow form the tests hold the compiled one to."""
+    """:func:`sideband_evidence` in numpy, on `lines`, the (harmonics, 2 x orders, 2) measured
+    (frequency, amplitude) of each harmonic's lower then upper sidebands: the slow form the tests
+    hold the compiled one to."""
     half = (orders + 1) * shaft_hz
     out = np.full((len(mesh_centres), 3), math.nan)
     for h, c in enumerate(mesh_centres):

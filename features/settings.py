@@ -12,6 +12,7 @@ from .errors import FeaturesError
 
 __all__ = [
     "ALL_GROUPS",
+    "BEARING_DEFECT_NAMES",
     "DEFAULT_GROUPS",
     "GEAR_INDICATORS",
     "MESH_GROUPS",
@@ -37,6 +38,8 @@ NO_MESH_GROUPS = ("time", "bands", "severity")
 ALL_GROUPS = (*DEFAULT_GROUPS, "tsa", "envelope", "cepstrum")
 TIME_NAMES = ("rms", "sd", "peak", "crest_factor", "kurtosis")
 BEARING_DEFECTS = ("bpfo", "bpfi", "bsf", "ftf")  # features.envelope.BearingFrequencies' lines
+BEARING_DEFECT_NAMES = {"bpfo": "outer race (BPFO)", "bpfi": "inner race (BPFI)", "bsf": "rolling element (BSF)",
+                        "ftf": "cage (FTF)"}  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)

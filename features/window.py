@@ -42,7 +42,6 @@ from ._kernels import (
     cepstrum_at,
     hann_magnitude,
     resonance_centroid,
-    sideband_block,
     spectral_lines,
     velocity_mean_square,
     window_moments,
@@ -50,7 +49,7 @@ from ._kernels import (
 from .bearing import DefectEvidence, defect_evidences, envelope_band_min_hz, resolve_shared_lines
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
 from .gear import GearBaseline, GearEnsemble, GearSignals, gear_indicators, gear_signals, time_synchronous_average
-from .gear_diagnosis import SIDEBAND_DB, gear_verdict
+from .gear_diagnosis import gear_verdict, sideband_evidence
 from .mesh import mesh_search_half_width_hz
 from .settings import (
     ALL_GROUPS,
@@ -128,6 +127,7 @@ class WindowHistory:
     ensembles: dict[str, GearEnsemble] = field(default_factory=dict)
     baselines: dict[str, GearBaseline] = field(default_factory=dict)  # per shaft, from healthy runs
     keep_views: bool = False
+    start_ns: int = 0  # the window now computed (the caller's clock), for the views it keeps
     envelope_view: EnvelopeView | None = None
     tsa_views: dict[str, TsaView] = field(default_factory=dict)
 
@@ -279,7 +279,7 @@ def _keep_envelope(
         return
     lines = {f"{b}_{k}": {"expected_hz": ev.expected_hz, "measured_hz": ev.measured_hz, "prominence_db": ev.prominence_db[0],
                           "verdict": float(ev.verdict_index)} for b, d in found.items() for k, ev in d.items()}  # fmt: skip
-    history.envelope_view = EnvelopeView(env.copy(), df, band, lines, f_shaft, score)
+    history.envelope_view = EnvelopeView(env.copy(), df, band, lines, f_shaft, score, history.start_ns)
 
 
 def speed_step(
@@ -330,7 +330,7 @@ def speed_step(
                     kept = history.tsa_views.get(shaft)
                     fm4 = vals[f"{shaft}_fm4"]
                     if history.keep_views and (kept is None or fm4 > kept.fm4):
-                        history.tsa_views[shaft] = TsaView(sig, teeth, fr, fm4)
+                        history.tsa_views[shaft] = TsaView(sig, teeth, fr, fm4, history.start_ns)
             vals[f"{shaft}_verdict"] = float(gear_verdict(vals[f"{shaft}_fm4"], vals[f"{shaft}_residual_rms_rel"]))
             out.update(vals)
     if s.has("cepstrum"):
@@ -427,7 +427,7 @@ def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, me
         first[0::2], first[1::2] = lo_amp[0], hi_amp[0]
         out.update(zip(first_names, first.tolist(), strict=True))
         out[ser_name] = totals[0] / m1 if m1 > 0 else math.nan
-        found = sideband_block(amp, df, got[k0 : k0 + 2 * size], n_h, n_ord, mesh_centres, f_shaft * ratio, SIDEBAND_DB)
+        found = sideband_evidence(amp, df, got[k0 : k0 + 2 * size], mesh_centres, f_shaft * ratio, n_ord)
         for h, names in enumerate(line_names):
             out[names[0]], out[names[1]], out[names[2]] = found[h].tolist()
     if s.mate_teeth and s.measured_teeth:

@@ -280,13 +280,14 @@ def gear_baseline(
         return None, {}
     from features.gear import GearBaseline
 
+    analyze = functools.partial(analyze_log, keep_spectra=False)  # the baseline's records only, no figures
     if session is not None:
-        run = session.analyze(analyze_log, logs, config, options, constant_speed_rpm=constant_speed_rpm)
+        run = session.analyze(analyze, logs, config, options, constant_speed_rpm=constant_speed_rpm)
         if run.failures:
             raise NothingToAnalyzeError("a baseline log could not be read:\n  " + "\n  ".join(run.failures))
         found = run.analyses
     else:
-        found = [analyze_log(b, config, options=options, constant_speed_rpm=constant_speed_rpm, keep_spectra=False) for b in logs]
+        found = [analyze(b, config, options=options, constant_speed_rpm=constant_speed_rpm) for b in logs]
     parts: dict[str, dict[str, list[GearBaseline]]] = {}
     for a in found:
         for ch, shafts in a.gear_baselines.items():

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from features.settings import BEARING_DEFECT_NAMES
+from twin.plots import figure
 from twin.plots import png as png_bytes
 
 from .alarms.session import AlarmRun
@@ -19,15 +21,6 @@ from .config import GearboxConfig
 from .summary import LogAnalysis
 
 __all__ = ["diagnosis_figure_jobs", "executive_summary", "rms_sd_note", "trend_section"]
-
-_DEFECT_NAMES = {"bpfo": "outer race (BPFO)", "bpfi": "inner race (BPFI)", "bsf": "rolling element (BSF)", "ftf": "cage (FTF)"}
-
-
-def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
 def _best_views(analyses: list[LogAnalysis], ch: str) -> tuple[tuple[Any, str] | None, dict[str, tuple[Any, str]]]:
@@ -79,7 +72,8 @@ def _envelope_plot(view: Any, log: str, ch: str, t0_ns: int) -> bytes:
     top = min(3.6 * top_line + view.shaft_hz, len(view.amplitude) * view.df_hz)
     f = np.arange(len(view.amplitude)) * view.df_hz
     sel = (f > 0) & (f <= top)
-    fig, ax = _subplots(figsize=(9, 3.8))
+    fig, axes = figure(1, 1, (9, 3.8), layout="constrained")
+    ax = axes[0, 0]
     ax.plot(f[sel], view.amplitude[sel], color="#333", linewidth=0.8, label="envelope spectrum")
     verdicts = ("none", "possible", "likely")
     for j, (key, v) in enumerate(view.lines.items()):
@@ -88,7 +82,7 @@ def _envelope_plot(view: Any, log: str, ch: str, t0_ns: int) -> bytes:
         verdict = verdicts[int(v["verdict"])] if math.isfinite(v["verdict"]) else "not rated"
         for h in range(1, 4):
             ax.axvline(h * v["expected_hz"], color=colour, linestyle="--", alpha=0.7, linewidth=1,
-                       label=f"{bearing} {_DEFECT_NAMES.get(defect, defect)} {v['expected_hz']:.1f} Hz ×1–3: {verdict}"
+                       label=f"{bearing} {BEARING_DEFECT_NAMES.get(defect, defect)} {v['expected_hz']:.1f} Hz ×1–3: {verdict}"
                        if h == 1 else None)  # fmt: skip
     ax.set_xlim(0, top)
     ax.set_xlabel("envelope frequency (Hz)")
@@ -111,7 +105,8 @@ def _order_spectrum_plot(view: Any, log: str, ch: str, shaft: str, orders: int, 
     top = min(3.5 * z, len(amp) - 1)
     k = np.arange(len(amp))
     sel = (k >= 1) & (k <= top)
-    fig, ax = _subplots(figsize=(9, 3.8))
+    fig, axes = figure(1, 1, (9, 3.8), layout="constrained")
+    ax = axes[0, 0]
     ax.semilogy(k[sel], amp[sel] + 1e-12, color="#333", linewidth=0.8, marker=".", markersize=2, label="TSA order spectrum")
     for h in range(1, int(top // z) + 1):
         ax.axvline(h * z, color="C3", alpha=0.8, linewidth=1.2, label="mesh orders" if h == 1 else None)
@@ -135,7 +130,7 @@ def _tsa_residual_plot(views: dict[str, tuple[Any, str]], ch: str, t0_ns: int) -
     """Per shaft, the residual of its TSA over one revolution (the window with its highest FM4),
     tooth pitches as the grid: a localized fault shows as an event on one tooth."""
     shafts = list(views)
-    fig, axes = _subplots(len(shafts), 1, figsize=(9, 2.8 * len(shafts)), squeeze=False)
+    fig, axes = figure(len(shafts), 1, (9, 2.8 * len(shafts)), layout="constrained")
     for ax, shaft in zip(axes[:, 0], shafts, strict=True):
         view, log = views[shaft]
         r = view.signals.residual
@@ -206,7 +201,9 @@ def executive_summary(
             if b == "envelope_band":
                 continue
             named = [
-                f"{_DEFECT_NAMES.get(k, k)}: <b>{d['verdict']}</b>" for k, d in entry["defects"].items() if d["verdict"] != "none"
+                f"{BEARING_DEFECT_NAMES.get(k, k)}: <b>{d['verdict']}</b>"
+                for k, d in entry["defects"].items()
+                if d["verdict"] != "none"
             ]
             verdicts.append(f"bearing {html.escape(b)}: " + (", ".join(named) if named else "<b>no defect</b> in the envelope"))
         if c.get("iso20816_3_zone"):

@@ -142,7 +142,16 @@ def test_healthy_windows_false_positive_rates_over_100_seeds():
     assert all(c["possible"] <= 8 for c in counts.values()), counts
 
 
-BEARING_RIG = """
+BEARING_TOML = """
+[bearings.input]
+shaft = "pinion"
+rolling_elements = 9
+ball_diameter_mm = 7.94
+pitch_diameter_mm = 39.04
+"""
+
+BEARING_RIG = (
+    """
 [gearbox]
 id = "bearing-rig"
 
@@ -151,13 +160,9 @@ kind = "accelerometer"
 topic = "de"
 unit = "m/s^2"
 rate_hz = 20000
-
-[bearings.input]
-shaft = "pinion"
-rolling_elements = 9
-ball_diameter_mm = 7.94
-pitch_diameter_mm = 39.04
 """
+    + BEARING_TOML
+)
 
 
 @pytest.mark.parametrize("kind", [None, "bpfo", "bpfi"])

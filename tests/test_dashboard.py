@@ -5,37 +5,22 @@ changes the alarm's state in the store, asking for the token once."""
 from __future__ import annotations
 
 import os
-import shutil
 import sqlite3
 import time
 from pathlib import Path
 
 import pytest
 
+from tests.conftest import headless_chromium
 from tests.service_helpers import SCUFFING_OVERLAY, Serve
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-CHROMEDRIVER = shutil.which("chromedriver")
 TOKEN = "dash-t0ken"
 
 
 @pytest.fixture()
 def browser():
-    if CHROMIUM is None or CHROMEDRIVER is None:
-        pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
-    os.environ.setdefault("SE_OFFLINE", "true")  # Selenium Manager: never look for drivers online
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service as DriverService
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1400,1100"):
-        options.add_argument(arg)
-    driver = webdriver.Chrome(service=DriverService(CHROMEDRIVER), options=options)
-    try:
+    with headless_chromium("--window-size=1400,1100") as driver:
         yield driver
-    finally:
-        driver.quit()
 
 
 def _poll(fn, timeout_s=60.0, what=""):

@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 
+from features.errors import FeaturesError
 from features.gear_diagnosis import FM4_LOCALIZED, GEAR_VERDICTS
 from features.settings import FeatureSettings
 from features.window import WindowHistory, spectrum_step, speed_step
@@ -106,9 +107,13 @@ def test_the_compiled_sideband_search_equals_its_numpy_form():
                       [[1240.0, 0.02], [1260.0, 0.3], [1300.0, 0.0], [1221.3, 0.05]],
                       [[np.nan, np.nan]] * 4])  # fmt: skip
     centres = np.array([620.0, 1250.0, np.nan])
-    got = sideband_evidence(lines, amp, 0.5, centres, 20.0, 3)
-    np.testing.assert_allclose(got, sideband_evidence_reference(lines, amp, 0.5, centres, 20.0, 3), rtol=1e-12)
+    # two orders: per harmonic the lower sidebands (1, 2), then the upper ones, in spectral_lines' layout
+    block = np.concatenate((lines[:, :2].reshape(-1, 2), lines[:, 2:].reshape(-1, 2)))
+    got = sideband_evidence(amp, 0.5, block, centres, 20.0, 2)
+    np.testing.assert_allclose(got, sideband_evidence_reference(lines, amp, 0.5, centres, 20.0, 2), rtol=1e-12)
     assert np.isnan(got[2]).all() and got[0, 2] >= 1
+    with pytest.raises(FeaturesError, match="12 rows"):
+        sideband_evidence(amp, 0.5, block, centres, 20.0, 3)
 
 
 def test_a_tooth_fault_too_small_to_see_is_not_named():

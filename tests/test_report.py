@@ -15,64 +15,30 @@ from __future__ import annotations
 
 import io
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.test_bearing import _frequencies, _impulses
-from tests.test_gear_diagnosis import FS, _healthy, _tooth_impacts
+from tests.conftest import headless_chromium
+from tests.test_bearing import BEARING_TOML, _frequencies, _impulses
+from tests.test_gear_diagnosis import FS, GEAR_RIG, _healthy, _tooth_impacts
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-CHROMEDRIVER = shutil.which("chromedriver")
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "figures"
 SHOTS = ("summary", "envelope", "order-spectrum", "tsa-residual")
 
-RIG = """
-[gearbox]
-id = "gear-rig"
-description = "16/27 spiral bevel pair on a test rig, one housing accelerometer"
-
-[geometry]
-pinion_teeth = 16
-gear_teeth = 27
-
-[sensors.de]
-kind = "accelerometer"
-topic = "de"
-unit = "m/s^2"
-rate_hz = 20000
-
-[bearings.input]
-shaft = "pinion"
-rolling_elements = 9
-ball_diameter_mm = 7.94
-pitch_diameter_mm = 39.04
-
-[analysis]
-features = ["time", "mesh", "sidebands", "severity", "tsa", "envelope"]
-"""
+# the gear rig of tests/test_gear_diagnosis.py with the input bearing of tests/test_bearing.py
+RIG = (
+    GEAR_RIG.replace('["time", "mesh", "sidebands", "tsa"]', '["time", "mesh", "sidebands", "severity", "tsa", "envelope"]')
+    + BEARING_TOML
+)
+assert '"envelope"' in RIG, "GEAR_RIG's feature list changed: update RIG"
 
 
 @pytest.fixture()
 def browser():
-    if CHROMIUM is None or CHROMEDRIVER is None:
-        pytest.skip("Debian's chromium and chromium-driver are not installed (.ci/run installs them)")
-    os.environ.setdefault("SE_OFFLINE", "true")  # Selenium Manager: never look for drivers online
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service as DriverService
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1280,1000",
-                "--hide-scrollbars", "--force-device-scale-factor=1"):  # fmt: skip
-        options.add_argument(arg)
-    driver = webdriver.Chrome(service=DriverService(CHROMEDRIVER), options=options)
-    try:
+    with headless_chromium("--window-size=1280,1000", "--hide-scrollbars", "--force-device-scale-factor=1") as driver:
         yield driver
-    finally:
-        driver.quit()
 
 
 def _campaign(tmp_path):

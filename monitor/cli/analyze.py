@@ -168,11 +168,10 @@ def print_summary(summary: dict[str, Any], out: Any = None) -> None:
                 print(f"  {e}", file=out)
 
 
-_DEFECTS = {"bpfo": "outer race (BPFO)", "bpfi": "inner race (BPFI)", "bsf": "rolling element (BSF)", "ftf": "cage (FTF)"}
-
-
 def _print_diagnosis(c: dict[str, Any], out: Any) -> None:
     """Each shaft's gear verdict and each bearing's named defects, with the evidence."""
+    from features.settings import BEARING_DEFECT_NAMES
+
     for g in c.get("gears", {}).values():
         med, windows = g.get("medians", {}), g.get("windows", {})
         fm4 = med.get("fm4")
@@ -182,8 +181,11 @@ def _print_diagnosis(c: dict[str, Any], out: Any) -> None:
     for name, b in c.get("bearings", {}).items():
         if name == "envelope_band":
             continue
-        named = [f"{_DEFECTS.get(k, k)} {d['verdict']} at {d['measured_hz_median']:.1f} Hz ({d['prominence_db_median']:+.0f} dB)"
-                 for k, d in b["defects"].items() if d["verdict"] != "none"]  # fmt: skip
+        named = []
+        for k, d in b["defects"].items():
+            if d["verdict"] != "none":
+                where = f"{d['measured_hz_median']:.1f} Hz ({d['prominence_db_median']:+.0f} dB)"
+                named.append(f"{BEARING_DEFECT_NAMES.get(k, k)} {d['verdict']} at {where}")
         print(f"  bearing {name}: {', '.join(named) if named else 'no defect in the envelope'}", file=out)
 
 
