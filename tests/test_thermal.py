@@ -40,6 +40,10 @@ def test_the_path_rejects_values_outside_its_ranges():
         ThermalPath(**{name: hi})
         with pytest.raises(TwinError, match=name):
             ThermalPath(**{name: hi + abs(hi) * 0.5 + 1e-9})
+    with pytest.raises(TwinError, match="youngs_modulus_slope_per_k"):  # Roark: -3.5e-4 .. -2.5e-4 /K
+        ThermalPath(youngs_modulus_slope_per_k=-1e-4)
+    with pytest.raises(TwinError, match="viscosity must fall"):
+        ThermalPath(oil_viscosity_40c_mm2_s=8.0, oil_viscosity_100c_mm2_s=9.0)
 
 
 def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys):
@@ -63,14 +67,18 @@ def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys):
 def test_direction_and_ordering_hold_at_every_corner_of_the_calibration_box():
     """Paper b §4: at 1200 and 800 rpm, 40 -> 80 degC oil, the RMS rises, and rises less at a
     larger torque (20 > 60 > 100 N*m) -- with each of the thermal path's parameters at either end of
-    its range, not at one setting."""
+    its range and at points inside the box, not at one setting."""
     from monitor.config import builtin_configs, load_config
     from twin.studies import thermal_study
 
     cfg = load_config(builtin_configs()["scuffing-rig"])
     drawing, _, _, dynamics = cfg.twin_parts()
     names = list(THERMAL_RANGES)
-    for corner in itertools.product(*((THERMAL_RANGES[n][0], THERMAL_RANGES[n][1]) for n in names)):
+    corners = list(itertools.product(*((THERMAL_RANGES[n][0], THERMAL_RANGES[n][1]) for n in names)))
+    rng = np.random.default_rng(14)  # and four points inside the box
+    inside = [tuple(lo + (hi - lo) * u for (lo, hi, _), u in zip(THERMAL_RANGES.values(), rng.random(3), strict=True))
+              for _ in range(4)]  # fmt: skip
+    for corner in corners + inside:
         path = ThermalPath(**dict(zip(names, corner, strict=True)))
         for speed in (1200.0, 800.0):
             rows = thermal_study(drawing, dynamics, speed_rpm=speed, torques_nm=(20.0, 60.0, 100.0),
@@ -79,10 +87,12 @@ def test_direction_and_ordering_hold_at_every_corner_of_the_calibration_box():
             assert 0 < rises[2] < rises[1] < rises[0], (corner, speed, rises)
 
 
-def test_the_rise_ratio_fit_finds_the_best_e_t():
-    """`fit_rise_ratio` fits E_t to a light/heavy rise ratio: its result is the grid's best within
-    the fit's tolerance. (Paper b's 5.6 at 1200 rpm lies beyond what the ranges reach:
-    docs/twin-thermal.md.)"""
+def test_a_fit_inside_the_ranges_brings_the_light_over_heavy_rise_within_20_percent_of_paper_b():
+    """Paper b §4, RMS, oil 40 -> 80 degC: 24.3 % at 20 N*m and 4.33 % at 100 N*m at 1200 rpm (a
+    ratio of 5.61), 17.54 % and 3.04 % at 800 rpm (5.77). `fit_rise_ratio` moves E_t and the oil
+    film's damping share inside their ranges to the 1200 rpm ratio; the same path then predicts
+    800 rpm. Without the film's damping (share 0, the same E_t) the ratio falls back under 80 % of
+    5.61: the viscosity's fall is what makes the rise steep in the load."""
     from monitor.config import builtin_configs, load_config
     from twin.stiffness import iso10300_stiffness
     from twin.studies import loaded_pair
@@ -95,17 +105,48 @@ def test_the_rise_ratio_fit_finds_the_best_e_t():
         return loaded_pair(drawing, dynamics, gear_torque_nm=tq * drawing.ratio, te_um=0.0)
 
     k_ref = iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
-    target = 3.0  # a ratio inside what the ranges reach at 1200 rpm
-    fitted, ratio = fit_rise_ratio(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=1200.0, target_ratio=target)
-    assert THERMAL_RANGES["e_t"][0] <= fitted.e_t <= THERMAL_RANGES["e_t"][1]
-    assert ratio == pytest.approx(target, rel=0.03)
-    grid = []
-    for e_t in np.geomspace(0.01, 0.15, 7):
-        rows = thermal_vibration_table(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=1200.0,
+    paper_1200, paper_800 = 24.3 / 4.33, 17.54 / 3.04
+    fitted, ratio = fit_rise_ratio(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=1200.0, target_ratio=paper_1200)
+    for name, (lo, hi, _) in THERMAL_RANGES.items():
+        assert lo <= getattr(fitted, name) <= hi
+    assert ratio == pytest.approx(paper_1200, rel=0.2)
+
+    def ratio_at(speed: float, path: ThermalPath) -> float:
+        rows = thermal_vibration_table(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=speed,
                                        pinion_torques_nm=(20.0, 100.0), body_temps_c=(42.0, 82.0),
-                                       path=ThermalPath(e_t=float(e_t)), record_periods=16)  # fmt: skip
-        grid.append(abs(math.log(rows[0]["rms_rise"] / rows[1]["rms_rise"] / target)))
-    assert abs(math.log(ratio / target)) <= min(grid) + 1e-9
+                                       oil_temps_c=(40.0, 80.0), path=path, record_periods=16)  # fmt: skip
+        return float(rows[0]["rms_rise"] / rows[1]["rms_rise"])
+
+    assert ratio_at(800.0, fitted) == pytest.approx(paper_800, rel=0.2)
+    assert ratio_at(1200.0, fitted.with_values(film_damping_share=0.0)) < 0.8 * paper_1200
+
+
+def test_the_oil_viscosity_follows_measured_oils_and_the_film_damping_falls_with_it():
+    """ASTM D341 through two points of a measured oil predicts a third: Stachowiak & Batchelor,
+    Engineering Tribology, Table 2.3 (dynamic viscosities at 30 / 60 / 100 degC, mPa s; density changes
+    by a few % over the span, inside the tolerance)."""
+    from twin.oil import walther_viscosity_mm2_s
+
+    table = {"heavy machine oil": (153.0, 34.0, 9.1), "heavy machine oil (250)": (250.0, 50.5, 12.6),
+             "cylinder oil": (810.0, 135.0, 26.8), "medicinal white oil": (107.0, 23.3, 6.4)}  # fmt: skip
+    for name, (at30, at60, at100) in table.items():
+        # the relation is anchored at 40 and 100 degC: the 30 degC value stands in through the
+        # relation's own line (W linear in log T), so solve for the 40 degC viscosity first
+        lo, hi = at100, at30
+        for _ in range(60):  # bisection: the 40 degC viscosity whose line passes through 30 degC's value
+            mid = 0.5 * (lo + hi)
+            if walther_viscosity_mm2_s(30.0, nu40_mm2_s=mid, nu100_mm2_s=at100) < at30:
+                lo = mid
+            else:
+                hi = mid
+        predicted = walther_viscosity_mm2_s(60.0, nu40_mm2_s=0.5 * (lo + hi), nu100_mm2_s=at100)
+        assert predicted == pytest.approx(at60, rel=0.06), name
+    vg68 = ThermalPath(film_damping_share=0.6)
+    assert vg68.mesh_damping_factor(40.0) == pytest.approx(1.0, abs=1e-12)  # the config's damping is at 40 degC
+    assert ThermalPath().mesh_damping_factor(80.0) == 1.0  # no film share: the oil does not matter
+    # an ISO VG 68 mineral oil thins about 4.6x from 40 to 80 degC; 40 % of the damping stays
+    assert 0.4 < vg68.mesh_damping_factor(80.0) < vg68.mesh_damping_factor(60.0) < 1.0
+    assert vg68.mesh_damping_factor(80.0) == pytest.approx(0.4 + 0.6 / 4.6, rel=0.02)
 
 
 def test_ac_and_dc_chains_give_rms_and_sd_as_their_physics_says():

@@ -1,8 +1,8 @@
 """The rig run simulated by the 8-DOF twin: what the housing accelerometer sees as the oil heats.
 
 For each ``segment_s`` of the run the gear body temperature (the rig's first-order lag behind the
-oil ramp, :mod:`twin.rig`) sets the thermal mesh stiffness (:mod:`twin.thermal`, the config's
-thermal path) of the pair at the run's load -- the smooth mesh of
+oil ramp, :mod:`twin.rig`) sets the thermal mesh stiffness, and the oil's temperature the mesh
+damping (:mod:`twin.thermal`, the config's thermal path), of the pair at the run's load -- the smooth mesh of
 :meth:`twin.response.GearPairModel.loaded` (contact-ratio stiffness series, 2 um of transmission
 error), whose near-Gaussian housing signal the analysis and alarm tests are built on; the loaded
 tooth contact's sharper excitation (kurtosis 6-7 at 20 N*m without broadband structure noise) is
@@ -85,12 +85,15 @@ def simulate_twin_rig(
     pair, k_ref = rig_pair(drawing, dynamics, pinion_torque_nm=spec.torque_nm)
     linear = pair.linear
     centres = np.arange(0.5 * segment_s, max(spec.duration_s, segment_s), segment_s)
+    p = path or ThermalPath()
     coefs = []
     for tc in centres:
         body = float(body_temperature_c(spec, np.array([tc]))[0])
+        oil = float(_oil_temp(spec, np.array([tc]))[0])
         th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=k_ref, pinion_torque_nm=spec.torque_nm,
-                                    pinion_temp_c=body, expansion_per_k=expansion_per_k, path=path)  # fmt: skip
-        hot = dataclasses.replace(linear, mesh_stiffness_n_m=linear.mesh_stiffness_n_m * th.thermal_n_m / k_ref)
+                                    pinion_temp_c=body, expansion_per_k=expansion_per_k, path=p)  # fmt: skip
+        hot = dataclasses.replace(linear, mesh_stiffness_n_m=linear.mesh_stiffness_n_m * th.thermal_n_m / k_ref,
+                                  mesh_damping_ratio=linear.mesh_damping_ratio * p.mesh_damping_factor(oil))  # fmt: skip
         coefs.append(period_coefficients(dataclasses.replace(pair, linear=hot), spec.speed_rpm, harmonics))
     c = np.array(coefs)  # (segments, harmonics)
     h = np.arange(1, c.shape[1] + 1)

@@ -353,8 +353,9 @@ def thermal_study(
     record_periods: int = 32,
 ) -> list[dict[str, Any]]:
     """The twin's housing RMS and SD rise from the cold to the hot oil temperature per pinion torque
-    (:mod:`twin.thermal`: the thermal path `path` on the pair's loaded tooth contact; the rig's body
-    runs 2 K above the spray, the housing accelerometer at the oil's temperature through `chain`,
+    (:mod:`twin.thermal`: the thermal path `path` on the pair's loaded tooth contact, its mesh damping
+    at the oil's temperature; the rig's body runs 2 K above the spray, the housing accelerometer at the
+    oil's temperature through `chain`,
     a :class:`twin.sensor.AccelerometerChain`), beside paper b's measured rises (§4) where it has them."""
     from .rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
     from .stiffness import iso10300_stiffness
@@ -369,6 +370,7 @@ def thermal_study(
         speed_rpm=speed_rpm,
         pinion_torques_nm=torques_nm,
         body_temps_c=(oil_temps_c[0] + 2.0, oil_temps_c[1] + 2.0),
+        oil_temps_c=oil_temps_c,
         path=path,
         measure=None if chain is None else chain.measure,
         sensor_temps_c=oil_temps_c,

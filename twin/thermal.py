@@ -1,7 +1,8 @@
-"""The thermal path of a spiral bevel pair: how the gear body temperature reaches the vibration
-(paper b §3-4; research notes §4.3).
+"""The thermal path of a spiral bevel pair: how the gear body and oil temperatures reach the
+vibration (paper b §3-4; research notes §4.3).
 
-Two physical effects change the mesh stiffness as the bodies heat:
+Paper b §3: "heat significantly impacts the time-varying meshing stiffness and damping". Two
+physical effects change the mesh stiffness as the bodies heat, and one its damping as the oil does:
 
 * Young's modulus falls with temperature, E(T) = E_ref (1 + dE/dT (T - T_ref)) with
   dE/dT / E = -3.3e-4 /K (Roark's tables for carbon and nickel steels, research notes §4.3), so the
@@ -20,9 +21,20 @@ Two physical effects change the mesh stiffness as the bodies heat:
   load. k_e here is the *reference* elastic stiffness -- ISO 10300-1's c_gamma b_eff at full load
   (C_F = 1) and T_ref --, the same at every torque, so that the load enters only through F_n
   (ISO's light-load factor describes an incomplete contact pattern, not a thermal effect).
+* The oil film between the flanks damps the mesh as a viscous layer does, in proportion to the
+  oil's viscosity (a Newtonian squeeze film's damping coefficient is linear in it), while the rest
+  of the mesh damping -- the teeth's and bodies' material hysteresis -- does not change with the
+  oil. With s the film's share of the mesh damping ratio zeta_ref at 40 degC oil (the config's
+  ``mesh_damping_ratio``), zeta(T_oil) = zeta_ref ((1 - s) + s nu(T_oil) / nu(40 degC)), nu from
+  ASTM D341 through the oil's datasheet values (:mod:`twin.oil`). Nothing in this law depends on
+  the load: the load dependence of the vibration's rise comes from the dynamics -- at light load
+  the pair's excitation sits in the mesh harmonics near its mesh mode, whose response the damping
+  controls, at heavy load in the lower harmonics, whose response it hardly touches
+  (docs/twin-thermal.md shows both).
 
 :class:`ThermalPath` holds the three parameters a calibration may fit, each inside
-:data:`THERMAL_RANGES`: E_t (paper b gives no value), the modulus slope dE/dT and T_0.
+:data:`THERMAL_RANGES`: E_t (paper b gives no value), the film's damping share s and T_0; and, not
+calibrated, the modulus slope dE/dT (a material constant) and the oil's viscosities.
 
 The twin meets the stiffness as paper b does (§3: the time-varying stiffness at each temperature
 "incorporated into the dynamic model"): the loaded tooth contact's time-varying stiffness at the
@@ -43,14 +55,18 @@ from typing import TYPE_CHECKING, Any
 
 from .errors import TwinError
 from .geometry import BevelGeometry
+from .oil import ISO_VG68_NU100_MM2_S, walther_viscosity_mm2_s
 
 if TYPE_CHECKING:  # the config loader imports this module: no numerical stack at import
     from .response import GearPairModel
 
 __all__ = [
+    "DAMPING_REF_OIL_C",
     "DE_DT_REL",
     "E_T_DEFAULT",
+    "FITTED",
     "THERMAL_RANGES",
+    "YOUNGS_SLOPE_RANGE_PER_K",
     "ThermalPath",
     "ThermalStiffness",
     "fit_rise_ratio",
@@ -60,12 +76,16 @@ __all__ = [
 
 E_T_DEFAULT = 0.04  # uncalibrated: the geometric middle of its range (THERMAL_RANGES)
 DE_DT_REL = -3.3e-4  # 1/K
+YOUNGS_SLOPE_RANGE_PER_K = (-3.5e-4, -2.5e-4)  # Roark's tables: carbon and nickel steels, 21-260 degC
+DAMPING_REF_OIL_C = 40.0  # the config's mesh damping ratio is the one at this oil temperature (ISO 3448's)
 # parameter -> (low, high, where the range comes from)
 THERMAL_RANGES: dict[str, tuple[float, float, str]] = {
     # paper b gives no value. 0.15 makes the coupling load 0.8x the mechanical load at its lightest
     # point (20 N*m, 82 degC body): a 45 % stiffness loss, already far more than E(T)'s 1.3 %
     "e_t": (0.01, 0.15, "paper b gives none: a weak coupling .. a 45 % stiffness loss at 20 N*m, 82 degC"),
-    "youngs_modulus_slope_per_k": (-3.5e-4, -2.5e-4, "Roark's tables: carbon and nickel steels, 21-260 degC"),
+    # no source gives the split for this rig: from none of the mesh damping in the film to the
+    # film carrying nearly all of it, as tribo-dynamic models of lubricated meshes find at light load
+    "film_damping_share": (0.0, 0.9, "the oil film's share of the mesh damping at 40 degC: none .. nearly all"),
     "setup_temp_c": (15.0, 30.0, "a workshop's temperature when the pair's backlash and pattern were set"),
 }
 
@@ -75,18 +95,36 @@ class ThermalPath:
     """The thermal path's calibration parameters (module docstring; ranges: :data:`THERMAL_RANGES`)."""
 
     e_t: float = E_T_DEFAULT  # paper b's thermal-elastic contact coefficient
-    youngs_modulus_slope_per_k: float = DE_DT_REL  # (dE/dT) / E
+    film_damping_share: float = 0.0  # s: the oil film's share of the mesh damping at 40 degC oil
     setup_temp_c: float = 20.0  # T_0: no thermal deformation at this body temperature
-    ref_temp_c: float = 20.0  # T_ref of the reference elastic stiffness (not a calibration parameter)
+    # not calibrated: a material constant and the oil's datasheet
+    youngs_modulus_slope_per_k: float = DE_DT_REL  # (dE/dT) / E
+    oil_viscosity_40c_mm2_s: float = 68.0  # ISO VG 68
+    oil_viscosity_100c_mm2_s: float = ISO_VG68_NU100_MM2_S
+    ref_temp_c: float = 20.0  # T_ref of the reference elastic stiffness
 
     def __post_init__(self) -> None:
-        for name, (lo, hi, _) in THERMAL_RANGES.items():
+        lo_e, hi_e = YOUNGS_SLOPE_RANGE_PER_K
+        ranges = {**THERMAL_RANGES, "youngs_modulus_slope_per_k": (lo_e, hi_e, "")}
+        for name, (lo, hi, _) in ranges.items():
             value = getattr(self, name)
             if not lo <= value <= hi:
                 raise TwinError(f"the thermal path's {name} = {value:g} is outside its range [{lo:g}, {hi:g}]")
+        walther_viscosity_mm2_s(DAMPING_REF_OIL_C, nu40_mm2_s=self.oil_viscosity_40c_mm2_s,
+                                nu100_mm2_s=self.oil_viscosity_100c_mm2_s)  # fmt: skip  # checks them
 
     def with_values(self, **values: float) -> ThermalPath:
         return dataclasses.replace(self, **values)
+
+    def mesh_damping_factor(self, oil_temp_c: float) -> float:
+        """zeta(T_oil) / zeta_ref = (1 - s) + s nu(T_oil) / nu(40 degC) (module docstring)."""
+        if self.film_damping_share == 0.0:
+            return 1.0
+        nu40, nu100 = self.oil_viscosity_40c_mm2_s, self.oil_viscosity_100c_mm2_s
+        ratio = walther_viscosity_mm2_s(oil_temp_c, nu40_mm2_s=nu40, nu100_mm2_s=nu100) / walther_viscosity_mm2_s(
+            DAMPING_REF_OIL_C, nu40_mm2_s=nu40, nu100_mm2_s=nu100
+        )
+        return (1.0 - self.film_damping_share) + self.film_damping_share * ratio
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,47 +188,58 @@ def thermal_vibration_table(
     speed_rpm: float,
     pinion_torques_nm: tuple[float, ...],
     body_temps_c: tuple[float, float],
+    oil_temps_c: tuple[float, float] | None = None,
     path: ThermalPath | None = None,
     measure: Callable[[Any, float], Any] | None = None,
     sensor_temps_c: tuple[float, float] | None = None,
     expansion_per_k: float = 11.6e-6,
     record_periods: int = 32,
 ) -> list[dict[str, Any]]:
-    """Housing acceleration RMS and SD of the twin at two body temperatures per pinion torque, and
-    their relative rise (paper b §4's comparison). `pair_at(gear_torque)` gives the pair with its
-    loaded tooth contact; `reference_stiffness_n_m` is k_e of the module docstring. `measure(a,
-    sensor_temp_c)` is the measurement chain (:meth:`twin.sensor.AccelerometerChain.measure`; none:
-    the acceleration itself), at `sensor_temps_c` (default: the body temperatures)."""
+    """Housing acceleration RMS and SD of the twin at two body (and oil) temperatures per pinion
+    torque, and their relative rise (paper b §4's comparison). `pair_at(gear_torque)` gives the pair
+    with its loaded tooth contact; `reference_stiffness_n_m` is k_e of the module docstring; the oil
+    temperatures (default: the body's) set the mesh damping. `measure(a, sensor_temp_c)` is the
+    measurement chain (:meth:`twin.sensor.AccelerometerChain.measure`; none: the acceleration
+    itself), at `sensor_temps_c` (default: the oil temperatures)."""
     from features.time_domain import rms, standard_deviation
 
     from .response import steady_state
 
-    sensor_temps = sensor_temps_c or body_temps_c
+    p = path or ThermalPath()
+    oil_temps = oil_temps_c or body_temps_c
+    sensor_temps = sensor_temps_c or oil_temps
     rows = []
     for torque in pinion_torques_nm:
         pair = pair_at(torque)
         g = pair.linear.geometry
         linear = pair.linearized()
         stats = []
-        for temp, sensor_temp in zip(body_temps_c, sensor_temps, strict=True):
+        for temp, oil_temp, sensor_temp in zip(body_temps_c, oil_temps, sensor_temps, strict=True):
             th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=reference_stiffness_n_m, pinion_torque_nm=torque,
-                                        pinion_temp_c=temp, expansion_per_k=expansion_per_k, path=path)  # fmt: skip
+                                        pinion_temp_c=temp, expansion_per_k=expansion_per_k, path=p)  # fmt: skip
             factor = th.thermal_n_m / reference_stiffness_n_m
-            softer = dataclasses.replace(linear.linear, mesh_stiffness_n_m=linear.linear.mesh_stiffness_n_m * factor)
-            hot = dataclasses.replace(linear, linear=softer)
+            lin = linear.linear
+            zeta = lin.mesh_damping_ratio * p.mesh_damping_factor(oil_temp)
+            hot = dataclasses.replace(linear, linear=dataclasses.replace(
+                lin, mesh_stiffness_n_m=lin.mesh_stiffness_n_m * factor, mesh_damping_ratio=zeta))  # fmt: skip
             r = steady_state(hot, speed_rpm=speed_rpm, record_periods=record_periods)
             a = r.housing_acceleration(hot)
             if measure is not None:
                 a = measure(a, sensor_temp)
-            stats.append((hot.linear.mesh_stiffness_n_m, hot.linear.mesh_mode_hz(), float(rms(a)), float(standard_deviation(a))))
-        (k0, f0, rms0, sd0), (k1, f1, rms1, sd1) = stats
+            stats.append((hot.linear.mesh_stiffness_n_m, hot.linear.mesh_mode_hz(), zeta, float(rms(a)),
+                          float(standard_deviation(a))))  # fmt: skip
+        (k0, f0, z0, rms0, sd0), (k1, f1, z1, rms1, sd1) = stats
         rows.append({
             "pinion_torque_nm": float(torque), "gear_torque_nm": float(torque) * g.gear_teeth / g.pinion_teeth,
             "k_mesh_cold_n_m": k0, "k_mesh_hot_n_m": k1, "mesh_mode_cold_hz": f0, "mesh_mode_hot_hz": f1,
+            "mesh_damping_cold": z0, "mesh_damping_hot": z1,
             "rms_cold_m_s2": rms0, "rms_hot_m_s2": rms1, "sd_cold_m_s2": sd0, "sd_hot_m_s2": sd1,
             "rms_rise": rms1 / rms0 - 1.0, "sd_rise": sd1 / sd0 - 1.0,
         })  # fmt: skip
     return rows
+
+
+FITTED = ("e_t", "film_damping_share")  # what fit_rise_ratio moves: the two with different load laws
 
 
 def fit_rise_ratio(
@@ -200,38 +249,46 @@ def fit_rise_ratio(
     speed_rpm: float,
     target_ratio: float,
     torques_nm: tuple[float, float] = (20.0, 100.0),
-    body_temps_c: tuple[float, float] = (42.0, 82.0),
+    oil_temps_c: tuple[float, float] = (40.0, 80.0),
+    body_over_oil_k: float = 2.0,
     path: ThermalPath | None = None,
     record_periods: int = 16,
-    grid_points: int = 9,
+    grid_points: int = 5,
 ) -> tuple[ThermalPath, float]:
-    """E_t (inside its range, the other parameters as in `path`) whose light-over-heavy RMS rise
-    ratio (paper b's 20 over 100 N*m) comes nearest `target_ratio`: log(ratio / target)^2 on a
-    logarithmic grid of E_t, refined by scipy's bounded Brent around the grid's best. Returns the
-    fitted path and its ratio."""
-    from scipy.optimize import minimize_scalar
+    """E_t and the film's damping share (inside their ranges, the set-up temperature as in `path`)
+    whose light-over-heavy RMS rise ratio (paper b's 20 over 100 N*m, oil 40 -> 80 degC, the bodies
+    `body_over_oil_k` above the oil) comes nearest `target_ratio`: log(ratio / target)^2 on a grid
+    (E_t logarithmic, the share linear), refined by scipy's bounded Nelder-Mead from the grid's best.
+    Returns the fitted path and its ratio."""
+    import numpy as np
+    from scipy.optimize import minimize
 
     base = path or ThermalPath()
-    lo, hi, _ = THERMAL_RANGES["e_t"]
+    (lo_e, hi_e, _), (lo_s, hi_s, _) = THERMAL_RANGES["e_t"], THERMAL_RANGES["film_damping_share"]
+    bodies = (oil_temps_c[0] + body_over_oil_k, oil_temps_c[1] + body_over_oil_k)
 
-    def ratio(e_t: float) -> float:
+    def at(x: Any) -> ThermalPath:
+        e_t, share = float(np.clip(math.exp(x[0]), lo_e, hi_e)), float(np.clip(x[1], lo_s, hi_s))
+        return base.with_values(e_t=e_t, film_damping_share=share)
+
+    def ratio(p: ThermalPath) -> float:
         rows = thermal_vibration_table(pair_at, reference_stiffness_n_m=reference_stiffness_n_m, speed_rpm=speed_rpm,
-                                       pinion_torques_nm=torques_nm, body_temps_c=body_temps_c,
-                                       path=base.with_values(e_t=e_t), record_periods=record_periods)  # fmt: skip
+                                       pinion_torques_nm=torques_nm, body_temps_c=bodies, oil_temps_c=oil_temps_c,
+                                       path=p, record_periods=record_periods)  # fmt: skip
         light, heavy = rows[0]["rms_rise"], rows[1]["rms_rise"]
         return light / heavy if heavy > 0 else math.inf
 
-    def cost(log_e_t: float) -> float:
-        r = ratio(math.exp(log_e_t))
+    def cost(x: Any) -> float:
+        r = ratio(at(x))
         return math.log(r / target_ratio) ** 2 if 0 < r < math.inf else 1e6
 
     # the ratio is not monotone in E_t (the mesh mode moves past mesh harmonics as the stiffness
-    # falls): a coarse grid first, then bounded Brent between the best grid point's neighbours
-    grid = [math.log(lo) + i * (math.log(hi) - math.log(lo)) / (grid_points - 1) for i in range(grid_points)]
+    # falls): a coarse grid first, then Nelder-Mead inside the box from its best point
+    grid = [np.array([le, sh]) for le in np.linspace(math.log(lo_e), math.log(hi_e), grid_points)
+            for sh in np.linspace(lo_s, hi_s, grid_points)]  # fmt: skip
     costs = [cost(x) for x in grid]
-    best = min(range(grid_points), key=costs.__getitem__)
-    bracket = (grid[max(best - 1, 0)], grid[min(best + 1, grid_points - 1)])
-    res = minimize_scalar(cost, bounds=bracket, method="bounded", options={"xatol": 0.01})
-    x = float(res.x) if float(res.fun) <= costs[best] else grid[best]
-    fitted = base.with_values(e_t=float(min(max(math.exp(x), lo), hi)))
-    return fitted, ratio(fitted.e_t)
+    best = grid[int(np.argmin(costs))]
+    res = minimize(cost, best, method="Nelder-Mead", bounds=[(math.log(lo_e), math.log(hi_e)), (lo_s, hi_s)],
+                   options={"xatol": 0.01, "fatol": 1e-4, "maxfev": 40})  # fmt: skip
+    fitted = at(res.x if float(res.fun) <= min(costs) else best)
+    return fitted, ratio(fitted)

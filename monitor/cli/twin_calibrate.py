@@ -15,9 +15,10 @@ __all__ = ["register"]
 def register(tsub: Any) -> None:
     p = tsub.add_parser(
         "calibrate",
-        help="fit the thermal path (E_t, the modulus slope, the set-up temperature) and a sensor gain to healthy runs",
-        description="Analyze the healthy baseline LOGs, then fit the thermal path's three parameters (each inside "
-        "its range, twin.thermal.THERMAL_RANGES) and a sensor gain so that the twin's response surface reproduces "
+        help="fit the thermal path (E_t, the set-up temperature) and a sensor gain to healthy runs",
+        description="Analyze the healthy baseline LOGs, then fit the thermal path's stiffness parameters, E_t and "
+        "the set-up temperature (each inside its range, twin.thermal.THERMAL_RANGES), and a sensor gain so that "
+        "the twin's response surface reproduces "
         "each window's RMS and first two mesh harmonics (bounded least squares, twin.calibrate). Writes the fit as "
         "a config overlay to stack on the config: --gearbox CFG --gearbox OVERLAY.",
     )
@@ -129,10 +130,9 @@ def run(args: argparse.Namespace) -> int:
     p, sd = cal.path, cal.sd
     misfit = 100 * cal.residual_rms
     print(f"{config.id}: thermal path fitted to {cal.frames} windows of {len(args.logs)} log(s), misfit {misfit:.2f} %")
-    slope, slope_sd = p.youngs_modulus_slope_per_k, sd["youngs_modulus_slope_per_k"]
     print(
-        f"  E_t {p.e_t:.4g} ± {sd['e_t']:.2g}, dE/dT/E {slope:.3g} ± {slope_sd:.2g} /K, set up at "
-        f"{p.setup_temp_c:.3g} ± {sd['setup_temp_c']:.2g} °C, sensor gain {cal.gain:.4f} ± {sd['gain']:.2g}"
+        f"  E_t {p.e_t:.4g} ± {sd['e_t']:.2g}, set up at {p.setup_temp_c:.3g} ± {sd['setup_temp_c']:.2g} °C, "
+        f"sensor gain {cal.gain:.4f} ± {sd['gain']:.2g} (the film's damping share stays at {p.film_damping_share:g})"
     )
     if cal.at_bounds:
         print(f"  at the range's bound: {', '.join(cal.at_bounds)} (the runs want a value outside it)")

@@ -110,6 +110,12 @@ def _register_thermal(tsub: Any) -> None:
         default=None,
         help="paper b's thermal-elastic contact coefficient E_t (default: the config's [thermal] e_t)",
     )
+    th.add_argument(
+        "--film-damping-share",
+        type=float,
+        default=None,
+        help="the oil film's share of the mesh damping at 40 °C oil, 0-0.9 (default: the config's [thermal] film_damping_share)",
+    )
     th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     th.set_defaults(func=thermal, compiles=True)
 
@@ -295,13 +301,14 @@ def thermal(args: argparse.Namespace) -> int:
         if args.torques
         else tuple(operating.gear_torque_nm(t, geometry.ratio) for t in operating.test_torques_nm)
     )
-    if args.e_t is not None:
-        from twin.thermal import THERMAL_RANGES
+    from twin.thermal import THERMAL_RANGES
 
-        lo, hi, _ = THERMAL_RANGES["e_t"]
-        if not lo <= args.e_t <= hi:
-            raise UsageError(f"--e-t {args.e_t:g}: E_t must lie in its calibration range [{lo:g}, {hi:g}]")
-    path = config.thermal if args.e_t is None else dataclasses.replace(config.thermal, e_t=args.e_t)
+    given = {k: v for k, v in (("e_t", args.e_t), ("film_damping_share", args.film_damping_share)) if v is not None}
+    for key, value in given.items():
+        lo, hi, _ = THERMAL_RANGES[key]
+        if not lo <= value <= hi:
+            raise UsageError(f"--{key.replace('_', '-')} {value:g}: must lie in its calibration range [{lo:g}, {hi:g}]")
+    path = dataclasses.replace(config.thermal, **given)
     accels = config.sensors_of("accelerometer")
     rows = thermal_study(
         geometry, dynamics, speed_rpm=args.speed_rpm, oil_temps_c=tuple(args.oil_temp_c), path=path,
@@ -321,9 +328,12 @@ def _print_thermal(gearbox_id: str, args: argparse.Namespace, report: dict[str, 
     path, rows = report["thermal_path"], report["rows"]
     print(
         f"{gearbox_id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC "
-        f"(E_t = {path['e_t']:g}, dE/dT/E = {path['youngs_modulus_slope_per_k']:g} /K, set up at "
-        f"{path['setup_temp_c']:g} degC): twin beside paper b section 4"
+        f"(E_t = {path['e_t']:g}, film damping share {path['film_damping_share']:g}, set up at "
+        f"{path['setup_temp_c']:g} degC; dE/dT/E = {path['youngs_modulus_slope_per_k']:g} /K): twin beside paper b section 4"
     )
+    if rows:
+        z0, z1 = rows[0]["mesh_damping_cold"], rows[0]["mesh_damping_hot"]
+        print(f"  mesh damping ratio {z0:.4g} -> {z1:.4g} (the oil film's share thins with the oil)")
     print(
         "  torque gear / pinion (N·m)   k_mesh cold -> hot (MN/m)   mesh mode (Hz)    "
         "RMS rise: twin / paper   SD rise: twin / paper"

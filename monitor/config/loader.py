@@ -26,6 +26,7 @@ from features.settings import (
     indicator_names,
 )
 from twin.dynamics import DynamicsSpec
+from twin.errors import TwinError
 from twin.geometry import GearDrawing, pitch_cone_angles_deg
 from twin.material import GearMaterial
 from twin.scuffing import Lubricant
@@ -141,7 +142,13 @@ def _thermal(c: Checker, t: dict[str, Any]) -> ThermalPath:
     problem, and the defaults stand in for it."""
     before = len(c.problems)
     values = c.read(t, "thermal", THERMAL_KEYS)
-    return ThermalPath(**values) if len(c.problems) == before else ThermalPath()
+    if len(c.problems) != before:
+        return ThermalPath()
+    try:
+        return ThermalPath(**values)
+    except TwinError as e:  # the keys together: the oil's viscosity must fall from 40 to 100 degC
+        c.problem("[thermal] oil_viscosity_100c_mm2_s", values["oil_viscosity_100c_mm2_s"], str(e))
+        return ThermalPath()
 
 
 def _oil(c: Checker, t: dict[str, Any], sensors: dict[str, SensorConfig]) -> tuple[Lubricant | None, str | None]:

@@ -20,7 +20,7 @@ from twin.material import GearMaterial
 from twin.scuffing import Lubricant
 from twin.sensor import AccelerometerChain
 from twin.stiffness import IsoStiffness
-from twin.thermal import THERMAL_RANGES, ThermalPath
+from twin.thermal import DE_DT_REL, THERMAL_RANGES, YOUNGS_SLOPE_RANGE_PER_K, ThermalPath
 
 from ..alarms.rules import QUALITY_INPUTS, TWIN_INPUTS, AlarmRule
 from .validation import ConfigError, ConfigProblem, Key
@@ -137,9 +137,17 @@ ANALYSIS_KEYS = (
     Key("speed_source", "string", default="channel", choices=("channel", "vibration", "tach")),
     Key("tacholess_range_rpm", "numbers", default=None, length=2, ge=0, increasing=True),
 )
-THERMAL_KEYS = tuple(
-    Key(name, default=getattr(ThermalPath(), name), ge=lo, le=hi, unit=unit)
-    for (name, (lo, hi, _)), unit in zip(THERMAL_RANGES.items(), ("", "1/K", "degC"), strict=True)
+# the calibration parameters of the twin's thermal path (twin.thermal.THERMAL_RANGES), then what is
+# not calibrated: the modulus slope (a material constant) and the oil's datasheet viscosities
+SLOPE_LO, SLOPE_HI = YOUNGS_SLOPE_RANGE_PER_K
+THERMAL_KEYS = (
+    *(
+        Key(name, default=getattr(ThermalPath(), name), ge=lo, le=hi, unit=unit)
+        for (name, (lo, hi, _)), unit in zip(THERMAL_RANGES.items(), ("", "", "degC"), strict=True)
+    ),
+    Key("youngs_modulus_slope_per_k", default=DE_DT_REL, ge=SLOPE_LO, le=SLOPE_HI, unit="1/K"),
+    Key("oil_viscosity_40c_mm2_s", default=ThermalPath().oil_viscosity_40c_mm2_s, gt=0, unit="mm^2/s"),
+    Key("oil_viscosity_100c_mm2_s", default=ThermalPath().oil_viscosity_100c_mm2_s, gt=0, unit="mm^2/s"),
 )
 # the gear oil for the scuffing rating (twin.scuffing.Lubricant); optional: without it no rating
 OIL_KEYS = (

@@ -11,8 +11,10 @@ from .schema import (
     GEARBOX_KEYS,
     GEOMETRY_KEYS,
     MATERIAL_KEYS,
+    OIL_KEYS,
     OPERATING_KEYS,
     SENSOR_KEYS,
+    THERMAL_KEYS,
 )
 from .units import UNITS
 from .validation import MISSING, Key
@@ -157,6 +159,14 @@ def config_reference() -> str:
         ("[analysis]", ANALYSIS_KEYS, "analysis windows and indicator groups (`features`: a list of the groups)"),
         ("[bearings.NAME]", BEARING_KEYS, "a rolling-element bearing, for its defect lines in the envelope"),
         ("[dynamics]", DYNAMICS_KEYS, "the twin's lumped masses, inertias, bearing stiffness and damping"),
+        (
+            "[thermal]",
+            THERMAL_KEYS,
+            "the twin's thermal path (docs/twin-thermal.md): its three calibration parameters `e_t`, "
+            "`film_damping_share` and `setup_temp_c` (ranges: twin.thermal.THERMAL_RANGES), the modulus slope and "
+            "the oil's datasheet viscosities; every key has its default",
+        ),
+        ("[oil]", OIL_KEYS, "the gear oil of the twin's scuffing rating (without this section: no rating)"),
         (
             "[alarms.NAME]",
             ALARM_KEYS,
