@@ -22,15 +22,18 @@ physical effects change the mesh stiffness as the bodies heat, and one its dampi
   (C_F = 1) and T_ref --, the same at every torque, so that the load enters only through F_n
   (ISO's light-load factor describes an incomplete contact pattern, not a thermal effect).
 * The oil film between the flanks damps the mesh as a viscous layer does, in proportion to the
-  oil's viscosity (a Newtonian squeeze film's damping coefficient is linear in it), while the rest
-  of the mesh damping -- the teeth's and bodies' material hysteresis -- does not change with the
-  oil. With s the film's share of the mesh damping ratio zeta_ref at 40 degC oil (the config's
-  ``mesh_damping_ratio``), zeta(T_oil) = zeta_ref ((1 - s) + s nu(T_oil) / nu(40 degC)), nu from
-  ASTM D341 through the oil's datasheet values (:mod:`twin.oil`). Nothing in this law depends on
-  the load: the load dependence of the vibration's rise comes from the dynamics -- at light load
-  the pair's excitation sits in the mesh harmonics near its mesh mode, whose response the damping
-  controls, at heavy load in the lower harmonics, whose response it hardly touches
-  (docs/twin-thermal.md shows both).
+  oil's viscosity, while the rest of the mesh damping -- the teeth's and bodies' material
+  hysteresis -- does not change with the oil. Linear in nu is an assumption, a first-order law: a
+  Newtonian layer of fixed thickness damps in proportion to its viscosity, but an EHL film also thins
+  as the oil does, which a tribo-dynamic model would take in (Li & Kahraman 2011 give the mesh
+  interface damping from the EHL contacts alone; Liu et al. 2015 characterise the lubricant's
+  damping of lightly loaded pairs against the oil temperature). With s the film's share of the mesh
+  damping ratio zeta_ref at 40 degC oil (the config's ``mesh_damping_ratio``),
+  zeta(T_oil) = zeta_ref ((1 - s) + s nu(T_oil) / nu(40 degC)), nu from ASTM D341 through the
+  oil's datasheet values (:mod:`twin.oil`). Nothing in this law depends on the load: the load
+  dependence of the vibration's rise comes from the dynamics -- at light load the pair's excitation
+  sits in the mesh harmonics near its mesh mode, whose response the damping controls, at heavy load
+  in the lower harmonics, whose response it hardly touches (docs/twin-thermal.md shows both).
 
 :class:`ThermalPath` holds the three parameters a calibration may fit, each inside
 :data:`THERMAL_RANGES`: E_t (paper b gives no value), the film's damping share s and T_0; and, not
@@ -83,8 +86,8 @@ THERMAL_RANGES: dict[str, tuple[float, float, str]] = {
     # paper b gives no value. 0.15 makes the coupling load 0.8x the mechanical load at its lightest
     # point (20 N*m, 82 degC body): a 45 % stiffness loss, already far more than E(T)'s 1.3 %
     "e_t": (0.01, 0.15, "paper b gives none: a weak coupling .. a 45 % stiffness loss at 20 N*m, 82 degC"),
-    # no source gives the split for this rig: from none of the mesh damping in the film to the
-    # film carrying nearly all of it, as tribo-dynamic models of lubricated meshes find at light load
+    # no source gives the split for this rig: from none of the mesh damping in the film to the film
+    # carrying nearly all of it (Li & Kahraman 2011's mesh interface damping is the EHL contacts' alone)
     "film_damping_share": (0.0, 0.9, "the oil film's share of the mesh damping at 40 degC: none .. nearly all"),
     "setup_temp_c": (15.0, 30.0, "a workshop's temperature when the pair's backlash and pattern were set"),
 }
