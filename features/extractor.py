@@ -295,6 +295,25 @@ class _TachState:
             self.edges_s = self.edges_s[cut:]
 
 
+STEADY_SPEED_SPREAD = 3e-3  # speed samples of a window within this (max - min) / mean: one speed
+
+
+def _steady(series: tuple[np.ndarray, np.ndarray], start_ns: int, end_ns: int) -> bool:
+    """Whether the speed samples of a window (and one on either side) spread less than
+    :data:`STEADY_SPEED_SPREAD`: then their wiggle is the sensor's noise, which integrated into an
+    angle would smear the TSA's high orders (at 1200 rpm, 2e-4 of speed noise per 0.1 s sample turns
+    the 30th mesh harmonic by about a radian), and the TSA takes a uniform angle at the window's
+    speed refined on its mesh line instead (:func:`features.gear.refined_mesh_hz`)."""
+    t, v = series
+    i0 = max(int(np.searchsorted(t, start_ns, side="left")) - 1, 0)
+    i1 = min(int(np.searchsorted(t, end_ns, side="left")) + 1, len(t))
+    if i1 - i0 < 1:
+        return False
+    part = v[i0:i1]
+    mean = float(np.mean(part))
+    return bool(mean > 0 and (float(np.max(part)) - float(np.min(part))) < STEADY_SPEED_SPREAD * mean)
+
+
 def _speed_phase(series: tuple[np.ndarray, np.ndarray], start_ns: int, end_ns: int, n: int, rate_hz: float) -> np.ndarray | None:
     """Shaft angle at a window's `n` samples from the speed samples inside it and one on either side
     (both paths hold those when the window is finished); None with fewer than two."""
@@ -586,7 +605,7 @@ def _finish_frame(
                 phase = tach.phase(p.start_ns, p.end_ns, p.n, p.rate_hz)
         else:
             speed = window_speed_rad_s(cfg, speed_series, p.start_ns, p.end_ns)
-            if wants_phase and speed_series is not None:
+            if wants_phase and speed_series is not None and not _steady(speed_series, p.start_ns, p.end_ns):
                 phase = _speed_phase(speed_series, p.start_ns, p.end_ns, p.n, p.rate_hz)
         hist = history.setdefault(ch, WindowHistory())
         hist.start_ns = p.start_ns  # the time a view this window replaces is stamped with

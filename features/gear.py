@@ -47,6 +47,7 @@ __all__ = [
     "m6a",
     "m8a",
     "na4",
+    "refined_mesh_hz",
     "time_synchronous_average",
 ]
 
@@ -58,6 +59,47 @@ class TsaResult:
     signal: np.ndarray  # (samples_per_rev,), unit of the input
     revolutions: int  # revolutions averaged
     shaft_hz: float  # mean shaft frequency over the averaged revolutions
+
+
+def refined_mesh_hz(
+    amplitude: np.ndarray,
+    df_hz: float,
+    mesh_hz: float,
+    harmonics: int,
+    *,
+    max_rel: float = 2e-3,
+    min_prominence: float = 10.0,
+) -> float:
+    """The mesh frequency of a window from its Hann amplitude spectrum, near `mesh_hz` (a speed
+    channel's): the TSA averages up to the highest mesh harmonic in phase over the window, so it
+    needs the mean speed to ~1e-5 -- at 1200 rpm a speed 1e-4 off turns the 30th mesh harmonic by
+    6 rad over 20 revolutions, and the smeared mesh lines lift FM4 of a healthy gear over 4.
+
+    Each mesh harmonic h <= `harmonics` whose peak bin stands `min_prominence` times over the median
+    of the 20 bins about it gives a frequency by Grandke's interpolation for the periodic Hann
+    window (exact for one tone: a tone at bin k + d, 0 <= d < 1, has |X[k+1]| / |X[k]| = a =
+    (1 + d) / (2 - d), so d = (2a - 1) / (a + 1); Grandke 1983, IEEE Trans. Instrum. Meas. 32(2));
+    the harmonic with the most prominence times order (the smallest relative error) sets the result.
+    A result more than `max_rel` from `mesh_hz`, or no line, leaves `mesh_hz`."""
+    best_score, best_hz = 0.0, mesh_hz
+    n = len(amplitude)
+    for h in range(1, harmonics + 1):
+        k = round(h * mesh_hz / df_hz)
+        if k < 11 or k + 11 >= n:
+            continue
+        m = k - 2 + int(np.argmax(amplitude[k - 2 : k + 3]))
+        peak = float(amplitude[m])
+        floor = float(np.median(np.concatenate([amplitude[m - 10 : m - 2], amplitude[m + 3 : m + 11]])))
+        if not (peak > min_prominence * floor and peak > 0):
+            continue
+        left, right = float(amplitude[m - 1]), float(amplitude[m + 1])
+        a = max(left, right) / peak
+        d = (2.0 * a - 1.0) / (a + 1.0)
+        f = (m + (d if right >= left else -d)) * df_hz / h
+        score = h * peak / max(floor, 1e-300)
+        if abs(f / mesh_hz - 1.0) <= max_rel and score > best_score:
+            best_score, best_hz = score, f
+    return best_hz
 
 
 def time_synchronous_average(

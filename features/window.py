@@ -48,7 +48,15 @@ from ._kernels import (
 )
 from .bearing import DefectEvidence, defect_evidences, envelope_band_min_hz, resolve_shared_lines
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
-from .gear import GearBaseline, GearEnsemble, GearSignals, gear_indicators, gear_signals, time_synchronous_average
+from .gear import (
+    GearBaseline,
+    GearEnsemble,
+    GearSignals,
+    gear_indicators,
+    gear_signals,
+    refined_mesh_hz,
+    time_synchronous_average,
+)
 from .gear_diagnosis import gear_verdict, sideband_evidence
 from .mesh import mesh_search_half_width_hz
 from .settings import (
@@ -311,10 +319,14 @@ def speed_step(
         got3 = resonance_centroid(amp, df, lo, hi, lines, 3, max(9, round(30.0 / df) | 1))
         out["resonance_hz"], out["resonance_width_hz"], out["resonance_prominence"] = (float(v) for v in got3)
     if s.has("tsa"):
+        # a speed channel's mean is too coarse for the TSA: the window's own mesh line refines it
+        f_tsa = f_shaft
+        if phase_rad is None and math.isfinite(mesh_hz) and mesh_hz > 0 and s.measured_teeth:
+            f_tsa = refined_mesh_hz(amp, df, mesh_hz, s.n_harmonics) / s.measured_teeth
         for shaft, teeth, ratio_ in s.shafts():
             names = _gear_names(shaft)
             vals = dict.fromkeys(names, nan)
-            fr = f_shaft * ratio_
+            fr = f_tsa * ratio_
             if w.samples is not None and math.isfinite(fr):
                 try:
                     if phase_rad is not None:

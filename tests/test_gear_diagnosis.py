@@ -224,3 +224,61 @@ def test_a_baseline_without_tsa_records_is_a_clear_error(tmp_path, capsys):
     assert main(args) == 1
     err = capsys.readouterr().err
     assert "the baseline logs give no TSA record (the tsa group is off)" in err and "a.npy" in err
+
+
+def test_the_mesh_line_refines_a_speed_channel_to_what_the_tsa_needs():
+    """Grandke's Hann interpolation is exact for one tone (Grandke 1983): mesh harmonics at
+    320.3137 Hz (between bins) come back to 1e-9 with the channel 1e-4 off either way (the other
+    harmonics' leakage is all that is left), and to 1e-5 -- what the TSA needs -- under noise; a
+    channel beyond the 2e-3 guard, or a spectrum without the line, leaves the channel's value."""
+    from features.gear import refined_mesh_hz
+
+    rng = np.random.default_rng(4)
+    t = np.arange(20000) / FS
+    true = 320.3137
+    x = sum(1.0 / h * np.sin(2 * np.pi * h * true * t + rng.uniform(0, 2 * np.pi)) for h in range(1, 6))
+    clean = spectrum_step(x, FS, SETTINGS)
+    df = float(clean.freq_hz[1] - clean.freq_hz[0])
+    for off in (1e-4, -1e-4):
+        assert refined_mesh_hz(clean.amplitude, df, true * (1 + off), 5) == pytest.approx(true, rel=1e-9)
+    w = spectrum_step(x + 0.05 * rng.standard_normal(len(t)), FS, SETTINGS)
+    assert refined_mesh_hz(w.amplitude, df, true * (1 + 1e-4), 5) == pytest.approx(true, rel=1e-5)
+    assert refined_mesh_hz(w.amplitude, df, 1.01 * true, 5) == 1.01 * true  # 1 % off: not this line
+    noise = spectrum_step(rng.standard_normal(len(t)), FS, SETTINGS)
+    assert refined_mesh_hz(noise.amplitude, df, true, 5) == true
+
+
+def test_a_noisy_steady_speed_channel_does_not_make_a_healthy_gear_look_faulty(tmp_path):
+    """The simulated rig (healthy, 1200 rpm, 20 N*m, oil 40 -> 80 degC) logs its speed at 10 Hz with
+    2e-4 of noise. Integrated into the TSA's angle, that noise smeared the high mesh harmonics and
+    lifted FM4 of the healthy gears to 4 and over (6 and 14 of 119 windows in the 60 s demo); at a
+    steady speed the TSA now takes a uniform angle at the speed its mesh line gives, and every
+    window stays under FM4's localized-fault level."""
+    from features.gear import fm4, gear_signals, time_synchronous_average
+    from features.orders import shaft_phase
+    from monitor.config import builtin_configs, load_config
+    from monitor.offline import analyze_log, source_options
+    from monitor.simulate import rig_run_spec, simulate_run, write_run
+    from monitor.summary import frames_table
+
+    cfg = load_config(builtin_configs()["scuffing-rig"])
+    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(40.0, 80.0), duration_s=30.0)
+    log = tmp_path / "rig.mcap"
+    run = simulate_run(cfg, spec, model="twin")
+    write_run(run, cfg, log)
+    df = frames_table([analyze_log(log, cfg, options=source_options(cfg), keep_spectra=False)])
+    for shaft in ("pinion", "gear"):
+        values = df[f"accel_pinion.{shaft}_fm4"]
+        assert len(values) == 59 and values.max() < FM4_LOCALIZED - 0.3, (shaft, values.max())
+        assert (df[f"accel_pinion.{shaft}_verdict"] == 0).all()
+    # the cause, shown on the same samples: the pinion's TSA at the angle integrated from the channel
+    t_speed, rpm = run.scalars["speed_rpm"]
+    fs = spec.rate_hz
+    lifted = 0
+    for start in np.arange(0, 29, 0.5):
+        i0 = int(start * fs)
+        t = np.arange(int(fs)) / fs
+        phase = shaft_phase(t, t_speed - start, rpm * np.pi / 30.0)
+        tsa = time_synchronous_average(run.accel[i0 : i0 + int(fs)], fs, phase_rad=phase)
+        lifted += fm4(gear_signals(tsa.signal, 16, n_harmonics=5).difference) >= FM4_LOCALIZED - 0.3
+    assert lifted >= 2
