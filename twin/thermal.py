@@ -67,7 +67,6 @@ __all__ = [
     "DAMPING_REF_OIL_C",
     "DE_DT_REL",
     "E_T_DEFAULT",
-    "FITTED",
     "THERMAL_RANGES",
     "YOUNGS_SLOPE_RANGE_PER_K",
     "ThermalPath",
@@ -95,7 +94,8 @@ THERMAL_RANGES: dict[str, tuple[float, float, str]] = {
 
 @dataclass(frozen=True, slots=True)
 class ThermalPath:
-    """The thermal path's calibration parameters (module docstring; ranges: :data:`THERMAL_RANGES`)."""
+    """The thermal path: its calibration parameters (ranges: :data:`THERMAL_RANGES`), then what is
+    not calibrated (module docstring)."""
 
     e_t: float = E_T_DEFAULT  # paper b's thermal-elastic contact coefficient
     film_damping_share: float = 0.0  # s: the oil film's share of the mesh damping at 40 degC oil
@@ -113,8 +113,9 @@ class ThermalPath:
             value = getattr(self, name)
             if not lo <= value <= hi:
                 raise TwinError(f"the thermal path's {name} = {value:g} is outside its range [{lo:g}, {hi:g}]")
+        # the oil's two viscosities must make a line (falling from 40 to 100 degC)
         walther_viscosity_mm2_s(DAMPING_REF_OIL_C, nu40_mm2_s=self.oil_viscosity_40c_mm2_s,
-                                nu100_mm2_s=self.oil_viscosity_100c_mm2_s)  # fmt: skip  # checks them
+                                nu100_mm2_s=self.oil_viscosity_100c_mm2_s)  # fmt: skip
 
     def with_values(self, **values: float) -> ThermalPath:
         return dataclasses.replace(self, **values)
@@ -240,9 +241,6 @@ def thermal_vibration_table(
             "rms_rise": rms1 / rms0 - 1.0, "sd_rise": sd1 / sd0 - 1.0,
         })  # fmt: skip
     return rows
-
-
-FITTED = ("e_t", "film_damping_share")  # what fit_rise_ratio moves: the two with different load laws
 
 
 def fit_rise_ratio(
