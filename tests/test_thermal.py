@@ -87,38 +87,38 @@ def test_direction_and_ordering_hold_at_every_corner_of_the_calibration_box():
             assert 0 < rises[2] < rises[1] < rises[0], (corner, speed, rises)
 
 
-def test_a_fit_inside_the_ranges_brings_the_light_over_heavy_rise_within_20_percent_of_paper_b():
+def test_a_fit_inside_the_ranges_brings_the_light_over_heavy_rise_within_20_percent_of_paper_b(capsys):
     """Paper b §4, RMS, oil 40 -> 80 degC: 24.3 % at 20 N*m and 4.33 % at 100 N*m at 1200 rpm (a
-    ratio of 5.61), 17.54 % and 3.04 % at 800 rpm (5.77). `fit_rise_ratio` moves E_t and the oil
-    film's damping share inside their ranges to the 1200 rpm ratio; the same path then predicts
-    800 rpm. Without the film's damping (share 0, the same E_t) the ratio falls back under 80 % of
-    5.61: the viscosity's fall is what makes the rise steep in the load."""
-    from monitor.config import builtin_configs, load_config
-    from twin.stiffness import iso10300_stiffness
-    from twin.studies import loaded_pair
-    from twin.thermal import fit_rise_ratio, thermal_vibration_table
+    ratio of 5.61), 17.54 % and 3.04 % at 800 rpm (5.77). ``twin thermal --fit-ratio`` moves E_t and
+    the oil film's damping share inside their ranges to the 1200 rpm ratio; the same path then
+    predicts 800 rpm. Without the film's damping (share 0, the same E_t) the ratio falls back under
+    80 % of 5.61: the viscosity's fall is what makes the rise steep in the load."""
+    from monitor.cli import main
 
-    cfg = load_config(builtin_configs()["scuffing-rig"])
-    drawing, _, _, dynamics = cfg.twin_parts()
-
-    def pair_at(tq: float):
-        return loaded_pair(drawing, dynamics, gear_torque_nm=tq * drawing.ratio, te_um=0.0)
-
-    k_ref = iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
     paper_1200, paper_800 = 24.3 / 4.33, 17.54 / 3.04
-    fitted, ratio = fit_rise_ratio(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=1200.0, target_ratio=paper_1200)
+
+    def thermal(*args: str) -> dict:
+        assert main(["twin", "thermal", "--gearbox", "scuffing-rig", "--json", *args]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    def ratio(report: dict) -> float:
+        rises = {r["pinion_torque_nm"]: r["rms_rise"] for r in report["rows"]}
+        return float(rises[20.0] / rises[100.0])
+
+    fitted = thermal("--fit-ratio", f"{paper_1200:.4f}")
+    fit = fitted["fit"]
     for name, (lo, hi, _) in THERMAL_RANGES.items():
-        assert lo <= getattr(fitted, name) <= hi
-    assert ratio == pytest.approx(paper_1200, rel=0.2)
-
-    def ratio_at(speed: float, path: ThermalPath) -> float:
-        rows = thermal_vibration_table(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=speed,
-                                       pinion_torques_nm=(20.0, 100.0), body_temps_c=(42.0, 82.0),
-                                       oil_temps_c=(40.0, 80.0), path=path, record_periods=16)  # fmt: skip
-        return float(rows[0]["rms_rise"] / rows[1]["rms_rise"])
-
-    assert ratio_at(800.0, fitted) == pytest.approx(paper_800, rel=0.2)
-    assert ratio_at(1200.0, fitted.with_values(film_damping_share=0.0)) < 0.8 * paper_1200
+        assert lo <= fitted["thermal_path"][name] <= hi
+    assert fit["ratio"] == pytest.approx(paper_1200, rel=0.2)
+    assert ratio(fitted) == pytest.approx(paper_1200, rel=0.2)  # the table at the fitted path
+    rises = [r["rms_rise"] for r in fitted["rows"]]
+    assert rises[0] > rises[1] > rises[2] > 0
+    e_t, share = f"{fit['e_t']:.6g}", f"{fit['film_damping_share']:.6g}"
+    at_800 = thermal("--speed-rpm", "800", "--e-t", e_t, "--film-damping-share", share)
+    assert ratio(at_800) == pytest.approx(paper_800, rel=0.2)
+    assert ratio(thermal("--e-t", e_t, "--film-damping-share", "0")) < 0.8 * paper_1200
+    assert main(["twin", "thermal", "--fit-ratio", "5.6", "--e-t", "0.02"]) == 2  # the fit sets E_t itself
+    assert "leave out" in capsys.readouterr().err
 
 
 def test_the_oil_viscosity_follows_measured_oils_and_the_film_damping_falls_with_it():

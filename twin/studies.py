@@ -94,6 +94,9 @@ def modes_study(
     return report, md.frequency_hz, energy
 
 
+BODY_OVER_OIL_K = 2.0  # the rig's body runs this far above the oil spray (twin.rig.RigRunSpec.body_excess_c)
+
+
 def loaded_pair(
     drawing: GearDrawing,
     dynamics: DynamicsSpec,
@@ -340,6 +343,17 @@ def runup_study(
     return ResponseStudy(report, r, r.housing_acceleration(model), None)
 
 
+def _thermal_pairs(drawing: GearDrawing, dynamics: DynamicsSpec) -> tuple[Any, float]:
+    """What the thermal studies run: the pair's loaded tooth contact at a pinion torque, without a
+    manufacturing error, and the thermal path's reference stiffness k_e."""
+    from .stiffness import iso10300_stiffness
+
+    def pair_at(pinion_torque_nm: float) -> GearPairModel:
+        return loaded_pair(drawing, dynamics, gear_torque_nm=pinion_torque_nm * drawing.ratio, te_um=0.0)
+
+    return pair_at, iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
+
+
 def thermal_study(
     drawing: GearDrawing,
     dynamics: DynamicsSpec,
@@ -355,21 +369,21 @@ def thermal_study(
     """The twin's housing RMS and SD rise from the cold to the hot oil temperature per pinion torque
     (:mod:`twin.thermal`: the thermal path `path` on the pair's loaded tooth contact, its mesh damping
     at the oil's temperature; the rig's body runs 2 K above the spray, the housing accelerometer at the
-    oil's temperature through `chain`,
-    a :class:`twin.sensor.AccelerometerChain`), beside paper b's measured rises (§4) where it has them."""
+    oil's temperature through `chain`, a :class:`twin.sensor.AccelerometerChain`), beside paper b's
+    measured rises (§4) where it has them."""
     from .rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
-    from .stiffness import iso10300_stiffness
     from .thermal import thermal_vibration_table
 
     _positive("the pinion speed (rpm)", speed_rpm)
     for tq in torques_nm:
         _positive("each torque (N*m)", tq)
+    pair_at, k_ref = _thermal_pairs(drawing, dynamics)
     rows: list[dict[str, Any]] = thermal_vibration_table(
-        lambda tq: loaded_pair(drawing, dynamics, gear_torque_nm=tq * drawing.ratio, te_um=0.0),
-        reference_stiffness_n_m=iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m,
+        pair_at,
+        reference_stiffness_n_m=k_ref,
         speed_rpm=speed_rpm,
         pinion_torques_nm=torques_nm,
-        body_temps_c=(oil_temps_c[0] + 2.0, oil_temps_c[1] + 2.0),
+        body_temps_c=(oil_temps_c[0] + BODY_OVER_OIL_K, oil_temps_c[1] + BODY_OVER_OIL_K),
         oil_temps_c=oil_temps_c,
         path=path,
         measure=None if chain is None else chain.measure,
@@ -382,6 +396,29 @@ def thermal_study(
         r["paper_b_rms_rise"] = PAPER_B_RMS_RISE.get(key)
         r["paper_b_sd_rise"] = PAPER_B_SD_RISE.get(key)
     return rows
+
+
+def thermal_fit(
+    drawing: GearDrawing,
+    dynamics: DynamicsSpec,
+    *,
+    speed_rpm: float,
+    torques_nm: tuple[float, float],
+    oil_temps_c: tuple[float, float],
+    target_ratio: float,
+    path: Any = None,
+    expansion_per_k: float = 11.6e-6,
+) -> tuple[Any, float]:
+    """E_t and the oil film's damping share fitted (:func:`twin.thermal.fit_rise_ratio`) so that the
+    RMS rise at the light pinion torque over the one at the heavy comes nearest `target_ratio`, on
+    :func:`thermal_study`'s pair; the fitted path and its ratio."""
+    from .thermal import fit_rise_ratio
+
+    _positive("the target ratio", target_ratio)
+    pair_at, k_ref = _thermal_pairs(drawing, dynamics)
+    return fit_rise_ratio(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=speed_rpm, target_ratio=target_ratio,
+                          torques_nm=torques_nm, oil_temps_c=oil_temps_c, body_over_oil_k=BODY_OVER_OIL_K, path=path,
+                          expansion_per_k=expansion_per_k)  # fmt: skip
 
 
 def speeds_rpm(lo: float, hi: float, n: int) -> np.ndarray:

@@ -253,6 +253,7 @@ def fit_rise_ratio(
     oil_temps_c: tuple[float, float] = (40.0, 80.0),
     body_over_oil_k: float = 2.0,
     path: ThermalPath | None = None,
+    expansion_per_k: float = 11.6e-6,
     record_periods: int = 16,
     grid_points: int = 5,
 ) -> tuple[ThermalPath, float]:
@@ -275,7 +276,7 @@ def fit_rise_ratio(
     def ratio(p: ThermalPath) -> float:
         rows = thermal_vibration_table(pair_at, reference_stiffness_n_m=reference_stiffness_n_m, speed_rpm=speed_rpm,
                                        pinion_torques_nm=torques_nm, body_temps_c=bodies, oil_temps_c=oil_temps_c,
-                                       path=p, record_periods=record_periods)  # fmt: skip
+                                       path=p, expansion_per_k=expansion_per_k, record_periods=record_periods)  # fmt: skip
         light, heavy = rows[0]["rms_rise"], rows[1]["rms_rise"]
         return light / heavy if heavy > 0 else math.inf
 

@@ -8,6 +8,7 @@ from typing import Any
 from ._common import (
     UsageError,
     add_gearbox_argument,
+    err,
     gearbox,
     non_negative_float,
     positive_float,
@@ -115,6 +116,15 @@ def _register_thermal(tsub: Any) -> None:
         type=float,
         default=None,
         help="the oil film's share of the mesh damping at 40 °C oil, 0-0.9 (default: the config's [thermal] film_damping_share)",
+    )
+    th.add_argument(
+        "--fit-ratio",
+        type=positive_float,
+        default=None,
+        metavar="R",
+        help="first fit E_t and the film's damping share (inside their ranges) so that the lightest torque's RMS "
+        "rise over the heaviest's comes nearest R (paper b: 5.61 at 1200 rpm, 5.77 at 800 rpm), then print the "
+        "table at the fitted values",
     )
     th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     th.set_defaults(func=thermal, compiles=True)
@@ -292,7 +302,7 @@ def runup(args: argparse.Namespace) -> int:
 def thermal(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from twin.studies import thermal_study
+    from twin.studies import thermal_fit, thermal_study
 
     config = gearbox(args.gearbox, args.gearbox_default)
     geometry, material, operating, dynamics = config.twin_parts()  # exit 2 naming what the config lacks
@@ -309,14 +319,24 @@ def thermal(args: argparse.Namespace) -> int:
         if not lo <= value <= hi:
             raise UsageError(f"--{key.replace('_', '-')} {value:g}: must lie in its calibration range [{lo:g}, {hi:g}]")
     path = dataclasses.replace(config.thermal, **given)
+    pinion_torques = tuple(t / geometry.ratio for t in gear_torques)  # the thermal study speaks pinion torque, as paper b
+    fit = None
+    if args.fit_ratio is not None:
+        if given or len(pinion_torques) < 2:
+            raise UsageError("--fit-ratio fits E_t and the film share itself, over at least two torques: leave out "
+                             "--e-t and --film-damping-share")  # fmt: skip
+        err(f"fitting E_t and the film's damping share to a ratio of {args.fit_ratio:g} (about 30 twin runs) ...")
+        path, ratio = thermal_fit(geometry, dynamics, speed_rpm=args.speed_rpm, oil_temps_c=tuple(args.oil_temp_c),
+                                  torques_nm=(min(pinion_torques), max(pinion_torques)), target_ratio=args.fit_ratio,
+                                  path=path, expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
+        fit = {"target_ratio": args.fit_ratio, "ratio": ratio, "e_t": path.e_t, "film_damping_share": path.film_damping_share}
     accels = config.sensors_of("accelerometer")
     rows = thermal_study(
         geometry, dynamics, speed_rpm=args.speed_rpm, oil_temps_c=tuple(args.oil_temp_c), path=path,
-        torques_nm=tuple(t / geometry.ratio for t in gear_torques),  # the thermal study speaks pinion torque, as paper b
-        chain=accels[0].chain() if accels else None, expansion_per_k=material.thermal_expansion_per_k,
+        torques_nm=pinion_torques, chain=accels[0].chain() if accels else None, expansion_per_k=material.thermal_expansion_per_k,
     )  # fmt: skip
     report = {"gearbox": config.id, "speed_rpm": args.speed_rpm, "oil_temp_c": list(args.oil_temp_c),
-              "thermal_path": dataclasses.asdict(path), "rows": rows}  # fmt: skip
+              "thermal_path": dataclasses.asdict(path), "fit": fit, "rows": rows}  # fmt: skip
     if args.json:
         print_json(report)
         return 0
@@ -325,7 +345,12 @@ def thermal(args: argparse.Namespace) -> int:
 
 
 def _print_thermal(gearbox_id: str, args: argparse.Namespace, report: dict[str, Any]) -> None:
-    path, rows = report["thermal_path"], report["rows"]
+    path, rows, fit = report["thermal_path"], report["rows"], report["fit"]
+    if fit is not None:
+        print(
+            f"fitted to a light/heavy RMS rise ratio of {fit['target_ratio']:g}: E_t = {fit['e_t']:.4g}, film damping "
+            f"share {fit['film_damping_share']:.3g}, ratio {fit['ratio']:.3g}"
+        )
     print(
         f"{gearbox_id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC "
         f"(E_t = {path['e_t']:g}, film damping share {path['film_damping_share']:g}, set up at "
