@@ -85,14 +85,14 @@ def refined_mesh_hz(
     n = len(amplitude)
     for h in range(1, harmonics + 1):
         k = round(h * mesh_hz / df_hz)
-        if k < 11 or k + 11 >= n:
+        if k < 14 or k + 14 >= n:
             continue
-        m = k - 2 + int(np.argmax(amplitude[k - 2 : k + 3]))
+        m = k - 3 + int(np.argmax(amplitude[k - 3 : k + 4]))  # +-3 bins: the guard's 2e-3 at 5 x 320 Hz
         peak = float(amplitude[m])
         floor = float(np.median(np.concatenate([amplitude[m - 10 : m - 2], amplitude[m + 3 : m + 11]])))
-        if not (peak > min_prominence * floor and peak > 0):
-            continue
         left, right = float(amplitude[m - 1]), float(amplitude[m + 1])
+        if not (peak > min_prominence * floor and peak > 0 and peak >= left and peak >= right):
+            continue  # no line here, or the search window's edge is not the line's peak
         a = max(left, right) / peak
         d = (2.0 * a - 1.0) / (a + 1.0)
         f = (m + (d if right >= left else -d)) * df_hz / h
