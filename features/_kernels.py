@@ -547,3 +547,41 @@ def sideband_block(
     half = (orders + 1) * shaft_hz
     floors = band_medians(amplitude, df, mesh_hz - half, mesh_hz + half)
     return sideband_peaks(amplitude, df, line_hz, line_amp, floors, threshold_db)
+
+
+@nb.njit(cache=True)
+def refined_line_hz(
+    amplitude: np.ndarray, df: float, mesh_hz: float, harmonics: int, max_rel: float, min_prominence: float
+) -> float:  # pragma: no cover - compiled
+    """:func:`features.gear.refined_mesh_hz` compiled (its numpy form is
+    :func:`features.gear.refined_mesh_hz_reference`): Grandke's Hann interpolation on the mesh
+    harmonic with the most prominence times order."""
+    best_score = 0.0
+    best_hz = mesh_hz
+    n = len(amplitude)
+    ring = np.empty(16)
+    for h in range(1, harmonics + 1):
+        k = int(round(h * mesh_hz / df))
+        if k < 14 or k + 14 >= n:
+            continue
+        m = k - 3
+        for j in range(k - 2, k + 4):
+            if amplitude[j] > amplitude[m]:
+                m = j
+        peak = amplitude[m]
+        for j in range(8):
+            ring[j] = amplitude[m - 10 + j]
+            ring[8 + j] = amplitude[m + 3 + j]
+        floor = np.median(ring)
+        left = amplitude[m - 1]
+        right = amplitude[m + 1]
+        if not (peak > min_prominence * floor and peak > 0.0 and peak >= left and peak >= right):
+            continue
+        a = max(left, right) / peak
+        d = (2.0 * a - 1.0) / (a + 1.0)
+        f = (m + (d if right >= left else -d)) * df / h
+        score = h * peak / max(floor, 1e-300)
+        if abs(f / mesh_hz - 1.0) <= max_rel and score > best_score:
+            best_score = score
+            best_hz = f
+    return best_hz

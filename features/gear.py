@@ -31,7 +31,7 @@ import numpy as np
 import scipy.fft as sfft
 from numpy.typing import ArrayLike
 
-from ._kernels import central_moments, even_moments, synchronous_average, synchronous_average_uniform
+from ._kernels import central_moments, even_moments, refined_line_hz, synchronous_average, synchronous_average_uniform
 from .errors import FeaturesError
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "m8a",
     "na4",
     "refined_mesh_hz",
+    "refined_mesh_hz_reference",
     "time_synchronous_average",
 ]
 
@@ -75,12 +76,27 @@ def refined_mesh_hz(
     needs the mean speed to ~1e-5 -- at 1200 rpm a speed 1e-4 off turns the 30th mesh harmonic by
     6 rad over 20 revolutions, and the smeared mesh lines lift FM4 of a healthy gear over 4.
 
-    Each mesh harmonic h <= `harmonics` whose peak bin stands `min_prominence` times over the median
-    of the 20 bins about it gives a frequency by Grandke's interpolation for the periodic Hann
+    Each mesh harmonic h <= `harmonics` whose peak bin (within 3 bins of the expected one, a local
+    maximum) stands `min_prominence` times over the median of the 16 bins beside it (3 to 10 bins
+    away) gives a frequency by Grandke's interpolation for the periodic Hann
     window (exact for one tone: a tone at bin k + d, 0 <= d < 1, has |X[k+1]| / |X[k]| = a =
     (1 + d) / (2 - d), so d = (2a - 1) / (a + 1); Grandke 1983, IEEE Trans. Instrum. Meas. 32(2));
     the harmonic with the most prominence times order (the smallest relative error) sets the result.
     A result more than `max_rel` from `mesh_hz`, or no line, leaves `mesh_hz`."""
+    return float(refined_line_hz(np.ascontiguousarray(amplitude, dtype=np.float64), df_hz, mesh_hz, harmonics, max_rel,
+                                 min_prominence))  # fmt: skip
+
+
+def refined_mesh_hz_reference(
+    amplitude: np.ndarray,
+    df_hz: float,
+    mesh_hz: float,
+    harmonics: int,
+    *,
+    max_rel: float = 2e-3,
+    min_prominence: float = 10.0,
+) -> float:
+    """:func:`refined_mesh_hz` in numpy: the reference the compiled kernel is held to."""
     best_score, best_hz = 0.0, mesh_hz
     n = len(amplitude)
     for h in range(1, harmonics + 1):

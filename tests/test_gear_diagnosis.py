@@ -248,6 +248,21 @@ def test_the_mesh_line_refines_a_speed_channel_to_what_the_tsa_needs():
     assert refined_mesh_hz(noise.amplitude, df, true, 5) == true
 
 
+def test_the_compiled_mesh_refinement_equals_its_numpy_form():
+    """200 random windows: lines at random frequencies and levels (some under the prominence, some
+    beyond the guard), noise, and the channel off by up to 3e-3."""
+    from features.gear import refined_mesh_hz, refined_mesh_hz_reference
+
+    rng = np.random.default_rng(5)
+    t = np.arange(20000) / FS
+    for _ in range(200):
+        mesh = rng.uniform(100.0, 600.0)
+        x = sum(rng.uniform(0.0, 1.0) * np.sin(2 * np.pi * h * mesh * t + rng.uniform(0, 6.3)) for h in range(1, 6))
+        amp = spectrum_step(x + rng.uniform(0.01, 1.0) * rng.standard_normal(len(t)), FS, SETTINGS).amplitude
+        guess = mesh * (1 + rng.uniform(-3e-3, 3e-3))
+        assert refined_mesh_hz(amp, 1.0, guess, 5) == refined_mesh_hz_reference(amp, 1.0, guess, 5)
+
+
 def test_a_noisy_steady_speed_channel_does_not_make_a_healthy_gear_look_faulty(tmp_path):
     """The simulated rig (healthy, 1200 rpm, 20 N*m, oil 40 -> 80 degC) logs its speed at 10 Hz with
     2e-4 of noise. Integrated into the TSA's angle, that noise smeared the high mesh harmonics and
