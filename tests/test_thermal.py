@@ -46,11 +46,15 @@ def test_the_path_rejects_values_outside_its_ranges():
         ThermalPath(oil_viscosity_40c_mm2_s=8.0, oil_viscosity_100c_mm2_s=9.0)
 
 
-def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys):
+def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys, tmp_path):
     # paper b §4 at 1200 rpm, 40 -> 80 degC: RMS +24.3 % (20 N*m), +8.99 % (60), +4.33 % (100)
+    from matplotlib.image import imread
+
     from monitor.cli import main
 
-    assert main(["twin", "thermal", "--gearbox", "scuffing-rig", "--json"]) == 0
+    plot = tmp_path / "thermal.png"
+    assert main(["twin", "thermal", "--gearbox", "scuffing-rig", "--json", "--plot", str(plot)]) == 0
+    assert imread(plot).shape[1] > 800  # the rises and the mesh modes side by side
     report = json.loads(capsys.readouterr().out)
     rows = report["rows"]
     assert report["thermal_path"]["e_t"] == ThermalPath().e_t

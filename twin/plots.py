@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["campbell_png", "figure", "png", "response_png", "sweep_png"]
+__all__ = ["campbell_png", "figure", "png", "response_png", "sweep_png", "thermal_png"]
 
 
 def figure(nrows: int, ncols: int, size: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
@@ -144,4 +144,41 @@ def campbell_png(
     ax.set_ylim(0, ceiling)
     ax.set_title(title)
     ax.grid(alpha=0.3)
+    return png(fig)
+
+
+def thermal_png(report: dict[str, Any], *, title: str) -> bytes:
+    """``twin thermal``'s report: the RMS rise against the pinion torque beside paper b's RMS and SD
+    rises, and the mesh mode cold and hot (the light load's softer mesh sits lower)."""
+    rows = report["rows"]
+    tq = np.array([r["pinion_torque_nm"] for r in rows])
+    fig, axes = figure(1, 2, (10, 4), layout="constrained")
+    ax, ax_m = axes[0]
+    same = all(abs(r["rms_rise"] - r["sd_rise"]) < 1e-9 for r in rows)
+    ax.plot(
+        tq, [100 * r["rms_rise"] for r in rows], "o-", color="C0", label="twin, RMS = SD (AC-coupled)" if same else "twin, RMS"
+    )
+    if not same:
+        ax.plot(tq, [100 * r["sd_rise"] for r in rows], "o--", color="C2", label="twin, SD")
+    for key, marker, colour, name in (
+        ("paper_b_rms_rise", "s", "C3", "paper b, RMS"),
+        ("paper_b_sd_rise", "^", "C1", "paper b, SD"),
+    ):
+        have = [(t, 100 * r[key]) for t, r in zip(tq, rows, strict=True) if r.get(key) is not None]
+        if have:
+            ax.plot(*zip(*have, strict=True), marker, color=colour, linestyle="none", label=name)
+    ax.set_xlabel("pinion torque (N·m)")
+    ax.set_ylabel(f"rise {report['oil_temp_c'][0]:g} → {report['oil_temp_c'][1]:g} °C oil (%)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=8)
+    p = report["thermal_path"]
+    fit = report.get("fit")
+    fitted = f", fitted to a ratio of {fit['target_ratio']:g}" if fit else ""
+    ax.set_title(f"{title}: E_t {p['e_t']:.3g}, film damping share {p['film_damping_share']:.2g}{fitted}", fontsize=9)
+    ax_m.plot(tq, [r["mesh_mode_cold_hz"] for r in rows], "o-", color="C0", label="cold")
+    ax_m.plot(tq, [r["mesh_mode_hot_hz"] for r in rows], "o--", color="C3", label="hot")
+    ax_m.set_xlabel("pinion torque (N·m)")
+    ax_m.set_ylabel("mesh mode (Hz)")
+    ax_m.set_title(f"mesh damping ratio {rows[0]['mesh_damping_cold']:.3g} → {rows[0]['mesh_damping_hot']:.3g}", fontsize=9)
+    ax_m.legend(fontsize=8)
     return png(fig)

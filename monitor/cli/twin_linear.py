@@ -126,6 +126,7 @@ def _register_thermal(tsub: Any) -> None:
         "rise over the heaviest's comes nearest R (paper b: 5.61 at 1200 rpm, 5.77 at 800 rpm), then print the "
         "table at the fitted values",
     )
+    th.add_argument("--plot", metavar="FILE", help="write a PNG of the rises against the torque beside paper b's")
     th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     th.set_defaults(func=thermal, compiles=True)
 
@@ -337,6 +338,10 @@ def thermal(args: argparse.Namespace) -> int:
     )  # fmt: skip
     report = {"gearbox": config.id, "speed_rpm": args.speed_rpm, "oil_temp_c": list(args.oil_temp_c),
               "thermal_path": dataclasses.asdict(path), "fit": fit, "rows": rows}  # fmt: skip
+    if args.plot:
+        from twin.plots import thermal_png
+
+        write_png(args.plot, thermal_png(report, title=f"{config.id} at {args.speed_rpm:g} rpm"))
     if args.json:
         print_json(report)
         return 0
