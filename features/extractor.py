@@ -298,31 +298,35 @@ class _TachState:
 STEADY_SPEED_SPREAD = 3e-3  # speed samples of a window within this (max - min) / mean: one speed
 
 
+def _around(series: tuple[np.ndarray, np.ndarray], start_ns: int, end_ns: int) -> slice:
+    """The speed samples inside a window and one on either side (both paths hold those when the
+    window is finished)."""
+    t = series[0]
+    i0 = max(int(np.searchsorted(t, start_ns, side="left")) - 1, 0)
+    return slice(i0, min(int(np.searchsorted(t, end_ns, side="left")) + 1, len(t)))
+
+
 def _steady(series: tuple[np.ndarray, np.ndarray], start_ns: int, end_ns: int) -> bool:
     """Whether the speed samples of a window (and one on either side) spread less than
     :data:`STEADY_SPEED_SPREAD`: then their wiggle is the sensor's noise, which integrated into an
     angle would smear the TSA's high orders (at 1200 rpm, 2e-4 of speed noise per 0.1 s sample turns
     the 30th mesh harmonic by about a radian), and the TSA takes a uniform angle at the window's
     speed refined on its mesh line instead (:func:`features.gear.refined_mesh_hz`)."""
-    t, v = series
-    i0 = max(int(np.searchsorted(t, start_ns, side="left")) - 1, 0)
-    i1 = min(int(np.searchsorted(t, end_ns, side="left")) + 1, len(t))
-    if i1 - i0 < 1:
+    part = series[1][_around(series, start_ns, end_ns)]
+    if len(part) < 1:
         return False
-    part = v[i0:i1]
     mean = float(np.mean(part))
     return bool(mean > 0 and (float(np.max(part)) - float(np.min(part))) < STEADY_SPEED_SPREAD * mean)
 
 
 def _speed_phase(series: tuple[np.ndarray, np.ndarray], start_ns: int, end_ns: int, n: int, rate_hz: float) -> np.ndarray | None:
-    """Shaft angle at a window's `n` samples from the speed samples inside it and one on either side
-    (both paths hold those when the window is finished); None with fewer than two."""
+    """Shaft angle at a window's `n` samples from the speed samples :func:`_around` it; None with
+    fewer than two."""
     t, v = series
-    i0 = max(int(np.searchsorted(t, start_ns, side="left")) - 1, 0)
-    i1 = min(int(np.searchsorted(t, end_ns, side="left")) + 1, len(t))
-    if i1 - i0 < 2:
+    near = _around(series, start_ns, end_ns)
+    if near.stop - near.start < 2:
         return None
-    return shaft_phase(np.arange(n) / rate_hz, (t[i0:i1] - start_ns) / 1e9, v[i0:i1])
+    return shaft_phase(np.arange(n) / rate_hz, (t[near] - start_ns) / 1e9, v[near])
 
 
 @dataclass(slots=True)

@@ -124,10 +124,8 @@ class ThermalPath:
         """zeta(T_oil) / zeta_ref = (1 - s) + s nu(T_oil) / nu(40 degC) (module docstring)."""
         if self.film_damping_share == 0.0:
             return 1.0
-        nu40, nu100 = self.oil_viscosity_40c_mm2_s, self.oil_viscosity_100c_mm2_s
-        ratio = walther_viscosity_mm2_s(oil_temp_c, nu40_mm2_s=nu40, nu100_mm2_s=nu100) / walther_viscosity_mm2_s(
-            DAMPING_REF_OIL_C, nu40_mm2_s=nu40, nu100_mm2_s=nu100
-        )
+        nu40 = self.oil_viscosity_40c_mm2_s  # nu(DAMPING_REF_OIL_C): the Walther line's own anchor
+        ratio = walther_viscosity_mm2_s(oil_temp_c, nu40_mm2_s=nu40, nu100_mm2_s=self.oil_viscosity_100c_mm2_s) / nu40
         return (1.0 - self.film_damping_share) + self.film_damping_share * ratio
 
 
