@@ -225,3 +225,63 @@ def test_simulated_rig_rms_and_sd_rise_with_oil_temperature_less_at_higher_torqu
         rises[torque] = (stats[1][0] / stats[0][0] - 1, stats[1][1] / stats[0][1] - 1)
     for k in (0, 1):  # RMS and SD
         assert rises[20.0][k] > rises[60.0][k] > rises[100.0][k] > 0
+
+
+def _rig_twin_parts():
+    from monitor.config import builtin_configs, load_config
+
+    config = load_config(builtin_configs()["scuffing-rig"])
+    drawing, material, _, dynamics = config.twin_parts()
+    return config, drawing, dynamics, material.thermal_expansion_per_k
+
+
+def test_the_fit_on_two_cases_recovers_the_path_that_made_their_rises():
+    """twin.studies.thermal_cases_fit: the 20 N*m rises at 1200 and 800 rpm (the twin's steady states
+    at E_t = 0.03 and a film share of 0.5, an interior point of the box) fitted from the shipped path
+    (E_t 0.04, share 0) give that point back: measured E_t 0.0298, share 0.505."""
+    from twin.studies import thermal_cases_fit, thermal_study
+
+    config, drawing, dynamics, expansion = _rig_twin_parts()
+    truth = config.thermal.with_values(e_t=0.03, film_damping_share=0.5)
+    targets = {}
+    for speed in (1200.0, 800.0):
+        (row,) = thermal_study(drawing, dynamics, speed_rpm=speed, torques_nm=(20.0,), oil_temps_c=(40.0, 80.0),
+                               path=truth, expansion_per_k=expansion)  # fmt: skip
+        targets[(speed, 20.0)] = (row["rms_rise"], row["sd_rise"])
+    fitted = thermal_cases_fit(drawing, dynamics, targets=targets, oil_temps_c=(40.0, 80.0), path=config.thermal,
+                               expansion_per_k=expansion)  # fmt: skip
+    assert fitted.e_t == pytest.approx(0.03, rel=0.03)
+    assert fitted.film_damping_share == pytest.approx(0.5, abs=0.02)
+    assert fitted.setup_temp_c == config.thermal.setup_temp_c  # not fitted
+
+
+def test_the_contact_mesh_simulator_rises_as_its_steady_state_and_is_impulsive():
+    """The rig simulator on the loaded tooth contact (``simulate --model contact``, paper b's
+    campaign): the RMS rise of 3 s runs at 40 and 80 degC oil (1200 rpm, 20 N*m, first second
+    dropped) is the twin's steady-state rise (twin thermal's) within 0.1 point -- the runout and the
+    sensor noise hardly move it (measured 19.13 against 19.16 %). Its housing signal is impulsive
+    (kurtosis 6.5-7.8 measured) where the series mesh's is not (2.5)."""
+    import dataclasses
+
+    from scipy.stats import kurtosis
+
+    from monitor.simulate import simulate_run
+    from twin import RigRunSpec, TwinError
+    from twin.rig_twin import simulate_twin_rig
+    from twin.studies import thermal_study
+
+    config, drawing, dynamics, expansion = _rig_twin_parts()
+    config = dataclasses.replace(config, thermal=config.thermal.with_values(e_t=0.03, film_damping_share=0.5))
+    (steady,) = thermal_study(drawing, dynamics, speed_rpm=1200.0, torques_nm=(20.0,), oil_temps_c=(40.0, 80.0),
+                              path=config.thermal, expansion_per_k=expansion)  # fmt: skip
+    runs = {}
+    for model in ("contact", "twin"):
+        for oil in (40.0, 80.0):
+            spec = RigRunSpec(speed_rpm=1200.0, torque_nm=20.0, oil_temp_start_c=oil, oil_temp_end_c=oil, duration_s=3.0)
+            runs[model, oil] = simulate_run(config, spec, model=model).accel[20000:]
+    rms = {k: float(np.sqrt(np.mean(a * a))) for k, a in runs.items()}
+    assert rms["contact", 80.0] / rms["contact", 40.0] - 1 == pytest.approx(steady["rms_rise"], abs=1e-3)
+    assert all(kurtosis(runs["contact", oil], fisher=False) > 5.0 for oil in (40.0, 80.0))
+    assert all(kurtosis(runs["twin", oil], fisher=False) < 3.5 for oil in (40.0, 80.0))
+    with pytest.raises(TwinError, match="mesh must be one of"):
+        simulate_twin_rig(spec, drawing, dynamics, mesh="smooth")
