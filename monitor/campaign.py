@@ -2,19 +2,11 @@
 the rig simulator and the same analyze path as a real log, the thermal path calibrated on at most
 two of the six cases paper b reports, the 40 -> 80 degC rises of all of them beside the paper's.
 
-Each case is a ``seconds``-long run at constant oil temperature, simulated by the twin on its loaded
-tooth contact (``model="contact"``, :mod:`twin.rig_twin`: the mesh whose engagement excites the mesh
-mode, where the oil film's damping acts -- `twin thermal`'s mesh), written as MCAP
+Each case is a ``seconds``-long run at constant oil temperature written as MCAP
 (:func:`monitor.simulate.simulate_to_log`) and analyzed (:func:`monitor.offline.analyze_log`); its
-RMS and SD are the means over its windows after the first second (the body's settling).
-
-The calibration fits two of the thermal path's parameters, E_t and the oil film's share of the mesh
-damping (:data:`twin.thermal.THERMAL_RANGES`), to the RMS and SD rises of the calibration cases
-(:func:`twin.studies.thermal_cases_fit`: the sum of the four squared differences, a grid refined by
-Nelder-Mead) on the twin's steady states at those cases -- the simulator's twin, mesh and thermal
-path without the runout and the sensor noise, whose simulated logs analyze to the same rises within
-0.1 point (the calibration cases' differences in the output are the analyzed logs'). The set-up
-temperature keeps the config's value.
+RMS and SD are the means over its windows after the first second (the body's settling). The
+calibration fits E_t alone (bounded Brent in log E_t, scipy) to the RMS rises of the calibration
+cases; the other two parameters keep the config's values.
 """
 
 from __future__ import annotations
@@ -29,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
+from twin.thermal import THERMAL_RANGES, ThermalPath
 
 from .config import GearboxConfig
 
@@ -38,8 +31,6 @@ SPEEDS = (400.0, 800.0, 1200.0)
 TORQUES = (20.0, 60.0, 100.0)
 TEMPS = (40.0, 60.0, 80.0)
 CALIBRATION_CASES = ((1200.0, 20.0), (800.0, 20.0))  # two of paper b's six: the light-load ones
-MODEL = "contact"  # the rig simulator's twin on its loaded tooth contact (module docstring)
-FITTED = ("e_t", "film_damping_share")
 
 
 Cases = Callable[[list[tuple[Any, ...]]], list[tuple[float, float]]]
@@ -55,12 +46,16 @@ def _case(config: GearboxConfig, speed: float, torque: float, oil: float, second
     with tempfile.TemporaryDirectory(prefix="gearwatch-case-") as tmp:
         log = Path(tmp) / f"case-{speed:g}-{torque:g}-{oil:g}.mcap"
         spec = rig_run_spec(config, speed_rpm=speed, torque_nm=torque, oil_temp_c=(oil, oil), duration_s=seconds)
-        simulate_to_log(config, spec, log, model=MODEL)
+        simulate_to_log(config, spec, log, model="twin")
         a = analyze_log(log, config, options=source_options(config), keep_spectra=False)
     df = frames_table([a])
     ch = config.sensors_of("accelerometer")[0].name
     d = df[df["time_s"] >= 1.0] if (df["time_s"] >= 1.0).any() else df
     return float(d[f"{ch}.rms"].mean()), float(d[f"{ch}.sd"].mean())
+
+
+def _with_e_t(config: GearboxConfig, e_t: float) -> GearboxConfig:
+    return dataclasses.replace(config, thermal=config.thermal.with_values(e_t=e_t))
 
 
 def run_campaign(
@@ -74,16 +69,23 @@ def run_campaign(
     reported cases' rises beside paper b's with the differences in percentage points, and the
     400 rpm rises the paper does not report. `run_cases` maps :func:`_case` over argument tuples,
     in order (``twin campaign --workers``: a Dask cluster's); by default they run here in turn."""
-    from twin.studies import thermal_cases_fit
+    from scipy.optimize import minimize_scalar
 
     say = progress or (lambda _m: None)
     cases: Cases = run_cases or (lambda calls: [_case(*c) for c in calls])
-    drawing, material, _, dynamics = config.twin_parts()
-    say(f"calibrating {' and '.join(FITTED)} on the twin's steady states at {len(CALIBRATION_CASES)} cases")
-    path = thermal_cases_fit(drawing, dynamics, targets={k: (PAPER_B_RMS_RISE[k], PAPER_B_SD_RISE[k]) for k in CALIBRATION_CASES},
-                             oil_temps_c=(TEMPS[0], TEMPS[-1]), path=config.thermal,
-                             expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
-    cfg = dataclasses.replace(config, thermal=path)
+    ends = (TEMPS[0], TEMPS[-1])
+
+    def cost(log_e_t: float) -> float:
+        cfg = _with_e_t(config, math.exp(log_e_t))
+        say(f"calibrating: E_t = {math.exp(log_e_t):.4g}")
+        got = iter(cases([(cfg, sp, tq, t, seconds) for sp, tq in CALIBRATION_CASES for t in ends]))
+        rms = {key: (next(got)[0], next(got)[0]) for key in CALIBRATION_CASES}  # (cold, hot), the calls' order
+        return sum((hot / cold - 1.0 - PAPER_B_RMS_RISE[key]) ** 2 for key, (cold, hot) in rms.items())
+
+    lo, hi, _ = THERMAL_RANGES["e_t"]
+    res = minimize_scalar(cost, bounds=(math.log(lo), math.log(hi)), method="bounded", options={"xatol": 0.03})
+    e_t = float(min(max(math.exp(res.x), lo), hi))
+    cfg = _with_e_t(config, e_t)
     say(f"the {len(SPEEDS) * len(TORQUES) * len(TEMPS)} cases")
     grid = [(sp, tq) for sp in SPEEDS for tq in TORQUES]
     stats = iter(cases([(cfg, sp, tq, t, seconds) for sp, tq in grid for t in TEMPS]))
@@ -111,9 +113,7 @@ def run_campaign(
     return {
         "gearbox": config.id,
         "calibrated_on": [{"speed_rpm": sp, "torque_nm": tq} for sp, tq in CALIBRATION_CASES],
-        "fitted": list(FITTED),
-        "thermal_path": dataclasses.asdict(cfg.thermal),
-        "simulator": f"twin.rig_twin, {MODEL} mesh",
+        "thermal_path": dataclasses.asdict(ThermalPath(**{**dataclasses.asdict(config.thermal), "e_t": e_t})),
         "seconds_per_case": seconds,
         "reported": reported,
         "not_reported": predicted,

@@ -209,7 +209,7 @@ def _can_messages(run: RigRun, channels: list[_Channel], db: Any, epoch_ns: int)
     return [m for _, _, m in msgs]
 
 
-MODELS = ("twin", "contact", "signal")  # twin: the series mesh; contact: the loaded tooth contact
+MODELS = ("twin", "signal")
 
 
 def rig_run_spec(
@@ -238,20 +238,18 @@ def rig_run_spec(
 
 
 def simulate_run(config: GearboxConfig, spec: RigRunSpec, *, model: str = "twin") -> RigRun:
-    """`spec` simulated by the 8-DOF twin of `config` (thermal stiffness, :mod:`twin.rig_twin`) on
-    its smooth series mesh (``model="twin"``) or on its loaded tooth contact (``"contact"``, paper b's
-    campaign), or by the pre-twin signal model calibrated to paper b's rises (``"signal"``)."""
+    """`spec` simulated by the 8-DOF twin of `config` (thermal stiffness, :mod:`twin.rig_twin`) or
+    by the pre-twin signal model calibrated to paper b's rises (``model="signal"``)."""
     if model == "signal":
         return simulate_rig_signal(spec)
-    if model not in MODELS:
+    if model != "twin":
         raise ValueError(f"{model=} must be one of {MODELS}")
     from twin.rig_twin import simulate_twin_rig
 
     drawing, material, _, dynamics = config.twin_parts()
     accels = config.sensors_of("accelerometer")
     return simulate_twin_rig(spec, drawing, dynamics, path=config.thermal, chain=accels[0].chain() if accels else None,
-                             expansion_per_k=material.thermal_expansion_per_k,
-                             mesh="series" if model == "twin" else "contact")  # fmt: skip
+                             expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)

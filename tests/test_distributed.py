@@ -175,9 +175,8 @@ def test_twin_bifurcation_on_dask_is_the_serial_diagram(capsys, continuation):
 
 
 def test_twin_campaign_on_dask_is_the_serial_campaign(capsys):
-    """``twin campaign --workers 2``: the 27 cases as tasks (the calibration runs on the twin's steady
-    states in the client); the same calibrated path and every case's RMS and SD as in one process
-    (2 s per case here)."""
+    """``twin campaign --workers 2``: the calibration's four cases per step and then the 27 as tasks;
+    the same calibrated E_t and every case's RMS and SD as in one process (2 s per case here)."""
     from monitor.cli import main
 
     docs = []

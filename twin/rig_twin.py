@@ -2,20 +2,12 @@
 
 For each ``segment_s`` of the run the gear body temperature (the rig's first-order lag behind the
 oil ramp, :mod:`twin.rig`) sets the thermal mesh stiffness, and the oil's temperature the mesh
-damping (:mod:`twin.thermal`, the config's thermal path), of the pair at the run's load. Two meshes
-(``mesh``):
-
-* ``"series"`` (the default): the smooth mesh of :meth:`twin.response.GearPairModel.loaded`
-  (contact-ratio stiffness series, 2 um of transmission error), whose near-Gaussian housing signal
-  the analysis and alarm tests are built on;
-* ``"contact"``: the loaded tooth contact linearized at the run's load
-  (:meth:`twin.response.GearPairModel.linearized`, 20 stiffness harmonics; `twin thermal`'s mesh,
-  :func:`twin.studies.thermal_study`). Its engagement excites the mesh mode, where the oil film's
-  damping acts (docs/twin-thermal.md), and gives paper b's steep fall of the rise with the load;
-  without the housing's structural response its signal is impulsive (kurtosis 4-15 where a healthy
-  housing reads about 3), so it is for the RMS and SD of paper b's campaign, not for diagnosis.
-
-The twin's steady state at the run's speed gives one mesh period of housing acceleration
+damping (:mod:`twin.thermal`, the config's thermal path), of the pair at the run's load -- the smooth mesh of
+:meth:`twin.response.GearPairModel.loaded` (contact-ratio stiffness series, 2 um of transmission
+error), whose near-Gaussian housing signal the analysis and alarm tests are built on; the loaded
+tooth contact's sharper excitation (kurtosis 6-7 at 20 N*m without broadband structure noise) is
+the twin studies' --; the twin's steady state at the run's speed gives one mesh period of housing
+acceleration
 (:meth:`twin.response.Response.housing_acceleration`), whose Fourier coefficients are interpolated
 linearly between segment centres and summed at the output samples on a continuous mesh phase. On
 top of the twin's response, as a measurement chain sees it:
@@ -38,16 +30,13 @@ import math
 import numpy as np
 
 from .dynamics import DynamicsSpec
-from .errors import TwinError
 from .geometry import GearDrawing
 from .response import GearPairModel, steady_state
 from .rig import RigRun, RigRunSpec, _oil_temp, body_temperature_c, rig_scalars
 from .sensor import AccelerometerChain
 from .thermal import ThermalPath, thermal_mesh_stiffness
 
-__all__ = ["MESHES", "contact_pair", "period_coefficients", "rig_pair", "simulate_twin_rig"]
-
-MESHES = ("series", "contact")
+__all__ = ["period_coefficients", "rig_pair", "simulate_twin_rig"]
 
 
 def rig_pair(drawing: GearDrawing, dynamics: DynamicsSpec, *, pinion_torque_nm: float) -> tuple[GearPairModel, float]:
@@ -62,17 +51,6 @@ def rig_pair(drawing: GearDrawing, dynamics: DynamicsSpec, *, pinion_torque_nm: 
     pair = GearPairModel.loaded(linear, load_torque_nm=pinion_torque_nm * drawing.ratio, te_amplitude_m=2e-6,
                                 single_stiffness_n_m=stiffness.single_stiffness_n_m, backlash_m=1e-4)  # fmt: skip
     return pair, iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
-
-
-def contact_pair(drawing: GearDrawing, dynamics: DynamicsSpec, *, pinion_torque_nm: float) -> tuple[GearPairModel, float]:
-    """The ``"contact"`` mesh (module docstring): the pair's loaded tooth contact under the torque,
-    without a manufacturing error, linearized at the static load; and the thermal path's k_e, as
-    :func:`rig_pair` gives it."""
-    from .stiffness import iso10300_stiffness
-    from .studies import loaded_pair
-
-    pair = loaded_pair(drawing, dynamics, gear_torque_nm=pinion_torque_nm * drawing.ratio, te_um=0.0)
-    return pair.linearized(), iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
 
 
 def period_coefficients(model: GearPairModel, speed_rpm: float, harmonics: int) -> np.ndarray:
@@ -99,16 +77,12 @@ def simulate_twin_rig(
     expansion_per_k: float = 11.6e-6,
     segment_s: float = 1.0,
     harmonics: int = 30,
-    mesh: str = "series",
 ) -> RigRun:
-    """Simulate `spec` with the twin of the pair `drawing` / `dynamics` on the mesh `mesh` (module
-    docstring)."""
-    if mesh not in MESHES:
-        raise TwinError(f"the rig simulator's mesh must be one of {MESHES} (got {mesh!r})")
+    """Simulate `spec` with the twin of the pair `drawing` / `dynamics` (module docstring)."""
     rng = np.random.default_rng(spec.seed)
     n = round(spec.duration_s * spec.rate_hz)
     g = drawing.bevel_geometry()
-    pair, k_ref = (rig_pair if mesh == "series" else contact_pair)(drawing, dynamics, pinion_torque_nm=spec.torque_nm)
+    pair, k_ref = rig_pair(drawing, dynamics, pinion_torque_nm=spec.torque_nm)
     linear = pair.linear
     centres = np.arange(0.5 * segment_s, max(spec.duration_s, segment_s), segment_s)
     p = path or ThermalPath()
@@ -140,7 +114,7 @@ def simulate_twin_rig(
     accel += spec.noise_rms * rng.standard_normal(n)
     if chain is not None:
         accel = _through_chain(chain, accel, spec)
-    return RigRun(spec, accel, rig_scalars(spec, rng), f"twin.rig_twin 8-DOF twin, thermal path, {mesh} mesh")
+    return RigRun(spec, accel, rig_scalars(spec, rng), "twin.rig_twin 8-DOF twin, thermal path")
 
 
 def _through_chain(chain: AccelerometerChain, accel: np.ndarray, spec: RigRunSpec) -> np.ndarray:

@@ -28,7 +28,6 @@ __all__ = [
     "response_study",
     "runup_study",
     "sweep_study",
-    "thermal_cases_fit",
     "thermal_study",
 ]
 
@@ -420,54 +419,6 @@ def thermal_fit(
     return fit_rise_ratio(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=speed_rpm, target_ratio=target_ratio,
                           torques_nm=torques_nm, oil_temps_c=oil_temps_c, body_over_oil_k=BODY_OVER_OIL_K, path=path,
                           expansion_per_k=expansion_per_k)  # fmt: skip
-
-
-def thermal_cases_fit(
-    drawing: GearDrawing,
-    dynamics: DynamicsSpec,
-    *,
-    targets: dict[tuple[float, float], tuple[float, float]],
-    oil_temps_c: tuple[float, float],
-    path: Any = None,
-    expansion_per_k: float = 11.6e-6,
-    grid: tuple[int, int] = (5, 7),
-) -> Any:
-    """E_t and the oil film's damping share (inside :data:`twin.thermal.THERMAL_RANGES`, the rest of
-    `path` kept) whose RMS and SD rises from the cold to the hot oil come nearest `targets`,
-    (pinion rpm, pinion torque) -> (RMS rise, SD rise), on :func:`thermal_study`'s pair (the loaded
-    tooth contact) at its steady states: the sum of the squared differences on a `grid` (E_t
-    logarithmic, the share linear), refined by scipy's bounded Nelder-Mead from the grid's best point
-    (the sum has separate valleys: the rise grows with E_t and with the share). The fitted path."""
-    from functools import cache
-
-    from scipy.optimize import minimize
-
-    from .thermal import THERMAL_RANGES, ThermalPath, thermal_vibration_table
-
-    base = path or ThermalPath()
-    pair_at, k_ref = _thermal_pairs(drawing, dynamics)
-    pair_at = cache(pair_at)
-    (lo_e, hi_e, _), (lo_s, hi_s, _) = THERMAL_RANGES["e_t"], THERMAL_RANGES["film_damping_share"]
-    bounds = [(float(np.log(lo_e)), float(np.log(hi_e))), (lo_s, hi_s)]
-
-    def at(x: Any) -> Any:
-        return base.with_values(e_t=float(np.clip(np.exp(x[0]), lo_e, hi_e)), film_damping_share=float(np.clip(x[1], lo_s, hi_s)))
-
-    def cost(x: Any) -> float:
-        p, total = at(x), 0.0
-        for (speed, torque), (rms_target, sd_target) in targets.items():
-            (row,) = thermal_vibration_table(pair_at, reference_stiffness_n_m=k_ref, speed_rpm=speed, pinion_torques_nm=(torque,),
-                                             body_temps_c=(oil_temps_c[0] + BODY_OVER_OIL_K, oil_temps_c[1] + BODY_OVER_OIL_K),
-                                             oil_temps_c=oil_temps_c, path=p, expansion_per_k=expansion_per_k,
-                                             record_periods=4)  # fmt: skip
-            total += (row["rms_rise"] - rms_target) ** 2 + (row["sd_rise"] - sd_target) ** 2
-        return total
-
-    points = [np.array([le, sh]) for le in np.linspace(*bounds[0], grid[0]) for sh in np.linspace(*bounds[1], grid[1])]
-    costs = [cost(x) for x in points]
-    best = points[int(np.argmin(costs))]
-    res = minimize(cost, best, method="Nelder-Mead", bounds=bounds, options={"xatol": 0.01, "fatol": 1e-7, "maxfev": 40})
-    return at(res.x if float(res.fun) <= min(costs) else best)
 
 
 def speeds_rpm(lo: float, hi: float, n: int) -> np.ndarray:

@@ -44,11 +44,9 @@ def register(sub: Any) -> None:
     s.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     s.add_argument(
         "--model",
-        choices=("twin", "contact", "signal"),
+        choices=("twin", "signal"),
         default="twin",
-        help="the 8-DOF twin with thermal stiffness on its smooth mesh; the same twin on its loaded tooth contact "
-        "(paper b's campaign: impulsive, not for diagnosis); or the pre-twin signal model calibrated to paper b "
-        "(default: %(default)s)",
+        help="the 8-DOF twin with thermal stiffness, or the pre-twin signal model calibrated to paper b (default: %(default)s)",
     )
     s.add_argument(
         "--out", required=True, metavar="LOG", help="output log: .mcap, or a CAN log in the config's DBC layout (.blf .log .asc)"

@@ -30,8 +30,7 @@ def register(tsub: Any) -> None:
     c = tsub.add_parser(
         "campaign",
         help="paper b's 27 cases (400/800/1200 rpm x 20/60/100 N·m x 40/60/80 °C) on the twin beside the paper",
-        description="Simulate paper b's campaign with the rig simulator (the twin on its loaded tooth contact), "
-        "analyze each run as a log, calibrate E_t and the oil film's share of the mesh damping "
+        description="Simulate paper b's campaign with the rig simulator, analyze each run as a log, calibrate E_t "
         "on two of the six cases paper b reports (1200 and 800 rpm at 20 N·m), and print the 40→80 °C RMS and SD "
         "rises of all six beside the paper's, with the 400 rpm rises the paper does not report.",
     )
@@ -39,7 +38,7 @@ def register(tsub: Any) -> None:
     c.add_argument("--seconds", type=positive_float, default=4.0, help="seconds simulated per case (default %(default)s)")
     c.add_argument("--plot", metavar="FILE", help="write a PNG of the rises beside paper b's")
     c.add_argument("--json", action="store_true", help="print the campaign as JSON on stdout")
-    cluster_options(c, "the 27 cases (each a task; the calibration runs on the twin's steady states here)")
+    cluster_options(c, "the cases (each a task: the calibration's 4 per step, then the 27)")
     c.set_defaults(func=campaign, compiles=True)
 
 
@@ -65,8 +64,8 @@ def campaign(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result)
         return 0
-    print(f"{config.id}: paper b's campaign on the twin ({result['simulator']}), {_fitted(result)} "
-          "calibrated on 1200 and 800 rpm at 20 N·m")  # fmt: skip
+    e_t = result["thermal_path"]["e_t"]
+    print(f"{config.id}: paper b's campaign on the twin, E_t = {e_t:.4g} calibrated on 1200 and 800 rpm at 20 N·m")
     print("  rpm   N·m   RMS rise: twin / paper (pp)        SD rise: twin / paper (pp)")
     for r in result["reported"]:
         mark = "  (calibration)" if r["calibration_case"] else ""
@@ -85,8 +84,7 @@ def _campaign_png(result: dict[str, Any]) -> bytes:
     from twin.plots import figure, png
 
     rows = result["reported"] + result["not_reported"]
-    labels = [f"{r['speed_rpm']:.0f} rpm\n{r['torque_nm']:.0f} N·m" + ("\n(calibration)" if r.get("calibration_case") else "")
-              for r in rows]  # fmt: skip
+    labels = [f"{r['speed_rpm']:.0f} rpm\n{r['torque_nm']:.0f} N·m" for r in rows]
     x = list(range(len(rows)))
     fig, axes = figure(1, 2, (12, 4.2), layout="constrained")
     for ax, key, name in ((axes[0, 0], "rms", "RMS"), (axes[0, 1], "sd", "SD")):
@@ -98,13 +96,9 @@ def _campaign_png(result: dict[str, Any]) -> bytes:
         ax.set_title(f"{name} rise, the twin beside paper b")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, axis="y")
-    fig.suptitle(f"paper b's campaign on the twin: {_fitted(result)} calibrated on 1200 and 800 rpm at 20 N·m")
+    e_t = result["thermal_path"]["e_t"]
+    fig.suptitle(f"paper b's campaign on the twin: E_t {e_t:.3g} calibrated on 1200 and 800 rpm at 20 N·m")
     return png(fig)
-
-
-def _fitted(result: dict[str, Any]) -> str:
-    p = result["thermal_path"]
-    return f"E_t = {p['e_t']:.3g} and film damping share = {p['film_damping_share']:.3g}"
 
 
 def run(args: argparse.Namespace) -> int:
