@@ -68,10 +68,15 @@ def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys, tmp_p
     assert all(r["rms_rise"] == pytest.approx(r["sd_rise"], abs=1e-9) for r in rows)
 
 
-def test_direction_and_ordering_hold_at_every_corner_of_the_calibration_box():
+def test_direction_holds_over_the_box_and_the_ordering_fails_at_low_e_t_with_most_film_damping():
     """Paper b §4: at 1200 and 800 rpm, 40 -> 80 degC oil, the RMS rises, and rises less at a
-    larger torque (20 > 60 > 100 N*m) -- with each of the thermal path's parameters at either end of
-    its range and at points inside the box, not at one setting."""
+    larger torque (20 > 60 > 100 N*m). On the converged loaded contact (2048 phases, 64 harmonics:
+    see the next test) the twin's rise is positive and largest at 20 N*m at every corner of the
+    calibration box and at points inside it, and 60 > 100 N*m holds at all of them but the two
+    corners with E_t at its least (0.01) and the film's share at its most (0.9), at both speeds:
+    there the oil's damping acts on the 100 N*m mesh mode (5782 Hz at 1200 rpm) through the 18th
+    mesh harmonic (5760 Hz) beside it, more than at 60 N*m (measured 1200 rpm: 26.3 / 6.0 / 9.3 %).
+    So issue 14's "ordering at any point of the ranges" does not hold on the converged contact."""
     from monitor.config import builtin_configs, load_config
     from twin.studies import thermal_study
 
@@ -82,21 +87,56 @@ def test_direction_and_ordering_hold_at_every_corner_of_the_calibration_box():
     rng = np.random.default_rng(14)  # and four points inside the box
     inside = [tuple(lo + (hi - lo) * u for (lo, hi, _), u in zip(THERMAL_RANGES.values(), rng.random(3), strict=True))
               for _ in range(4)]  # fmt: skip
+    lo_e, hi_s = THERMAL_RANGES["e_t"][0], THERMAL_RANGES["film_damping_share"][1]
     for corner in corners + inside:
-        path = ThermalPath(**dict(zip(names, corner, strict=True)))
+        point = dict(zip(names, corner, strict=True))
+        path = ThermalPath(**point)
         for speed in (1200.0, 800.0):
             rows = thermal_study(drawing, dynamics, speed_rpm=speed, torques_nm=(20.0, 60.0, 100.0),
                                  oil_temps_c=(40.0, 80.0), path=path, record_periods=16)  # fmt: skip
             rises = [r["rms_rise"] for r in rows]
-            assert 0 < rises[2] < rises[1] < rises[0], (corner, speed, rises)
+            assert min(rises) > 0 and rises[0] > max(rises[1:]), (corner, speed, rises)
+            ordered = rises[1] > rises[2]
+            assert ordered == (not (point["e_t"] == lo_e and point["film_damping_share"] == hi_s)), (corner, speed, rises)
 
 
-def test_a_fit_inside_the_ranges_brings_the_light_over_heavy_rise_within_20_percent_of_paper_b(capsys):
+def test_the_contact_linearization_is_converged_and_the_former_one_was_not():
+    """GearPairModel.linearized's defaults (2048 phases, 64 harmonics): the 1200 rpm rises at
+    E_t 0.01 and a film share of 0.9 move by less than 1 point at twice the phases and 1.5x the
+    harmonics (measured 26.48 / 5.97 / 9.28 % against 25.55 / 5.97 / 9.57 %: the engagement's steps
+    make the sampled stiffness converge as 1/phases); the former defaults (256 phases, 20
+    harmonics) were 3.5 points lower at 100 N*m (5.8 %): the harmonics near the mesh mode are
+    1e-4-1e-3 of the mean stiffness, and only fine sampling sets them."""
+    from twin.response import LINEARIZED_HARMONICS, LINEARIZED_POINTS
+    from twin.stiffness import iso10300_stiffness
+    from twin.studies import loaded_pair
+    from twin.thermal import thermal_vibration_table
+
+    config, drawing, dynamics, expansion = _rig_twin_parts()
+    path = config.thermal.with_values(e_t=0.01, film_damping_share=0.9)
+    k_ref = iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
+    rises = {}
+    for points, harmonics in ((LINEARIZED_POINTS, LINEARIZED_HARMONICS), (2 * LINEARIZED_POINTS, 96), (256, 20)):
+        pairs = {tq: loaded_pair(drawing, dynamics, gear_torque_nm=tq * drawing.ratio, te_um=0.0).linearized(
+            harmonics=harmonics, points=points) for tq in (20.0, 60.0, 100.0)}  # fmt: skip
+        rows = thermal_vibration_table(pairs.__getitem__, reference_stiffness_n_m=k_ref, speed_rpm=1200.0,
+                                       pinion_torques_nm=(20.0, 60.0, 100.0), body_temps_c=(42.0, 82.0),
+                                       oil_temps_c=(40.0, 80.0), path=path, expansion_per_k=expansion,
+                                       record_periods=4)  # fmt: skip
+        rises[points] = np.array([100 * r["rms_rise"] for r in rows])
+    assert np.max(np.abs(rises[LINEARIZED_POINTS] - rises[2 * LINEARIZED_POINTS])) < 1.0
+    assert rises[LINEARIZED_POINTS][2] - rises[256][2] > 2.5
+
+
+def test_the_ratio_fit_reaches_paper_b_only_where_the_ordering_fails(capsys):
     """Paper b §4, RMS, oil 40 -> 80 degC: 24.3 % at 20 N*m and 4.33 % at 100 N*m at 1200 rpm (a
     ratio of 5.61), 17.54 % and 3.04 % at 800 rpm (5.77). ``twin thermal --fit-ratio`` moves E_t and
-    the oil film's damping share inside their ranges to the 1200 rpm ratio; the same path then
-    predicts 800 rpm. Without the film's damping (share 0, the same E_t) the ratio falls back under
-    80 % of 5.61: the viscosity's fall is what makes the rise steep in the load."""
+    the oil film's damping share inside their ranges to the 1200 rpm ratio and reaches it (measured
+    5.62 at E_t 0.046 and share 0.9), but there the 100 N*m rise exceeds the 60 N*m one (12.2 against
+    11.4 %) and the 20 N*m rise is 68.7 %, 2.8x paper b's; the same path gives 3.24 at 800 rpm, 44 %
+    under paper b's 5.77. Without the film's damping (share 0, the same E_t) the 1200 rpm ratio is
+    3.90. Measured on the converged contact; issue 14's fit (5.07 at E_t 0.01, share 0.9, with the
+    ordering) was the former, unconverged linearization's."""
     from monitor.cli import main
 
     paper_1200, paper_800 = 24.3 / 4.33, 17.54 / 3.04
@@ -116,10 +156,10 @@ def test_a_fit_inside_the_ranges_brings_the_light_over_heavy_rise_within_20_perc
     assert fit["ratio"] == pytest.approx(paper_1200, rel=0.2)
     assert ratio(fitted) == pytest.approx(paper_1200, rel=0.2)  # the table at the fitted path
     rises = [r["rms_rise"] for r in fitted["rows"]]
-    assert rises[0] > rises[1] > rises[2] > 0
+    assert rises[0] > 2 * 0.243 and rises[2] > rises[1] > 0  # paper b: 24.3 > 8.99 > 4.33 %
     e_t, share = f"{fit['e_t']:.6g}", f"{fit['film_damping_share']:.6g}"
     at_800 = thermal("--speed-rpm", "800", "--e-t", e_t, "--film-damping-share", share)
-    assert ratio(at_800) == pytest.approx(paper_800, rel=0.2)
+    assert ratio(at_800) < 0.8 * paper_800
     assert ratio(thermal("--e-t", e_t, "--film-damping-share", "0")) < 0.8 * paper_1200
     assert main(["twin", "thermal", "--fit-ratio", "5.6", "--e-t", "0.02"]) == 2  # the fit sets E_t itself
     assert "leave out" in capsys.readouterr().err
@@ -225,3 +265,11 @@ def test_simulated_rig_rms_and_sd_rise_with_oil_temperature_less_at_higher_torqu
         rises[torque] = (stats[1][0] / stats[0][0] - 1, stats[1][1] / stats[0][1] - 1)
     for k in (0, 1):  # RMS and SD
         assert rises[20.0][k] > rises[60.0][k] > rises[100.0][k] > 0
+
+
+def _rig_twin_parts():
+    from monitor.config import builtin_configs, load_config
+
+    config = load_config(builtin_configs()["scuffing-rig"])
+    drawing, material, _, dynamics = config.twin_parts()
+    return config, drawing, dynamics, material.thermal_expansion_per_k

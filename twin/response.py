@@ -46,6 +46,10 @@ __all__ = [
     "steady_state",
 ]
 
+# GearPairModel.linearized's Fourier series of the loaded contact's stiffness (its docstring)
+LINEARIZED_HARMONICS = 64
+LINEARIZED_POINTS = 2048
+
 
 @dataclass(frozen=True, slots=True)
 class MeshExcitation:
@@ -169,12 +173,19 @@ class GearPairModel:
         ex = MeshExcitation(te_amplitude_m=te_amplitude_m)
         return cls(lin, ex, load_torque_nm=load_torque_nm, backlash_m=backlash_m, contact=contact)
 
-    def linearized(self, *, harmonics: int = 20, points: int = 256) -> GearPairModel:
+    def linearized(self, *, harmonics: int = LINEARIZED_HARMONICS, points: int = LINEARIZED_POINTS) -> GearPairModel:
         """The pair with its loaded tooth contact replaced by the time-varying stiffness that contact
         has at the static load (:meth:`ToothContact.loaded`, Fourier series to `harmonics`):
         k(phi) = k_m (1 + sum_l a_l cos(l phi + Phi_l)), the state-dependent engagement frozen at
         the static deflection -- paper b's way of putting a computed stiffness into the dynamic
-        model. The manufacturing transmission error is kept."""
+        model. The manufacturing transmission error is kept.
+
+        The defaults are converged for what excites the mesh mode: its harmonics (orders 14-18 at
+        1200 rpm, 22-27 at 800, 44-55 at 400 for the scuffing rig) are 1e-4-1e-3 of k_m, and the
+        engagement's steps (the sampled stiffness converges as 1/points) put them within 5-10 % only
+        from about 2048 phases; 64 harmonics reach the mode at 400 rpm. `twin thermal`'s rises move
+        by under 1 point at twice the phases; at the former 256 phases and 20 harmonics the
+        harmonics were off by up to 80 % and the rises by up to 3.5 points (tested)."""
         if self.contact is None:
             return self
         _, stiffness, _ = self.contact.loaded(self.static_mesh_force_n, points=points)

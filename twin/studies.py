@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -343,13 +344,21 @@ def runup_study(
     return ResponseStudy(report, r, r.housing_acceleration(model), None)
 
 
+@lru_cache(maxsize=32)
+def _linearized_contact(drawing: GearDrawing, dynamics: DynamicsSpec, pinion_torque_nm: float) -> GearPairModel:
+    # about 1 s a pair at the converged 2048 phases: the fits and the ordering checks ask for the
+    # same few torques many times
+    return loaded_pair(drawing, dynamics, gear_torque_nm=pinion_torque_nm * drawing.ratio, te_um=0.0).linearized()
+
+
 def _thermal_pairs(drawing: GearDrawing, dynamics: DynamicsSpec) -> tuple[Any, float]:
     """What the thermal studies run: the pair's loaded tooth contact at a pinion torque, without a
-    manufacturing error, and the thermal path's reference stiffness k_e."""
+    manufacturing error, linearized at its static load (:meth:`GearPairModel.linearized`), and the
+    thermal path's reference stiffness k_e."""
     from .stiffness import iso10300_stiffness
 
     def pair_at(pinion_torque_nm: float) -> GearPairModel:
-        return loaded_pair(drawing, dynamics, gear_torque_nm=pinion_torque_nm * drawing.ratio, te_um=0.0)
+        return _linearized_contact(drawing, dynamics, float(pinion_torque_nm))
 
     return pair_at, iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
 
