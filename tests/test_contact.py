@@ -8,6 +8,8 @@ ripple there)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,39 @@ def test_compiled_gaps_equal_the_numpy_reference():
         kc, gc = np.empty(tc.size), np.empty(tc.size)
         contact_gaps(u, tc.params(), kc, gc)
         assert np.allclose(k, kc, rtol=1e-15) and np.allclose(g, gc, rtol=1e-12, atol=1e-18)
+
+
+def test_the_exact_stiffness_series_is_the_rectangles_transform_and_the_limit_of_the_samples():
+    """ToothContact.stiffness_series against an analytic oracle: without relief, crowning or pitch
+    error and under a vanishing load only the slice-pairs on the path of contact carry, so each
+    slice (phase offset phi = eps_beta z) contributes a periodic rectangle of width eps_alpha, whose
+    transform is k_s e^{-2 pi i h phi} (1 - e^{-2 pi i h eps_alpha}) / (2 pi i h) (c_0 = k_s
+    eps_alpha). Under a real load (the helical type at 2 kN, extended contact engaged) the FFT of
+    `loaded`'s samples converges to the series as 1/samples: 256, 2048 and 16384 samples miss it by
+    8e-4, 1.3e-4 and 1.2e-5 of c_0 at worst over 40 harmonics."""
+    tc = ToothContact(profile_ratio=1.37, face_ratio=1.21, base_pitch_m=0.0118, single_stiffness_n_m=1.4e9,
+                      approach_radius_m=0.012, recess_radius_m=0.02, slices=24)  # fmt: skip
+    h = np.arange(1, 41)
+    k_s = tc.single_stiffness_n_m / tc.slices
+    phi = tc.face_ratio * (np.arange(tc.slices) + 0.5) / tc.slices
+    oracle = (
+        k_s
+        * np.exp(-2j * np.pi * np.outer(h, phi)).sum(axis=1)
+        * (1 - np.exp(-2j * np.pi * h * tc.profile_ratio))
+        / (2j * np.pi * h)
+    )
+    c = tc.stiffness_series(1e-6, 40)
+    # the vanishing load still engages a sliver (~1e-7 of a pitch) of extended contact at each end
+    assert c[0].real == pytest.approx(k_s * tc.slices * tc.profile_ratio, rel=1e-5)
+    assert np.max(np.abs(c[1:] - oracle)) < 1e-6 * abs(c[0])
+    loaded = dataclasses.replace(tc, tip_relief_m=1e-5, lead_crowning_m=5e-6)
+    c = loaded.stiffness_series(2000.0, 40)
+    errors = []
+    for points in (256, 2048, 16384):
+        _, stiffness, _ = loaded.loaded(2000.0, points=points)
+        errors.append(float(np.max(np.abs(np.fft.rfft(stiffness)[:41] / points - c))))
+    # measured 8.1e-4, 1.3e-4, 1.2e-5 of c_0: as 1/samples, the engagement's steps
+    assert errors[0] > 4 * errors[1] > 16 * errors[2] and errors[2] < 3e-5 * abs(c[0])
 
 
 def test_spur_load_sharing_one_pair_then_two():

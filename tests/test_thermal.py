@@ -68,46 +68,51 @@ def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys, tmp_p
     assert all(r["rms_rise"] == pytest.approx(r["sd_rise"], abs=1e-9) for r in rows)
 
 
-def test_direction_holds_over_the_box_and_the_ordering_fails_at_low_e_t_with_most_film_damping():
+def test_direction_holds_over_the_box_and_the_ordering_fails_where_the_film_damping_outweighs_e_t():
     """Paper b §4: at 1200 and 800 rpm, 40 -> 80 degC oil, the RMS rises, and rises less at a
-    larger torque (20 > 60 > 100 N*m). On the converged loaded contact (2048 phases, 64 harmonics:
-    see the next test) the twin's rise is positive and largest at 20 N*m at every corner of the
-    calibration box and at points inside it, and 60 > 100 N*m holds at all of them but the two
-    corners with E_t at its least (0.01) and the film's share at its most (0.9), at both speeds:
+    larger torque (20 > 60 > 100 N*m). The twin (exact loaded-contact series) rises, and most at
+    20 N*m, at all eight corners of the calibration box and on a 4 x 4 grid of E_t and the film's
+    share. Paper b's full ordering holds without the film's damping (share 0, paper b's law alone)
+    and at E_t = 0.15, but fails where the share is large against E_t -- at 1200 rpm from a share
+    of 0.3 at E_t 0.01, 0.6 at 0.03, 0.9 at 0.08 (measured on a 7 x 7 grid: docs/twin-thermal.md):
     there the oil's damping acts on the 100 N*m mesh mode (5782 Hz at 1200 rpm) through the 18th
-    mesh harmonic (5760 Hz) beside it, more than at 60 N*m (measured 1200 rpm: 26.3 / 6.0 / 9.3 %).
-    So issue 14's "ordering at any point of the ranges" does not hold on the converged contact."""
+    mesh harmonic (5760 Hz) beside it, more than on the 60 N*m one (1200 rpm at E_t 0.01, share
+    0.9: 25.2 / 5.9 / 9.5 %). So issue 14's "ordering at any point of the ranges" does not hold."""
     from monitor.config import builtin_configs, load_config
     from twin.studies import thermal_study
 
     cfg = load_config(builtin_configs()["scuffing-rig"])
     drawing, _, _, dynamics = cfg.twin_parts()
     names = list(THERMAL_RANGES)
-    corners = list(itertools.product(*((THERMAL_RANGES[n][0], THERMAL_RANGES[n][1]) for n in names)))
-    rng = np.random.default_rng(14)  # and four points inside the box
-    inside = [tuple(lo + (hi - lo) * u for (lo, hi, _), u in zip(THERMAL_RANGES.values(), rng.random(3), strict=True))
-              for _ in range(4)]  # fmt: skip
-    lo_e, hi_s = THERMAL_RANGES["e_t"][0], THERMAL_RANGES["film_damping_share"][1]
-    for corner in corners + inside:
-        point = dict(zip(names, corner, strict=True))
-        path = ThermalPath(**point)
+    corners = [dict(zip(names, c, strict=True))
+               for c in itertools.product(*((THERMAL_RANGES[n][0], THERMAL_RANGES[n][1]) for n in names))]  # fmt: skip
+    grid = [
+        {"e_t": e, "film_damping_share": sh, "setup_temp_c": 20.0}
+        for e in (0.01, 0.03, 0.08, 0.15)
+        for sh in (0.0, 0.3, 0.6, 0.9)
+    ]
+    ordered = {}
+    for point in corners + grid:
         for speed in (1200.0, 800.0):
             rows = thermal_study(drawing, dynamics, speed_rpm=speed, torques_nm=(20.0, 60.0, 100.0),
-                                 oil_temps_c=(40.0, 80.0), path=path, record_periods=16)  # fmt: skip
+                                 oil_temps_c=(40.0, 80.0), path=ThermalPath(**point), record_periods=8)  # fmt: skip
             rises = [r["rms_rise"] for r in rows]
-            assert min(rises) > 0 and rises[0] > max(rises[1:]), (corner, speed, rises)
-            ordered = rises[1] > rises[2]
-            assert ordered == (not (point["e_t"] == lo_e and point["film_damping_share"] == hi_s)), (corner, speed, rises)
+            assert min(rises) > 0 and rises[0] > max(rises[1:]), (point, speed, rises)
+            ordered[point["e_t"], point["film_damping_share"], point["setup_temp_c"], speed] = rises[1] > rises[2]
+    for (e_t, share, _, speed), ok in ordered.items():
+        if share == 0.0 or e_t == 0.15:
+            assert ok, (e_t, share, speed)
+    for e_t, share in ((0.01, 0.3), (0.01, 0.9), (0.03, 0.6), (0.03, 0.9), (0.08, 0.9)):
+        assert not ordered[e_t, share, 20.0, 1200.0], (e_t, share)
 
 
-def test_the_contact_linearization_is_converged_and_the_former_one_was_not():
-    """GearPairModel.linearized's defaults (2048 phases, 64 harmonics): the 1200 rpm rises at
-    E_t 0.01 and a film share of 0.9 move by less than 1 point at twice the phases and 1.5x the
-    harmonics (measured 26.48 / 5.97 / 9.28 % against 25.55 / 5.97 / 9.57 %: the engagement's steps
-    make the sampled stiffness converge as 1/phases); the former defaults (256 phases, 20
-    harmonics) were 3.5 points lower at 100 N*m (5.8 %): the harmonics near the mesh mode are
-    1e-4-1e-3 of the mean stiffness, and only fine sampling sets them."""
-    from twin.response import LINEARIZED_HARMONICS, LINEARIZED_POINTS
+def test_the_contact_linearization_is_exact_and_the_former_one_was_not():
+    """GearPairModel.linearized (the exact series of the loaded stiffness, 64 harmonics;
+    tests/test_contact.py holds the series to its oracle): the 1200 rpm rises at E_t 0.01 and a
+    film share of 0.9 are within 0.5 point of an FFT of 16384 samples (the 1/samples limit); the
+    former linearization (an FFT of 256 samples, 20 harmonics) was 3.5 points lower at 100 N*m
+    (5.8 against 9.3 %): the harmonics near the mesh mode are 1e-4-1e-3 of the mean stiffness,
+    and the sampled engagement steps set them only at fine sampling."""
     from twin.stiffness import iso10300_stiffness
     from twin.studies import loaded_pair
     from twin.thermal import thermal_vibration_table
@@ -115,28 +120,28 @@ def test_the_contact_linearization_is_converged_and_the_former_one_was_not():
     config, drawing, dynamics, expansion = _rig_twin_parts()
     path = config.thermal.with_values(e_t=0.01, film_damping_share=0.9)
     k_ref = iso10300_stiffness(drawing.bevel_geometry()).mesh_stiffness_n_m
+    contact = {tq: loaded_pair(drawing, dynamics, gear_torque_nm=tq * drawing.ratio, te_um=0.0) for tq in (20.0, 60.0, 100.0)}
     rises = {}
-    for points, harmonics in ((LINEARIZED_POINTS, LINEARIZED_HARMONICS), (2 * LINEARIZED_POINTS, 96), (256, 20)):
-        pairs = {tq: loaded_pair(drawing, dynamics, gear_torque_nm=tq * drawing.ratio, te_um=0.0).linearized(
-            harmonics=harmonics, points=points) for tq in (20.0, 60.0, 100.0)}  # fmt: skip
+    for name, kw in (("exact", {}), ("16384", {"points": 16384}), ("former", {"points": 256, "harmonics": 20})):
+        pairs = {tq: pair.linearized(**kw) for tq, pair in contact.items()}
         rows = thermal_vibration_table(pairs.__getitem__, reference_stiffness_n_m=k_ref, speed_rpm=1200.0,
                                        pinion_torques_nm=(20.0, 60.0, 100.0), body_temps_c=(42.0, 82.0),
                                        oil_temps_c=(40.0, 80.0), path=path, expansion_per_k=expansion,
                                        record_periods=4)  # fmt: skip
-        rises[points] = np.array([100 * r["rms_rise"] for r in rows])
-    assert np.max(np.abs(rises[LINEARIZED_POINTS] - rises[2 * LINEARIZED_POINTS])) < 1.0
-    assert rises[LINEARIZED_POINTS][2] - rises[256][2] > 2.5
+        rises[name] = np.array([100 * r["rms_rise"] for r in rows])
+    assert np.max(np.abs(rises["exact"] - rises["16384"])) < 0.5
+    assert rises["exact"][2] - rises["former"][2] > 2.5
 
 
 def test_the_ratio_fit_reaches_paper_b_only_where_the_ordering_fails(capsys):
     """Paper b §4, RMS, oil 40 -> 80 degC: 24.3 % at 20 N*m and 4.33 % at 100 N*m at 1200 rpm (a
     ratio of 5.61), 17.54 % and 3.04 % at 800 rpm (5.77). ``twin thermal --fit-ratio`` moves E_t and
-    the oil film's damping share inside their ranges to the 1200 rpm ratio and reaches it (measured
-    5.62 at E_t 0.046 and share 0.9), but there the 100 N*m rise exceeds the 60 N*m one (12.2 against
-    11.4 %) and the 20 N*m rise is 68.7 %, 2.8x paper b's; the same path gives 3.24 at 800 rpm, 44 %
-    under paper b's 5.77. Without the film's damping (share 0, the same E_t) the 1200 rpm ratio is
-    3.90. Measured on the converged contact; issue 14's fit (5.07 at E_t 0.01, share 0.9, with the
-    ordering) was the former, unconverged linearization's."""
+    the oil film's damping share inside their ranges to the 1200 rpm ratio and comes within 20 %
+    (measured 5.54 at E_t 0.049 and share 0.9), but there the 100 N*m rise exceeds the 60 N*m one
+    (12.7 against 11.5 %) and the 20 N*m rise is 70.2 %, 2.9x paper b's; the same path gives 3.39
+    at 800 rpm, 41 % under paper b's 5.77. Without the film's damping (share 0, the same E_t) the
+    1200 rpm ratio is 3.91. Issue 14's fit (5.07 at E_t 0.01, share 0.9, with the ordering) was
+    the former, unconverged linearization's."""
     from monitor.cli import main
 
     paper_1200, paper_800 = 24.3 / 4.33, 17.54 / 3.04

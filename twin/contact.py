@@ -251,6 +251,54 @@ class ToothContact:
             pairs[i] = np.count_nonzero(on) / self.slices
         return delta, stiff, pairs
 
+    def engaged(self, force_n: float, u: np.ndarray) -> np.ndarray:
+        """How many slice-pairs carry `force_n` at each phase of `u`: :meth:`loaded`'s count (times
+        ``slices``), all rows at once. Every slice spring is c'/slices, so the first n sorted gaps
+        carry the force when delta_n = (F / k_slice + sum of those n gaps) / n does not reach the
+        next gap (:func:`_carrying`'s rule)."""
+        _, g = self.table(np.asarray(u, dtype=np.float64))
+        gs = np.sort(g, axis=1)
+        n = np.arange(1, gs.shape[1] + 1)
+        delta = (force_n * self.slices / self.single_stiffness_n_m + np.cumsum(gs, axis=1)) / n
+        nxt = np.concatenate([gs[:, 1:], np.full((len(gs), 1), np.inf)], axis=1)
+        counts: np.ndarray = np.argmax(delta <= nxt, axis=1) + 1
+        return counts
+
+    def stiffness_series(self, force_n: float, harmonics: int, *, samples: int = 1024, tol: float = 1e-11) -> np.ndarray:
+        """The exact complex Fourier coefficients c_0..c_harmonics of the loaded mesh stiffness over
+        one mesh period (c_h = integral of k(u) e^{-2 pi i h u} du, u in periods; the convention of
+        ``rfft / points`` of :meth:`loaded`'s samples, which it is the limit of). k(u) is
+        piecewise constant: c'/slices times :meth:`engaged`, which steps when a slice-pair engages or
+        leaves. The steps are found on `samples` phases and each located by bisection to `tol`;
+        then c_0 = k_s (n(0) + sum_e dn_e (1 - u_e)) and c_h = k_s sum_e dn_e e^{-2 pi i h u_e} /
+        (2 pi i h) exactly. Two steps closer than 1/samples that cancel are not seen."""
+        k_s = self.single_stiffness_n_m / self.slices
+        u = np.arange(samples) / samples
+        n = self.engaged(force_n, u)
+        after = np.roll(n, -1)
+        idx = np.nonzero(n != after)[0]
+        lo, hi = u[idx], u[idx] + 1.0 / samples  # value(lo) == n_lo, value(hi) == end
+        n_lo, end = n[idx], after[idx]
+        events_u, events_dn = [], []
+        while len(lo):
+            a, b = lo.copy(), hi.copy()
+            while float(np.max(b - a)) > tol:  # value(a) == n_lo, value(b) != n_lo
+                mid = 0.5 * (a + b)
+                same = self.engaged(force_n, np.mod(mid, 1.0)) == n_lo
+                a, b = np.where(same, mid, a), np.where(same, b, mid)
+            n_b = self.engaged(force_n, np.mod(b, 1.0))
+            events_u.append(np.mod(b, 1.0))
+            events_dn.append(n_b - n_lo)
+            more = n_b != end  # a second step inside the same sample interval
+            lo, hi, n_lo, end = b[more], hi[more], n_b[more], end[more]
+        ue = np.concatenate(events_u) if events_u else np.zeros(0)
+        dn = np.concatenate(events_dn).astype(np.float64) if events_dn else np.zeros(0)
+        c = np.empty(harmonics + 1, dtype=np.complex128)
+        c[0] = k_s * (float(n[0]) + float(np.sum(dn * (1.0 - ue))))
+        h = np.arange(1, harmonics + 1)
+        c[1:] = k_s * np.exp(-2j * np.pi * np.outer(h, ue)) @ dn / (2j * np.pi * h)
+        return c
+
 
 def _carrying(force_n: float, k: np.ndarray, g: np.ndarray) -> float:
     """The deflection at which the springs `k` behind the gaps `g` carry `force_n`."""

@@ -48,7 +48,6 @@ __all__ = [
 
 # GearPairModel.linearized's Fourier series of the loaded contact's stiffness (its docstring)
 LINEARIZED_HARMONICS = 64
-LINEARIZED_POINTS = 2048
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,25 +172,30 @@ class GearPairModel:
         ex = MeshExcitation(te_amplitude_m=te_amplitude_m)
         return cls(lin, ex, load_torque_nm=load_torque_nm, backlash_m=backlash_m, contact=contact)
 
-    def linearized(self, *, harmonics: int = LINEARIZED_HARMONICS, points: int = LINEARIZED_POINTS) -> GearPairModel:
+    def linearized(self, *, harmonics: int = LINEARIZED_HARMONICS, points: int | None = None) -> GearPairModel:
         """The pair with its loaded tooth contact replaced by the time-varying stiffness that contact
-        has at the static load (:meth:`ToothContact.loaded`, Fourier series to `harmonics`):
+        has at the static load, as a Fourier series to `harmonics`:
         k(phi) = k_m (1 + sum_l a_l cos(l phi + Phi_l)), the state-dependent engagement frozen at
         the static deflection -- paper b's way of putting a computed stiffness into the dynamic
         model. The manufacturing transmission error is kept.
 
-        The defaults are converged for what excites the mesh mode: its harmonics (orders 14-18 at
-        1200 rpm, 22-27 at 800, 44-55 at 400 for the scuffing rig) are 1e-4-1e-3 of k_m, and the
-        engagement's steps (the sampled stiffness converges as 1/points) put them within 5-10 % only
-        from about 2048 phases; 64 harmonics reach the mode at 400 rpm. `twin thermal`'s rises move
-        by under 1 point at twice the phases; at the former 256 phases and 20 harmonics the
-        harmonics were off by up to 80 % and the rises by up to 3.5 points (tested)."""
+        The series is the exact transform of the piecewise-constant loaded stiffness
+        (:meth:`ToothContact.stiffness_series`: every engagement step located, then integrated).
+        What excites the mesh mode are harmonics of 1e-4-1e-3 of k_m (orders 14-18 at 1200 rpm,
+        22-27 at 800, 44-55 at 400 for the scuffing rig; 64 reach the mode at 400 rpm), and an FFT
+        of `points` samples (given `points`, the former way) converges to them only as 1/points:
+        at 2048 samples within 5-10 %, at the former default of 256 (with 20 harmonics) off by up
+        to 80 %, which moved `twin thermal`'s rises by up to 3.5 points (tested)."""
         if self.contact is None:
             return self
-        _, stiffness, _ = self.contact.loaded(self.static_mesh_force_n, points=points)
-        c = np.fft.rfft(stiffness) / points
+        if points is None:
+            c = self.contact.stiffness_series(self.static_mesh_force_n, harmonics)
+            h = np.arange(1, harmonics + 1)
+        else:
+            _, stiffness, _ = self.contact.loaded(self.static_mesh_force_n, points=points)
+            c = np.fft.rfft(stiffness) / points
+            h = np.arange(1, min(harmonics, points // 2 - 1) + 1)
         k_m = float(c[0].real)
-        h = np.arange(1, min(harmonics, points // 2 - 1) + 1)
         ex = dataclasses.replace(
             self.excitation,
             stiffness_ratios=tuple((2.0 * np.abs(c[h]) / k_m).tolist()),

@@ -346,8 +346,7 @@ def runup_study(
 
 @lru_cache(maxsize=32)
 def _linearized_contact(drawing: GearDrawing, dynamics: DynamicsSpec, pinion_torque_nm: float) -> GearPairModel:
-    # about 1 s a pair at the converged 2048 phases: the fits and the ordering checks ask for the
-    # same few torques many times
+    # the fits and the ordering checks ask for the same few torques many times
     return loaded_pair(drawing, dynamics, gear_torque_nm=pinion_torque_nm * drawing.ratio, te_um=0.0).linearized()
 
 
