@@ -61,7 +61,7 @@ def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys, tmp_p
     rises = [r["rms_rise"] for r in rows]
     assert [r["pinion_torque_nm"] for r in rows] == [20.0, 60.0, 100.0]  # the rig's test torques (pinion)
     assert [r["gear_torque_nm"] for r in rows] == pytest.approx([20 * 27 / 16, 60 * 27 / 16, 100 * 27 / 16])
-    assert all(x > 0 for x in rises) and rises[0] > rises[1] > rises[2]
+    assert all(x > 0 for x in rises) and rises[0] > rises[1] > rises[2] and report["rises_fall_with_torque"]
     assert all(r["mesh_mode_hot_hz"] < r["mesh_mode_cold_hz"] for r in rows)  # the mesh mode falls with heat
     # the shipped rig's accelerometer is AC-coupled (IEPE): its RMS is its SD, and the twin follows
     # paper b's SD column
@@ -162,6 +162,7 @@ def test_the_ratio_fit_reaches_paper_b_only_where_the_ordering_fails(capsys):
     assert ratio(fitted) == pytest.approx(paper_1200, rel=0.2)  # the table at the fitted path
     rises = [r["rms_rise"] for r in fitted["rows"]]
     assert rises[0] > 2 * 0.243 and rises[2] > rises[1] > 0  # paper b: 24.3 > 8.99 > 4.33 %
+    assert fitted["rises_fall_with_torque"] is False
     e_t, share = f"{fit['e_t']:.6g}", f"{fit['film_damping_share']:.6g}"
     at_800 = thermal("--speed-rpm", "800", "--e-t", e_t, "--film-damping-share", share)
     assert ratio(at_800) < 0.8 * paper_800

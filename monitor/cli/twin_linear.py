@@ -302,6 +302,7 @@ def runup(args: argparse.Namespace) -> int:
 
 def thermal(args: argparse.Namespace) -> int:
     import dataclasses
+    import itertools
 
     from twin.studies import thermal_fit, thermal_study
 
@@ -337,7 +338,8 @@ def thermal(args: argparse.Namespace) -> int:
         torques_nm=pinion_torques, chain=accels[0].chain() if accels else None, expansion_per_k=material.thermal_expansion_per_k,
     )  # fmt: skip
     report = {"gearbox": config.id, "speed_rpm": args.speed_rpm, "oil_temp_c": list(args.oil_temp_c),
-              "thermal_path": dataclasses.asdict(path), "fit": fit, "rows": rows}  # fmt: skip
+              "thermal_path": dataclasses.asdict(path), "fit": fit, "rows": rows,
+              "rises_fall_with_torque": all(a["rms_rise"] > b["rms_rise"] for a, b in itertools.pairwise(rows))}  # fmt: skip
     if args.plot:
         from twin.plots import thermal_png
 
@@ -376,3 +378,6 @@ def _print_thermal(gearbox_id: str, args: argparse.Namespace, report: dict[str, 
             f"{r['k_mesh_hot_n_m'] / 1e6:6.1f}        {r['mesh_mode_cold_hz']:6.0f} -> {r['mesh_mode_hot_hz']:6.0f}   "
             f"{100 * r['rms_rise']:8.2f} % / {pr:>8}    {100 * r['sd_rise']:8.2f} % / {ps:>8}"
         )
+    if not report["rises_fall_with_torque"]:
+        print("  note: the rise does not fall with the torque here as paper b's does: the oil film's damping outweighs "
+              "E_t's softening (docs/twin-thermal.md has the map)")  # fmt: skip
