@@ -78,11 +78,9 @@ def test_direction_holds_over_the_box_and_the_ordering_fails_where_the_film_damp
     there the oil's damping acts on the 100 N*m mesh mode (5782 Hz at 1200 rpm) through the 18th
     mesh harmonic (5760 Hz) beside it, more than on the 60 N*m one (1200 rpm at E_t 0.01, share
     0.9: 25.2 / 5.9 / 9.5 %). So issue 14's "ordering at any point of the ranges" does not hold."""
-    from monitor.config import builtin_configs, load_config
     from twin.studies import thermal_study
 
-    cfg = load_config(builtin_configs()["scuffing-rig"])
-    drawing, _, _, dynamics = cfg.twin_parts()
+    _, drawing, dynamics, _ = _rig_twin_parts()
     names = list(THERMAL_RANGES)
     corners = [dict(zip(names, c, strict=True))
                for c in itertools.product(*((THERMAL_RANGES[n][0], THERMAL_RANGES[n][1]) for n in names))]  # fmt: skip

@@ -236,33 +236,32 @@ class ToothContact:
     def deflection(self, force_n: float, u: float) -> float:
         """The mesh deflection delta that carries `force_n` at phase `u` (F is piecewise linear and
         increasing in delta: solved exactly between its breakpoints)."""
-        return _carrying(force_n, *self.gaps(u))
+        return float(self._carried(force_n, np.array([float(u)]))[0][0])
 
     def loaded(self, force_n: float, points: int = 256) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Over one mesh period (`points` phases u): the loaded deflection delta(u) (its variation is
         the loaded transmission error), the mesh stiffness dF/d delta there, and the number of
         tooth pairs in contact (slice-pairs engaged / slices)."""
-        delta, stiff, pairs = np.empty(points), np.empty(points), np.empty(points)
-        for i in range(points):
-            k, g = self.gaps(i / points)
-            delta[i] = _carrying(force_n, k, g)
-            on = g < delta[i]
-            stiff[i] = float(np.sum(k[on]))
-            pairs[i] = np.count_nonzero(on) / self.slices
-        return delta, stiff, pairs
+        delta, counts = self._carried(force_n, np.arange(points) / points)
+        return delta, counts * (self.single_stiffness_n_m / self.slices), counts / self.slices
 
     def engaged(self, force_n: float, u: np.ndarray) -> np.ndarray:
-        """How many slice-pairs carry `force_n` at each phase of `u`: :meth:`loaded`'s count (times
-        ``slices``), all rows at once. Every slice spring is c'/slices, so the first n sorted gaps
-        carry the force when delta_n = (F / k_slice + sum of those n gaps) / n does not reach the
-        next gap (:func:`_carrying`'s rule)."""
-        _, g = self.table(np.asarray(u, dtype=np.float64))
+        """How many slice-pairs carry `force_n` at each phase of `u` (:meth:`loaded`'s count times
+        ``slices``)."""
+        return self._carried(force_n, np.asarray(u, dtype=np.float64))[1]
+
+    def _carried(self, force_n: float, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(deflection, slice-pairs carrying) at each phase of `u`, all rows at once. Every slice
+        spring is k_s = c'/slices, so with the gaps sorted the first n carry `force_n` at
+        delta_n = (F / k_s + the sum of those n gaps) / n, the first n whose delta_n does not reach
+        the next gap (the force is piecewise linear and increasing in delta)."""
+        _, g = self.table(u)
         gs = np.sort(g, axis=1)
         n = np.arange(1, gs.shape[1] + 1)
         delta = (force_n * self.slices / self.single_stiffness_n_m + np.cumsum(gs, axis=1)) / n
         nxt = np.concatenate([gs[:, 1:], np.full((len(gs), 1), np.inf)], axis=1)
-        counts: np.ndarray = np.argmax(delta <= nxt, axis=1) + 1
-        return counts
+        first = np.argmax(delta <= nxt, axis=1)
+        return delta[np.arange(len(gs)), first], first + 1
 
     def stiffness_series(self, force_n: float, harmonics: int, *, samples: int = 1024, tol: float = 1e-11) -> np.ndarray:
         """The exact complex Fourier coefficients c_0..c_harmonics of the loaded mesh stiffness over
@@ -298,14 +297,3 @@ class ToothContact:
         h = np.arange(1, harmonics + 1)
         c[1:] = k_s * np.exp(-2j * np.pi * np.outer(h, ue)) @ dn / (2j * np.pi * h)
         return c
-
-
-def _carrying(force_n: float, k: np.ndarray, g: np.ndarray) -> float:
-    """The deflection at which the springs `k` behind the gaps `g` carry `force_n`."""
-    order = np.argsort(g)
-    gs, ks = g[order], k[order]
-    for n in range(1, len(gs) + 1):
-        delta = (force_n + float(np.sum(ks[:n] * gs[:n]))) / float(np.sum(ks[:n]))
-        if n == len(gs) or delta <= gs[n]:
-            return delta
-    raise AssertionError("unreachable")
