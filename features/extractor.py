@@ -14,6 +14,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from ._kernels import window_moments
 from .errors import FeaturesError
@@ -186,7 +187,7 @@ class SpectrumSummary:
     """Spectra kept for the report: the mean amplitude spectrum and a coarse spectrogram."""
 
     freq_hz: np.ndarray
-    sum_amplitude: np.ndarray
+    sum_amplitude: npt.NDArray[np.float64]
     count: int = 0
     max_bins: int = 1024
     spectrogram_db: list[np.ndarray] = field(default_factory=list)
@@ -243,7 +244,7 @@ class _TachState:
     pulses_per_rev: int
     next_index: int = 0  # absolute index of the sample after the last one seen
     last: float | None = None  # that sample, for an edge across two blocks
-    edges_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    edges_s: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     end_ns: int = 0  # time of the last sample seen
     gaps: int = 0
 

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from numpy.typing import ArrayLike
 
 from ._kernels import spectral_lines
@@ -38,7 +39,7 @@ class SpeedEstimate:
     """Shaft speed against time, with a confidence per value (0..1)."""
 
     time_s: np.ndarray
-    speed_rad_s: np.ndarray
+    speed_rad_s: npt.NDArray[np.float64]
     confidence: np.ndarray
 
     @property
@@ -46,7 +47,7 @@ class SpeedEstimate:
         return self.speed_rad_s * 30.0 / math.pi
 
 
-def rising_edges(x: np.ndarray, threshold: float, first_index: int = 0, previous: float | None = None) -> np.ndarray:
+def rising_edges(x: np.ndarray, threshold: float, first_index: int = 0, previous: float | None = None) -> npt.NDArray[np.float64]:
     """Fractional sample indices of the rising crossings of `threshold` in `x`.
 
     ``x[0]`` has absolute index `first_index`; `previous` is the sample before it (a crossing between
@@ -88,9 +89,9 @@ def speed_from_tach(pulses: ArrayLike, fs_hz: float, *, pulses_per_rev: int = 1,
 def interval_confidence(dt: np.ndarray) -> np.ndarray:
     """Confidence of each tach pulse interval: 1 within 20 % of the median of it and its four
     neighbours, falling linearly to 0 at 40 % off (a missed or an extra pulse)."""
-    pad = np.pad(np.asarray(dt, dtype=np.float64), 2, mode="edge")
-    med = np.median(np.lib.stride_tricks.sliding_window_view(pad, 5), axis=1)
-    return np.clip(1.0 - np.maximum(np.abs(dt / med - 1.0) - 0.2, 0.0) / 0.2, 0.0, 1.0)
+    d: npt.NDArray[np.float64] = np.asarray(dt, dtype=np.float64)
+    med: npt.NDArray[np.float64] = np.median(np.lib.stride_tricks.sliding_window_view(np.pad(d, 2, mode="edge"), 5), axis=1)
+    return np.clip(1.0 - np.maximum(np.abs(d / med - 1.0) - 0.2, 0.0) / 0.2, 0.0, 1.0)
 
 
 def tach_phase(pulses: ArrayLike, fs_hz: float, *, pulses_per_rev: int = 1, threshold: float | None = None) -> np.ndarray:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ._files import publish
 from .blocks import DataQuality
@@ -63,7 +64,7 @@ class CanFrames:
     """
 
     path: str
-    time_ns: np.ndarray  # int64, the log's timestamps (UTC ns where the log is absolute)
+    time_ns: npt.NDArray[np.int64]  # the log's timestamps (UTC ns where the log is absolute)
     arbitration_id: np.ndarray  # uint32
     is_extended: np.ndarray  # bool
     is_fd: np.ndarray  # bool
@@ -571,7 +572,7 @@ class DecodedSignal:
     name: str
     arbitration_id: int
     unit: str
-    time_ns: np.ndarray  # int64, the frames' log times
+    time_ns: npt.NDArray[np.int64]  # the frames' log times
     values: np.ndarray  # float64 physical values (raw * scale + offset)
     raw: np.ndarray  # int64 raw values (float signals: the IEEE value)
     choices: dict[int, str]

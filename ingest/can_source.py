@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .blocks import DataQuality, SampleBlock, ScalarSeries
 from .can_io import CanFrames, load_dbc, needed_bytes, read_can_log, signal_values
@@ -120,7 +121,7 @@ def _samples_matrix(frames: CanFrames, idx: np.ndarray, layout: SampleRunLayout)
     if layout.packed_dtype is not None:
         size = int(np.dtype(layout.packed_dtype).itemsize)
         raw = np.ascontiguousarray(frames.data[idx, layout.packed_offset : layout.packed_offset + size * layout.per_frame])
-        ints = raw.view(layout.packed_dtype).reshape(len(idx), layout.per_frame)
+        ints: npt.NDArray[np.integer[Any]] = raw.view(layout.packed_dtype).reshape(len(idx), layout.per_frame)
         return ints * float(s0.scale) + float(s0.offset)
     data = frames.data[idx]
     return np.stack([signal_values(data, s)[0] for s in layout.samples], axis=1)

@@ -157,3 +157,28 @@ def test_readme_python_example_runs(tmp_path, short_rig_log, monkeypatch, capsys
     assert int(count) == 23  # 12 s in 1 s windows at 50 % overlap
     assert float(rms) > 0 and 39.0 < float(oil) < 45.0  # the oil ramps from 40 degC
     assert lines[1] == "clean []"
+
+
+def _pins() -> dict[str, str]:
+    pins = {}
+    for line in (REPO / "constraints.txt").read_text().splitlines():
+        name, sep, version = line.partition("==")
+        if sep and not line.startswith("#"):
+            pins[re.sub(r"[-_.]+", "-", name).lower()] = version
+    return pins
+
+
+def test_the_test_command_installs_the_pinned_tools_and_every_dependency_is_pinned():
+    # issue 30: mypy 2.5.0, released overnight, failed a fresh clone's second command with 12 errors;
+    # what decides pass or fail is pinned in constraints.txt, which that command installs with
+    import tomllib
+
+    assert "-c constraints.txt" in _readme_commands()[1]
+    pins = _pins()
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    wanted = [*project["dependencies"], *project["optional-dependencies"]["dev"]]
+    names = {re.sub(r"[-_.]+", "-", re.match(r"[A-Za-z0-9_.-]+", w).group(0)).lower() for w in wanted}  # type: ignore[union-attr]
+    unpinned = sorted(n for n in names if n not in pins)
+    assert not unpinned, f"not in constraints.txt (run .ci/refresh-pins): {unpinned}"
+    for tool in ("ruff", "mypy", "pytest", "hypothesis", "pandas-stubs", "types-pyyaml", "numpy", "scipy", "pandas", "numba"):
+        assert re.fullmatch(r"\d+(\.\d+)*(\.post\d+)?", pins[tool]), f"{tool} pinned to {pins[tool]!r}"

@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .errors import TwinError
 from .geometry import BevelGeometry, GearDrawing, mesh_sign
@@ -97,11 +98,11 @@ class EightDof:
         return r1 * nt, r2 * nt
 
     @property
-    def mesh_vector(self) -> np.ndarray:
+    def mesh_vector(self) -> npt.NDArray[np.float64]:
         """V with delta = V . q (the static transmission error left out)."""
         n = self.normal
         lp, lg = self.rotation_radii_m
-        return np.concatenate([n, [lp], -n, [lg]])
+        return np.concatenate([n, [lp], -n, [lg]], dtype=np.float64)
 
     @property
     def equivalent_mass_kg(self) -> float:

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 from scipy import signal
 
 from .errors import TwinError
@@ -113,12 +114,12 @@ class RigRun:
     model: str = "twin.rig signal model"
 
 
-def _oil_temp(spec: RigRunSpec, t: np.ndarray) -> np.ndarray:
+def _oil_temp(spec: RigRunSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     frac = np.clip(t / spec.duration_s, 0.0, 1.0)
     return spec.oil_temp_start_c + (spec.oil_temp_end_c - spec.oil_temp_start_c) * frac
 
 
-def _body_temp(spec: RigRunSpec, t: np.ndarray) -> np.ndarray:
+def _body_temp(spec: RigRunSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     # First-order lag of a ramp, starting in equilibrium: T_b = T_oil + excess - r*tau*(1 - e^{-t/tau})
     rate = (spec.oil_temp_end_c - spec.oil_temp_start_c) / spec.duration_s
     tau = spec.body_lag_s
