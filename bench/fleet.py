@@ -22,7 +22,7 @@ def _serve_rig(tmp: Path, seconds: float) -> tuple[object, list[object]]:
     from features.settings import DEFAULT_GROUPS
     from ingest import SampleBlock, open_log
     from monitor.config import builtin_configs, load_config
-    from monitor.offline import source_options
+    from monitor.reading import source_options
     from monitor.simulate import rig_run_spec, simulate_to_log
 
     rig = load_config(builtin_configs()["scuffing-rig"])
@@ -46,19 +46,14 @@ def _serve_rig(tmp: Path, seconds: float) -> tuple[object, list[object]]:
 def bench_serve(quick: bool) -> dict[str, object]:
     """``gearwatch serve``'s gearbox worker (pipeline, scuffing rating, Kalman twin, alarm engine, one
     SQLite transaction per frame) on a 4-accelerometer 20 kHz rig: seconds of data per second on one
-    core -- the gearboxes one core sustains in real time -- against the offline path over the same
-    items (``analyze``'s core: one batch, one transaction). Then N gearboxes at real-time pace in one
+    core -- the gearboxes one core sustains in real time -- against the same core over the same
+    items in one batch (``analyze``'s way: one evaluation, one transaction). Then N gearboxes at real-time pace in one
     process: p50/p99 latency from the arrival of a window's last sample to its committed alarm
     evaluation."""
     from ingest.live import item_time_ns
     from monitor.alarms.backends import open_store
-    from monitor.alarms.inputs import inputs_from_table
-    from monitor.alarms.session import evaluate_alarms
-    from monitor.pipeline import Pipeline
-    from monitor.scuffing import scuffing_columns
+    from monitor.core import GearboxCore
     from monitor.service.gearbox import GearboxWorker
-    from monitor.summary import LogAnalysis, frames_table
-    from monitor.twin_run import twin_columns
 
     seconds = 20.0 if quick else 60.0
     with tempfile.TemporaryDirectory() as tmpdir:
@@ -82,18 +77,14 @@ def bench_serve(quick: bool) -> dict[str, object]:
 
         def offline(db: Path) -> float:
             t0 = time.perf_counter()
-            p = Pipeline(gearbox, keep_spectra=False)
+            core = GearboxCore(gearbox, source="bench")
             frames = []
             for item in items:
-                frames += p.feed(item)
-            frames += p.close()
-            table = frames_table([LogAnalysis("bench", frames, p.quality, {}, p.report)])
-            sc, _ = scuffing_columns(gearbox, table)
-            table = table.assign(**sc)
-            tw, _ = twin_columns(gearbox, table)
-            table = table.assign(**tw)
+                frames += core.pipeline.feed(item)
+            frames += core.pipeline.close()
+            step = core.evaluate(frames)  # one batch
             with open_store(db) as store:
-                evaluate_alarms(gearbox, inputs_from_table(gearbox, table), store)
+                store.save(gearbox.id, core.engine.state_dict(), step.events, core.engine.states())
             return time.perf_counter() - t0
 
         streaming(tmp / "warm.sqlite")  # the surface and the kernels, once

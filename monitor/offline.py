@@ -7,8 +7,11 @@ feature table (Parquet), the JSON summary and the HTML report.
 
 from __future__ import annotations
 
+import datetime
 import functools
+import itertools
 import json
+import math
 import os
 import shutil
 import sys
@@ -18,22 +21,33 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from ingest import IngestError, SourceOptions, atomic_write, open_log, publish
 
 from .alarm_report import alarm_timeline_png
 from .alarms.backends import open_store
-from .alarms.inputs import inputs_from_table
-from .alarms.session import AlarmRun, evaluate_alarms
+from .alarms.session import AlarmRun, alarm_run
 from .config import GearboxConfig
+from .core import GearboxCore
+from .frames import SCUFFING_COLUMNS, TWIN_COLUMNS, frame_id
 from .pipeline import Pipeline
+from .reading import source_options
 from .report import figure_jobs, twin_figure_job, write_report
-from .scuffing import scuffing_columns, scuffing_summary
+from .scuffing import scuffing_summary
 from .summary import LogAnalysis, frames_table, summarize
-from .twin_run import twin_columns
+from .twin_run import twin_smoothed, twin_summary
 
-__all__ = ["AnalysisOutputs", "NothingToAnalyzeError", "analyze_log", "run_analysis", "source_options"]
+__all__ = [
+    "AnalysisOutputs",
+    "NothingToAnalyzeError",
+    "OverlappingLogsError",
+    "analyze_log",
+    "run_analysis",
+    "source_options",
+    "time_order",
+]
 
 Progress = Callable[[int, int], None]  # (bytes read, bytes total)
 
@@ -54,28 +68,6 @@ class AnalysisOutputs:
         """What suggests the config does not fit the logs (the summary's ``warnings``)."""
         found = self.summary.get("warnings", [])
         return [str(w) for w in found] if isinstance(found, list) else []
-
-
-def source_options(
-    config: GearboxConfig,
-    *,
-    dbc: str | os.PathLike[str] | None = None,
-    rate_hz: float | None = None,
-    unit: str | None = None,
-    scale: float = 1.0,
-) -> SourceOptions:
-    """What a gearbox config (and the command line) tell a reader: the DBC of CAN logs, the sensors'
-    sample rates, an array file's rate, unit and scale."""
-    accels = config.sensors_of("accelerometer")
-    rates = {s.topic: s.rate_hz for s in (*accels, *config.sensors_of("tach")) if s.rate_hz}
-    return SourceOptions(
-        dbc=dbc or config.dbc,
-        rate_hz=rate_hz,
-        sample_rates_hz=rates,
-        default_rate_hz=accels[0].rate_hz if len(accels) == 1 else None,
-        unit=unit or "",
-        scale=scale,
-    )
 
 
 def analyze_log(
@@ -350,25 +342,35 @@ def _run(
                 bar.close()
     if not any(a.frames for a in analyses):
         raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(_why_no_windows(a, config) for a in analyses))
+    order = time_order(analyses)
     unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0] + list(failed or [])
     table = frames_table(analyses)
     # the figures: those of the indicators now, the twin's and the alarms' once they exist; on
     # --workers they are drawn on the cluster while this process goes on (monitor.distributed)
     draw = session.submit if session is not None else _draw_here
     figures = [(name, draw(fn, *args)) for name, fn, args in figure_jobs(config, analyses, table)]
-    scuffing, why_not = scuffing_columns(config, table)
+    store = open_store(db) if db is not None else None
+    try:
+        saved = store.engine_state(config.id) if store is not None else None
+        core = GearboxCore(config, engine_state=saved, progress=show, keep_trace=True)
+        values, alarms, twin_steps = _evaluate(core, analyses, order, table, saved is not None)
+        if store is not None:
+            store.save(config.id, core.engine.state_dict(), alarms.events, alarms.states)
+    except BaseException:
+        if store is not None:
+            store.close()
+        raise
+    scuffing = {k: v for k, v in values.items() if k in SCUFFING_COLUMNS}
     table = table.assign(**scuffing) if scuffing else table
-    twin, twin_summary = twin_columns(config, table, progress=show)
+    twin = {k: v for k, v in values.items() if k in TWIN_COLUMNS and k not in scuffing}
     table = table.assign(**twin) if twin else table
     name, fn, args = twin_figure_job(config, table)
     figures.append((name, draw(fn, *args)))
     summary = summarize(config, analyses, table)
-    summary["scuffing"] = scuffing_summary(config, table, why_not)
-    summary["twin"] = twin_summary
+    summary["scuffing"] = scuffing_summary(config, table, None if scuffing else core.scuffing_why)
+    summary["twin"] = twin_summary(core.twin, twin_steps, values, None if twin else core.twin_why)
     summary["gear_baseline"] = baseline_doc or _own_baseline(config)
-    store = open_store(db) if db is not None else None
     try:
-        alarms = evaluate_alarms(config, inputs_from_table(config, table), store)
         if store is not None:
             store.add_frames(config.id, _frame_rows(table))
     finally:
@@ -406,5 +408,59 @@ def _frame_rows(table: pd.DataFrame) -> list[dict[str, Any]]:
         {str(k): v for k, v in r.items()} for r in table.drop(columns=[c for c in ("time_s",) if c in table]).to_dict("records")
     ]
     for r in rows:
-        r["frame"] = f"{r.get('log', '')}#{int(r['window'])}"
+        r["frame"] = frame_id(str(r.get("log", "")), r["window"])
     return rows
+
+
+class OverlappingLogsError(IngestError):
+    """Two logs of one gearbox overlap in time: its windows are one timeline (exit 1, nothing written)."""
+
+
+def time_order(analyses: list[LogAnalysis]) -> list[int]:
+    """The analyses with frames, in the order of their first window (the order the twin and the alarm
+    rules take them: one gearbox's logs are one timeline).
+
+    Raises
+    ------
+    OverlappingLogsError
+        When two logs' windows overlap in time: which two, and over what span.
+    """
+    spans = [(a.frames[0].start_ns, a.frames[-1].end_ns, k) for k, a in enumerate(analyses) if a.frames]
+    spans.sort()
+    for (s0, e0, k0), (s1, e1, k1) in itertools.pairwise(spans):
+        if s1 < e0:
+            a, b = analyses[k0].path, analyses[k1].path
+            raise OverlappingLogsError(
+                f"logs overlap in time: {a} ({_utc(s0)} to {_utc(e0)}) and {b} ({_utc(s1)} to {_utc(e1)}), "
+                f"{(e0 - s1) / 1e9:.3f} s in common. One gearbox's logs are analyzed as one timeline, in time order: "
+                "analyze overlapping logs in separate runs (or give each gearbox its own config id)"
+            )
+    return [k for _, _, k in spans]
+
+
+def _utc(t_ns: int) -> str:
+    return datetime.datetime.fromtimestamp(t_ns / 1e9, datetime.UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def _evaluate(
+    core: GearboxCore, analyses: list[LogAnalysis], order: list[int], table: pd.DataFrame, continued: bool
+) -> tuple[dict[str, np.ndarray], AlarmRun, list[tuple[int, np.ndarray, np.ndarray]]]:
+    """Each log's frames through the core, in time order: the scuffing and twin values per table row
+    (the rows are the logs' frames in `analyses` order), the alarm run and the filter's updates
+    (``(row, x, P)``, in time order)."""
+    offsets = np.cumsum([0] + [len(a.frames) for a in analyses])
+    values: dict[str, np.ndarray] = {}
+    events = []
+    twin_steps: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for k in order:
+        a = analyses[k]
+        step = core.evaluate(a.frames, os.path.basename(a.path))
+        events += step.events
+        first = int(offsets[k])
+        for name in dict.fromkeys(c for r in step.rows for c in r if c.startswith("twin.")):
+            column = values.setdefault(name, np.full(len(table), math.nan))
+            column[first : first + len(step.rows)] = [r.get(name, math.nan) for r in step.rows]
+        twin_steps += [(first + i, x, p) for i, x, p in step.twin_steps]
+    if "twin.stiffness_dev_rel" in values:
+        values["twin.stiffness_dev_smoothed"] = twin_smoothed(core.twin, twin_steps, table["end_ns"].to_numpy(np.int64))
+    return values, alarm_run(core.config, core.engine, events, core.columns, len(table), continued, core.trace), twin_steps

@@ -4,19 +4,19 @@ as the frames' ``twin.*`` columns (the alarm engine's twin inputs) and a summary
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from twin.scuffing import RISK_LEVELS, scuffing_ratings
 
 from .config import ConfigError, GearboxConfig
-from .summary import Columns, operating_points
+from .frames import SCUFFING_COLUMNS, Columns, frame_id, operating_points
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["SCUFFING_COLUMNS", "scuffing_columns", "scuffing_summary"]
-
-SCUFFING_COLUMNS = ("twin.s_b", "twin.contact_temp_c", "twin.flash_temp_max_k", "twin.bulk_temp_c", "twin.risk_level")
 
 
 def scuffing_columns(config: GearboxConfig, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
@@ -58,7 +58,7 @@ def scuffing_summary(config: GearboxConfig, df: pd.DataFrame, why_not: str | Non
         i = int(np.nanargmin(s_b))
         out |= {
             "min_safety": float(s_b[i]),
-            "min_safety_frame": f"{df['log'].iloc[i]}#{int(df['window'].iloc[i])}",
+            "min_safety_frame": frame_id(str(df["log"].iloc[i]), int(df["window"].iloc[i])),
             "min_safety_time_s": float(df["time_s"].iloc[i]),
             "max_contact_temp_c": float(np.nanmax(df["twin.contact_temp_c"].to_numpy(dtype=np.float64))),
         }

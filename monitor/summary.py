@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +22,8 @@ from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
 from .config import GearboxConfig
-from .pipeline import PipelineReport, column_for
+from .frames import Columns, OperatingPoints, column, frame_row, operating_points, temperature_column
+from .pipeline import PipelineReport
 
 __all__ = [
     "Columns",
@@ -36,16 +36,6 @@ __all__ = [
     "summarize",
     "temperature_steps",
 ]
-
-
-Columns = pd.DataFrame | Mapping[str, Any]
-"""A frames table as the twin and the scuffing rating read it: a DataFrame, or (the service, where
-pandas would cost more than both) column name -> 1-D array of the same length."""
-
-
-def column(df: Columns, name: str, dtype: type = np.float64) -> np.ndarray:
-    """Column `name` of `df` as an array of `dtype`."""
-    return np.asarray(df[name], dtype=dtype)
 
 
 @dataclass(slots=True)
@@ -80,55 +70,10 @@ def quality_notes(a: LogAnalysis) -> list[str]:
 
 def frames_table(analyses: list[LogAnalysis]) -> pd.DataFrame:
     """All frames of all logs as one table: one row per window, ``log`` naming the file."""
-    rows = []
-    for a in analyses:
-        for f in a.frames:
-            row: dict[str, object] = {"log": os.path.basename(a.path)}
-            row.update(f.to_row())
-            rows.append(row)
-    df = pd.DataFrame(rows)
-    if "speed_rad_s" in df:
-        df["speed_rpm"] = df["speed_rad_s"] * 30.0 / math.pi
+    df = pd.DataFrame([frame_row(f, os.path.basename(a.path)) for a in analyses for f in a.frames])
     if len(df):
         df["time_s"] = (df["start_ns"] - df["start_ns"].min()) / 1e9
     return df
-
-
-def _temperature_column(config: GearboxConfig, df: Columns) -> str | None:
-    temps = [s for s in config.sensors_of("temperature") if column_for(s) in df]
-    if not temps:
-        return None
-    oil = [s for s in temps if "oil" in s.name]
-    return column_for((oil or temps)[0])
-
-
-@dataclass(frozen=True)
-class OperatingPoints:
-    """Each window's operating point as the twin and the scuffing rating take it (SI but rpm)."""
-
-    pinion_torque_nm: np.ndarray
-    pinion_speed_rpm: np.ndarray
-    oil_temp_c: np.ndarray
-    body_temp_c: np.ndarray  # a "body"-named temperature sensor's, else the oil's + 2 K (the rig's excess)
-
-
-def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> OperatingPoints | list[str]:
-    """The windows' pinion torque and speed (from the sensors' shafts, `ratio` = z2/z1), oil and body
-    temperatures; or what the frames lack. The oil's is the ``[oil]`` section's sensor where the
-    config names one, else the temperature the summary's steps use."""
-    torque = next((s for s in config.sensors_of("torque") if column_for(s) in df), None)
-    oil_sensor = config.sensors.get(config.oil_temperature_sensor or "")
-    oil_col = column_for(oil_sensor) if oil_sensor is not None else _temperature_column(config, df)
-    need = {"speed": "speed_rad_s" in df, "torque": torque is not None, "oil temperature": oil_col is not None and oil_col in df}
-    missing = [k for k, ok in need.items() if not ok]
-    if missing:
-        return missing
-    assert torque is not None and oil_col is not None
-    t = column(df, column_for(torque)) / (ratio if torque.shaft == "gear" else 1.0)
-    n = column(df, "speed_rad_s") * 30.0 / math.pi * (ratio if config.measured_shaft == "gear" else 1.0)
-    oil = column(df, oil_col)
-    body = next((column_for(s) for s in config.sensors_of("temperature") if "body" in s.name and column_for(s) in df), None)
-    return OperatingPoints(t, n, oil, column(df, body) if body else oil + 2.0)
 
 
 def summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, object]:
@@ -171,7 +116,7 @@ def _summarize(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFr
         "channels": channels,
     }
     summary["warnings"] = fit_warnings(config, analyses, df)
-    tcol = _temperature_column(config, df)
+    tcol = temperature_column(config, df)
     if tcol is not None:
         summary["temperature_steps"] = temperature_steps(df, config, tcol)
     return summary

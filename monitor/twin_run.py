@@ -18,28 +18,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from .cache import user_cache_dir
 from .config import ConfigError, GearboxConfig
-from .summary import Columns, column, operating_points
+from .frames import TWIN_COLUMNS, TWIN_UNITS, Columns, column, operating_points
 
 __all__ = [
     "TWIN_COLUMNS",
     "TwinFrames",
     "TwinSetup",
     "TwinTracker",
+    "combined_risk",
     "surface_cache_dir",
-    "twin_columns",
     "twin_frames",
     "twin_setup",
+    "twin_smoothed",
+    "twin_summary",
 ]
-
-TWIN_COLUMNS = (
-    "twin.stiffness_dev_rel", "twin.stiffness_dev_sd", "twin.stiffness_dev_smoothed", "twin.stiffness_factor",
-    "twin.thermal_factor", "twin.stiffness_n_m", "twin.predicted_rms", "twin.residual_rms", "twin.residual_sd",
-    "twin.gated", "twin.risk_level",
-)  # fmt: skip
 
 
 def surface_cache_dir() -> Path:
@@ -65,7 +60,7 @@ def _progress(bars: list[Any]) -> Any:
 LOSS_ELEVATED, LOSS_HIGH = -0.05, -0.10  # stiffness deviations that lift the scuffing risk
 
 
-def _combined_risk(scuffing: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
+def combined_risk(scuffing: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
     """The risk level (0 low .. 3 critical) of each frame: the scuffing rating's (S_B), lifted to
     ``elevated`` when the stiffness is significantly (2 sigma) more than 5 % below the thermal
     path's prediction and to ``high`` beyond 10 % -- a contact losing stiffness the temperature
@@ -245,7 +240,7 @@ class TwinTracker:
         torque, speed, body, meas, sd = tf.torque_nm, tf.speed_rpm, tf.body_temp_c, tf.measured, tf.sd
         g, k_ref = self._geometry, self._k_ref
         ends = column(df, "end_ns", np.int64)
-        out = {c: np.full(len(ends), math.nan) for c in TWIN_COLUMNS}
+        out = {c: np.full(len(ends), math.nan) for c in TWIN_UNITS}
         for i in np.argsort(ends, kind="stable").tolist():
             if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
                 continue
@@ -266,38 +261,41 @@ class TwinTracker:
             # the SD against the predicted RMS (the twin's housing signal has no mean: its SD is its RMS)
             out["twin.residual_sd"][i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
             out["twin.gated"][i] = float(e.gated)
-        if "twin.risk_level" in df:
-            out["twin.risk_level"] = _combined_risk(column(df, "twin.risk_level"), out)
-        else:  # no scuffing rating: no risk level
-            out.pop("twin.risk_level")
         return out, None
 
 
-def twin_columns(
-    config: GearboxConfig, df: pd.DataFrame, *, progress: bool = False
-) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """The ``twin.*`` columns of the frames table `df` and the summary's ``twin`` section (with
-    ``ran`` false and why when the twin cannot run on these frames)."""
+def twin_smoothed(tracker: TwinTracker, steps: list[tuple[int, np.ndarray, np.ndarray]], ends_ns: np.ndarray) -> np.ndarray:
+    """The RTS-smoothed stiffness deviation at each of `steps` ((row, x, P) of the filter's updates,
+    in time order; `ends_ns` the rows' window ends): one value per row, NaN where no update was."""
     from twin.kalman import rts_smooth
+
+    out = np.full(len(ends_ns), math.nan)
+    if len(steps) < 2:
+        return out
+    f = tracker.filter
+    idx = [s[0] for s in steps]
+    times = ends_ns[idx] * 1e-9
+    fq = [f.transition(0.0)] + [f.transition(float(b - a)) for a, b in itertools.pairwise(times)]
+    smoothed, _ = rts_smooth(np.array([s[1] for s in steps]), np.array([s[2] for s in steps]),
+                             np.array([m for m, _ in fq]), np.array([q for _, q in fq]))  # fmt: skip
+    out[idx] = smoothed[:, 0]
+    return out
+
+
+def twin_summary(
+    tracker: TwinTracker, steps: list[tuple[int, np.ndarray, np.ndarray]], out: dict[str, np.ndarray], why: str | None
+) -> dict[str, Any]:
+    """The summary's ``twin`` section: what ran over the frames (``ran`` false and why when the twin
+    could not), the filter's state for a restart, the final estimate."""
+    if why is not None or tracker.setup is None:
+        return {"ran": False, "why": why}
     from twin.surface import describe
 
-    tracker = TwinTracker(config, progress=progress)
-    out, why = tracker.columns(df)
-    if why is not None or tracker.setup is None:
-        return {}, {"ran": False, "why": why}
-    f, steps, surface = tracker.filter, tracker.steps, tracker.setup.surface
-    ends = df["end_ns"].to_numpy(dtype=np.int64)
-    if len(steps) >= 2:
-        idx = [s[0] for s in steps]
-        times = ends[idx] * 1e-9
-        fq = [f.transition(0.0)] + [f.transition(float(b - a)) for a, b in itertools.pairwise(times)]
-        smoothed, _ = rts_smooth(np.array([s[1] for s in steps]), np.array([s[2] for s in steps]),
-                                 np.array([m for m, _ in fq]), np.array([q for _, q in fq]))  # fmt: skip
-        out["twin.stiffness_dev_smoothed"][idx] = smoothed[:, 0]
-    built, indicators = tracker.setup.built, tracker.setup.indicators
+    f = tracker.filter
     summary: dict[str, Any] = {
-        "ran": bool(steps), "surface": describe(surface), "surface_built_now": built, "frames": len(steps),
-        "updates": f.updates, "gated": f.gated, "indicators": indicators, "state": f.to_dict(),
+        "ran": bool(steps), "surface": describe(tracker.setup.surface), "surface_built_now": tracker.setup.built,
+        "frames": len(steps), "updates": f.updates, "gated": f.gated, "indicators": tracker.setup.indicators,
+        "state": f.to_dict(),
     }  # fmt: skip
     if steps:
         last = steps[-1][0]
@@ -305,4 +303,4 @@ def twin_columns(
                     "stiffness_dev_sd_final": float(out["twin.stiffness_dev_sd"][last]), "bias_final": float(f.x[2])}  # fmt: skip
     else:
         summary["why"] = "no frame has a torque, a speed and a temperature"
-    return out, summary
+    return summary

@@ -68,7 +68,7 @@ def test_the_filter_state_is_in_the_summary_for_a_restart(analyzed, capsys):
 
 
 def test_a_stiffness_loss_the_temperature_does_not_explain_lifts_the_risk():
-    from monitor.twin_run import _combined_risk
+    from monitor.twin_run import combined_risk
 
     n = 6
     out = {
@@ -79,5 +79,5 @@ def test_a_stiffness_loss_the_temperature_does_not_explain_lifts_the_risk():
     scuffing = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 3.0])
     # -4 %: below the 5 % threshold; -6 % at 6 sigma: elevated; -12 %: high; -12 % inside 2 sigma
     # is not significant, but a 5-sigma residual is elevated; no twin estimate keeps the rating's level
-    assert _combined_risk(scuffing, out).tolist() == [0.0, 0.0, 1.0, 2.0, 1.0, 3.0]
+    assert combined_risk(scuffing, out).tolist() == [0.0, 0.0, 1.0, 2.0, 1.0, 3.0]
     assert len(scuffing) == n

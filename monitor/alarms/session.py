@@ -1,20 +1,20 @@
-"""One evaluation of a gearbox's alarm rules over frames, continuing from a store when given.
+"""What one evaluation of a gearbox's alarm rules found, for the summary, the report and the exit code.
 
-:func:`evaluate_alarms` is what ``analyze`` calls (and the service, frame by frame): the engine
-from the store's saved state (or fresh), the frames through it, the events and states back into
-the store, and an :class:`AlarmRun` for the summary, the report and the exit code.
+``analyze`` runs its logs through :class:`monitor.core.GearboxCore` (whose engine continues from a
+store's saved state when given) and :func:`alarm_run` gathers the engine's events, states, bad
+actors and floods into an :class:`AlarmRun`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
 from ..config import GearboxConfig
-from .engine import AlarmEngine, AlarmEvent, AlarmInputs
-from .store import AlarmStore
+from .engine import AlarmEngine, AlarmEvent
 
-__all__ = ["SEVERITIES", "AlarmRun", "alarm_table", "evaluate_alarms"]
+__all__ = ["SEVERITIES", "AlarmRun", "alarm_run", "alarm_table"]
 
 SEVERITIES = ("alert", "danger")
 
@@ -63,39 +63,42 @@ class AlarmRun:
 _SCUFFING_INPUTS = ("twin.s_b", "twin.risk_level")
 
 
-def _missing(config: GearboxConfig, inputs: AlarmInputs) -> dict[str, str]:
+def _missing(config: GearboxConfig, columns: Collection[str]) -> dict[str, str]:
     out = {}
     for name, rule in config.alarms.items():
-        if rule.input not in inputs.columns:
+        if rule.input not in columns:
             why = ""
             if rule.kind == "twin" and rule.input in _SCUFFING_INPUTS:
                 why = " (the scuffing rating needs an [oil] section and the frames' torque, speed and oil temperature)"
             elif rule.kind == "twin":
-                why = " (the stiffness and residual outputs come with the Kalman twin, which this gearwatch does not run yet)"
+                why = " (the stiffness and residual outputs come with the Kalman twin, which needs the twin's config sections)"
             out[name] = f"{rule.input}: in no frame{why}"
     return out
 
 
-def evaluate_alarms(config: GearboxConfig, inputs: AlarmInputs, store: AlarmStore | None = None) -> AlarmRun:
-    """Run `config`'s rules over `inputs`; with a `store`, continue from its state and save to it."""
-    saved = store.engine_state(config.id) if store is not None else None
-    engine = AlarmEngine(config.id, config.alarms, saved)
-    events = engine.process(inputs)
-    states = engine.states()
-    if store is not None:
-        store.save(config.id, engine.state_dict(), events, states)
+def alarm_run(
+    config: GearboxConfig,
+    engine: AlarmEngine,
+    events: list[AlarmEvent],
+    columns: Collection[str],
+    windows: int,
+    continued: bool,
+    trace: dict[str, Any],
+) -> AlarmRun:
+    """What an engine found over `windows` frames (the ones before its stored time included) whose
+    inputs had `columns`: its `events`, states, bad actors and floods, the rules' `trace`."""
     return AlarmRun(
         config.id,
         events,
-        states,
+        engine.states(),
         engine.bad_actors(),
         engine.floods,
         engine.in_flood,
-        len(inputs) - engine.already_evaluated,
+        windows - engine.already_evaluated,
         engine.already_evaluated,
-        saved is not None,
-        _missing(config, inputs),
-        engine.trace,
+        continued,
+        _missing(config, columns),
+        trace,
     )
 
 

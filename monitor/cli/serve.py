@@ -46,8 +46,15 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..service.runtime import GearboxSpec, Service, configure_logging, parse_http_address, token_from
     from ..service.sources import SourceError, parse_source
+
+    # the arguments first, before the service's imports (the features, the twin): a usage error
+    # answers at once
+    try:
+        sources = [parse_source(uri) for uri in args.source]
+    except (SourceError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    from ..service.runtime import GearboxSpec, Service, configure_logging, parse_http_address, token_from
     from ._common import gearbox
 
     configure_logging(args.log_format)
@@ -56,7 +63,6 @@ def run(args: argparse.Namespace) -> int:
         files = tuple(f.strip() for f in text.split(",") if f.strip())
         specs.append(GearboxSpec(files, gearbox(list(files))))
     try:
-        sources = [parse_source(uri) for uri in args.source]
         http = None if args.http == "off" else parse_http_address(args.http)
         service = Service(specs, sources, db_path=args.db, http=http, mqtt_uri=args.mqtt,
                           token=token_from(path=args.token_file), queue_items=args.queue_items,

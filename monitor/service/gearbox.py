@@ -1,10 +1,11 @@
 """One gearbox inside ``gearwatch serve``: its pipeline, twin and alarm engine on their own thread.
 
-A :class:`GearboxWorker` takes a live source's items from a bounded queue and runs the same core as
-``analyze``: :class:`~monitor.pipeline.Pipeline` frames, the scuffing rating and the Kalman twin
-(:class:`~monitor.twin_run.TwinTracker`) on each frame, the :class:`~monitor.alarms.AlarmEngine`.
-After each batch of frames it writes, in one store transaction, the frames, the alarm events and
-states, the engine's and the filter's state and the broker messages (the outbox), so a restart --
+A :class:`GearboxWorker` takes a live source's items from a bounded queue and hands each to the same
+core as ``analyze`` (:class:`~monitor.core.GearboxCore`: the pipeline's frames, the scuffing rating
+and the Kalman twin on each frame, the alarm engine); the worker is what is left: the queue, the
+operator's commands, and the step's outputs. After each batch of frames it writes, in one store
+transaction, the frames, the alarm events and states, the engine's and the filter's state and the
+broker messages (the outbox), so a restart --
 kill -9 included -- continues from the last committed batch: frames up to the stored engine time
 are recognised when the source replays them and are not evaluated again, and event ids make a
 second write of an event a no-op.
@@ -33,7 +34,6 @@ import collections
 import concurrent.futures
 import json
 import logging
-import math
 import queue
 import threading
 import time
@@ -46,12 +46,10 @@ import numpy as np
 
 from ..alarms.backends import open_store
 from ..alarms.engine import AlarmEngine, AlarmEvent
-from ..alarms.inputs import inputs_from_rows
 from ..alarms.store import OutboxMessage, SqliteStore, event_id, finite_or_none
 from ..config import GearboxConfig
+from ..core import GearboxCore, Step
 from ..pipeline import Pipeline
-from ..scuffing import scuffing_columns
-from ..twin_run import TwinTracker
 
 __all__ = ["ACTIONS", "GearboxWorker", "LiveState", "topic_prefix"]
 
@@ -119,10 +117,8 @@ class GearboxWorker:
         folder, one file per run (:meth:`_open_recording`).
     """
 
-    engine: AlarmEngine  # these four are opened on the worker's thread
+    core: GearboxCore  # these two are opened on the worker's thread
     store: SqliteStore
-    twin: TwinTracker
-    pipeline: Pipeline
 
     def __init__(
         self,
@@ -159,6 +155,14 @@ class GearboxWorker:
         self.thread = threading.Thread(target=self._run, name=f"gearbox-{config.id}", daemon=True)
         self._accel = next((s.name for s in config.sensors_of("accelerometer")), "")
 
+    @property
+    def engine(self) -> AlarmEngine:
+        return self.core.engine
+
+    @property
+    def pipeline(self) -> Pipeline:
+        return self.core.pipeline
+
     # -- the source's side ------------------------------------------------------------------
 
     def offer(self, item: Any, *, wait: bool = False) -> bool:
@@ -182,9 +186,9 @@ class GearboxWorker:
             with self.lock:
                 self.state.shed_samples += n
                 self.state.shed_items += 1
-            pipeline = getattr(self, "pipeline", None)
-            if pipeline is not None:
-                pipeline.shed_samples += n
+            core = getattr(self, "core", None)
+            if core is not None:
+                core.pipeline.shed_samples += n
             if self.metrics is not None:
                 self.metrics.shed(self.id, n)
             if self.state.shed_items == 1 or self.state.shed_items % 100 == 0:
@@ -232,9 +236,7 @@ class GearboxWorker:
         """Use `config`'s alarm rules from now on (states of rules kept by name continue)."""
 
         def run() -> None:
-            saved = self.engine.state_dict()
-            saved["rules"] = {k: v for k, v in saved["rules"].items() if k in config.alarms}
-            self.engine = AlarmEngine(config.id, config.alarms, saved)
+            self.core.reload(config)
             self.config = config
             with self.lock:
                 self._states = self.engine.states()
@@ -271,18 +273,17 @@ class GearboxWorker:
     def _open(self) -> None:
         self.store = open_store(self.db_path)
         saved = self.store.engine_state(self.id)
-        self.engine = AlarmEngine(self.id, self.config.alarms, saved)
+        resume_ns: int | None = saved.get("last_time_ns") if saved else None
+        self.core = GearboxCore(self.config, source=self.source_name, engine_state=saved, resume_ns=resume_ns,
+                                twin_state=self.store.service_state(self.id, "twin"))  # fmt: skip
         self._states = self.engine.states()
-        self.resume_ns: int | None = saved.get("last_time_ns") if saved else None
-        self.twin = TwinTracker(self.config, state=self.store.service_state(self.id, "twin"))
-        why_not = self.twin.prepare()
+        why_not = self.core.prepare()
         if why_not is not None:
             log.info("the twin is off", extra={"gearbox": self.id, "why": why_not})
-        self.pipeline = Pipeline(self.config, keep_spectra=False)
         if self.record_dir is not None:
             self._open_recording(Path(self.record_dir))
-        if self.resume_ns is not None:
-            log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": self.resume_ns})
+        if resume_ns is not None:
+            log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": resume_ns})
         self.ready.set()
 
     def _open_recording(self, folder: Path) -> None:
@@ -324,7 +325,7 @@ class GearboxWorker:
                     continue
                 if item is END:
                     with COMPUTE_LANE:
-                        self._process(self.pipeline.close(), t_in)
+                        self._process(self.core.close(), t_in)
                     with self.lock:
                         self.state.source_ended = True
                     log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
@@ -332,7 +333,7 @@ class GearboxWorker:
                 with COMPUTE_LANE:
                     if self.recorder is not None:
                         self.recorder.item(item)
-                    self._process(self.pipeline.feed(item), t_in)
+                    self._process(self.core.feed(item), t_in)
             self._run_commands()
         except Exception as exc:  # a worker that dies says why, on the API and in the log
             log.exception("gearbox worker failed", extra={"gearbox": self.id})
@@ -357,48 +358,19 @@ class GearboxWorker:
             except Exception as exc:
                 fut.set_exception(exc)
 
-    def _process(self, frames: list[Any], t_in: float) -> None:
-        """Frames through the scuffing rating, the twin and the alarm engine and into the store (the
+    def _process(self, step: Step, t_in: float) -> None:
+        """A step's frames and events into the store and out to the broker and the dashboard (the
         caller holds the compute lane from the item that closed the window to the commit: measured,
         a commit outside it -- waiting for the GIL behind the next worker -- or a second turn in the
         lane after the features each put 15-20 ms on the p99 latency)."""
-        got = self._evaluate(frames) if frames else None
-        if got is None:
-            return
-        events, records = got
-        self._commit(events, records)
-        latency = time.monotonic() - t_in
-        self._publish_live(records, events, latency)
-
-    def _evaluate(self, frames: list[Any]) -> tuple[list[AlarmEvent], list[dict[str, Any]]] | None:
-        if self.resume_ns is not None:
-            fresh = [f for f in frames if f.end_ns > self.resume_ns]
+        if step.resumed:
             with self.lock:
-                self.state.resumed_frames += len(frames) - len(fresh)
-            frames = fresh
-        if not frames:
-            return None
-        records: list[dict[str, Any]] = []
-        for f in frames:
-            row: dict[str, Any] = {"log": self.source_name}
-            row.update(f.to_row())
-            if "speed_rad_s" in row:
-                row["speed_rpm"] = row["speed_rad_s"] * 30.0 / math.pi
-            records.append(row)
-        # the scuffing rating and the twin read the operating point and the first accelerometer: a
-        # narrow table of those as arrays (a frame has a few hundred columns; a DataFrame would cost
-        # more than the rating and the twin together)
-        keys = dict.fromkeys(k for r in records for k in r if "." not in k or k.startswith(self._accel + "."))
-        cols = {k: np.array([r.get(k, math.nan) for r in records]) for k in keys if k != "log"}
-        scuffing, _ = scuffing_columns(self.config, cols)
-        twin, _ = self.twin.columns({**cols, **scuffing})
-        for name, values in {**scuffing, **twin}.items():
-            for r, v in zip(records, values.tolist(), strict=True):
-                r[name] = v
-        events = self.engine.process(inputs_from_rows(self.config, records))
-        for r in records:
-            r["frame"] = f"{r['log']}#{int(r['window'])}"
-        return events, records
+                self.state.resumed_frames += step.resumed
+        if not step:
+            return
+        self._commit(step.events, step.rows)
+        latency = time.monotonic() - t_in
+        self._publish_live(step.rows, step.events, latency)
 
     def _messages(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> list[tuple[OutboxMessage, Any]]:
         out: list[tuple[OutboxMessage, Any]] = []
@@ -434,7 +406,7 @@ class GearboxWorker:
             "alarms": {k: {kk: v[kk] for kk in _STATE_KEYS} for k, v in states.items()},
         }  # fmt: skip
         outbox = [*self._messages(events, records), (OutboxMessage(f"{self.prefix}/state", json.dumps(state_doc), 1, True), None)]
-        twin_state = self.twin.state_dict()
+        twin_state = self.core.twin.state_dict()
         stored = self.store.save(self.id, self.engine.state_dict(), events, states, frames=records,
                                  service={"twin": twin_state} if twin_state else None, outbox=outbox)  # fmt: skip
         if self.recorder is not None:

@@ -24,7 +24,7 @@ from typing import Any
 
 from ..alarms.backends import open_store
 from ..config import ConfigError, GearboxConfig, load_config, resolve_config_path
-from ..offline import source_options
+from ..reading import source_options
 from .gearbox import GearboxWorker
 from .metrics import ServiceMetrics
 from .sources import SourceSpec, open_source

@@ -1,0 +1,142 @@
+"""Feature frames as table rows: the one module that owns the table's derived names, their units
+and the frame id.
+
+Every place that writes a table -- the Parquet file, the store, MQTT, an MCAP recording -- and every
+stage that reads one (the scuffing rating, the twin, the alarm inputs) takes its names from here:
+:func:`frame_id` (``log#window``), :func:`frame_row` (a frame as one flat row, with ``speed_rpm``),
+:data:`SCUFFING_UNITS` and :data:`TWIN_UNITS` (the ``twin.*`` columns), and
+:func:`operating_points` (a window's pinion torque, speed, oil and body temperatures).
+
+Light on purpose: numpy only, so the streaming service can import it without pandas.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, TypeAlias
+
+import numpy as np
+
+from .pipeline import column_for
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from features import FeatureFrame
+
+    from .config import GearboxConfig
+
+__all__ = [
+    "RISK_LEVEL",
+    "SCUFFING_COLUMNS",
+    "SCUFFING_UNITS",
+    "TWIN_COLUMNS",
+    "TWIN_UNITS",
+    "Columns",
+    "OperatingPoints",
+    "column",
+    "frame_id",
+    "frame_row",
+    "operating_points",
+    "rpm",
+    "temperature_column",
+]
+
+
+def rpm(speed_rad_s: Any) -> Any:
+    """A speed (or an array of them) in rad/s as rpm: the one conversion every output uses."""
+    return speed_rad_s * 30.0 / math.pi
+
+
+SCUFFING_UNITS = {
+    "twin.s_b": "1",  # the scuffing safety factor (flash temperature method)
+    "twin.contact_temp_c": "degC",
+    "twin.flash_temp_max_k": "K",
+    "twin.bulk_temp_c": "degC",
+}
+"""The scuffing rating's columns (twin.scuffing), with their units."""
+
+TWIN_UNITS = {
+    "twin.stiffness_dev_rel": "1",  # the mesh stiffness's deviation from the thermal path, relative
+    "twin.stiffness_dev_sd": "1",
+    "twin.stiffness_dev_smoothed": "1",  # RTS-smoothed (analyze only)
+    "twin.stiffness_factor": "1",
+    "twin.thermal_factor": "1",
+    "twin.stiffness_n_m": "N/m",
+    "twin.predicted_rms": "m/s^2",
+    "twin.residual_rms": "sigma",
+    "twin.residual_sd": "sigma",
+    "twin.gated": "1",
+}
+"""The Kalman twin's columns (twin.kalman), with their units."""
+
+RISK_LEVEL = "twin.risk_level"
+"""The frame's risk level, 0 low .. 3 critical: the scuffing rating's, lifted by the twin's
+stiffness loss and residual where the twin runs (:func:`monitor.core.combined_risk`)."""
+
+SCUFFING_COLUMNS = (*SCUFFING_UNITS, RISK_LEVEL)
+TWIN_COLUMNS = (*TWIN_UNITS, RISK_LEVEL)
+
+Columns: TypeAlias = "pd.DataFrame | Mapping[str, Any]"
+"""A frames table as the twin and the scuffing rating read it: a DataFrame, or (the service, where
+pandas would cost more than both) column name -> 1-D array of the same length."""
+
+
+def frame_id(log: str, window: int) -> str:
+    """A frame's id in every output: ``<log>#<window>`` (the log's file name, the window's index)."""
+    return f"{log}#{int(window)}"
+
+
+def frame_row(frame: FeatureFrame, log: str) -> dict[str, Any]:
+    """`frame` as one flat table row: ``log``, ``window``, ``start_ns``, ``end_ns``, the operating
+    values, ``<channel>.<indicator>`` and, where the speed is known, ``speed_rpm``."""
+    row: dict[str, Any] = {"log": log}
+    row.update(frame.to_row())
+    if "speed_rad_s" in row:
+        row["speed_rpm"] = rpm(row["speed_rad_s"])
+    return row
+
+
+def column(df: Columns, name: str, dtype: type = np.float64) -> np.ndarray:
+    """Column `name` of `df` as an array of `dtype`."""
+    return np.asarray(df[name], dtype=dtype)
+
+
+def temperature_column(config: GearboxConfig, df: Columns) -> str | None:
+    """The temperature the summary's steps use: an ``oil``-named sensor's, else the first one's."""
+    temps = [s for s in config.sensors_of("temperature") if column_for(s) in df]
+    if not temps:
+        return None
+    oil = [s for s in temps if "oil" in s.name]
+    return column_for((oil or temps)[0])
+
+
+@dataclass(frozen=True)
+class OperatingPoints:
+    """Each window's operating point as the twin and the scuffing rating take it (SI but rpm)."""
+
+    pinion_torque_nm: np.ndarray
+    pinion_speed_rpm: np.ndarray
+    oil_temp_c: np.ndarray
+    body_temp_c: np.ndarray  # a "body"-named temperature sensor's, else the oil's + 2 K (the rig's excess)
+
+
+def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> OperatingPoints | list[str]:
+    """The windows' pinion torque and speed (from the sensors' shafts, `ratio` = z2/z1), oil and body
+    temperatures; or what the frames lack. The oil's is the ``[oil]`` section's sensor where the
+    config names one, else the temperature the summary's steps use."""
+    torque = next((s for s in config.sensors_of("torque") if column_for(s) in df), None)
+    oil_sensor = config.sensors.get(config.oil_temperature_sensor or "")
+    oil_col = column_for(oil_sensor) if oil_sensor is not None else temperature_column(config, df)
+    need = {"speed": "speed_rad_s" in df, "torque": torque is not None, "oil temperature": oil_col is not None and oil_col in df}
+    missing = [k for k, ok in need.items() if not ok]
+    if missing:
+        return missing
+    assert torque is not None and oil_col is not None
+    t = column(df, column_for(torque)) / (ratio if torque.shaft == "gear" else 1.0)
+    n = rpm(column(df, "speed_rad_s")) * (ratio if config.measured_shaft == "gear" else 1.0)
+    oil = column(df, oil_col)
+    body = next((column_for(s) for s in config.sensors_of("temperature") if "body" in s.name and column_for(s) in df), None)
+    return OperatingPoints(t, n, oil, column(df, body) if body else oil + 2.0)

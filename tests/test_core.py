@@ -1,0 +1,150 @@
+"""The one gearbox core (monitor.core) that ``analyze``, ``serve`` and the bench drive (issue 30):
+the same alarm events and twin estimates whether a log comes whole or block by block, overlapping
+logs refused with a message, the service's imports light."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ingest import SampleBlock, ScalarSeries, open_log
+from monitor.cli import main
+from monitor.core import GearboxCore
+from monitor.frames import SCUFFING_COLUMNS, TWIN_UNITS, frame_id
+from monitor.offline import OverlappingLogsError, run_analysis
+from monitor.pipeline import Pipeline
+from monitor.reading import source_options
+from monitor.simulate import Episode, rig_run_spec, simulate_to_log
+
+REPO = Path(__file__).resolve().parents[1]
+EPISODE = Episode(12.0, 22.0, 100.0)  # 100 N*m from 12 to 22 s of a 36 s run at 20 N*m: rms_high raises and clears
+
+
+@pytest.fixture(scope="module")
+def episode_log(tmp_path_factory, rig_config):
+    folder = tmp_path_factory.mktemp("core")
+    path = folder / "episode.mcap"
+    spec = rig_run_spec(rig_config, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(40.0, 80.0), duration_s=36.0)
+    simulate_to_log(rig_config, spec, path, model="twin", episode=EPISODE)
+    return path
+
+
+def _thirds(item):
+    """`item` cut into three items of consecutive samples (a block's times from its rate)."""
+    if isinstance(item, SampleBlock):
+        n = len(item.samples)
+        cuts = [0, n // 3, 2 * n // 3, n]
+        return [dataclasses.replace(item, start_ns=item.start_ns + round(a * 1e9 / item.rate_hz), samples=item.samples[a:b])
+                for a, b in itertools.pairwise(cuts) if b > a]  # fmt: skip
+    assert isinstance(item, ScalarSeries)
+    n = len(item.time_ns)
+    cuts = [0, n // 3, 2 * n // 3, n]
+    return [dataclasses.replace(item, time_ns=item.time_ns[a:b], values=item.values[a:b])
+            for a, b in itertools.pairwise(cuts) if b > a]  # fmt: skip
+
+
+def test_analyze_and_the_core_fed_block_by_block_cut_in_three_give_the_same_events_and_twin(episode_log, rig_config, tmp_path):
+    out = run_analysis([str(episode_log)], rig_config, tmp_path / "out", progress=False)
+    assert out.alarms is not None
+    whole = [e.to_dict() for e in out.alarms.events]
+    # the episode raises the RMS alarm (and clears it): the comparison is over real events
+    assert {(e["alarm"], e["kind"]) for e in whole} >= {("rms_high", "raise"), ("rms_high", "clear")}
+
+    name = os.path.basename(episode_log)
+    with open_log(episode_log, source_options(rig_config)) as source:
+        core = GearboxCore(rig_config, source=name, pipeline=Pipeline(rig_config, quality=source.quality, keep_spectra=False))
+        steps = [core.feed(piece) for item in source for piece in _thirds(item)]
+    steps.append(core.close())
+    rows = [r for s in steps for r in s.rows]
+    events = [e.to_dict() for s in steps for e in s.events]
+    assert events == whole
+
+    table = out.table
+    assert [r["frame"] for r in rows] == [frame_id(name, w) for w in table["window"]]
+    assert len(rows) == len(table) == 71  # windows of 1 s every 0.5 s over 36 s
+    for column in [*TWIN_UNITS, *SCUFFING_COLUMNS]:
+        if column == "twin.stiffness_dev_smoothed":  # RTS smoothing: analyze only, over the whole run
+            continue
+        got = np.array([r[column] for r in rows], dtype=np.float64)
+        np.testing.assert_array_equal(got, table[column].to_numpy(np.float64), err_msg=column)
+    # every frame went through the filter, both ways
+    assert np.isfinite(table["twin.stiffness_dev_rel"]).all()
+    assert sum(len(s.twin_steps) for s in steps) == len(rows) == out.summary["twin"]["frames"]
+
+
+def _two_logs(folder: Path, rig_config, second_start_s: float) -> list[str]:
+    paths = []
+    for i, start in enumerate((0.0, second_start_s)):
+        path = folder / f"run-{i}.mcap"
+        spec = rig_run_spec(rig_config, speed_rpm=1200.0, torque_nm=(20.0, 60.0)[i], oil_temp_c=(40.0, 60.0), duration_s=8.0)
+        simulate_to_log(rig_config, spec, path, model="signal", start_s=start)
+        paths.append(str(path))
+    return paths
+
+
+def test_overlapping_logs_are_refused_with_both_names_and_the_span_and_nothing_is_written(rig_config, tmp_path, capsys):
+    # issue 30: four logs simulated from one epoch were rated for scuffing in all their windows but
+    # ran the twin on a quarter of them, without a word
+    logs = _two_logs(tmp_path, rig_config, second_start_s=5.0)  # 8 s runs, the second from 5 s: 3 s in common
+    with pytest.raises(OverlappingLogsError) as info:
+        run_analysis(logs, rig_config, tmp_path / "out", progress=False)
+    text = str(info.value)
+    assert "run-0.mcap" in text and "run-1.mcap" in text and "logs overlap in time" in text
+    # the windows of run-0 end at 8 s; run-1's first starts at 5 s
+    assert "3.000 s in common" in text
+    assert not (tmp_path / "out").exists()
+    assert main(["analyze", *logs, "--gearbox", "scuffing-rig", "--out", str(tmp_path / "cli")]) == 1
+    assert "logs overlap in time" in capsys.readouterr().err
+    assert not (tmp_path / "cli").exists()
+
+
+def test_logs_given_out_of_order_are_evaluated_in_time_order(rig_config, tmp_path):
+    logs = _two_logs(tmp_path, rig_config, second_start_s=20.0)
+    a = run_analysis(logs, rig_config, tmp_path / "in-order", progress=False)
+    b = run_analysis(logs[::-1], rig_config, tmp_path / "reversed", progress=False)
+    assert a.alarms is not None and b.alarms is not None
+    assert [e.to_dict() for e in a.alarms.events] == [e.to_dict() for e in b.alarms.events]
+    assert a.summary["twin"]["frames"] == b.summary["twin"]["frames"] == len(a.table) == 30  # 15 windows each
+    # the tables keep the command line's order; the twin's estimate of each frame is the same
+    by_frame = {frame_id(str(r["log"]), r["window"]): r["twin.stiffness_dev_rel"] for _, r in b.table.iterrows()}
+    for _, r in a.table.iterrows():
+        assert by_frame[frame_id(str(r["log"]), r["window"])] == r["twin.stiffness_dev_rel"]
+    first = json.loads(Path(a.summary_json).read_text())["logs"][0]["path"]
+    assert first.endswith("run-0.mcap")
+
+
+_IMPORTS = """
+import sys
+from monitor.cli import main
+code = main(sys.argv[1:])
+heavy = [m for m in ("pandas", "pyarrow", "matplotlib", "monitor.offline", "monitor.report", "monitor.summary",
+                     "monitor.service.runtime", "features.window", "twin.kalman") if m in sys.modules]
+print(code, heavy)
+"""
+
+
+def test_importing_the_service_loads_neither_pandas_nor_the_analyze_driver_nor_the_report():
+    code = (
+        "import sys, monitor.service.runtime, monitor.service.gearbox, monitor.service.http, monitor.core\n"
+        "print([m for m in ('pandas', 'pyarrow', 'matplotlib', 'monitor.offline', 'monitor.report', 'monitor.summary',"
+        " 'dask', 'distributed') if m in sys.modules])"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120, check=True)
+    assert r.stdout.strip() == "[]"
+
+
+def test_a_bad_source_is_a_usage_error_before_the_service_is_imported():
+    # `serve --source bogus://x` took 4.6-5.2 s to say so: the service and the analyze driver were
+    # imported first
+    args = ["serve", "--gearbox", "scuffing-rig", "--source", "bogus://x"]
+    r = subprocess.run([sys.executable, "-c", _IMPORTS, *args], capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert r.stdout.strip() == "2 []", r.stderr
+    assert "--source 'bogus://x': the scheme must be one of replay://, follow://, can://" in r.stderr
