@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .alarm_inputs import inputs_from_rows
 from .alarms.engine import AlarmEngine
-from .alarms.inputs import inputs_from_rows
 from .frames import RISK_LEVEL, frame_id, frame_row
 from .pipeline import Pipeline
 from .scuffing import scuffing_columns

@@ -23,6 +23,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from .alarms.store import finite_or_none
+from .frames import frame_id
 
 __all__ = ["ResultsMcap"]
 
@@ -85,7 +86,7 @@ class ResultsMcap:
         self.frames(rows, self.groups(config, columns, numeric))
         if alarms is None:
             return
-        frame_ids = {int(r["end_ns"]): f"{r.get('log', '')}#{int(r['window'])}" for r in rows}
+        frame_ids = {int(r["end_ns"]): frame_id(str(r.get("log", "")), r["window"]) for r in rows}
         self.limits(alarms.trace, frame_ids)
         self.events(alarms.events)
 
@@ -111,7 +112,7 @@ class ResultsMcap:
         for topic, (cols, names) in groups.items():
             schema = _schema(f"gearwatch {topic.rsplit('/', 1)[-1]}", names)
             for r in sorted(rows, key=lambda r: int(r["end_ns"])):
-                doc = {"frame": f"{r.get('log', '')}#{int(r['window'])}", "window": int(r["window"]),
+                doc = {"frame": frame_id(str(r.get("log", "")), r["window"]), "window": int(r["window"]),
                        "start_ns": int(r["start_ns"]), "end_ns": int(r["end_ns"])}  # fmt: skip
                 doc |= {n: finite_or_none(r.get(c)) for n, c in zip(names, cols, strict=True)}
                 self.writer.write_json(topic, topic.replace("/", "_").strip("_"), schema, int(r["end_ns"]), doc)

@@ -463,4 +463,4 @@ def _evaluate(
         twin_steps += [(first + i, x, p) for i, x, p in step.twin_steps]
     if "twin.stiffness_dev_rel" in values:
         values["twin.stiffness_dev_smoothed"] = twin_smoothed(core.twin, twin_steps, table["end_ns"].to_numpy(np.int64))
-    return values, alarm_run(core.config, core.engine, events, core.columns, len(table), continued, core.trace), twin_steps
+    return values, alarm_run(core.engine, events, core.columns, len(table), continued, core.trace), twin_steps

@@ -92,6 +92,28 @@ def test_no_import_cycles_between_modules():
             visit(m)
 
 
+def test_alarms_is_pure_and_config_imports_it_one_way():
+    # issue 30: monitor.alarms and monitor.config imported each other (alarms/inputs.py and
+    # session.py imported config; config's schema imports the rule types)
+    for name in sorted(m for m in MODULES if m.startswith("monitor.alarms")):
+        outside = sorted(d for d in _module_imports(name) if d.startswith("monitor.") and not d.startswith("monitor.alarms"))
+        assert not outside, f"{name} imports {outside}: monitor.alarms takes what it needs as arguments"
+    assert any(d.startswith("monitor.alarms") for m in MODULES if m.startswith("monitor.config") for d in _module_imports(m))
+
+
+def test_the_core_is_the_one_composition_past_the_frames():
+    # issue 30: the scuffing rating, the twin and the alarm engine were put together by hand in
+    # monitor/offline.py, monitor/service/gearbox.py and bench/fleet.py; now only monitor.core does
+    stages = {"monitor.scuffing", "monitor.twin_run", "monitor.alarm_inputs"}
+    composers = sorted(
+        m for m in MODULES if m != "monitor.core" and {"monitor.scuffing", "monitor.alarm_inputs"} <= _module_imports(m)
+    )
+    assert composers == []
+    assert stages <= _module_imports("monitor.core")
+    assert "monitor.core" in _module_imports("monitor.offline") and "monitor.core" in _module_imports("monitor.service.gearbox")
+    assert "monitor.core" in (REPO / "bench" / "fleet.py").read_text()
+
+
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_no_module_over_800_lines(name):
     lines = MODULES[name].read_text().count("\n")

@@ -7,12 +7,12 @@ actors and floods into an :class:`AlarmRun`.
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..config import GearboxConfig
 from .engine import AlarmEngine, AlarmEvent
+from .rules import AlarmRule
 
 __all__ = ["SEVERITIES", "AlarmRun", "alarm_run", "alarm_table"]
 
@@ -63,9 +63,9 @@ class AlarmRun:
 _SCUFFING_INPUTS = ("twin.s_b", "twin.risk_level")
 
 
-def _missing(config: GearboxConfig, columns: Collection[str]) -> dict[str, str]:
+def _missing(rules: Mapping[str, AlarmRule], columns: Collection[str]) -> dict[str, str]:
     out = {}
-    for name, rule in config.alarms.items():
+    for name, rule in rules.items():
         if rule.input not in columns:
             why = ""
             if rule.kind == "twin" and rule.input in _SCUFFING_INPUTS:
@@ -77,18 +77,12 @@ def _missing(config: GearboxConfig, columns: Collection[str]) -> dict[str, str]:
 
 
 def alarm_run(
-    config: GearboxConfig,
-    engine: AlarmEngine,
-    events: list[AlarmEvent],
-    columns: Collection[str],
-    windows: int,
-    continued: bool,
-    trace: dict[str, Any],
+    engine: AlarmEngine, events: list[AlarmEvent], columns: Collection[str], windows: int, continued: bool, trace: dict[str, Any]
 ) -> AlarmRun:
-    """What an engine found over `windows` frames (the ones before its stored time included) whose
+    """What `engine` found over `windows` frames (the ones before its stored time included) whose
     inputs had `columns`: its `events`, states, bad actors and floods, the rules' `trace`."""
     return AlarmRun(
-        config.id,
+        engine.gearbox,
         events,
         engine.states(),
         engine.bad_actors(),
@@ -97,7 +91,7 @@ def alarm_run(
         windows - engine.already_evaluated,
         engine.already_evaluated,
         continued,
-        _missing(config, columns),
+        _missing(engine.rules, columns),
         trace,
     )
 

@@ -16,10 +16,10 @@ import numpy as np
 
 from features.severity import ISO20816_3_ZONES, zone
 
-from ..config import GearboxConfig
-from ..frames import frame_id, rpm
-from ..pipeline import column_for
-from .engine import AlarmInputs
+from .alarms.engine import AlarmInputs
+from .config import GearboxConfig
+from .frames import frame_id, rpm
+from .pipeline import column_for
 
 __all__ = ["inputs_from_rows"]
 
