@@ -687,24 +687,41 @@ BENCHMARKS = {
 }
 
 
+def _median_run(runs: list[dict[str, object]]) -> dict[str, object]:
+    """The run whose ratio is the median of `runs` (the lower middle one of an even count), with every
+    run's ratio beside it."""
+    ratios = [float(r["ratio"]) for r in runs]  # type: ignore[arg-type]
+    middle = sorted(range(len(runs)), key=lambda k: ratios[k])[(len(runs) - 1) // 2]
+    return {**runs[middle], "ratios": ratios}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
-    p.add_argument("--quick", action="store_true", help="smaller data and fewer repeats (under a minute)")
+    p.add_argument("--quick", action="store_true", help="smaller data and fewer repeats inside each benchmark")
+    p.add_argument("--repeat", type=int, default=5, metavar="N",
+                   help="run each benchmark N times and report the run with the median ratio (default: %(default)s)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p.add_argument("names", nargs="*", choices=[*BENCHMARKS, []], help="benchmarks to run (default: all)")
     args = p.parse_args(argv)
+    if args.repeat < 1:
+        p.error("--repeat must be at least 1")
     results = []
     for name in args.names or list(BENCHMARKS):
-        print(f"running {name} ...", file=sys.stderr)
-        r = BENCHMARKS[name](args.quick)
+        runs = []
+        for k in range(args.repeat):
+            print(f"running {name} ({k + 1}/{args.repeat}) ...", file=sys.stderr)
+            runs.append(BENCHMARKS[name](args.quick))
+        r = _median_run(runs)
         results.append(r)
         if not args.json:
+            ratios = r["ratios"]
+            spread = f" (median of {len(ratios)}: {min(ratios):.2f} to {max(ratios):.2f})" if len(ratios) > 1 else ""  # type: ignore[arg-type]
             print(
                 f"{r['name']:>10}: ours {r['ours']:.4g} {r['unit']}, baseline {r['baseline']:.4g} {r['unit']}, "
-                f"ratio {r['ratio']:.2f}  ({r['what']})"
+                f"ratio {r['ratio']:.2f}{spread}  ({r['what']})"
             )
     if args.json:
-        print(json.dumps({"quick": args.quick, "benchmarks": results}))
+        print(json.dumps({"quick": args.quick, "repeat": args.repeat, "benchmarks": results}))
     return 0
 
 
