@@ -7,6 +7,7 @@ feature table (Parquet), the JSON summary and the HTML report.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import functools
 import itertools
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ingest import IngestError, SourceOptions, atomic_write, open_log, publish
+from ingest import IngestError, SourceOptions, atomic_write, log_kind, open_log, publish
 
 from .alarm_report import alarm_timeline_png
 from .alarms.backends import open_store
@@ -342,6 +343,7 @@ def _run(
                 bar.close()
     if not any(a.frames for a in analyses):
         raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(_why_no_windows(a, config) for a in analyses))
+    place_clockless(analyses)
     order = time_order(analyses)
     unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0] + list(failed or [])
     table = frames_table(analyses)
@@ -412,6 +414,25 @@ def _frame_rows(table: pd.DataFrame) -> list[dict[str, Any]]:
     return rows
 
 
+def place_clockless(analyses: list[LogAnalysis]) -> None:
+    """Logs whose files hold no absolute time (plain arrays: every file starts at t = 0) follow one
+    another in the command line's order: a plain-array log that would overlap the logs before it is
+    moved to start where they end, and says so in its notes. Logs with their own clock keep it."""
+    end: int | None = None
+    for a in analyses:
+        if not a.frames:
+            continue
+        first = a.frames[0].start_ns
+        if end is not None and first < end and log_kind(a.path) == "arrays":
+            shift = end - first
+            a.frames = [dataclasses.replace(f, start_ns=f.start_ns + shift, end_ns=f.end_ns + shift) for f in a.frames]
+            a.quality.notes.append(
+                f"{a.path}: the file holds no absolute time; its windows are placed after the logs before it on the "
+                f"command line, from t = {end / 1e9:.3f} s"
+            )
+        end = a.frames[-1].end_ns if end is None else max(end, a.frames[-1].end_ns)
+
+
 class OverlappingLogsError(IngestError):
     """Two logs of one gearbox overlap in time: its windows are one timeline (exit 1, nothing written)."""
 
@@ -433,7 +454,8 @@ def time_order(analyses: list[LogAnalysis]) -> list[int]:
             raise OverlappingLogsError(
                 f"logs overlap in time: {a} ({_utc(s0)} to {_utc(e0)}) and {b} ({_utc(s1)} to {_utc(e1)}), "
                 f"{(e0 - s1) / 1e9:.3f} s in common. One gearbox's logs are analyzed as one timeline, in time order: "
-                "analyze overlapping logs in separate runs (or give each gearbox its own config id)"
+                "analyze overlapping logs in separate runs (plain-array files, which hold no absolute time, are placed "
+                "one after another in the command line's order)"
             )
     return [k for _, _, k in spans]
 

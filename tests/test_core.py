@@ -148,3 +148,27 @@ def test_a_bad_source_is_a_usage_error_before_the_service_is_imported():
     r = subprocess.run([sys.executable, "-c", _IMPORTS, *args], capture_output=True, text=True, cwd=REPO, timeout=120)
     assert r.stdout.strip() == "2 []", r.stderr
     assert "--source 'bogus://x': the scheme must be one of replay://, follow://, can://" in r.stderr
+
+
+def test_plain_array_files_without_a_clock_follow_one_another_in_the_command_lines_order(tmp_path):
+    # every plain-array file starts at t = 0: refused as overlapping they could never be analyzed
+    # together, so they are placed one after another and each says so
+    from tests.test_gear_diagnosis import FS, GEAR_RIG, _healthy
+
+    rng = np.random.default_rng(5)
+    logs = []
+    for name in ("a.npy", "b.npy", "c.npy"):
+        np.save(tmp_path / name, _healthy(rng, int(4 * FS)).astype(np.float32))
+        logs.append(str(tmp_path / name))
+    (tmp_path / "rig.toml").write_text(GEAR_RIG)
+    from monitor.config import load_config
+
+    out = run_analysis(logs, load_config(tmp_path / "rig.toml"), tmp_path / "out", constant_speed_rpm=1200.0, progress=False)
+    t = out.table
+    spans = {log: (int(g["start_ns"].min()), int(g["end_ns"].max()), len(g)) for log, g in t.groupby("log")}
+    assert spans["a.npy"][0] == 0
+    assert spans["b.npy"][0] == spans["a.npy"][1] and spans["c.npy"][0] == spans["b.npy"][1]
+    assert {n for _, _, n in spans.values()} == {7}  # 1 s windows every 0.5 s over 4 s, each file
+    notes = [n for log in out.summary["logs"] for n in log["notes"]]
+    assert sum("holds no absolute time" in n for n in notes) == 2
+    assert f"from t = {spans['a.npy'][1] / 1e9:.3f} s" in " ".join(notes)
