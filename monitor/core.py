@@ -30,7 +30,7 @@ from .alarms.engine import AlarmEngine
 from .frames import RISK_LEVEL, frame_id, frame_row
 from .pipeline import Pipeline
 from .scuffing import scuffing_columns
-from .twin_run import TwinTracker, combined_risk
+from .twin_run import TwinModel, combined_risk, twin_model
 
 if TYPE_CHECKING:
     from features import FeatureFrame
@@ -76,6 +76,8 @@ class GearboxCore:
     resume_ns : int, optional
         Frames ending at or before this time were evaluated before a restart: they are left out
         (counted in :attr:`Step.resumed`).
+    twin : str
+        The twin model (:data:`monitor.twin_run.TWIN_MODELS`; default ``kalman``, the Kalman twin).
     progress : bool
         Show a progress bar while the twin's response surface is built (once per config).
     keep_trace : bool
@@ -92,6 +94,7 @@ class GearboxCore:
         engine_state: dict[str, Any] | None = None,
         twin_state: dict[str, Any] | None = None,
         resume_ns: int | None = None,
+        twin: str = "kalman",
         progress: bool = False,
         keep_trace: bool = False,
     ) -> None:
@@ -99,7 +102,7 @@ class GearboxCore:
         self.source = source
         self.pipeline = pipeline if pipeline is not None else Pipeline(config, keep_spectra=False)
         self.engine = AlarmEngine(config.id, config.alarms, engine_state)
-        self.twin = TwinTracker(config, state=twin_state, progress=progress)
+        self.twin: TwinModel = twin_model(twin, config, state=twin_state, progress=progress)
         self.resume_ns = resume_ns
         self.scuffing_why: str | None = None  # why the last step's frames were not rated (None: they were)
         self.twin_why: str | None = None  # why the twin did not run on the last step's frames
@@ -155,7 +158,7 @@ class GearboxCore:
         keys = dict.fromkeys(k for r in rows for k in r if k != "log" and ("." not in k or k.startswith(a)))
         cols = {k: np.array([r.get(k, math.nan) for r in rows]) for k in keys}
         scuffing, self.scuffing_why = scuffing_columns(self.config, cols)
-        twin, self.twin_why = self.twin.columns(cols)
+        twin, self.twin_why = self.twin.step(cols)
         values = {**scuffing, **twin}
         if RISK_LEVEL in scuffing and twin:  # the rating's level, lifted by the twin's stiffness loss
             values[RISK_LEVEL] = combined_risk(scuffing[RISK_LEVEL], twin)

@@ -13,9 +13,10 @@ from __future__ import annotations
 import itertools
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -25,12 +26,15 @@ from .frames import TWIN_COLUMNS, TWIN_UNITS, Columns, column, operating_points
 
 __all__ = [
     "TWIN_COLUMNS",
+    "TWIN_MODELS",
     "TwinFrames",
+    "TwinModel",
     "TwinSetup",
     "TwinTracker",
     "combined_risk",
     "surface_cache_dir",
     "twin_frames",
+    "twin_model",
     "twin_setup",
     "twin_smoothed",
     "twin_summary",
@@ -183,6 +187,24 @@ def twin_frames(
     return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, points.body_temp_c, meas, sd)
 
 
+class TwinModel(Protocol):
+    """What the core steps over each batch of frames (:class:`monitor.core.GearboxCore`): a gearbox
+    twin that estimates, per frame, the ``twin.*`` values of :data:`monitor.frames.TWIN_UNITS`.
+
+    ``prepare()`` loads what it needs before the first frames and says why it cannot run (None when
+    it can); ``step(columns)`` takes a batch of frames as named columns (frames it has seen before
+    are left NaN) and gives its columns, or why none; ``steps`` are the last step's state updates,
+    ``(row, x, P)``; ``state_dict()`` is what a restart continues from (None before the first)."""
+
+    steps: list[tuple[int, np.ndarray, np.ndarray]]
+
+    def prepare(self) -> str | None: ...
+
+    def step(self, df: Columns) -> tuple[dict[str, np.ndarray], str | None]: ...
+
+    def state_dict(self) -> dict[str, Any] | None: ...
+
+
 class TwinTracker:
     """The Kalman twin over frames as they come (the service) or all at once (``analyze``): one
     filter, continued from a saved :meth:`state_dict` when given, stepped over each table's frames
@@ -194,7 +216,7 @@ class TwinTracker:
         self._state = state
         self._progress = progress
         self.filter: Any = None
-        self.steps: list[tuple[int, np.ndarray, np.ndarray]] = []  # (row, x, P) of the last columns() call
+        self.steps: list[tuple[int, np.ndarray, np.ndarray]] = []  # (row, x, P) of the last step() call
 
     def _start(self, setup: TwinSetup) -> None:
         from twin.kalman import StiffnessFilter
@@ -222,7 +244,7 @@ class TwinTracker:
     def state_dict(self) -> dict[str, Any] | None:
         return None if self.filter is None else dict(self.filter.to_dict())
 
-    def columns(self, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
+    def step(self, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
         """The ``twin.*`` columns of `df` (frames after the filter's last one only: a frame seen
         before is left NaN), or why there are none."""
         from twin.stiffness import iso10300_stiffness
@@ -264,13 +286,14 @@ class TwinTracker:
         return out, None
 
 
-def twin_smoothed(tracker: TwinTracker, steps: list[tuple[int, np.ndarray, np.ndarray]], ends_ns: np.ndarray) -> np.ndarray:
+def twin_smoothed(tracker: TwinModel, steps: list[tuple[int, np.ndarray, np.ndarray]], ends_ns: np.ndarray) -> np.ndarray:
     """The RTS-smoothed stiffness deviation at each of `steps` ((row, x, P) of the filter's updates,
-    in time order; `ends_ns` the rows' window ends): one value per row, NaN where no update was."""
+    in time order; `ends_ns` the rows' window ends): one value per row, NaN where no update was (and
+    everywhere for a model that is not the Kalman twin)."""
     from twin.kalman import rts_smooth
 
     out = np.full(len(ends_ns), math.nan)
-    if len(steps) < 2:
+    if len(steps) < 2 or not isinstance(tracker, TwinTracker):
         return out
     f = tracker.filter
     idx = [s[0] for s in steps]
@@ -283,11 +306,15 @@ def twin_smoothed(tracker: TwinTracker, steps: list[tuple[int, np.ndarray, np.nd
 
 
 def twin_summary(
-    tracker: TwinTracker, steps: list[tuple[int, np.ndarray, np.ndarray]], out: dict[str, np.ndarray], why: str | None
+    tracker: TwinModel, steps: list[tuple[int, np.ndarray, np.ndarray]], out: dict[str, np.ndarray], why: str | None
 ) -> dict[str, Any]:
     """The summary's ``twin`` section: what ran over the frames (``ran`` false and why when the twin
     could not), the filter's state for a restart, the final estimate."""
-    if why is not None or tracker.setup is None:
+    if why is not None:
+        return {"ran": False, "why": why}
+    if not isinstance(tracker, TwinTracker):  # another model: what it ran over and its state
+        return {"ran": bool(steps), "model": type(tracker).__name__, "frames": len(steps), "state": tracker.state_dict()}
+    if tracker.setup is None:
         return {"ran": False, "why": why}
     from twin.surface import describe
 
@@ -304,3 +331,23 @@ def twin_summary(
     else:
         summary["why"] = "no frame has a torque, a speed and a temperature"
     return summary
+
+
+TWIN_MODELS: dict[str, Callable[..., TwinModel]] = {"kalman": TwinTracker}
+"""The twin models by name: ``kalman`` the thermal-stiffness Kalman twin on the response surface
+(twin.kalman, twin.surface). A new model is one class with :class:`TwinModel`'s methods, added here."""
+
+
+def twin_model(name: str, config: GearboxConfig, *, state: dict[str, Any] | None = None, progress: bool = False) -> TwinModel:
+    """The twin model `name` of `config`, continued from `state` when given.
+
+    Raises
+    ------
+    ValueError
+        For a name no model is registered under (the message lists them).
+    """
+    try:
+        make = TWIN_MODELS[name]
+    except KeyError:
+        raise ValueError(f"no twin model {name!r} (known: {', '.join(sorted(TWIN_MODELS))})") from None
+    return make(config, state=state, progress=progress)

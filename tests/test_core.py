@@ -172,3 +172,54 @@ def test_plain_array_files_without_a_clock_follow_one_another_in_the_command_lin
     notes = [n for log in out.summary["logs"] for n in log["notes"]]
     assert sum("holds no absolute time" in n for n in notes) == 2
     assert f"from t = {spans['a.npy'][1] / 1e9:.3f} s" in " ".join(notes)
+
+
+class _LevelTwin:
+    """A twin that is not the Kalman filter: each frame's stiffness deviation is the first frame's RMS
+    over its own, minus one -- a louder mesh read as a softer one (structurally unlike the filter,
+    so the core cannot be passing on the filter's values)."""
+
+    def __init__(self, config, *, state=None, progress=False):
+        self.first = None if state is None else state["first"]
+        self.steps = []
+
+    def prepare(self):
+        return None
+
+    def step(self, df):
+        rms = np.asarray(df["accel_pinion.rms"], dtype=np.float64)
+        if self.first is None:
+            self.first = float(rms[0])
+        dev = self.first / rms - 1.0
+        self.steps = [(i, np.array([d]), np.eye(1)) for i, d in enumerate(dev)]
+        return {"twin.stiffness_dev_rel": dev, "twin.stiffness_dev_sd": np.full(len(dev), 0.001),
+                "twin.residual_rms": np.zeros(len(dev))}, None  # fmt: skip
+
+    def state_dict(self):
+        return {"first": self.first}
+
+
+def test_the_twin_is_a_seam_another_model_plugs_into(episode_log, rig_config, monkeypatch, tmp_path):
+    import monitor.twin_run as twin_run
+    from monitor.twin_run import twin_model
+
+    with pytest.raises(ValueError, match=r"no twin model 'bogus' \(known: kalman\)"):
+        twin_model("bogus", rig_config)
+    monkeypatch.setitem(twin_run.TWIN_MODELS, "level", _LevelTwin)
+    name = os.path.basename(episode_log)
+    with open_log(episode_log, source_options(rig_config)) as source:
+        core = GearboxCore(rig_config, source=name, twin="level")
+        rows = [r for item in source for r in core.feed(item).rows]
+    rows += core.close().rows
+    dev = np.array([r["twin.stiffness_dev_rel"] for r in rows])
+    rms = np.array([r["accel_pinion.rms"] for r in rows])
+    np.testing.assert_array_equal(dev, rms[0] / rms - 1.0)
+    assert core.state_dict()["twin"] == {"first": rms[0]}
+    # the 100 N*m episode (and, later, the hot oil) raise the RMS: this model reads a stiffness loss
+    # beyond 10 % there, and the core lifts the scuffing rating's level (low at 20 N*m: S_B about 9)
+    # to high on exactly those windows (monitor.twin_run.combined_risk: 2 sigma below -10 %)
+    risk = np.array([r["twin.risk_level"] for r in rows])
+    loss = dev < -0.10
+    window = np.array([r["window"] for r in rows])
+    assert loss[(window >= 24) & (window <= 42)].all()  # window k spans 0.5 k to 0.5 k + 1 s: these lie in 12-22 s
+    assert np.all(risk[loss] >= 2) and np.all(risk[dev > -0.05] == 0) and (dev > -0.05).sum() >= 10
