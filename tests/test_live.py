@@ -15,6 +15,10 @@ from ingest.can_source import CanSource
 from ingest.live import CanBusSource, follow_mcap, replay, send_log
 from monitor.cli import main
 
+# paced live sources (a replay at a speed, a bus, a growing file) shed what a starved worker cannot
+# take: these run on their own after the parallel part of the suite (pyproject's serial marker)
+pytestmark = pytest.mark.serial
+
 
 def _dbc():
     from monitor.config import builtin_configs, load_config

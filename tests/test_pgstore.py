@@ -10,6 +10,10 @@ import pytest
 
 from tests.service_helpers import SCUFFING_OVERLAY, Postgres, Serve
 
+# paced live sources (a replay at a speed, a bus, a growing file) shed what a starved worker cannot
+# take: these run on their own after the parallel part of the suite (pyproject's serial marker)
+pytestmark = pytest.mark.serial
+
 pytest.importorskip("psycopg")
 
 
