@@ -53,6 +53,7 @@ def test_an_unreadable_log_beside_a_good_one_is_named_and_fails_the_run(tmp_path
     assert (out / "features.parquet").is_file()  # the readable log is analyzed and written
 
 
+@pytest.mark.serial  # the interrupt is timed against the first run's work: beside a busy worker it once landed late
 def test_ctrl_c_exits_130_with_one_line(tmp_path):
     # a fresh kernel cache, so the interrupt lands while the first run simulates and compiles; the
     # signal is sent once the command has said it started (not after a guessed delay)
