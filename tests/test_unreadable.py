@@ -53,12 +53,32 @@ def test_an_unreadable_log_beside_a_good_one_is_named_and_fails_the_run(tmp_path
     assert (out / "features.parquet").is_file()  # the readable log is analyzed and written
 
 
-@pytest.mark.serial  # the interrupt is timed against the first run's work: beside a busy worker it once landed late
+# The command as a shell starts it: SIGINT unblocked and at its default action, then exec. A blocked
+# or ignored SIGINT survives exec, so whatever an earlier test left in this process would reach the
+# command (in 2 of 6 full runs the interrupt waited until the demo had finished: exit 0, not 130).
+_AS_FROM_A_SHELL = (
+    "import os, signal, sys; signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+    "signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.executable, [sys.executable, *sys.argv[1:]])"
+)
+
+
+@pytest.mark.serial  # the interrupt is timed against the first run's work
 def test_ctrl_c_exits_130_with_one_line(tmp_path):
     # a fresh kernel cache, so the interrupt lands while the first run simulates and compiles; the
     # signal is sent once the command has said it started (not after a guessed delay)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    cmd = [sys.executable, "-m", "monitor.cli", "demo", "--duration-s", "30", "--out", str(tmp_path / "demo")]
+    cmd = [
+        sys.executable,
+        "-c",
+        _AS_FROM_A_SHELL,
+        "-m",
+        "monitor.cli",
+        "demo",
+        "--duration-s",
+        "30",
+        "--out",
+        str(tmp_path / "demo"),
+    ]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     first = proc.stderr.readline()
