@@ -1,10 +1,10 @@
 """One gearbox's core, from log item to alarm event: what ``analyze``, ``serve`` and the bench drive.
 
-A :class:`GearboxCore` holds a gearbox's state -- its :class:`~monitor.pipeline.Pipeline`, the
-Kalman twin (:class:`~monitor.twin_run.TwinTracker`) and the :class:`~monitor.alarms.AlarmEngine`
--- and takes one log item at a time (:meth:`GearboxCore.feed`, :meth:`GearboxCore.close`) or the
-frames a pipeline elsewhere made (:meth:`GearboxCore.evaluate`: ``analyze --workers`` computes the
-frames on Dask). Each call returns a :class:`Step`: the frames that item closed, each frame's
+A :class:`GearboxCore` holds a gearbox's state -- its :class:`~monitor.pipeline.Pipeline`, its
+twin (a :class:`~monitor.twin_run.TwinModel`, the Kalman twin by default) and the
+:class:`~monitor.alarms.AlarmEngine` -- and takes one log item at a time
+(:meth:`GearboxCore.feed`, :meth:`GearboxCore.close`) or the frames a pipeline elsewhere made
+(:meth:`GearboxCore.evaluate`: ``analyze --workers`` computes the frames on Dask). Each call returns a :class:`Step`: the frames that item closed, each frame's
 scuffing rating and twin estimate, and the alarm events they raised. :meth:`GearboxCore.state_dict`
 is what a restart continues from.
 
@@ -106,7 +106,6 @@ class GearboxCore:
         self.resume_ns = resume_ns
         self.scuffing_why: str | None = None  # why the last step's frames were not rated (None: they were)
         self.twin_why: str | None = None  # why the twin did not run on the last step's frames
-        self.rated = 0  # frames given a scuffing rating, over all steps
         self.columns: set[str] = set()  # every numeric name the alarm inputs had (missing inputs)
         self.keep_trace = keep_trace
         self.trace: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -162,8 +161,6 @@ class GearboxCore:
         values = {**scuffing, **twin}
         if RISK_LEVEL in scuffing and twin:  # the rating's level, lifted by the twin's stiffness loss
             values[RISK_LEVEL] = combined_risk(scuffing[RISK_LEVEL], twin)
-        if "twin.s_b" in scuffing:
-            self.rated += int(np.count_nonzero(np.isfinite(scuffing["twin.s_b"])))
         for column, array in values.items():
             for r, v in zip(rows, array.tolist(), strict=True):
                 r[column] = v

@@ -22,16 +22,12 @@ from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
 from .config import GearboxConfig
-from .frames import Columns, OperatingPoints, column, frame_row, operating_points, temperature_column
+from .frames import frame_row, temperature_column
 from .pipeline import PipelineReport
 
 __all__ = [
-    "Columns",
     "LogAnalysis",
-    "OperatingPoints",
-    "column",
     "frames_table",
-    "operating_points",
     "quality_notes",
     "summarize",
     "temperature_steps",
