@@ -4,9 +4,10 @@ A :class:`GearboxCore` holds a gearbox's state -- its :class:`~monitor.pipeline.
 twin (a :class:`~monitor.twin_run.TwinModel`, the Kalman twin by default) and the
 :class:`~monitor.alarms.AlarmEngine` -- and takes one log item at a time
 (:meth:`GearboxCore.feed`, :meth:`GearboxCore.close`) or the frames a pipeline elsewhere made
-(:meth:`GearboxCore.evaluate`: ``analyze --workers`` computes the frames on Dask). Each call returns a :class:`Step`: the frames that item closed, each frame's
-scuffing rating and twin estimate, and the alarm events they raised. :meth:`GearboxCore.state_dict`
-is what a restart continues from.
+(:meth:`GearboxCore.evaluate`: ``analyze --workers`` computes the frames on Dask). Each call
+returns a :class:`Step`: the frames that item closed, each frame's scuffing rating and twin
+estimate, and the alarm events they raised. :meth:`GearboxCore.state_dict` is what a restart
+continues from.
 
 The stages run in one fixed order, each on the values of the one before: the scuffing rating
 (twin.scuffing), the twin's filter (twin.kalman), the combined risk level of the two
