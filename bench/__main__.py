@@ -496,7 +496,7 @@ def bench_analyze_end_to_end(quick: bool) -> dict[str, object]:
 
     from features.settings import DEFAULT_GROUPS
     from monitor.config import SensorConfig, builtin_configs, load_config
-    from monitor.offline import analyze_log
+    from monitor.offline.analyze import analyze_log
 
     minutes = 2.0 if quick else 10.0
     rig = load_config(builtin_configs()["scuffing-rig"])

@@ -22,8 +22,8 @@ def _serve_rig(tmp: Path, seconds: float) -> tuple[object, list[object]]:
     from features.settings import DEFAULT_GROUPS
     from ingest import SampleBlock, open_log
     from monitor.config import builtin_configs, load_config
-    from monitor.reading import source_options
-    from monitor.simulate import rig_run_spec, simulate_to_log
+    from monitor.core.reading import source_options
+    from monitor.offline.simulate import rig_run_spec, simulate_to_log
 
     rig = load_config(builtin_configs()["scuffing-rig"])
     accel = rig.sensors["accel_pinion"]
@@ -51,9 +51,9 @@ def bench_serve(quick: bool) -> dict[str, object]:
     process: p50/p99 latency from the arrival of a window's last sample to its committed alarm
     evaluation."""
     from ingest.live import item_time_ns
-    from monitor.alarms.backends import open_store
-    from monitor.core import GearboxCore
+    from monitor.core.gearbox import GearboxCore
     from monitor.service.gearbox import GearboxWorker
+    from monitor.store.backends import open_store
 
     seconds = 20.0 if quick else 60.0
     with tempfile.TemporaryDirectory() as tmpdir:
@@ -148,8 +148,8 @@ def bench_campaign(quick: bool) -> dict[str, object]:
     twin, alarms, summary and report included); and the Dask path's overhead per log (one worker
     against serial)."""
     from monitor.config import builtin_configs, load_config
-    from monitor.offline import run_analysis
-    from monitor.simulate import rig_run_spec, simulate_to_log
+    from monitor.offline.analyze import run_analysis
+    from monitor.offline.simulate import rig_run_spec, simulate_to_log
 
     n_logs, seconds = (8, 20.0) if quick else (64, 60.0)
     rig = load_config(builtin_configs()["scuffing-rig"])

@@ -10,9 +10,9 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the names as type checkers and IDEs should see them
     from .config import ConfigError, ConfigProblem, GearboxConfig, builtin_configs, load_config, resolve_config_path
-    from .offline import analyze_log, run_analysis, source_options
-    from .pipeline import Pipeline, extractor_config
-    from .summary import LogAnalysis, frames_table, summarize
+    from .core.pipeline import Pipeline, extractor_config
+    from .offline.analyze import analyze_log, run_analysis, source_options
+    from .offline.summary import LogAnalysis, frames_table, summarize
 
 _WHERE = {
     "ConfigError": "monitor.config",
@@ -21,14 +21,14 @@ _WHERE = {
     "builtin_configs": "monitor.config",
     "load_config": "monitor.config",
     "resolve_config_path": "monitor.config",
-    "Pipeline": "monitor.pipeline",
-    "extractor_config": "monitor.pipeline",
-    "LogAnalysis": "monitor.summary",
-    "frames_table": "monitor.summary",
-    "summarize": "monitor.summary",
-    "analyze_log": "monitor.offline",
-    "run_analysis": "monitor.offline",
-    "source_options": "monitor.offline",
+    "Pipeline": "monitor.core.pipeline",
+    "extractor_config": "monitor.core.pipeline",
+    "LogAnalysis": "monitor.offline.summary",
+    "frames_table": "monitor.offline.summary",
+    "summarize": "monitor.offline.summary",
+    "analyze_log": "monitor.offline.analyze",
+    "run_analysis": "monitor.offline.analyze",
+    "source_options": "monitor.offline.analyze",
 }
 __all__ = [
     "ConfigError",

@@ -58,7 +58,7 @@ def rig_config():
 @pytest.fixture(scope="session")
 def short_rig_log(tmp_path_factory, rig_config):
     """A 12 s scuffing-rig run at 1200 rpm / 20 N*m, oil 40->80 degC, as MCAP."""
-    from monitor.simulate import simulate_to_log
+    from monitor.offline.simulate import simulate_to_log
     from twin import RigRunSpec
 
     path = tmp_path_factory.mktemp("rig") / "short.mcap"

@@ -19,9 +19,9 @@ import sys
 
 import pytest
 
-from monitor.alarms.store import SCHEMA_VERSION, SqliteStore, StoreError
 from monitor.cli import main
-from monitor.simulate import RUN_EPOCH_NS, Episode, rig_run_spec, simulate_to_log
+from monitor.offline.simulate import RUN_EPOCH_NS, Episode, rig_run_spec, simulate_to_log
+from monitor.store.sqlite import SCHEMA_VERSION, SqliteStore, StoreError
 
 S = 1_000_000_000
 EPISODE = (20.0, 35.0, 100.0)  # 100 N*m from 20 to 35 s of a 50 s run at 20 N*m
@@ -169,7 +169,7 @@ def test_shelve_list_and_show_through_the_command_line(logs, tmp_path, capsys):
 
 
 def test_store_schema_migrates_forward_and_refuses_newer_or_foreign_files(tmp_path):
-    from monitor.alarms.store import MIGRATIONS
+    from monitor.store.sqlite import MIGRATIONS
 
     old = tmp_path / "v1.db"
     con = sqlite3.connect(old)

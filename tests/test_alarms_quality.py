@@ -14,7 +14,7 @@ import numpy as np
 
 from monitor.cli import main
 from monitor.config import builtin_configs, load_config
-from monitor.simulate import RUN_EPOCH_NS, Episode, rig_run_spec, simulate_episode, simulate_run, write_run
+from monitor.offline.simulate import RUN_EPOCH_NS, Episode, rig_run_spec, simulate_episode, simulate_run, write_run
 
 S = 1_000_000_000
 RIG = Path(builtin_configs()["scuffing-rig"])

@@ -9,7 +9,7 @@ import pytest
 
 from monitor.cli import main
 from monitor.config import ConfigError, builtin_configs, load_config
-from monitor.simulate import rig_run_spec, simulate_to_log
+from monitor.offline.simulate import rig_run_spec, simulate_to_log
 
 RIG = builtin_configs()["scuffing-rig"]
 

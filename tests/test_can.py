@@ -267,7 +267,7 @@ EVERY_FILE = (
 @pytest.mark.parametrize("name", EVERY_FILE or ["(no shared test data)"])
 def test_every_shared_can_and_extra_file_reads(name):
     from ingest import open_log
-    from monitor.inspect import inspect_log
+    from monitor.offline.inspect import inspect_log
 
     path = shared_data(*name.split("/"))
     suffix = path.suffix.lower()

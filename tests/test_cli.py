@@ -214,9 +214,9 @@ def test_run_up_log_gets_an_order_map(tmp_path, rig_config):
 
     from features.orders import spectra_on_orders
     from ingest import McapLogWriter, SampleBlock
-    from monitor.offline import analyze_log
-    from monitor.report import render_plots
-    from monitor.summary import frames_table
+    from monitor.offline.analyze import analyze_log
+    from monitor.offline.summary import frames_table
+    from monitor.report.html import render_plots
 
     fs, seconds = 20000.0, 10.0
     t = np.arange(int(fs * seconds)) / fs

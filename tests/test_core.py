@@ -1,4 +1,4 @@
-"""The one gearbox core (monitor.core) that ``analyze``, ``serve`` and the bench drive (issue 30):
+"""The one gearbox core (monitor.core.gearbox) that ``analyze``, ``serve`` and the bench drive (issue 30):
 the same alarm events and twin estimates whether a log comes whole or block by block, overlapping
 logs refused with a message, the service's imports light."""
 
@@ -17,12 +17,12 @@ import pytest
 
 from ingest import SampleBlock, ScalarSeries, open_log
 from monitor.cli import main
-from monitor.core import GearboxCore
-from monitor.frames import SCUFFING_COLUMNS, TWIN_UNITS, frame_id
-from monitor.offline import OverlappingLogsError, run_analysis
-from monitor.pipeline import Pipeline
-from monitor.reading import source_options
-from monitor.simulate import Episode, rig_run_spec, simulate_to_log
+from monitor.core.frames import SCUFFING_COLUMNS, TWIN_UNITS, frame_id
+from monitor.core.gearbox import GearboxCore
+from monitor.core.pipeline import Pipeline
+from monitor.core.reading import source_options
+from monitor.offline.analyze import OverlappingLogsError, run_analysis
+from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 
 REPO = Path(__file__).resolve().parents[1]
 EPISODE = Episode(12.0, 22.0, 100.0)  # 100 N*m from 12 to 22 s of a 36 s run at 20 N*m: rms_high raises and clears
@@ -125,7 +125,7 @@ _IMPORTS = """
 import sys
 from monitor.cli import main
 code = main(sys.argv[1:])
-heavy = [m for m in ("pandas", "pyarrow", "matplotlib", "monitor.offline", "monitor.report", "monitor.summary",
+heavy = [m for m in ("pandas", "pyarrow", "matplotlib", "monitor.offline.analyze", "monitor.offline.summary", "monitor.report",
                      "monitor.service.runtime", "features.window", "twin.kalman") if m in sys.modules]
 print(code, heavy)
 """
@@ -133,8 +133,8 @@ print(code, heavy)
 
 def test_importing_the_service_loads_neither_pandas_nor_the_analyze_driver_nor_the_report():
     code = (
-        "import sys, monitor.service.runtime, monitor.service.gearbox, monitor.service.http, monitor.core\n"
-        "print([m for m in ('pandas', 'pyarrow', 'matplotlib', 'monitor.offline', 'monitor.report', 'monitor.summary',"
+        "import sys, monitor.service.runtime, monitor.service.gearbox, monitor.service.http, monitor.core.gearbox\n"
+        "print([m for m in ('pandas', 'pyarrow', 'matplotlib', 'monitor.offline', 'monitor.report',"
         " 'dask', 'distributed') if m in sys.modules])"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120, check=True)
@@ -200,8 +200,8 @@ class _LevelTwin:
 
 
 def test_the_twin_is_a_seam_another_model_plugs_into(episode_log, rig_config, monkeypatch, tmp_path):
-    import monitor.twin_run as twin_run
-    from monitor.twin_run import twin_model
+    import monitor.core.twin_run as twin_run
+    from monitor.core.twin_run import twin_model
 
     with pytest.raises(ValueError, match=r"no twin model 'bogus' \(known: kalman\)"):
         twin_model("bogus", rig_config)
@@ -217,7 +217,7 @@ def test_the_twin_is_a_seam_another_model_plugs_into(episode_log, rig_config, mo
     assert core.state_dict()["twin"] == {"first": rms[0]}
     # the 100 N*m episode (and, later, the hot oil) raise the RMS: this model reads a stiffness loss
     # beyond 10 % there, and the core lifts the scuffing rating's level (low at 20 N*m: S_B about 9)
-    # to high on exactly those windows (monitor.twin_run.combined_risk: 2 sigma below -10 %)
+    # to high on exactly those windows (monitor.core.twin_run.combined_risk: 2 sigma below -10 %)
     risk = np.array([r["twin.risk_level"] for r in rows])
     loss = dev < -0.10
     window = np.array([r["window"] for r in rows])

@@ -42,7 +42,7 @@ def test_dashboard_updates_live_and_acknowledges_an_alarm(browser, tmp_path):
     from selenium.webdriver.common.by import By
 
     from monitor.config import builtin_configs, load_config
-    from monitor.simulate import Episode, rig_run_spec, simulate_to_log
+    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 
     overlay = tmp_path / "scuffing-oil.toml"
     overlay.write_text(SCUFFING_OVERLAY)

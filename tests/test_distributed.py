@@ -13,7 +13,7 @@ pytest.importorskip("distributed")
 
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory, rig_config):
-    from monitor.simulate import rig_run_spec, simulate_to_log
+    from monitor.offline.simulate import rig_run_spec, simulate_to_log
 
     folder = tmp_path_factory.mktemp("campaign")
     out = []
@@ -33,8 +33,8 @@ def _outputs(folder):
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path, monkeypatch, method):
-    from monitor.distributed import START_METHOD_VARIABLE
-    from monitor.offline import run_analysis
+    from monitor.offline.analyze import run_analysis
+    from monitor.offline.distributed import START_METHOD_VARIABLE
 
     monkeypatch.setenv(START_METHOD_VARIABLE, method)  # forked workers (Linux's default) and spawned ones
 
@@ -58,7 +58,7 @@ def _figures(report):
 
 
 def test_the_workers_start_method_is_checked(monkeypatch):
-    from monitor.distributed import START_METHOD_VARIABLE, start_method
+    from monitor.offline.distributed import START_METHOD_VARIABLE, start_method
 
     monkeypatch.setenv(START_METHOD_VARIABLE, "Spawn ")
     assert start_method() == "spawn"
@@ -73,7 +73,7 @@ def test_cluster_errors_exit_with_a_message_not_a_traceback(logs, monkeypatch, c
     import dask
 
     from monitor.cli import main
-    from monitor.distributed import START_METHOD_VARIABLE
+    from monitor.offline.distributed import START_METHOD_VARIABLE
 
     monkeypatch.setenv(START_METHOD_VARIABLE, "threads")
     assert main(["twin", "bifurcation", "--range", "0.5:1.6:4", "--workers", "2"]) == 2
@@ -121,7 +121,7 @@ def _dies_once(log, config, **kwargs):
     import os
     from pathlib import Path
 
-    from monitor.offline import analyze_log
+    from monitor.offline.analyze import analyze_log
 
     marker = Path(log + ".died")
     if log.endswith("run-1.mcap") and not marker.exists():
@@ -137,8 +137,8 @@ def test_a_task_whose_worker_dies_runs_again_elsewhere(logs, rig_config, tmp_pat
     import cloudpickle
     from dask.distributed import LocalCluster
 
-    from monitor.distributed import analyze_distributed
-    from monitor.offline import analyze_log, source_options
+    from monitor.offline.analyze import analyze_log, source_options
+    from monitor.offline.distributed import analyze_distributed
 
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
     options = source_options(rig_config)

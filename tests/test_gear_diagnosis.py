@@ -272,9 +272,9 @@ def test_a_noisy_steady_speed_channel_does_not_make_a_healthy_gear_look_faulty(t
     from features.gear import fm4, gear_signals, time_synchronous_average
     from features.orders import shaft_phase
     from monitor.config import builtin_configs, load_config
-    from monitor.offline import analyze_log, source_options
-    from monitor.simulate import rig_run_spec, simulate_run, write_run
-    from monitor.summary import frames_table
+    from monitor.offline.analyze import analyze_log, source_options
+    from monitor.offline.simulate import rig_run_spec, simulate_run, write_run
+    from monitor.offline.summary import frames_table
 
     cfg = load_config(builtin_configs()["scuffing-rig"])
     spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(40.0, 80.0), duration_s=30.0)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 import importlib.metadata as md
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -101,17 +102,60 @@ def test_alarms_is_pure_and_config_imports_it_one_way():
     assert any(d.startswith("monitor.alarms") for m in MODULES if m.startswith("monitor.config") for d in _module_imports(m))
 
 
+ROOMS = {"alarms", "cli", "config", "core", "offline", "publish", "report", "service", "store"}
+# DESIGN.md "Inside monitor": arrows run cli -> offline/service -> core -> alarms, config; store,
+# publish and report are leaves of the drivers, never imported by the core
+NOT_FROM = {
+    "core": ("offline", "service", "store", "publish", "report", "cli"),
+    "alarms": ("config", "core", "offline", "service", "store", "publish", "report", "cli"),
+    "config": ("core", "offline", "service", "store", "publish", "report", "cli"),
+    "store": ("offline", "service", "report", "cli"),
+    "publish": ("offline", "service", "report", "cli"),
+    "report": ("service", "store", "publish", "cli"),
+    "service": ("offline", "report", "cli"),
+    "offline": ("service", "cli"),
+}
+
+
+def test_monitor_has_the_rooms_design_draws_and_its_arrows_run_one_way():
+    # issue 30 part 4: monitor/ had eleven loose root modules
+    loose = sorted(p.name for p in (REPO / "monitor").glob("*.py") if p.name != "__init__.py")
+    assert not loose, f"modules outside DESIGN's rooms: {loose}"
+    rooms = {p.name for p in (REPO / "monitor").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert rooms == ROOMS
+    wrong = []
+    for name in sorted(MODULES):
+        parts = name.split(".")
+        if parts[0] != "monitor" or len(parts) < 2 or parts[1] not in NOT_FROM:
+            continue
+        banned = tuple(f"monitor.{r}" for r in NOT_FROM[parts[1]])
+        wrong += [f"{name} -> {d}" for d in sorted(_module_imports(name)) if d.startswith(banned)]
+    assert not wrong, "imports against DESIGN's arrows: " + ", ".join(wrong)
+
+
+def test_every_package_is_installed():
+    # a package left out of pyproject's list is missing from a plain (non-editable) install: the
+    # quick-start test found monitor.core missing that way
+    listed = set(tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(REPO).parts) for pkg in PACKAGES for p in (REPO / pkg).rglob("__init__.py")}
+    assert found - listed == set()
+
+
 def test_the_core_is_the_one_composition_past_the_frames():
     # issue 30: the scuffing rating, the twin and the alarm engine were put together by hand in
-    # monitor/offline.py, monitor/service/gearbox.py and bench/fleet.py; now only monitor.core does
-    stages = {"monitor.scuffing", "monitor.twin_run", "monitor.alarm_inputs"}
+    # monitor/offline/analyze.py, monitor/service/gearbox.py and bench/fleet.py; now only monitor.core.gearbox does
+    stages = {"monitor.core.scuffing", "monitor.core.twin_run", "monitor.core.alarm_inputs"}
     composers = sorted(
-        m for m in MODULES if m != "monitor.core" and {"monitor.scuffing", "monitor.alarm_inputs"} <= _module_imports(m)
+        m
+        for m in MODULES
+        if m != "monitor.core.gearbox" and {"monitor.core.scuffing", "monitor.core.alarm_inputs"} <= _module_imports(m)
     )
     assert composers == []
-    assert stages <= _module_imports("monitor.core")
-    assert "monitor.core" in _module_imports("monitor.offline") and "monitor.core" in _module_imports("monitor.service.gearbox")
-    assert "monitor.core" in (REPO / "bench" / "fleet.py").read_text()
+    assert stages <= _module_imports("monitor.core.gearbox")
+    assert "monitor.core.gearbox" in _module_imports("monitor.offline.analyze") and "monitor.core.gearbox" in _module_imports(
+        "monitor.service.gearbox"
+    )
+    assert "monitor.core.gearbox" in (REPO / "bench" / "fleet.py").read_text()
 
 
 @pytest.mark.parametrize("name", sorted(MODULES))

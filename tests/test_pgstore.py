@@ -31,10 +31,10 @@ def _fresh(pg, name):
 
 
 def test_the_store_migrates_once_and_stores_an_event_once(pg):
-    from monitor.alarms.backends import open_store
     from monitor.alarms.engine import AlarmEvent
-    from monitor.alarms.pgstore import PG_SCHEMA_VERSION
-    from monitor.alarms.store import OutboxMessage
+    from monitor.store.backends import open_store
+    from monitor.store.postgres import PG_SCHEMA_VERSION
+    from monitor.store.sqlite import OutboxMessage
 
     url = _fresh(pg, "unit")
     with open_store(url) as a, open_store(url) as b:  # the second finds the schema there
@@ -60,8 +60,8 @@ def test_the_store_migrates_once_and_stores_an_event_once(pg):
 
 
 def test_analyze_into_postgres_matches_sqlite(pg, short_rig_log, rig_config, tmp_path):
-    from monitor.alarms.backends import open_store
-    from monitor.offline import run_analysis
+    from monitor.offline.analyze import run_analysis
+    from monitor.store.backends import open_store
 
     url = _fresh(pg, "analysis")
     run_analysis([str(short_rig_log)], rig_config, tmp_path / "pg", progress=False, db=url)
@@ -76,8 +76,8 @@ def test_analyze_into_postgres_matches_sqlite(pg, short_rig_log, rig_config, tmp
 
 def test_two_services_on_one_database_with_a_kill_9(pg, tmp_path):
     from monitor.config import builtin_configs, load_config
-    from monitor.offline import run_analysis
-    from monitor.simulate import Episode, rig_run_spec, simulate_to_log
+    from monitor.offline.analyze import run_analysis
+    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 
     url = _fresh(pg, "fleet")
     overlays, logs, reference = {}, {}, {}

@@ -10,8 +10,8 @@ import pytest
 
 from ingest import McapSource, SampleBlock, ScalarSeries
 from ingest.live import replay
-from monitor.offline import analyze_log
-from monitor.pipeline import Pipeline
+from monitor.core.pipeline import Pipeline
+from monitor.offline.analyze import analyze_log
 
 
 def _rows(frames):

@@ -12,7 +12,7 @@ import pytest
 
 from monitor.cli import main
 from monitor.config import builtin_configs, load_config
-from monitor.simulate import RUN_EPOCH_NS, rig_run_spec, simulate_to_log
+from monitor.offline.simulate import RUN_EPOCH_NS, rig_run_spec, simulate_to_log
 from twin.scuffing import RISK_LEVELS, Lubricant, blok_flash_temperature_k, risk_level, scuffing_rating, scuffing_ratings
 
 RIG = builtin_configs()["scuffing-rig"]

@@ -25,7 +25,7 @@ TOKEN = "t0ken"
 def episode(tmp_path_factory):
     """The 40 s scuffing-episode run (service_helpers.SCUFFING_OVERLAY) as MCAP, and its overlay."""
     from monitor.config import builtin_configs, load_config
-    from monitor.simulate import Episode, rig_run_spec, simulate_to_log
+    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 
     folder = tmp_path_factory.mktemp("serve")
     overlay = folder / "scuffing-oil.toml"
@@ -49,7 +49,7 @@ def _reference_events(episode, tmp_path):
     """The events of the same log and config through ``analyze`` (the offline path): the service
     must reach the same ones."""
     from monitor.config import builtin_configs, load_config
-    from monitor.offline import run_analysis
+    from monitor.offline.analyze import run_analysis
 
     log, overlay = episode
     cfg = load_config(builtin_configs()[GEARBOX], [overlay])
@@ -277,10 +277,10 @@ def test_serve_on_a_python_can_bus_gives_the_frames_of_the_logged_run(tmp_path):
 
     from ingest.live import send_log
     from monitor.config import builtin_configs, load_config
-    from monitor.offline import run_analysis
+    from monitor.offline.analyze import run_analysis
+    from monitor.offline.simulate import rig_run_spec, simulate_to_log
     from monitor.service.runtime import GearboxSpec, Service
     from monitor.service.sources import parse_source
-    from monitor.simulate import rig_run_spec, simulate_to_log
 
     cfg = load_config(builtin_configs()[GEARBOX])
     log = tmp_path / "run.blf"
@@ -330,9 +330,9 @@ def test_serve_follows_a_growing_mcap_file(tmp_path):
     """A recorder's file, written in two halves while the service follows it: every window of the
     whole run, and the stream ends when the file stops growing."""
     from monitor.config import builtin_configs, load_config
+    from monitor.offline.simulate import rig_run_spec, simulate_to_log
     from monitor.service.runtime import GearboxSpec, Service
     from monitor.service.sources import parse_source
-    from monitor.simulate import rig_run_spec, simulate_to_log
 
     cfg = load_config(builtin_configs()[GEARBOX])
     whole = tmp_path / "whole.mcap"

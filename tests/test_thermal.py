@@ -255,7 +255,7 @@ def test_simulated_rig_rms_and_sd_rise_with_oil_temperature_less_at_higher_torqu
     # the rig simulator on the twin (what `gearwatch simulate` writes): 3 s runs at 40 and at 80 degC oil
     # for each of paper b's torques at 1200 rpm; paper b §4 ordering: 24.3 % > 8.99 % > 4.33 % (RMS)
     from monitor.config import builtin_configs, load_config
-    from monitor.simulate import simulate_run
+    from monitor.offline.simulate import simulate_run
     from twin import RigRunSpec
 
     config = load_config(builtin_configs()["scuffing-rig"])

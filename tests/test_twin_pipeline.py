@@ -12,7 +12,7 @@ import pytest
 
 from monitor.cli import main
 from monitor.config import builtin_configs, load_config
-from monitor.simulate import rig_run_spec, simulate_to_log
+from monitor.offline.simulate import rig_run_spec, simulate_to_log
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +68,7 @@ def test_the_filter_state_is_in_the_summary_for_a_restart(analyzed, capsys):
 
 
 def test_a_stiffness_loss_the_temperature_does_not_explain_lifts_the_risk():
-    from monitor.twin_run import combined_risk
+    from monitor.core.twin_run import combined_risk
 
     n = 6
     out = {

@@ -5,7 +5,7 @@ machine of one alarm; ``kernel`` the compiled condition loop (deadband, M-of-N v
 off-delays) with its slow reference; ``engine`` evaluates a gearbox's rules over feature frames and
 turns condition changes into :class:`~monitor.alarms.engine.AlarmEvent` s; ``store`` keeps events,
 states, baselines and frames in SQLite. The engine's input columns come from the frames through
-:mod:`monitor.alarm_inputs`, outside this package: ``config`` imports ``alarms`` (the rule types),
+:mod:`monitor.core.alarm_inputs`, outside this package: ``config`` imports ``alarms`` (the rule types),
 never the other way.
 
 The engine is a pure core: no files, no clock of its own (time comes from the frames), so the

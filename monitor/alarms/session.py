@@ -1,6 +1,6 @@
 """What one evaluation of a gearbox's alarm rules found, for the summary, the report and the exit code.
 
-``analyze`` runs its logs through :class:`monitor.core.GearboxCore` (whose engine continues from a
+``analyze`` runs its logs through :class:`monitor.core.gearbox.GearboxCore` (whose engine continues from a
 store's saved state when given) and :func:`alarm_run` gathers the engine's events, states, bad
 actors and floods into an :class:`AlarmRun`.
 """

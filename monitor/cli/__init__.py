@@ -55,7 +55,7 @@ def _no_abbreviations(parser: argparse.ArgumentParser) -> None:
 
 def kernel_cache_dir() -> Path:
     """Where compiled numerical kernels are cached: ``NUMBA_CACHE_DIR``, else the user's cache."""
-    from ..cache import user_cache_dir
+    from ..core.cache import user_cache_dir
 
     return user_cache_dir("numba", "NUMBA_CACHE_DIR")
 
@@ -106,9 +106,9 @@ def _run(argv: list[str] | None) -> int:
     from ingest.errors import IngestError
     from twin.errors import TwinError
 
-    from ..alarms.errors import StoreError
     from ..config import ConfigError
-    from ..distributed import ClusterError
+    from ..offline.distributed import ClusterError
+    from ..store.errors import StoreError
 
     if getattr(args, "compiles", False):
         _announce_compilation(cache)

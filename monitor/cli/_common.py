@@ -110,7 +110,7 @@ def range_a_b(text: str) -> tuple[float, float]:
 
 def episode(text: str) -> Any:
     """``START:END:TORQUE``: a torque episode of ``simulate``."""
-    from ..simulate import Episode
+    from ..offline.simulate import Episode
 
     try:
         a, b, tq = (_number(p) for p in text.split(":"))
@@ -157,7 +157,7 @@ def write_png(path: str, data: bytes) -> None:
 
 
 def cluster_options(p: argparse.ArgumentParser, what: str) -> None:
-    """``--workers N`` / ``--scheduler tcp://HOST:PORT``: run `what` on Dask (monitor.distributed)."""
+    """``--workers N`` / ``--scheduler tcp://HOST:PORT``: run `what` on Dask (monitor.offline.distributed)."""
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=positive_int, metavar="N", help=f"run {what} on a local Dask cluster of N worker processes"

@@ -57,7 +57,7 @@ def register(sub: Any) -> None:
 def _open(args: argparse.Namespace) -> Any:
     from pathlib import Path
 
-    from ..alarms.backends import open_store
+    from ..store.backends import open_store
 
     if not Path(args.db).is_file():
         raise UsageError(f"--db {args.db}: no such alarm store (analyze --db {args.db} writes one)")
@@ -65,7 +65,7 @@ def _open(args: argparse.Namespace) -> Any:
 
 
 def run_list(args: argparse.Namespace) -> int:
-    from ..alarms.actions import resolve_gearbox
+    from ..store.actions import resolve_gearbox
 
     with _open(args) as store:
         gearbox = resolve_gearbox(store, args.gearbox) if args.gearbox else None
@@ -81,7 +81,7 @@ def run_list(args: argparse.Namespace) -> int:
 
 
 def run_show(args: argparse.Namespace) -> int:
-    from ..alarms.actions import resolve_gearbox
+    from ..store.actions import resolve_gearbox
 
     with _open(args) as store:
         gearbox = resolve_gearbox(store, args.gearbox)
@@ -102,7 +102,7 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_action(args: argparse.Namespace) -> int:
-    from ..alarms.actions import apply_action, resolve_gearbox
+    from ..store.actions import apply_action, resolve_gearbox
 
     with _open(args) as store:
         gearbox = resolve_gearbox(store, args.gearbox)

@@ -71,7 +71,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..offline import run_analysis
+    from ..offline.analyze import run_analysis
 
     config = gearbox(args.gearbox)
     if args.mcap_out and (args.workers or args.scheduler):

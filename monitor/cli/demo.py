@@ -30,8 +30,8 @@ def run(args: argparse.Namespace) -> int:
     from twin import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
 
     from ..config import builtin_configs, load_config
-    from ..offline import run_analysis
-    from ..simulate import rig_run_spec, simulate_to_log
+    from ..offline.analyze import run_analysis
+    from ..offline.simulate import rig_run_spec, simulate_to_log
 
     t0 = time.perf_counter()
     config = load_config(builtin_configs()["scuffing-rig"])

@@ -25,7 +25,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..inspect import inspect_log
+    from ..offline.inspect import inspect_log
 
     report = inspect_log(args.log, dbc=args.dbc, rate_hz=args.rate_hz)
     # a file with no readable record is not a log, whatever its suffix (exit 1, the report still shown)

@@ -56,7 +56,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..simulate import rig_run_spec, simulate_to_log
+    from ..offline.simulate import rig_run_spec, simulate_to_log
 
     config = gearbox(args.gearbox)
     spec = rig_run_spec(

@@ -43,7 +43,7 @@ def register(tsub: Any) -> None:
 
 
 def campaign(args: argparse.Namespace) -> int:
-    from ..campaign import run_campaign
+    from ..offline.campaign import run_campaign
 
     config = gearbox(args.gearbox, args.gearbox_default)
     config.twin_parts()  # exit 2 naming what the config lacks
@@ -52,8 +52,8 @@ def campaign(args: argparse.Namespace) -> int:
         err(f"  {message} ...")
 
     if args.workers or args.scheduler:
-        from ..campaign import _case
-        from ..distributed import DaskSession
+        from ..offline.campaign import _case
+        from ..offline.distributed import DaskSession
 
         with DaskSession(workers=args.workers, scheduler=args.scheduler) as session:
             result = run_campaign(config, seconds=args.seconds, progress=say, run_cases=lambda calls: session.map(_case, calls))
@@ -104,9 +104,9 @@ def _campaign_png(result: dict[str, Any]) -> bytes:
 def run(args: argparse.Namespace) -> int:
     from twin.calibrate import calibrate_thermal_path, overlay_toml
 
-    from ..offline import analyze_log, source_options
-    from ..summary import frames_table
-    from ..twin_run import twin_frames
+    from ..core.twin_run import twin_frames
+    from ..offline.analyze import analyze_log, source_options
+    from ..offline.summary import frames_table
 
     config = gearbox(args.gearbox)
     options = source_options(config)

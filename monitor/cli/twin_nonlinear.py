@@ -164,7 +164,7 @@ def _sweep(args: argparse.Namespace, system: Any, param: str, directions: tuple[
                "directions": directions, "continuation": not args.no_continuation, "lyapunov": args.lyapunov}  # fmt: skip
     if not (args.workers or args.scheduler):
         return setup.bifurcation_sweep(system, param, lo, hi, n, **options)
-    from ..distributed import DaskSession
+    from ..offline.distributed import DaskSession
 
     with DaskSession(workers=args.workers, scheduler=args.scheduler) as session:
         bar = f"bifurcation on {session.workers} Dask worker(s)" if sys.stderr.isatty() else None

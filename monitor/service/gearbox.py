@@ -1,7 +1,7 @@
 """One gearbox inside ``gearwatch serve``: its pipeline, twin and alarm engine on their own thread.
 
 A :class:`GearboxWorker` takes a live source's items from a bounded queue and hands each to the same
-core as ``analyze`` (:class:`~monitor.core.GearboxCore`: the pipeline's frames, the scuffing rating
+core as ``analyze`` (:class:`~monitor.core.gearbox.GearboxCore`: the pipeline's frames, the scuffing rating
 and the Kalman twin on each frame, the alarm engine); the worker is what is left: the queue, the
 operator's commands, and the step's outputs. After each batch of frames it writes, in one store
 transaction, the frames, the alarm events and states, the engine's and the filter's state and the
@@ -44,12 +44,12 @@ from typing import Any
 
 import numpy as np
 
-from ..alarms.backends import open_store
 from ..alarms.engine import AlarmEngine, AlarmEvent
-from ..alarms.store import OutboxMessage, SqliteStore, event_id, finite_or_none
 from ..config import GearboxConfig
-from ..core import GearboxCore, Step
-from ..pipeline import Pipeline
+from ..core.gearbox import GearboxCore, Step
+from ..core.pipeline import Pipeline
+from ..store.backends import open_store
+from ..store.sqlite import OutboxMessage, SqliteStore, event_id, finite_or_none
 
 __all__ = ["ACTIONS", "GearboxWorker", "LiveState", "topic_prefix"]
 
@@ -290,7 +290,7 @@ class GearboxWorker:
         """``GEARBOX-YYYYmmddTHHMMSSZ.mcap`` in `folder` (``-2``, ``-3`` ... when taken): a new file
         per run, so a restart never overwrites what the killed run recorded. Written in place (not
         under a temporary name): a run killed -9 leaves the chunks it had already written."""
-        from ..mcap_out import ResultsMcap
+        from ..publish.mcap import ResultsMcap
 
         folder.mkdir(parents=True, exist_ok=True)
         stem = f"{self.id}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"

@@ -22,9 +22,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from ..alarms.backends import open_store
 from ..config import ConfigError, GearboxConfig, load_config, resolve_config_path
-from ..reading import source_options
+from ..core.reading import source_options
+from ..store.backends import open_store
 from .gearbox import GearboxWorker
 from .metrics import ServiceMetrics
 from .sources import SourceSpec, open_source
@@ -139,7 +139,7 @@ class Service:
         self.api: Any = None
         self.publisher: Any = None
         if mqtt_uri is not None:
-            from .mqtt import MqttPublisher
+            from ..publish.mqtt import MqttPublisher
 
             self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics, gearboxes=list(self.specs))
         root = self.publisher.settings["root"] if self.publisher is not None else "gearwatch"
@@ -173,7 +173,7 @@ class Service:
                 "mqtt": mqtt, "writes": bool(self.token)}  # fmt: skip
 
     def read_events(self, gearbox: str, limit: int) -> list[dict[str, Any]]:
-        from ..alarms.store import event_id
+        from ..store.sqlite import event_id
 
         with self._reader_lock:
             events = self._reader.events(gearbox, limit=limit)

@@ -1,10 +1,10 @@
-"""The fleet store: the alarm store of :mod:`.store` in PostgreSQL (psycopg 3).
+"""The fleet store: the alarm store of :mod:`.sqlite` in PostgreSQL (psycopg 3).
 
 ``--db postgresql://user@host:5432/gearwatch`` for ``analyze``, ``serve`` and ``alarms``: several
 services (one per test cell) and analyses write one database at once. The store is
-:class:`~.store.SqliteStore`'s code over a PostgreSQL connection: its SQL is translated where the
-dialects differ (``?`` placeholders, ``INSERT OR IGNORE`` / ``OR REPLACE`` as ``ON CONFLICT``), each
-write is one transaction, and every row belongs to one gearbox, so services of different gearboxes
+:class:`~.sqlite.SqliteStore`'s code over a PostgreSQL connection, its statements built in
+PostgreSQL's dialect (:data:`.sql.POSTGRES`: ``%s`` placeholders, ``BEGIN``), each write is one
+transaction, and every row belongs to one gearbox, so services of different gearboxes
 never wait for each other; the event ids' unique index makes a repeated event a no-op across
 processes too. The schema has its own versioned migrations (table ``gearwatch_schema``), run
 under an advisory lock so two services starting together migrate once.
@@ -17,7 +17,8 @@ import threading
 from typing import Any
 
 from .errors import StoreError
-from .store import SqliteStore
+from .sql import POSTGRES
+from .sqlite import SqliteStore
 
 __all__ = ["PG_MIGRATIONS", "PostgresStore"]
 
@@ -58,37 +59,9 @@ PG_MIGRATIONS: tuple[str, ...] = (
 PG_SCHEMA_VERSION = len(PG_MIGRATIONS)
 _LOCK_KEY = 0x67656172  # "gear": the advisory lock the migrations take
 
-# the primary key an upsert of each table conflicts on
-_KEYS = {"engine_states": ("gearbox",), "alarm_states": ("gearbox", "alarm"), "baselines": ("gearbox", "alarm", "op_class"),
-         "feature_frames": ("gearbox", "frame"), "service_states": ("gearbox", "key")}  # fmt: skip
-_INSERT = re.compile(r"INSERT OR (IGNORE|REPLACE) INTO (\w+) \(([^)]*)\)(.*)", re.S)
-
-
-def translate(sql: str) -> str:
-    """SQLite's statement in PostgreSQL's dialect.
-
-    >>> translate("INSERT OR REPLACE INTO service_states (gearbox, key, data) VALUES (?, ?, ?)").split(" ON ")[1]
-    'CONFLICT (gearbox, key) DO UPDATE SET data = EXCLUDED.data'
-    >>> translate("INSERT OR IGNORE INTO t (a) VALUES (?)")
-    'INSERT INTO t (a) VALUES (%s) ON CONFLICT DO NOTHING'
-    """
-    if sql.strip() == "BEGIN IMMEDIATE":
-        return "BEGIN"
-    m = _INSERT.match(sql.strip())
-    if m is not None:
-        kind, table, cols, rest = m.groups()
-        sql = f"INSERT INTO {table} ({cols}){rest}"
-        if kind == "IGNORE":
-            sql += " ON CONFLICT DO NOTHING"
-        else:
-            keys = _KEYS[table]
-            sets = ", ".join(f"{c} = EXCLUDED.{c}" for c in (c.strip() for c in cols.split(",")) if c not in keys)
-            sql += f" ON CONFLICT ({', '.join(keys)}) DO UPDATE SET {sets}"
-    return sql.replace("?", "%s")
-
 
 class _Connection:
-    """A psycopg connection that takes :class:`SqliteStore`'s statements (one thread at a time)."""
+    """A psycopg connection used by one thread at a time (the service's HTTP readers share one)."""
 
     def __init__(self, conn: Any) -> None:
         self._conn = conn
@@ -96,14 +69,14 @@ class _Connection:
 
     def execute(self, sql: str, args: Any = ()) -> Any:
         with self._lock:
-            return self._conn.execute(translate(sql), tuple(args))
+            return self._conn.execute(sql, tuple(args))
 
     def executemany(self, sql: str, rows: Any) -> Any:
         rows = list(rows)
         with self._lock:
             cur = self._conn.cursor()
             if rows:
-                cur.executemany(translate(sql), rows)
+                cur.executemany(sql, rows)
             return cur
 
     def close(self) -> None:
@@ -111,7 +84,9 @@ class _Connection:
 
 
 class PostgresStore(SqliteStore):
-    """An :class:`~.store.AlarmStore` in a PostgreSQL database (module docstring)."""
+    """An :class:`~.sqlite.AlarmStore` in a PostgreSQL database (module docstring)."""
+
+    _sql = POSTGRES
 
     def __init__(self, url: str, *, reader: bool = False, connect_timeout_s: float = 10.0) -> None:
         try:
@@ -152,7 +127,7 @@ class PostgresStore(SqliteStore):
                     for statement in PG_MIGRATIONS[version].split(";"):
                         if statement.strip():
                             db.execute(statement)
-                    db.execute("INSERT INTO gearwatch_schema (version) VALUES (?)", (version + 1,))
+                    db.execute(self._sql.insert("gearwatch_schema", ("version",)), (version + 1,))
         except psycopg.Error as exc:
             raise StoreError(f"{self.path}: cannot set up the gearwatch schema ({str(exc).strip()})") from None
 

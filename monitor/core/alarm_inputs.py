@@ -16,8 +16,8 @@ import numpy as np
 
 from features.severity import ISO20816_3_ZONES, zone
 
-from .alarms.engine import AlarmInputs
-from .config import GearboxConfig
+from ..alarms.engine import AlarmInputs
+from ..config import GearboxConfig
 from .frames import frame_id, rpm
 from .pipeline import column_for
 
@@ -48,7 +48,7 @@ def _derive(config: GearboxConfig, columns: dict[str, np.ndarray]) -> dict[str, 
 
 
 def inputs_from_rows(config: GearboxConfig, rows: Sequence[dict[str, Any]]) -> AlarmInputs:
-    """Inputs from table rows (:func:`monitor.frames.frame_row`, with the twin's values) already in
+    """Inputs from table rows (:func:`monitor.core.frames.frame_row`, with the twin's values) already in
     time order: every numeric value of them, the derived ones, the frame ids."""
     names = dict.fromkeys(k for r in rows for k, v in r.items() if isinstance(v, int | float) and not isinstance(v, bool))
     columns = {k: np.asarray([r.get(k, math.nan) for r in rows], dtype=np.float64) for k in names}

@@ -22,8 +22,8 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from .alarms.store import finite_or_none
-from .frames import frame_id
+from ..core.frames import frame_id
+from ..store.sqlite import finite_or_none
 
 __all__ = ["ResultsMcap"]
 
@@ -131,7 +131,7 @@ class ResultsMcap:
 
     def events(self, events: Any) -> None:
         """Alarm events on ``/gearwatch/alarms``."""
-        from .alarms.store import event_id
+        from ..store.sqlite import event_id
 
         for e in events:
             doc = e.to_dict() | {"event_id": event_id(e)}

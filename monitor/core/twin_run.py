@@ -20,8 +20,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..config import ConfigError, GearboxConfig
 from .cache import user_cache_dir
-from .config import ConfigError, GearboxConfig
 from .frames import TWIN_COLUMNS, TWIN_UNITS, Columns, column, operating_points
 
 __all__ = [
@@ -188,8 +188,8 @@ def twin_frames(
 
 
 class TwinModel(Protocol):
-    """What the core steps over each batch of frames (:class:`monitor.core.GearboxCore`): a gearbox
-    twin that estimates, per frame, the ``twin.*`` values of :data:`monitor.frames.TWIN_UNITS`.
+    """What the core steps over each batch of frames (:class:`monitor.core.gearbox.GearboxCore`): a gearbox
+    twin that estimates, per frame, the ``twin.*`` values of :data:`monitor.core.frames.TWIN_UNITS`.
 
     ``prepare()`` loads what it needs before the first frames and says why it cannot run (None when
     it can); ``step(columns)`` takes a batch of frames as named columns (frames it has seen before

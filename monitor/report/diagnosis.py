@@ -16,9 +16,9 @@ from features.settings import BEARING_DEFECT_NAMES
 from twin.plots import figure
 from twin.plots import png as png_bytes
 
-from .alarms.session import AlarmRun
-from .config import GearboxConfig
-from .summary import LogAnalysis
+from ..alarms.session import AlarmRun
+from ..config import GearboxConfig
+from ..offline.summary import LogAnalysis
 
 __all__ = ["diagnosis_figure_jobs", "executive_summary", "rms_sd_note", "trend_section"]
 
@@ -45,7 +45,7 @@ def _best_views(analyses: list[LogAnalysis], ch: str) -> tuple[tuple[Any, str] |
 def diagnosis_figure_jobs(
     config: GearboxConfig, analyses: list[LogAnalysis], t0_ns: int
 ) -> list[tuple[str, Any, tuple[Any, ...]]]:
-    """The diagnosis figures of each accelerometer as figure jobs (:func:`monitor.report.figure_jobs`)."""
+    """The diagnosis figures of each accelerometer as figure jobs (:func:`monitor.report.html.figure_jobs`)."""
     jobs: list[tuple[str, Any, tuple[Any, ...]]] = []
     measured = config.feature_settings.measured_shaft
     for s in config.sensors_of("accelerometer"):

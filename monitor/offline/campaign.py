@@ -3,7 +3,7 @@ the rig simulator and the same analyze path as a real log, the thermal path cali
 two of the six cases paper b reports, the 40 -> 80 degC rises of all of them beside the paper's.
 
 Each case is a ``seconds``-long run at constant oil temperature written as MCAP
-(:func:`monitor.simulate.simulate_to_log`) and analyzed (:func:`monitor.offline.analyze_log`); its
+(:func:`monitor.offline.simulate.simulate_to_log`) and analyzed (:func:`monitor.offline.analyze.analyze_log`); its
 RMS and SD are the means over its windows after the first second (the body's settling). The
 calibration fits E_t alone (bounded Brent in log E_t, scipy) to the RMS rises of the calibration
 cases; the other two parameters keep the config's values.
@@ -23,7 +23,7 @@ import numpy as np
 from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
 from twin.thermal import THERMAL_RANGES, ThermalPath
 
-from .config import GearboxConfig
+from ..config import GearboxConfig
 
 __all__ = ["CALIBRATION_CASES", "SPEEDS", "TEMPS", "TORQUES", "run_campaign"]
 
@@ -39,7 +39,7 @@ Cases = Callable[[list[tuple[Any, ...]]], list[tuple[float, float]]]
 def _case(config: GearboxConfig, speed: float, torque: float, oil: float, seconds: float) -> tuple[float, float]:
     """Mean RMS and SD of one simulated run through the analyze path (a task of its own: the log
     lives in a temporary folder of the process that runs it)."""
-    from .offline import analyze_log, source_options
+    from .analyze import analyze_log, source_options
     from .simulate import rig_run_spec, simulate_to_log
     from .summary import frames_table
 

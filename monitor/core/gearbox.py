@@ -1,7 +1,7 @@
 """One gearbox's core, from log item to alarm event: what ``analyze``, ``serve`` and the bench drive.
 
-A :class:`GearboxCore` holds a gearbox's state -- its :class:`~monitor.pipeline.Pipeline`, its
-twin (a :class:`~monitor.twin_run.TwinModel`, the Kalman twin by default) and the
+A :class:`GearboxCore` holds a gearbox's state -- its :class:`~monitor.core.pipeline.Pipeline`, its
+twin (a :class:`~monitor.core.twin_run.TwinModel`, the Kalman twin by default) and the
 :class:`~monitor.alarms.AlarmEngine` -- and takes one log item at a time
 (:meth:`GearboxCore.feed`, :meth:`GearboxCore.close`) or the frames a pipeline elsewhere made
 (:meth:`GearboxCore.evaluate`: ``analyze --workers`` computes the frames on Dask). Each call
@@ -11,7 +11,7 @@ continues from.
 
 The stages run in one fixed order, each on the values of the one before: the scuffing rating
 (twin.scuffing), the twin's filter (twin.kalman), the combined risk level of the two
-(:func:`~monitor.twin_run.combined_risk`), the alarm inputs and the engine. ``analyze`` is a loop
+(:func:`~monitor.core.twin_run.combined_risk`), the alarm inputs and the engine. ``analyze`` is a loop
 over its logs, in time order, plus what only offline has (RTS smoothing, baselines, the report);
 ``serve`` hands each step to its outputs (the store, MQTT, the dashboard, a recording).
 
@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..alarms.engine import AlarmEngine
 from .alarm_inputs import inputs_from_rows
-from .alarms.engine import AlarmEngine
 from .frames import RISK_LEVEL, frame_id, frame_row
 from .pipeline import Pipeline
 from .scuffing import scuffing_columns
@@ -37,8 +37,8 @@ if TYPE_CHECKING:
     from features import FeatureFrame
     from ingest import SampleBlock, ScalarSeries
 
-    from .alarms.engine import AlarmEvent
-    from .config import GearboxConfig
+    from ..alarms.engine import AlarmEvent
+    from ..config import GearboxConfig
 
 __all__ = ["GearboxCore", "Step"]
 
@@ -47,7 +47,7 @@ __all__ = ["GearboxCore", "Step"]
 class Step:
     """What one log item (or one batch of frames) closed.
 
-    ``rows`` are the frames as table rows (:func:`monitor.frames.frame_row`) with the scuffing
+    ``rows`` are the frames as table rows (:func:`monitor.core.frames.frame_row`) with the scuffing
     rating's and the twin's ``twin.*`` values and the frame id (``frame``); ``twin_steps`` the
     filter's updates, ``(row, x, P)`` with ``row`` an index into ``rows``; ``resumed`` the frames left
     out because the engine had evaluated them before a restart."""
@@ -78,7 +78,7 @@ class GearboxCore:
         Frames ending at or before this time were evaluated before a restart: they are left out
         (counted in :attr:`Step.resumed`).
     twin : str
-        The twin model (:data:`monitor.twin_run.TWIN_MODELS`; default ``kalman``, the Kalman twin).
+        The twin model (:data:`monitor.core.twin_run.TWIN_MODELS`; default ``kalman``, the Kalman twin).
     progress : bool
         Show a progress bar while the twin's response surface is built (once per config).
     keep_trace : bool

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from .engine import AlarmEvent
+from ..alarms.engine import AlarmEvent
 from .errors import StoreError
+from .sql import SQLITE, Dialect
 
 __all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id", "finite_or_none"]
 
@@ -188,6 +189,7 @@ class SqliteStore:
     """An :class:`AlarmStore` in one SQLite file (created on first use)."""
 
     _wlock: threading.RLock | None = None  # the file's in-process writer lock (none: PostgreSQL)
+    _sql: Dialect = SQLITE  # how the statements are written (:mod:`.sql`)
 
     def __init__(self, path: str | os.PathLike[str], *, busy_timeout_s: float = 10.0, reader: bool = False) -> None:
         """`reader`: a connection for reading only, usable from any thread (one at a time), that
@@ -250,7 +252,7 @@ class SqliteStore:
 
     def _transaction(self) -> Iterator[sqlite3.Connection]:
         try:
-            self._db.execute("BEGIN IMMEDIATE")
+            self._db.execute(self._sql.begin)
         except sqlite3.OperationalError as exc:
             raise StoreError(f"{self.path}: cannot take the write lock ({exc}); is another gearwatch writing to it?") from None
         try:
@@ -280,40 +282,40 @@ class SqliteStore:
         stored is not queued again. Returns the events stored now."""
         with self._write() as db:
             db.execute(
-                "INSERT OR REPLACE INTO engine_states (gearbox, data, updated_ns) VALUES (?, ?, ?)",
+                self._sql.upsert("engine_states", ("gearbox", "data", "updated_ns")),
                 (gearbox, json.dumps(state), state.get("last_time_ns")),
             )
             stored = [e for e in events if self._insert_event(db, e)]
             kept = {id(e) for e in stored}
             db.executemany(
-                "INSERT INTO outbox (gearbox, topic, payload, qos, retain) VALUES (?, ?, ?, ?, ?)",
+                self._sql.insert("outbox", ("gearbox", "topic", "payload", "qos", "retain")),
                 [(gearbox, m.topic, m.payload, m.qos, int(m.retain)) for m, e in outbox if e is None or id(e) in kept],
             )
             self._save_states(db, gearbox, states)
             self._insert_frames(db, gearbox, frames)
             for key, value in (service or {}).items():
                 db.execute(
-                    "INSERT OR REPLACE INTO service_states (gearbox, key, data) VALUES (?, ?, ?)",
+                    self._sql.upsert("service_states", ("gearbox", "key", "data")),
                     (gearbox, key, json.dumps(value)),
                 )
         return stored
 
-    @staticmethod
-    def _insert_event(db: sqlite3.Connection, e: AlarmEvent) -> bool:
+    _EVENT_COLUMNS = ("gearbox", "alarm", "time_ns", "kind", "state_before", "state_after", "severity", "direction", "value",
+                      "limit_value", "op_class", "frame", "note", "event_id")  # fmt: skip
+
+    def _insert_event(self, db: sqlite3.Connection, e: AlarmEvent) -> bool:
         cur = db.execute(
-            "INSERT OR IGNORE INTO alarm_events (gearbox, alarm, time_ns, kind, state_before, state_after, severity, "
-            "direction, value, limit_value, op_class, frame, note, event_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            self._sql.insert_new("alarm_events", self._EVENT_COLUMNS),
             (e.gearbox, e.alarm, e.time_ns, e.kind, e.state_before, e.state_after, e.severity, e.direction,
              finite_or_none(e.value), finite_or_none(e.limit), e.op_class, e.frame, e.note, event_id(e)),
         )  # fmt: skip
         return cur.rowcount == 1
 
-    @staticmethod
-    def _save_states(db: sqlite3.Connection, gearbox: str, states: Mapping[str, Mapping[str, Any]]) -> None:
+    def _save_states(self, db: sqlite3.Connection, gearbox: str, states: Mapping[str, Mapping[str, Any]]) -> None:
+        cols = ("gearbox", "alarm", "state", "severity", "direction", "since_ns", "last_value", "raised")
         for alarm, s in states.items():
             db.execute(
-                "INSERT OR REPLACE INTO alarm_states (gearbox, alarm, state, severity, direction, since_ns, last_value, raised) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                self._sql.upsert("alarm_states", cols),
                 (
                     gearbox,
                     alarm,
@@ -327,21 +329,17 @@ class SqliteStore:
             )
             for op_class, b in s.get("baselines", {}).items():
                 db.execute(
-                    "INSERT OR REPLACE INTO baselines (gearbox, alarm, op_class, median, sigma, learned_ns) "
-                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    self._sql.upsert("baselines", ("gearbox", "alarm", "op_class", "median", "sigma", "learned_ns")),
                     (gearbox, alarm, op_class, b["median"], b["sigma"], b["learned_ns"]),
                 )
 
-    @staticmethod
-    def _insert_frames(db: sqlite3.Connection, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
+    def _insert_frames(self, db: sqlite3.Connection, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
         data = [
             (gearbox, str(r["frame"]), int(r["start_ns"]), int(r["end_ns"]),
              json.dumps({k: finite_or_none(v) if isinstance(v, float) else v for k, v in r.items()}))
             for r in rows
         ]  # fmt: skip
-        db.executemany(
-            "INSERT OR REPLACE INTO feature_frames (gearbox, frame, start_ns, end_ns, data) VALUES (?, ?, ?, ?, ?)", data
-        )
+        db.executemany(self._sql.upsert("feature_frames", ("gearbox", "frame", "start_ns", "end_ns", "data")), data)
         return len(data)
 
     def add_frames(self, gearbox: str, rows: Iterable[Mapping[str, Any]]) -> int:
@@ -354,25 +352,26 @@ class SqliteStore:
 
     def service_state(self, gearbox: str, key: str) -> Any:
         """A value the service saved with :meth:`save` (None when there is none)."""
-        row = self._db.execute("SELECT data FROM service_states WHERE gearbox = ? AND key = ?", (gearbox, key)).fetchone()
+        where, args = self._sql.where(gearbox=gearbox, key=key)
+        row = self._db.execute(f"SELECT data FROM service_states{where}", args).fetchone()
         return None if row is None else json.loads(row[0])
 
     def outbox(self, limit: int = 100, gearboxes: Sequence[str] | None = None) -> list[OutboxMessage]:
         """The oldest messages not yet delivered (of `gearboxes`, default all), in the order they
         were queued."""
-        where, args = _among(gearboxes)
+        where, args = self._sql.among("gearbox", gearboxes)
         rows = self._db.execute(
-            f"SELECT id, topic, payload, qos, retain FROM outbox{where} ORDER BY id LIMIT ?", (*args, int(limit))
+            f"SELECT id, topic, payload, qos, retain FROM outbox{where} ORDER BY id LIMIT {self._sql.p}", (*args, int(limit))
         )
         return [OutboxMessage(t, pl, int(q), bool(r), int(i)) for i, t, pl, q, r in rows]
 
     def outbox_done(self, ids: Sequence[int]) -> None:
         """Messages the broker has (QoS 1: acknowledged; QoS 0: handed to the socket)."""
         with self._write() as db:
-            db.executemany("DELETE FROM outbox WHERE id = ?", [(int(i),) for i in ids])
+            db.executemany(f"DELETE FROM outbox WHERE id = {self._sql.p}", [(int(i),) for i in ids])
 
     def outbox_size(self, gearboxes: Sequence[str] | None = None) -> int:
-        where, args = _among(gearboxes)
+        where, args = self._sql.among("gearbox", gearboxes)
         return int(self._db.execute(f"SELECT count(*) FROM outbox{where}", args).fetchone()[0])
 
     def trim_outbox(self, max_messages: int, gearboxes: Sequence[str] | None = None) -> int:
@@ -382,21 +381,23 @@ class SqliteStore:
         excess = self.outbox_size(gearboxes) - max_messages
         if excess <= 0:
             return 0
-        where, args = _among(gearboxes)
+        where, args = self._sql.among("gearbox", gearboxes)
         qos0 = f"{where} AND qos = 0" if where else " WHERE qos = 0"
+        sql = f"DELETE FROM outbox WHERE id IN (SELECT id FROM outbox{qos0} ORDER BY id LIMIT {self._sql.p})"
         with self._write() as db:
-            cur = db.execute(f"DELETE FROM outbox WHERE id IN (SELECT id FROM outbox{qos0} ORDER BY id LIMIT ?)", (*args, excess))
+            cur = db.execute(sql, (*args, excess))
         return int(cur.rowcount)
 
     # -- reading ----------------------------------------------------------------------------
 
     def engine_state(self, gearbox: str) -> dict[str, Any] | None:
-        row = self._db.execute("SELECT data FROM engine_states WHERE gearbox = ?", (gearbox,)).fetchone()
+        where, args = self._sql.where(gearbox=gearbox)
+        row = self._db.execute(f"SELECT data FROM engine_states{where}", args).fetchone()
         return None if row is None else dict(json.loads(row[0]))
 
     def events(self, gearbox: str | None = None, alarm: str | None = None, limit: int | None = None) -> list[AlarmEvent]:
         """Events in the order they happened (the last `limit` of them)."""
-        where, args = _where(gearbox=gearbox, alarm=alarm)
+        where, args = self._sql.where(gearbox=gearbox, alarm=alarm)
         sql = (
             "SELECT gearbox, alarm, time_ns, kind, state_before, state_after, severity, direction, value, limit_value, "
             f"op_class, frame, note FROM alarm_events{where} ORDER BY time_ns DESC, id DESC"
@@ -410,34 +411,21 @@ class SqliteStore:
         return out[::-1]
 
     def alarm_states(self, gearbox: str | None = None) -> list[dict[str, Any]]:
-        where, args = _where(gearbox=gearbox)
+        where, args = self._sql.where(gearbox=gearbox)
         cols = ("gearbox", "alarm", "state", "severity", "direction", "since_ns", "last_value", "raised")
         rows = self._db.execute(f"SELECT {', '.join(cols)} FROM alarm_states{where} ORDER BY gearbox, alarm", args)
         return [dict(zip(cols, r, strict=True)) for r in rows]
 
     def baselines(self, gearbox: str | None = None) -> list[dict[str, Any]]:
-        where, args = _where(gearbox=gearbox)
+        where, args = self._sql.where(gearbox=gearbox)
         cols = ("gearbox", "alarm", "op_class", "median", "sigma", "learned_ns")
         rows = self._db.execute(f"SELECT {', '.join(cols)} FROM baselines{where} ORDER BY gearbox, alarm, op_class", args)
         return [dict(zip(cols, r, strict=True)) for r in rows]
 
     def frame_count(self, gearbox: str | None = None) -> int:
-        where, args = _where(gearbox=gearbox)
+        where, args = self._sql.where(gearbox=gearbox)
         return int(self._db.execute(f"SELECT count(*) FROM feature_frames{where}", args).fetchone()[0])
 
     def gearboxes(self) -> list[str]:
         rows = self._db.execute("SELECT gearbox FROM engine_states UNION SELECT gearbox FROM alarm_states ORDER BY 1")
         return [r[0] for r in rows]
-
-
-def _where(**equal: str | None) -> tuple[str, tuple[str, ...]]:
-    used = {k: v for k, v in equal.items() if v is not None}
-    if not used:
-        return "", ()
-    return " WHERE " + " AND ".join(f"{k} = ?" for k in used), tuple(used.values())
-
-
-def _among(gearboxes: Sequence[str] | None) -> tuple[str, tuple[str, ...]]:
-    if gearboxes is None:
-        return "", ()
-    return f" WHERE gearbox IN ({', '.join('?' for _ in gearboxes)})", tuple(gearboxes)

@@ -12,11 +12,11 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any
 
-from .engine import AlarmEvent
+from ..alarms.engine import AlarmEvent
+from ..alarms.rules import direction_name, severity_name
+from ..alarms.states import AlarmStatus, Transition
 from .errors import StoreError
-from .rules import direction_name, severity_name
-from .states import AlarmStatus, Transition
-from .store import AlarmStore
+from .sqlite import AlarmStore
 
 __all__ = ["ACTIONS", "apply_action", "resolve_gearbox"]
 

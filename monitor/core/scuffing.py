@@ -10,7 +10,7 @@ import numpy as np
 
 from twin.scuffing import RISK_LEVELS, scuffing_ratings
 
-from .config import ConfigError, GearboxConfig
+from ..config import ConfigError, GearboxConfig
 from .frames import SCUFFING_COLUMNS, Columns, frame_id, operating_points
 
 if TYPE_CHECKING:

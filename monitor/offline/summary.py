@@ -21,9 +21,9 @@ from features.settings import indicator_unit
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
-from .config import GearboxConfig
-from .frames import frame_row, temperature_column
-from .pipeline import PipelineReport
+from ..config import GearboxConfig
+from ..core.frames import frame_row, temperature_column
+from ..core.pipeline import PipelineReport
 
 __all__ = [
     "LogAnalysis",

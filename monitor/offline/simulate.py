@@ -18,7 +18,7 @@ from ingest.can_source import COUNTER_SIGNAL, sample_run_layouts
 from twin import RigRun, RigRunSpec, simulate_rig_signal
 from twin.rig import tach_pulses
 
-from .config import UNITS, GearboxConfig, SensorConfig
+from ..config import UNITS, GearboxConfig, SensorConfig
 
 __all__ = [
     "MODELS",

@@ -3,7 +3,7 @@
 :class:`Pipeline` owns everything between a reader's items and the frames: which topic is which
 sensor, the conversion to SI units, the block timeline (gaps, duplicates, overlaps, reordering),
 sample cleaning (NaN/inf split and dropped, clipping counted) and the streaming extractor. It is
-pushed one item at a time, so ``analyze`` (a driver over log files, :mod:`monitor.offline`) and a
+pushed one item at a time, so ``analyze`` (a driver over log files, :mod:`monitor.offline.analyze`) and a
 live service feed the same object and get the same frames. Time comes from the data only.
 """
 
@@ -22,7 +22,7 @@ from features.gear import GearBaseline
 from ingest import DataQuality, SampleBlock, ScalarSeries
 from ingest.timeline import BlockTimeline, clean_samples
 
-from .config import GearboxConfig, SensorConfig, to_si
+from ..config import GearboxConfig, SensorConfig, to_si
 
 __all__ = ["Pipeline", "PipelineReport", "column_for", "extractor_config"]
 

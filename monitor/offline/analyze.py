@@ -1,7 +1,7 @@
 """``analyze``: the driver that opens log files, feeds the pipeline core and writes the outputs.
 
 :func:`analyze_log` opens one log through ingest's registry and pushes its items through a
-:class:`~monitor.pipeline.Pipeline`; :func:`run_analysis` does that for each log and writes the
+:class:`~monitor.core.pipeline.Pipeline`; :func:`run_analysis` does that for each log and writes the
 feature table (Parquet), the JSON summary and the HTML report.
 """
 
@@ -27,18 +27,18 @@ import pandas as pd
 
 from ingest import IngestError, SourceOptions, atomic_write, log_kind, open_log, publish
 
-from .alarm_report import alarm_timeline_png
-from .alarms.backends import open_store
-from .alarms.session import AlarmRun, alarm_run
-from .config import GearboxConfig
-from .core import GearboxCore
-from .frames import SCUFFING_COLUMNS, TWIN_COLUMNS, frame_id
-from .pipeline import Pipeline
-from .reading import source_options
-from .report import figure_jobs, twin_figure_job, write_report
-from .scuffing import scuffing_summary
+from ..alarms.session import AlarmRun, alarm_run
+from ..config import GearboxConfig
+from ..core.frames import SCUFFING_COLUMNS, TWIN_COLUMNS, frame_id
+from ..core.gearbox import GearboxCore
+from ..core.pipeline import Pipeline
+from ..core.reading import source_options
+from ..core.scuffing import scuffing_summary
+from ..core.twin_run import twin_smoothed, twin_summary
+from ..report.alarm_charts import alarm_timeline_png
+from ..report.html import figure_jobs, twin_figure_job, write_report
+from ..store.backends import open_store
 from .summary import LogAnalysis, frames_table, summarize
-from .twin_run import twin_smoothed, twin_summary
 
 __all__ = [
     "AnalysisOutputs",
@@ -206,8 +206,8 @@ def run_analysis(
     The config's alarm rules are evaluated over the windows of all logs in time order; with `db`
     (a SQLite file, created if missing) they continue from the states and baselines stored there,
     and the events, states, baselines and feature frames are saved to it. With `mcap_out`, the logs'
-    raw channels and the results go to that MCAP file as well (:mod:`monitor.mcap_out`). With
-    `workers` or `scheduler` the logs are read on Dask, one task each (:mod:`monitor.distributed`):
+    raw channels and the results go to that MCAP file as well (:mod:`monitor.publish.mcap`). With
+    `workers` or `scheduler` the logs are read on Dask, one task each (:mod:`monitor.offline.distributed`):
     the same outputs; a log whose task failed is reported in ``unreadable`` and left out. With
     `baseline_logs` (healthy runs of the same gearbox), NA4*, FM4*, the residual's growth and the
     gear verdicts of every log are judged against those runs (:func:`gear_baseline`) instead of
@@ -223,7 +223,7 @@ def run_analysis(
     options = source_options(config, dbc=dbc, rate_hz=rate_hz, unit=unit, scale=scale)
     results = None
     if mcap_out is not None:
-        from .mcap_out import ResultsMcap
+        from ..publish.mcap import ResultsMcap
 
         results = ResultsMcap(mcap_out, {"gearbox": config.id, "logs": ", ".join(os.path.basename(str(x)) for x in logs)})
     failed: list[str] = []
@@ -348,7 +348,7 @@ def _run(
     unreadable = [_why_no_windows(a, config) for a in analyses if a.quality.messages == 0] + list(failed or [])
     table = frames_table(analyses)
     # the figures: those of the indicators now, the twin's and the alarms' once they exist; on
-    # --workers they are drawn on the cluster while this process goes on (monitor.distributed)
+    # --workers they are drawn on the cluster while this process goes on (monitor.offline.distributed)
     draw = session.submit if session is not None else _draw_here
     figures = [(name, draw(fn, *args)) for name, fn, args in figure_jobs(config, analyses, table)]
     store = open_store(db) if db is not None else None

@@ -15,7 +15,7 @@ import numpy as np
 
 from twin.plots import png as png_bytes
 
-from .alarms.session import AlarmRun
+from ..alarms.session import AlarmRun
 
 __all__ = ["alarm_section", "alarm_timeline_png"]
 

@@ -21,12 +21,12 @@ from features.severity import ISO20816_3_ZONES
 from ingest import atomic_write
 from twin.plots import png as png_bytes
 
-from .alarm_report import alarm_section, alarm_timeline_png
-from .alarms.session import AlarmRun
-from .config import GearboxConfig
-from .pipeline import column_for
-from .report_diagnosis import diagnosis_figure_jobs, executive_summary, rms_sd_note, trend_section
-from .summary import LogAnalysis, quality_notes, shift_statistics
+from ..alarms.session import AlarmRun
+from ..config import GearboxConfig
+from ..core.pipeline import column_for
+from ..offline.summary import LogAnalysis, quality_notes, shift_statistics
+from .alarm_charts import alarm_section, alarm_timeline_png
+from .diagnosis import diagnosis_figure_jobs, executive_summary, rms_sd_note, trend_section
 
 __all__ = ["FigureJob", "figure_jobs", "render_plots", "twin_figure_job", "write_report"]
 

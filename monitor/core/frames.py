@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
     from features import FeatureFrame
 
-    from .config import GearboxConfig
+    from ..config import GearboxConfig
 
 __all__ = [
     "RISK_LEVEL",
@@ -74,7 +74,7 @@ TWIN_UNITS = {
 
 RISK_LEVEL = "twin.risk_level"
 """The frame's risk level, 0 low .. 3 critical: the scuffing rating's, lifted by the twin's
-stiffness loss and residual where the twin runs (:func:`monitor.twin_run.combined_risk`)."""
+stiffness loss and residual where the twin runs (:func:`monitor.core.twin_run.combined_risk`)."""
 
 SCUFFING_COLUMNS = (*SCUFFING_UNITS, RISK_LEVEL)
 TWIN_COLUMNS = (*TWIN_UNITS, RISK_LEVEL)

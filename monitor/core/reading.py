@@ -10,7 +10,7 @@ import os
 
 from ingest import SourceOptions
 
-from .config import GearboxConfig
+from ..config import GearboxConfig
 
 __all__ = ["source_options"]
 

@@ -1,6 +1,6 @@
 """Many logs at once on Dask: ``analyze LOG... --workers N`` or ``--scheduler tcp://HOST:PORT``.
 
-Each log is one task: :func:`monitor.offline.analyze_log` on a worker process gives the log's
+Each log is one task: :func:`monitor.offline.analyze.analyze_log` on a worker process gives the log's
 frames, data quality, spectra and pipeline report, and the client does the rest exactly as the
 serial path does (the table in the logs' order, the scuffing rating and the Kalman twin over all
 frames in time order, the alarms, the summary and the report), so the outputs are the same files,
@@ -55,8 +55,8 @@ def _warm() -> str:
 
     from ingest import SampleBlock
 
-    from .config import builtin_configs, load_config
-    from .pipeline import Pipeline
+    from ..config import builtin_configs, load_config
+    from ..core.pipeline import Pipeline
 
     cfg = load_config(builtin_configs()["scuffing-rig"])
     accel = cfg.sensors_of("accelerometer")[0]
@@ -200,7 +200,7 @@ class DaskSession:
         retries: int = 2,
         on_done: Callable[[int], None] | None = None,
     ) -> DistributedRun:
-        """``analyze(log, config, options=..., constant_speed_rpm=...)`` (:func:`monitor.offline.analyze_log`)
+        """``analyze(log, config, options=..., constant_speed_rpm=...)`` (:func:`monitor.offline.analyze.analyze_log`)
         of each of `logs`, one task each (module docstring)."""
         from dask.distributed import as_completed
 

@@ -26,7 +26,7 @@ import uuid
 from typing import Any
 from urllib.parse import urlsplit
 
-from ..alarms.backends import open_store
+from ..store.backends import open_store
 
 __all__ = ["MqttPublisher", "parse_mqtt_uri"]
 
