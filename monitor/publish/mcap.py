@@ -18,14 +18,27 @@ Schema so any MCAP reader can decode it:
 
 from __future__ import annotations
 
+import logging
 import os
+import time
 from collections.abc import Mapping
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from ..core.frames import frame_id
 from ..store.sqlite import finite_or_none
 
-__all__ = ["ResultsMcap"]
+if TYPE_CHECKING:
+    from ..alarms.engine import AlarmEvent
+    from ..config import GearboxConfig
+    from ..store.sqlite import OutboxMessage
+    from .batch import Batch
+
+__all__ = ["McapRecording", "ResultsMcap"]
+
+log = logging.getLogger("gearwatch.serve")
 
 _NUMBER = {"type": ["number", "null"]}
 _EVENT_SCHEMA = {
@@ -143,3 +156,47 @@ class ResultsMcap:
 
     def abort(self) -> None:
         self.writer.abort()
+
+
+class McapRecording:
+    """``serve --record DIR`` as a sink (:class:`~monitor.publish.sinks.Sink`): the raw items and
+    each stored batch's frames, limits and events, into ``GEARBOX-YYYYmmddTHHMMSSZ.mcap`` in `folder`
+    (``-2``, ``-3`` ... when taken): a new file per run, so a restart never overwrites what the
+    killed run recorded. Written in place (not under a temporary name): a run killed -9 leaves the
+    chunks it had already written."""
+
+    def __init__(self, config: GearboxConfig, folder: str | os.PathLike[str], *, source: str = "") -> None:
+        self.config = config
+        where = Path(folder)
+        where.mkdir(parents=True, exist_ok=True)
+        stem = f"{config.id}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+        path, n = where / f"{stem}.mcap", 1
+        while path.exists():
+            n += 1
+            path = where / f"{stem}-{n}.mcap"
+        meta = {"gearbox": config.id, "source": source, "started": stem.rsplit("-", 1)[-1]}
+        self.path = path
+        self.file = ResultsMcap(path, meta, atomic=False)
+        self._groups: dict[str, tuple[list[str], list[str]]] | None = None
+        log.info("recording", extra={"gearbox": config.id, "path": str(path)})
+
+    def item(self, item: Any) -> None:
+        self.file.item(item)
+
+    def outbox(self, batch: Batch) -> list[tuple[OutboxMessage, AlarmEvent | None]]:
+        return []
+
+    def written(self, batch: Batch) -> None:
+        """The batch's frames, the rules' limits at them and the events."""
+        rows = list(batch.rows)
+        if rows:
+            if self._groups is None:  # the topics and their schemas, from the first frames
+                columns = list(dict.fromkeys(k for r in rows for k in r))
+                numeric = {k for k in columns if isinstance(rows[0].get(k), int | float | np.number)}
+                self._groups = self.file.groups(self.config, columns, numeric)
+            self.file.frames(rows, self._groups)
+            self.file.limits(batch.trace, {int(r["end_ns"]): r["frame"] for r in rows})
+        self.file.events(batch.events)
+
+    def close(self) -> None:
+        self.file.close()

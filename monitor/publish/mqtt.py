@@ -19,18 +19,86 @@ broker says it when the service dies -- after.
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import time
 import uuid
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 from ..store.backends import open_store
+from ..store.sqlite import OutboxMessage, event_id, finite_or_none
 
-__all__ = ["MqttPublisher", "parse_mqtt_uri"]
+if TYPE_CHECKING:
+    from ..alarms.engine import AlarmEvent
+    from ..config import GearboxConfig
+    from .batch import Batch
+
+__all__ = ["MqttPublisher", "MqttTopics", "parse_mqtt_uri", "topic_prefix"]
 
 log = logging.getLogger("gearwatch.serve")
+
+
+_STATE_KEYS = ("state", "severity", "since_ns", "last_value", "raised")
+
+
+def topic_prefix(gearbox: str, root: str = "gearwatch") -> str:
+    """The gearbox's MQTT topic tree: ``<root>/<gearbox>/...`` (``+ # /`` in an id become ``_``)."""
+    safe = "".join("_" if ch in "+#/" else ch for ch in gearbox)
+    return f"{root}/{safe}"
+
+
+class MqttTopics:
+    """The broker's topics of one gearbox (module docstring), as a sink
+    (:class:`~monitor.publish.sinks.Sink`): each batch's messages go to the store's outbox with the
+    batch, and :class:`MqttPublisher` delivers them."""
+
+    def __init__(self, config: GearboxConfig, *, root: str = "gearwatch") -> None:
+        self.id = config.id
+        self.prefix = topic_prefix(config.id, root)
+        self._channels = [s.name for s in config.sensors_of("accelerometer")]
+
+    def item(self, item: Any) -> None:
+        pass
+
+    def written(self, batch: Batch) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def outbox(self, batch: Batch) -> list[tuple[OutboxMessage, AlarmEvent | None]]:
+        out: list[tuple[OutboxMessage, AlarmEvent | None]] = []
+        for r in batch.rows:
+            by_ch: dict[str, dict[str, float | None]] = {ch: {} for ch in self._channels}
+            twin: dict[str, float | None] = {}
+            for k, v in r.items():  # one pass over the frame's few hundred columns
+                ch, dot, name = k.partition(".")
+                if not dot:
+                    continue
+                if ch in by_ch:
+                    by_ch[ch][name] = finite_or_none(v)
+                elif ch == "twin":
+                    twin[name] = finite_or_none(v)
+            for ch, values in by_ch.items():
+                doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), "values": values}
+                out.append((OutboxMessage(f"{self.prefix}/features/{ch}", json.dumps(doc), 0, True), None))
+            if twin:
+                doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), **twin}
+                out.append((OutboxMessage(f"{self.prefix}/twin", json.dumps(doc), 0, True), None))
+        for e in batch.events:
+            doc = e.to_dict() | {"event_id": event_id(e)}
+            topic = f"{self.prefix}/alarms/{e.alarm or '_gearbox'}"
+            out.append((OutboxMessage(topic, json.dumps(doc), 1, False), e))
+        last = batch.rows[-1] if batch.rows else None
+        state_doc = {
+            "gearbox": self.id, "online": True, "frame": last["frame"] if last else None,
+            "end_ns": int(last["end_ns"]) if last else batch.last_end_ns,
+            "alarms": {k: {kk: v[kk] for kk in _STATE_KEYS} for k, v in batch.states.items()},
+        }  # fmt: skip
+        out.append((OutboxMessage(f"{self.prefix}/state", json.dumps(state_doc), 1, True), None))
+        return out
 
 
 class MqttUriError(ValueError):

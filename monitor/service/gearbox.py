@@ -32,43 +32,33 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures
-import json
 import logging
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..alarms.engine import AlarmEngine, AlarmEvent
 from ..config import GearboxConfig
 from ..core.gearbox import GearboxCore, Step
 from ..core.pipeline import Pipeline
+from ..publish.sinks import Batch, Sink, open_sink
 from ..store.backends import open_store
-from ..store.sqlite import OutboxMessage, SqliteStore, event_id, finite_or_none
+from ..store.sqlite import SqliteStore, event_id, finite_or_none
 
-__all__ = ["ACTIONS", "GearboxWorker", "LiveState", "topic_prefix"]
+__all__ = ["ACTIONS", "GearboxWorker", "LiveState"]
 
 log = logging.getLogger("gearwatch.serve")
 
 ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service")
 END = object()  # the source has ended
 TREND_POINTS = 7200  # an hour of 0.5 s hops
-_STATE_KEYS = ("state", "severity", "since_ns", "last_value", "raised")
 
 
 COMPUTE_LANE = threading.Lock()
 """The one compute lane of this process's gearbox workers (module docstring)."""
-
-
-def topic_prefix(gearbox: str, root: str = "gearwatch") -> str:
-    """The gearbox's MQTT topic tree: ``<root>/<gearbox>/...`` (``+ # /`` in an id become ``_``)."""
-    safe = "".join("_" if ch in "+#/" else ch for ch in gearbox)
-    return f"{root}/{safe}"
 
 
 def _sample_count(item: Any) -> int:
@@ -114,7 +104,10 @@ class GearboxWorker:
         :class:`~monitor.service.metrics.ServiceMetrics`.
     record_dir : path, optional
         Record the raw items and the results (frames, twin, per-window limits, events) as MCAP in this
-        folder, one file per run (:meth:`_open_recording`).
+        folder, one file per run (the ``record`` sink, :class:`~monitor.publish.mcap.McapRecording`).
+    sinks : names
+        The outputs each committed batch goes to (:data:`monitor.publish.sinks.SINKS`); ``mqtt``
+        queues the broker's messages in the store's outbox.
     """
 
     core: GearboxCore  # these two are opened on the worker's thread
@@ -132,11 +125,13 @@ class GearboxWorker:
         metrics: Any = None,
         mqtt_root: str = "gearwatch",
         record_dir: str | None = None,
+        sinks: Sequence[str] = ("mqtt",),
     ) -> None:
         self.config = config
         self.record_dir = record_dir
-        self.recorder: Any = None
-        self._record_groups: dict[str, tuple[list[str], list[str]]] | None = None
+        self.mqtt_root = mqtt_root
+        self.sink_names = (*sinks, *(("record",) if record_dir is not None else ()))
+        self.sinks: list[Sink] = []  # opened on the worker's thread (monitor.publish.sinks)
         self.id = config.id
         self.db_path = db_path
         self.source_name = source_name
@@ -144,7 +139,6 @@ class GearboxWorker:
         self.paced = paced
         self.on_update = on_update
         self.metrics = metrics
-        self.prefix = topic_prefix(config.id, mqtt_root)
         self.state = LiveState()
         self.lock = threading.RLock()
         self._commands: queue.Queue[tuple[Callable[[], Any], concurrent.futures.Future[Any]]] = queue.Queue()
@@ -280,39 +274,11 @@ class GearboxWorker:
         why_not = self.core.prepare()
         if why_not is not None:
             log.info("the twin is off", extra={"gearbox": self.id, "why": why_not})
-        if self.record_dir is not None:
-            self._open_recording(Path(self.record_dir))
+        options = {"mqtt_root": self.mqtt_root, "record_dir": self.record_dir, "source": self.source_name}
+        self.sinks = [open_sink(name, self.config, **options) for name in self.sink_names]
         if resume_ns is not None:
             log.info("resuming from the store", extra={"gearbox": self.id, "resume_ns": resume_ns})
         self.ready.set()
-
-    def _open_recording(self, folder: Path) -> None:
-        """``GEARBOX-YYYYmmddTHHMMSSZ.mcap`` in `folder` (``-2``, ``-3`` ... when taken): a new file
-        per run, so a restart never overwrites what the killed run recorded. Written in place (not
-        under a temporary name): a run killed -9 leaves the chunks it had already written."""
-        from ..publish.mcap import ResultsMcap
-
-        folder.mkdir(parents=True, exist_ok=True)
-        stem = f"{self.id}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
-        path, n = folder / f"{stem}.mcap", 1
-        while path.exists():
-            n += 1
-            path = folder / f"{stem}-{n}.mcap"
-        meta = {"gearbox": self.id, "source": self.source_name, "started": stem.rsplit("-", 1)[-1]}
-        self.recorder = ResultsMcap(path, meta, atomic=False)
-        log.info("recording", extra={"gearbox": self.id, "path": str(path)})
-
-    def _record(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> None:
-        """The batch's frames, the rules' limits at them and the events, into the recording."""
-        rec = self.recorder
-        if records:
-            if self._record_groups is None:  # the topics and their schemas, from the first frames
-                columns = list(dict.fromkeys(k for r in records for k in r))
-                numeric = {k for k in columns if isinstance(records[0].get(k), int | float | np.number)}
-                self._record_groups = rec.groups(self.config, columns, numeric)
-            rec.frames(records, self._record_groups)
-            rec.limits(self.engine.trace, {int(r["end_ns"]): r["frame"] for r in records})
-        rec.events(events)
 
     def _run(self) -> None:
         try:
@@ -331,8 +297,8 @@ class GearboxWorker:
                     log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
                     continue
                 with COMPUTE_LANE:
-                    if self.recorder is not None:
-                        self.recorder.item(item)
+                    for sink in self.sinks:
+                        sink.item(item)
                     self._process(self.core.feed(item), t_in)
             self._run_commands()
         except Exception as exc:  # a worker that dies says why, on the API and in the log
@@ -343,8 +309,8 @@ class GearboxWorker:
             store = getattr(self, "store", None)
             if store is not None:
                 store.close()
-            if self.recorder is not None:
-                self.recorder.close()
+            for sink in self.sinks:
+                sink.close()
             self._done.set()
 
     def _run_commands(self) -> None:
@@ -372,45 +338,16 @@ class GearboxWorker:
         latency = time.monotonic() - t_in
         self._publish_live(step.rows, step.events, latency)
 
-    def _messages(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> list[tuple[OutboxMessage, Any]]:
-        out: list[tuple[OutboxMessage, Any]] = []
-        for r in records:
-            by_ch: dict[str, dict[str, float | None]] = {s.name: {} for s in self.config.sensors_of("accelerometer")}
-            twin: dict[str, float | None] = {}
-            for k, v in r.items():  # one pass over the frame's few hundred columns
-                ch, dot, name = k.partition(".")
-                if not dot:
-                    continue
-                if ch in by_ch:
-                    by_ch[ch][name] = finite_or_none(v)
-                elif ch == "twin":
-                    twin[name] = finite_or_none(v)
-            for ch, values in by_ch.items():
-                doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), "values": values}
-                out.append((OutboxMessage(f"{self.prefix}/features/{ch}", json.dumps(doc), 0, True), None))
-            if twin:
-                doc = {"gearbox": self.id, "frame": r["frame"], "end_ns": int(r["end_ns"]), **twin}
-                out.append((OutboxMessage(f"{self.prefix}/twin", json.dumps(doc), 0, True), None))
-        for e in events:
-            doc = e.to_dict() | {"event_id": event_id(e)}
-            topic = f"{self.prefix}/alarms/{e.alarm or '_gearbox'}"
-            out.append((OutboxMessage(topic, json.dumps(doc), 1, False), e))
-        return out
-
     def _commit(self, events: list[AlarmEvent], records: list[dict[str, Any]]) -> None:
+        """The batch, with each sink's outbox messages, in one store transaction; then the sinks."""
         states = self.engine.states()
-        last = records[-1] if records else None
-        state_doc = {
-            "gearbox": self.id, "online": True, "frame": last["frame"] if last else None,
-            "end_ns": int(last["end_ns"]) if last else self.state.last_end_ns,
-            "alarms": {k: {kk: v[kk] for kk in _STATE_KEYS} for k, v in states.items()},
-        }  # fmt: skip
-        outbox = [*self._messages(events, records), (OutboxMessage(f"{self.prefix}/state", json.dumps(state_doc), 1, True), None)]
+        batch = Batch(self.id, records, events, states, self.state.last_end_ns, self.engine.trace)
+        outbox = [m for sink in self.sinks for m in sink.outbox(batch)]
         twin_state = self.core.twin.state_dict()
         stored = self.store.save(self.id, self.engine.state_dict(), events, states, frames=records,
                                  service={"twin": twin_state} if twin_state else None, outbox=outbox)  # fmt: skip
-        if self.recorder is not None:
-            self._record(events, records)
+        for sink in self.sinks:
+            sink.written(batch)
         with self.lock:
             self._states = states
             if records:
