@@ -42,7 +42,7 @@ def test_the_shipped_rig_rules_parse_as_written():
     assert (rms.input, rms.unit, rms.limits) == ("accel_pinion.rms", "m/s^2", Limits(alert_high=6.0, danger_high=12.0))
     assert (rms.deadband, rms.on_delay_s, rms.off_delay_s, rms.vote, rms.startup_s) == (0.3, 3.0, 10.0, (2, 3), 10.0)
     res = rules["resonance_shift"]
-    assert res.learns and res.baseline_side == "low" and (res.alert_k, res.danger_k) == (4.0, 8.0)
+    assert res.learn is not None and res.learn.side == "low" and (res.learn.alert_k, res.learn.danger_k) == (4.0, 8.0)
     assert [(c.name, c.torque_nm) for c in res.classes] == [
         ("light", (0.0, 40.0)),
         ("medium", (40.0, 80.0)),

@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 from monitor.alarms.engine import AlarmEngine, AlarmInputs
 from monitor.alarms.kernel import condition_levels, condition_levels_ref, new_state
+from monitor.alarms.measures import LearnedLimits, Rate
 from monitor.alarms.rules import AlarmRule, Limits, OperatingClass
 from monitor.alarms.states import AlarmState, AlarmStatus
 
@@ -153,7 +154,7 @@ def test_rate_of_change_limit_on_the_least_squares_slope():
     # a value rising 0.5 per hour, then 3 per hour; alert at 1 per hour over 60 s windows
     t_h = np.arange(400) * HOP_S / 3600
     v = np.where(t_h < 100 * HOP_S / 3600, 0.5 * t_h, 0.5 * t_h[100] + 3.0 * (t_h - t_h[100]))
-    r = rule(measure="rate", rate_window_s=60.0, limits=Limits(alert_high=1.0))
+    r = rule(measure=Rate(60.0), limits=Limits(alert_high=1.0))
     engine, ev = run(r, frames(v))
     # The least-squares slope over a window W of a ramp whose last s seconds steepen from a to b
     # is a + (b - a)(3 r^2 - 2 r^3), r = s / W (the integral of (x - W/2)(x - k)+ over the
@@ -167,12 +168,32 @@ def test_rate_of_change_limit_on_the_least_squares_slope():
     assert engine.trace["r"][1][-1] == pytest.approx(3.0, rel=1e-9)  # the slope, per hour
 
 
+def test_a_rate_rule_resumes_across_batches_and_from_a_state_saved_before_the_measure_kinds():
+    # the slope's history is the measure kind's memory; a state saved by the engine before the
+    # measure kinds were objects kept it as rate_t / rate_v. Resuming from either, cut where the
+    # slope is rising through the limit, raises at the same window as one uninterrupted run.
+    t_h = np.arange(400) * HOP_S / 3600
+    v = np.where(t_h < 100 * HOP_S / 3600, 0.5 * t_h, 0.5 * t_h[100] + 3.0 * (t_h - t_h[100]))
+    r = rule(measure=Rate(60.0), limits=Limits(alert_high=1.0))
+    _, whole = run(r, frames(v))
+    x = frames(v)
+    engine, first = run(r, x.slice(0, 120))
+    assert first == [] and len(engine.state_dict()["rules"]["r"]["memory"]["t"]) > 3
+    saved = json.loads(json.dumps(engine.state_dict()))
+    old = json.loads(json.dumps(saved))
+    mem = old["rules"]["r"].pop("memory")
+    old["rules"]["r"]["rate_t"], old["rules"]["r"]["rate_v"] = mem["t"], mem["v"]
+    for state in (saved, old):
+        _, rest = run(r, x.slice(120), state)
+        assert [(e.kind, e.time_ns) for e in rest] == [(e.kind, e.time_ns) for e in whole]
+
+
 def test_baseline_limits_are_median_plus_k_robust_sigma_and_ignore_outliers():
     rng = np.random.default_rng(3)
     base = 5.0 + 0.1 * rng.standard_normal(100)
     base[::10] = 50.0  # 10 % wild outliers in the learning period
     v = np.concatenate([base, np.full(20, 5.2), np.full(20, 6.0)])
-    r = rule(limits=Limits(), baseline_windows=100, alert_k=4.0, danger_k=8.0)
+    r = rule(limits=Limits(), learn=LearnedLimits(100, alert_k=4.0, danger_k=8.0))
     engine, ev = run(r, frames(v))
     clean = np.delete(base, np.s_[::10])
     b = engine.states()["r"]["baselines"]["all"]

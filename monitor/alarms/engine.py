@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .kernel import condition_levels, new_state
-from .rules import AlarmRule, Limits, direction_name, severity_name
+from .rules import AlarmRule, direction_name, severity_name
 from .states import AlarmStatus, Transition
 
 __all__ = ["FLOOD_END", "FLOOD_START", "FLOOD_WINDOW_S", "AlarmEngine", "AlarmEvent", "AlarmInputs"]
@@ -126,8 +126,7 @@ class _RuleState:
     cond: np.ndarray
     ring: np.ndarray
     baselines: dict[str, _Baseline] = field(default_factory=dict)
-    rate_t: list[int] = field(default_factory=list)
-    rate_v: list[float] = field(default_factory=list)
+    memory: dict[str, Any] = field(default_factory=dict)  # the measure kind's (monitor.alarms.measures)
     running_since_ns: int | None = None
     was_running: bool | None = None  # None: no window seen yet
     last_speed_rpm: float = math.nan
@@ -143,8 +142,7 @@ class _RuleState:
             "cond": self.cond.tolist(),
             "ring": self.ring.tolist(),
             "baselines": {k: b.to_dict() for k, b in self.baselines.items()},
-            "rate_t": self.rate_t,
-            "rate_v": self.rate_v,
+            "memory": self.memory,
             "running_since_ns": self.running_since_ns,
             "was_running": self.was_running,
             "last_speed_rpm": _json_float(self.last_speed_rpm),
@@ -171,7 +169,10 @@ class _RuleState:
         else:
             st.cond[0] = int(d["cond"][0])
         st.baselines = {k: _Baseline(**b) for k, b in d["baselines"].items()}
-        st.rate_t, st.rate_v = list(d["rate_t"]), [float(x) for x in d["rate_v"]]
+        if "memory" in d:
+            st.memory = dict(d["memory"])
+        elif d.get("rate_t"):  # a state saved before the measure kinds were objects
+            st.memory = {"t": list(d["rate_t"]), "v": [float(x) for x in d["rate_v"]]}
         st.running_since_ns, st.was_running = d["running_since_ns"], d["was_running"]
         st.last_speed_rpm = _float(d["last_speed_rpm"])
         st.last_value = _float(d["last_value"])
@@ -343,8 +344,7 @@ class AlarmEngine:
         n = len(t)
         raw = x.column(rule.input)
         values = np.full(n, math.nan) if raw is None else raw
-        if rule.measure == "rate":
-            values = _rates(st, t, values, rule.rate_window_s)
+        values = rule.measure.evaluate(st.memory, t, values)
         speed = x.column(rule.speed_column)
         running = np.ones(n, dtype=bool) if speed is None else ~(speed <= rule.running_above_rpm)
         startup = _startup(st, t, running, rule.startup_s)
@@ -421,23 +421,23 @@ class AlarmEngine:
             base = (own or rule.limits).levels()
             in_class = cls == i
             limits[in_class] = base
-            if not rule.learns:
+            if rule.learn is None:
                 continue
             b = st.baselines.setdefault(cname, _Baseline())
             idx = np.flatnonzero(in_class & usable)
             start = 0
             if not b.learned():
-                take = idx[: rule.baseline_windows - len(b.values)]
+                take = idx[: rule.learn.windows - len(b.values)]
                 b.values += [float(v) for v in values[take]]
                 learning[take] = True
-                if len(b.values) < rule.baseline_windows:
+                if len(b.values) < rule.learn.windows:
                     limits[in_class] = math.nan
                     continue
                 b.finish(int(t[take[-1]]) if len(take) else int(t[0]))
                 start = int(take[-1]) + 1 if len(take) else 0
                 before = np.flatnonzero(in_class)
                 limits[before[before < start]] = math.nan
-            learned = _learned_levels(rule, b, base)
+            learned = rule.learn.levels(b.median, b.sigma, base)
             after = np.flatnonzero(in_class)
             limits[after[after >= start]] = learned
         limits[cls < 0] = math.nan
@@ -532,22 +532,6 @@ def _limit_slot(level: int) -> int | None:
     return {1: 0, 2: 1, -1: 2, -2: 3}.get(level)
 
 
-def _learned_levels(rule: AlarmRule, b: _Baseline, base: tuple[float, float, float, float]) -> tuple[float, ...]:
-    """The rule's unset levels from a learned baseline: median +- k sigma on the configured side."""
-    ah, dh, al, dl = base
-    hi = rule.baseline_side in ("high", "both")
-    lo = rule.baseline_side in ("low", "both")
-    if hi and math.isnan(ah) and math.isfinite(rule.alert_k):
-        ah = b.median + rule.alert_k * b.sigma
-    if hi and math.isnan(dh) and math.isfinite(rule.danger_k):
-        dh = b.median + rule.danger_k * b.sigma
-    if lo and math.isnan(al) and math.isfinite(rule.alert_k):
-        al = b.median - rule.alert_k * b.sigma
-    if lo and math.isnan(dl) and math.isfinite(rule.danger_k):
-        dl = b.median - rule.danger_k * b.sigma
-    return Limits(ah, dh, al, dl).levels()
-
-
 def _startup(st: _RuleState, t: np.ndarray, running: np.ndarray, startup_s: float) -> np.ndarray:
     """Windows inside the start-up suppression: within `startup_s` of the machine starting (the
     speed rising above the running threshold, or the first window ever seen running)."""
@@ -578,32 +562,3 @@ def _steady(st: _RuleState, speed: np.ndarray | None, n: int, steady_pct: float 
     with np.errstate(invalid="ignore", divide="ignore"):
         change = np.abs(speed - prev) / np.abs(prev)
     return ~(change > steady_pct / 100.0)  # NaN (no window before, or no speed): steady
-
-
-def _rates(st: _RuleState, t: np.ndarray, v: np.ndarray, window_s: float) -> np.ndarray:
-    """Least-squares slope (unit per hour) of the value over the last `window_s` of frame time; NaN
-    with fewer than 3 values or under half the window covered."""
-    ok = np.isfinite(v)
-    ht = np.asarray(st.rate_t, dtype=np.int64)
-    hv = np.asarray(st.rate_v, dtype=np.float64)
-    tt = np.concatenate((ht, t[ok]))
-    vv = np.concatenate((hv, v[ok]))
-    window = round(window_s * _NS)
-    out = np.full(len(t), math.nan)
-    if len(tt):
-        x = (tt - tt[0]) / 3.6e12  # hours from the first kept value
-        cx, cy = np.concatenate(([0.0], np.cumsum(x))), np.concatenate(([0.0], np.cumsum(vv)))
-        cxx, cxy = np.concatenate(([0.0], np.cumsum(x * x))), np.concatenate(([0.0], np.cumsum(x * vv)))
-        hi = np.searchsorted(tt, t, side="right")
-        lo = np.searchsorted(tt, t - window, side="right")
-        k = hi - lo
-        sx, sy, sxx, sxy = cx[hi] - cx[lo], cy[hi] - cy[lo], cxx[hi] - cxx[lo], cxy[hi] - cxy[lo]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            den = k * sxx - sx * sx
-            slope = (k * sxy - sx * sy) / den
-        span = np.where(k > 0, tt[np.maximum(hi - 1, 0)] - tt[np.minimum(lo, len(tt) - 1)], 0)
-        good = (k >= 3) & (span >= window / 2) & (den > 0)
-        out[good] = slope[good]
-    keep = tt > (int(t[-1]) - window) if len(tt) else np.zeros(0, dtype=bool)
-    st.rate_t, st.rate_v = [int(a) for a in tt[keep]], [float(b) for b in vv[keep]]
-    return out

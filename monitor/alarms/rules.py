@@ -15,6 +15,8 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
+from .measures import LearnedLimits, Measure, Value
+
 __all__ = [
     "INPUT_KINDS",
     "QUALITY_INPUTS",
@@ -103,14 +105,14 @@ class OperatingClass:
 class AlarmRule:
     """One alarm of a gearbox: its input, limits and the logic that turns values into a condition.
 
-    ``measure = "rate"`` alarms on the input's least-squares slope over the last ``rate_window_s``
-    (limits then in the input's unit per hour) instead of its value. ``baseline_windows`` > 0 learns
-    the limits the rule leaves unset from the first that many evaluated windows (per operating
-    class): median + ``alert_k``/``danger_k`` sigma (``baseline_side`` "low" or "both" for the low
-    side). ``vote = (M, N)``: a level counts when M of the last N windows reach it. Delays in
-    seconds of frame time. ``startup_s``: suppressed by design for that long after the machine
-    starts (the speed rises above ``running_above_rpm``); no evaluation while stopped.
-    ``steady_pct``: no evaluation while the speed changed by more than that from the last window.
+    ``measure`` is the rule's kind (:mod:`monitor.alarms.measures`): the input's value, or its
+    least-squares slope (:class:`~monitor.alarms.measures.Rate`, limits then in the input's unit
+    per hour). ``learn`` learns the limits the rule leaves unset from the first evaluated windows
+    (per operating class, :class:`~monitor.alarms.measures.LearnedLimits`). ``vote = (M, N)``: a
+    level counts when M of the last N windows reach it. Delays in seconds of frame time.
+    ``startup_s``: suppressed by design for that long after the machine starts (the speed rises
+    above ``running_above_rpm``); no evaluation while stopped. ``steady_pct``: no evaluation while
+    the speed changed by more than that from the last window.
     """
 
     name: str
@@ -122,12 +124,8 @@ class AlarmRule:
     on_delay_s: float = 0.0
     off_delay_s: float = 0.0
     vote: tuple[int, int] = (1, 1)
-    measure: str = "value"
-    rate_window_s: float = 60.0
-    baseline_windows: int = 0
-    alert_k: float = _NAN
-    danger_k: float = _NAN
-    baseline_side: str = "high"
+    measure: Measure = field(default_factory=Value)
+    learn: LearnedLimits | None = None
     startup_s: float = 0.0
     running_above_rpm: float = 10.0
     steady_pct: float | None = None
@@ -140,4 +138,4 @@ class AlarmRule:
 
     @property
     def learns(self) -> bool:
-        return self.baseline_windows > 0 and (math.isfinite(self.alert_k) or math.isfinite(self.danger_k))
+        return self.learn is not None

@@ -8,10 +8,12 @@ period, a vote M > N, operating classes that overlap or name a band the gearbox 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 from features.settings import indicator_unit
 
+from ..alarms.measures import LearnedLimits, parse_measure
 from ..alarms.rules import AlarmRule, Limits, OperatingClass
 from .schema import ALARM_CLASS_KEYS, ALARM_KEYS, SensorConfig
 from .validation import Checker, Key
@@ -19,7 +21,6 @@ from .validation import Checker, Key
 __all__ = ["ZONE_INDICATOR", "parse_alarms"]
 
 ZONE_INDICATOR = "iso20816_zone"  # derived from velocity_rms_mm_s: zones A-D as 1-4
-_INPUTS = ("indicator", "signal", "quality", "twin")
 _RENAMED = {"warn": "alert_high", "alarm": "danger_high"}
 # a slow sensor's column suffix and unit, as rules read it (speed in rpm)
 _SLOW = {"temperature": ("_c", "degC"), "torque": ("_nm", "N*m"), "speed": ("_rpm", "rpm")}
@@ -33,48 +34,80 @@ def _limits(v: dict[str, Any]) -> Limits:
     return Limits(num("alert_high"), num("danger_high"), num("alert_low"), num("danger_low"))
 
 
-def _input(
-    c: Checker, sec: str, v: dict[str, Any], sensors: dict[str, SensorConfig], allowed: tuple[str, ...] | None
-) -> tuple[str, str, str]:
+_Sensors = dict[str, SensorConfig]
+_Input = tuple[str, str, str]  # (kind, column, unit)
+
+
+def _indicator_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
+                     allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+    """An accelerometer's indicator (``zone``: the ISO 20816 zone derived from the velocity)."""
+    accels = [s.name for s in sensors.values() if s.kind == "accelerometer"]
+    if channel not in accels:
+        c.problem(f"[{sec}] channel", channel, f"one of the config's accelerometers {accels}")
+    if allowed is not None and name not in allowed:
+        c.problem(f"[{sec}] indicator", name, f"one of the indicators the config computes {list(allowed)}")
+    if name == ZONE_INDICATOR:
+        return "zone", f"{channel}.{name}", "zone (A-D = 1-4)"
+    return "indicator", f"{channel}.{name}", indicator_unit(name)
+
+
+def _signal_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
+                  allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+    """A slow sensor's value (speed in rpm)."""
+    slow = [s.name for s in sensors.values() if s.kind in _SLOW]
+    sensor = sensors.get(name)
+    if sensor is None or sensor.kind not in _SLOW:
+        c.problem(f"[{sec}] signal", name, f"one of the config's slow sensors {slow}")
+        return "signal", "", ""
+    suffix, unit = _SLOW[sensor.kind]
+    return "signal", name + suffix, unit
+
+
+def _quality_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
+                   allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+    """A data-quality count per window, or one sensor's silence."""
+    if name == "silent":
+        if channel not in sensors:
+            c.problem(f"[{sec}] channel", channel, f"the sensor to watch, one of {list(sensors)}")
+        return "quality", f"quality.{channel}.silent", "1 = no data in the window"
+    return "quality", f"quality.{name}", "count per window"
+
+
+def _twin_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
+                allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+    """One of the twin's per-frame outputs."""
+    return "twin", f"twin.{name}", ""
+
+
+# the input kinds, by the key that names them: each parses its own input (a new kind is one
+# function and one entry; the schema's ALARM_KEYS holds its key)
+INPUT_KINDS: dict[str, Callable[..., _Input]] = {
+    "indicator": _indicator_input,
+    "signal": _signal_input,
+    "quality": _quality_input,
+    "twin": _twin_input,
+}
+_TAKES_CHANNEL = {"indicator": "any", "quality": "silent"}  # which kinds name a channel (quality: "silent" only)
+
+
+def _input(c: Checker, sec: str, v: dict[str, Any], sensors: _Sensors, allowed: tuple[str, ...] | None) -> _Input:
     """(kind, column, unit) of the rule's input."""
-    given = [k for k in _INPUTS if v[k] is not None]
+    given = [k for k in INPUT_KINDS if v[k] is not None]
     if len(given) != 1:
         c.problem(
-            f"[{sec}] {'/'.join(_INPUTS)}",
+            f"[{sec}] {'/'.join(INPUT_KINDS)}",
             {k: v[k] for k in given} or None,
             "exactly one input: indicator (with channel), signal, quality or twin",
         )
         return "indicator", "", ""
     kind = given[0]
     name, channel = v[kind], v["channel"]
-    accels = [s.name for s in sensors.values() if s.kind == "accelerometer"]
-    if kind == "indicator":
-        if channel not in accels:
-            c.problem(f"[{sec}] channel", channel, f"one of the config's accelerometers {accels}")
-        if allowed is not None and name not in allowed:
-            c.problem(f"[{sec}] indicator", name, f"one of the indicators the config computes {list(allowed)}")
-        if name == ZONE_INDICATOR:
-            return "zone", f"{channel}.{name}", "zone (A-D = 1-4)"
-        return "indicator", f"{channel}.{name}", indicator_unit(name)
-    if channel is not None and not (kind == "quality" and name == "silent"):
+    takes = _TAKES_CHANNEL.get(kind)
+    if channel is not None and not (takes == "any" or takes == name):
         c.problem(
             f"[{sec}] channel", channel, f"no channel with {kind} = {name!r} (channel goes with indicator, or quality = 'silent')"
         )
-    if kind == "signal":
-        slow = [s.name for s in sensors.values() if s.kind in _SLOW]
-        sensor = sensors.get(name)
-        if sensor is None or sensor.kind not in _SLOW:
-            c.problem(f"[{sec}] signal", name, f"one of the config's slow sensors {slow}")
-            return kind, "", ""
-        suffix, unit = _SLOW[sensor.kind]
-        return kind, name + suffix, unit
-    if kind == "quality":
-        if name == "silent":
-            if channel not in sensors:
-                c.problem(f"[{sec}] channel", channel, f"the sensor to watch, one of {list(sensors)}")
-            return kind, f"quality.{channel}.silent", "1 = no data in the window"
-        return kind, f"quality.{name}", "count per window"
-    return kind, f"twin.{name}", ""
+    return INPUT_KINDS[kind](c, sec, name, channel, sensors, allowed)
 
 
 def _classes(c: Checker, sec: str, raw: Any, sensors: dict[str, SensorConfig]) -> tuple[OperatingClass, ...]:
@@ -150,22 +183,23 @@ def _rule(
     if v["class_temperature"] is not None and v["class_temperature"] not in temps:
         c.problem(f"[{sec}] class_temperature", v["class_temperature"], f"one of the config's temperature sensors {temps}")
     torque = next((s for s in sensors.values() if s.kind == "torque"), None)
+    measure = parse_measure(v)  # the schema's choices hold the name
+    learn = None
+    if learns and v["baseline_windows"] > 0:
+        learn = LearnedLimits(v["baseline_windows"], math.nan if ks[0] is None else ks[0],
+                              math.nan if ks[1] is None else ks[1], v["baseline_side"])  # fmt: skip
     return AlarmRule(
         name=name,
         kind=kind,
         input=column,
-        unit=unit + (" per hour" if v["measure"] == "rate" and unit else ""),
+        unit=measure.unit(unit),
         limits=limits,
         deadband=v["deadband"],
         on_delay_s=v["on_delay_s"],
         off_delay_s=v["off_delay_s"],
         vote=(int(m), int(n)) if math.isfinite(m) and math.isfinite(n) else (1, 1),
-        measure=v["measure"],
-        rate_window_s=v["rate_window_s"],
-        baseline_windows=v["baseline_windows"],
-        alert_k=math.nan if ks[0] is None else ks[0],
-        danger_k=math.nan if ks[1] is None else ks[1],
-        baseline_side=v["baseline_side"],
+        measure=measure,
+        learn=learn,
         startup_s=v["startup_s"],
         running_above_rpm=v["running_above_rpm"],
         steady_pct=v["steady_pct"] if v["steady_pct"] is not None else (5.0 if classes else None),

@@ -22,6 +22,7 @@ from twin.sensor import AccelerometerChain
 from twin.stiffness import IsoStiffness
 from twin.thermal import DE_DT_REL, THERMAL_RANGES, YOUNGS_SLOPE_RANGE_PER_K, ThermalPath
 
+from ..alarms.measures import MEASURES
 from ..alarms.rules import QUALITY_INPUTS, TWIN_INPUTS, AlarmRule
 from .validation import ConfigError, ConfigProblem, Key
 
@@ -191,7 +192,7 @@ ALARM_KEYS = (
     Key("on_delay_s", default=0.0, ge=0, unit="s"),
     Key("off_delay_s", default=0.0, ge=0, unit="s"),
     Key("vote", "numbers", default=(1, 1), length=2, ge=1),
-    Key("measure", "string", default="value", choices=("value", "rate")),
+    Key("measure", "string", default="value", choices=tuple(MEASURES)),  # the rule kinds (alarms.measures)
     Key("rate_window_s", default=60.0, gt=0, unit="s"),
     Key("baseline_windows", "integer", default=0, ge=0),
     Key("alert_k", default=None, gt=0),

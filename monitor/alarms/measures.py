@@ -1,0 +1,134 @@
+"""What a rule compares with its limits, and how its limits are learned: rule kinds as objects.
+
+A rule's *measure* turns its input column into the values its limits watch -- the value itself
+(:class:`Value`) or its trend (:class:`Rate`) -- each kind one small object that parses its own
+config keys (:meth:`parse`) and evaluates a batch of windows (:meth:`evaluate`), keeping what it
+must remember between batches in the rule's state (``memory``: plain lists, saved with the
+engine's state). :data:`MEASURES` names them for the config's ``measure`` key; another kind (a
+band's energy trend, a remaining-life estimate) is one more class and one more entry.
+:class:`LearnedLimits` is the learning of limits from a baseline (median + k sigma).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+__all__ = ["MEASURES", "LearnedLimits", "Measure", "Rate", "Value", "parse_measure"]
+
+_NS = 1_000_000_000
+
+
+class Measure(Protocol):
+    """A rule's measure kind (module docstring)."""
+
+    name: ClassVar[str]
+
+    def unit(self, input_unit: str) -> str:
+        """The unit of the values the limits are in, given the input's."""
+        ...
+
+    def evaluate(self, memory: dict[str, Any], time_ns: np.ndarray, raw: np.ndarray) -> np.ndarray:
+        """The values of the windows at `time_ns` (increasing) whose input is `raw` (NaN: none);
+        `memory` is this kind's state from the batches before (empty at first), updated in place."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Value:
+    """The input's value, window by window."""
+
+    name: ClassVar[str] = "value"
+
+    @classmethod
+    def parse(cls, keys: Mapping[str, Any]) -> Value:
+        return cls()
+
+    def unit(self, input_unit: str) -> str:
+        return input_unit
+
+    def evaluate(self, memory: dict[str, Any], time_ns: np.ndarray, raw: np.ndarray) -> np.ndarray:
+        return raw
+
+
+@dataclass(frozen=True, slots=True)
+class Rate:
+    """The input's least-squares slope, in its unit per hour, over the last `window_s` of frame
+    time; NaN with fewer than 3 values or under half the window covered."""
+
+    window_s: float = 60.0
+    name: ClassVar[str] = "rate"
+
+    @classmethod
+    def parse(cls, keys: Mapping[str, Any]) -> Rate:
+        return cls(float(keys["rate_window_s"]))
+
+    def unit(self, input_unit: str) -> str:
+        return f"{input_unit} per hour" if input_unit else ""
+
+    def evaluate(self, memory: dict[str, Any], time_ns: np.ndarray, raw: np.ndarray) -> np.ndarray:
+        t, v = time_ns, raw
+        ok = np.isfinite(v)
+        tt = np.concatenate((np.asarray(memory.get("t", []), dtype=np.int64), t[ok]))
+        vv = np.concatenate((np.asarray(memory.get("v", []), dtype=np.float64), v[ok]))
+        window = round(self.window_s * _NS)
+        out = np.full(len(t), math.nan)
+        if len(tt):
+            x = (tt - tt[0]) / 3.6e12  # hours from the first kept value
+            cx, cy = np.concatenate(([0.0], np.cumsum(x))), np.concatenate(([0.0], np.cumsum(vv)))
+            cxx, cxy = np.concatenate(([0.0], np.cumsum(x * x))), np.concatenate(([0.0], np.cumsum(x * vv)))
+            hi = np.searchsorted(tt, t, side="right")
+            lo = np.searchsorted(tt, t - window, side="right")
+            k = hi - lo
+            sx, sy, sxx, sxy = cx[hi] - cx[lo], cy[hi] - cy[lo], cxx[hi] - cxx[lo], cxy[hi] - cxy[lo]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                den = k * sxx - sx * sx
+                slope = (k * sxy - sx * sy) / den
+            span = np.where(k > 0, tt[np.maximum(hi - 1, 0)] - tt[np.minimum(lo, len(tt) - 1)], 0)
+            good = (k >= 3) & (span >= window / 2) & (den > 0)
+            out[good] = slope[good]
+        keep = tt > (int(t[-1]) - window) if len(tt) else np.zeros(0, dtype=bool)
+        memory["t"], memory["v"] = [int(a) for a in tt[keep]], [float(b) for b in vv[keep]]
+        return out
+
+
+MEASURES: dict[str, type[Value] | type[Rate]] = {"value": Value, "rate": Rate}
+
+
+def parse_measure(keys: Mapping[str, Any]) -> Measure:
+    """The measure a rule's keys name (``measure``, default ``value``) with its own keys."""
+    kind = keys.get("measure", "value")
+    try:
+        return MEASURES[kind].parse(keys)
+    except KeyError:
+        raise ValueError(f"measure {kind!r}: one of {', '.join(MEASURES)}") from None
+
+
+@dataclass(frozen=True, slots=True)
+class LearnedLimits:
+    """Limits learned from the first `windows` evaluated windows (per operating class): median +
+    `alert_k` / `danger_k` sigma, sigma from the median absolute deviation; `side` ``"high"``,
+    ``"low"`` or ``"both"``. NaN k: that level is not learned."""
+
+    windows: int
+    alert_k: float = math.nan
+    danger_k: float = math.nan
+    side: str = "high"
+
+    def levels(self, median: float, sigma: float, fixed: tuple[float, float, float, float]) -> tuple[float, ...]:
+        """(alert_high, danger_high, alert_low, danger_low): the fixed ones where set, else learned."""
+        ah, dh, al, dl = fixed
+        hi, lo = self.side in ("high", "both"), self.side in ("low", "both")
+        if hi and math.isnan(ah) and math.isfinite(self.alert_k):
+            ah = median + self.alert_k * sigma
+        if hi and math.isnan(dh) and math.isfinite(self.danger_k):
+            dh = median + self.danger_k * sigma
+        if lo and math.isnan(al) and math.isfinite(self.alert_k):
+            al = median - self.alert_k * sigma
+        if lo and math.isnan(dl) and math.isfinite(self.danger_k):
+            dl = median - self.danger_k * sigma
+        return (ah, dh, al, dl)
