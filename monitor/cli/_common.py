@@ -37,7 +37,10 @@ def print_json(doc: Any) -> None:
     print(json.dumps(doc))
 
 
-OVERLAY_HELP = "; repeat it to stack overlays on the config (a calibration's): --gearbox rig.toml --gearbox cal.toml"
+OVERLAY_HELP = (
+    "; overlays (a calibration's) stack on it, in a repeated --gearbox or after commas: "
+    "--gearbox rig.toml --gearbox cal.toml, or --gearbox rig.toml,cal.toml"
+)
 
 
 def add_gearbox_argument(p: Any, *, default: str | None = None, help_text: str | None = None) -> None:
@@ -50,12 +53,17 @@ def add_gearbox_argument(p: Any, *, default: str | None = None, help_text: str |
         p.set_defaults(gearbox_default=default)
 
 
+def gearbox_files(given: list[str]) -> list[str]:
+    """The files of ``--gearbox`` values, each of which may list several after commas, in order."""
+    return [f.strip() for text in given for f in text.split(",") if f.strip()]
+
+
 def gearbox(name: str | list[str] | None, default: str | None = None) -> Any:
-    """The gearbox config at a path, or a shipped one by name; a list stacks the later ones on the
-    first as overlays."""
+    """The gearbox config at a path, or a shipped one by name; later ones (a list, or after commas)
+    are stacked on the first as overlays."""
     from ..config import load_config, resolve_config_path
 
-    names = [name] if isinstance(name, str) else list(name or ([default] if default else []))
+    names = gearbox_files([name] if isinstance(name, str) else list(name or ([default] if default else [])))
     if not names:
         raise UsageError("--gearbox: a gearbox config is needed")
     return load_config(resolve_config_path(names[0]), [resolve_config_path(n) for n in names[1:]])

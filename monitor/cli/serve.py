@@ -7,7 +7,7 @@ from typing import Any
 
 from ._common import UsageError, err, positive_int
 
-__all__ = ["register"]
+__all__ = ["gearbox_specs", "register"]
 
 
 def register(sub: Any) -> None:
@@ -22,9 +22,12 @@ def register(sub: Any) -> None:
         "Writes over HTTP (acknowledge, shelve, reload) need the token of GEARWATCH_API_TOKEN or --token-file.",
     )
     s.add_argument("--gearbox", action="append", required=True, metavar="CFG[,OVERLAY...]",
-                   help="a gearbox config (path or shipped name), with overlays after commas; repeat it per gearbox")  # fmt: skip
+                   help="the gearbox config (path or shipped name); overlays after commas or in a repeated --gearbox, "
+                        "as in every command")  # fmt: skip
+    s.add_argument("--add-gearbox", action="append", default=[], metavar="CFG[,OVERLAY...]",
+                   help="another gearbox in the same service (repeat it per gearbox), overlays after commas")  # fmt: skip
     s.add_argument("--source", action="append", required=True, metavar="URI",
-                   help="one source for all gearboxes, or one per --gearbox in the same order")  # fmt: skip
+                   help="one source for all gearboxes, or one per gearbox (--gearbox, then each --add-gearbox)")  # fmt: skip
     s.add_argument("--http", default="127.0.0.1:8765", metavar="HOST:PORT",
                    help="where the HTTP API and dashboard listen (default: %(default)s, loopback; 'off': none)")  # fmt: skip
     s.add_argument(
@@ -54,14 +57,10 @@ def run(args: argparse.Namespace) -> int:
         sources = [parse_source(uri) for uri in args.source]
     except (SourceError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    from ..service.runtime import GearboxSpec, Service, configure_logging, parse_http_address, token_from
-    from ._common import gearbox
+    from ..service.runtime import Service, configure_logging, parse_http_address, token_from
 
     configure_logging(args.log_format)
-    specs = []
-    for text in args.gearbox:
-        files = tuple(f.strip() for f in text.split(",") if f.strip())
-        specs.append(GearboxSpec(files, gearbox(list(files))))
+    specs = gearbox_specs(args.gearbox, args.add_gearbox)
     try:
         http = None if args.http == "off" else parse_http_address(args.http)
         service = Service(specs, sources, db_path=args.db, http=http, mqtt_uri=args.mqtt,
@@ -72,3 +71,31 @@ def run(args: argparse.Namespace) -> int:
     if http is not None and http[0] not in ("127.0.0.1", "::1", "localhost"):
         err(f"warning: the HTTP API listens on {http[0]}, beyond this machine")
     return int(service.run())
+
+
+def gearbox_specs(first: list[str], more: list[str]) -> list[Any]:
+    """The service's gearboxes: ``--gearbox`` (its files, repeated or after commas, the first a
+    config and the rest overlays: the one meaning ``--gearbox`` has in every command), then each
+    ``--add-gearbox``. A repeated ``--gearbox`` naming a whole config of another gearbox -- what
+    it meant to ``serve`` before -- is refused, with the flag that does it."""
+    from ..config import ConfigError, load_config, resolve_config_path
+    from ..service.runtime import GearboxSpec
+    from ._common import gearbox, gearbox_files
+
+    files = gearbox_files(first)
+    base = gearbox(files[:1])
+    for f in files[1:]:
+        try:
+            other = load_config(resolve_config_path(f))
+        except ConfigError:
+            continue  # not a whole config: an overlay
+        if other.id != base.id:
+            raise UsageError(
+                f"--gearbox {f}: a whole config of gearbox {other.id!r}, stacked as an overlay on {base.id!r} "
+                f"(a repeated --gearbox stacks overlays, as in every command); another gearbox is --add-gearbox {f}"
+            )
+    specs = [GearboxSpec(tuple(files), gearbox(files) if len(files) > 1 else base)]
+    for text in more:
+        extra = gearbox_files([text])
+        specs.append(GearboxSpec(tuple(extra), gearbox(extra)))
+    return specs

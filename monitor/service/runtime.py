@@ -91,7 +91,8 @@ def parse_http_address(text: str) -> tuple[str, int]:
 
 @dataclass(frozen=True)
 class GearboxSpec:
-    """One ``--gearbox``: its config files (the first, then overlays) and the loaded config."""
+    """One gearbox of the service (``--gearbox`` or an ``--add-gearbox``): its config files (the
+    first, then overlays) and the loaded config."""
 
     files: tuple[str, ...]
     config: GearboxConfig
@@ -119,10 +120,11 @@ class Service:
         record_dir: str | None = None,
     ) -> None:
         if len(sources) not in (1, len(gearboxes)):
-            raise ValueError(f"{len(sources)} --source for {len(gearboxes)} --gearbox: give one source for all, or one each")
+            raise ValueError(f"{len(sources)} --source for {len(gearboxes)} gearbox(es) (--gearbox, then each --add-gearbox): "
+                             "give one source for all, or one each")
         ids = [g.config.id for g in gearboxes]
         if len(set(ids)) != len(ids):
-            raise ValueError(f"two --gearbox configs have the same id ({', '.join(ids)}): each gearbox needs its own")
+            raise ValueError(f"two gearboxes have the same id ({', '.join(ids)}): each gearbox needs its own")
         self.specs = {g.config.id: g for g in gearboxes}
         self.sources = sources
         self.db_path = db_path
