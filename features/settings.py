@@ -6,6 +6,7 @@ numba or scipy.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .errors import FeaturesError
@@ -15,15 +16,18 @@ __all__ = [
     "BEARING_DEFECT_NAMES",
     "DEFAULT_GROUPS",
     "GEAR_INDICATORS",
+    "INDICATOR_GROUPS",
     "MESH_GROUPS",
     "NO_MESH_GROUPS",
     "TIME_NAMES",
     "AnalysisSettings",
     "BearingSpec",
     "FeatureSettings",
+    "IndicatorGroup",
     "band_name",
+    "indicator_columns",
     "indicator_names",
-    "indicator_unit",
+    "indicator_units",
 ]
 
 GEAR_INDICATORS = (
@@ -31,8 +35,9 @@ GEAR_INDICATORS = (
     "residual_rms_rel",
 )  # fmt: skip
 
+# the groups by what they need (INDICATOR_GROUPS below declares each): the default set, the groups
+# that need the gear pair's tooth counts, the default set of a rig without a mesh
 DEFAULT_GROUPS = ("time", "mesh", "sidebands", "bands", "resonance", "severity")
-# the groups that need the gear pair's tooth counts, and the default set of a rig without a mesh
 MESH_GROUPS = ("mesh", "sidebands", "tsa", "cepstrum")
 NO_MESH_GROUPS = ("time", "bands", "severity")
 ALL_GROUPS = (*DEFAULT_GROUPS, "tsa", "envelope", "cepstrum")
@@ -119,50 +124,119 @@ def band_name(lo: float, hi: float) -> str:
     return f"band_{lo:g}_{hi:g}_rms".replace(".", "p")
 
 
+_Columns = list[tuple[str, str]]  # (indicator name, its SI unit; "1" for ratios, counts and codes)
+A = "m/s^2"  # every acceleration: the pipeline converts each input to m/s**2
+
+
+def _time(s: FeatureSettings) -> _Columns:
+    return [(n, "1" if n in ("crest_factor", "kurtosis") else A) for n in TIME_NAMES]
+
+
+def _bands(s: FeatureSettings) -> _Columns:
+    return [(band_name(lo, hi), A) for lo, hi in s.bands_hz]
+
+
+def _severity(s: FeatureSettings) -> _Columns:
+    return [("velocity_rms_mm_s", "mm/s")]
+
+
+def _envelope(s: FeatureSettings) -> _Columns:
+    out = [("kurtogram_fc_hz", "Hz"), ("kurtogram_bw_hz", "Hz"), ("kurtogram_sk", "1"), ("envelope_rms", A)]
+    out += [(f"{b.name}_{k}_amp", A) for b in s.bearings for k in BEARING_DEFECTS]
+    if s.bearings:  # features.bearing's diagnosis, on a band wide enough for the defect lines
+        out += [("envelope_band_min_hz", "Hz"), ("envelope_band_source", "1")]
+        for b in s.bearings:
+            for k in BEARING_DEFECTS:
+                out += [(f"{b.name}_{k}_hz", "Hz"), (f"{b.name}_{k}_prominence_db", "dB"), (f"{b.name}_{k}_harmonics", "1"),
+                        (f"{b.name}_{k}_verdict", "1")]  # fmt: skip
+            out.append((f"{b.name}_bpfi_sideband_db", "dB"))
+    return out
+
+
+def _mesh(s: FeatureSettings) -> _Columns:
+    out = [("mesh_expected_hz", "Hz"), ("mesh_measured_hz", "Hz"), ("mesh_shift_rel", "1")]
+    return out + [(f"mesh_h{h}_amp", A) for h in range(1, s.n_harmonics + 1)]
+
+
+def _sidebands(s: FeatureSettings) -> _Columns:
+    out: _Columns = []
+    for shaft, _, _ in s.shafts():
+        out += [(f"sb_{shaft}_h{h}_amp", A) for h in range(1, s.n_harmonics + 1)]
+        for n in range(1, s.sideband_orders + 1):
+            out += [(f"sb_{shaft}_h1_m{n}_amp", A), (f"sb_{shaft}_h1_p{n}_amp", A)]
+        out.append((f"ser_{shaft}", "1"))
+        for h in range(1, s.n_harmonics + 1):  # features.gear_diagnosis: the sidebands as measured lines
+            out += [(f"sb_{shaft}_h{h}_peak_hz", "Hz"), (f"sb_{shaft}_h{h}_peak_db", "dB"), (f"sb_{shaft}_h{h}_lines", "1")]
+    out.append(("hunting_tooth_hz", "Hz"))
+    return out
+
+
+def _resonance(s: FeatureSettings) -> _Columns:
+    if s.resonance_band_hz is None:
+        return []
+    return [("resonance_hz", "Hz"), ("resonance_width_hz", "Hz"), ("resonance_prominence", "1")]
+
+
+def _tsa(s: FeatureSettings) -> _Columns:
+    out: _Columns = []
+    for shaft, _, _ in s.shafts():
+        out += [(f"{shaft}_{k}", A if k == "tsa_rms" else "1") for k in GEAR_INDICATORS]
+        out.append((f"{shaft}_verdict", "1"))  # features.gear_diagnosis.GEAR_VERDICTS
+    return out
+
+
+def _cepstrum(s: FeatureSettings) -> _Columns:
+    return [(f"cepstrum_{shaft}_rahmonic", "1") for shaft, _, _ in s.shafts()]
+
+
+@dataclass(frozen=True, slots=True)
+class IndicatorGroup:
+    """One selectable group of per-channel indicators (``[analysis] features``): its columns --
+    every name it produces for given settings, in output order, each with its unit -- declared
+    once here. :mod:`features.window` registers each group's computation under the same name
+    (``COMPUTED_BY``), and the first window of each settings is held to these columns: a value
+    computed and not declared, or declared and not computed, is an error, not a silent column."""
+
+    name: str
+    columns: Callable[[FeatureSettings], _Columns]
+
+
+# in output order: a window's values come group by group in this order
+INDICATOR_GROUPS: dict[str, IndicatorGroup] = {
+    g.name: g
+    for g in (
+        IndicatorGroup("time", _time),
+        IndicatorGroup("bands", _bands),
+        IndicatorGroup("severity", _severity),
+        IndicatorGroup("envelope", _envelope),
+        IndicatorGroup("mesh", _mesh),
+        IndicatorGroup("sidebands", _sidebands),
+        IndicatorGroup("resonance", _resonance),
+        IndicatorGroup("tsa", _tsa),
+        IndicatorGroup("cepstrum", _cepstrum),
+    )
+}
+
+
+def indicator_columns(s: FeatureSettings) -> _Columns:
+    """Every per-channel indicator `s` produces, in output order, with its unit."""
+    return [col for g in INDICATOR_GROUPS.values() if s.has(g.name) for col in g.columns(s)]
+
+
 def indicator_names(s: FeatureSettings) -> list[str]:
     """Every per-channel indicator name `s` produces, in output order."""
-    names: list[str] = []
-    if s.has("time"):
-        names += TIME_NAMES
-    if s.has("bands"):
-        names += [band_name(lo, hi) for lo, hi in s.bands_hz]
-    if s.has("severity"):
-        names.append("velocity_rms_mm_s")
-    if s.has("envelope"):
-        names += ["kurtogram_fc_hz", "kurtogram_bw_hz", "kurtogram_sk", "envelope_rms"]
-        names += [f"{b.name}_{k}_amp" for b in s.bearings for k in BEARING_DEFECTS]
-        if s.bearings:  # features.bearing's diagnosis, on a band wide enough for the defect lines
-            names += ["envelope_band_min_hz", "envelope_band_source"]
-            for b in s.bearings:
-                for k in BEARING_DEFECTS:
-                    names += [
-                        f"{b.name}_{k}_hz",
-                        f"{b.name}_{k}_prominence_db",
-                        f"{b.name}_{k}_harmonics",
-                        f"{b.name}_{k}_verdict",
-                    ]
-                names.append(f"{b.name}_bpfi_sideband_db")
-    if s.has("mesh"):
-        names += ["mesh_expected_hz", "mesh_measured_hz", "mesh_shift_rel"]
-        names += [f"mesh_h{h}_amp" for h in range(1, s.n_harmonics + 1)]
-    if s.has("sidebands"):
-        for shaft, _, _ in s.shafts():
-            names += [f"sb_{shaft}_h{h}_amp" for h in range(1, s.n_harmonics + 1)]
-            for n in range(1, s.sideband_orders + 1):
-                names += [f"sb_{shaft}_h1_m{n}_amp", f"sb_{shaft}_h1_p{n}_amp"]
-            names.append(f"ser_{shaft}")
-            for h in range(1, s.n_harmonics + 1):  # features.gear_diagnosis: the sidebands as measured lines
-                names += [f"sb_{shaft}_h{h}_peak_hz", f"sb_{shaft}_h{h}_peak_db", f"sb_{shaft}_h{h}_lines"]
-        names.append("hunting_tooth_hz")
-    if s.has("resonance") and s.resonance_band_hz is not None:
-        names += ["resonance_hz", "resonance_width_hz", "resonance_prominence"]
-    if s.has("tsa"):
-        for shaft, _, _ in s.shafts():
-            names += [f"{shaft}_{k}" for k in GEAR_INDICATORS]
-            names.append(f"{shaft}_verdict")  # features.gear_diagnosis.GEAR_VERDICTS
-    if s.has("cepstrum"):
-        names += [f"cepstrum_{shaft}_rahmonic" for shaft, _, _ in s.shafts()]
-    return names
+    return [name for name, _ in indicator_columns(s)]
+
+
+def indicator_units(s: FeatureSettings) -> dict[str, str]:
+    """Each indicator of `s` with its SI unit (accelerations in m/s**2, as the pipeline converts
+    every input; ``"1"`` for ratios, moments, counts and codes).
+
+    >>> u = indicator_units(FeatureSettings(16, 27, groups=ALL_GROUPS))
+    >>> u["rms"], u["mesh_measured_hz"], u["pinion_fm4"], u["pinion_tsa_rms"], u["sb_gear_h2_peak_db"]
+    ('m/s^2', 'Hz', '1', 'm/s^2', 'dB')
+    """
+    return dict(indicator_columns(s))
 
 
 @dataclass(frozen=True, slots=True)
@@ -205,27 +279,3 @@ class AnalysisSettings:
             bearings=bearings,
             baseline_records=self.baseline_records,
         )
-
-
-_DIMENSIONLESS = ("crest_factor", "kurtosis", "shift_rel", "sk", "prominence", "fm0", "fm4", "m6a", "m8a", "na4", "nb4",
-                  "er", "rahmonic", "rms_rel")  # fmt: skip
-
-
-def indicator_unit(name: str) -> str:
-    """The SI unit of a per-channel indicator of :func:`indicator_names` (accelerations in m/s**2,
-    as the pipeline converts every input; ``"1"`` for ratios and moments).
-
-    >>> indicator_unit("rms"), indicator_unit("mesh_measured_hz"), indicator_unit("pinion_fm4")
-    ('m/s^2', 'Hz', '1')
-    """
-    if name.endswith("_hz"):
-        return "Hz"
-    if name.endswith("_db"):
-        return "dB"
-    if name.endswith(("_verdict", "_harmonics", "_source", "_lines")):  # a verdict index, a count, a band's source code
-        return "1"
-    if name.endswith("_mm_s"):
-        return "mm/s"
-    if name.startswith("ser_") or any(name.endswith(k) or f"_{k}_" in name for k in _DIMENSIONLESS):
-        return "1"
-    return "m/s^2"

@@ -48,6 +48,7 @@ from ._kernels import (
 )
 from .bearing import DefectEvidence, defect_evidences, envelope_band_min_hz, resolve_shared_lines
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
+from .errors import FeaturesError
 from .gear import (
     GearBaseline,
     GearEnsemble,
@@ -171,13 +172,9 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
     freq, amp = rfft_frequencies(n, float(fs_hz)), hann_magnitude(spectrum, n, hann_scale(n))
     df = float(fs_hz) / n
     if s.has("bands") and s.bands_hz:
-        b = np.asarray(s.bands_hz, dtype=np.float64)
-        ms = band_mean_square(amp, df, b[:, 0], b[:, 1], HANN_ENBW_BINS)
-        for (lo, hi), v in zip(s.bands_hz, ms, strict=True):
-            values[band_name(lo, hi)] = math.sqrt(v)
+        _band_values(values, amp, df, s)
     if s.has("severity"):
-        lo, hi = s.severity_band_hz
-        values["velocity_rms_mm_s"] = 1e3 * math.sqrt(velocity_mean_square(amp, df, lo, hi, HANN_ENBW_BINS))
+        _severity_values(values, amp, df, s)
     env_amp = None
     if s.has("envelope"):
         if s.bearings:  # the band must carry the defect lines: chosen in speed_step
@@ -186,6 +183,20 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
         env_amp = _envelope_values(values, x, fs_hz, kg.band_hz, kg.best_kurtosis, spectrum)
     needs_wave = s.has("tsa")
     return WindowSpectra(x if needs_wave else None, freq, amp, values, env_amp)
+
+
+def _band_values(values: dict[str, float], amp: np.ndarray, df: float, s: FeatureSettings) -> None:
+    """Each configured band's RMS from the Hann spectrum (the ``bands`` group)."""
+    b = np.asarray(s.bands_hz, dtype=np.float64)
+    ms = band_mean_square(amp, df, b[:, 0], b[:, 1], HANN_ENBW_BINS)
+    for (lo, hi), v in zip(s.bands_hz, ms, strict=True):
+        values[band_name(lo, hi)] = math.sqrt(v)
+
+
+def _severity_values(values: dict[str, float], amp: np.ndarray, df: float, s: FeatureSettings) -> None:
+    """ISO 20816's velocity RMS over the severity band, mm/s (the ``severity`` group)."""
+    lo, hi = s.severity_band_hz
+    values["velocity_rms_mm_s"] = 1e3 * math.sqrt(velocity_mean_square(amp, df, lo, hi, HANN_ENBW_BINS))
 
 
 def _kurtogram_levels(n: int, s: FeatureSettings, fs_hz: float = math.nan, min_band_hz: float = 0.0) -> int:
@@ -308,61 +319,101 @@ def speed_step(
     mesh_hz = s.measured_teeth * f_shaft if s.measured_teeth is not None else math.nan
     amp = w.amplitude
     df = float(w.freq_hz[1] - w.freq_hz[0])
-    nan = math.nan
     if s.has("envelope") and s.bearings:
         _bearing_values(out, w, fs_hz, f_shaft, s, history)
     if s.has("mesh") or s.has("sidebands"):
         _lines(out, amp, df, f_shaft, mesh_hz, s)
     if s.has("resonance") and s.resonance_band_hz is not None:
-        lo, hi = s.resonance_band_hz
-        lines = mesh_hz * np.arange(1, 1 + int(hi / mesh_hz) + 1) if math.isfinite(mesh_hz) and mesh_hz > 0 else np.zeros(0)
-        got3 = resonance_centroid(amp, df, lo, hi, lines, 3, max(9, round(30.0 / df) | 1))
-        out["resonance_hz"], out["resonance_width_hz"], out["resonance_prominence"] = (float(v) for v in got3)
+        _resonance_values(out, amp, df, mesh_hz, s)
     if s.has("tsa"):
-        # a speed channel's mean is too coarse for the TSA: the window's own mesh line refines it
-        f_tsa = f_shaft
-        if phase_rad is None and math.isfinite(mesh_hz) and mesh_hz > 0 and s.measured_teeth:
-            f_tsa = refined_mesh_hz(amp, df, mesh_hz, s.n_harmonics) / s.measured_teeth
-        for shaft, teeth, ratio_ in s.shafts():
-            names = _gear_names(shaft)
-            vals = dict.fromkeys(names, nan)
-            fr = f_tsa * ratio_
-            if w.samples is not None and math.isfinite(fr):
-                try:
-                    if phase_rad is not None:
-                        tsa = time_synchronous_average(w.samples, fs_hz, phase_rad=phase_rad * ratio_)
-                    else:
-                        tsa = time_synchronous_average(w.samples, fs_hz, shaft_hz=fr)
-                    sig = gear_signals(tsa.signal, teeth, n_harmonics=s.tsa_harmonics)
-                except ValueError:
-                    sig = None
-                if sig is not None:
-                    ens = history.ensemble(shaft, s.baseline_records)
-                    vals = dict(zip(names, gear_indicators(sig, ens).values(), strict=True))
-                    kept = history.tsa_views.get(shaft)
-                    fm4 = vals[f"{shaft}_fm4"]
-                    if history.keep_views and (kept is None or fm4 > kept.fm4):
-                        history.tsa_views[shaft] = TsaView(sig, teeth, fr, fm4, history.start_ns)
-            vals[f"{shaft}_verdict"] = float(gear_verdict(vals[f"{shaft}_fm4"], vals[f"{shaft}_residual_rms_rel"]))
-            out.update(vals)
+        _tsa_values(out, w, fs_hz, f_shaft, mesh_hz, s, history, phase_rad)
     if s.has("cepstrum"):
-        # the real cepstrum of the window's Hann amplitude spectrum (cepstrum_of_spectrum), at the
-        # five quefrencies about each shaft's period only
-        n = 2 * (len(amp) - 1)
-        wanted: dict[str, int] = {}
-        for shaft, _, ratio_ in s.shafts():
-            fr = f_shaft * ratio_
-            q = round(fs_hz / fr) if math.isfinite(fr) and fr > 0 else 0
-            if 2 < q < n // 2:
-                wanted[shaft] = q
-        got = np.zeros(0)
-        if wanted:
-            qs = np.array([q + d for q in wanted.values() for d in range(-2, 3)], dtype=np.float64)
-            got = cepstrum_at(log_magnitude(amp), n, qs).reshape(-1, 5).max(axis=1)
-        found = dict(zip(wanted, got.tolist(), strict=True))
-        for shaft, _, _ in s.shafts():
-            out[f"cepstrum_{shaft}_rahmonic"] = found.get(shaft, nan)
+        _cepstrum_values(out, amp, fs_hz, f_shaft, s)
+    if s not in _CHECKED:
+        _check_columns(out, s)
     return out
+
+
+def _resonance_values(out: dict[str, float], amp: np.ndarray, df: float, mesh_hz: float, s: FeatureSettings) -> None:
+    """The structural resonance in its band, away from the mesh harmonics (the ``resonance`` group)."""
+    assert s.resonance_band_hz is not None
+    lo, hi = s.resonance_band_hz
+    lines = mesh_hz * np.arange(1, 1 + int(hi / mesh_hz) + 1) if math.isfinite(mesh_hz) and mesh_hz > 0 else np.zeros(0)
+    got3 = resonance_centroid(amp, df, lo, hi, lines, 3, max(9, round(30.0 / df) | 1))
+    out["resonance_hz"], out["resonance_width_hz"], out["resonance_prominence"] = (float(v) for v in got3)
+
+
+def _tsa_values(
+    out: dict[str, float], w: WindowSpectra, fs_hz: float, f_shaft: float, mesh_hz: float, s: FeatureSettings,
+    history: WindowHistory, phase_rad: np.ndarray | None,
+) -> None:  # fmt: skip
+    """Both shafts' TSA indicators and verdicts (the ``tsa`` group)."""
+    amp, nan = w.amplitude, math.nan
+    df = float(w.freq_hz[1] - w.freq_hz[0])
+    # a speed channel's mean is too coarse for the TSA: the window's own mesh line refines it
+    f_tsa = f_shaft
+    if phase_rad is None and math.isfinite(mesh_hz) and mesh_hz > 0 and s.measured_teeth:
+        f_tsa = refined_mesh_hz(amp, df, mesh_hz, s.n_harmonics) / s.measured_teeth
+    for shaft, teeth, ratio_ in s.shafts():
+        names = _gear_names(shaft)
+        vals = dict.fromkeys(names, nan)
+        fr = f_tsa * ratio_
+        if w.samples is not None and math.isfinite(fr):
+            try:
+                if phase_rad is not None:
+                    tsa = time_synchronous_average(w.samples, fs_hz, phase_rad=phase_rad * ratio_)
+                else:
+                    tsa = time_synchronous_average(w.samples, fs_hz, shaft_hz=fr)
+                sig = gear_signals(tsa.signal, teeth, n_harmonics=s.tsa_harmonics)
+            except ValueError:
+                sig = None
+            if sig is not None:
+                ens = history.ensemble(shaft, s.baseline_records)
+                vals = dict(zip(names, gear_indicators(sig, ens).values(), strict=True))
+                kept = history.tsa_views.get(shaft)
+                fm4 = vals[f"{shaft}_fm4"]
+                if history.keep_views and (kept is None or fm4 > kept.fm4):
+                    history.tsa_views[shaft] = TsaView(sig, teeth, fr, fm4, history.start_ns)
+        vals[f"{shaft}_verdict"] = float(gear_verdict(vals[f"{shaft}_fm4"], vals[f"{shaft}_residual_rms_rel"]))
+        out.update(vals)
+
+
+def _cepstrum_values(out: dict[str, float], amp: np.ndarray, fs_hz: float, f_shaft: float, s: FeatureSettings) -> None:
+    """Each shaft's rahmonic (the ``cepstrum`` group): the real cepstrum of the window's Hann
+    amplitude spectrum (cepstrum_of_spectrum), at the five quefrencies about each shaft's period only."""
+    nan = math.nan
+    n = 2 * (len(amp) - 1)
+    wanted: dict[str, int] = {}
+    for shaft, _, ratio_ in s.shafts():
+        fr = f_shaft * ratio_
+        q = round(fs_hz / fr) if math.isfinite(fr) and fr > 0 else 0
+        if 2 < q < n // 2:
+            wanted[shaft] = q
+    got = np.zeros(0)
+    if wanted:
+        qs = np.array([q + d for q in wanted.values() for d in range(-2, 3)], dtype=np.float64)
+        got = cepstrum_at(log_magnitude(amp), n, qs).reshape(-1, 5).max(axis=1)
+    found = dict(zip(wanted, got.tolist(), strict=True))
+    for shaft, _, _ in s.shafts():
+        out[f"cepstrum_{shaft}_rahmonic"] = found.get(shaft, nan)
+
+
+_CHECKED: set[FeatureSettings] = set()
+
+
+def _check_columns(out: dict[str, float], s: FeatureSettings) -> None:
+    """The first window of settings `s`: its values must be the columns the groups declare, in
+    order (features.settings.INDICATOR_GROUPS), so names and computation cannot drift apart."""
+    declared = indicator_names(s)
+    if list(out) != declared:
+        extra = [k for k in out if k not in set(declared)]
+        missing = [k for k in declared if k not in out]
+        raise FeaturesError(
+            "the computed indicators differ from the groups' declared columns (features.settings.INDICATOR_GROUPS): "
+            f"computed, not declared {extra}; declared, not computed {missing}"
+            + ("" if extra or missing else "; the same names in another order")
+        )
+    _CHECKED.add(s)
 
 
 @lru_cache(maxsize=32)
@@ -447,3 +498,18 @@ def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, me
         out["hunting_tooth_hz"] = hunting_tooth_frequency_hz(mesh_hz, z1, z2) if math.isfinite(mesh_hz) else math.nan
     else:
         out["hunting_tooth_hz"] = math.nan
+
+
+# each indicator group's computation, under the name features.settings.INDICATOR_GROUPS declares its
+# columns by (mesh and sidebands share one compiled line search)
+COMPUTED_BY = {
+    "time": time_values,
+    "bands": _band_values,
+    "severity": _severity_values,
+    "envelope": _envelope_values,  # with bearings, in the speed step: _bearing_values
+    "mesh": _lines,
+    "sidebands": _lines,
+    "resonance": _resonance_values,
+    "tsa": _tsa_values,
+    "cepstrum": _cepstrum_values,
+}

@@ -8,10 +8,8 @@ period, a vote M > N, operating classes that overlap or name a band the gearbox 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
-
-from features.settings import indicator_unit
 
 from ..alarms.measures import LearnedLimits, parse_measure
 from ..alarms.rules import AlarmRule, Limits, OperatingClass
@@ -39,7 +37,7 @@ _Input = tuple[str, str, str]  # (kind, column, unit)
 
 
 def _indicator_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
-                     allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+                     allowed: Mapping[str, str] | None) -> _Input:  # fmt: skip
     """An accelerometer's indicator (``zone``: the ISO 20816 zone derived from the velocity)."""
     accels = [s.name for s in sensors.values() if s.kind == "accelerometer"]
     if channel not in accels:
@@ -48,11 +46,11 @@ def _indicator_input(c: Checker, sec: str, name: str, channel: str | None, senso
         c.problem(f"[{sec}] indicator", name, f"one of the indicators the config computes {list(allowed)}")
     if name == ZONE_INDICATOR:
         return "zone", f"{channel}.{name}", "zone (A-D = 1-4)"
-    return "indicator", f"{channel}.{name}", indicator_unit(name)
+    return "indicator", f"{channel}.{name}", allowed.get(name, "") if allowed is not None else ""
 
 
 def _signal_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
-                  allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+                  allowed: Mapping[str, str] | None) -> _Input:  # fmt: skip
     """A slow sensor's value (speed in rpm)."""
     slow = [s.name for s in sensors.values() if s.kind in _SLOW]
     sensor = sensors.get(name)
@@ -64,7 +62,7 @@ def _signal_input(c: Checker, sec: str, name: str, channel: str | None, sensors:
 
 
 def _quality_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
-                   allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+                   allowed: Mapping[str, str] | None) -> _Input:  # fmt: skip
     """A data-quality count per window, or one sensor's silence."""
     if name == "silent":
         if channel not in sensors:
@@ -74,7 +72,7 @@ def _quality_input(c: Checker, sec: str, name: str, channel: str | None, sensors
 
 
 def _twin_input(c: Checker, sec: str, name: str, channel: str | None, sensors: _Sensors,
-                allowed: tuple[str, ...] | None) -> _Input:  # fmt: skip
+                allowed: Mapping[str, str] | None) -> _Input:  # fmt: skip
     """One of the twin's per-frame outputs."""
     return "twin", f"twin.{name}", ""
 
@@ -90,7 +88,7 @@ INPUT_KINDS: dict[str, Callable[..., _Input]] = {
 _TAKES_CHANNEL = {"indicator": "any", "quality": "silent"}  # which kinds name a channel (quality: "silent" only)
 
 
-def _input(c: Checker, sec: str, v: dict[str, Any], sensors: _Sensors, allowed: tuple[str, ...] | None) -> _Input:
+def _input(c: Checker, sec: str, v: dict[str, Any], sensors: _Sensors, allowed: Mapping[str, str] | None) -> _Input:
     """(kind, column, unit) of the rule's input."""
     given = [k for k in INPUT_KINDS if v[k] is not None]
     if len(given) != 1:
@@ -150,7 +148,7 @@ def _rule(
     at: dict[str, Any],
     keys: tuple[Key, ...],
     sensors: dict[str, SensorConfig],
-    allowed: tuple[str, ...] | None,
+    allowed: Mapping[str, str] | None,
 ) -> AlarmRule:
     for old, new in _RENAMED.items():
         if old in at:
@@ -213,7 +211,7 @@ def _rule(
 
 
 def parse_alarms(
-    c: Checker, table: dict[str, Any], sensors: dict[str, SensorConfig], allowed: tuple[str, ...] | None
+    c: Checker, table: dict[str, Any], sensors: dict[str, SensorConfig], allowed: Mapping[str, str] | None
 ) -> dict[str, AlarmRule]:
     """The rules of a config's ``[alarms]`` table; `allowed` are the indicators it computes (None:
     not known, as another section has problems; indicator names are then not checked)."""

@@ -23,7 +23,7 @@ from features.settings import (
     NO_MESH_GROUPS,
     AnalysisSettings,
     BearingSpec,
-    indicator_names,
+    indicator_units,
 )
 from twin.dynamics import DynamicsSpec
 from twin.errors import TwinError
@@ -125,10 +125,11 @@ def load_config(path: str | os.PathLike[str], overlays: Sequence[str | os.PathLi
     oil, oil_sensor = _oil(c, tables["oil"], sensors) if "oil" in data else (None, None)
     extra = (thermal, oil, oil_sensor, tuple(c.deferred))
     gearbox = Gearbox(spath, gid, gb["description"], *parts, {}, bearings, dbc, *extra)
-    # the indicators rules may name (None: unknown while other sections have problems; not checked)
-    allowed = None if c.problems else tuple(indicator_names(gearbox.feature_settings))
+    # the indicators rules may name, with their units (None: unknown while other sections have
+    # problems; not checked)
+    allowed = None if c.problems else indicator_units(gearbox.feature_settings)
     if allowed is not None and "velocity_rms_mm_s" in allowed:
-        allowed += (ZONE_INDICATOR,)
+        allowed[ZONE_INDICATOR] = "zone (A-D = 1-4)"
     alarms = parse_alarms(c, tables["alarms"], sensors, allowed)
     _cross_checks(c, geometry, sensors, operating, analysis, bearings)
     _can_checks(c, dbc, sensors)

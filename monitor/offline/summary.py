@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from features import FeatureFrame, SpectrumSummary
-from features.settings import indicator_unit
+from features.settings import indicator_units
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
 
@@ -185,12 +185,13 @@ def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict
                                 (("mesh_shift", "mesh_shift_rel"), ("resonance", "resonance_hz"))) if v}  # fmt: skip
     if shifts:
         entry["shifts"] = shifts
+    units = indicator_units(config.feature_settings)
     entry["indicators"] = {
         c.split(".", 1)[1]: {
             "median": _f(df[c].median()),
             "max": _f(df[c].max()),
             "last": _f(df[c].iloc[-1]),
-            "unit": indicator_unit(c.split(".", 1)[1]),
+            "unit": units.get(c.split(".", 1)[1], ""),
         }
         for c in cols
     }

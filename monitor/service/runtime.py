@@ -120,8 +120,10 @@ class Service:
         record_dir: str | None = None,
     ) -> None:
         if len(sources) not in (1, len(gearboxes)):
-            raise ValueError(f"{len(sources)} --source for {len(gearboxes)} gearbox(es) (--gearbox, then each --add-gearbox): "
-                             "give one source for all, or one each")
+            raise ValueError(
+                f"{len(sources)} --source for {len(gearboxes)} gearbox(es) (--gearbox, then each --add-gearbox): "
+                "give one source for all, or one each"
+            )
         ids = [g.config.id for g in gearboxes]
         if len(set(ids)) != len(ids):
             raise ValueError(f"two gearboxes have the same id ({', '.join(ids)}): each gearbox needs its own")
