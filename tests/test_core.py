@@ -17,7 +17,7 @@ import pytest
 
 from ingest import SampleBlock, ScalarSeries, open_log
 from monitor.cli import main
-from monitor.core.frames import SCUFFING_COLUMNS, TWIN_UNITS, frame_id
+from monitor.core.frames import SCUFFING_COLUMNS, SCUFFING_UNITS, TWIN_UNITS, TwinEstimates, frame_id
 from monitor.core.gearbox import GearboxCore
 from monitor.core.pipeline import Pipeline
 from monitor.core.reading import source_options
@@ -49,6 +49,15 @@ def _thirds(item):
     cuts = [0, n // 3, 2 * n // 3, n]
     return [dataclasses.replace(item, time_ns=item.time_ns[a:b], values=item.values[a:b])
             for a, b in itertools.pairwise(cuts) if b > a]  # fmt: skip
+
+
+def test_the_typed_values_name_the_table_columns_the_frames_module_declares():
+    # issue 30: stages pass typed values; the table's names come from monitor.core.frames only
+    from monitor.core.frames import ScuffingRatings
+
+    one = np.zeros(1)
+    assert set(ScuffingRatings(one, one, one, one, one).columns()) == set(SCUFFING_UNITS)
+    assert set(TwinEstimates.empty(1).columns()) == set(TWIN_UNITS) - {"twin.stiffness_dev_smoothed"}
 
 
 def test_analyze_and_the_core_fed_block_by_block_cut_in_three_give_the_same_events_and_twin(episode_log, rig_config, tmp_path):
@@ -192,8 +201,9 @@ class _LevelTwin:
             self.first = float(rms[0])
         dev = self.first / rms - 1.0
         self.steps = [(i, np.array([d]), np.eye(1)) for i, d in enumerate(dev)]
-        return {"twin.stiffness_dev_rel": dev, "twin.stiffness_dev_sd": np.full(len(dev), 0.001),
-                "twin.residual_rms": np.zeros(len(dev))}, None  # fmt: skip
+        est = dataclasses.replace(TwinEstimates.empty(len(dev)), stiffness_dev_rel=dev,
+                                  stiffness_dev_sd=np.full(len(dev), 0.001), residual_rms=np.zeros(len(dev)))  # fmt: skip
+        return est, None
 
     def state_dict(self):
         return {"first": self.first}

@@ -36,6 +36,8 @@ __all__ = [
     "TWIN_UNITS",
     "Columns",
     "OperatingPoints",
+    "ScuffingRatings",
+    "TwinEstimates",
     "column",
     "frame_id",
     "frame_row",
@@ -78,6 +80,48 @@ stiffness loss and residual where the twin runs (:func:`monitor.core.twin_run.co
 
 SCUFFING_COLUMNS = (*SCUFFING_UNITS, RISK_LEVEL)
 TWIN_COLUMNS = (*TWIN_UNITS, RISK_LEVEL)
+
+
+@dataclass(frozen=True, slots=True)
+class ScuffingRatings:
+    """Each frame's scuffing rating (twin.scuffing, the flash temperature method; NaN where a
+    window is not rated: no load or no speed). Its table columns are :data:`SCUFFING_UNITS`'
+    (:meth:`columns`)."""
+
+    s_b: np.ndarray
+    contact_temp_c: np.ndarray
+    flash_temp_max_k: np.ndarray
+    bulk_temp_c: np.ndarray
+    risk_level: np.ndarray  # 0 low .. 3 critical, the rating's own (the core lifts it with the twin's)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {f"twin.{name}": getattr(self, name) for name in self.__slots__ if name != "risk_level"}
+
+
+@dataclass(frozen=True, slots=True)
+class TwinEstimates:
+    """Each frame's twin estimate (DESIGN's TwinEstimate; NaN where the filter did not step): the
+    mesh stiffness's deviation from the thermal path and its SD, the stiffness it estimates, the
+    predicted RMS and the normalised residuals. Its table columns are :data:`TWIN_UNITS`', less
+    the RTS-smoothed one that only ``analyze`` adds (:meth:`columns`)."""
+
+    stiffness_dev_rel: np.ndarray
+    stiffness_dev_sd: np.ndarray
+    stiffness_factor: np.ndarray
+    thermal_factor: np.ndarray
+    stiffness_n_m: np.ndarray
+    predicted_rms: np.ndarray
+    residual_rms: np.ndarray
+    residual_sd: np.ndarray
+    gated: np.ndarray  # 1.0 where the chi-square gate refused the frame
+
+    @classmethod
+    def empty(cls, n: int) -> TwinEstimates:
+        return cls(*(np.full(n, math.nan) for _ in cls.__slots__))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {f"twin.{name}": getattr(self, name) for name in self.__slots__}
+
 
 Columns: TypeAlias = "pd.DataFrame | Mapping[str, Any]"
 """A frames table as the twin and the scuffing rating read it: a DataFrame, or (the service, where

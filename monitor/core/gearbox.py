@@ -28,9 +28,9 @@ import numpy as np
 
 from ..alarms.engine import AlarmEngine
 from .alarm_inputs import inputs_from_rows
-from .frames import RISK_LEVEL, frame_id, frame_row
+from .frames import RISK_LEVEL, ScuffingRatings, TwinEstimates, frame_id, frame_row
 from .pipeline import Pipeline
-from .scuffing import scuffing_columns
+from .scuffing import rate_scuffing
 from .twin_run import TwinModel, combined_risk, twin_model
 
 if TYPE_CHECKING:
@@ -50,13 +50,18 @@ class Step:
     ``rows`` are the frames as table rows (:func:`monitor.core.frames.frame_row`) with the scuffing
     rating's and the twin's ``twin.*`` values and the frame id (``frame``); ``twin_steps`` the
     filter's updates, ``(row, x, P)`` with ``row`` an index into ``rows``; ``resumed`` the frames left
-    out because the engine had evaluated them before a restart."""
+    out because the engine had evaluated them before a restart. ``ratings``, ``estimates`` and
+    ``risk_level`` are the same values typed, one array element per frame (None: not rated, the
+    twin did not run)."""
 
     frames: list[FeatureFrame] = field(default_factory=list)
     rows: list[dict[str, Any]] = field(default_factory=list)
     events: list[AlarmEvent] = field(default_factory=list)
     twin_steps: list[tuple[int, np.ndarray, np.ndarray]] = field(default_factory=list)
     resumed: int = 0
+    ratings: ScuffingRatings | None = None
+    estimates: TwinEstimates | None = None
+    risk_level: np.ndarray | None = None
 
     def __bool__(self) -> bool:
         return bool(self.rows)
@@ -157,11 +162,15 @@ class GearboxCore:
         a = self._accel + "."
         keys = dict.fromkeys(k for r in rows for k in r if k != "log" and ("." not in k or k.startswith(a)))
         cols = {k: np.array([r.get(k, math.nan) for r in rows]) for k in keys}
-        scuffing, self.scuffing_why = scuffing_columns(self.config, cols)
-        twin, self.twin_why = self.twin.step(cols)
-        values = {**scuffing, **twin}
-        if RISK_LEVEL in scuffing and twin:  # the rating's level, lifted by the twin's stiffness loss
-            values[RISK_LEVEL] = combined_risk(scuffing[RISK_LEVEL], twin)
+        ratings, self.scuffing_why = rate_scuffing(self.config, cols)
+        estimates, self.twin_why = self.twin.step(cols)
+        risk = None
+        if ratings is not None:  # the rating's level, lifted by the twin's stiffness loss
+            risk = ratings.risk_level if estimates is None else combined_risk(ratings.risk_level, estimates)
+        # the table's names from here on (monitor.core.frames owns them)
+        values = {**(ratings.columns() if ratings else {}), **(estimates.columns() if estimates else {})}
+        if risk is not None:
+            values[RISK_LEVEL] = risk
         for column, array in values.items():
             for r, v in zip(rows, array.tolist(), strict=True):
                 r[column] = v
@@ -172,7 +181,7 @@ class GearboxCore:
             self._extend_trace(self.engine.trace)
         for r in rows:
             r["frame"] = frame_id(name, r["window"])
-        return Step(frames, rows, events, list(self.twin.steps), resumed)
+        return Step(frames, rows, events, list(self.twin.steps), resumed, ratings, estimates, risk)
 
     def _extend_trace(self, trace: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]) -> None:
         for rule, (t, values, limits, levels) in trace.items():

@@ -11,31 +11,29 @@ import numpy as np
 from twin.scuffing import RISK_LEVELS, scuffing_ratings
 
 from ..config import ConfigError, GearboxConfig
-from .frames import SCUFFING_COLUMNS, Columns, frame_id, operating_points
+from .frames import SCUFFING_COLUMNS, Columns, ScuffingRatings, frame_id, operating_points
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["SCUFFING_COLUMNS", "scuffing_columns", "scuffing_summary"]
+__all__ = ["SCUFFING_COLUMNS", "rate_scuffing", "scuffing_summary"]
 
 
-def scuffing_columns(config: GearboxConfig, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
-    """The ``twin.*`` scuffing columns of the frames table `df` (NaN where a window is not rated:
-    no load or no speed), and why nothing was rated (None when something was)."""
+def rate_scuffing(config: GearboxConfig, df: Columns) -> tuple[ScuffingRatings | None, str | None]:
+    """The scuffing rating of each frame of the table `df` (NaN where a window is not rated: no load
+    or no speed), or why nothing was rated."""
     if config.oil is None:
-        return {}, "no [oil] section in the config"
+        return None, "no [oil] section in the config"
     try:
         geometry, material, _, _ = config.twin_parts()
     except ConfigError as exc:
-        return {}, f"the twin's sections are incomplete ({exc.problems[0].key})"
+        return None, f"the twin's sections are incomplete ({exc.problems[0].key})"
     got = operating_points(config, df, geometry.ratio)
     if isinstance(got, list):
-        return {}, "the frames lack " + ", ".join(got)
+        return None, "the frames lack " + ", ".join(got)
     r = scuffing_ratings(geometry.bevel_geometry(), material, config.oil, pinion_torque_nm=got.pinion_torque_nm,
                          pinion_speed_rpm=got.pinion_speed_rpm, oil_temp_c=got.oil_temp_c)  # fmt: skip
-    out = {"twin.s_b": r.safety, "twin.contact_temp_c": r.contact_temp_max_c, "twin.flash_temp_max_k": r.flash_max_k,
-           "twin.bulk_temp_c": r.bulk_temp_c, "twin.risk_level": r.risk_index}  # fmt: skip
-    return out, None
+    return ScuffingRatings(r.safety, r.contact_temp_max_c, r.flash_max_k, r.bulk_temp_c, r.risk_index), None
 
 
 def scuffing_summary(config: GearboxConfig, df: pd.DataFrame, why_not: str | None) -> dict[str, Any]:

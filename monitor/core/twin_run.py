@@ -22,7 +22,7 @@ import numpy as np
 
 from ..config import ConfigError, GearboxConfig
 from .cache import user_cache_dir
-from .frames import TWIN_COLUMNS, TWIN_UNITS, Columns, column, operating_points
+from .frames import TWIN_COLUMNS, Columns, TwinEstimates, column, operating_points
 
 __all__ = [
     "TWIN_COLUMNS",
@@ -64,13 +64,13 @@ def _progress(bars: list[Any]) -> Any:
 LOSS_ELEVATED, LOSS_HIGH = -0.05, -0.10  # stiffness deviations that lift the scuffing risk
 
 
-def combined_risk(scuffing: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
+def combined_risk(scuffing: np.ndarray, est: TwinEstimates) -> np.ndarray:
     """The risk level (0 low .. 3 critical) of each frame: the scuffing rating's (S_B), lifted to
     ``elevated`` when the stiffness is significantly (2 sigma) more than 5 % below the thermal
     path's prediction and to ``high`` beyond 10 % -- a contact losing stiffness the temperature
     does not explain (a shifting pattern, a distressed flank) is a precursor the rating alone
     cannot see -- and to ``elevated`` where the RMS residual is beyond 4 sigma."""
-    d, sd, res = out["twin.stiffness_dev_rel"], out["twin.stiffness_dev_sd"], out["twin.residual_rms"]
+    d, sd, res = est.stiffness_dev_rel, est.stiffness_dev_sd, est.residual_rms
     lift = np.zeros(len(d))
     with np.errstate(invalid="ignore"):
         significant = d + 2.0 * sd < 0.0
@@ -200,7 +200,7 @@ class TwinModel(Protocol):
 
     def prepare(self) -> str | None: ...
 
-    def step(self, df: Columns) -> tuple[dict[str, np.ndarray], str | None]: ...
+    def step(self, df: Columns) -> tuple[TwinEstimates | None, str | None]: ...
 
     def state_dict(self) -> dict[str, Any] | None: ...
 
@@ -244,25 +244,25 @@ class TwinTracker:
     def state_dict(self) -> dict[str, Any] | None:
         return None if self.filter is None else dict(self.filter.to_dict())
 
-    def step(self, df: Columns) -> tuple[dict[str, np.ndarray], str | None]:
-        """The ``twin.*`` columns of `df` (frames after the filter's last one only: a frame seen
-        before is left NaN), or why there are none."""
+    def step(self, df: Columns) -> tuple[TwinEstimates | None, str | None]:
+        """The estimate at each frame of `df` (frames after the filter's last one only: a frame seen
+        before is left NaN), or why there is none."""
         from twin.stiffness import iso10300_stiffness
         from twin.thermal import thermal_mesh_stiffness
 
         self.steps = []
         if "end_ns" not in df or not len(df["end_ns"]):
-            return {}, "no frames"
+            return None, "no frames"
         tf = twin_frames(self.config, df, progress=self._progress, setup=self.setup)
         if isinstance(tf, str):
-            return {}, tf
+            return None, tf
         if self.filter is None:
             self._start(tf.setup)
         f, material = self.filter, tf.material
         torque, speed, body, meas, sd = tf.torque_nm, tf.speed_rpm, tf.body_temp_c, tf.measured, tf.sd
         g, k_ref = self._geometry, self._k_ref
         ends = column(df, "end_ns", np.int64)
-        out = {c: np.full(len(ends), math.nan) for c in TWIN_UNITS}
+        out = TwinEstimates.empty(len(ends))
         for i in np.argsort(ends, kind="stable").tolist():
             if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
                 continue
@@ -276,13 +276,13 @@ class TwinTracker:
             self.steps.append((i, f.x, f.P))
             iso = iso10300_stiffness(g, torque_nm=float(torque[i])).mesh_stiffness_n_m
             pred = e.predicted["rms"]
-            out["twin.stiffness_dev_rel"][i], out["twin.stiffness_dev_sd"][i] = e.stiffness_dev_rel, e.stiffness_dev_sd
-            out["twin.stiffness_factor"][i], out["twin.thermal_factor"][i] = e.stiffness_factor, e.thermal_factor
-            out["twin.stiffness_n_m"][i] = e.stiffness_factor * iso
-            out["twin.predicted_rms"][i], out["twin.residual_rms"][i] = pred, e.residual_norm["rms"]
+            out.stiffness_dev_rel[i], out.stiffness_dev_sd[i] = e.stiffness_dev_rel, e.stiffness_dev_sd
+            out.stiffness_factor[i], out.thermal_factor[i] = e.stiffness_factor, e.thermal_factor
+            out.stiffness_n_m[i] = e.stiffness_factor * iso
+            out.predicted_rms[i], out.residual_rms[i] = pred, e.residual_norm["rms"]
             # the SD against the predicted RMS (the twin's housing signal has no mean: its SD is its RMS)
-            out["twin.residual_sd"][i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
-            out["twin.gated"][i] = float(e.gated)
+            out.residual_sd[i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
+            out.gated[i] = float(e.gated)
         return out, None
 
 
