@@ -585,3 +585,84 @@ def refined_line_hz(
             best_score = score
             best_hz = f
     return best_hz
+
+
+@nb.njit(cache=True)
+def mesh_sideband_values(
+    amplitude: np.ndarray, df: float, mesh_hz: float, shaft_hz: float, harmonics: int, orders: int, ratios: np.ndarray,
+    with_mesh: bool, search_rel: float, threshold_db: float,
+) -> np.ndarray:  # fmt: skip
+    """Every value of the ``mesh`` and ``sidebands`` groups of one window, flat, in the groups'
+    declared order (features.settings), from one :func:`spectral_lines` search.
+
+    With `with_mesh`: the expected mesh frequency, the measured one, their relative shift and the
+    `harmonics` mesh-line amplitudes. Then per shaft (`ratios`: each shaft's frequency over the
+    measured one's; empty without sidebands): each harmonic's sideband total (orders 1..`orders`
+    on both sides), the first harmonic's sidebands m1, p1, m2, p2, ..., the SER (first harmonic's
+    total over its mesh line) and per harmonic :func:`sideband_block`'s (frequency, prominence,
+    lines). Mesh lines are searched within ``search_rel`` of their centre (at least 2 bins), a
+    sideband within a quarter of its shaft's frequency, at most a bin.
+    features.window.mesh_sideband_values_reference is the same in numpy (the tests hold the two
+    together)."""
+    n_sh = len(ratios)
+    n_lines = harmonics + n_sh * (2 * harmonics * orders + harmonics)
+    centres = np.empty(n_lines)
+    halves = np.empty(n_lines)
+    mesh_c = np.empty(harmonics)
+    for h in range(harmonics):
+        c = mesh_hz * float(h + 1)
+        mesh_c[h] = c
+        centres[h] = c
+        halves[h] = max(abs(c) * search_rel, 2.0 * df) if c == c else np.nan
+    k = harmonics
+    size = harmonics * orders
+    for i in range(n_sh):
+        fr = shaft_hz * ratios[i]
+        half = 0.25 * fr
+        if df < half:
+            half = df
+        for h in range(harmonics):
+            for j in range(orders):
+                centres[k + h * orders + j] = mesh_c[h] - float(j + 1) * fr
+                centres[k + size + h * orders + j] = mesh_c[h] + float(j + 1) * fr
+        for h in range(harmonics):
+            centres[k + 2 * size + h] = mesh_c[h]
+        for m in range(2 * size + harmonics):
+            halves[k + m] = half
+        k += 2 * size + harmonics
+    got = spectral_lines(amplitude, df, centres, halves)
+    per_shaft = harmonics + 2 * orders + 1 + 3 * harmonics
+    out = np.empty((3 + harmonics if with_mesh else 0) + n_sh * per_shaft)
+    o = 0
+    if with_mesh:
+        measured = got[0, 0]
+        out[0] = mesh_hz
+        out[1] = measured
+        out[2] = measured / mesh_hz - 1.0 if np.isfinite(mesh_hz) else np.nan
+        for h in range(harmonics):
+            out[3 + h] = got[h, 1]
+        o = 3 + harmonics
+    k = harmonics
+    for i in range(n_sh):
+        fr = shaft_hz * ratios[i]
+        for h in range(harmonics):
+            acc_lo = got[k + h * orders, 1]
+            acc_hi = got[k + size + h * orders, 1]
+            for j in range(1, orders):
+                acc_lo += got[k + h * orders + j, 1]
+                acc_hi += got[k + size + h * orders + j, 1]
+            out[o + h] = acc_lo + acc_hi
+        for j in range(orders):
+            out[o + harmonics + 2 * j] = got[k + j, 1]
+            out[o + harmonics + 2 * j + 1] = got[k + size + j, 1]
+        m1 = got[k + 2 * size, 1]
+        out[o + harmonics + 2 * orders] = out[o] / m1 if m1 > 0 else np.nan
+        found = sideband_block(amplitude, df, got[k : k + 2 * size], harmonics, orders, mesh_c, fr, threshold_db)
+        base = o + harmonics + 2 * orders + 1
+        for h in range(harmonics):
+            out[base + 3 * h] = found[h, 0]
+            out[base + 3 * h + 1] = found[h, 1]
+            out[base + 3 * h + 2] = found[h, 2]
+        o += per_shaft
+        k += 2 * size + harmonics
+    return out

@@ -41,6 +41,7 @@ from ._kernels import (
     band_mean_square,
     cepstrum_at,
     hann_magnitude,
+    mesh_sideband_values,
     resonance_centroid,
     spectral_lines,
     velocity_mean_square,
@@ -58,13 +59,14 @@ from .gear import (
     refined_mesh_hz,
     time_synchronous_average,
 )
-from .gear_diagnosis import gear_verdict, sideband_evidence
-from .mesh import mesh_search_half_width_hz
+from .gear_diagnosis import SIDEBAND_DB, gear_verdict, sideband_evidence
+from .mesh import MESH_SEARCH_REL, mesh_search_half_width_hz
 from .settings import (
     ALL_GROUPS,
     BEARING_DEFECTS,
     DEFAULT_GROUPS,
     GEAR_INDICATORS,
+    INDICATOR_GROUPS,
     BearingSpec,
     FeatureSettings,
     band_name,
@@ -446,7 +448,44 @@ def _sideband_names(s: FeatureSettings) -> tuple[tuple[list[str], list[str], str
 
 
 def _lines(out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, mesh_hz: float, s: FeatureSettings) -> None:
-    """Mesh harmonics and the sidebands of both shafts, from one compiled line search.
+    """Mesh harmonics and the sidebands of both shafts (the ``mesh`` and ``sidebands`` groups),
+    from one compiled kernel (:func:`features._kernels.mesh_sideband_values`: one line search,
+    then totals, SER and the measured sidebands), its values named in the groups' order. A NaN
+    speed gives NaN for every line."""
+    names, ratios = _line_layout(s)
+    got = mesh_sideband_values(amp, df, mesh_hz, f_shaft, s.n_harmonics, s.sideband_orders, ratios, s.has("mesh"),
+                               MESH_SEARCH_REL, SIDEBAND_DB)  # fmt: skip
+    out.update(zip(names, got.tolist(), strict=True))
+    if s.has("sidebands"):
+        out["hunting_tooth_hz"] = _hunting_tooth(mesh_hz, s)
+
+
+@lru_cache(maxsize=32)
+def _line_layout(s: FeatureSettings) -> tuple[tuple[str, ...], np.ndarray]:
+    """The names of :func:`features._kernels.mesh_sideband_values`' flat values (the declared
+    columns of ``mesh`` and ``sidebands``, less ``hunting_tooth_hz``) and the shafts' frequency ratios."""
+    names: list[str] = []
+    if s.has("mesh"):
+        names += [n for n, _ in INDICATOR_GROUPS["mesh"].columns(s)]
+    sides = s.shafts() if s.has("sidebands") else []
+    if sides:
+        names += [n for n, _ in INDICATOR_GROUPS["sidebands"].columns(s) if n != "hunting_tooth_hz"]
+    return tuple(names), np.array([r for _, _, r in sides], dtype=np.float64)
+
+
+def _hunting_tooth(mesh_hz: float, s: FeatureSettings) -> float:
+    if s.mate_teeth and s.measured_teeth:
+        z1, z2 = (s.measured_teeth, s.mate_teeth) if s.measured_shaft == "pinion" else (s.mate_teeth, s.measured_teeth)
+        return hunting_tooth_frequency_hz(mesh_hz, z1, z2) if math.isfinite(mesh_hz) else math.nan
+    return math.nan
+
+
+def mesh_sideband_values_reference(
+    out: dict[str, float], amp: np.ndarray, df: float, f_shaft: float, mesh_hz: float, s: FeatureSettings
+) -> None:
+    """:func:`_lines` in numpy: the slow form the tests hold the compiled
+    :func:`features._kernels.mesh_sideband_values` to. Mesh harmonics and the sidebands of both
+    shafts, from one compiled line search.
 
     The mesh lines are searched within :func:`features.mesh.mesh_search_half_width_hz`; each
     sideband (and the mesh harmonic it is divided by for the SER) within a quarter of its shaft's

@@ -116,6 +116,36 @@ def test_the_compiled_sideband_search_equals_its_numpy_form():
         sideband_evidence(amp, 0.5, block, centres, 20.0, 3)
 
 
+@pytest.mark.parametrize(
+    ("groups", "mate", "n_h", "orders"),
+    [(("mesh", "sidebands"), 27, 5, 3), (("mesh",), 27, 1, 1), (("sidebands",), None, 3, 4), (("mesh", "sidebands"), 40, 6, 2)],
+)
+def test_the_compiled_mesh_and_sideband_values_equal_their_numpy_form(groups, mate, n_h, orders):
+    # features._kernels.mesh_sideband_values against features.window.mesh_sideband_values_reference
+    # (the numpy path it replaced): a pinion with modulated mesh lines in noise, at a shaft speed,
+    # at a speed a little off, and with no speed (NaN everywhere)
+    from features import window
+
+    fs, n = 20000.0, 20000
+    rng = np.random.default_rng(11)
+    t = np.arange(n) / fs
+    x = 0.3 * rng.standard_normal(n)
+    for h in range(1, 4):
+        x += (1.0 / h) * (1 + 0.3 * np.cos(2 * np.pi * 20.0 * t)) * np.sin(2 * np.pi * 320.0 * h * t + h)
+    s = FeatureSettings(16, mate, groups=groups, n_harmonics=n_h, sideband_orders=orders)
+    w = spectrum_step(x, fs, s)
+    df = float(w.freq_hz[1] - w.freq_hz[0])
+    for f_shaft in (20.0, 20.07, math.nan):
+        mesh_hz = 16 * f_shaft
+        got: dict[str, float] = {}
+        window._lines(got, w.amplitude, df, f_shaft, mesh_hz, s)
+        ref: dict[str, float] = {}
+        window.mesh_sideband_values_reference(ref, w.amplitude, df, f_shaft, mesh_hz, s)
+        assert list(got) == list(ref)
+        np.testing.assert_allclose(np.array(list(got.values())), np.array(list(ref.values())), rtol=1e-12, atol=0.0)
+    assert all(math.isnan(v) for v in got.values())  # the NaN speed, last
+
+
 def test_a_tooth_fault_too_small_to_see_is_not_named():
     # at -30 dB the impacts are lost in the averaged noise: FM4 stays near 3 (measured 3.04)
     w = _windows(_damaged(np.random.default_rng(7), -30.0, int(3 * FS)))
