@@ -79,6 +79,9 @@ def test_analyze_damaged_log_reports_and_analyzes_the_rest(short_rig_log, tmp_pa
     assert 5 <= summary["frames"] < 23
     assert 4.0 < log["duration_s"] < 9.0
     assert main(["analyze", str(cut), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o2"), "--strict"]) == 1
+    # issue 35: the exit 1 said nothing; now one line names the damaged log and why it is 1
+    err = capsys.readouterr().err
+    assert f"error: --strict: 1 damaged log(s) ({cut}); exit 1" in err
 
 
 def test_analyze_with_wrong_config_fails_clearly(short_rig_log, tmp_path, capsys):

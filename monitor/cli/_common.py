@@ -33,6 +33,38 @@ def err(*args: object) -> None:
     print(*args, file=sys.stderr)
 
 
+def writable_folder(flag: str, path: str) -> None:
+    """That `path` can be made an output folder (a folder, or created inside the nearest folder
+    above it that exists), checked by making a temporary folder there; a usage error naming the
+    user's path and why not."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{flag} {path}: is a file, not a folder (the outputs go in a folder, created if missing)")
+    above = p if p.exists() else next((a for a in p.absolute().parents if a.exists()), Path("/"))
+    if not above.is_dir():
+        raise UsageError(f"{flag} {path}: {above} is a file, not a folder")
+    try:
+        shutil.rmtree(tempfile.mkdtemp(prefix=".gearwatch-write-check-", dir=above))
+    except OSError as exc:
+        raise UsageError(f"{flag} {path}: cannot write in {above} ({exc.strerror or exc})") from None
+
+
+def utc_time(time_ns: int) -> str:
+    """A data time as a person reads it: ISO 8601 in UTC, to the millisecond.
+
+    >>> utc_time(1739404824_250_000_000)
+    '2025-02-13T00:00:24.250Z'
+    """
+    import datetime as dt
+
+    t = dt.datetime.fromtimestamp(time_ns // 1_000_000_000, tz=dt.UTC).replace(microsecond=(time_ns % 1_000_000_000) // 1000)
+    return t.strftime("%Y-%m-%dT%H:%M:%S.") + f"{t.microsecond // 1000:03d}Z"
+
+
 def print_json(doc: Any) -> None:
     print(json.dumps(doc))
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import UsageError, err, positive_float, print_json
+from ._common import UsageError, err, positive_float, print_json, utc_time
 
 __all__ = ["register"]
 
@@ -59,7 +59,7 @@ def _open(args: argparse.Namespace) -> Any:
 
     from ..store.backends import open_store
 
-    if not Path(args.db).is_file():
+    if "://" not in args.db and not Path(args.db).is_file():  # a PostgreSQL URL is opened as it is
         raise UsageError(f"--db {args.db}: no such alarm store (analyze --db {args.db} writes one)")
     return open_store(args.db)
 
@@ -81,13 +81,14 @@ def run_list(args: argparse.Namespace) -> int:
 
 
 def run_show(args: argparse.Namespace) -> int:
-    from ..store.actions import resolve_gearbox
+    from ..store.actions import resolve_gearbox, unknown_alarm
 
     with _open(args) as store:
         gearbox = resolve_gearbox(store, args.gearbox)
-        state = next((r for r in store.alarm_states(gearbox) if r["alarm"] == args.alarm), None)
+        states = store.alarm_states(gearbox)
+        state = next((r for r in states if r["alarm"] == args.alarm), None)
         if state is None:
-            raise UsageError(f"gearbox {gearbox!r} has no stored alarm {args.alarm!r}")
+            raise UsageError(unknown_alarm(gearbox, args.alarm, [r["alarm"] for r in states]))
         events = store.events(gearbox, args.alarm, limit=args.limit)
     if args.json:
         print_json({"state": state, "events": [e.to_dict() for e in events]})
@@ -96,18 +97,21 @@ def run_show(args: argparse.Namespace) -> int:
     for e in events:
         value = "" if e.value != e.value else f" value {e.value:.4g}"
         limit = "" if e.limit != e.limit else f" limit {e.limit:.4g}"
-        line = f"  {e.time_ns / 1e9:.3f} s  {e.kind:<20} -> {e.state_after:<20} {e.severity}{value}{limit}"
+        line = f"  {utc_time(e.time_ns)}  {e.kind:<20} -> {e.state_after:<20} {e.severity}{value}{limit}"
         print(f"{line} {e.frame} {e.note}".rstrip())
     return 0
 
 
 def run_action(args: argparse.Namespace) -> int:
-    from ..store.actions import apply_action, resolve_gearbox
+    from ..store.actions import UnknownAlarmError, apply_action, resolve_gearbox
 
     with _open(args) as store:
         gearbox = resolve_gearbox(store, args.gearbox)
         duration = getattr(args, "for_s", None)
-        event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration)
+        try:
+            event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration)
+        except UnknownAlarmError as exc:  # a name the user mistyped: usage, exit 2
+            raise UsageError(str(exc)) from None
     if event is None:
         err(f"{gearbox} / {args.alarm}: nothing to {args.alarms_command} (its state did not change)")
     elif not args.json:

@@ -8,7 +8,7 @@ import sys
 import time
 from typing import Any
 
-from ._common import UsageError, add_gearbox_argument, err, gearbox, positive_float, positive_int, print_json
+from ._common import UsageError, add_gearbox_argument, err, gearbox, positive_float, positive_int, print_json, writable_folder
 
 __all__ = ["print_alarms", "print_summary", "register"]
 
@@ -76,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     config = gearbox(args.gearbox)
     if args.mcap_out and (args.workers or args.scheduler):
         raise UsageError("--mcap-out copies the raw channels as the logs are read: use it without --workers/--scheduler")
+    writable_folder("--out", args.out)  # before the work, not after it
     t0 = time.perf_counter()
     res = run_analysis(
         args.logs,
@@ -112,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
         if args.db:
             print(f"alarms:   {args.db}")
+    if args.strict and damaged:
+        err(f"error: --strict: {len(damaged)} damaged log(s) ({', '.join(str(p) for p in damaged)}); exit 1 "
+            "(their readable parts are analyzed and the outputs written)")  # fmt: skip
     if res.unreadable or (args.strict and damaged):
         return 1
     if args.fail_on and res.alarms is not None and res.alarms.raised(args.fail_on):
@@ -128,6 +132,11 @@ def print_alarms(run: Any) -> None:
         return
     raised = run.raised_counts()
     print(f"\nalarms: {raised['alert']} raised at alert or worse, {raised['danger']} at danger, {run.floods} flood(s)")
+    if run.already_evaluated and not run.windows:
+        print(f"  nothing new evaluated: all {run.already_evaluated} window(s) end at or before the last one the store "
+              "(--db) evaluated; the alarms continue after it (a later log goes on; another --db starts afresh)")  # fmt: skip
+    elif run.already_evaluated:
+        print(f"  {run.windows} window(s) evaluated; {run.already_evaluated} left out, evaluated before into the store (--db)")
     for line in alarm_table(run):
         print(f"  {line}")
     for name, why in run.missing_inputs.items():

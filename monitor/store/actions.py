@@ -10,6 +10,7 @@ the wall-clock time goes into the event's note.
 from __future__ import annotations
 
 import datetime as dt
+import difflib
 from typing import Any
 
 from ..alarms.engine import AlarmEvent
@@ -36,6 +37,22 @@ def resolve_gearbox(store: AlarmStore, gearbox: str | None) -> str:
     return known[0]
 
 
+class UnknownAlarmError(StoreError, LookupError):
+    """An action or a query names an alarm the store does not hold for that gearbox (a usage error:
+    the command line exits 2)."""
+
+
+def unknown_alarm(gearbox: str, alarm: str, known: list[str]) -> str:
+    """The message for an alarm name the gearbox does not have, with the nearest it has.
+
+    >>> unknown_alarm("rig", "rms_hgh", ["rms_high", "kurtosis_high"])
+    "gearbox 'rig' has no stored alarm 'rms_hgh' (did you mean 'rms_high'?); it has rms_high, kurtosis_high"
+    """
+    near = difflib.get_close_matches(alarm, known, n=1, cutoff=0.6)
+    hint = f" (did you mean {near[0]!r}?)" if near else ""
+    return f"gearbox {gearbox!r} has no stored alarm {alarm!r}{hint}; it has {', '.join(known) or 'none'}"
+
+
 def apply_action(
     store: AlarmStore, gearbox: str, alarm: str, action: str, *, note: str = "", duration_s: float | None = None
 ) -> AlarmEvent | None:
@@ -46,7 +63,7 @@ def apply_action(
     state = store.engine_state(gearbox)
     rules = (state or {}).get("rules", {})
     if alarm not in rules:
-        raise StoreError(f"gearbox {gearbox!r} has no stored alarm {alarm!r} (it has {', '.join(rules) or 'none'})")
+        raise UnknownAlarmError(unknown_alarm(gearbox, alarm, list(rules)))
     assert state is not None
     entry = rules[alarm]
     status = AlarmStatus.from_dict(entry["status"])

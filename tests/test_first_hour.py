@@ -1,0 +1,64 @@
+"""The first hour of a rig engineer (issue 35): what the command line says when a user mistypes,
+repeats a run or points an output somewhere it cannot go. Each case was seen by a new user; each
+assertion failed on main before the fix."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from monitor.cli import main
+
+
+def test_a_mistyped_alarm_is_a_usage_error_with_the_name_it_meant(short_rig_log, tmp_path, capsys):
+    # `alarms ack rms_hgh` exited 1 (the work failed) with no did-you-mean; DESIGN: usage errors are 2
+    db = tmp_path / "a.db"
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    assert main(["alarms", "ack", "rms_hgh", "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert "no stored alarm 'rms_hgh' (did you mean 'rms_high'?)" in err
+    assert main(["alarms", "show", "kurtosis_hi", "--db", str(db)]) == 2
+    assert "(did you mean 'kurtosis_high'?)" in capsys.readouterr().err
+
+
+def test_alarm_times_read_as_iso_8601_utc(short_rig_log, tmp_path, capsys):
+    # `alarms show` printed "1739404824.000 s"; the simulated log starts at 2025-02-13T00:00:00Z
+    # (monitor.offline.simulate's epoch, 1739404800 s), its first window ends 1 s later
+    db = tmp_path / "a.db"
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    assert main(["alarms", "show", "rms_high", "--db", str(db)]) == 0
+    out = capsys.readouterr().out
+    assert "2025-02-13T00:00:01.000Z  suppress" in out and " s  " not in out
+
+
+def test_analyzing_the_same_log_into_the_same_store_says_nothing_new_was_evaluated(short_rig_log, tmp_path, capsys):
+    db = tmp_path / "a.db"
+    args = ["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db)]
+    assert main([*args, "--out", str(tmp_path / "o1")]) == 0
+    first = capsys.readouterr().out
+    assert "nothing new evaluated" not in first
+    assert main([*args, "--out", str(tmp_path / "o2")]) == 0
+    second = capsys.readouterr().out
+    # 12 s in 1 s windows at 50 % overlap: 23 windows, all evaluated by the first run
+    assert "nothing new evaluated: all 23 window(s) end at or before the last one the store (--db) evaluated" in second
+    assert main([*args, "--out", str(tmp_path / "o3"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)["alarms"]
+    assert (doc["windows_evaluated"], doc["windows_already_in_store"]) == (0, 23)
+
+
+@pytest.mark.parametrize("where", ["a-file", "a-file/below", "/proc/gearwatch-nope"])
+def test_an_output_folder_that_cannot_be_made_is_refused_before_the_work(short_rig_log, tmp_path, monkeypatch, capsys, where):
+    # it failed after the whole analysis, naming .a-file.partial-XXXX/features.parquet
+    import monitor.offline.analyze as offline
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a-file").write_text("not a folder")
+    monkeypatch.setattr(offline, "run_analysis", lambda *a, **k: pytest.fail("the analysis ran before --out was checked"))
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--out", where]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: --out {where}: ") and "partial" not in err
+    assert ("is a file" in err) if where.startswith("a-file") else ("cannot write in /proc" in err)
+    assert not list(tmp_path.glob(".*partial*")) and not list(tmp_path.glob(".gearwatch-write-check-*"))
