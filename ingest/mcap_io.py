@@ -382,6 +382,8 @@ def _iter_items(
         guarded = _GuardedStream(raw, size, spath, follow)
         try:
             magic = guarded.read(len(_MAGIC)) if guarded.wait_for(len(_MAGIC)) else raw.read()
+            if not magic:
+                raise CorruptLogError(spath, 0, "the file is empty (0 bytes)")
             if magic != _MAGIC:
                 raise CorruptLogError(spath, 0, f"starts with {bytes(magic[:8])!r}, not the MCAP magic (not an MCAP file)")
             while True:

@@ -62,3 +62,31 @@ def test_an_output_folder_that_cannot_be_made_is_refused_before_the_work(short_r
     assert err.startswith(f"error: --out {where}: ") and "partial" not in err
     assert ("is a file" in err) if where.startswith("a-file") else ("cannot write in /proc" in err)
     assert not list(tmp_path.glob(".*partial*")) and not list(tmp_path.glob(".gearwatch-write-check-*"))
+
+
+def test_config_check_names_the_keys_the_twin_would_need(tmp_path, capsys):
+    # it said "4 key(s) the twin would need are not given" and named them only with --json
+    cfg = tmp_path / "new.toml"
+    assert main(["config", "new"]) == 0
+    cfg.write_text(capsys.readouterr().out)
+    assert main(["config", "check", str(cfg)]) == 0
+    out = capsys.readouterr().out
+    assert "4 key(s) the twin would need are not given" in out
+    for section in ("geometry", "material", "operating", "dynamics"):
+        assert f"new.toml: [{section}] = (missing): expected a table (section) (needed by twin and simulate)" in out
+
+
+def test_an_empty_log_is_called_empty(tmp_path, capsys):
+    # "starts with b'', not the MCAP magic"
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    assert main(["inspect", str(empty)]) == 1
+    assert "empty.mcap at byte 0: the file is empty (0 bytes)" in capsys.readouterr().out
+
+
+def test_a_speed_range_error_gives_an_example_in_rpm(capsys):
+    # twin sweep --range is in rpm; its error's example was paper c's dimensionless 0.5:3.0:400
+    with pytest.raises(SystemExit) as exc:
+        main(["twin", "sweep", "--gearbox", "scuffing-rig", "--torque-nm", "20", "--range", "1:2"])
+    assert exc.value.code == 2
+    assert "'1:2': expected A:B:N, for example 300:3000:100 (rpm)" in capsys.readouterr().err

@@ -161,13 +161,13 @@ def episode(text: str) -> Any:
     return Episode(a, b, tq)
 
 
-def sweep_range(text: str) -> tuple[float, float, int]:
-    """``A:B:N``: N values from A to B."""
+def sweep_range(text: str, example: str = "0.5:3.0:400") -> tuple[float, float, int]:
+    """``A:B:N``: N values from A to B (`example`: one in the flag's own unit, for the message)."""
     try:
         a, b, n = text.split(":")
         lo, hi, count = _number(a), _number(b), int(n)
     except (ValueError, argparse.ArgumentTypeError):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected A:B:N, for example 0.5:3.0:400") from None
+        raise argparse.ArgumentTypeError(f"{text!r}: expected A:B:N, for example {example}") from None
     if count < 1:
         raise argparse.ArgumentTypeError(f"{text!r}: N must be >= 1")
     return lo, hi, count

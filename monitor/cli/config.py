@@ -84,6 +84,8 @@ def check(args: argparse.Namespace) -> int:
             pair = f"{g.pinion_teeth}/{g.gear_teeth} teeth" if g is not None else "no gear mesh"
             note = f"; {len(twin)} key(s) the twin would need are not given" if twin else ""
             print(f"{path}: ok ({cfg.id}: {pair}, {len(cfg.sensors)} sensors, {len(cfg.alarms)} alarm rules{note})")
+            for t in twin:  # named, not only counted (the twin commands and the scuffing rating need them)
+                print(f"  {t}")
     bad = sum(not r["ok"] for r in results)
     if args.json:
         print_json({"ok": bad == 0, "configs": results})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from typing import Any
 
 from ._common import (
@@ -62,7 +63,7 @@ def _register_pair_commands(tsub: Any) -> None:
     _pair_args(sw, speed=False)
     sw.add_argument(
         "--range",
-        type=sweep_range,
+        type=functools.partial(sweep_range, example="300:3000:100 (rpm)"),
         default=(50.0, 5000.0, 100),
         metavar="A:B:N",
         help="N pinion speeds from A to B rpm, A > 0 (default 50:5000:100)",
