@@ -101,14 +101,25 @@ class ArraySource(Closing):
         self.names = names
         self.data = data  # (samples, channels) float64
         rates: dict[str, float] = {}
+        # where each channel's rate came from: "file" (the file states it), "flag" (--rate-hz),
+        # "config" (the sensor whose topic is the channel), "config default" (the config's only
+        # accelerometer); only a rate from the file is the file's word
+        self.rate_sources: dict[str, str] = {}
         for name in names:
-            r = rate_hz or file_rate or (sample_rates_hz or {}).get(name) or default_rate_hz
+            given = [(rate_hz, "flag"), (file_rate, "file"), ((sample_rates_hz or {}).get(name), "config"),
+                     (default_rate_hz, "config default")]  # fmt: skip
+            r, source = next(((x, w) for x, w in given if x), (None, ""))
             if not r or not np.isfinite(r) or r <= 0:
                 raise IngestError(
                     f"{self.path}: channel {name!r} has no sampling rate; give --rate-hz "
                     f"(or rate_hz on the sensor whose topic is {name!r})"
                 )
             rates[name] = float(r)
+            self.rate_sources[name] = source
+            if source != "file":
+                where = {"flag": "--rate-hz", "config": f"the config's sensor with topic {name!r}",
+                         "config default": "the config's accelerometer (the file states none)"}[source]  # fmt: skip
+                self.quality.notes.append(f"{self.path}: channel {name!r} sampled at {r:g} Hz, from {where}")
         self.rates = rates
         self.data = self.data * scale if scale != 1.0 else self.data
         self.quality.bytes_read = self.quality.bytes_total
@@ -191,8 +202,11 @@ class ArraySource(Closing):
                 continue
             if v.size == 1:
                 x = float(v.ravel()[0])
-                if _is_rate_name(name) and rate is None:
-                    rate = (x, f"variable {name!r}")
+                got = _rate_of(name, v)
+                if got is not None and rate is None:
+                    rate = (got, f"variable {name!r}" + ("" if _plain(name) in RATE_NAMES else f" (1 / its step {x:g} s)"))
+                elif _is_rate_name(name):
+                    pass
                 elif "rpm" in name.lower() and self.speed_rpm is None and x > 0:
                     self.speed_rpm = x
                     q.notes.append(f"{self.path}: a constant speed of {x:g} rpm from variable {name!r}")
@@ -263,8 +277,15 @@ class ArraySource(Closing):
 
 
 COMPRESSED = (".gz", ".bz2", ".xz", ".zst")
-RATE_NAMES = ("fs", "samplerate", "sample_rate", "samplingrate", "sampling_rate", "samplingfrequency",
-              "sampling_frequency", "samplefrequency", "srate", "rate", "rate_hz", "fs_hz")  # fmt: skip
+# the names rigs, DAQ vendors and MATLAB exports give a sampling rate (matched case-blind, with
+# "_", "-", " " and "." ignored): SampFreq and Samp_Freq (a public gear rig's header struct),
+# Fsample, SampleRate, ...; and a sample step, whose inverse is the rate (dt, XInc of LabVIEW's
+# waveform and scope exports, SampleInterval, ...)
+RATE_NAMES = ("fs", "fshz", "samplerate", "sampleratehz", "samplingrate", "samplingfrequency", "samplefrequency",
+              "samplefreq", "samplingfreq", "sampfreq", "samprate", "fsample", "fsamp", "fsampling", "srate", "rate",
+              "ratehz", "acquisitionrate", "scanrate")  # fmt: skip
+STEP_NAMES = ("dt", "xinc", "xincrement", "sampleinterval", "samplinginterval", "sampleperiod", "samplingperiod",
+              "deltat", "timestep", "tinc")  # fmt: skip
 
 
 def open_text(p: Path) -> Any:
@@ -317,8 +338,34 @@ def _has_header(first: str, sep: str) -> bool:
     return False
 
 
+def _plain(name: str) -> str:
+    return "".join(c for c in name.lower() if c not in "_- .")
+
+
 def _is_rate_name(name: str) -> bool:
-    return name.lower() in RATE_NAMES
+    return _plain(name) in RATE_NAMES or _plain(name) in STEP_NAMES
+
+
+def _rate_of(name: str, value: Any) -> float | None:
+    """The rate a scalar named `name` gives (a rate, or the inverse of a step), or None.
+
+    >>> _rate_of("SampFreq", 25600), _rate_of("Samp_Freq", 25600.0), _rate_of("XInc", 3.90625e-05)
+    (25600.0, 25600.0, 25600.0)
+    >>> _rate_of("Fsample", 0), _rate_of("speed", 20.0)
+    (None, None)
+    """
+    v = np.asarray(value)
+    if not (np.issubdtype(v.dtype, np.number) and not np.issubdtype(v.dtype, np.bool_) and v.size == 1):
+        return None
+    x = float(v.ravel()[0])
+    if not (np.isfinite(x) and x > 0):
+        return None
+    key = _plain(name)
+    if key in RATE_NAMES:
+        return x
+    if key in STEP_NAMES:
+        return 1.0 / x
+    return None
 
 
 def _rate_field(struct: dict[str, Any], path: str, depth: int = 0) -> tuple[float, str] | None:
@@ -330,9 +377,10 @@ def _rate_field(struct: dict[str, Any], path: str, depth: int = 0) -> tuple[floa
             if found is not None:
                 return found
             continue
-        v = np.asarray(value)
-        if _is_rate_name(key) and np.issubdtype(v.dtype, np.number) and v.size == 1 and float(v.ravel()[0]) > 0:
-            return float(v.ravel()[0]), f"struct field {where!r}"
+        rate = _rate_of(key, value)
+        if rate is not None:
+            step = "" if _plain(key) in RATE_NAMES else f" (1 / its step {float(np.asarray(value).ravel()[0]):g} s)"
+            return rate, f"struct field {where!r}{step}"
     return None
 
 

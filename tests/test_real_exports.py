@@ -177,3 +177,75 @@ def test_inspect_shows_each_topics_rate_and_span(short_rig_log, capsys):
     assert (
         "/rig/oil/spray_temp: 120 messages [gearwatch.Scalar / json], 10 Hz, 11.900 s from t = 0.000 s" in capsys.readouterr().out
     )
+
+
+# issue 35: a public gear rig's MATLAB export keeps its rate in a header struct as Head_1.SampFreq
+# (25600 Hz) and writes the signal variable twice; gearwatch did not know the field, took the
+# config's 20 kHz without a word and reported a mesh line that was not the mesh line
+GEAR_FS = 25600.0
+GEAR_RPM = 1200.0
+GEAR_MESH_HZ = 16 * GEAR_RPM / 60.0  # the scuffing rig's 16-tooth pinion: 320 Hz
+
+
+def _gear_rig_signal(seconds=4.0):
+    t = np.arange(int(seconds * GEAR_FS)) / GEAR_FS
+    rng = np.random.default_rng(5)
+    x = sum((1.0 / h) * np.sin(2 * np.pi * h * GEAR_MESH_HZ * t + h) for h in (1, 2, 3))
+    return x + 0.05 * rng.standard_normal(len(t))
+
+
+def _gear0_style(path, x):
+    """Gear0's layout: a header struct with SampFreq beside the signal, the signal written twice
+    (two segments of one variable, as its exporter appends them)."""
+    first, second = path.with_suffix(".a.mat"), path.with_suffix(".b.mat")
+    head = {"SampFreq": GEAR_FS, "Channels": 1.0, "Title": "gear rig", "Units": "m/s^2"}
+    savemat(first, {"Head_1": head, "Channel_1_Data": x[: len(x) // 2, None]})
+    savemat(second, {"Channel_1_Data": x[len(x) // 2 :, None]})
+    path.write_bytes(first.read_bytes() + second.read_bytes()[128:])
+
+
+@pytest.mark.parametrize("field", ["SampFreq", "Samp_Freq", "fsample", "SAMPLE_RATE"])
+def test_the_rate_in_a_header_struct_by_its_common_spellings(tmp_path, field):
+    path = tmp_path / "g.mat"
+    savemat(path, {"Head_1": {field: GEAR_FS}, "vib": _gear_rig_signal(1.0)[:, None]})
+    src = ArraySource(path)
+    assert src.rates == {"vib": GEAR_FS} and src.rate_sources == {"vib": "file"}
+    assert any(f"the sampling rate 25600 Hz from struct field 'Head_1.{field}'" in n for n in src.quality.notes)
+
+
+def test_the_rate_from_a_sample_step(tmp_path):
+    # LabVIEW's waveform and scope exports give the step: XInc = 1 / 25600 s
+    path = tmp_path / "g.mat"
+    savemat(path, {"XInc": 1.0 / GEAR_FS, "vib": _gear_rig_signal(1.0)[:, None]})
+    assert ArraySource(path).rates == {"vib": pytest.approx(GEAR_FS, rel=1e-12)}
+
+
+def test_a_gear0_style_export_is_analyzed_at_its_own_rate(tmp_path, capsys):
+    path = tmp_path / "Gear0.mat"
+    x = _gear_rig_signal()
+    _gear0_style(path, x)
+    summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(GEAR_RPM))
+    assert summary["logs"][0]["frames"] == 7  # 4 s of the two segments joined, 1 s windows at 50 % overlap
+    assert _mesh(summary) == pytest.approx(GEAR_MESH_HZ, abs=0.02)  # the true line, not a neighbour
+    notes = " | ".join(summary["logs"][0]["notes"])
+    assert "25600 Hz from struct field 'Head_1.SampFreq'" in notes
+    assert "'Channel_1_Data' is written 2 times; its segments joined in order" in notes
+    assert not any("sampling rate" in w for w in summary["warnings"])
+
+
+def test_a_rate_the_file_does_not_state_is_said_and_checked_against_the_mesh_line(tmp_path, capsys):
+    # the same signal as a bare CSV column: its rate comes from the config (20 kHz), which is
+    # wrong -- every line lands at 20000 / 25600 of its frequency, the mesh line at 250 Hz. The
+    # warning names the rate that puts the mesh harmonics on the file's lines.
+    path = tmp_path / "column.csv"
+    np.savetxt(path, _gear_rig_signal())
+    summary = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(GEAR_RPM))
+    notes = " | ".join(summary["logs"][0]["notes"])
+    assert "sampled at 20000 Hz, from the config's" in notes
+    (warning,) = [w for w in summary["warnings"] if "is not the file's own" in w]
+    assert "the mesh line expected at 320.00 Hz" in warning
+    assert "a rate of 25600 Hz puts them: check the rate (--rate-hz 25600)" in warning
+    # given the right rate, no warning and the true line
+    right = _analyze(path, tmp_path, capsys, "scuffing-rig", "--speed-rpm", str(GEAR_RPM), "--rate-hz", "25600")
+    assert _mesh(right) == pytest.approx(GEAR_MESH_HZ, abs=0.02)
+    assert not [w for w in right["warnings"] if "is not the file's own" in w]

@@ -115,7 +115,8 @@ def analyze_log(
         frames.extend(pipeline.close())
         if progress is not None:
             progress(q.bytes_read, q.bytes_total)
-    return LogAnalysis(source.path, frames, q, pipeline.spectra, pipeline.report, pipeline.gear_baselines(), pipeline.views())
+    return LogAnalysis(source.path, frames, q, pipeline.spectra, pipeline.report, pipeline.gear_baselines(), pipeline.views(),
+                       dict(getattr(source, "rate_sources", {})))  # fmt: skip
 
 
 def _progress_bar(path: str, enabled: bool) -> tuple[Any, Callable[[int, int], None] | None]:

@@ -11,6 +11,7 @@ import math
 import os
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,8 @@ class LogAnalysis:
     gear_baselines: dict[str, dict[str, Any]] = field(default_factory=dict)
     # per channel: (EnvelopeView | None, {shaft: TsaView}), the windows the diagnosis figures draw
     views: dict[str, Any] = field(default_factory=dict)
+    # where an array file's channels got their rate: "file", "flag", "config", "config default"
+    rate_sources: dict[str, str] = field(default_factory=dict)
 
 
 def quality_notes(a: LogAnalysis) -> list[str]:
@@ -150,7 +153,82 @@ def fit_warnings(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.Data
                 f"{s.name}: the mesh line expected at {exp:.2f} Hz (z n / 60) is measured at {meas:.2f} Hz "
                 f"({100 * float(np.median(finite)):+.2f} %): the config's teeth or the speed do not fit this log"
             )
+    for a in analyses:
+        out += assumed_rate_warnings(config, a, df)
     return out
+
+
+# sampling rates DAQ systems use: the candidates a wrong assumed rate is checked against
+COMMON_RATES_HZ = (5000.0, 8000.0, 10000.0, 10240.0, 12000.0, 12800.0, 16000.0, 16384.0, 20000.0, 20480.0, 24000.0,
+                   25000.0, 25600.0, 32000.0, 32768.0, 40000.0, 44100.0, 48000.0, 50000.0, 51200.0, 64000.0, 96000.0,
+                   100000.0, 102400.0)  # fmt: skip
+_LINE_PROMINENCE = 10.0  # a line stands this much over the median of the bins about it (20 dB)
+
+
+def assumed_rate_warnings(config: GearboxConfig, a: LogAnalysis, df: pd.DataFrame) -> list[str]:
+    """Where an array file's rate is not the file's own (given by --rate-hz or the config), check it:
+    a steady mesh line sits within a fraction of a bin of z n / 60, so a median offset beyond half
+    the window's resolution says the rate (or the speed) is wrong; the mean spectrum then names the
+    likely rate -- the common DAQ rate that puts the mesh harmonics on lines the file has."""
+    assumed = {ch: src for ch, src in a.rate_sources.items() if src != "file"}
+    if not assumed:
+        return []
+    rows = df[df["log"] == Path(a.path).name] if "log" in df else df
+    resolution_hz = 1.0 / config.analysis.window_s
+    out = []
+    for s in config.sensors_of("accelerometer"):
+        exp_col, meas_col = f"{s.name}.mesh_expected_hz", f"{s.name}.mesh_measured_hz"
+        if exp_col not in rows or not len(rows):
+            continue
+        exp, meas = rows[exp_col].to_numpy(dtype=float), rows[meas_col].to_numpy(dtype=float)
+        ok = np.isfinite(exp) & np.isfinite(meas)
+        if not ok.any():
+            continue
+        off = float(np.median(np.abs(meas[ok] - exp[ok])))
+        if off <= 0.5 * resolution_hz:
+            continue
+        rate = a.report.rates_hz.get(s.name)
+        source = {"flag": "--rate-hz", "config": f"[sensors.{s.name}] rate_hz", "config default": "the config's rate_hz"}
+        given = source.get(next(iter(assumed.values())), "")
+        e = float(np.median(exp[ok]))
+        likely = _likely_rate(a.spectra.get(s.name), e, rate or 0.0, config.analysis.n_harmonics)
+        if likely is None and float(np.median(np.abs(meas[ok] / exp[ok] - 1.0))) > MESH_FIT_REL:
+            continue  # fit_warnings' "teeth or speed do not fit" says it, and no rate explains it better
+        hint = (f"the file's spectrum has the mesh harmonics where a rate of {likely:g} Hz puts them: check the rate "
+                f"(--rate-hz {likely:g})" if likely else "check the rate and the speed")  # fmt: skip
+        out.append(
+            f"{a.path}: {s.name}: the mesh line expected at {e:.2f} Hz is measured at {float(np.median(meas[ok])):.2f} Hz, "
+            f"{off:.2f} Hz off (a steady line sits within half the {resolution_hz:g} Hz resolution); the sampling rate "
+            f"{rate:g} Hz is not the file's own (from {given}): {hint}"
+        )
+    return out
+
+
+def _likely_rate(spectrum: Any, mesh_hz: float, assumed_hz: float, harmonics: int) -> float | None:
+    """The common rate (:data:`COMMON_RATES_HZ`) whose mesh harmonics, seen at the assumed rate,
+    fall on the most lines of the mean spectrum that stand :data:`_LINE_PROMINENCE` over their
+    neighbourhood; None when none does better than the assumed rate."""
+    if spectrum is None or not assumed_hz or not math.isfinite(mesh_hz) or mesh_hz <= 0:
+        return None
+    freq, amp = np.asarray(spectrum.freq_hz), np.asarray(spectrum.mean_amplitude)
+    df = float(freq[1] - freq[0])
+    least = 1e-3 * float(amp[1:].max(initial=0.0))  # a line within 60 dB of the strongest (not rounding noise)
+
+    def score(apparent_hz: float) -> float:
+        total = 0.0
+        for h in range(1, min(harmonics, 3) + 1):
+            k = round(h * apparent_hz / df)
+            if not 20 < k < len(amp) - 20:
+                continue
+            peak = float(amp[k - 2 : k + 3].max())
+            floor = float(np.median(amp[k - 20 : k + 21]))
+            if floor > 0 and peak >= least and peak / floor >= _LINE_PROMINENCE:
+                total += math.log10(peak / floor)
+        return total
+
+    own = score(mesh_hz)
+    best = max(((score(mesh_hz * assumed_hz / r), r) for r in COMMON_RATES_HZ if r != assumed_hz), default=(0.0, 0.0))
+    return best[1] if best[0] > max(own, 0.0) else None
 
 
 def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict[str, object]:
