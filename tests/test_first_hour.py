@@ -90,3 +90,29 @@ def test_a_speed_range_error_gives_an_example_in_rpm(capsys):
         main(["twin", "sweep", "--gearbox", "scuffing-rig", "--torque-nm", "20", "--range", "1:2"])
     assert exc.value.code == 2
     assert "'1:2': expected A:B:N, for example 300:3000:100 (rpm)" in capsys.readouterr().err
+
+
+def test_csv_beside_the_parquet_holds_the_same_table(short_rig_log, tmp_path, capsys):
+    # issue 35: people open results in a spreadsheet
+    import pandas as pd
+
+    out = tmp_path / "o"
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--out", str(out), "--csv", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["outputs"]["csv"] == str(out / "features.csv")
+    parquet, csv = pd.read_parquet(out / "features.parquet"), pd.read_csv(out / "features.csv")
+    assert list(csv.columns) == list(parquet.columns) and len(csv) == len(parquet) == 23
+    pd.testing.assert_series_equal(csv["accel_pinion.rms"], parquet["accel_pinion.rms"], check_exact=False, rtol=1e-15)
+
+
+def test_simulate_outside_the_configs_envelope_warns(tmp_path, capsys):
+    # oil at 120 degC and 200 N*m were accepted without a word; the scuffing rig's [operating]
+    # ranges are 0-1500 rpm, 0-120 N*m on the pinion, oil 20-100 degC
+    args = ["simulate", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--duration-s", "1"]
+    assert main([*args, "--torque-nm", "200", "--oil-temp-c", "40:120", "--out", str(tmp_path / "a.mcap")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: pinion torque 200 N·m is outside [operating] torque_range_nm 0-120 N·m on the pinion" in err
+    assert "warning: oil temperature 120 °C is outside [operating] oil_temp_range_c 20-100 °C" in err
+    assert "pinion 1200 rpm, pinion torque 200 N·m" in err  # the output names the shaft
+    assert main([*args, "--torque-nm", "20", "--oil-temp-c", "40:80", "--out", str(tmp_path / "b.mcap")]) == 0
+    assert "warning" not in capsys.readouterr().err

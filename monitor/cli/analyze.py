@@ -66,6 +66,7 @@ def register(sub: Any) -> None:
     where.add_argument("--workers", type=positive_int, metavar="N",
                        help="read the logs on a local Dask cluster of N worker processes (one log per task)")  # fmt: skip
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="read the logs on a running Dask cluster")
+    a.add_argument("--csv", action="store_true", help="also write the feature table as features.csv (for spreadsheets)")
     a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     a.set_defaults(func=run, compiles=True)
 
@@ -93,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         baseline_logs=args.baseline,
+        csv=args.csv,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:
@@ -111,6 +113,8 @@ def run(args: argparse.Namespace) -> int:
         print_summary(res.summary)
         print_alarms(res.alarms)
         print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
+        if args.csv:
+            print(f"csv:      {res.parquet.with_suffix('.csv')}")
         if args.db:
             print(f"alarms:   {args.db}")
     if args.strict and damaged:

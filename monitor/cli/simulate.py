@@ -56,7 +56,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..offline.simulate import rig_run_spec, simulate_to_log
+    from ..offline.simulate import outside_envelope, rig_run_spec, simulate_to_log
 
     config = gearbox(args.gearbox)
     spec = rig_run_spec(
@@ -69,8 +69,12 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.episode is not None and args.episode.end_s > args.duration_s:
         raise UsageError(f"--episode ends at {args.episode.end_s:g} s, after the run's --duration-s {args.duration_s:g}")
+    for warning in outside_envelope(config, args.speed_rpm, [args.torque_nm] + ([args.episode.torque_nm] if args.episode else []),
+                                    args.oil_temp_c):  # fmt: skip
+        err(f"warning: {warning}")
     path = simulate_to_log(config, spec, args.out, model=args.model, episode=args.episode, start_s=args.start_s)
-    err(f"wrote {path} ({spec.duration_s:g} s at {spec.rate_hz:g} Hz, {spec.speed_rpm:g} rpm, {spec.torque_nm:g} N·m)")
+    err(f"wrote {path} ({spec.duration_s:g} s at {spec.rate_hz:g} Hz, pinion {spec.speed_rpm:g} rpm, "
+        f"pinion torque {spec.torque_nm:g} N·m)")  # fmt: skip
     if args.json:
         print_json({"out": str(path), "bytes": path.stat().st_size})
     return 0

@@ -200,9 +200,11 @@ def run_analysis(
     workers: int | None = None,
     scheduler: str | None = None,
     baseline_logs: list[str] | None = None,
+    csv: bool = False,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
-    into `out_dir` (all at the end, through a temporary folder).
+    (and with `csv` the feature table as ``features.csv`` too, for spreadsheets) into `out_dir`
+    (all at the end, through a temporary folder).
 
     The config's alarm rules are evaluated over the windows of all logs in time order; with `db`
     (a SQLite file, created if missing) they continue from the states and baselines stored there,
@@ -245,7 +247,7 @@ def run_analysis(
             if not analyses:
                 raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(failed))
         out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed, session,
-                       (analyze, baseline_doc))  # fmt: skip
+                       (analyze, baseline_doc), csv=csv)  # fmt: skip
     except BaseException:
         if results is not None:
             results.abort()
@@ -330,6 +332,8 @@ def _run(
     failed: list[str] | None = None,
     session: Any = None,
     baseline: tuple[Callable[..., LogAnalysis], dict[str, Any]] = (analyze_log, {}),
+    *,
+    csv: bool = False,
 ) -> AnalysisOutputs:
     analyses = list(done) if done is not None else []
     sink = results.item if results is not None else None
@@ -383,6 +387,8 @@ def _run(
     if alarms.states:
         figures.append(("alarm timeline", draw(alarm_timeline_png, alarms, int(table["start_ns"].min()))))
     names = {"features": "features.parquet", "summary": "summary.json", "report": "report.html"}
+    if csv:
+        names["csv"] = "features.csv"
     summary["outputs"] = {k: str(out / v) for k, v in names.items()}
     if results is not None:
         results.results(config, table, alarms)
@@ -393,6 +399,8 @@ def _run(
 
     def write(folder: Path) -> None:
         write_features(folder / names["features"], table, config, analyses)
+        if csv:  # the same table, one row per window, "." decimals, UTF-8: what a spreadsheet opens
+            table.to_csv(folder / names["csv"], index=False, encoding="utf-8")
         atomic_write(folder / names["summary"], json.dumps(summary, indent=2))
         plots = {name: png for name, png in ((name, got()) for name, got in figures) if png is not None}
         if session is not None:

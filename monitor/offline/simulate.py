@@ -24,6 +24,7 @@ __all__ = [
     "MODELS",
     "RUN_EPOCH_NS",
     "Episode",
+    "outside_envelope",
     "rig_run_spec",
     "simulate_episode",
     "simulate_run",
@@ -308,3 +309,36 @@ def simulate_to_log(
     and write it to `path`."""
     run = simulate_run(config, spec, model=model) if episode is None else simulate_episode(config, spec, episode, model=model)
     return write_run(run, config, path, start_s=start_s)
+
+
+def outside_envelope(
+    config: GearboxConfig, pinion_rpm: float, pinion_torques_nm: list[float], oil_c: tuple[float, float]
+) -> list[str]:
+    """What of a run lies outside the config's ``[operating]`` ranges (the twin is extrapolated
+    there): the pinion speed, each pinion torque (the ranges' torques are on ``torque_shaft``) and
+    the oil temperatures.
+
+    >>> from monitor.config import builtin_configs, load_config
+    >>> outside_envelope(load_config(builtin_configs()["scuffing-rig"]), 1200.0, [200.0], (40.0, 120.0))[0]
+    'pinion torque 200 N·m is outside [operating] torque_range_nm 0-120 N·m on the pinion (the twin is extrapolated there)'
+    """
+    op = config.operating
+    if op is None:
+        return []
+    ratio = config.geometry.ratio if config.geometry is not None else 1.0
+    out = []
+    lo, hi = op.speed_range_rpm
+    if not lo <= pinion_rpm <= hi:
+        out.append(f"pinion speed {pinion_rpm:g} rpm is outside [operating] speed_range_rpm {lo:g}-{hi:g} rpm")
+    lo, hi = op.torque_range_nm
+    for t in pinion_torques_nm:
+        on_shaft = t if op.torque_shaft == "pinion" else t * ratio
+        if not lo <= on_shaft <= hi:
+            shown = f"{t:g} N·m" if op.torque_shaft == "pinion" else f"{t:g} N·m ({on_shaft:g} N·m on the gear)"
+            out.append(f"pinion torque {shown} is outside [operating] torque_range_nm {lo:g}-{hi:g} N·m on the "
+                       f"{op.torque_shaft} (the twin is extrapolated there)")  # fmt: skip
+    lo, hi = op.oil_temp_range_c
+    for t in sorted(set(oil_c)):
+        if not lo <= t <= hi:
+            out.append(f"oil temperature {t:g} °C is outside [operating] oil_temp_range_c {lo:g}-{hi:g} °C")
+    return out
