@@ -116,3 +116,16 @@ def test_simulate_outside_the_configs_envelope_warns(tmp_path, capsys):
     assert "pinion 1200 rpm, pinion torque 200 N·m" in err  # the output names the shaft
     assert main([*args, "--torque-nm", "20", "--oil-temp-c", "40:80", "--out", str(tmp_path / "b.mcap")]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def test_inspect_says_when_a_log_starts(short_rig_log, tmp_path, capsys):
+    # inspect gave relative times only; the simulated rig log starts at 2025-02-13T00:00:00Z
+    # (monitor.offline.simulate.RUN_EPOCH_NS) and a bare CSV column has no date of its own
+    import numpy as np
+
+    assert main(["inspect", str(short_rig_log)]) == 0
+    assert capsys.readouterr().out.splitlines()[0].endswith("12.000 s, from 2025-02-13T00:00:00.000Z")
+    column = tmp_path / "col.csv"
+    np.savetxt(column, np.sin(np.arange(40000) / 10.0))
+    assert main(["inspect", str(column), "--rate-hz", "20000"]) == 0
+    assert capsys.readouterr().out.splitlines()[0].endswith("2.000 s, times relative to the log's start")

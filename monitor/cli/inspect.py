@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import err, positive_float, print_json
+from ._common import err, positive_float, print_json, utc_time
 
 __all__ = ["register"]
 
@@ -35,7 +35,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
         return code
-    print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, {report['duration_s']:.3f} s")
+    start = report.get("start_ns")
+    when = ""
+    if start is not None:  # an absolute time after 1973, else the log's clock is its own (t = 0 at its start)
+        when = f", from {utc_time(int(start))}" if start > 100_000_000 * 1_000_000_000 else ", times relative to the log's start"
+    print(f"{report['path']}: {report['bytes']} bytes, {report['messages']} messages, {report['duration_s']:.3f} s{when}")
     for cid in report.get("can_ids", []):
         kind = ("extended" if cid["extended"] else "standard") + (" FD" if cid["fd"] else "")
         name = f" {cid['message']}" if "message" in cid else ""
