@@ -129,3 +129,18 @@ def test_inspect_says_when_a_log_starts(short_rig_log, tmp_path, capsys):
     np.savetxt(column, np.sin(np.arange(40000) / 10.0))
     assert main(["inspect", str(column), "--rate-hz", "20000"]) == 0
     assert capsys.readouterr().out.splitlines()[0].endswith("2.000 s, times relative to the log's start")
+
+
+def test_a_gear_verdict_line_names_what_the_other_windows_said():
+    # "none (... 79 of 119 windows)" hid the 40 windows that said otherwise (the counts as the summary
+    # holds them, monitor.offline.summary: windows per verdict of features.gear_diagnosis.GEAR_VERDICTS)
+    import io
+
+    from monitor.cli.analyze import print_summary
+
+    gear = {"tsa_on": "the pinion shaft (16 teeth)", "verdict": "none", "medians": {"fm4": 3.1},
+            "windows": {"none": 79, "distributed wear": 27, "localized tooth fault": 13}}  # fmt: skip
+    out = io.StringIO()
+    print_summary({"channels": {"accel_pinion": {"indicators": {}, "gears": {"pinion": gear}}}}, out)
+    line = next(x for x in out.getvalue().splitlines() if "gear, the pinion shaft" in x)
+    assert line.endswith("none (FM4 median 3.10; 79 of 119 windows; the others: distributed wear 27, localized tooth fault 13)")

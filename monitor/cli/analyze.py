@@ -190,7 +190,10 @@ def _print_diagnosis(c: dict[str, Any], out: Any) -> None:
         fm4 = med.get("fm4")
         worst = g["verdict"]
         say = f"FM4 median {fm4:.2f}" if isinstance(fm4, float) else "no FM4"
-        print(f"  gear, {g['tsa_on']}: {worst} ({say}; {windows.get(worst, 0)} of {sum(windows.values())} windows)", file=out)
+        others = ", ".join(f"{k} {n}" for k, n in windows.items() if k != worst and n)  # what the rest said
+        rest = f"; the others: {others}" if others else ""
+        print(f"  gear, {g['tsa_on']}: {worst} ({say}; {windows.get(worst, 0)} of {sum(windows.values())} windows{rest})",
+              file=out)  # fmt: skip
     for name, b in c.get("bearings", {}).items():
         if name == "envelope_band":
             continue
