@@ -98,6 +98,10 @@ def test_paper_b_campaign_on_the_twin(capsys):
         rises = [c["rms_rise_pct"] for c in r["reported"] + r["not_reported"] if c["speed_rpm"] == speed]
         assert rises[0] > rises[1] > rises[2] > 0
     assert r["within_3pp"] == (r["held_out_worst_diff_pp"] <= 3.0)
+    # issue 35: both shafts named; paper b's torques are the pinion's, the gear's is z2/z1 = 27/16 of it
+    for case in r["reported"] + r["not_reported"]:
+        assert case["pinion_torque_nm"] == case["torque_nm"]
+        assert case["gear_torque_nm"] == pytest.approx(case["torque_nm"] * 27 / 16, rel=1e-12)
 
 
 def test_bad_inputs_give_clear_errors_not_tracebacks(tmp_path, capsys):

@@ -144,3 +144,13 @@ def test_a_gear_verdict_line_names_what_the_other_windows_said():
     print_summary({"channels": {"accel_pinion": {"indicators": {}, "gears": {"pinion": gear}}}}, out)
     line = next(x for x in out.getvalue().splitlines() if "gear, the pinion shaft" in x)
     assert line.endswith("none (FM4 median 3.10; 79 of 119 windows; the others: distributed wear 27, localized tooth fault 13)")
+
+
+def test_the_twin_commands_name_the_shaft_of_their_torque(capsys):
+    # simulate's --torque-nm is the pinion's, the twin commands' the gear's, and their text did not
+    # say which; the scuffing rig's ratio is 27/16, so 20 N*m on the gear is 11.85 N*m on the pinion
+    assert main(["twin", "response", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("scuffing-rig at pinion 1200 rpm, gear torque 20 N·m (pinion 11.85 N·m): mesh 320.0 Hz")
+    assert main(["twin", "modes", "--gearbox", "scuffing-rig", "--torque-nm", "20"]) == 0
+    assert "at gear torque 20 N·m (pinion 11.85 N·m): k_mesh" in capsys.readouterr().out

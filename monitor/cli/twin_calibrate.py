@@ -66,15 +66,15 @@ def campaign(args: argparse.Namespace) -> int:
         return 0
     e_t = result["thermal_path"]["e_t"]
     print(f"{config.id}: paper b's campaign on the twin, E_t = {e_t:.4g} calibrated on 1200 and 800 rpm at 20 N·m")
-    print("  rpm   N·m   RMS rise: twin / paper (pp)        SD rise: twin / paper (pp)")
+    print("  pinion rpm  pinion N·m   RMS rise: twin / paper (pp)        SD rise: twin / paper (pp)")
     for r in result["reported"]:
         mark = "  (calibration)" if r["calibration_case"] else ""
         rms = f"{r['rms_rise_pct']:6.2f} % / {r['paper_rms_rise_pct']:6.2f} % ({r['rms_diff_pp']:+5.2f})"
         sd = f"{r['sd_rise_pct']:6.2f} % / {r['paper_sd_rise_pct']:6.2f} % ({r['sd_diff_pp']:+5.2f})"
-        print(f"  {r['speed_rpm']:4.0f}  {r['torque_nm']:4.0f}   {rms}   {sd}{mark}")
+        print(f"  {r['speed_rpm']:10.0f}  {r['pinion_torque_nm']:10.0f}   {rms}   {sd}{mark}")
     for r in result["not_reported"]:
         rms, sd = r["rms_rise_pct"], r["sd_rise_pct"]
-        print(f"  {r['speed_rpm']:4.0f}  {r['torque_nm']:4.0f}   {rms:6.2f} % (paper b: not reported)    {sd:6.2f} %")
+        print(f"  {r['speed_rpm']:10.0f}  {r['pinion_torque_nm']:10.0f}   {rms:6.2f} % (paper b: not reported)    {sd:6.2f} %")
     verdict = "within" if result["within_3pp"] else "NOT within"
     print(f"  held-out cases: worst difference {result['held_out_worst_diff_pp']:.2f} pp, {verdict} 3 pp")
     return 0

@@ -155,6 +155,11 @@ def _pair_args(p: Any, *, speed: bool = True) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
+def _torque_words(report: dict[str, Any]) -> str:
+    """Both shafts' torques as every twin command's text says them (the flags take the gear's)."""
+    return f"gear torque {report['gear_torque_nm']:g} N·m (pinion {report['pinion_torque_nm']:.4g} N·m)"
+
+
 def _torques(gear_torque_nm: float, model: Any) -> dict[str, float]:
     """Both shafts' torques for the JSON (every twin command takes the gear's)."""
     g = model.linear.geometry
@@ -199,7 +204,8 @@ def modes(args: argparse.Namespace) -> int:
         print_json(report)
         return 0
     print(
-        f"{config.id}: k_mesh {report['mesh_stiffness_n_m']:.3g} N/m (ISO 10300 c_gamma {report['c_gamma_n_mm_um']:.3g}), "
+        f"{config.id} at {_torque_words(report)}: k_mesh {report['mesh_stiffness_n_m']:.3g} N/m "
+        f"(ISO 10300 c_gamma {report['c_gamma_n_mm_um']:.3g}), "
         f"torsional 2-DOF {report['torsional_two_dof_hz']:.1f} Hz, ISO 10300 n_E1 {report['iso10300_resonance_rpm']:.0f} rpm"
     )
     for r in report["modes"]:
@@ -226,7 +232,7 @@ def response(args: argparse.Namespace) -> int:
         print_json(report)
         return 0
     print(
-        f"{config.id} at {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m: mesh {report['mesh_hz']:.1f} Hz, steady after "
+        f"{config.id} at pinion {args.speed_rpm:g} rpm, {_torque_words(report)}: mesh {report['mesh_hz']:.1f} Hz, steady after "
         f"{report['transient_mesh_periods']} mesh periods{'' if report['converged'] else ' (NOT converged)'}"
     )
     print(
@@ -271,7 +277,8 @@ def sweep(args: argparse.Namespace) -> int:
     i = max(range(len(kv)), key=kv.__getitem__)
     crit = ", ".join(f"{k}x {rpm:.0f} rpm" for k, rpm in report["critical_rpm"].items())
     print(
-        f"{config.id}: {n} speeds in {report['seconds']:.1f} s; Kv max {kv[i]:.3f} at {speeds[i]:.0f} rpm; "
+        f"{config.id} at {_torque_words(report)}: {n} pinion speeds in {report['seconds']:.1f} s; Kv max {kv[i]:.3f} at "
+        f"{speeds[i]:.0f} rpm; "
         f"mesh mode {report['mesh_mode_hz']:.0f} Hz (critical: {crit})"
     )
     return 0
@@ -288,7 +295,9 @@ def runup(args: argparse.Namespace) -> int:
         model, from_rpm=args.from_rpm, to_rpm=args.to_rpm, duration_s=args.duration_s, steps_per_mesh=args.steps_per_mesh
     )
     report = {"gearbox": config.id, **_torques(args.torque_nm, model), **study.report}
-    title = f"{config.id}: run-up {args.from_rpm:g} -> {args.to_rpm:g} rpm in {args.duration_s:g} s"
+    title = (
+        f"{config.id}: run-up {args.from_rpm:g} -> {args.to_rpm:g} rpm (pinion) in {args.duration_s:g} s, {_torque_words(report)}"
+    )
     if args.plot:
         write_png(args.plot, response_png(study, title))
     if args.json:

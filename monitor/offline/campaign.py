@@ -87,6 +87,7 @@ def run_campaign(
     e_t = float(min(max(math.exp(res.x), lo), hi))
     cfg = _with_e_t(config, e_t)
     say(f"the {len(SPEEDS) * len(TORQUES) * len(TEMPS)} cases")
+    ratio = config.geometry.ratio if config.geometry is not None else math.nan  # z2 / z1
     grid = [(sp, tq) for sp in SPEEDS for tq in TORQUES]
     stats = iter(cases([(cfg, sp, tq, t, seconds) for sp, tq in grid for t in TEMPS]))
     table = []
@@ -100,7 +101,9 @@ def run_campaign(
         key = (row["speed_rpm"], row["torque_nm"])
         rms_rise = row[f"rms_{TEMPS[-1]:g}c"] / row[f"rms_{TEMPS[0]:g}c"] - 1.0
         sd_rise = row[f"sd_{TEMPS[-1]:g}c"] / row[f"sd_{TEMPS[0]:g}c"] - 1.0
-        entry = {"speed_rpm": key[0], "torque_nm": key[1], "rms_rise_pct": 100 * rms_rise, "sd_rise_pct": 100 * sd_rise}
+        # the cases' torque is the pinion's (paper b's, and rig_run_spec's): both shafts named
+        entry = {"speed_rpm": key[0], "torque_nm": key[1], "pinion_torque_nm": key[1], "gear_torque_nm": key[1] * ratio,
+                 "rms_rise_pct": 100 * rms_rise, "sd_rise_pct": 100 * sd_rise}  # fmt: skip
         if key in PAPER_B_RMS_RISE:
             p_rms, p_sd = 100 * PAPER_B_RMS_RISE[key], 100 * PAPER_B_SD_RISE[key]
             entry |= {"paper_rms_rise_pct": p_rms, "paper_sd_rise_pct": p_sd, "rms_diff_pp": 100 * rms_rise - p_rms,
