@@ -154,3 +154,18 @@ def test_the_twin_commands_name_the_shaft_of_their_torque(capsys):
     assert first.startswith("scuffing-rig at pinion 1200 rpm, gear torque 20 N·m (pinion 11.85 N·m): mesh 320.0 Hz")
     assert main(["twin", "modes", "--gearbox", "scuffing-rig", "--torque-nm", "20"]) == 0
     assert "at gear torque 20 N·m (pinion 11.85 N·m): k_mesh" in capsys.readouterr().out
+
+
+def test_an_unknown_option_is_named_by_its_command_with_the_one_it_meant(capsys):
+    # `analyze ... --fail alert` got the top-level usage ("gearwatch: error: unrecognized arguments")
+    with pytest.raises(SystemExit) as exc:
+        main(["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--fail", "alert"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "gearwatch analyze: error: unrecognized arguments: --fail alert (--fail: did you mean --fail-on?)" in err
+    assert "usage: gearwatch analyze" in err
+    with pytest.raises(SystemExit):
+        main(["alarms", "ack", "rms_high", "--db", "a.db", "--nte", "checked"])
+    assert "gearwatch alarms ack: error: unrecognized arguments: --nte checked (--nte: did you mean --note?)" in (
+        capsys.readouterr().err
+    )

@@ -53,6 +53,28 @@ def _no_abbreviations(parser: argparse.ArgumentParser) -> None:
                 _no_abbreviations(child)
 
 
+def _unrecognized(parser: argparse.ArgumentParser, args: argparse.Namespace, extra: list[str]) -> None:
+    """Exit 2 through the deepest command parser `args` chose (its usage, not the top level's),
+    naming each unknown option's nearest known one (``--fail`` -> ``--fail-on``)."""
+    import difflib
+
+    chosen = parser
+    while True:
+        sub = next((a for a in chosen._actions if isinstance(a, argparse._SubParsersAction)), None)
+        name = getattr(args, sub.dest, None) if sub is not None and sub.dest != argparse.SUPPRESS else None
+        if sub is None or name not in sub.choices:
+            break
+        chosen = sub.choices[name]
+    known = [o for a in chosen._actions for o in a.option_strings]
+    hints = []
+    for token in extra:
+        flag = token.split("=", 1)[0]
+        near = difflib.get_close_matches(flag, known, n=1, cutoff=0.6) if flag.startswith("-") else []
+        if near:
+            hints.append(f"{flag}: did you mean {near[0]}?")
+    chosen.error(f"unrecognized arguments: {' '.join(extra)}" + (f" ({'; '.join(hints)})" if hints else ""))
+
+
 def kernel_cache_dir() -> Path:
     """Where compiled numerical kernels are cached: ``NUMBA_CACHE_DIR``, else the user's cache."""
     from ..core.cache import user_cache_dir
@@ -99,7 +121,9 @@ def _run(argv: list[str] | None) -> int:
     cache = kernel_cache_dir()
     os.environ.setdefault("NUMBA_CACHE_DIR", str(cache))  # read by numba when it is first imported
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # said by the command's own parser, with the option the user likely meant
+        _unrecognized(parser, args, extra)
     if not hasattr(args, "func"):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
