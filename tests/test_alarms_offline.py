@@ -150,7 +150,7 @@ def test_shelve_list_and_show_through_the_command_line(logs, tmp_path, capsys):
     assert main(["alarms", "show", "rms_high", "--db", str(db), "--json"]) == 0
     shown = json.loads(capsys.readouterr().out)
     assert [e["kind"] for e in shown["events"]] == ["suppress", "unsuppress", "raise", "clear"]
-    assert main(["alarms", "ack", "nosuch", "--db", str(db)]) == 1
+    assert main(["alarms", "ack", "nosuch", "--db", str(db)]) == 2  # a usage error (README's exit codes; issue 35)
     assert "no stored alarm 'nosuch'" in capsys.readouterr().err
     assert main(["alarms", "list", "--db", str(tmp_path / "missing.db")]) == 2
     assert main(["alarms", "unshelve", "kurtosis_high", "--db", str(db)]) == 0

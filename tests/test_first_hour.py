@@ -169,3 +169,15 @@ def test_an_unknown_option_is_named_by_its_command_with_the_one_it_meant(capsys)
     assert "gearwatch alarms ack: error: unrecognized arguments: --nte checked (--nte: did you mean --note?)" in (
         capsys.readouterr().err
     )
+
+
+def test_the_reports_summary_has_the_twins_line(short_rig_log, tmp_path, capsys):
+    # the command line said what the twin found; the report's Summary did not
+    out = tmp_path / "o"
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--out", str(out)]) == 0
+    printed = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("twin (Kalman filter over"))
+    html = (out / "report.html").read_text()
+    summary = html[html.index("<section id='summary'>") : html.index("</section>")]
+    import html as html_text
+
+    assert f"<li>{html_text.escape('T' + printed[1:])}.</li>" in summary

@@ -256,6 +256,7 @@ class AlarmEngine:
                 "evaluated": st.evaluated,
                 "not_evaluated": {k: v for k, v in st.skipped.items() if v},
                 "input": self.rules[name].input,
+                "unit": self.rules[name].unit,
                 "baselines": {
                     c: {"median": b.median, "sigma": b.sigma, "learned_ns": b.learned_ns}
                     for c, b in st.baselines.items()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from typing import Any
@@ -206,17 +205,11 @@ def _print_diagnosis(c: dict[str, Any], out: Any) -> None:
 
 
 def _print_twin(tw: dict[str, Any] | None, out: Any) -> None:
-    if not tw:
-        return
-    if not tw.get("ran"):
-        print(f"\ntwin: not run ({tw.get('why')})", file=out)
-        return
-    print(
-        f"\ntwin (Kalman filter over {tw['frames']} frames, {tw['gated']} gated): mesh stiffness "
-        f"{100 * tw['stiffness_dev_rel_final']:+.2f} % ± {200 * tw['stiffness_dev_sd_final']:.2f} % (2σ) from the "
-        f"thermal path's prediction at the end; sensor gain {100 * (math.exp(tw['bias_final']) - 1):+.1f} %",
-        file=out,
-    )
+    from ..offline.summary import twin_words
+
+    words = twin_words(tw)
+    if words:
+        print(f"\n{words}", file=out)
 
 
 def _print_scuffing(sc: dict[str, Any] | None, out: Any) -> None:

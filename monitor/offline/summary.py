@@ -231,6 +231,21 @@ def _likely_rate(spectrum: Any, mesh_hz: float, assumed_hz: float, harmonics: in
     return best[1] if best[0] > max(own, 0.0) else None
 
 
+def twin_words(tw: dict[str, Any] | None) -> str | None:
+    """The summary's twin section in one sentence (the command line and the report's Summary)."""
+    if not tw:
+        return None
+    if not tw.get("ran"):
+        return f"twin: not run ({tw.get('why')})"
+    if "stiffness_dev_rel_final" not in tw:  # another twin model: what it ran over
+        return f"twin ({tw.get('model', 'model')} over {tw.get('frames', 0)} frames)"
+    return (
+        f"twin (Kalman filter over {tw['frames']} frames, {tw['gated']} gated): mesh stiffness "
+        f"{100 * tw['stiffness_dev_rel_final']:+.2f} % ± {200 * tw['stiffness_dev_sd_final']:.2f} % (2σ) from the "
+        f"thermal path's prediction at the end; sensor gain {100 * (math.exp(tw['bias_final']) - 1):+.1f} %"
+    )
+
+
 def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict[str, object]:
     """One accelerometer's summary from the indicators its groups computed (any subset of groups)."""
     cols = [c for c in df.columns if c.startswith(f"{name}.")]

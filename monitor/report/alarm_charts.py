@@ -35,7 +35,7 @@ def alarm_timeline_png(run: AlarmRun, t0_ns: int) -> bytes | None:
     axes = fig.subplots(len(shown), 1, sharex=True, squeeze=False)[:, 0]
     # fixed margins, drawn once: a layout engine and cropping took 50 % of this figure's time
     # (0.71 against 0.36 s for 8 rules over 7600 windows, measured); tick labels fit 0.8 in
-    fig.subplots_adjust(left=0.09, right=0.98, top=1 - 0.35 / height, bottom=0.55 / height, hspace=0.35)
+    fig.subplots_adjust(left=0.11, right=0.98, top=1 - 0.35 / height, bottom=0.55 / height, hspace=0.35)
     by_alarm: dict[str, list[Any]] = {}
     for e in run.events:
         by_alarm.setdefault(e.alarm, []).append(e)
@@ -60,6 +60,8 @@ def alarm_timeline_png(run: AlarmRun, t0_ns: int) -> bytes | None:
                 ax.plot((e.time_ns - t0_ns) / 1e9, e.value, marker=marker[0], color=marker[1], markersize=7, linestyle="none")
         state = run.states[name]
         ax.set_title(f"{name}: {state['raised']} raised, now {state['state']}", fontsize=9, loc="left")
+        unit = (state.get("unit") or "value").replace("^2", "²").replace("degC", "°C").replace("N*m", "N·m")
+        ax.set_ylabel(unit, fontsize=8)  # the rule's input unit (per hour for a rate)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left", ncols=3)
     axes[-1].set_xlabel("time (s)")

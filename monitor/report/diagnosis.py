@@ -18,7 +18,7 @@ from twin.plots import png as png_bytes
 
 from ..alarms.session import AlarmRun
 from ..config import GearboxConfig
-from ..offline.summary import LogAnalysis
+from ..offline.summary import LogAnalysis, twin_words
 
 __all__ = ["diagnosis_figure_jobs", "executive_summary", "rms_sd_note", "trend_section"]
 
@@ -82,14 +82,18 @@ def _envelope_plot(view: Any, log: str, ch: str, t0_ns: int) -> bytes:
         verdict = verdicts[int(v["verdict"])] if math.isfinite(v["verdict"]) else "not rated"
         for h in range(1, 4):
             ax.axvline(h * v["expected_hz"], color=colour, linestyle="--", alpha=0.7, linewidth=1,
-                       label=f"{bearing} {BEARING_DEFECT_NAMES.get(defect, defect)} {v['expected_hz']:.1f} Hz ×1–3: {verdict}"
+                       label=f"{bearing} {BEARING_DEFECT_NAMES.get(defect, defect)} {v['expected_hz']:.1f} Hz ×1–3: "
+                             f"{verdict} in this window"
                        if h == 1 else None)  # fmt: skip
     ax.set_xlim(0, top)
     ax.set_xlabel("envelope frequency (Hz)")
     ax.set_ylabel("envelope amplitude (m/s²)")
     lo, hi = view.band_hz
-    ax.set_title(f"{ch}: envelope of the {lo:.0f}–{hi:.0f} Hz band, window at {_at(view.start_ns, t0_ns)} of {log} "
-                 f"(strongest bearing evidence)", fontsize=10)  # fmt: skip
+    # two lines: one did not fit the figure ("... (strongest bearir"); the log's own verdict, over all its
+    # windows, is the summary's -- this is the one window that shows the evidence best
+    ax.set_title(f"{ch}: envelope of the {lo:.0f}–{hi:.0f} Hz band, the window with the strongest bearing evidence\n"
+                 f"at {_at(view.start_ns, t0_ns)} of {log} (the log's verdict over all windows: the summary)",
+                 fontsize=10)  # fmt: skip
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3)
     return png_bytes(fig, tight=False)
@@ -119,8 +123,8 @@ def _order_spectrum_plot(view: Any, log: str, ch: str, shaft: str, orders: int, 
     ax.set_ylim(max(lo / 3, 1e-9), None)
     ax.set_xlabel(f"order of the {shaft} shaft ({view.shaft_hz:.2f} Hz; mesh = order {z})")
     ax.set_ylabel("amplitude (m/s²)")
-    ax.set_title(f"{ch}: order spectrum of the {shaft} TSA, window at {_at(view.start_ns, t0_ns)} of {log} (highest FM4, "
-                 f"{view.fm4:.2f})", fontsize=10)  # fmt: skip
+    ax.set_title(f"{ch}: order spectrum of the {shaft} TSA, the window with the highest FM4 ({view.fm4:.2f})\n"
+                 f"at {_at(view.start_ns, t0_ns)} of {log}", fontsize=10)  # fmt: skip
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3, which="both")
     return png_bytes(fig, tight=False)
@@ -225,6 +229,9 @@ def executive_summary(
                      f"{scuff['scuffing_temp_c']:.0f} °C).")  # fmt: skip
     elif isinstance(scuff, dict) and scuff.get("why"):
         items.append(f"Scuffing: not rated ({html.escape(str(scuff['why']))}).")
+    twin = twin_words(summary.get("twin"))
+    if twin:
+        items.append(html.escape(twin[0].upper() + twin[1:]) + ".")
     if alarms is not None and alarms.states:
         r = alarms.raised_counts()
         items.append(f"Alarms: <b>{r['alert']}</b> raised at alert or worse, <b>{r['danger']}</b> at danger, over "

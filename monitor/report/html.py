@@ -139,34 +139,59 @@ def _rms_temperature_plot(df: pd.DataFrame, ch: str, tc: str) -> bytes:
 
 
 def _spectrum_plot(config: GearboxConfig, sp: SpectrumSummary, mesh: float, top: float, ch: str) -> bytes:
-    sel = sp.freq_hz <= top
-    fig, ax = _subplots(figsize=(9, 3.8))
-    ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.8)
-    if np.isfinite(mesh):
-        for h in range(1, config.analysis.n_harmonics + 1):
-            ax.axvline(h * mesh, color="C3", alpha=0.5, linestyle=":")
-            ax.text(h * mesh, ax.get_ylim()[1], f"{h}×", color="C3", ha="center", va="bottom", fontsize=8)
-    ax.axvspan(800, 1200, color="C2", alpha=0.08, label="800–1200 Hz (paper b)")
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("amplitude (m/s²)")
-    ax.set_title(f"{ch}: mean amplitude spectrum, mesh harmonics of {mesh:.2f} Hz marked", pad=14)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper right")
+    """The mean amplitude spectrum to half the sampling rate (the structural modes and the envelope's
+    band lie far above the mesh harmonics), with the bands the analysis uses shaded, and below it the
+    mesh harmonics close up."""
+    nyquist = float(sp.freq_hz[-1])
+    fig, (full, zoom) = _subplots(2, 1, figsize=(9, 6.6))
+    fig.set_layout_engine("constrained")
+    shades = ("C2", "C1", "C9", "C5", "C6", "C8")
+    bands = [
+        (lo, hi, f"band RMS {lo:g}–{hi:g} Hz", shades[i % len(shades)]) for i, (lo, hi) in enumerate(config.analysis.bands_hz)
+    ]
+    if config.analysis.resonance_band_hz is not None:
+        lo, hi = config.analysis.resonance_band_hz
+        bands.append((lo, hi, f"resonance search {lo:g}–{hi:g} Hz", "C4"))  # purple: not a band colour above
+    if config.analysis.envelope_band_hz is not None:
+        lo, hi = config.analysis.envelope_band_hz
+        bands.append((lo, hi, f"envelope band {lo:g}–{hi:g} Hz", "C1"))
+    for ax, hi in ((full, nyquist), (zoom, top)):
+        sel = sp.freq_hz <= hi
+        ax.semilogy(sp.freq_hz[sel], sp.mean_amplitude[sel] + 1e-9, color="C0", linewidth=0.7)
+        ax.set_xlim(0.0, hi)
+        if np.isfinite(mesh):
+            for h in range(1, config.analysis.n_harmonics + 1):
+                if h * mesh <= hi:
+                    ax.axvline(h * mesh, color="C3", alpha=0.5, linestyle=":")
+                    ax.text(h * mesh, 1.0, f"{h}×", color="C3", ha="center", va="bottom", fontsize=8,
+                            transform=ax.get_xaxis_transform())  # fmt: skip
+        for lo, b_hi, label, color in bands:
+            if lo < hi:
+                ax.axvspan(lo, min(b_hi, hi), color=color, alpha=0.10, label=label)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("amplitude (m/s²)")
+        ax.grid(alpha=0.3, which="both")
+    if bands:
+        full.legend(fontsize=8, loc="upper right")
+    full.set_title(f"{ch}: mean amplitude spectrum to {nyquist:.0f} Hz (half the sampling rate)", fontsize=10, pad=14)
+    what = f"the mesh harmonics of {mesh:.2f} Hz" if np.isfinite(mesh) else "no mesh frequency (no speed)"
+    zoom.set_title(f"{ch}: 0–{top:.0f} Hz, {what}", fontsize=10, pad=14)
     return png_bytes(fig)
 
 
 def _spectrogram_plot(config: GearboxConfig, sp: SpectrumSummary, top: float, ch: str) -> bytes:
+    """Every window's spectrum to half the sampling rate (`top`, the mesh harmonics' span, is drawn
+    close up in the spectrum figure)."""
     z = np.array(sp.spectrogram_db).T
     f = sp.spectrogram_freq_hz
     ts = (np.array(sp.spectrogram_t_ns) - sp.spectrogram_t_ns[0]) / 1e9
-    fsel = f <= top
     fig, ax = _subplots(figsize=(9, 3.8))
-    vmax = float(np.max(z[fsel]))
-    mesh_img = ax.pcolormesh(ts, f[fsel], z[fsel], shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
+    vmax = float(np.max(z))
+    mesh_img = ax.pcolormesh(ts, f, z, shading="nearest", cmap="magma", vmin=vmax - 60, vmax=vmax)
     fig.colorbar(mesh_img, ax=ax, label="power (dB re 1 (m/s²)²)")
     ax.set_xlabel("window start (s)")
     ax.set_ylabel("frequency (Hz)")
-    ax.set_title(f"{ch}: spectrogram ({config.analysis.window_s:g} s Hann windows)")
+    ax.set_title(f"{ch}: spectrogram to {float(sp.freq_hz[-1]):.0f} Hz ({config.analysis.window_s:g} s Hann windows)")
     return png_bytes(fig)
 
 
@@ -259,8 +284,9 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
     if f"{ch}.velocity_rms_mm_s" in df:
         panels.append("severity")
     gear_cols = [c for c in _diagnostics_columns(df, ch) if c.endswith(("_fm4", "_na4"))]
-    if gear_cols:
-        panels.append("gear")
+    # FM4 has a fault threshold (4: a localized fault); NA4 -- the residual's kurtosis over the run's
+    # mean variance -- is a trend with none, so it gets its own panel rather than FM4's line
+    panels += [k for k in ("fm4", "na4") if any(c.endswith(f"_{k}") for c in gear_cols)]
     if f"{ch}.mesh_shift_rel" in df:
         panels.append("shift")
     if not panels:
@@ -284,16 +310,19 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
                 f"group {an.iso_machine_group} {an.iso_support} zones",
                 fontsize=10,
             )
-        elif kind == "gear":
-            for c in gear_cols:
-                shaft, kind = c.split(".", 1)[1].split("_", 1)
-                ax.plot(t, df[c], label=f"{shaft} {kind.upper()}", color="C0" if shaft == "pinion" else "C1",
-                        linestyle="-" if kind == "fm4" else "--", linewidth=1)  # fmt: skip
+        elif kind in ("fm4", "na4"):
+            for c in (c for c in gear_cols if c.endswith(f"_{kind}")):
+                shaft = c.split(".", 1)[1].split("_", 1)[0]
+                ax.plot(t, df[c], label=f"{shaft} {kind.upper()}", color="C0" if shaft == "pinion" else "C1", linewidth=1)
             ax.axhline(3.0, color="k", linestyle=":", linewidth=0.8, label="3: Gaussian (healthy)")
-            ax.axhline(FM4_LOCALIZED, color="C3", linestyle=":", linewidth=1, label=f"{FM4_LOCALIZED:g}: localized fault (FM4)")
-            ax.set_ylabel("kurtosis-type indicator")
-            ax.set_title(f"{ch}: TSA indicators of each shaft (FM4 on the difference signal, NA4 on the residual)", fontsize=10)
-            ax.legend(fontsize=8, ncol=3, loc="upper left")
+            if kind == "fm4":
+                ax.axhline(FM4_LOCALIZED, color="C3", linestyle=":", linewidth=1, label=f"{FM4_LOCALIZED:g}: localized fault")
+                ax.set_title(f"{ch}: FM4 of each shaft (kurtosis of the TSA's difference signal)", fontsize=10)
+            else:
+                ax.set_title(f"{ch}: NA4 of each shaft (the residual's kurtosis over the run's mean variance: a trend, "
+                             "no fault threshold)", fontsize=10)  # fmt: skip
+            ax.set_ylabel(kind.upper())
+            ax.legend(fontsize=8, ncol=4, loc="upper left")
         else:
             series = [(100 * df[f"{ch}.mesh_shift_rel"].to_numpy(dtype=float), "C3", "mesh line − kinematic")]
             if f"{ch}.resonance_hz" in df:
