@@ -181,3 +181,32 @@ def test_the_reports_summary_has_the_twins_line(short_rig_log, tmp_path, capsys)
     import html as html_text
 
     assert f"<li>{html_text.escape('T' + printed[1:])}.</li>" in summary
+
+
+@pytest.mark.parametrize("key", ["on_delay_s", "off_delay_s", "startup_s", "rate_window_s"])
+def test_a_duration_the_engine_cannot_represent_is_refused_by_config_check(tmp_path, capsys, key):
+    # issue 34: on_delay_s = 1e10 passed config check, then the service stopped on an int64
+    # overflow of frame time (ns since 1970 end in 2262); the bound is monitor.alarms.rules.MAX_DURATION_S
+    from monitor.alarms.rules import MAX_DURATION_S
+    from monitor.config import builtin_configs
+
+    shipped = builtin_configs()["scuffing-rig"].read_text()
+    probe = '\n[alarms.probe]\nindicator = "rms"\nchannel = "accel_pinion"\nalert_high = 9.0\n'
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(shipped + probe + f"{key} = 1e10\n")
+    assert main(["config", "check", str(cfg)]) == 2
+    out = capsys.readouterr().out
+    assert f"long.toml: [alarms.probe] {key} = 10000000000.0: expected a number " in out and "<= 1e+09 s" in out
+    cfg.write_text(shipped + probe + f"{key} = {MAX_DURATION_S:g}\n")
+    assert main(["config", "check", str(cfg)]) == 0
+    capsys.readouterr()
+
+
+def test_a_shelf_longer_than_the_engine_represents_is_a_usage_error(short_rig_log, tmp_path, capsys):
+    db = tmp_path / "a.db"
+    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["alarms", "shelve", "rms_high", "--db", str(db), "--for-s", "1e300"])
+    assert exc.value.code == 2 and "--for-s: must be at most 1e+09 s (got 1e300)" in capsys.readouterr().err
+    assert main(["alarms", "shelve", "rms_high", "--db", str(db), "--for-s", "3600"]) == 0

@@ -164,6 +164,9 @@ def test_http_api_refuses_without_the_token_and_answers_4xx_to_bad_requests(epis
         assert http(base + "/acknowledge", "POST", token="wrong")[0] == 403
         assert http(base + "/acknowledge", "POST", token=TOKEN, raw=b"{not json")[0] == 400
         assert http(base + "/shelve", "POST", {"duration_s": -5}, token=TOKEN)[0] == 400
+        # issue 34: true was a 1 s shelf, and 1e300 s a 500 (an int64 overflow of frame time)
+        assert http(base + "/shelve", "POST", {"duration_s": True}, token=TOKEN)[0] == 400
+        assert http(base + "/shelve", "POST", {"duration_s": 1e300}, token=TOKEN)[0] == 400
         assert http(base + "/shelve", "POST", ["a list"], token=TOKEN)[0] == 400
         assert http(base + "/explode", "POST", token=TOKEN)[0] == 404
         assert http(serve.base + f"/api/gearboxes/{GEARBOX}/alarms/nope/acknowledge", "POST", token=TOKEN)[0] == 404

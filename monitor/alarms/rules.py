@@ -19,6 +19,7 @@ from .measures import LearnedLimits, Measure, Value
 
 __all__ = [
     "INPUT_KINDS",
+    "MAX_DURATION_S",
     "QUALITY_INPUTS",
     "TWIN_INPUTS",
     "AlarmRule",
@@ -36,6 +37,11 @@ QUALITY_INPUTS = ("clipped", "gaps", "dropped_frames", "skipped", "shed", "silen
 TWIN_INPUTS = ("stiffness_dev_rel", "residual_rms", "residual_sd", "s_b", "risk_level")
 
 _NAN = math.nan
+
+MAX_DURATION_S = 1e9
+"""The longest delay, window, start-up or shelf the engine represents, in seconds (31.7 years):
+frame times are int64 nanoseconds since 1970 (at most 9.22e18, the year 2262), so a duration added
+to today's time overflows past about 7e9 s. The config's keys and the shelve actions hold to it."""
 
 
 def severity_name(level: int) -> str:

@@ -49,9 +49,19 @@ def register(sub: Any) -> None:
         p.add_argument("--note", default="", help="a note for the event (who, why)")
         if name == "shelve":
             group = p.add_mutually_exclusive_group(required=True)
-            group.add_argument("--for-s", type=positive_float, metavar="SECONDS", help="shelve for this long (frame time)")
+            group.add_argument("--for-s", type=shelf_seconds, metavar="SECONDS", help="shelve for this long (frame time)")
             group.add_argument("--until-unshelved", action="store_true", help="a one-shot shelve, until unshelve")
         p.set_defaults(func=run_action, action=action)
+
+
+def shelf_seconds(text: str) -> float:
+    """``--for-s``: a shelf's length, > 0 and at most the engine's longest duration."""
+    from ..alarms.rules import MAX_DURATION_S
+
+    value = positive_float(text)
+    if value > MAX_DURATION_S:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_DURATION_S:g} s (got {text})")
+    return value
 
 
 def _open(args: argparse.Namespace) -> Any:

@@ -23,7 +23,7 @@ from twin.stiffness import IsoStiffness
 from twin.thermal import DE_DT_REL, THERMAL_RANGES, YOUNGS_SLOPE_RANGE_PER_K, ThermalPath
 
 from ..alarms.measures import MEASURES
-from ..alarms.rules import QUALITY_INPUTS, TWIN_INPUTS, AlarmRule
+from ..alarms.rules import MAX_DURATION_S, QUALITY_INPUTS, TWIN_INPUTS, AlarmRule
 from .validation import ConfigError, ConfigProblem, Key
 
 __all__ = [
@@ -189,16 +189,16 @@ ALARM_KEYS = (
     Key("alert_low", default=None),
     Key("danger_low", default=None),
     Key("deadband", default=0.0, ge=0),
-    Key("on_delay_s", default=0.0, ge=0, unit="s"),
-    Key("off_delay_s", default=0.0, ge=0, unit="s"),
+    Key("on_delay_s", default=0.0, ge=0, le=MAX_DURATION_S, unit="s"),
+    Key("off_delay_s", default=0.0, ge=0, le=MAX_DURATION_S, unit="s"),
     Key("vote", "numbers", default=(1, 1), length=2, ge=1),
     Key("measure", "string", default="value", choices=tuple(MEASURES)),  # the rule kinds (alarms.measures)
-    Key("rate_window_s", default=60.0, gt=0, unit="s"),
+    Key("rate_window_s", default=60.0, gt=0, le=MAX_DURATION_S, unit="s"),
     Key("baseline_windows", "integer", default=0, ge=0),
     Key("alert_k", default=None, gt=0),
     Key("danger_k", default=None, gt=0),
     Key("baseline_side", "string", default="high", choices=("high", "low", "both")),
-    Key("startup_s", default=0.0, ge=0, unit="s"),
+    Key("startup_s", default=0.0, ge=0, le=MAX_DURATION_S, unit="s"),
     Key("running_above_rpm", default=10.0, ge=0, unit="rpm"),
     Key("steady_pct", default=None, gt=0, unit="%"),
     Key("latch", "boolean", default=False),

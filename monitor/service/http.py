@@ -40,6 +40,8 @@ from typing import Any
 
 from aiohttp import web
 
+from ..alarms.rules import MAX_DURATION_S
+
 __all__ = ["build_app"]
 
 log = logging.getLogger("gearwatch.serve")
@@ -208,8 +210,9 @@ class Api:
         duration = body.get("duration_s")
         if not isinstance(note, str):
             raise web.HTTPBadRequest(reason="note must be a string")
-        if duration is not None and not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-            raise web.HTTPBadRequest(reason=f"duration_s={duration!r} must be a number of seconds > 0")
+        number = isinstance(duration, int | float) and not isinstance(duration, bool)  # true is not 1 s
+        if duration is not None and not (number and math.isfinite(duration) and 0 < duration <= MAX_DURATION_S):
+            raise web.HTTPBadRequest(reason=f"duration_s={duration!r} must be a number of seconds > 0 and <= {MAX_DURATION_S:g}")
         events = await asyncio.get_running_loop().run_in_executor(
             None, lambda: w.act(action, alarm, note=note, duration_s=None if duration is None else float(duration))
         )
