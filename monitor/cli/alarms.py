@@ -46,12 +46,22 @@ def register(sub: Any) -> None:
     for name, (action, what) in _ACTIONS.items():
         p = s.add_parser(name, help=what, description=what[0].upper() + what[1:] + ".")
         _common(p, alarm=True)
-        p.add_argument("--note", default="", help="a note for the event (who, why)")
+        p.add_argument("--note", default="", help="a note for the event (why)")
+        p.add_argument("--operator", default=None, metavar="NAME", help="who acts (default: the login name)")
         if name == "shelve":
             group = p.add_mutually_exclusive_group(required=True)
             group.add_argument("--for-s", type=shelf_seconds, metavar="SECONDS", help="shelve for this long (frame time)")
             group.add_argument("--until-unshelved", action="store_true", help="a one-shot shelve, until unshelve")
         p.set_defaults(func=run_action, action=action)
+
+
+def _login() -> str:
+    import getpass
+
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):  # no login name (a container without a passwd entry)
+        return "operator"
 
 
 def shelf_seconds(text: str) -> float:
@@ -119,7 +129,8 @@ def run_action(args: argparse.Namespace) -> int:
         gearbox = resolve_gearbox(store, args.gearbox)
         duration = getattr(args, "for_s", None)
         try:
-            event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration)
+            event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration,
+                                 operator=args.operator or _login())  # fmt: skip
         except UnknownAlarmError as exc:  # a name the user mistyped: usage, exit 2
             raise UsageError(str(exc)) from None
     if event is None:

@@ -45,6 +45,7 @@ from ..config import GearboxConfig
 from ..core.gearbox import GearboxCore, Step
 from ..core.pipeline import Pipeline
 from ..publish.sinks import Batch, Sink, open_sink
+from ..store.actions import operator_note
 from ..store.backends import open_store
 from ..store.sqlite import SqliteStore, event_id, finite_or_none
 
@@ -208,18 +209,23 @@ class GearboxWorker:
         self._commands.put((fn, fut))
         return fut.result(timeout=timeout_s)
 
-    def act(self, action: str, alarm: str, *, note: str = "", duration_s: float | None = None) -> list[dict[str, Any]]:
-        """An operator action on one alarm at the stream's current time; the events it caused
-        (stored, and queued for the broker). KeyError for an alarm the gearbox does not have."""
+    def act(
+        self, action: str, alarm: str, *, note: str = "", duration_s: float | None = None, operator: str = "operator"
+    ) -> list[dict[str, Any]]:
+        """An operator action on one alarm at the stream's current time (after a restart, before a
+        new frame: the last time the store holds); the events it caused (stored, and queued for the
+        broker), each its own event with who and the wall time in its note. KeyError for an alarm
+        the gearbox does not have."""
         if action not in ACTIONS:
             raise ValueError(f"unknown action {action!r} (one of {', '.join(ACTIONS)})")
 
         def run() -> list[dict[str, Any]]:
-            t = self.state.last_end_ns or 0
+            t = self.state.last_end_ns or self.engine.last_time_ns or 0
+            text = operator_note(action, note, operator=operator, duration_s=duration_s)
             if action == "shelve":
-                events = self.engine.shelve(alarm, t, duration_s, note)
+                events = self.engine.shelve(alarm, t, duration_s, text)
             else:
-                events = getattr(self.engine, action)(alarm, t, note)
+                events = getattr(self.engine, action)(alarm, t, text)
             self._commit(events, [])
             return [e.to_dict() | {"event_id": event_id(e)} for e in events]
 

@@ -213,8 +213,12 @@ class Api:
         number = isinstance(duration, int | float) and not isinstance(duration, bool)  # true is not 1 s
         if duration is not None and not (number and math.isfinite(duration) and 0 < duration <= MAX_DURATION_S):
             raise web.HTTPBadRequest(reason=f"duration_s={duration!r} must be a number of seconds > 0 and <= {MAX_DURATION_S:g}")
+        operator = body.get("operator") or request.headers.get("X-Gearwatch-Operator") or "api"
+        if not isinstance(operator, str) or len(operator) > 120:
+            raise web.HTTPBadRequest(reason="operator must be a name (a string of at most 120 characters)")
         events = await asyncio.get_running_loop().run_in_executor(
-            None, lambda: w.act(action, alarm, note=note, duration_s=None if duration is None else float(duration))
+            None,
+            lambda: w.act(action, alarm, note=note, duration_s=None if duration is None else float(duration), operator=operator),
         )
         state = w.alarm_states().get(alarm, {})
         return _json(_clean({"alarm": alarm, "action": action, "events": events, "state": state}))

@@ -53,8 +53,26 @@ def unknown_alarm(gearbox: str, alarm: str, known: list[str]) -> str:
     return f"gearbox {gearbox!r} has no stored alarm {alarm!r}{hint}; it has {', '.join(known) or 'none'}"
 
 
+def operator_note(action: str, note: str = "", *, operator: str = "operator", duration_s: float | None = None) -> str:
+    """An operator action's note: who, the wall time (UTC, to the microsecond: with it, every action
+    is its own event, :func:`~monitor.store.sqlite.event_id`), the operator's words and, for a
+    shelf, how long."""
+    wall = dt.datetime.now(dt.UTC).isoformat(timespec="microseconds")
+    text = f"by {operator or 'operator'} at {wall}" + (f": {note}" if note else "")
+    if action == "shelve":
+        text += " (until unshelved)" if duration_s is None else f" (for {duration_s:g} s)"
+    return text
+
+
 def apply_action(
-    store: AlarmStore, gearbox: str, alarm: str, action: str, *, note: str = "", duration_s: float | None = None
+    store: AlarmStore,
+    gearbox: str,
+    alarm: str,
+    action: str,
+    *,
+    note: str = "",
+    duration_s: float | None = None,
+    operator: str = "operator",
 ) -> AlarmEvent | None:
     """Apply `action` to the stored `alarm`; the event it made (None when it changed nothing:
     acknowledging an acknowledged alarm, unshelving one that is not shelved)."""
@@ -78,10 +96,7 @@ def apply_action(
     if step is None:
         return None
     kind, before, after = step
-    wall = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
-    text = f"by operator at {wall}" + (f": {note}" if note else "")
-    if action == "shelve":
-        text += " (until unshelved)" if duration_s is None else f" (for {duration_s:g} s)"
+    text = operator_note(action, note, operator=operator, duration_s=duration_s)
     event = AlarmEvent(
         gearbox, alarm, now, kind, str(before), str(after), severity_name(status.level), direction_name(status.level), note=text
     )

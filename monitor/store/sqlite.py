@@ -26,7 +26,16 @@ from ..alarms.engine import AlarmEvent
 from .errors import StoreError
 from .sql import SQLITE, Dialect
 
-__all__ = ["SCHEMA_VERSION", "AlarmStore", "OutboxMessage", "SqliteStore", "StoreError", "event_id", "finite_or_none"]
+__all__ = [
+    "OPERATOR_KINDS",
+    "SCHEMA_VERSION",
+    "AlarmStore",
+    "OutboxMessage",
+    "SqliteStore",
+    "StoreError",
+    "event_id",
+    "finite_or_none",
+]
 
 # each migration takes the schema from version i to i + 1
 MIGRATIONS: tuple[str, ...] = (
@@ -155,10 +164,19 @@ class AlarmStore(Protocol):
     def close(self) -> None: ...
 
 
+OPERATOR_KINDS = frozenset({"acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service"})
+"""The events an operator's action makes (the rest come from frames)."""
+
+
 def event_id(e: AlarmEvent) -> str:
     """An event's identity: the same state change of the same alarm at the same frame time has the
-    same id, so a frame evaluated twice (a restart replaying its source) stores its event once."""
+    same id, so a frame evaluated twice (a restart replaying its source) stores its event once. An
+    operator's action is its own event however often it is repeated at one frame time (a quiet
+    bus, a source that has ended): its note -- who, and the wall time to the microsecond
+    (:func:`~monitor.store.actions.operator_note`) -- is part of its identity."""
     key = f"{e.gearbox}\x1f{e.alarm}\x1f{e.time_ns}\x1f{e.kind}\x1f{e.frame}"
+    if e.kind in OPERATOR_KINDS:
+        key += f"\x1f{e.note}"
     return hashlib.sha256(key.encode()).hexdigest()[:24]
 
 
