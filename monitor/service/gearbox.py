@@ -47,7 +47,7 @@ from ..core.pipeline import Pipeline
 from ..publish.sinks import Batch, Sink, open_sink
 from ..store.actions import operator_note
 from ..store.backends import open_store
-from ..store.sqlite import SqliteStore, event_id, finite_or_none
+from ..store.sqlite import AlarmStore, event_id, finite_or_none
 
 __all__ = ["ACTIONS", "GearboxWorker", "LiveState"]
 
@@ -112,7 +112,7 @@ class GearboxWorker:
     """
 
     core: GearboxCore  # these two are opened on the worker's thread
-    store: SqliteStore
+    store: AlarmStore
 
     def __init__(
         self,
