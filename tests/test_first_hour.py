@@ -210,3 +210,22 @@ def test_a_shelf_longer_than_the_engine_represents_is_a_usage_error(short_rig_lo
         main(["alarms", "shelve", "rms_high", "--db", str(db), "--for-s", "1e300"])
     assert exc.value.code == 2 and "--for-s: must be at most 1e+09 s (got 1e300)" in capsys.readouterr().err
     assert main(["alarms", "shelve", "rms_high", "--db", str(db), "--for-s", "3600"]) == 0
+
+
+def test_the_temperature_table_does_not_mix_torque_levels(tmp_path, capsys):
+    # a 100 N*m episode in a 20 N*m run: its windows were averaged into the per-temperature table
+    # and the 40 K fit. The shipped config's comments give the simulated rig's levels: RMS about
+    # 5.1 m/s^2 at 80 degC / 20 N*m, 10.1-10.5 at 100 N*m.
+    log = tmp_path / "episode.mcap"
+    sim = ["simulate", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20", "--oil-temp-c", "40:80"]
+    assert main([*sim, "--duration-s", "36", "--episode", "12:22:100", "--out", str(log)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    entry = doc["temperature_steps"]["channels"]["accel_pinion"]
+    assert entry["torque_class_nm"] == pytest.approx([20.0, 20.0], abs=0.5)
+    assert all(r["rms"] < 6.0 for r in entry["steps"])  # no 100 N*m window in it
+    heavy = [c for c in entry["by_torque"] if c["torque_nm"][0] > 90]
+    assert len(heavy) == 1 and all(r["rms"] > 9.0 for r in heavy[0]["steps"])
+    assert sum(c["windows"] for c in entry["by_torque"]) == doc["frames"]
+    assert sum(r["windows"] for r in entry["steps"]) == next(c["windows"] for c in entry["by_torque"] if c["torque_nm"][0] < 25)

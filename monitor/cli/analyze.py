@@ -225,9 +225,16 @@ def _print_scuffing(sc: dict[str, Any] | None, out: Any) -> None:
         )
 
 
+def _torque_span(span: list[float]) -> str:
+    lo, hi = span
+    return f"{lo:.0f} N·m" if round(lo) == round(hi) else f"{lo:.0f}–{hi:.0f} N·m"
+
+
 def _print_steps(steps: dict[str, Any], out: Any) -> None:
     for ch, entry in steps.get("channels", {}).items():
-        print(f"\n{ch} per {steps['step_c']:g} °C step of {steps['temperature_column']}:", file=out)
+        cls = entry.get("torque_class_nm")
+        at = f" at {_torque_span(cls)}, the torque of most windows" if cls else ""
+        print(f"\n{ch} per {steps['step_c']:g} °C step of {steps['temperature_column']}{at}:", file=out)
         print(f"  {'band °C':>11} {'windows':>7} {'RMS m/s²':>9} {'ΔRMS %':>8} {'SD m/s²':>9} {'ΔSD %':>8}", file=out)
         for r in entry["steps"]:
             band = f"{r['from_c']:.0f}–{r['to_c']:.0f}"
@@ -244,3 +251,8 @@ def _print_steps(steps: dict[str, Any], out: Any) -> None:
                 f"  linear fit: RMS {fit['rms_rise_per_40k_pct']:+.2f} % and SD {fit['sd_rise_per_40k_pct']:+.2f} % per 40 K",
                 file=out,
             )
+        for c in (c for c in entry.get("by_torque", []) if c["torque_nm"] != cls):  # not mixed into the table above
+            f = c.get("fit", {})
+            said = (f"RMS {f['rms_rise_per_40k_pct']:+.2f} % and SD {f['sd_rise_per_40k_pct']:+.2f} % per 40 K" if f
+                    else c.get("fit_note", ""))  # fmt: skip
+            print(f"  at {_torque_span(c['torque_nm'])} ({c['windows']} windows): {said}", file=out)

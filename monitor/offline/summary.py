@@ -425,53 +425,103 @@ def _f(v: object) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def torque_classes(torque_nm: np.ndarray, gap_rel: float = 0.15, gap_min_nm: float = 2.0) -> np.ndarray:
+    """Each window's torque class (0, 1, ... from the lightest; -1 without a torque): the windows'
+    torques split where two neighbouring levels differ by more than `gap_rel` of the larger (and
+    `gap_min_nm`), so a 20 N*m run with a 100 N*m episode is two classes and a steady run one.
+
+    >>> torque_classes(np.array([20.1, 19.9, 100.2, 99.8, np.nan, 20.0])).tolist()
+    [0, 0, 1, 1, -1, 0]
+    """
+    t = np.asarray(torque_nm, dtype=float)
+    out = np.full(len(t), -1, dtype=np.int64)
+    ok = np.isfinite(t)
+    if not ok.any():
+        return out
+    order = np.argsort(t[ok], kind="stable")
+    sorted_t = t[ok][order]
+    jumps = np.diff(sorted_t) > np.maximum(gap_min_nm, gap_rel * np.abs(sorted_t[1:]))
+    labels = np.concatenate(([0], np.cumsum(jumps)))
+    got = np.empty(len(sorted_t), dtype=np.int64)
+    got[order] = labels
+    out[ok] = got
+    return out
+
+
 def temperature_steps(df: pd.DataFrame, config: GearboxConfig, tcol: str, step_c: float = 10.0) -> dict[str, object]:
     """RMS and SD per `step_c` band of temperature, their change from the first band, and a fit.
 
-    The fit is RMS (and SD) linear in temperature over all windows; ``rise_per_40k`` is its slope
+    The fit is RMS (and SD) linear in temperature over the windows; ``rise_per_40k`` is its slope
     times 40 K over its value at the lowest temperature -- comparable with paper b's 40->80 degC
     increases. It is made only when the temperature spans at least one step: a slope over a
     fraction of a kelvin (a constant-temperature run's sensor noise) says nothing about 40 K.
+    Torque levels are not mixed (the vibration rises with the load far more than with the
+    temperature): where the windows hold several (:func:`torque_classes`), the table and the fit
+    are of the class with the most windows (``torque_class_nm``), and ``by_torque`` holds each
+    class's own.
     """
     out: dict[str, object] = {"temperature_column": tcol, "step_c": step_c, "channels": {}}
     temps = df[tcol].to_numpy(dtype=float)
     ok = np.isfinite(temps)
     if not ok.any():
         return out
-    lo = math.floor(np.nanmin(temps) / step_c) * step_c
-    bands = np.floor((temps - lo) / step_c).astype(int)
+    torque = next((f"{s.name}_nm" for s in config.sensors_of("torque") if f"{s.name}_nm" in df), None)
+    tq = df[torque].to_numpy(dtype=float) if torque is not None else np.zeros(len(df))
+    classes = torque_classes(tq) if torque is not None else np.zeros(len(df), dtype=np.int64)
+    sizes = {int(c): int(np.count_nonzero(ok & (classes == c))) for c in set(classes[ok].tolist()) if c >= 0}
     table: dict[str, object] = {}
     for s in config.sensors_of("accelerometer"):
         if f"{s.name}.rms" not in df:
             continue
-        rows = []
-        first: dict[str, float] = {}
-        for b in sorted(set(bands[ok].tolist())):
-            sel = ok & (bands == b)
-            entry: dict[str, float | int | None] = {
-                "from_c": lo + b * step_c,
-                "to_c": lo + (b + 1) * step_c,
-                "mean_temp_c": _f(temps[sel].mean()),
-                "windows": int(sel.sum()),
-            }
-            for ind in ("rms", "sd"):
-                v = float(df[f"{s.name}.{ind}"].to_numpy()[sel].mean())
-                first.setdefault(ind, v)
-                entry[ind] = v
-                entry[f"{ind}_change_pct"] = 100.0 * (v / first[ind] - 1.0)
-            rows.append(entry)
-        fit: dict[str, float | None] = {}
-        tmin = float(np.nanmin(temps))
-        for ind in ("rms", "sd"):
-            y = df[f"{s.name}.{ind}"].to_numpy(dtype=float)
-            good = ok & np.isfinite(y)
-            if good.sum() >= 3 and np.ptp(temps[good]) >= step_c:
-                slope, icept = np.polyfit(temps[good], y[good], 1)
-                fit[f"{ind}_slope_per_k"] = float(slope)
-                fit[f"{ind}_rise_per_40k_pct"] = float(100.0 * slope * 40.0 / (icept + slope * tmin))
-        entry_out: dict[str, object] = {"steps": rows, "fit": fit}
-        if not fit:
-            entry_out["fit_note"] = f"no fit: {tcol} spans {float(np.ptp(temps[ok])):.2f} K, under one {step_c:g} K step"
-        table[s.name] = entry_out
+        if len(sizes) <= 1:
+            table[s.name] = _steps(df, s.name, temps, ok, step_c, tcol)
+            continue
+        main = max(sizes, key=lambda c: (sizes[c], -c))
+        by = []
+        for c in sorted(sizes):
+            sel = ok & (classes == c)
+            by.append({"torque_nm": [float(tq[sel].min()), float(tq[sel].max())], "windows": int(sel.sum()),
+                       **_steps(df, s.name, temps, sel, step_c, tcol)})  # fmt: skip
+        entry = dict(_steps(df, s.name, temps, ok & (classes == main), step_c, tcol))
+        entry["torque_class_nm"] = by[sorted(sizes).index(main)]["torque_nm"]
+        entry["by_torque"] = by
+        table[s.name] = entry
     out["channels"] = table
+    return out
+
+
+def _steps(df: pd.DataFrame, ch: str, temps: np.ndarray, ok: np.ndarray, step_c: float, tcol: str) -> dict[str, object]:
+    """One channel's per-band table and linear fit over the windows `ok`."""
+    lo = math.floor(np.nanmin(temps[ok]) / step_c) * step_c
+    bands = np.floor((temps - lo) / step_c).astype(int)
+    rows = []
+    first: dict[str, float] = {}
+    for b in sorted(set(bands[ok].tolist())):
+        sel = ok & (bands == b)
+        entry: dict[str, float | int | None] = {
+            "from_c": lo + b * step_c,
+            "to_c": lo + (b + 1) * step_c,
+            "mean_temp_c": _f(temps[sel].mean()),
+            "windows": int(sel.sum()),
+        }
+        for ind in ("rms", "sd"):
+            v = float(df[f"{ch}.{ind}"].to_numpy()[sel].mean())
+            first.setdefault(ind, v)
+            entry[ind] = v
+            entry[f"{ind}_change_pct"] = 100.0 * (v / first[ind] - 1.0)
+        rows.append(entry)
+    fit: dict[str, float | None] = {}
+    tmin = float(np.nanmin(temps[ok]))
+    for ind in ("rms", "sd"):
+        y = df[f"{ch}.{ind}"].to_numpy(dtype=float)
+        good = ok & np.isfinite(y)
+        if good.sum() >= 3 and np.ptp(temps[good]) >= step_c:
+            slope, icept = np.polyfit(temps[good], y[good], 1)
+            fit[f"{ind}_slope_per_k"] = float(slope)
+            fit[f"{ind}_rise_per_40k_pct"] = float(100.0 * slope * 40.0 / (icept + slope * tmin))
+    out: dict[str, object] = {"steps": rows, "fit": fit}
+    if not fit:
+        n = int(np.count_nonzero(ok))
+        out["fit_note"] = (f"no fit: {n} window(s), under 3" if n < 3 else
+                           f"no fit: {tcol} spans {float(np.ptp(temps[ok])):.2f} K, under one {step_c:g} K step")  # fmt: skip
     return out
