@@ -90,3 +90,48 @@ def test_an_action_after_a_restart_takes_the_stores_last_time_not_1970(rig_confi
         assert state["since_ns"] == last_ns
     finally:
         store.close()
+
+
+def test_a_dead_worker_makes_health_503_and_takes_no_more_items(rig_config, episode_log, tmp_path, monkeypatch):
+    # issue 34 item 3: a worker that stopped left /api/health at 200 ("degraded"), so a supervisor
+    # never restarted the service, and a source that waits for queue room waited on it for ever
+    import asyncio
+
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from monitor.core.gearbox import GearboxCore
+    from monitor.service.http import build_app
+    from monitor.service.runtime import GearboxSpec, Service
+    from monitor.service.sources import parse_source
+
+    def broken(self, item):
+        raise RuntimeError("the pipeline stopped")
+
+    monkeypatch.setattr(GearboxCore, "feed", broken)
+    service = Service([GearboxSpec(("scuffing-rig",), rig_config)], [parse_source(f"replay://{episode_log}?speed=0")],
+                      db_path=str(tmp_path / "s.db"), http=None)  # fmt: skip
+    w = service.workers["scuffing-rig"]
+    w.start()
+    assert w.ready.wait(120)
+    with open_log(str(episode_log), source_options(rig_config)) as log:
+        items = iter(log)
+        assert w.offer(next(items), wait=True)
+        deadline = time.monotonic() + 30
+        while w.state.error is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert w.state.error == "RuntimeError: the pipeline stopped"
+        t0 = time.monotonic()
+        taken = [w.offer(next(items), wait=True) for _ in range(400)]  # more than the queue holds
+    assert not any(taken[-100:]) and time.monotonic() - t0 < 30  # refused, not blocked for ever
+
+    async def probe():
+        app, _ = build_app(service)
+        async with TestClient(TestServer(app, host="127.0.0.1")) as client:
+            r = await client.get("/api/health")
+            return r.status, await r.json()
+
+    status, doc = asyncio.run(probe())
+    assert status == 503 and doc["status"] == "degraded"
+    assert doc["gearboxes"]["scuffing-rig"]["error"] == "RuntimeError: the pipeline stopped"
+    w.stop()
+    w.wait(30)

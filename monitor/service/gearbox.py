@@ -166,7 +166,7 @@ class GearboxWorker:
         was shed."""
         entry = (time.monotonic(), item)
         if wait or not self.paced:
-            while not self._stop.is_set():
+            while not (self._stop.is_set() or self._done.is_set()):  # a dead worker takes nothing: do not wait on it
                 try:
                     self.queue.put(entry, timeout=0.2)
                     return True

@@ -7,7 +7,7 @@ and configure (Starlette or FastAPI would need uvicorn beside them).
 
 =========================================================  ======================================
 ``GET /``                                                  the dashboard
-``GET /api/health``                                        ``ok`` or ``degraded`` (a worker died)
+``GET /api/health``                                        ``ok``, or ``degraded`` with 503 (a worker died)
 ``GET /api/gearboxes``                                     each gearbox's summary
 ``GET /api/gearboxes/{id}``                                its current state and indicators
 ``GET /api/gearboxes/{id}/features?limit=N``               the last N frames (default 20)
@@ -150,7 +150,9 @@ class Api:
         return web.Response(text=text, content_type=types[name])
 
     async def health(self, request: web.Request) -> web.StreamResponse:
-        return _json(self.service.health())
+        # 503 when degraded (a worker died, a source failed): a supervisor's probe restarts it
+        doc = self.service.health()
+        return _json(doc, 200 if doc["status"] == "ok" else 503)
 
     async def gearboxes(self, request: web.Request) -> web.StreamResponse:
         out = []
