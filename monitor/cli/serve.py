@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         sources = [parse_source(uri) for uri in args.source]
     except (SourceError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    from ..service.runtime import Service, configure_logging, parse_http_address, token_from
+    from ..service.runtime import Service, ServiceStartError, configure_logging, parse_http_address, token_from
 
     configure_logging(args.log_format)
     specs = gearbox_specs(args.gearbox, args.add_gearbox)
@@ -70,7 +70,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     if http is not None and http[0] not in ("127.0.0.1", "::1", "localhost"):
         err(f"warning: the HTTP API listens on {http[0]}, beyond this machine")
-    return int(service.run())
+    try:
+        return int(service.run())
+    except ServiceStartError as exc:
+        err(f"error: {exc}")
+        return 1
 
 
 def gearbox_specs(first: list[str], more: list[str]) -> list[Any]:

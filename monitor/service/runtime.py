@@ -29,7 +29,7 @@ from .gearbox import GearboxWorker
 from .metrics import ServiceMetrics
 from .sources import SourceSpec, open_source
 
-__all__ = ["GearboxSpec", "Service", "configure_logging", "parse_http_address"]
+__all__ = ["GearboxSpec", "Service", "ServiceStartError", "configure_logging", "parse_http_address"]
 
 log = logging.getLogger("gearwatch.serve")
 
@@ -87,6 +87,10 @@ def parse_http_address(text: str) -> tuple[str, int]:
     if not 0 <= number <= 65535:
         raise ValueError(f"--http {text!r}: the port must be 0..65535")
     return host, number
+
+
+class ServiceStartError(Exception):
+    """The service could not start (its HTTP address cannot be bound): the command fails (exit 1)."""
 
 
 @dataclass(frozen=True)
@@ -295,7 +299,11 @@ class Service:
             await runner.setup()
             host, port = self.http
             site = web.TCPSite(runner, host, port)
-            await site.start()
+            try:
+                await site.start()
+            except OSError as exc:  # a port in use, an address not this machine's: said in one line
+                await runner.cleanup()
+                raise ServiceStartError(f"--http {host}:{port}: cannot listen there ({exc.strerror or exc})") from None
             sockets = getattr(site._server, "sockets", None) or ()
             bound = sockets[0].getsockname() if sockets else (host, port)
             shown = f"[{bound[0]}]" if ":" in str(bound[0]) else str(bound[0])
@@ -323,9 +331,12 @@ class Service:
 
 
 def token_from(env: str = "GEARWATCH_API_TOKEN", path: str | None = None) -> str | None:
-    """The API token: from the file at `path` (first line), else the environment; None: writes off."""
+    """The API token: from the file at `path` (first line), else the environment; None: writes off.
+    A token file whose first line is empty is an error (ValueError), not writes turned off."""
     if path is not None:
         with open(path, encoding="utf-8") as fh:
             text = fh.readline().strip()
-        return text or None
+        if not text:
+            raise ValueError(f"--token-file {path}: its first line is empty (it holds the API token)")
+        return text
     return os.environ.get(env) or None

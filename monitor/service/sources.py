@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 from collections.abc import Iterator
@@ -54,6 +55,10 @@ class SourceSpec:
         return self.scheme == "can" or (self.scheme == "replay" and float(self.options.get("speed", "1")) > 0)
 
 
+_OPTIONS = {"replay": ("speed",), "follow": ("idle_s",)}
+_CAN_INTEGERS = ("bitrate", "data_bitrate")
+
+
 def parse_source(uri: str) -> SourceSpec:
     """``--source``'s URI as a :class:`SourceSpec` (module docstring), or a :class:`SourceError`."""
     parts = urlsplit(uri)
@@ -64,18 +69,33 @@ def parse_source(uri: str) -> SourceSpec:
         channel = parts.path.strip("/")
         if not parts.netloc or not channel:
             raise SourceError(f"--source {uri!r}: a CAN source is can://INTERFACE/CHANNEL, for example can://virtual/rig")
+        for key in _CAN_INTEGERS:  # python-can's bus keywords that are numbers (the rest pass on as text)
+            if key in options and not options[key].isdigit():
+                raise SourceError(f"--source {uri!r}: {key}={options[key]!r} must be a whole number (bits per second)")
         return SourceSpec(uri, "can", parts.netloc, unquote(channel), options)
+    known = _OPTIONS[parts.scheme]
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise SourceError(f"--source {uri!r}: unknown option(s) {', '.join(unknown)} for {parts.scheme}:// (it takes "
+                          f"{', '.join(known)})")  # fmt: skip
     path = unquote(parts.netloc + parts.path)
     if not path:
         raise SourceError(f"--source {uri!r}: no file named (for example {parts.scheme}://run.mcap)")
     if parts.scheme == "replay":
         speed = options.get("speed", "1")
         try:
-            ok = float(speed) >= 0
+            ok = math.isfinite(float(speed)) and float(speed) >= 0  # inf shed every item: 0 is as fast as possible
         except ValueError:
             ok = False
         if not ok:
-            raise SourceError(f"--source {uri!r}: speed={speed!r} must be a number >= 0 (0: as fast as possible)")
+            raise SourceError(f"--source {uri!r}: speed={speed!r} must be a finite number >= 0 (0: as fast as possible)")
+    if parts.scheme == "follow" and "idle_s" in options:
+        try:
+            idle_ok = math.isfinite(float(options["idle_s"])) and float(options["idle_s"]) > 0
+        except ValueError:
+            idle_ok = False
+        if not idle_ok:
+            raise SourceError(f"--source {uri!r}: idle_s={options['idle_s']!r} must be a number of seconds > 0")
     if parts.scheme == "follow" and not path.endswith(".mcap"):
         raise SourceError(f"--source {uri!r}: follow:// reads a growing MCAP file (.mcap)")
     return SourceSpec(uri, parts.scheme, path, "", options)
