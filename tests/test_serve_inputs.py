@@ -55,3 +55,36 @@ def test_a_port_in_use_is_one_line_and_exit_1(tmp_path, short_rig_log, capsys):
         assert main(args) == 1
     err = capsys.readouterr().err
     assert f"error: --http 127.0.0.1:{port}: cannot listen there" in err and "Traceback" not in err
+
+
+def test_a_body_in_an_unknown_charset_or_nested_too_deep_is_a_400(rig_config, short_rig_log, tmp_path):
+    # both answered 500; the body is 10 kB, under the API's 64 kB limit, nested 5000 deep
+    import asyncio
+
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from monitor.service.http import build_app
+    from monitor.service.runtime import GearboxSpec, Service
+
+    service = Service([GearboxSpec(("scuffing-rig",), rig_config)], [parse_source(f"replay://{short_rig_log}?speed=0")],
+                      db_path=str(tmp_path / "s.db"), http=None, token="t0ken")  # fmt: skip
+    w = service.workers["scuffing-rig"]
+    w.start()
+    assert w.ready.wait(120)
+    url = "/api/gearboxes/scuffing-rig/alarms/rms_high/shelve"
+
+    async def post(data: bytes, content_type: str) -> tuple[int, str]:
+        app, _ = build_app(service)
+        async with TestClient(TestServer(app, host="127.0.0.1")) as client:
+            r = await client.post(url, data=data, headers={"Authorization": "Bearer t0ken", "Content-Type": content_type})
+            doc = await r.json()
+            return r.status, doc.get("error", "") if isinstance(doc, dict) else ""
+
+    try:
+        assert asyncio.run(post(b'{"duration_s": 60}', "application/json; charset=klingon"))[0] in (200, 409)
+        assert asyncio.run(post(b'{"duration_s": 60', "application/json; charset=klingon")) == (
+            400, "the request body is not JSON (UTF-8)")  # fmt: skip
+        assert asyncio.run(post(b"[" * 5000 + b"]" * 5000, "application/json")) == (400, "the request body nests too deep")
+    finally:
+        w.stop()
+        w.wait(30)

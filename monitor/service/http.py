@@ -127,10 +127,13 @@ class Api:
     async def _body(self, request: web.Request) -> dict[str, Any]:
         if not request.can_read_body:
             return {}
-        try:
-            body = await request.json()
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            raise web.HTTPBadRequest(reason="the request body is not JSON") from None
+        raw = await request.read()
+        try:  # JSON is UTF-8 (RFC 8259), whatever charset the request declares ("klingon" was a 500)
+            body = json.loads(raw.decode("utf-8"))
+        except (ValueError, UnicodeDecodeError):
+            raise web.HTTPBadRequest(reason="the request body is not JSON (UTF-8)") from None
+        except RecursionError:  # nesting deeper than the parser goes: a 500 before
+            raise web.HTTPBadRequest(reason="the request body nests too deep") from None
         if not isinstance(body, dict):
             raise web.HTTPBadRequest(reason="the request body must be a JSON object")
         return body
