@@ -11,11 +11,17 @@ import pytest
 from monitor.cli import main
 
 
+def stored(log, tmp_path, capsys):
+    """`log` analyzed into a new store (its alarms' states and events), the output swallowed."""
+    db = tmp_path / "a.db"
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    return db
+
+
 def test_a_mistyped_alarm_is_a_usage_error_with_the_name_it_meant(short_rig_log, tmp_path, capsys):
     # `alarms ack rms_hgh` exited 1 (the work failed) with no did-you-mean; DESIGN: usage errors are 2
-    db = tmp_path / "a.db"
-    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
-    capsys.readouterr()
+    db = stored(short_rig_log, tmp_path, capsys)
     assert main(["alarms", "ack", "rms_hgh", "--db", str(db)]) == 2
     err = capsys.readouterr().err
     assert "no stored alarm 'rms_hgh' (did you mean 'rms_high'?)" in err
@@ -26,9 +32,7 @@ def test_a_mistyped_alarm_is_a_usage_error_with_the_name_it_meant(short_rig_log,
 def test_alarm_times_read_as_iso_8601_utc(short_rig_log, tmp_path, capsys):
     # `alarms show` printed "1739404824.000 s"; the simulated log starts at 2025-02-13T00:00:00Z
     # (monitor.offline.simulate's epoch, 1739404800 s), its first window ends 1 s later
-    db = tmp_path / "a.db"
-    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
-    capsys.readouterr()
+    db = stored(short_rig_log, tmp_path, capsys)
     assert main(["alarms", "show", "rms_high", "--db", str(db)]) == 0
     out = capsys.readouterr().out
     assert "2025-02-13T00:00:01.000Z  suppress" in out and " s  " not in out
@@ -203,9 +207,7 @@ def test_a_duration_the_engine_cannot_represent_is_refused_by_config_check(tmp_p
 
 
 def test_a_shelf_longer_than_the_engine_represents_is_a_usage_error(short_rig_log, tmp_path, capsys):
-    db = tmp_path / "a.db"
-    assert main(["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
-    capsys.readouterr()
+    db = stored(short_rig_log, tmp_path, capsys)
     with pytest.raises(SystemExit) as exc:
         main(["alarms", "shelve", "rms_high", "--db", str(db), "--for-s", "1e300"])
     assert exc.value.code == 2 and "--for-s: must be at most 1e+09 s (got 1e300)" in capsys.readouterr().err
