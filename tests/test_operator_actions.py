@@ -135,3 +135,25 @@ def test_a_dead_worker_makes_health_503_and_takes_no_more_items(rig_config, epis
     assert doc["gearboxes"]["scuffing-rig"]["error"] == "RuntimeError: the pipeline stopped"
     w.stop()
     w.wait(30)
+
+
+def test_a_rule_removed_by_a_reload_leaves_the_state_table_and_keeps_its_events(rig_config, episode_log, tmp_path):
+    # issue 34: "a removed rule stays in alarm_states" after a live reload
+    import dataclasses
+
+    db = tmp_path / "s.db"
+    w = _worker(rig_config, db, episode_log)
+    store = open_store(str(db))
+    try:
+        assert "kurtosis_high" in {s["alarm"] for s in store.alarm_states("scuffing-rig")}
+        before = [e.kind for e in store.events("scuffing-rig", "kurtosis_high")]
+        fewer = dataclasses.replace(rig_config, alarms={k: v for k, v in rig_config.alarms.items() if k != "kurtosis_high"})
+        w.reload(fewer)
+        w.stop()
+        w.wait(30)
+        states = {s["alarm"] for s in store.alarm_states("scuffing-rig")}
+        assert states == set(rig_config.alarms) - {"kurtosis_high"}
+        assert before and [e.kind for e in store.events("scuffing-rig", "kurtosis_high")] == before
+        assert "kurtosis_high" not in (store.engine_state("scuffing-rig") or {})["rules"]
+    finally:
+        store.close()

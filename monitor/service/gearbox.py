@@ -233,11 +233,17 @@ class GearboxWorker:
         return result
 
     def reload(self, config: GearboxConfig) -> None:
-        """Use `config`'s alarm rules from now on (states of rules kept by name continue)."""
+        """Use `config`'s alarm rules from now on (states of rules kept by name continue; a rule
+        no longer in `config` is dropped from the store's alarm states)."""
 
         def run() -> None:
+            removed = sorted(set(self.engine.rules) - set(config.alarms))
             self.core.reload(config)
             self.config = config
+            if removed:  # a removed rule leaves the state table (its events stay: the audit trail)
+                self.store.drop_alarms(self.id, removed)
+                self._commit([], [])
+                log.info("alarm rules removed", extra={"gearbox": self.id, "alarms": removed})
             with self.lock:
                 self._states = self.engine.states()
 

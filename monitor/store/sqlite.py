@@ -178,6 +178,8 @@ class AlarmStore(Protocol):
 
     def trim_outbox(self, max_messages: int, gearboxes: Sequence[str] | None = None) -> int: ...
 
+    def drop_alarms(self, gearbox: str, alarms: Iterable[str]) -> int: ...
+
     def close(self) -> None: ...
 
 
@@ -422,6 +424,22 @@ class SqliteStore:
         with self._write() as db:
             cur = db.execute(sql, (*args, excess))
         return int(cur.rowcount)
+
+    def drop_alarms(self, gearbox: str, alarms: Iterable[str]) -> int:
+        """Forget the states and learned baselines of `alarms` (rules a reload removed); their
+        events stay, the audit trail. Returns how many alarm states were removed."""
+        names = [(gearbox, a) for a in alarms]
+        if not names:
+            return 0
+        p = self._sql.p
+        with self._write() as db:
+            before = self._count_states(db, gearbox)
+            db.executemany(f"DELETE FROM alarm_states WHERE gearbox = {p} AND alarm = {p}", names)
+            db.executemany(f"DELETE FROM baselines WHERE gearbox = {p} AND alarm = {p}", names)
+            return before - self._count_states(db, gearbox)
+
+    def _count_states(self, db: Any, gearbox: str) -> int:
+        return int(db.execute(f"SELECT count(*) FROM alarm_states WHERE gearbox = {self._sql.p}", (gearbox,)).fetchone()[0])
 
     # -- reading ----------------------------------------------------------------------------
 
