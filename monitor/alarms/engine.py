@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .kernel import condition_levels, new_state
-from .rules import MAX_DURATION_S, AlarmRule, direction_name, severity_name
+from .rules import AlarmRule, check_shelf_s, direction_name, severity_name
 from .states import AlarmStatus, Transition
 
 __all__ = ["FLOOD_END", "FLOOD_START", "FLOOD_WINDOW_S", "AlarmEngine", "AlarmEvent", "AlarmInputs"]
@@ -302,8 +302,7 @@ class AlarmEngine:
 
     def shelve(self, alarm: str, time_ns: int, duration_s: float | None, note: str = "") -> list[AlarmEvent]:
         """Shelve for `duration_s` of frame time (None: until unshelved)."""
-        if duration_s is not None and not 0 < duration_s <= MAX_DURATION_S:
-            raise ValueError(f"a shelf of {duration_s:g} s: it must be > 0 and at most {MAX_DURATION_S:g} s")
+        check_shelf_s(duration_s)
         until = None if duration_s is None else int(time_ns + round(duration_s * _NS))
         return self._act(alarm, time_ns, self._state(alarm).status.shelve(until), note)
 

@@ -102,10 +102,9 @@ MEASURES: dict[str, type[Value] | type[Rate]] = {"value": Value, "rate": Rate}
 def parse_measure(keys: Mapping[str, Any]) -> Measure:
     """The measure a rule's keys name (``measure``, default ``value``) with its own keys."""
     kind = keys.get("measure", "value")
-    try:
-        return MEASURES[kind].parse(keys)
-    except KeyError:
-        raise ValueError(f"measure {kind!r}: one of {', '.join(MEASURES)}") from None
+    if kind not in MEASURES:
+        raise ValueError(f"measure {kind!r}: one of {', '.join(MEASURES)}")
+    return MEASURES[kind].parse(keys)
 
 
 @dataclass(frozen=True, slots=True)

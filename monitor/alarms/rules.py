@@ -25,6 +25,7 @@ __all__ = [
     "AlarmRule",
     "Limits",
     "OperatingClass",
+    "check_shelf_s",
     "direction_name",
     "severity_name",
 ]
@@ -42,6 +43,13 @@ MAX_DURATION_S = 1e9
 """The longest delay, window, start-up or shelf the engine represents, in seconds (31.7 years):
 frame times are int64 nanoseconds since 1970 (at most 9.22e18, the year 2262), so a duration added
 to today's time overflows past about 7e9 s. The config's keys and the shelve actions hold to it."""
+
+
+def check_shelf_s(duration_s: float | None) -> None:
+    """A shelf's length in seconds (None: until unshelved): ValueError unless > 0 and at most
+    :data:`MAX_DURATION_S`."""
+    if duration_s is not None and not 0 < duration_s <= MAX_DURATION_S:
+        raise ValueError(f"a shelf of {duration_s:g} s: it must be > 0 and at most {MAX_DURATION_S:g} s")
 
 
 def severity_name(level: int) -> str:

@@ -16,7 +16,11 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
-__all__ = ["AlarmState", "AlarmStatus", "Transition"]
+__all__ = ["OPERATOR_ACTIONS", "AlarmState", "AlarmStatus", "Transition"]
+
+OPERATOR_ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service")
+"""The stimuli an operator gives an alarm (each an :class:`AlarmStatus` method of that name); the
+events they make have the same kinds."""
 
 
 class AlarmState(StrEnum):

@@ -34,17 +34,22 @@ class Batch:
 
 
 class Sink(Protocol):
-    """An output of the service's gearbox worker (module docstring)."""
+    """An output of the service's gearbox worker (module docstring). A sink that subclasses this
+    inherits a no-op for each step it has nothing to do in."""
 
     def item(self, item: Any) -> None:
         """Each raw item as the worker reads it (a recording keeps them; most sinks ignore them)."""
+        return None
 
     def outbox(self, batch: Batch) -> list[tuple[OutboxMessage, AlarmEvent | None]]:
         """Messages to queue in the store with the batch, each with the event it reports (None: a
         state or value update, queued whenever the batch is)."""
-        ...
+        return []
 
     def written(self, batch: Batch) -> None:
         """The batch is stored."""
+        return None
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """The worker stops."""
+        return None

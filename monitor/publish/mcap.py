@@ -29,12 +29,10 @@ import numpy as np
 
 from ..core.frames import frame_id
 from ..store.sqlite import finite_or_none
+from .batch import Batch, Sink
 
 if TYPE_CHECKING:
-    from ..alarms.engine import AlarmEvent
     from ..config import GearboxConfig
-    from ..store.sqlite import OutboxMessage
-    from .batch import Batch
 
 __all__ = ["McapRecording", "ResultsMcap"]
 
@@ -158,7 +156,7 @@ class ResultsMcap:
         self.writer.abort()
 
 
-class McapRecording:
+class McapRecording(Sink):
     """``serve --record DIR`` as a sink (:class:`~monitor.publish.sinks.Sink`): the raw items and
     each stored batch's frames, limits and events, into ``GEARBOX-YYYYmmddTHHMMSSZ.mcap`` in `folder`
     (``-2``, ``-3`` ... when taken): a new file per run, so a restart never overwrites what the
@@ -182,9 +180,6 @@ class McapRecording:
 
     def item(self, item: Any) -> None:
         self.file.item(item)
-
-    def outbox(self, batch: Batch) -> list[tuple[OutboxMessage, AlarmEvent | None]]:
-        return []
 
     def written(self, batch: Batch) -> None:
         """The batch's frames, the rules' limits at them and the events."""

@@ -29,11 +29,11 @@ from urllib.parse import urlsplit
 
 from ..store.backends import open_store
 from ..store.sqlite import OutboxMessage, event_id, finite_or_none
+from .batch import Batch, Sink
 
 if TYPE_CHECKING:
     from ..alarms.engine import AlarmEvent
     from ..config import GearboxConfig
-    from .batch import Batch
 
 __all__ = ["MqttPublisher", "MqttTopics", "parse_mqtt_uri", "topic_prefix"]
 
@@ -49,7 +49,7 @@ def topic_prefix(gearbox: str, root: str = "gearwatch") -> str:
     return f"{root}/{safe}"
 
 
-class MqttTopics:
+class MqttTopics(Sink):
     """The broker's topics of one gearbox (module docstring), as a sink
     (:class:`~monitor.publish.sinks.Sink`): each batch's messages go to the store's outbox with the
     batch, and :class:`MqttPublisher` delivers them."""
@@ -58,15 +58,6 @@ class MqttTopics:
         self.id = config.id
         self.prefix = topic_prefix(config.id, root)
         self._channels = [s.name for s in config.sensors_of("accelerometer")]
-
-    def item(self, item: Any) -> None:
-        pass
-
-    def written(self, batch: Batch) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
     def outbox(self, batch: Batch) -> list[tuple[OutboxMessage, AlarmEvent | None]]:
         out: list[tuple[OutboxMessage, AlarmEvent | None]] = []

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..alarms.engine import AlarmEngine, AlarmEvent
+from ..alarms.states import OPERATOR_ACTIONS
 from ..config import GearboxConfig
 from ..core.gearbox import GearboxCore, Step
 from ..core.pipeline import Pipeline
@@ -53,7 +54,7 @@ __all__ = ["ACTIONS", "GearboxWorker", "LiveState"]
 
 log = logging.getLogger("gearwatch.serve")
 
-ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service")
+ACTIONS = OPERATOR_ACTIONS
 END = object()  # the source has ended
 TREND_POINTS = 7200  # an hour of 0.5 s hops
 

@@ -59,6 +59,15 @@ _OPTIONS = {"replay": ("speed",), "follow": ("idle_s",)}
 _CAN_INTEGERS = ("bitrate", "data_bitrate")
 
 
+def _finite(text: str) -> float | None:
+    """`text` as a finite number, or None."""
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
 def parse_source(uri: str) -> SourceSpec:
     """``--source``'s URI as a :class:`SourceSpec` (module docstring), or a :class:`SourceError`."""
     parts = urlsplit(uri)
@@ -82,19 +91,14 @@ def parse_source(uri: str) -> SourceSpec:
     if not path:
         raise SourceError(f"--source {uri!r}: no file named (for example {parts.scheme}://run.mcap)")
     if parts.scheme == "replay":
-        speed = options.get("speed", "1")
-        try:
-            ok = math.isfinite(float(speed)) and float(speed) >= 0  # inf shed every item: 0 is as fast as possible
-        except ValueError:
-            ok = False
-        if not ok:
-            raise SourceError(f"--source {uri!r}: speed={speed!r} must be a finite number >= 0 (0: as fast as possible)")
+        speed = _finite(options.get("speed", "1"))  # inf shed every item: 0 is as fast as possible
+        if speed is None or speed < 0:
+            raise SourceError(
+                f"--source {uri!r}: speed={options['speed']!r} must be a finite number >= 0 (0: as fast as possible)"
+            )
     if parts.scheme == "follow" and "idle_s" in options:
-        try:
-            idle_ok = math.isfinite(float(options["idle_s"])) and float(options["idle_s"]) > 0
-        except ValueError:
-            idle_ok = False
-        if not idle_ok:
+        idle = _finite(options["idle_s"])
+        if idle is None or idle <= 0:
             raise SourceError(f"--source {uri!r}: idle_s={options['idle_s']!r} must be a number of seconds > 0")
     if parts.scheme == "follow" and not path.endswith(".mcap"):
         raise SourceError(f"--source {uri!r}: follow:// reads a growing MCAP file (.mcap)")

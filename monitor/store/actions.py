@@ -14,14 +14,14 @@ import difflib
 from typing import Any
 
 from ..alarms.engine import AlarmEvent
-from ..alarms.rules import MAX_DURATION_S, direction_name, severity_name
-from ..alarms.states import AlarmStatus, Transition
+from ..alarms.rules import check_shelf_s, direction_name, severity_name
+from ..alarms.states import OPERATOR_ACTIONS, AlarmStatus, Transition
 from .errors import StoreError
 from .sqlite import AlarmStore
 
 __all__ = ["ACTIONS", "apply_action", "resolve_gearbox"]
 
-ACTIONS = ("acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service")
+ACTIONS = OPERATOR_ACTIONS
 _NS = 1_000_000_000
 
 
@@ -88,8 +88,7 @@ def apply_action(
     now = int(state.get("last_time_ns") or 0)
     step: Transition | None
     if action == "shelve":
-        if duration_s is not None and not 0 < duration_s <= MAX_DURATION_S:
-            raise ValueError(f"a shelf of {duration_s:g} s: it must be > 0 and at most {MAX_DURATION_S:g} s")
+        check_shelf_s(duration_s)
         step = status.shelve(None if duration_s is None else now + round(duration_s * _NS))
     else:
         step = getattr(status, action)()

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from ..alarms.engine import AlarmEvent
+from ..alarms.states import OPERATOR_ACTIONS
 from .errors import StoreError
 from .sql import SQLITE, Dialect
 
@@ -183,7 +184,7 @@ class AlarmStore(Protocol):
     def close(self) -> None: ...
 
 
-OPERATOR_KINDS = frozenset({"acknowledge", "shelve", "unshelve", "remove_from_service", "return_to_service"})
+OPERATOR_KINDS = frozenset(OPERATOR_ACTIONS)
 """The events an operator's action makes (the rest come from frames)."""
 
 
