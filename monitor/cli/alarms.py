@@ -77,9 +77,9 @@ def shelf_seconds(text: str) -> float:
 def _open(args: argparse.Namespace) -> Any:
     from pathlib import Path
 
-    from ..store.backends import open_store
+    from ..store.backends import is_database_url, open_store
 
-    if "://" not in args.db and not Path(args.db).is_file():  # a PostgreSQL URL is opened as it is
+    if not is_database_url(args.db) and not Path(args.db).is_file():  # a PostgreSQL URL is opened as it is
         raise UsageError(f"--db {args.db}: no such alarm store (analyze --db {args.db} writes one)")
     return open_store(args.db)
 

@@ -112,8 +112,8 @@ def run(args: argparse.Namespace) -> int:
         print_summary(res.summary)
         print_alarms(res.alarms)
         print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
-        if args.csv:
-            print(f"csv:      {res.parquet.with_suffix('.csv')}")
+        if res.csv is not None:
+            print(f"csv:      {res.csv}")
         if args.db:
             print(f"alarms:   {args.db}")
     if args.strict and damaged:

@@ -63,6 +63,7 @@ class AnalysisOutputs:
     report: Path
     unreadable: list[str] = field(default_factory=list)  # logs with nothing readable (the others analyzed)
     alarms: AlarmRun | None = None
+    csv: Path | None = None  # the feature table as CSV (run_analysis's `csv`)
 
     @property
     def summary_warnings(self) -> list[str]:
@@ -409,7 +410,15 @@ def _run(
 
     _publish(out, write)
     return AnalysisOutputs(
-        analyses, table, summary, out / names["features"], out / names["summary"], out / names["report"], unreadable, alarms
+        analyses,
+        table,
+        summary,
+        out / names["features"],
+        out / names["summary"],
+        out / names["report"],
+        unreadable,
+        alarms,
+        out / names["csv"] if csv else None,
     )
 
 
