@@ -11,7 +11,15 @@ from typing import Any
 
 import pytest
 
+from monitor.core.cache import user_cache_dir
+
 REPO = Path(__file__).resolve().parents[1]
+
+# One kernel cache for the tests in this process and the `gearwatch` subprocesses they start: numba
+# reads NUMBA_CACHE_DIR when first imported (by a test module, before any main() sets the CLI's
+# default), and without it it caches beside the sources -- a second place, so on a fresh machine
+# every kernel compiled twice (in-process and in the first subprocess). The CLI's own default.
+os.environ.setdefault("NUMBA_CACHE_DIR", str(user_cache_dir("numba", "NUMBA_CACHE_DIR")))
 TESTDATA = REPO.parent / "shared" / "testdata"
 
 
@@ -65,3 +73,28 @@ def short_rig_log(tmp_path_factory, rig_config):
     spec = RigRunSpec(speed_rpm=1200.0, torque_nm=20.0, oil_temp_start_c=40.0, oil_temp_end_c=80.0, duration_s=12.0)
     simulate_to_log(rig_config, spec, path)
     return path
+
+
+# The files that take longest, longest first (seconds of one worker, measured 2026-12-20 on the
+# 2-core machine). pytest-xdist's --dist loadfile hands out whole files; by default it orders them
+# by their number of tests, so the one-test quick-start file (70 s) went last and the other worker
+# sat idle for 72 s at the end. Longest first, the two workers finish within seconds of each other.
+LONGEST_FIRST = (
+    "test_quick_start.py",  # 68 s: two installs and three demo runs in a scratch venv
+    "test_distributed.py",  # 55 s: Dask clusters
+    "test_real_exports.py",  # 40 s
+    "test_cli.py",  # 36 s
+    "test_alarms_offline.py",  # 30 s
+    "test_first_hour.py",  # 30 s
+    "test_can_rig.py",  # 25 s
+)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False  # keep the order below (xdist's --no-loadscope-reorder)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order

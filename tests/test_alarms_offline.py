@@ -45,7 +45,7 @@ def logs(tmp_path_factory, rig_config):
 
 
 def _analyze(capsys, *args):
-    code = main(["analyze", *map(str, args), "--gearbox", "scuffing-rig", "--json"])
+    code = main(["analyze", *map(str, args), "--gearbox", "scuffing-rig", "--json", "--no-report"])  # alarms only
     return code, json.loads(capsys.readouterr().out)
 
 
@@ -96,7 +96,7 @@ def test_a_healthy_run_raises_no_alarm(logs, tmp_path, capsys):
 
 def test_fail_on_exits_3_on_a_raised_alarm_of_that_severity(logs, tmp_path):
     def run(*extra):
-        cmd = [sys.executable, "-m", "monitor.cli", "analyze", str(logs["fault"]), "--gearbox", "scuffing-rig"]
+        cmd = [sys.executable, "-m", "monitor.cli", "analyze", str(logs["fault"]), "--gearbox", "scuffing-rig", "--no-report"]
         return subprocess.run([*cmd, "--out", str(tmp_path / "o"), *extra], capture_output=True, text=True)
 
     r = run("--fail-on", "alert")

@@ -30,7 +30,7 @@ def _config(tmp_path: Path, edit) -> Path:
 
 
 def _events(capsys, log: Path, cfg: Path, out: Path) -> list[dict]:
-    assert main(["analyze", str(log), "--gearbox", str(cfg), "--out", str(out), "--json"]) == 0
+    assert main(["analyze", str(log), "--gearbox", str(cfg), "--out", str(out), "--json", "--no-report"]) == 0
     return json.loads(capsys.readouterr().out)["alarms"]["events"]
 
 
@@ -77,7 +77,7 @@ def test_an_iso_20816_zone_rule(tmp_path, capsys, rig_config):
     config = load_config(cfg_path)
     spec = rig_run_spec(config, speed_rpm=1200.0, torque_nm=20.0, duration_s=20.0)
     log = write_run(simulate_episode(config, spec, Episode(8.0, 14.0, 100.0), model="twin"), config, tmp_path / "z.mcap")
-    assert main(["analyze", str(log), "--gearbox", str(cfg_path), "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert main(["analyze", str(log), "--gearbox", str(cfg_path), "--out", str(tmp_path / "o"), "--json", "--no-report"]) == 0
     summary = json.loads(capsys.readouterr().out)
     events = [e for e in summary["alarms"]["events"] if e["alarm"] == "zone"]
     vel = summary["channels"]["accel_pinion"]["velocity_rms_mm_s_max"]

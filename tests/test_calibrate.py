@@ -69,7 +69,17 @@ def test_the_calibrated_overlay_makes_the_twin_agree_with_the_runs(healthy_runs,
         capsys.readouterr()
     devs = {}
     for name, extra in (("shipped", []), ("calibrated", ["--gearbox", str(overlay)])):
-        argv = ["analyze", str(logs[0]), "--gearbox", "scuffing-rig", *extra, "--out", str(folder / name), "--json"]
+        argv = [
+            "analyze",
+            str(logs[0]),
+            "--gearbox",
+            "scuffing-rig",
+            *extra,
+            "--out",
+            str(folder / name),
+            "--json",
+            "--no-report",
+        ]
         assert main(argv) == 0
         tw = json.loads(capsys.readouterr().out)["twin"]
         devs[name] = (tw["stiffness_dev_rel_final"], tw["stiffness_dev_sd_final"])

@@ -36,7 +36,7 @@ def three_logs(tmp_path_factory):
 
 
 def _analyze(log, out, capsys) -> tuple[pd.DataFrame, dict]:
-    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(out), "--json"]) == 0
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(out), "--json", "--no-report"]) == 0
     summary = json.loads(capsys.readouterr().out)
     return pd.read_parquet(out / "features.parquet"), summary
 

@@ -61,7 +61,7 @@ def test_the_typed_values_name_the_table_columns_the_frames_module_declares():
 
 
 def test_analyze_and_the_core_fed_block_by_block_cut_in_three_give_the_same_events_and_twin(episode_log, rig_config, tmp_path):
-    out = run_analysis([str(episode_log)], rig_config, tmp_path / "out", progress=False)
+    out = run_analysis([str(episode_log)], rig_config, tmp_path / "out", progress=False, report=False)
     assert out.alarms is not None
     whole = [e.to_dict() for e in out.alarms.events]
     # the episode raises the RMS alarm (and clears it): the comparison is over real events
@@ -104,7 +104,7 @@ def test_overlapping_logs_are_refused_with_both_names_and_the_span_and_nothing_i
     # ran the twin on a quarter of them, without a word
     logs = _two_logs(tmp_path, rig_config, second_start_s=5.0)  # 8 s runs, the second from 5 s: 3 s in common
     with pytest.raises(OverlappingLogsError) as info:
-        run_analysis(logs, rig_config, tmp_path / "out", progress=False)
+        run_analysis(logs, rig_config, tmp_path / "out", progress=False, report=False)
     text = str(info.value)
     assert "run-0.mcap" in text and "run-1.mcap" in text and "logs overlap in time" in text
     # the windows of run-0 end at 8 s; run-1's first starts at 5 s
@@ -117,8 +117,8 @@ def test_overlapping_logs_are_refused_with_both_names_and_the_span_and_nothing_i
 
 def test_logs_given_out_of_order_are_evaluated_in_time_order(rig_config, tmp_path):
     logs = _two_logs(tmp_path, rig_config, second_start_s=20.0)
-    a = run_analysis(logs, rig_config, tmp_path / "in-order", progress=False)
-    b = run_analysis(logs[::-1], rig_config, tmp_path / "reversed", progress=False)
+    a = run_analysis(logs, rig_config, tmp_path / "in-order", progress=False, report=False)
+    b = run_analysis(logs[::-1], rig_config, tmp_path / "reversed", progress=False, report=False)
     assert a.alarms is not None and b.alarms is not None
     assert [e.to_dict() for e in a.alarms.events] == [e.to_dict() for e in b.alarms.events]
     assert a.summary["twin"]["frames"] == b.summary["twin"]["frames"] == len(a.table) == 30  # 15 windows each
@@ -172,7 +172,9 @@ def test_plain_array_files_without_a_clock_follow_one_another_in_the_command_lin
     (tmp_path / "rig.toml").write_text(GEAR_RIG)
     from monitor.config import load_config
 
-    out = run_analysis(logs, load_config(tmp_path / "rig.toml"), tmp_path / "out", constant_speed_rpm=1200.0, progress=False)
+    out = run_analysis(
+        logs, load_config(tmp_path / "rig.toml"), tmp_path / "out", constant_speed_rpm=1200.0, progress=False, report=False
+    )
     t = out.table
     spans = {log: (int(g["start_ns"].min()), int(g["end_ns"].max()), len(g)) for log, g in t.groupby("log")}
     assert spans["a.npy"][0] == 0

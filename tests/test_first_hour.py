@@ -14,7 +14,10 @@ from monitor.cli import main
 def stored(log, tmp_path, capsys):
     """`log` analyzed into a new store (its alarms' states and events), the output swallowed."""
     db = tmp_path / "a.db"
-    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o")]) == 0
+    assert (
+        main(["analyze", str(log), "--gearbox", "scuffing-rig", "--db", str(db), "--out", str(tmp_path / "o"), "--no-report"])
+        == 0
+    )
     capsys.readouterr()
     return db
 
@@ -40,7 +43,7 @@ def test_alarm_times_read_as_iso_8601_utc(short_rig_log, tmp_path, capsys):
 
 def test_analyzing_the_same_log_into_the_same_store_says_nothing_new_was_evaluated(short_rig_log, tmp_path, capsys):
     db = tmp_path / "a.db"
-    args = ["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db)]
+    args = ["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--db", str(db), "--no-report"]
     assert main([*args, "--out", str(tmp_path / "o1")]) == 0
     first = capsys.readouterr().out
     assert "nothing new evaluated" not in first
@@ -107,6 +110,25 @@ def test_csv_beside_the_parquet_holds_the_same_table(short_rig_log, tmp_path, ca
     parquet, csv = pd.read_parquet(out / "features.parquet"), pd.read_csv(out / "features.csv")
     assert list(csv.columns) == list(parquet.columns) and len(csv) == len(parquet) == 23
     pd.testing.assert_series_equal(csv["accel_pinion.rms"], parquet["accel_pinion.rms"], check_exact=False, rtol=1e-15)
+
+
+def test_no_report_writes_the_same_tables_and_summary_and_no_report(short_rig_log, tmp_path, capsys):
+    # a batch run or a --fail-on gate needs the tables and the exit code; the report's figures were
+    # 80 % of a short log's analyze time (2.9 of 3.6 s for a 2 s demo log, measured)
+    import pandas as pd
+
+    args = ["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--json"]
+    assert main([*args, "--out", str(tmp_path / "full")]) == 0
+    full = json.loads(capsys.readouterr().out)
+    assert main([*args, "--out", str(tmp_path / "bare"), "--no-report"]) == 0
+    bare = json.loads(capsys.readouterr().out)
+    assert sorted(p.name for p in (tmp_path / "bare").iterdir()) == ["features.parquet", "summary.json"]
+    assert "report" not in bare["outputs"] and full["outputs"]["report"] == str(tmp_path / "full" / "report.html")
+    assert {k: v for k, v in bare.items() if k != "outputs"} == {k: v for k, v in full.items() if k != "outputs"}
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "bare" / "features.parquet"),
+                                  pd.read_parquet(tmp_path / "full" / "features.parquet"))  # fmt: skip
+    assert main([*args[:-1], "--out", str(tmp_path / "text"), "--no-report"]) == 0
+    assert "report:   none (--no-report)" in capsys.readouterr().out
 
 
 def test_simulate_outside_the_configs_envelope_warns(tmp_path, capsys):

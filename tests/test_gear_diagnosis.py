@@ -208,7 +208,7 @@ def _analyze(tmp_path, capsys, log, *baseline):
 
     (tmp_path / "rig.toml").write_text(GEAR_RIG)
     args = ["analyze", str(log), "--gearbox", str(tmp_path / "rig.toml"), "--speed-rpm", "1200", "--out",
-            str(tmp_path / "o"), "--json"]  # fmt: skip
+            str(tmp_path / "o"), "--json", "--no-report"]  # fmt: skip
     if baseline:
         args += ["--baseline", *map(str, baseline)]
     assert main(args) == 0

@@ -53,7 +53,7 @@ def test_analyze_reads_a_comma_overlay_as_a_repeated_one(short_rig_log, tmp_path
     for gearbox in (["scuffing-rig"], ["scuffing-rig", str(overlay)], [f"scuffing-rig,{overlay}"]):
         out = tmp_path / f"out{len(raised)}"
         flags = [x for g in gearbox for x in ("--gearbox", g)]
-        assert main(["analyze", str(short_rig_log), *flags, "--out", str(out), "--json"]) == 0
+        assert main(["analyze", str(short_rig_log), *flags, "--out", str(out), "--json", "--no-report"]) == 0
         doc = json.loads(capsys.readouterr().out)
         raised.append([(e["alarm"], e["time_ns"]) for e in doc["alarms"]["events"] if e["kind"] == "raise"])
     assert raised[0] == [] and raised[1] and raised[1] == raised[2]

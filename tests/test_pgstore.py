@@ -64,13 +64,13 @@ def test_analyze_into_postgres_matches_sqlite(pg, short_rig_log, rig_config, tmp
     from monitor.store.backends import open_store
 
     url = _fresh(pg, "analysis")
-    run_analysis([str(short_rig_log)], rig_config, tmp_path / "pg", progress=False, db=url)
-    run_analysis([str(short_rig_log)], rig_config, tmp_path / "lite", progress=False, db=tmp_path / "s.sqlite")
+    run_analysis([str(short_rig_log)], rig_config, tmp_path / "pg", progress=False, db=url, report=False)
+    run_analysis([str(short_rig_log)], rig_config, tmp_path / "lite", progress=False, db=tmp_path / "s.sqlite", report=False)
     with open_store(url) as p, open_store(tmp_path / "s.sqlite") as s:
         assert p.events() == s.events() and p.alarm_states() == s.alarm_states()
         assert p.frame_count() == s.frame_count() == 23
         # analyzing the same log again raises nothing twice (the engine's stored time, the event ids)
-        run_analysis([str(short_rig_log)], rig_config, tmp_path / "pg2", progress=False, db=url)
+        run_analysis([str(short_rig_log)], rig_config, tmp_path / "pg2", progress=False, db=url, report=False)
         assert p.events() == s.events()
 
 
@@ -89,7 +89,7 @@ def test_two_services_on_one_database_with_a_kill_9(pg, tmp_path):
         spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 110.0), duration_s=30.0,
                             seed=1 if cell == "cell-1" else 2)  # fmt: skip
         simulate_to_log(cfg, spec, logs[cell], model="twin", episode=Episode(8.0, 30.0, 100.0))
-        out = run_analysis([str(logs[cell])], cfg, tmp_path / f"ref-{cell}", progress=False)
+        out = run_analysis([str(logs[cell])], cfg, tmp_path / f"ref-{cell}", progress=False, report=False)
         reference[cell] = [(e.alarm, e.kind, e.time_ns) for e in out.alarms.events]
 
     def args(cell):

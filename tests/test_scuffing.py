@@ -140,7 +140,10 @@ def low_stage_rig(tmp_path_factory):
 
 def test_a_run_past_the_scuffing_limit_is_flagged_within_one_window_of_the_crossing(low_stage_rig, tmp_path, capsys):
     cfg_path, cfg, logs = low_stage_rig
-    assert main(["analyze", str(logs[100.0]), "--gearbox", str(cfg_path), "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert (
+        main(["analyze", str(logs[100.0]), "--gearbox", str(cfg_path), "--out", str(tmp_path / "o"), "--json", "--no-report"])
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     # the crossing from the run's own inputs: the oil ramps linearly 60 -> 110 degC over 40 s, and S_B
     # at 100 N*m, 1200 rpm falls below 1 where theta_oil passes theta_S - (theta_B - theta_oil)
@@ -166,7 +169,9 @@ def test_a_run_past_the_scuffing_limit_is_flagged_within_one_window_of_the_cross
 
 def test_a_healthy_run_at_the_same_speed_is_never_flagged(low_stage_rig, tmp_path, capsys):
     cfg_path, _, logs = low_stage_rig
-    assert main(["analyze", str(logs[20.0]), "--gearbox", str(cfg_path), "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert (
+        main(["analyze", str(logs[20.0]), "--gearbox", str(cfg_path), "--out", str(tmp_path / "o"), "--json", "--no-report"]) == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     sc = summary["scuffing"]
     assert sc["rated"] and sc["windows_by_risk"]["critical"] == 0 and sc["windows_by_risk"]["high"] == 0

@@ -53,7 +53,7 @@ def _reference_events(episode, tmp_path):
 
     log, overlay = episode
     cfg = load_config(builtin_configs()[GEARBOX], [overlay])
-    out = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False)
+    out = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False, report=False)
     return [(e.alarm, e.kind, e.time_ns) for e in out.alarms.events]
 
 
@@ -288,7 +288,7 @@ def test_serve_on_a_python_can_bus_gives_the_frames_of_the_logged_run(tmp_path):
     cfg = load_config(builtin_configs()[GEARBOX])
     log = tmp_path / "run.blf"
     simulate_to_log(cfg, rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=60.0, duration_s=6.0), log, model="signal")
-    reference = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False).table
+    reference = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False, report=False).table
     service = Service([GearboxSpec((GEARBOX,), cfg)], [parse_source("can://virtual/gearwatch-test-bus")],
                       db_path=str(tmp_path / "s.sqlite"), http=None)  # fmt: skip
     thread = _run_in_thread(service)

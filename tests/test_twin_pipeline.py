@@ -57,7 +57,7 @@ def test_every_frame_goes_through_the_filter_and_finds_what_the_simulation_holds
 
 def test_the_filter_state_is_in_the_summary_for_a_restart(analyzed, capsys):
     folder, log, rig = analyzed
-    assert main(["analyze", str(log), "--gearbox", str(rig), "--out", str(folder / "o2"), "--json"]) == 0
+    assert main(["analyze", str(log), "--gearbox", str(rig), "--out", str(folder / "o2"), "--json", "--no-report"]) == 0
     twin = json.loads(capsys.readouterr().out)["twin"]
     state = twin["state"]
     assert len(state["x"]) == 3 and len(state["P"]) == 3 and state["updates"] == twin["frames"]

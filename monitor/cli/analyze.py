@@ -66,6 +66,9 @@ def register(sub: Any) -> None:
                        help="read the logs on a local Dask cluster of N worker processes (one log per task)")  # fmt: skip
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="read the logs on a running Dask cluster")
     a.add_argument("--csv", action="store_true", help="also write the feature table as features.csv (for spreadsheets)")
+    a.add_argument("--no-report", dest="report", action="store_false",
+                   help="write no HTML report (its figures are most of a short log's time): for batch runs and "
+                        "--fail-on checks that need the tables and the exit code")  # fmt: skip
     a.add_argument("--json", action="store_true", help="print the summary as one JSON document on stdout")
     a.set_defaults(func=run, compiles=True)
 
@@ -94,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         baseline_logs=args.baseline,
         csv=args.csv,
+        report=args.report,
     )
     damaged = [a.path for a in res.analyses if a.quality.truncated]
     for why in res.unreadable:
@@ -111,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"analyzed {len(args.logs)} log(s), {len(res.table)} windows in {time.perf_counter() - t0:.1f} s")
         print_summary(res.summary)
         print_alarms(res.alarms)
-        print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}\nreport:   {res.report}")
+        print(f"\nfeatures: {res.parquet}\nsummary:  {res.summary_json}")
+        print(f"report:   {res.report}" if res.report is not None else "report:   none (--no-report)")
         if res.csv is not None:
             print(f"csv:      {res.csv}")
         if args.db:

@@ -60,7 +60,7 @@ class AnalysisOutputs:
     summary: dict[str, object]
     parquet: Path
     summary_json: Path
-    report: Path
+    report: Path | None  # None with run_analysis's report=False
     unreadable: list[str] = field(default_factory=list)  # logs with nothing readable (the others analyzed)
     alarms: AlarmRun | None = None
     csv: Path | None = None  # the feature table as CSV (run_analysis's `csv`)
@@ -202,9 +202,11 @@ def run_analysis(
     scheduler: str | None = None,
     baseline_logs: list[str] | None = None,
     csv: bool = False,
+    report: bool = True,
 ) -> AnalysisOutputs:
     """Analyze `logs` with `config`; write ``features.parquet``, ``summary.json``, ``report.html``
-    (and with `csv` the feature table as ``features.csv`` too, for spreadsheets) into `out_dir`
+    (and with `csv` the feature table as ``features.csv`` too, for spreadsheets; with `report`
+    False no report and none of its figures, which are most of a short log's time) into `out_dir`
     (all at the end, through a temporary folder).
 
     The config's alarm rules are evaluated over the windows of all logs in time order; with `db`
@@ -248,7 +250,7 @@ def run_analysis(
             if not analyses:
                 raise NothingToAnalyzeError("nothing to analyze:\n  " + "\n  ".join(failed))
         out_doc = _run(logs, config, out, options, show, constant_speed_rpm, db, results, analyses, failed, session,
-                       (analyze, baseline_doc), csv=csv)  # fmt: skip
+                       (analyze, baseline_doc), csv=csv, report=report)  # fmt: skip
     except BaseException:
         if results is not None:
             results.abort()
@@ -335,6 +337,7 @@ def _run(
     baseline: tuple[Callable[..., LogAnalysis], dict[str, Any]] = (analyze_log, {}),
     *,
     csv: bool = False,
+    report: bool = True,
 ) -> AnalysisOutputs:
     analyses = list(done) if done is not None else []
     sink = results.item if results is not None else None
@@ -356,7 +359,7 @@ def _run(
     # the figures: those of the indicators now, the twin's and the alarms' once they exist; on
     # --workers they are drawn on the cluster while this process goes on (monitor.offline.distributed)
     draw = session.submit if session is not None else _draw_here
-    figures = [(name, draw(fn, *args)) for name, fn, args in figure_jobs(config, analyses, table)]
+    figures = [(name, draw(fn, *args)) for name, fn, args in figure_jobs(config, analyses, table)] if report else []
     store = open_store(db) if db is not None else None
     try:
         saved = store.engine_state(config.id) if store is not None else None
@@ -372,8 +375,9 @@ def _run(
     table = table.assign(**scuffing) if scuffing else table
     twin = {k: v for k, v in values.items() if k in TWIN_COLUMNS and k not in scuffing}
     table = table.assign(**twin) if twin else table
-    name, fn, args = twin_figure_job(config, table)
-    figures.append((name, draw(fn, *args)))
+    if report:
+        name, fn, args = twin_figure_job(config, table)
+        figures.append((name, draw(fn, *args)))
     summary = summarize(config, analyses, table)
     summary["scuffing"] = scuffing_summary(config, table, None if scuffing else core.scuffing_why)
     summary["twin"] = twin_summary(core.twin, twin_steps, values, None if twin else core.twin_why)
@@ -385,9 +389,11 @@ def _run(
         if store is not None:
             store.close()
     summary["alarms"] = alarms.to_dict()
-    if alarms.states:
+    if report and alarms.states:
         figures.append(("alarm timeline", draw(alarm_timeline_png, alarms, int(table["start_ns"].min()))))
-    names = {"features": "features.parquet", "summary": "summary.json", "report": "report.html"}
+    names = {"features": "features.parquet", "summary": "summary.json"}
+    if report:
+        names["report"] = "report.html"
     if csv:
         names["csv"] = "features.csv"
     summary["outputs"] = {k: str(out / v) for k, v in names.items()}
@@ -406,7 +412,8 @@ def _run(
         plots = {name: png for name, png in ((name, got()) for name, got in figures) if png is not None}
         if session is not None:
             session.release()  # the cluster shuts down while the report is written
-        write_report(folder / names["report"], config, analyses, table, summary, alarms, plots)
+        if report:
+            write_report(folder / names["report"], config, analyses, table, summary, alarms, plots)
 
     _publish(out, write)
     return AnalysisOutputs(
@@ -415,7 +422,7 @@ def _run(
         summary,
         out / names["features"],
         out / names["summary"],
-        out / names["report"],
+        out / names["report"] if report else None,
         unreadable,
         alarms,
         out / names["csv"] if csv else None,
