@@ -5,6 +5,7 @@ assertion failed on main before the fix."""
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -253,3 +254,26 @@ def test_the_temperature_table_does_not_mix_torque_levels(tmp_path, capsys):
     assert len(heavy) == 1 and all(r["rms"] > 9.0 for r in heavy[0]["steps"])
     assert sum(c["windows"] for c in entry["by_torque"]) == doc["frames"]
     assert sum(r["windows"] for r in entry["steps"]) == next(c["windows"] for c in entry["by_torque"] if c["torque_nm"][0] < 25)
+
+
+def test_twin_response_names_its_excitation_and_what_the_rig_simulator_gives_there(tmp_path, capsys):
+    # issue 35: `twin response` said 7.41 m/s² RMS where a simulated rig log held 4.40, with nothing
+    # explaining it. The two run different excitations of the same 8-DOF pair: the loaded tooth
+    # contact (paper a's), and the rig simulator's smooth mesh (contact-ratio stiffness, 2 µm TE)
+    assert main(["twin", "response", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "33.75", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["pinion_torque_nm"] == pytest.approx(20.0)  # 33.75 N·m on the gear of the 16/27 pair
+    rig = doc["rig_simulator"]
+    assert doc["excitation"] == "the loaded tooth contact" and rig["excitation"].startswith("the smooth mesh")
+    assert doc["housing_accel_rms_m_s2"] > 1.5 * rig["housing_accel_rms_m_s2"]  # measured 7.41 against 4.05
+    # the claim checked on the other path: a simulated log at that point, oil at the thermal path's
+    # 20 °C set-up temperature (the reference stiffness), through the feature extractor; the sensor's
+    # 0.25 m/s² of white noise (RigRunSpec.noise_rms) adds in quadrature. Measured 4.090 against 4.057
+    log = tmp_path / "r.mcap"
+    sim = ["simulate", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20", "--oil-temp-c", "20:20"]
+    assert main([*sim, "--duration-s", "4", "--out", str(log)]) == 0
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o"), "--no-report", "--json"]) == 0
+    measured = json.loads(capsys.readouterr().out)["channels"]["accel_pinion"]["rms_mean"]
+    assert measured == pytest.approx(math.hypot(rig["housing_accel_rms_m_s2"], 0.25), rel=0.03)
+    assert main(["twin", "response", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "33.75"]) == 0
+    assert "the rig simulator (simulate --model twin) and the Kalman twin run the smooth mesh" in capsys.readouterr().out

@@ -225,7 +225,9 @@ def response(args: argparse.Namespace) -> int:
     config, model = _pair(args)
     study = response_study(model, speed_rpm=args.speed_rpm, periods=args.periods, steps_per_mesh=args.steps_per_mesh)
     report = {"gearbox": config.id, **_torques(args.torque_nm, model), **study.report}
+    report["excitation"] = f"the loaded tooth contact{f' with {args.te_um:g} µm of TE' if args.te_um else ''}"
     report["iso10300_kv"] = _iso_kv(config, args.torque_nm, [args.speed_rpm])[0]
+    report["rig_simulator"] = _rig_simulator_response(config, report["pinion_torque_nm"], args)
     if args.plot:
         write_png(args.plot, response_png(study, f"{config.id}: {args.speed_rpm:g} rpm, {args.torque_nm:g} N·m on the gear"))
     if args.json:
@@ -246,7 +248,30 @@ def response(args: argparse.Namespace) -> int:
     )
     iso = report["iso10300_kv"]
     print(f"  ISO 10300-1 Method B: K_v {iso['kv']:.3f} ({iso['sector']}, N = {iso['reference_speed_n']:.3f})")
+    rig = report["rig_simulator"]
+    print(
+        f"  excitation: {report['excitation']}; the rig simulator (simulate --model twin) and the Kalman twin run "
+        f"{rig['excitation']}: housing acceleration {rig['housing_accel_rms_m_s2']:.3f} m/s² RMS here"
+    )
     return 0
+
+
+def _rig_simulator_response(config: Any, pinion_torque_nm: float, args: argparse.Namespace) -> dict[str, Any]:
+    """The same operating point on the pair the rig simulator and the Kalman twin's response surface
+    run (:func:`twin.rig_twin.rig_pair`: the smooth mesh of contact-ratio stiffness with 2 µm of TE,
+    at the thermal path's reference stiffness): why `twin response` and a simulated log's RMS differ."""
+    from twin.rig_twin import rig_pair
+    from twin.studies import response_study
+
+    geometry, _, _, dynamics = config.twin_parts()
+    pair, _ = rig_pair(geometry, dynamics, pinion_torque_nm=pinion_torque_nm)
+    got = response_study(pair, speed_rpm=args.speed_rpm, periods=args.periods, steps_per_mesh=args.steps_per_mesh).report
+    return {
+        "excitation": "the smooth mesh (contact-ratio stiffness series, 2 µm of TE, the reference mesh stiffness)",
+        "housing_accel_rms_m_s2": got["housing_accel_rms_m_s2"],
+        "kv": got["kv"],
+        "dte_pp_um": got["dte_pp_um"],
+    }
 
 
 def _iso_kv(config: Any, gear_torque_nm: float, speeds: list[float]) -> list[dict[str, Any]]:
