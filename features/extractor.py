@@ -72,6 +72,10 @@ class ExtractorConfig:
     tach_channel : str or None
         A high-rate pulse channel on the measured shaft, `tach_pulses_per_rev` pulses per
         revolution, each a rising crossing of `tach_threshold` (in the channel's unit).
+    torque_channel : str or None
+        The slow channel holding the load torque (N*m), one of `scalar_channels`: NA4*, FM4* and the
+        residual's growth are judged against a baseline at the window's load (one per operating
+        class, :func:`features.gear.same_load`).
 
     The TSA follows the shaft's angle through the window: from the tach pulses, or from the speed
     channel's samples integrated (:func:`features.orders.shaft_phase`), so a run-up does not smear
@@ -90,12 +94,15 @@ class ExtractorConfig:
     tach_channel: str | None = None
     tach_pulses_per_rev: int = 1
     tach_threshold: float = 2.5
+    torque_channel: str | None = None
 
     def __post_init__(self) -> None:
         if not self.window_s > 0:
             raise FeaturesError(f"window_s={self.window_s} must be > 0")
         if not 0.0 <= self.overlap < 1.0:
             raise FeaturesError(f"overlap={self.overlap} must be in [0, 1)")
+        if self.torque_channel is not None and self.torque_channel not in self.scalar_channels:
+            raise FeaturesError(f"torque_channel={self.torque_channel!r} is not one of {self.scalar_channels}")
         if self.speed_channel is not None and self.speed_channel not in self.scalar_channels:
             raise FeaturesError(f"speed_channel={self.speed_channel!r} is not one of {self.scalar_channels}")
         if self.speed_source not in ("channel", "vibration", "tach"):
@@ -365,7 +372,7 @@ class StreamingExtractor:
         config: ExtractorConfig,
         *,
         keep_spectra: bool = False,
-        gear_baselines: Mapping[str, Mapping[str, GearBaseline]] | None = None,
+        gear_baselines: Mapping[str, Mapping[str, tuple[GearBaseline, ...]]] | None = None,
     ) -> None:
         self.config = config
         self.keep_spectra = keep_spectra
@@ -378,7 +385,7 @@ class StreamingExtractor:
         self._pending: dict[int, tuple[int, int, dict[str, _Pending]]] = {}
         self._ready: list[FeatureFrame] = []
         self.gaps: dict[str, int] = {}
-        # per channel; `gear_baselines` (channel -> shaft -> healthy state) holds NA4*/FM4* to healthy runs
+        # per channel; `gear_baselines` (channel -> shaft -> healthy state per load) holds NA4*/FM4* to healthy runs
         bases = gear_baselines or {}
         self._history: dict[str, WindowHistory] = {
             ch: WindowHistory(baselines=dict(bases.get(ch, {})), keep_views=keep_spectra) for ch in config.accel_channels
@@ -390,11 +397,15 @@ class StreamingExtractor:
         shaft, the one with the highest FM4 -- the report's diagnosis figures."""
         return {ch: (h.envelope_view, dict(h.tsa_views)) for ch, h in self._history.items() if h.envelope_view or h.tsa_views}
 
-    def gear_baselines(self) -> dict[str, dict[str, GearBaseline]]:
-        """What this run gives as a healthy baseline: per channel and shaft, the mean residual and
-        difference variances of all its TSA records (:meth:`features.gear.GearEnsemble.as_baseline`)."""
-        return {ch: {shaft: e.as_baseline() for shaft, e in h.ensembles.items() if e.records}
-                for ch, h in self._history.items()}  # fmt: skip
+    def gear_baselines(self) -> dict[str, dict[str, tuple[GearBaseline, ...]]]:
+        """What this run gives as a healthy baseline: per channel and shaft, one per load, the mean
+        residual and difference variances of its TSA records at that load
+        (:meth:`features.gear.GearEnsemble.as_baseline`)."""
+        out: dict[str, dict[str, tuple[GearBaseline, ...]]] = {}
+        for ch, h in self._history.items():
+            got = {shaft: tuple(e.as_baseline() for e in own if e.records) for shaft, own in h.ensembles.items()}
+            out[ch] = {shaft: b for shaft, b in got.items() if b}
+        return out
 
     # -- input -----------------------------------------------------------------------------
     def add_scalars(self, channel: str, time_ns: np.ndarray, values: np.ndarray) -> None:
@@ -614,7 +625,8 @@ def _finish_frame(
                 phase = _speed_phase(speed_series, p.start_ns, p.end_ns, p.n, p.rate_hz)
         hist = history.setdefault(ch, WindowHistory())
         hist.start_ns = p.start_ns  # the time a view this window replaces is stamped with
-        ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, hist, phase_rad=phase)
+        torque = operating.get(cfg.torque_channel, math.nan) if cfg.torque_channel is not None else math.nan
+        ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, hist, phase_rad=phase, torque_nm=torque)
     return FeatureFrame(index, start_ns, end_ns, ordered, operating)
 
 

@@ -35,6 +35,8 @@ from ._kernels import central_moments, even_moments, refined_line_hz, synchronou
 from .errors import FeaturesError
 
 __all__ = [
+    "LOAD_GAP_MIN_NM",
+    "LOAD_GAP_REL",
     "GearBaseline",
     "GearEnsemble",
     "GearSignals",
@@ -49,6 +51,7 @@ __all__ = [
     "na4",
     "refined_mesh_hz",
     "refined_mesh_hz_reference",
+    "same_load",
     "time_synchronous_average",
 ]
 
@@ -269,33 +272,70 @@ def energy_ratio(d: ArrayLike, y: ArrayLike) -> float:
     return math.sqrt(float(np.mean((dy - dy.mean()) ** 2))) / den if den > 0 else math.nan
 
 
+# Two loads are one operating class where they differ by at most this share of the larger and
+# LOAD_GAP_MIN_NM (the rule of monitor.offline.summary.torque_classes): the residual's energy rises
+# with the load far more than with wear, so a 100 N*m window judged against a 20 N*m baseline read as
+# "distributed wear" (issue 35)
+LOAD_GAP_REL, LOAD_GAP_MIN_NM = 0.15, 2.0
+
+
+def same_load(a_nm: float, b_nm: float) -> bool:
+    """Whether two mean torques are one operating class (NaN, no torque channel: one class).
+
+    >>> same_load(20.0, 21.5), same_load(20.0, 100.0), same_load(math.nan, math.nan), same_load(math.nan, 20.0)
+    (True, False, True, False)
+    """
+    if math.isnan(a_nm) or math.isnan(b_nm):
+        return math.isnan(a_nm) and math.isnan(b_nm)
+    return abs(a_nm - b_nm) <= max(LOAD_GAP_MIN_NM, LOAD_GAP_REL * max(abs(a_nm), abs(b_nm)))
+
+
 @dataclass(frozen=True, slots=True)
 class GearBaseline:
-    """A shaft's healthy state for NA4*, FM4* and the residual's growth: the mean residual and
-    difference-signal variances over the `records` TSA records of healthy runs (``analyze
-    --baseline``), held for every record of the runs judged against it."""
+    """A shaft's healthy state at one load for NA4*, FM4* and the residual's growth: the mean
+    residual and difference-signal variances over the `records` TSA records of healthy runs
+    (``analyze --baseline``) at the mean torque `torque_nm` (NaN without a torque channel), held for
+    every record at that load of the runs judged against it."""
 
     residual_var: float
     difference_var: float
     records: int
+    torque_nm: float = math.nan
 
     @staticmethod
     def pooled(parts: list[GearBaseline]) -> GearBaseline | None:
-        """The baseline of several runs: their variances weighted by their records (None: no records)."""
+        """The baseline of several runs at one load: their variances and torques weighted by their
+        records (None: no records)."""
         n = sum(p.records for p in parts)
         if n == 0:
             return None
         res = sum(p.residual_var * p.records for p in parts) / n
-        return GearBaseline(res, sum(p.difference_var * p.records for p in parts) / n, n)
+        torque = sum(p.torque_nm * p.records for p in parts) / n
+        return GearBaseline(res, sum(p.difference_var * p.records for p in parts) / n, n, torque)
+
+    @staticmethod
+    def pooled_by_load(parts: list[GearBaseline]) -> tuple[GearBaseline, ...]:
+        """The baselines of several runs, one per operating class (:func:`same_load`), lightest first."""
+        groups: list[list[GearBaseline]] = []
+        for p in sorted(parts, key=lambda b: (math.isnan(b.torque_nm), b.torque_nm)):
+            if groups and same_load(groups[-1][0].torque_nm, p.torque_nm):
+                groups[-1].append(p)
+            else:
+                groups.append([p])
+        return tuple(b for g in groups if (b := GearBaseline.pooled(g)) is not None)
 
 
 @dataclass(slots=True)
 class GearEnsemble:
-    """A run's history for NA4 and NB4 (mean variance over all records so far) and for NA4*/FM4*
-    (a baseline variance from the first `baseline_records` records, then held -- or, given
-    `baseline`, that of healthy runs from the start)."""
+    """A run's history at one load for NA4 and NB4 (mean variance over all records so far) and for
+    NA4*/FM4* (a baseline variance from the first `baseline_records` records, then held -- or, given
+    `baseline`, that of healthy runs from the start; with `unjudged`, healthy runs were given but
+    none at this load, and NA4*, FM4* and the residual's growth are NaN rather than judged against
+    another load). `torque_nm` is the load it was opened at (NaN: no torque channel)."""
 
     baseline_records: int = 10
+    torque_nm: float = math.nan
+    unjudged: bool = False
     records: int = 0
     sum_residual_var: float = 0.0
     sum_envelope_var: float = 0.0
@@ -307,7 +347,9 @@ class GearEnsemble:
     _base_diff: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        if self.baseline is not None:
+        if self.unjudged:
+            self.baseline_residual_var = self.baseline_difference_var = math.nan
+        elif self.baseline is not None:
             self.baseline_residual_var = self.baseline.residual_var
             self.baseline_difference_var = self.baseline.difference_var
 
@@ -317,7 +359,7 @@ class GearEnsemble:
         self.sum_residual_var += residual_var
         self.sum_envelope_var += envelope_var
         self.sum_difference_var += difference_var
-        if self.baseline is None and len(self._base_res) < self.baseline_records:
+        if self.baseline is None and not self.unjudged and len(self._base_res) < self.baseline_records:
             self._base_res.append(residual_var)
             self._base_diff.append(difference_var)
             self.baseline_residual_var = float(np.mean(self._base_res))
@@ -330,9 +372,9 @@ class GearEnsemble:
         )
 
     def as_baseline(self) -> GearBaseline:
-        """This run as a healthy baseline for others (its mean variances over all its records)."""
+        """This run at this load as a healthy baseline for others (its mean variances over all its records)."""
         n = max(self.records, 1)
-        return GearBaseline(self.sum_residual_var / n, self.sum_difference_var / n, self.records)
+        return GearBaseline(self.sum_residual_var / n, self.sum_difference_var / n, self.records, self.torque_nm)
 
 
 def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) -> dict[str, float]:
@@ -350,7 +392,7 @@ def gear_indicators(signals: GearSignals, ensemble: GearEnsemble | None = None) 
     mesh_sum = float(np.sum(signals.mesh_amplitudes))
 
     def ratio(num: float, den: float) -> float:
-        return num / den if den > 0 else math.nan
+        return num / den if den > 0 else math.nan  # a NaN baseline (unjudged) gives NaN too
 
     return {
         "tsa_rms": rms_tsa,

@@ -57,6 +57,7 @@ from .gear import (
     gear_indicators,
     gear_signals,
     refined_mesh_hz,
+    same_load,
     time_synchronous_average,
 )
 from .gear_diagnosis import SIDEBAND_DB, gear_verdict, sideband_evidence
@@ -132,21 +133,30 @@ class TsaView:
 
 @dataclass(slots=True)
 class WindowHistory:
-    """One channel's run history (NA4-type ensembles per shaft); with `keep_views`, the windows
-    that show the diagnosis best (the strongest bearing evidence, each shaft's highest FM4)."""
+    """One channel's run history (NA4-type ensembles per shaft, one per load: an operating class of
+    :func:`features.gear.same_load`); with `keep_views`, the windows that show the diagnosis best
+    (the strongest bearing evidence, each shaft's highest FM4)."""
 
-    ensembles: dict[str, GearEnsemble] = field(default_factory=dict)
-    baselines: dict[str, GearBaseline] = field(default_factory=dict)  # per shaft, from healthy runs
+    ensembles: dict[str, list[GearEnsemble]] = field(default_factory=dict)
+    # per shaft, from healthy runs: one per load (features.gear.GearBaseline.pooled_by_load)
+    baselines: dict[str, tuple[GearBaseline, ...]] = field(default_factory=dict)
     keep_views: bool = False
     start_ns: int = 0  # the window now computed (the caller's clock), for the views it keeps
     envelope_view: EnvelopeView | None = None
     tsa_views: dict[str, TsaView] = field(default_factory=dict)
 
-    def ensemble(self, shaft: str, baseline_records: int) -> GearEnsemble:
-        """The shaft's ensemble, made on first use (held to its baseline when there is one)."""
-        ens = self.ensembles.get(shaft)
-        if ens is None:
-            ens = self.ensembles[shaft] = GearEnsemble(baseline_records, baseline=self.baselines.get(shaft))
+    def ensemble(self, shaft: str, baseline_records: int, torque_nm: float = math.nan) -> GearEnsemble:
+        """The shaft's ensemble at the window's load, made on the first window at that load: held to
+        the healthy runs' baseline at that load where they were given, unjudged where they were
+        given but none is at that load, else learning its own from its first records."""
+        own = self.ensembles.setdefault(shaft, [])
+        for ens in own:
+            if same_load(ens.torque_nm, torque_nm):
+                return ens
+        healthy = self.baselines.get(shaft, ())
+        base = next((b for b in healthy if same_load(b.torque_nm, torque_nm)), None)
+        ens = GearEnsemble(baseline_records, torque_nm, unjudged=bool(healthy) and base is None, baseline=base)
+        own.append(ens)
         return ens
 
 
@@ -311,11 +321,12 @@ def speed_step(
     history: WindowHistory,
     *,
     phase_rad: np.ndarray | None = None,
+    torque_nm: float = math.nan,
 ) -> dict[str, float]:
     """The speed-dependent indicators of one window, given the measured shaft's mean speed (NaN:
     unknown, giving NaN values), in the order of :func:`indicator_names`. `phase_rad`, the measured
     shaft's angle at each sample, makes the TSA of both shafts follow it (else a uniform angle at
-    the mean speed)."""
+    the mean speed); `torque_nm`, the window's mean torque, picks the TSA baseline of its load."""
     out = dict(w.values)
     f_shaft = speed_rad_s / (2.0 * math.pi) if math.isfinite(speed_rad_s) and speed_rad_s > 0 else math.nan
     mesh_hz = s.measured_teeth * f_shaft if s.measured_teeth is not None else math.nan
@@ -328,7 +339,7 @@ def speed_step(
     if s.has("resonance") and s.resonance_band_hz is not None:
         _resonance_values(out, amp, df, mesh_hz, s)
     if s.has("tsa"):
-        _tsa_values(out, w, fs_hz, f_shaft, mesh_hz, s, history, phase_rad)
+        _tsa_values(out, w, fs_hz, f_shaft, mesh_hz, s, history, phase_rad, torque_nm)
     if s.has("cepstrum"):
         _cepstrum_values(out, amp, fs_hz, f_shaft, s)
     if s not in _CHECKED:
@@ -347,7 +358,7 @@ def _resonance_values(out: dict[str, float], amp: np.ndarray, df: float, mesh_hz
 
 def _tsa_values(
     out: dict[str, float], w: WindowSpectra, fs_hz: float, f_shaft: float, mesh_hz: float, s: FeatureSettings,
-    history: WindowHistory, phase_rad: np.ndarray | None,
+    history: WindowHistory, phase_rad: np.ndarray | None, torque_nm: float = math.nan,
 ) -> None:  # fmt: skip
     """Both shafts' TSA indicators and verdicts (the ``tsa`` group)."""
     amp, nan = w.amplitude, math.nan
@@ -370,7 +381,7 @@ def _tsa_values(
             except ValueError:
                 sig = None
             if sig is not None:
-                ens = history.ensemble(shaft, s.baseline_records)
+                ens = history.ensemble(shaft, s.baseline_records, torque_nm)
                 vals = dict(zip(names, gear_indicators(sig, ens).values(), strict=True))
                 kept = history.tsa_views.get(shaft)
                 fm4 = vals[f"{shaft}_fm4"]

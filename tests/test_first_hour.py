@@ -277,3 +277,28 @@ def test_twin_response_names_its_excitation_and_what_the_rig_simulator_gives_the
     assert measured == pytest.approx(math.hypot(rig["housing_accel_rms_m_s2"], 0.25), rel=0.03)
     assert main(["twin", "response", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "33.75"]) == 0
     assert "the rig simulator (simulate --model twin) and the Kalman twin run the smooth mesh" in capsys.readouterr().out
+
+
+def test_a_heavy_episode_is_not_read_as_wear_against_a_light_baseline(tmp_path, capsys):
+    # issue 35: a 100 N·m episode against a 20 N·m baseline read as "distributed wear" in 39 pinion
+    # and 27 gear windows, with --baseline too. Measured on main before the fix (this scenario,
+    # 40 s with a 10-30 s episode): 39 pinion / 18 gear windows against the baseline log
+    from monitor.config import builtin_configs, load_config
+    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
+
+    cfg = load_config(builtin_configs()["scuffing-rig"])
+    base, run = tmp_path / "base.mcap", tmp_path / "run.mcap"
+    simulate_to_log(cfg, rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 60.0), duration_s=10.0, seed=5),
+                    base, model="twin")  # fmt: skip
+    simulate_to_log(cfg, rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 60.0), duration_s=24.0, seed=6),
+                    run, model="twin", episode=Episode(8.0, 18.0, 100.0))  # fmt: skip
+    args = ["analyze", str(run), "--gearbox", "scuffing-rig", "--no-report", "--json"]
+    for extra in ([], ["--baseline", str(base)]):
+        assert main([*args, "--out", str(tmp_path / f"o{len(extra)}"), *extra]) == 0
+        gears = json.loads(capsys.readouterr().out)["channels"]["accel_pinion"]["gears"]
+        for shaft in ("pinion", "gear"):
+            assert gears[shaft]["windows"]["distributed wear"] == 0, (extra, shaft, gears[shaft])
+        # against the 20 N·m run, the 100 N·m windows have no healthy baseline at their load: said, not judged
+        # (the episode's 1 s windows at 50 % overlap lying wholly at 100 N·m: about 19)
+        unjudged = gears["pinion"]["windows_without_baseline_at_their_load"]
+        assert (15 <= unjudged <= 21) if extra else unjudged == 0

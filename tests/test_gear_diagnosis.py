@@ -68,6 +68,11 @@ def _windows(x, history=None):
             for i in range(0, len(x) - 20000 + 1, 10000)]  # fmt: skip
 
 
+def _windows_at(x, torque_nm, history):
+    return [speed_step(spectrum_step(x[i : i + 20000], FS, SETTINGS), FS, 2 * math.pi * SHAFT_HZ, SETTINGS, history,
+                       torque_nm=torque_nm) for i in range(0, len(x) - 20000 + 1, 10000)]  # fmt: skip
+
+
 def _verdicts(windows, shaft):
     return [GEAR_VERDICTS[int(w[f"{shaft}_verdict"])] for w in windows]
 
@@ -171,17 +176,53 @@ def test_distributed_wear_needs_a_healthy_baseline():
     healthy = _windows(_healthy(np.random.default_rng(1), int(6 * FS)))
     h = WindowHistory()
     _windows(_healthy(np.random.default_rng(2), int(6 * FS)), h)
-    baseline = h.ensembles["pinion"].as_baseline()
+    baseline = h.ensembles["pinion"][0].as_baseline()  # one load (no torque channel: one class)
     worn = _worn(np.random.default_rng(3), int(6 * FS))
     # judged against its own first windows, a run worn from its start shows no growth ...
     alone = _windows(worn)
     assert set(_verdicts(alone, "pinion")) == {"none"}
     # ... judged against the healthy run, its residual has grown (0.6 m/s^2 over the averaged noise)
-    against = _windows(worn, WindowHistory(baselines={"pinion": baseline}))
+    against = _windows(worn, WindowHistory(baselines={"pinion": (baseline,)}))
     assert set(_verdicts(against, "pinion")) == {"distributed wear"}
     assert all(x["pinion_fm4"] < FM4_LOCALIZED and x["pinion_residual_rms_rel"] > 2 for x in against)
     assert set(_verdicts(healthy, "pinion")) == {"none"}
     assert GearEnsemble(baseline=baseline).baseline_residual_var == baseline.residual_var
+
+
+def test_a_heavier_load_is_judged_against_a_baseline_at_its_own_load():
+    """Issue 35: a 100 N*m episode judged against a 20 N*m baseline read as "distributed wear" in 39
+    pinion windows. Vibration rises with the load, not only with wear: here the whole signal 2.5
+    times (a residual growth of 2.5, over RESIDUAL_GROWTH). Each load is its own operating class
+    (features.gear.same_load: within 15 % or 2 N*m)."""
+    n = int(6 * FS)
+    h = WindowHistory()
+    _windows_at(_healthy(np.random.default_rng(1), n), 20.0, h)
+    (baseline,) = (e.as_baseline() for e in h.ensembles["pinion"])
+    assert baseline.torque_nm == 20.0 and baseline.records == 11  # 11 one-second windows at 50 % overlap
+
+    def run(history):
+        light = _windows_at(_healthy(np.random.default_rng(2), n), 20.5, history)
+        return light, _windows_at(2.5 * _healthy(np.random.default_rng(3), n), 100.0, history)
+
+    # one class for both loads (no torque: what gearwatch did before): the heavy windows read as wear
+    one = WindowHistory()
+    _windows_at(_healthy(np.random.default_rng(2), n), math.nan, one)
+    assert set(_verdicts(_windows_at(2.5 * _healthy(np.random.default_rng(3), n), math.nan, one), "pinion")) == {
+        "distributed wear"
+    }
+    # each load learns its own baseline from its first windows: nothing is named
+    light, heavy = run(WindowHistory())
+    assert set(_verdicts(light + heavy, "pinion")) == {"none"}
+    hist = WindowHistory()
+    run(hist)
+    assert [e.torque_nm for e in hist.ensembles["pinion"]] == [20.5, 100.0]  # 20.5 is 20's class
+    # against the 20 N*m healthy run: the light windows are judged, the heavy ones are not (no
+    # healthy run at 100 N*m) -- NaN growth, no verdict from it
+    light, heavy = run(WindowHistory(baselines={"pinion": (baseline,)}))
+    assert set(_verdicts(light, "pinion")) == {"none"}
+    assert all(0.7 < x["pinion_residual_rms_rel"] < 1.4 for x in light)
+    assert all(math.isnan(x["pinion_residual_rms_rel"]) and math.isnan(x["pinion_na4_star"]) for x in heavy)
+    assert set(_verdicts(heavy, "pinion")) == {"none"}
 
 
 GEAR_RIG = """

@@ -54,6 +54,11 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
     (site / "outer-deps.pth").write_text(sysconfig.get_path("purelib") + "\n")
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME", "PYTHONPATH")}
     env["HOME"] = str(tmp_path / "home")
+    # matplotlib's font list from this run's cache: rebuilt in an empty HOME it cost 13 s of the
+    # first demo (measured), and fonts are not what this test is about (the kernel cache is)
+    import matplotlib
+
+    env["MPLCONFIGDIR"] = matplotlib.get_cachedir()
     pip = [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "-q", "--no-deps"]
     pip += ["--no-build-isolation", "--no-index"]
     gearwatch = str(venv / "bin" / "gearwatch")

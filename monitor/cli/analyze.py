@@ -196,6 +196,8 @@ def _print_diagnosis(c: dict[str, Any], out: Any) -> None:
         say = f"FM4 median {fm4:.2f}" if isinstance(fm4, float) else "no FM4"
         others = ", ".join(f"{k} {n}" for k, n in windows.items() if k != worst and n)  # what the rest said
         rest = f"; the others: {others}" if others else ""
+        if unjudged := g.get("windows_without_baseline_at_their_load", 0):
+            rest += f"; {unjudged} at a load no --baseline log ran, not judged for wear"
         print(f"  gear, {g['tsa_on']}: {worst} ({say}; {windows.get(worst, 0)} of {sum(windows.values())} windows{rest})",
               file=out)  # fmt: skip
     for name, b in c.get("bearings", {}).items():

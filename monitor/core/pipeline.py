@@ -38,6 +38,7 @@ def extractor_config(config: GearboxConfig, *, constant_speed_rpm: float | None 
     accels = tuple(s.name for s in config.sensors_of("accelerometer"))
     slow = [s for s in config.sensors.values() if s.kind not in ("accelerometer", "tach")]
     speed = config.speed_sensor
+    torque = config.sensors_of("torque")
     tach = config.tach_sensor
     an = config.analysis
     return ExtractorConfig(
@@ -53,6 +54,7 @@ def extractor_config(config: GearboxConfig, *, constant_speed_rpm: float | None 
         tach_channel=tach.name if tach is not None else None,
         tach_pulses_per_rev=tach.pulses_per_rev if tach is not None else 1,
         tach_threshold=tach.threshold if tach is not None and tach.threshold is not None else 2.5,
+        torque_channel=column_for(torque[0]) if torque else None,
     )
 
 
@@ -110,7 +112,7 @@ class Pipeline:
         quality: DataQuality | None = None,
         constant_speed_rpm: float | None = None,
         keep_spectra: bool = True,
-        gear_baselines: Mapping[str, Mapping[str, GearBaseline]] | None = None,
+        gear_baselines: Mapping[str, Mapping[str, tuple[GearBaseline, ...]]] | None = None,
     ) -> None:
         self.gearbox = gearbox
         self.quality = quality if quality is not None else DataQuality("")
@@ -264,7 +266,7 @@ class Pipeline:
         """Per accelerometer, the windows the report's diagnosis figures draw (``keep_spectra``)."""
         return self._extractor.views()
 
-    def gear_baselines(self) -> dict[str, dict[str, GearBaseline]]:
+    def gear_baselines(self) -> dict[str, dict[str, tuple[GearBaseline, ...]]]:
         """This run as a healthy baseline for others (``analyze --baseline``), per channel and shaft."""
         return self._extractor.gear_baselines()
 

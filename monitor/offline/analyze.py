@@ -90,7 +90,7 @@ def analyze_log(
     :func:`source_options` of the config) say what the file may not: a CAN log's DBC, an array
     file's rate, unit and scale; a file with one column feeds a config's only accelerometer.
     `sink` gets every item as it is read (``--mcap-out`` copies the raw channels). `gear_baselines`
-    (channel -> shaft -> :class:`features.gear.GearBaseline`, from healthy runs) hold NA4*, FM4*
+    (channel -> shaft -> one :class:`features.gear.GearBaseline` per load, from healthy runs) hold NA4*, FM4*
     and the residual's growth to those runs instead of this log's first windows.
     """
     with open_log(path, options if options is not None else source_options(config)) as source:
@@ -267,7 +267,7 @@ def gear_baseline(
     logs: list[str], config: GearboxConfig, options: SourceOptions, constant_speed_rpm: float | None, session: Any = None
 ) -> tuple[dict[str, dict[str, Any]] | None, dict[str, Any]]:
     """The healthy gear baseline of `logs` (``analyze --baseline``): per channel and shaft, the TSA
-    records of all of them pooled (:meth:`features.gear.GearBaseline.pooled`), and what the summary
+    records of all of them pooled per load (:meth:`features.gear.GearBaseline.pooled_by_load`), and what the summary
     says of it. (None, {}) without logs.
 
     Raises
@@ -290,12 +290,12 @@ def gear_baseline(
     parts: dict[str, dict[str, list[GearBaseline]]] = {}
     for a in found:
         for ch, shafts in a.gear_baselines.items():
-            for shaft, b in shafts.items():
-                parts.setdefault(ch, {}).setdefault(shaft, []).append(b)
-    pooled: dict[str, dict[str, GearBaseline]] = {}
+            for shaft, per_load in shafts.items():
+                parts.setdefault(ch, {}).setdefault(shaft, []).extend(per_load)
+    pooled: dict[str, dict[str, tuple[GearBaseline, ...]]] = {}
     for ch, shafts in parts.items():
         for shaft, bs in shafts.items():
-            if (p := GearBaseline.pooled(bs)) is not None:
+            if p := GearBaseline.pooled_by_load(bs):
                 pooled.setdefault(ch, {})[shaft] = p
     if not pooled:
         why = "the tsa group is off" if "tsa" not in config.analysis.features else "no window with a known speed"
@@ -303,18 +303,26 @@ def gear_baseline(
     doc = {
         "source": "baseline logs",
         "logs": [str(x) for x in logs],
-        "channels": {ch: {sh: {"records": b.records, "residual_rms_m_s2": b.residual_var**0.5,
-                               "difference_rms_m_s2": b.difference_var**0.5} for sh, b in shafts.items()}
-                     for ch, shafts in pooled.items()},
+        "channels": {ch: {sh: _baseline_loads(per_load) for sh, per_load in shafts.items()} for ch, shafts in pooled.items()},
+        "note": "a window is judged against the baseline at its load (within 15 % or 2 N·m); windows at a load no "
+                "baseline log ran are not judged (NA4*, FM4* and the residual's growth NaN; FM4 still names a localized fault)",
     }  # fmt: skip
     return pooled, doc
+
+
+def _baseline_loads(per_load: tuple[Any, ...]) -> dict[str, Any]:
+    """A shaft's healthy baseline in the summary: its records, and per load the torque and RMS."""
+    loads = [{"torque_nm": None if math.isnan(b.torque_nm) else b.torque_nm, "records": b.records,
+              "residual_rms_m_s2": b.residual_var**0.5, "difference_rms_m_s2": b.difference_var**0.5}
+             for b in per_load]  # fmt: skip
+    return {"records": sum(b.records for b in per_load), "loads": loads}
 
 
 def _own_baseline(config: GearboxConfig) -> dict[str, Any]:
     n = config.analysis.baseline_records
     return {"source": "each log's first windows", "records": n,
-            "note": f"NA4*, FM4* and the residual's growth are relative to the first {n} windows of each log; "
-                    "give healthy runs with --baseline to judge against them"}  # fmt: skip
+            "note": f"NA4*, FM4* and the residual's growth are relative to the first {n} windows of each log at each "
+                    "load (within 15 % or 2 N·m); give healthy runs with --baseline to judge against them"}  # fmt: skip
 
 
 def _draw_here(draw: Callable[..., Any], *args: Any) -> Callable[[], Any]:

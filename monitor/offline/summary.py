@@ -359,10 +359,15 @@ def gear_diagnosis(config: GearboxConfig, df: pd.DataFrame, channel: str) -> dic
         lines = {k: _f(df[c].median()) for k, c in (("h1_lines", f"{channel}.sb_{shaft}_h1_lines"),
                                                     ("h1_peak_db", f"{channel}.sb_{shaft}_h1_peak_db"),
                                                     ("h1_peak_hz", f"{channel}.sb_{shaft}_h1_peak_hz")) if c in df}  # fmt: skip
+        growth_col, fm4_col = f"{channel}.{shaft}_residual_rms_rel", f"{channel}.{shaft}_fm4"
+        unjudged = 0
+        if growth_col in df and fm4_col in df:  # a TSA record, but no healthy baseline at its load
+            unjudged = int((df[fm4_col].notna() & df[growth_col].isna()).sum())
         out[shaft] = {
             "tsa_on": f"the {shaft} shaft ({teeth} teeth)",
             "verdict": verdict,
             "windows": counts,
+            "windows_without_baseline_at_their_load": unjudged,
             "medians": med,
             "sidebands": lines,
             "rule": f"localized tooth fault: FM4 >= {FM4_LOCALIZED:g}; distributed wear: residual RMS >= "
