@@ -20,6 +20,9 @@ REPO = Path(__file__).resolve().parents[1]
 # default), and without it it caches beside the sources -- a second place, so on a fresh machine
 # every kernel compiled twice (in-process and in the first subprocess). The CLI's own default.
 os.environ.setdefault("NUMBA_CACHE_DIR", str(user_cache_dir("numba", "NUMBA_CACHE_DIR")))
+# Each kernel compiled on its first call, not a command's whole set ahead (monitor.core.kernels):
+# a worker calls a few kernels of each set. The quick-start test runs the real first-run path.
+os.environ.setdefault("GEARWATCH_COMPILE_AHEAD", "0")
 TESTDATA = REPO.parent / "shared" / "testdata"
 
 

@@ -52,7 +52,8 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
     # the dependencies come from this test run's environment (no registry needed); gearwatch itself
     # is installed into the scratch venv, as the Quick start does
     (site / "outer-deps.pth").write_text(sysconfig.get_path("purelib") + "\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME", "PYTHONPATH")}
+    drop = ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME", "PYTHONPATH", "GEARWATCH_COMPILE_AHEAD")  # a fresh machine's
+    env = {k: v for k, v in os.environ.items() if k not in drop}
     env["HOME"] = str(tmp_path / "home")
     # matplotlib's font list from this run's cache: rebuilt in an empty HOME it cost 13 s of the
     # first demo (measured), and fonts are not what this test is about (the kernel cache is)
@@ -65,7 +66,10 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
 
     _run([*pip, "."], clone, env)  # command 1: pip install . ...
     first = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo1"], clone, env)  # ... && gearwatch demo
-    assert "compiling numerical kernels, first run only" in first.stderr
+    # the demo's kernel set compiled at once, saying how long, and nothing the set lacks compiled after
+    assert "compiling the feature, alarm and log-reading kernels and the rig twin's integrator, once" in first.stderr
+    assert "about 32 s on a 2-core machine" in first.stderr and "compiled 37 kernels in" in first.stderr
+    assert "not compiled before" not in first.stderr, first.stderr
     left = [str(p.relative_to(site)) for p in site.rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert left == [], f"compiled caches were written beside the installed code: {left[:5]}"
     assert (tmp_path / "home" / ".cache" / "gearwatch" / "numba").is_dir()
@@ -77,3 +81,10 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
     assert "per 10 °C step" in second.stdout
     third = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo3"], clone, env)
     assert "compiling" not in third.stderr, "a second process compiled the kernels again"
+    # a command of another kernel set compiles its set once (issue 35: "first run only" came back for
+    # each new set, 20-40 s on the first `twin response`), then never again
+    response = [gearwatch, "twin", "response", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20"]
+    fourth = _run(response, clone, env)
+    assert "compiling the 8-DOF twin's integrators with the loaded tooth contact, once" in fourth.stderr
+    assert "not compiled before" not in fourth.stderr, fourth.stderr
+    assert "compiling" not in _run(response, clone, env).stderr

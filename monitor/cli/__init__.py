@@ -98,7 +98,7 @@ def _announce_compilation(cache: Path) -> None:
         def on_start(self, ev: object) -> None:
             if not self.said:
                 self.said = True
-                err(f"compiling numerical kernels, first run only (cached in {cache}) ...")
+                err(f"compiling numerical kernels not compiled before (cached in {cache}) ...")
 
         def on_end(self, ev: object) -> None:
             pass
@@ -106,6 +106,43 @@ def _announce_compilation(cache: Path) -> None:
     listener = Announce()
     event.register("numba:compile", listener)
     _announcing.append(listener)
+
+
+def _compile_ahead(cache: Path, kernel_set: str) -> None:
+    """Compile the command's kernel set at once, the first time (:mod:`monitor.core.kernels`),
+    saying what and how long; then a stamp in the cache. ``GEARWATCH_COMPILE_AHEAD=0`` leaves
+    each kernel to compile on its first call (the test suite: each worker calls a few)."""
+    if os.environ.get("GEARWATCH_COMPILE_AHEAD", "1") == "0":
+        return
+    from ..core.kernels import KERNEL_SETS, compile_set, compiled_stamp
+
+    stamp = compiled_stamp(cache, kernel_set)
+    if stamp.exists():
+        return
+    what, about_s, _ = KERNEL_SETS[kernel_set]
+    err(f"compiling {what}, once for this and later runs (about {about_s:.0f} s on a 2-core machine; cached in {cache}) ...")
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(desc="compiling", unit="kernel", file=sys.stderr, leave=False)
+
+    def progress(done: int, total: int) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+    try:
+        n, seconds = compile_set(kernel_set, progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    err(f"compiled {n} kernels in {seconds:.0f} s")
+    try:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(f"{kernel_set}: {n} kernels compiled in {seconds:.1f} s\n")
+    except OSError:
+        pass  # a cache that cannot be written: numba compiled in memory, and will again next time
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,7 +171,9 @@ def _run(argv: list[str] | None) -> int:
     from ..offline.distributed import ClusterError
     from ..store.errors import StoreError
 
-    if getattr(args, "compiles", False):
+    kernel_set = getattr(args, "compiles", False)
+    if kernel_set:
+        _compile_ahead(cache, "analysis" if kernel_set is True else str(kernel_set))
         _announce_compilation(cache)
     try:
         code: int = args.func(args)

@@ -54,7 +54,7 @@ def _register_pair_commands(tsub: Any) -> None:
     )
     _pair_args(rs)
     rs.add_argument("--periods", type=positive_int, default=32, help="mesh periods recorded (default %(default)s)")
-    rs.set_defaults(func=response, compiles=True)
+    rs.set_defaults(func=response, compiles="twin")
     sw = tsub.add_parser(
         "sweep",
         help="dynamic load factor Kv over a speed range",
@@ -68,7 +68,7 @@ def _register_pair_commands(tsub: Any) -> None:
         metavar="A:B:N",
         help="N pinion speeds from A to B rpm, A > 0 (default 50:5000:100)",
     )
-    sw.set_defaults(func=sweep, steps_per_mesh=32, compiles=True)
+    sw.set_defaults(func=sweep, steps_per_mesh=32, compiles="twin")
     ru = tsub.add_parser(
         "runup",
         help="a linear run-up of the pinion (paper a section 4.3)",
@@ -78,7 +78,7 @@ def _register_pair_commands(tsub: Any) -> None:
     ru.add_argument("--from-rpm", type=non_negative_float, default=0.0, help="start speed (default %(default)s)")
     ru.add_argument("--to-rpm", type=positive_float, default=5000.0, help="end speed (default %(default)s)")
     ru.add_argument("--duration-s", type=positive_float, default=0.5, help="run-up time (default %(default)s)")
-    ru.set_defaults(func=runup, steps_per_mesh=32, compiles=True)
+    ru.set_defaults(func=runup, steps_per_mesh=32, compiles="twin")
 
 
 def _register_thermal(tsub: Any) -> None:

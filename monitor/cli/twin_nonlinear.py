@@ -70,7 +70,7 @@ def register(tsub: Any) -> None:
     b.add_argument("--lyapunov", action="store_true", help="also compute the largest Lyapunov exponent per value")
     b.add_argument("--plot", metavar="FILE", help="write the diagram as PNG")
     cluster_options(b, "the values (each direction a task with continuation; runs of values without)")
-    b.set_defaults(func=bifurcation, compiles=True)
+    b.set_defaults(func=bifurcation, compiles="nonlinear")
     ly = tsub.add_parser(
         "lyapunov",
         help="Lyapunov spectrum of a model",
@@ -79,7 +79,7 @@ def register(tsub: Any) -> None:
     )
     _common(ly, default_model="bevel")
     ly.add_argument("--exponents", type=positive_int, default=None, help="how many, at most the model's dimension (default: all)")
-    ly.set_defaults(func=lyapunov, record=1000, compiles=True)
+    ly.set_defaults(func=lyapunov, record=1000, compiles="nonlinear")
     o = tsub.add_parser(
         "orbit",
         help="one steady motion: N-P-Q class, Poincaré maps and phase portrait",
@@ -87,7 +87,7 @@ def register(tsub: Any) -> None:
     )
     _common(o, default_model="bevel", models=("bevel", "sdof"))
     o.add_argument("--plot", metavar="FILE", help="write phase portrait and Poincaré maps as PNG")
-    o.set_defaults(func=orbit, compiles=True)
+    o.set_defaults(func=orbit, compiles="nonlinear")
     pc = tsub.add_parser(
         "paper-c",
         help="reproduce paper c's findings as PNG figures",
@@ -97,7 +97,7 @@ def register(tsub: Any) -> None:
     pc.add_argument("--out", default="paper-c-figures", metavar="DIR", help="output folder (default: %(default)s)")
     pc.add_argument("--values", type=positive_int, default=200, help="values per sweep (default: %(default)s)")
     pc.add_argument("--json", action="store_true", help="print the figure paths as JSON on stdout")
-    pc.set_defaults(func=paper_c, compiles=True)
+    pc.set_defaults(func=paper_c, compiles="nonlinear")
 
 
 def _system(args: argparse.Namespace) -> Any:

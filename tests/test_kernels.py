@@ -1,0 +1,36 @@
+"""The kernel sets compiled ahead (monitor.core.kernels): every listed signature names a real
+kernel and parses as numba types; the stamp follows the sources. The first-run path itself runs in
+tests/test_quick_start.py, on a fresh kernel cache."""
+
+from __future__ import annotations
+
+import importlib
+
+from numba.core.registry import CPUDispatcher
+
+from monitor.core.kernels import KERNEL_SETS, MODULES, SIGNATURES, _members, compiled_stamp, parse_signature
+
+
+def test_every_listed_signature_is_a_kernel_of_one_set_and_parses():
+    for (module, name), sigs in SIGNATURES.items():
+        assert module in MODULES
+        kernel = getattr(importlib.import_module(module), name)
+        assert isinstance(kernel, CPUDispatcher), (module, name)
+        owners = [s for s, (_, _, test) in KERNEL_SETS.items() if test(module, name)]
+        assert owners, f"{module}.{name} is in no kernel set"
+        for sig in sigs:
+            types = parse_signature(sig)
+            assert str(types) == sig or str(types).replace(",)", ")") == sig.replace(",)", ")"), (sig, types)
+    # the sets hold 60 signatures of 48 kernels (recorded from the whole suite's kernel cache)
+    assert sum(len(v) for v in SIGNATURES.values()) == 60 and len(SIGNATURES) == 48
+    assert {s: len(_members(s)) for s in KERNEL_SETS} == {
+        "analysis": 37,
+        "twin": 7,
+        "nonlinear": 17,
+    }  # _integrate is in both the analysis and the twin set
+
+
+def test_the_stamp_is_one_per_set_in_the_kernel_cache(tmp_path):
+    a, b = compiled_stamp(tmp_path / "one", "analysis"), compiled_stamp(tmp_path / "one", "twin")
+    assert a.name.startswith("gearwatch-compiled-analysis-") and b.name.startswith("gearwatch-compiled-twin-")
+    assert a.parent == tmp_path / "one" and compiled_stamp(tmp_path / "one", "analysis") == a
