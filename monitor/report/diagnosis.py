@@ -145,8 +145,9 @@ def _tsa_residual_plot(views: dict[str, tuple[Any, str]], ch: str, t0_ns: int) -
             ax.axvline(tooth * 360.0 / view.teeth, color="#bbb", linewidth=0.5, zorder=0)
         ax.set_xlim(0, 360)
         ax.set_ylabel("m/s²")
-        ax.set_title(f"{ch}: {shaft} shaft ({view.teeth} teeth, grid = one tooth), TSA residual at "
-                     f"{_at(view.start_ns, t0_ns)} of {log}: FM4 {view.fm4:.2f}", fontsize=10)  # fmt: skip
+        # two lines: on the demo's log name one ran past the figure (tests/test_report_figures.py)
+        ax.set_title(f"{ch}: {shaft} shaft ({view.teeth} teeth, grid = one tooth), TSA residual, FM4 {view.fm4:.2f}\n"
+                     f"the window at {_at(view.start_ns, t0_ns)} of {log}", fontsize=10)  # fmt: skip
         ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("shaft angle (°)")
     return png_bytes(fig, tight=False)
