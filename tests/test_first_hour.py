@@ -302,3 +302,17 @@ def test_a_heavy_episode_is_not_read_as_wear_against_a_light_baseline(tmp_path, 
         # (the episode's 1 s windows at 50 % overlap lying wholly at 100 N·m: about 19)
         unjudged = gears["pinion"]["windows_without_baseline_at_their_load"]
         assert (15 <= unjudged <= 21) if extra else unjudged == 0
+
+
+@pytest.mark.parametrize("case", ["missing log", "bad config"])
+def test_a_command_that_cannot_start_fails_before_compiling_its_kernels(short_rig_log, tmp_path, monkeypatch, capsys, case):
+    # on a fresh machine `analyze missing.mcap` compiled its kernel set for 30 s, then said "no such
+    # file"; the same for a mistyped --gearbox. A fresh kernel cache, compiling ahead as a user's would
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "kernels"))
+    monkeypatch.setenv("GEARWATCH_COMPILE_AHEAD", "1")
+    log, cfg, code = {"missing log": (tmp_path / "missing.mcap", "scuffing-rig", 1),
+                      "bad config": (short_rig_log, "scuffing-rgi", 2)}[case]  # fmt: skip
+    assert main(["analyze", str(log), "--gearbox", cfg, "--out", str(tmp_path / "o"), "--no-report"]) == code
+    err = capsys.readouterr().err
+    assert "compiling" not in err and err.startswith("error: "), err
+    assert not list((tmp_path / "kernels").glob("gearwatch-compiled-*"))

@@ -108,6 +108,23 @@ def _announce_compilation(cache: Path) -> None:
     _announcing.append(listener)
 
 
+def _gets_to_its_kernels(args: argparse.Namespace) -> bool:
+    """Whether the command will get as far as its kernels: the logs it names exist and its
+    ``--gearbox`` loads. Otherwise it fails at once with its own message, not after a first-run
+    compilation (``analyze missing.mcap`` compiled for 30 s before saying "no such file")."""
+    from ..config import ConfigError
+    from ._common import gearbox
+
+    if any(not os.path.exists(p) for p in getattr(args, "logs", None) or []):
+        return False
+    if getattr(args, "gearbox", None):
+        try:
+            gearbox(args.gearbox)
+        except (UsageError, ConfigError, OSError):
+            return False
+    return True
+
+
 def _compile_ahead(cache: Path, kernel_set: str) -> None:
     """Compile the command's kernel set at once, the first time (:mod:`monitor.core.kernels`),
     saying what and how long; then a stamp in the cache. ``GEARWATCH_COMPILE_AHEAD=0`` leaves
@@ -172,7 +189,7 @@ def _run(argv: list[str] | None) -> int:
     from ..store.errors import StoreError
 
     kernel_set = getattr(args, "compiles", False)
-    if kernel_set:
+    if kernel_set and _gets_to_its_kernels(args):
         _compile_ahead(cache, "analysis" if kernel_set is True else str(kernel_set))
         _announce_compilation(cache)
     try:
