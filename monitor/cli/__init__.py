@@ -125,7 +125,7 @@ def _gets_to_its_kernels(args: argparse.Namespace) -> bool:
     return True
 
 
-def _compile_ahead(cache: Path, kernel_set: str) -> None:
+def _compile_ahead(cache: Path, kernel_set: str, args: argparse.Namespace) -> None:
     """Compile the command's kernel set at once, the first time (:mod:`monitor.core.kernels`),
     saying what and how long; then a stamp in the cache. ``GEARWATCH_COMPILE_AHEAD=0`` leaves
     each kernel to compile on its first call (the test suite: each worker calls a few)."""
@@ -134,7 +134,7 @@ def _compile_ahead(cache: Path, kernel_set: str) -> None:
     from ..core.kernels import KERNEL_SETS, compile_set, compiled_stamp
 
     stamp = compiled_stamp(cache, kernel_set)
-    if stamp.exists():
+    if stamp.exists() or not _gets_to_its_kernels(args):  # the config is loaded only on a first run
         return
     what, about_s, _ = KERNEL_SETS[kernel_set]
     err(f"compiling {what}, once for this and later runs (about {about_s:.0f} s on a 2-core machine; cached in {cache}) ...")
@@ -189,8 +189,8 @@ def _run(argv: list[str] | None) -> int:
     from ..store.errors import StoreError
 
     kernel_set = getattr(args, "compiles", False)
-    if kernel_set and _gets_to_its_kernels(args):
-        _compile_ahead(cache, "analysis" if kernel_set is True else str(kernel_set))
+    if kernel_set:
+        _compile_ahead(cache, "analysis" if kernel_set is True else str(kernel_set), args)
         _announce_compilation(cache)
     try:
         code: int = args.func(args)
