@@ -608,6 +608,7 @@ def _finish_frame(
     if confidence is not None:
         operating["speed_confidence"] = confidence
     wants_phase = cfg.settings.has("tsa")
+    torque = operating.get(cfg.torque_channel, math.nan) if cfg.torque_channel is not None else math.nan
     for ch in cfg.accel_channels:
         p = chans.get(ch)
         if p is None:
@@ -625,7 +626,6 @@ def _finish_frame(
                 phase = _speed_phase(speed_series, p.start_ns, p.end_ns, p.n, p.rate_hz)
         hist = history.setdefault(ch, WindowHistory())
         hist.start_ns = p.start_ns  # the time a view this window replaces is stamped with
-        torque = operating.get(cfg.torque_channel, math.nan) if cfg.torque_channel is not None else math.nan
         ordered[ch] = speed_step(p.spectra, p.rate_hz, speed, cfg.settings, hist, phase_rad=phase, torque_nm=torque)
     return FeatureFrame(index, start_ns, end_ns, ordered, operating)
 

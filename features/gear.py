@@ -273,7 +273,8 @@ def energy_ratio(d: ArrayLike, y: ArrayLike) -> float:
 
 
 # Two loads are one operating class where they differ by at most this share of the larger and
-# LOAD_GAP_MIN_NM (the rule of monitor.offline.summary.torque_classes): the residual's energy rises
+# LOAD_GAP_MIN_NM (monitor.offline.summary.torque_classes splits a table's windows by the same
+# rule): the residual's energy rises
 # with the load far more than with wear, so a 100 N*m window judged against a 20 N*m baseline read as
 # "distributed wear" (issue 35)
 LOAD_GAP_REL, LOAD_GAP_MIN_NM = 0.15, 2.0

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from features.gear import LOAD_GAP_MIN_NM, LOAD_GAP_REL
 from ingest import IngestError, SourceOptions, atomic_write, log_kind, open_log, publish
 
 from ..alarms.session import AlarmRun, alarm_run
@@ -304,10 +305,14 @@ def gear_baseline(
         "source": "baseline logs",
         "logs": [str(x) for x in logs],
         "channels": {ch: {sh: _baseline_loads(per_load) for sh, per_load in shafts.items()} for ch, shafts in pooled.items()},
-        "note": "a window is judged against the baseline at its load (within 15 % or 2 N·m); windows at a load no "
+        "note": f"a window is judged against the baseline at its load ({_SAME_LOAD}); windows at a load no "
                 "baseline log ran are not judged (NA4*, FM4* and the residual's growth NaN; FM4 still names a localized fault)",
     }  # fmt: skip
     return pooled, doc
+
+
+# what one load is, in the summary's words (features.gear.same_load)
+_SAME_LOAD = f"within {100 * LOAD_GAP_REL:g} % or {LOAD_GAP_MIN_NM:g} N·m"
 
 
 def _baseline_loads(per_load: tuple[Any, ...]) -> dict[str, Any]:
@@ -322,7 +327,7 @@ def _own_baseline(config: GearboxConfig) -> dict[str, Any]:
     n = config.analysis.baseline_records
     return {"source": "each log's first windows", "records": n,
             "note": f"NA4*, FM4* and the residual's growth are relative to the first {n} windows of each log at each "
-                    "load (within 15 % or 2 N·m); give healthy runs with --baseline to judge against them"}  # fmt: skip
+                    f"load ({_SAME_LOAD}); give healthy runs with --baseline to judge against them"}  # fmt: skip
 
 
 def _draw_here(draw: Callable[..., Any], *args: Any) -> Callable[[], Any]:

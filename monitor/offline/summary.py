@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from features import FeatureFrame, SpectrumSummary
+from features.gear import LOAD_GAP_MIN_NM, LOAD_GAP_REL
 from features.settings import indicator_units
 from features.severity import ISO20816_3_ZONES, ISO20816_9_CLASS_II, zone
 from ingest import DataQuality
@@ -430,7 +431,7 @@ def _f(v: object) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def torque_classes(torque_nm: np.ndarray, gap_rel: float = 0.15, gap_min_nm: float = 2.0) -> np.ndarray:
+def torque_classes(torque_nm: np.ndarray, gap_rel: float = LOAD_GAP_REL, gap_min_nm: float = LOAD_GAP_MIN_NM) -> np.ndarray:
     """Each window's torque class (0, 1, ... from the lightest; -1 without a torque): the windows'
     torques split where two neighbouring levels differ by more than `gap_rel` of the larger (and
     `gap_min_nm`), so a 20 N*m run with a 100 N*m episode is two classes and a steady run one.
