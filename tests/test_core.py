@@ -56,7 +56,7 @@ def test_the_typed_values_name_the_table_columns_the_frames_module_declares():
     from monitor.core.frames import ScuffingRatings
 
     one = np.zeros(1)
-    assert set(ScuffingRatings(one, one, one, one, one).columns()) == set(SCUFFING_UNITS)
+    assert set(ScuffingRatings(one, one, one, one, one, one, one).columns()) == set(SCUFFING_UNITS)
     assert set(TwinEstimates.empty(1).columns()) == set(TWIN_UNITS) - {"twin.stiffness_dev_smoothed"}
 
 
@@ -228,10 +228,16 @@ def test_the_twin_is_a_seam_another_model_plugs_into(episode_log, rig_config, mo
     np.testing.assert_array_equal(dev, rms[0] / rms - 1.0)
     assert core.state_dict()["twin"] == {"first": rms[0]}
     # the 100 N*m episode (and, later, the hot oil) raise the RMS: this model reads a stiffness loss
-    # beyond 10 % there, and the core lifts the scuffing rating's level (low at 20 N*m: S_B about 9)
-    # to high on exactly those windows (monitor.core.twin_run.combined_risk: 2 sigma below -10 %)
+    # beyond 10 % there. The scuffing risk is S_B's alone (issue 31): a stiffness estimate, right or
+    # wrong (here a louder mesh read as a softer one), never lifts it -- the core once lifted these
+    # windows to "high" at S_B about 9
+    from twin.scuffing import risk_level
+
     risk = np.array([r["twin.risk_level"] for r in rows])
+    s_b = np.array([r["twin.s_b"] for r in rows])
     loss = dev < -0.10
     window = np.array([r["window"] for r in rows])
     assert loss[(window >= 24) & (window <= 42)].all()  # window k spans 0.5 k to 0.5 k + 1 s: these lie in 12-22 s
-    assert np.all(risk[loss] >= 2) and np.all(risk[dev > -0.05] == 0) and (dev > -0.05).sum() >= 10
+    assert [int(k) for k in risk] == [("low", "elevated", "high", "critical").index(risk_level(v)) for v in s_b]
+    calm = loss & (s_b >= 2.0)  # read as a loss beyond 10 %, and far from scuffing
+    assert calm.sum() >= 5 and (risk[calm] == 0).all()

@@ -65,23 +65,3 @@ def test_the_filter_state_is_in_the_summary_for_a_restart(analyzed, capsys):
     p = np.asarray(state["P"])
     assert np.allclose(p, p.T) and np.all(np.linalg.eigvalsh(p) > 0)
     assert not twin["surface_built_now"]  # the first analyze of this config built it; this one read it
-
-
-def test_a_stiffness_loss_the_temperature_does_not_explain_lifts_the_risk():
-    import dataclasses
-
-    from monitor.core.frames import TwinEstimates
-    from monitor.core.twin_run import combined_risk
-
-    n = 6
-    out = dataclasses.replace(
-        TwinEstimates.empty(n),
-        stiffness_dev_rel=np.array([0.0, -0.04, -0.06, -0.12, -0.12, np.nan]),
-        stiffness_dev_sd=np.array([0.01, 0.01, 0.01, 0.01, 0.08, np.nan]),
-        residual_rms=np.array([0.5, 0.5, 0.5, 0.5, 5.0, np.nan]),
-    )
-    scuffing = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 3.0])
-    # -4 %: below the 5 % threshold; -6 % at 6 sigma: elevated; -12 %: high; -12 % inside 2 sigma
-    # is not significant, but a 5-sigma residual is elevated; no twin estimate keeps the rating's level
-    assert combined_risk(scuffing, out).tolist() == [0.0, 0.0, 1.0, 2.0, 1.0, 3.0]
-    assert len(scuffing) == n

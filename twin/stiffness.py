@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .geometry import BevelGeometry
 
 __all__ = [
@@ -28,6 +30,7 @@ __all__ = [
     "IsoStiffness",
     "iso6336_single_stiffness",
     "iso10300_dynamic_factor",
+    "iso10300_dynamic_factors",
     "iso10300_resonance_rpm",
     "iso10300_stiffness",
 ]
@@ -157,21 +160,54 @@ def iso10300_dynamic_factor(
     """
     if not (pinion_torque_nm > 0 and pinion_speed_rpm >= 0 and single_pitch_deviation_um >= 0 and application_factor > 0):
         raise ValueError("K_v needs a torque > 0, a speed >= 0, a pitch deviation >= 0 and K_A > 0")
-    b_eff_mm = g.effective_face_width_m * 1e3
-    force = pinion_torque_nm / g.mean_pitch_radii_m[0] * application_factor  # F_vmt K_A, N
-    c_f = min(1.0, force / b_eff_mm / 100.0)
-    n_e1 = iso10300_resonance_rpm(g, density_kg_m3=density_kg_m3, c_gamma_n_mm_um=20.0 * c_f)
-    n = pinion_speed_rpm / n_e1
+    kv, n, n_e1, sector = _dynamic_factors(g, np.array([pinion_torque_nm]), np.array([pinion_speed_rpm]),
+                                           single_pitch_deviation_um, density_kg_m3, application_factor)  # fmt: skip
     f_p_eff = single_pitch_deviation_um - min(0.075 * single_pitch_deviation_um, 3.0)
+    return IsoDynamicFactor(float(kv[0]), float(n[0]), float(n_e1[0]), SECTORS[int(sector[0])], f_p_eff)
+
+
+SECTORS = ("subcritical", "main resonance", "intermediate", "supercritical")
+
+
+def iso10300_dynamic_factors(
+    g: BevelGeometry,
+    *,
+    pinion_torque_nm: np.ndarray,
+    pinion_speed_rpm: np.ndarray,
+    single_pitch_deviation_um: float,
+    density_kg_m3: float = 7860.0,
+    application_factor: float = 1.0,
+) -> np.ndarray:
+    """:func:`iso10300_dynamic_factor`'s K_v at many operating points at once (an analysis's windows,
+    the scuffing rating's unit load); NaN where a point has no torque > 0 or a speed < 0."""
+    torque = np.asarray(pinion_torque_nm, dtype=np.float64)
+    speed = np.asarray(pinion_speed_rpm, dtype=np.float64)
+    ok = (torque > 0) & (speed >= 0)
+    kv = np.full(torque.shape, math.nan)
+    if ok.any():
+        kv[ok] = _dynamic_factors(g, torque[ok], speed[ok], single_pitch_deviation_um, density_kg_m3, application_factor)[0]
+    return kv
+
+
+def _dynamic_factors(
+    g: BevelGeometry, torque: np.ndarray, speed: np.ndarray, fpt_um: float, density: float, ka: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """K_v, N, n_E1 and the sector's index in :data:`SECTORS` at each point (the formulas of
+    :func:`iso10300_dynamic_factor`'s docstring)."""
+    b_eff_mm = g.effective_face_width_m * 1e3
+    force = torque / g.mean_pitch_radii_m[0] * ka  # F_vmt K_A, N
+    c_f = np.minimum(1.0, force / b_eff_mm / 100.0)
+    # n_E1 grows with sqrt(c_gamma) (Eq. 9): the pair's value at c_gamma = 1 scaled
+    n_e1 = iso10300_resonance_rpm(g, density_kg_m3=density, c_gamma_n_mm_um=1.0) * np.sqrt(20.0 * c_f)
+    n = speed / n_e1
+    f_p_eff = fpt_um - min(0.075 * fpt_um, 3.0)
     b = b_eff_mm * f_p_eff * 14.0 * c_f / force
     cv12, cv3, cv4, cv56, cv7 = _kv_coefficients(g.virtual_contact_ratio)
     main, supercritical = b * cv12 + cv4 + 1.0, b * cv56 + cv7 + 1.0
-    if n <= 0.75:
-        kv, sector = n * (b * cv12 + cv3) + 1.0, "subcritical"
-    elif n <= 1.25:
-        kv, sector = main, "main resonance"
-    elif n < 1.5:
-        kv, sector = supercritical + (main - supercritical) * (1.5 - n) / 0.25, "intermediate"
-    else:
-        kv, sector = supercritical, "supercritical"
-    return IsoDynamicFactor(kv, n, n_e1, sector, f_p_eff)
+    sector = np.select([n <= 0.75, n <= 1.25, n < 1.5], [0, 1, 2], default=3)
+    kv = np.select(
+        [sector == 0, sector == 1, sector == 2],
+        [n * (b * cv12 + cv3) + 1.0, main, supercritical + (main - supercritical) * (1.5 - n) / 0.25],
+        default=supercritical,
+    )
+    return kv, n, n_e1, sector

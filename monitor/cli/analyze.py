@@ -230,6 +230,9 @@ def _print_scuffing(sc: dict[str, Any] | None, out: Any) -> None:
             f"{sc['max_contact_temp_c']:.1f} °C; windows by risk: {by}",
             file=out,
         )
+        for level, why in sc.get("reasons", {}).items():
+            if level != "low":
+                print(f"  {level}: {why}", file=out)
 
 
 def _torque_span(span: list[float]) -> str:

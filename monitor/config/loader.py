@@ -29,7 +29,7 @@ from twin.dynamics import DynamicsSpec
 from twin.errors import TwinError
 from twin.geometry import GearDrawing, pitch_cone_angles_deg
 from twin.material import GearMaterial
-from twin.scuffing import Lubricant
+from twin.scuffing import LoadFactors, Lubricant
 from twin.thermal import ThermalPath
 
 from .alarm_rules import ZONE_INDICATOR, parse_alarms
@@ -43,6 +43,7 @@ from .schema import (
     MATERIAL_KEYS,
     OIL_KEYS,
     OPERATING_KEYS,
+    RATING_KEYS,
     SECTIONS,
     SENSOR_KEYS,
     THERMAL_KEYS,
@@ -123,7 +124,8 @@ def load_config(path: str | os.PathLike[str], overlays: Sequence[str | os.PathLi
     parts = (geometry, material, sensors, operating, analysis, dynamics)
     thermal = _thermal(c, tables["thermal"])
     oil, oil_sensor = _oil(c, tables["oil"], sensors) if "oil" in data else (None, None)
-    extra = (thermal, oil, oil_sensor, tuple(c.deferred))
+    rating = _rating(c, tables["rating"])
+    extra = (thermal, oil, oil_sensor, rating, tuple(c.deferred))
     gearbox = Gearbox(spath, gid, gb["description"], *parts, {}, bearings, dbc, *extra)
     # the indicators rules may name, with their units (None: unknown while other sections have
     # problems; not checked)
@@ -150,6 +152,15 @@ def _thermal(c: Checker, t: dict[str, Any]) -> ThermalPath:
     except TwinError as e:  # the keys together: the oil's viscosity must fall from 40 to 100 degC
         c.problem("[thermal] oil_viscosity_100c_mm2_s", values["oil_viscosity_100c_mm2_s"], str(e))
         return ThermalPath()
+
+
+def _rating(c: Checker, t: dict[str, Any]) -> LoadFactors:
+    """The scuffing rating's load factors (every key has its default)."""
+    v = c.read(t, "rating", RATING_KEYS)
+    try:
+        return LoadFactors(v["application_factor"], v["mounting"], v["contact_pattern"])
+    except (TwinError, TypeError):  # a value c.read has already reported
+        return LoadFactors()
 
 
 def _oil(c: Checker, t: dict[str, Any], sensors: dict[str, SensorConfig]) -> tuple[Lubricant | None, str | None]:

@@ -17,7 +17,7 @@ from features.settings import ALL_GROUPS, DEFAULT_GROUPS, AnalysisSettings, Bear
 from twin.dynamics import DynamicsSpec, EightDof, eight_dof
 from twin.geometry import GearDrawing
 from twin.material import GearMaterial
-from twin.scuffing import Lubricant
+from twin.scuffing import CONTACT_PATTERNS, MOUNTINGS, LoadFactors, Lubricant
 from twin.sensor import AccelerometerChain
 from twin.stiffness import IsoStiffness
 from twin.thermal import DE_DT_REL, THERMAL_RANGES, YOUNGS_SLOPE_RANGE_PER_K, ThermalPath
@@ -158,6 +158,13 @@ OIL_KEYS = (
     Key("spray", "boolean", default=True),
     Key("temperature_sensor", "string", default=None),  # default: the temperature sensor named "oil..."
 )
+# the load factors of the scuffing rating's unit load (twin.scuffing.LoadFactors); every key has its
+# default, the standard's when nothing is known
+RATING_KEYS = (
+    Key("application_factor", default=LoadFactors().application, ge=1, le=3),  # K_A (ISO 10300-1 Annex B)
+    Key("mounting", "string", default=LoadFactors().mounting, choices=MOUNTINGS),  # members straddle-mounted
+    Key("contact_pattern", "string", default=LoadFactors().contact_pattern, choices=CONTACT_PATTERNS),
+)
 BEARING_KEYS = (
     Key("shaft", "string", choices=SHAFTS),
     Key("rolling_elements", "integer", ge=3),
@@ -230,6 +237,7 @@ SECTIONS = {
     "bearings": False,
     "thermal": False,
     "oil": False,
+    "rating": False,
 }
 TWIN_SECTIONS = ("geometry", "material", "operating", "dynamics")
 
@@ -298,6 +306,7 @@ class Gearbox:
     thermal: ThermalPath = field(default_factory=ThermalPath)  # [thermal]: the twin's thermal path
     oil: Lubricant | None = None  # [oil]: the scuffing rating's lubricant (None: no rating)
     oil_temperature_sensor: str | None = None  # the temperature sensor the rating takes as theta_oil
+    rating: LoadFactors = field(default_factory=LoadFactors)  # [rating]: the scuffing rating's load factors
     twin_missing: tuple[ConfigProblem, ...] = ()  # what the twin's commands would miss
 
     def twin_geometry(self) -> GearDrawing:

@@ -13,6 +13,7 @@ from .schema import (
     MATERIAL_KEYS,
     OIL_KEYS,
     OPERATING_KEYS,
+    RATING_KEYS,
     SENSOR_KEYS,
     THERMAL_KEYS,
 )
@@ -167,6 +168,13 @@ def config_reference() -> str:
             "the oil's datasheet viscosities; every key has its default",
         ),
         ("[oil]", OIL_KEYS, "the gear oil of the twin's scuffing rating (without this section: no rating)"),
+        (
+            "[rating]",
+            RATING_KEYS,
+            "the scuffing rating's load factors (twin.scuffing.LoadFactors): K_A, and the mounting and contact-pattern "
+            "check that give K_Hbeta-be of ISO 10300-1 Table 4 (K_Bbeta = 1.5 K_Hbeta-be); K_v and K_Balpha come from "
+            "the operating point; the defaults are the standard's when nothing is known",
+        ),
         (
             "[alarms.NAME]",
             ALARM_KEYS,

@@ -56,7 +56,9 @@ SCUFFING_UNITS = {
     "twin.s_b": "1",  # the scuffing safety factor (flash temperature method)
     "twin.contact_temp_c": "degC",
     "twin.flash_temp_max_k": "K",
-    "twin.bulk_temp_c": "degC",
+    "twin.bulk_temp_c": "degC",  # theta_M: the measured body temperature, else the rating's estimate
+    "twin.load_factor": "1",  # K_A K_v K_Bbeta K_Balpha of the unit load
+    "twin.k_v": "1",  # ISO 10300-1 Method B's dynamic factor at the window's operating point
 }
 """The scuffing rating's columns (twin.scuffing), with their units."""
 
@@ -75,8 +77,8 @@ TWIN_UNITS = {
 """The Kalman twin's columns (twin.kalman), with their units."""
 
 RISK_LEVEL = "twin.risk_level"
-"""The frame's risk level, 0 low .. 3 critical: the scuffing rating's, lifted by the twin's
-stiffness loss and residual where the twin runs (:func:`monitor.core.twin_run.combined_risk`)."""
+"""The frame's scuffing risk level, 0 low .. 3 critical, from S_B alone (:func:`twin.scuffing.risk_level`):
+the twin's stiffness estimate and its model-mismatch flag never change it."""
 
 SCUFFING_COLUMNS = (*SCUFFING_UNITS, RISK_LEVEL)
 TWIN_COLUMNS = (*TWIN_UNITS, RISK_LEVEL)
@@ -92,7 +94,9 @@ class ScuffingRatings:
     contact_temp_c: np.ndarray
     flash_temp_max_k: np.ndarray
     bulk_temp_c: np.ndarray
-    risk_level: np.ndarray  # 0 low .. 3 critical, the rating's own (the core lifts it with the twin's)
+    load_factor: np.ndarray
+    k_v: np.ndarray
+    risk_level: np.ndarray  # 0 low .. 3 critical, from S_B alone
 
     def columns(self) -> dict[str, np.ndarray]:
         return {f"twin.{name}": getattr(self, name) for name in self.__slots__ if name != "risk_level"}
@@ -164,7 +168,7 @@ class OperatingPoints:
     pinion_torque_nm: np.ndarray
     pinion_speed_rpm: np.ndarray
     oil_temp_c: np.ndarray
-    body_temp_c: np.ndarray  # a "body"-named temperature sensor's, else the oil's + 2 K (the rig's excess)
+    body_temp_c: np.ndarray  # a "body"-named temperature sensor's; NaN without one (the rating's estimate then)
 
 
 def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> OperatingPoints | list[str]:
@@ -183,4 +187,4 @@ def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> Operat
     n = rpm(column(df, "speed_rad_s")) * (ratio if config.measured_shaft == "gear" else 1.0)
     oil = column(df, oil_col)
     body = next((column_for(s) for s in config.sensors_of("temperature") if "body" in s.name and column_for(s) in df), None)
-    return OperatingPoints(t, n, oil, column(df, body) if body else oil + 2.0)
+    return OperatingPoints(t, n, oil, column(df, body) if body else np.full(len(oil), math.nan))

@@ -10,8 +10,8 @@ estimate, and the alarm events they raised. :meth:`GearboxCore.state_dict` is wh
 continues from.
 
 The stages run in one fixed order, each on the values of the one before: the scuffing rating
-(twin.scuffing), the twin's filter (twin.kalman), the combined risk level of the two
-(:func:`~monitor.core.twin_run.combined_risk`), the alarm inputs and the engine. ``analyze`` is a loop
+(twin.scuffing, its risk level from S_B alone), the twin's filter (twin.kalman), the alarm inputs
+and the engine. ``analyze`` is a loop
 over its logs, in time order, plus what only offline has (RTS smoothing, baselines, the report);
 ``serve`` hands each step to its outputs (the store, MQTT, the dashboard, a recording).
 
@@ -31,7 +31,7 @@ from .alarm_inputs import inputs_from_rows
 from .frames import RISK_LEVEL, ScuffingRatings, TwinEstimates, frame_id, frame_row
 from .pipeline import Pipeline
 from .scuffing import rate_scuffing
-from .twin_run import TwinModel, combined_risk, twin_model
+from .twin_run import TwinModel, twin_model
 
 if TYPE_CHECKING:
     from features import FeatureFrame
@@ -164,9 +164,7 @@ class GearboxCore:
         cols = {k: np.array([r.get(k, math.nan) for r in rows]) for k in keys}
         ratings, self.scuffing_why = rate_scuffing(self.config, cols)
         estimates, self.twin_why = self.twin.step(cols)
-        risk = None
-        if ratings is not None:  # the rating's level, lifted by the twin's stiffness loss
-            risk = ratings.risk_level if estimates is None else combined_risk(ratings.risk_level, estimates)
+        risk = None if ratings is None else ratings.risk_level
         # the table's names from here on (monitor.core.frames owns them)
         values = {**(ratings.columns() if ratings else {}), **(estimates.columns() if estimates else {})}
         if risk is not None:

@@ -3,7 +3,8 @@
 For a gearbox config with the twin's sections, the frames (all logs, in time order) go through the
 filter: each frame's first accelerometer's indicators against the response surface at the frame's
 speed, torque and the thermal path's stiffness at its body temperature (a ``body``-named
-temperature sensor, else the oil's + 2 K, the rig's excess). The frames gain the ``twin.*`` columns
+temperature sensor, else the scuffing rating's bulk-temperature estimate:
+:func:`monitor.core.scuffing.body_temperatures`). The frames gain the ``twin.*`` columns
 of :data:`TWIN_COLUMNS` -- the alarm engine's twin inputs among them -- and the RTS-smoothed
 deviation; the summary gains a ``twin`` section.
 """
@@ -23,6 +24,7 @@ import numpy as np
 from ..config import ConfigError, GearboxConfig
 from .cache import user_cache_dir
 from .frames import TWIN_COLUMNS, Columns, TwinEstimates, column, operating_points
+from .scuffing import body_temperatures
 
 __all__ = [
     "TWIN_COLUMNS",
@@ -31,7 +33,6 @@ __all__ = [
     "TwinModel",
     "TwinSetup",
     "TwinTracker",
-    "combined_risk",
     "surface_cache_dir",
     "twin_frames",
     "twin_model",
@@ -59,26 +60,6 @@ def _progress(bars: list[Any]) -> Any:
         bars[0].refresh()
 
     return update
-
-
-LOSS_ELEVATED, LOSS_HIGH = -0.05, -0.10  # stiffness deviations that lift the scuffing risk
-
-
-def combined_risk(scuffing: np.ndarray, est: TwinEstimates) -> np.ndarray:
-    """The risk level (0 low .. 3 critical) of each frame: the scuffing rating's (S_B), lifted to
-    ``elevated`` when the stiffness is significantly (2 sigma) more than 5 % below the thermal
-    path's prediction and to ``high`` beyond 10 % -- a contact losing stiffness the temperature
-    does not explain (a shifting pattern, a distressed flank) is a precursor the rating alone
-    cannot see -- and to ``elevated`` where the RMS residual is beyond 4 sigma."""
-    d, sd, res = est.stiffness_dev_rel, est.stiffness_dev_sd, est.residual_rms
-    lift = np.zeros(len(d))
-    with np.errstate(invalid="ignore"):
-        significant = d + 2.0 * sd < 0.0
-        lift[significant & (d < LOSS_ELEVATED)] = 1.0
-        lift[significant & (d < LOSS_HIGH)] = 2.0
-        lift[np.abs(res) > 4.0] = np.maximum(lift[np.abs(res) > 4.0], 1.0)
-    combined: np.ndarray = np.where(np.isfinite(scuffing), np.maximum(scuffing, lift), scuffing)
-    return combined
 
 
 @dataclass(frozen=True)
@@ -166,11 +147,11 @@ def twin_frames(
     accels = config.sensors_of("accelerometer")
     if setup is None:
         try:
-            drawing = config.twin_parts()[0]
+            drawing, material = config.twin_parts()[:2]
         except ConfigError as exc:
             return f"the twin's sections are incomplete ({exc.problems[0].key})"
     else:
-        drawing = setup.drawing
+        drawing, material = setup.drawing, setup.material
     points = operating_points(config, df, drawing.ratio)
     missing = points if isinstance(points, list) else []
     indicators = _indicators(config)
@@ -184,7 +165,8 @@ def twin_frames(
         setup = got
     meas = np.column_stack([column(df, c) for c in indicators])
     sd = column(df, f"{accels[0].name}.sd") if f"{accels[0].name}.sd" in df else meas[:, 0]
-    return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, points.body_temp_c, meas, sd)
+    body = body_temperatures(config, points, drawing, material)
+    return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, body, meas, sd)
 
 
 class TwinModel(Protocol):

@@ -228,6 +228,10 @@ def executive_summary(
         items.append(f"Scuffing: lowest safety S_B {scuff['min_safety']:.2f} at {scuff['min_safety_time_s']:.1f} s, worst risk "
                      f"<b>{worst}</b> (contact temperature up to {scuff['max_contact_temp_c']:.0f} °C against "
                      f"{scuff['scuffing_temp_c']:.0f} °C).")  # fmt: skip
+        worst_why = scuff.get("reasons", {}).get(worst)
+        if worst_why:
+            items.append(f"Scuffing risk <b>{worst}</b>: {html.escape(worst_why)}; bulk temperature "
+                         f"{html.escape(scuff['bulk_temperature'])}. The risk comes from S_B alone.")  # fmt: skip
     elif isinstance(scuff, dict) and scuff.get("why"):
         items.append(f"Scuffing: not rated ({html.escape(str(scuff['why']))}).")
     twin = twin_words(summary.get("twin"))
