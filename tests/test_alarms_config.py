@@ -36,8 +36,8 @@ def _one(tmp_path: Path, rules: str, *needles: str) -> None:
 
 def test_the_shipped_rig_rules_parse_as_written():
     rules = load_config(RIG).alarms
-    assert list(rules) == ["rms_high", "kurtosis_high", "resonance_shift", "accel_clipping", "can_dropped_frames",
-                           "accel_silent", "stream_shed", "oil_temp_silent"]  # fmt: skip
+    assert list(rules) == ["rms_high", "kurtosis_high", "resonance_shift", "scuffing", "accel_clipping",
+                           "can_dropped_frames", "accel_silent", "stream_shed", "oil_temp_silent"]  # fmt: skip
     rms = rules["rms_high"]
     assert (rms.input, rms.unit, rms.limits) == ("accel_pinion.rms", "m/s^2", Limits(alert_high=6.0, danger_high=12.0))
     assert (rms.deadband, rms.on_delay_s, rms.off_delay_s, rms.vote, rms.startup_s) == (0.3, 3.0, 10.0, (2, 3), 10.0)
@@ -53,6 +53,8 @@ def test_the_shipped_rig_rules_parse_as_written():
     assert rules["accel_clipping"].input == "quality.clipped" and rules["accel_clipping"].latch
     assert rules["oil_temp_silent"].input == "quality.oil_temp.silent"
     assert math.isnan(rules["oil_temp_silent"].limits.danger_high)
+    sc = rules["scuffing"]  # issue 31: S_B below 1.5 alert, below 1 danger, 3 of 4 windows
+    assert (sc.input, sc.limits, sc.vote) == ("twin.s_b", Limits(alert_low=1.5, danger_low=1.0), (3, 4))
 
 
 def test_unknown_indicator_and_channel(tmp_path):

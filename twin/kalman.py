@@ -11,9 +11,12 @@ State x = [d, r, b]:
 
 Process model (between frames dt apart): d += r dt, a white-noise jerk on r of spectral density
 ``q_rate`` and random walks on d (``q_dev``) and b (``q_bias``). Measurement model: each
-indicator's logarithm z_k = h_k(x) + v_k, h_k = log y_k(n, T, s) + b from the response surface
-(:class:`twin.surface.ResponseSurface`), v_k ~ N(0, ``noise_rel``^2) -- a relative noise, the
-sensor's and the model's.
+indicator's logarithm z_k = h_k(x) + v_k, h_k = log y_k(n, T, s) + b + o_k from the response
+surface (:class:`twin.surface.ResponseSurface`), with o_k the indicator's offset and v_k ~ N(0,
+sigma_k^2) its noise, both from a calibration on healthy runs (:mod:`twin.calibrate`: what the
+surface does not hold of the rig, and the scatter the surface does not explain; without one 0 and
+``noise_rel``, 3 %: the window-to-window scatter of a real healthy machine,
+:data:`twin.validation.SCATTER_LOG_SD`).
 
 Filter: filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter`, whose update is the Joseph form
 P = (I - KH) P (I - KH)' + K R K'. Why the EKF and not the unscented filter: the measurement model
@@ -24,14 +27,24 @@ accuracy on a model this close to linear over one frame's uncertainty.
 
 Gating: a frame whose innovation's squared Mahalanobis distance y' S^-1 y exceeds the chi-square
 quantile ``gate_probability`` for its dimension does not update the state (a glitch frame: a
-dropout, a knock); it is counted. :func:`rts_smooth` runs the Rauch-Tung-Striebel smoother over a
-whole log (the process model is linear, so the standard RTS recursion applies). The filter's state
-serialises to JSON and continues exactly (:meth:`StiffnessFilter.to_dict`).
+dropout, a knock); it is counted.
+
+Consistency: that distance is the frame's normalised innovation squared (NIS), chi-square with m
+degrees of freedom (m indicators) when the model and its noise are right. The mean over the last
+``nis_window`` updated frames is reported with each estimate, and its two-sided ``nis_probability``
+band: N times the mean of N independent NIS values is chi-square with N m degrees of freedom
+(Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to Tracking and Navigation*, 2001,
+§5.4). Below the band the noise model overstates the scatter (the uncertainty is wider than it
+needs to be); above it the model does not explain the data (a mismatch, or noise understated).
+:func:`rts_smooth` runs the Rauch-Tung-Striebel smoother over a whole log (the process model is
+linear, so the standard RTS recursion applies). The filter's state serialises to JSON and continues
+exactly (:meth:`StiffnessFilter.to_dict`).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -41,7 +54,7 @@ import numpy as np
 from .errors import TwinError
 from .surface import ResponseSurface, piecewise_cubic
 
-__all__ = ["FilterSettings", "StiffnessFilter", "TwinEstimate", "rts_smooth"]
+__all__ = ["FilterSettings", "StiffnessFilter", "TwinEstimate", "chi2_band", "rts_smooth"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,10 +70,34 @@ class FilterSettings:
     rate_sd: float = 1e-4  # prior sd of r (1/s)
     bias_sd: float = 0.3  # prior sd of b (a gain within +-35 %)
     gate_probability: float = 0.9999
+    nis_window: int = 20  # updated frames in the sliding mean NIS
+    nis_probability: float = 0.95  # of its two-sided chi-square band
+    # the measurement model from a calibration on healthy runs (twin.calibrate): each indicator's
+    # log offset from the surface (what of the rig the surface does not hold: its transfer path
+    # per harmonic, its gain) and its own noise (the residuals' SD); empty: 0 and noise_rel
+    offsets: tuple[float, ...] = ()
+    noise_by_indicator: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.indicators or self.noise_rel <= 0 or not 0 < self.gate_probability < 1:
             raise TwinError("the filter needs indicators, a noise > 0 and a gate probability in (0, 1)")
+        if self.nis_window < 1 or not 0 < self.nis_probability < 1:
+            raise TwinError("the NIS window must be >= 1 frame and its probability in (0, 1)")
+        for name in ("offsets", "noise_by_indicator"):
+            values = getattr(self, name)
+            if values and len(values) != len(self.indicators):
+                raise TwinError(f"{name} needs one value per indicator {self.indicators} (got {len(values)})")
+        if any(not v > 0 for v in self.noise_by_indicator):
+            raise TwinError("each indicator's noise must be > 0")
+
+    @property
+    def noise(self) -> np.ndarray:
+        """Each indicator's noise SD (of its log per frame)."""
+        return np.asarray(self.noise_by_indicator or [self.noise_rel] * len(self.indicators), dtype=np.float64)
+
+    @property
+    def offset(self) -> np.ndarray:
+        return np.asarray(self.offsets or [0.0] * len(self.indicators), dtype=np.float64)
 
 
 @dataclass(slots=True)
@@ -78,8 +115,18 @@ class TwinEstimate:
     measured_values: np.ndarray  # in the indicators' units
     norm: np.ndarray  # (log measured - log predicted) / its predicted sd
     log_sd: np.ndarray  # that sd: of each indicator's log, the state's and the noise's
-    mahalanobis_sq: float
+    mahalanobis_sq: float  # the frame's NIS
     gated: bool
+    nis_mean: float = math.nan  # over the last nis_window updated frames (NaN until there are that many)
+    nis_band: tuple[float, float] = (math.nan, math.nan)  # its chi-square band
+
+    @property
+    def consistency(self) -> float:
+        """-1 where the sliding mean NIS is below its band, +1 above, 0 inside, NaN before the window is full."""
+        if math.isnan(self.nis_mean):
+            return math.nan
+        lo, hi = self.nis_band
+        return -1.0 if self.nis_mean < lo else (1.0 if self.nis_mean > hi else 0.0)
 
     @property
     def predicted(self) -> dict[str, float]:
@@ -106,6 +153,17 @@ def _chi2_quantile(p: float, dof: int) -> float:
     return float(chi2.ppf(p, dof))
 
 
+def chi2_band(n: int, dof: int, probability: float = 0.95) -> tuple[float, float]:
+    """The two-sided `probability` band of the mean of `n` independent chi-square(`dof`) values
+    (n times the mean is chi-square with n dof degrees of freedom).
+
+    >>> [round(v, 3) for v in chi2_band(20, 3)]
+    [2.024, 4.165]
+    """
+    tail = (1.0 - probability) / 2.0
+    return _chi2_quantile(tail, n * dof) / n, _chi2_quantile(1.0 - tail, n * dof) / n
+
+
 @dataclass
 class StiffnessFilter:
     """The EKF of the module docstring over one gearbox's response surface."""
@@ -122,8 +180,11 @@ class StiffnessFilter:
         self._coef = self.surface.coefficients(self._cols)
         m = len(self._cols)
         self._ekf = ExtendedKalmanFilter(dim_x=3, dim_z=m)
-        self._ekf.R = np.eye(m) * s.noise_rel**2
+        self._ekf.R = np.diag(s.noise**2)
+        self._offset = s.offset
         self._gate = _chi2_quantile(s.gate_probability, m)
+        self.nis_band = chi2_band(s.nis_window, m, s.nis_probability)
+        self._nis: deque[float] = deque(maxlen=s.nis_window)
         self._transitions: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._h = np.zeros((m, 3))
         self._h[:, 2] = 1.0
@@ -138,6 +199,7 @@ class StiffnessFilter:
             self._ekf.P = np.asarray(self.state["P"], dtype=np.float64).reshape(3, 3)
             self.t_ns = self.state["t_ns"]
             self.updates, self.gated = int(self.state["updates"]), int(self.state["gated"])
+            self._nis.extend(float(v) for v in self.state.get("nis", []))
 
     # ------------------------------------------------------------------ state
     @property
@@ -152,7 +214,8 @@ class StiffnessFilter:
         """JSON-ready state: the filter continues exactly from it (``StiffnessFilter(surface,
         settings, state=...)``)."""
         return {"x": self.x.tolist(), "P": self.P.tolist(), "t_ns": self.t_ns, "updates": self.updates,
-                "gated": self.gated, "settings": asdict(self.settings), "surface": self.surface.key}  # fmt: skip
+                "gated": self.gated, "settings": asdict(self.settings), "surface": self.surface.key,
+                "nis": list(self._nis)}  # fmt: skip
 
     # ------------------------------------------------------------------ one frame
     def transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -190,7 +253,7 @@ class StiffnessFilter:
         x = self._ekf.x
         d, b = float(x[0, 0]), float(x[2, 0])
         value, slope = piecewise_cubic(coef, nodes, thermal_factor * (1.0 + d))
-        hx = value + b
+        hx = value + b + self._offset
         h = self._h.copy()
         h[:, 0] = slope * thermal_factor
         y_lin = np.asarray(measured, dtype=np.float64)
@@ -211,14 +274,17 @@ class StiffnessFilter:
             self.gated += 1
         else:
             self.updates += 1
+            self._nis.append(d2)
         return self._estimate(thermal_factor, y_lin, hx, norm, s_diag, d2, gated)
 
     def _estimate(self, thermal: float, y: np.ndarray, hx: np.ndarray, norm: np.ndarray, s_diag: np.ndarray,
                   d2: float, gated: bool) -> TwinEstimate:  # fmt: skip
         x, p = self._ekf.x, self._ekf.P
         d, b = float(x[0, 0]), float(x[2, 0])
+        nis = self._nis
+        mean = sum(nis) / len(nis) if len(nis) == nis.maxlen else math.nan
         return TwinEstimate(d, math.sqrt(max(float(p[0, 0]), 0.0)), thermal * (1.0 + d), thermal, b,
-                            self.settings.indicators, hx, y, norm, np.sqrt(s_diag), d2, gated)  # fmt: skip
+                            self.settings.indicators, hx, y, norm, np.sqrt(s_diag), d2, gated, mean, self.nis_band)  # fmt: skip
 
 
 def rts_smooth(xs: np.ndarray, ps: np.ndarray, fs: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

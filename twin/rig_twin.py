@@ -36,7 +36,7 @@ from .rig import RigRun, RigRunSpec, _oil_temp, body_temperature_c, rig_scalars
 from .sensor import AccelerometerChain
 from .thermal import ThermalPath, thermal_mesh_stiffness
 
-__all__ = ["period_coefficients", "rig_pair", "simulate_twin_rig"]
+__all__ = ["period_coefficients", "rig_pair", "simulate_twin_rig", "synthesize"]
 
 
 def rig_pair(drawing: GearDrawing, dynamics: DynamicsSpec, *, pinion_torque_nm: float) -> tuple[GearPairModel, float]:
@@ -80,7 +80,6 @@ def simulate_twin_rig(
 ) -> RigRun:
     """Simulate `spec` with the twin of the pair `drawing` / `dynamics` (module docstring)."""
     rng = np.random.default_rng(spec.seed)
-    n = round(spec.duration_s * spec.rate_hz)
     g = drawing.bevel_geometry()
     pair, k_ref = rig_pair(drawing, dynamics, pinion_torque_nm=spec.torque_nm)
     linear = pair.linear
@@ -95,7 +94,17 @@ def simulate_twin_rig(
         hot = dataclasses.replace(linear, mesh_stiffness_n_m=linear.mesh_stiffness_n_m * th.thermal_n_m / k_ref,
                                   mesh_damping_ratio=linear.mesh_damping_ratio * p.mesh_damping_factor(oil))  # fmt: skip
         coefs.append(period_coefficients(dataclasses.replace(pair, linear=hot), spec.speed_rpm, harmonics))
-    c = np.array(coefs)  # (segments, harmonics)
+    accel = synthesize(spec, centres, np.array(coefs), rng)
+    if chain is not None:
+        accel = _through_chain(chain, accel, spec)
+    return RigRun(spec, accel, rig_scalars(spec, rng), "twin.rig_twin 8-DOF twin, thermal path")
+
+
+def synthesize(spec: RigRunSpec, centres: np.ndarray, c: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The housing acceleration of `spec` from the mesh-period Fourier coefficients `c` (segments,
+    harmonics) at the segment `centres` (s): interpolated linearly between the centres, summed on a
+    continuous mesh phase, with the shafts' runout and the sensor noise (module docstring)."""
+    n = round(spec.duration_s * spec.rate_hz)
     h = np.arange(1, c.shape[1] + 1)
     mesh_hz = spec.pinion_teeth * spec.speed_rpm / 60.0
     f_pinion = spec.speed_rpm / 60.0
@@ -112,9 +121,7 @@ def simulate_twin_rig(
         runout = (1.0 + 0.06 * np.cos(2 * np.pi * f_pinion * t + 0.3)) * (1.0 + 0.04 * np.cos(2 * np.pi * f_gear * t + 1.1))
         accel[a0 : a0 + len(t)] = twin * runout
     accel += spec.noise_rms * rng.standard_normal(n)
-    if chain is not None:
-        accel = _through_chain(chain, accel, spec)
-    return RigRun(spec, accel, rig_scalars(spec, rng), "twin.rig_twin 8-DOF twin, thermal path")
+    return accel
 
 
 def _through_chain(chain: AccelerometerChain, accel: np.ndarray, spec: RigRunSpec) -> np.ndarray:

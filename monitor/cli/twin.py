@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import twin_calibrate, twin_linear, twin_nonlinear, twin_sensitivity
+from . import twin_calibrate, twin_linear, twin_nonlinear, twin_sensitivity, twin_validate
 
 __all__ = ["register"]
 
@@ -20,3 +20,4 @@ def register(sub: Any) -> None:
     twin_linear.register(tsub)
     twin_sensitivity.register(tsub)
     twin_calibrate.register(tsub)
+    twin_validate.register(tsub)

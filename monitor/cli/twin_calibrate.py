@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -15,12 +16,13 @@ __all__ = ["register"]
 def register(tsub: Any) -> None:
     p = tsub.add_parser(
         "calibrate",
-        help="fit the thermal path (E_t, the set-up temperature) and a sensor gain to healthy runs",
+        help="fit the thermal path (E_t, the set-up temperature) and the twin's measurement model to healthy runs",
         description="Analyze the healthy baseline LOGs, then fit the thermal path's stiffness parameters, E_t and "
-        "the set-up temperature (each inside its range, twin.thermal.THERMAL_RANGES), and a sensor gain so that "
-        "the twin's response surface reproduces "
-        "each window's RMS and first two mesh harmonics (bounded least squares, twin.calibrate). Writes the fit as "
-        "a config overlay to stack on the config: --gearbox CFG --gearbox OVERLAY.",
+        "the set-up temperature (each inside its range, twin.thermal.THERMAL_RANGES), and each indicator's log offset "
+        "so that the twin's response surface reproduces each window's RMS and first two mesh harmonics (bounded "
+        "least squares, twin.calibrate); then the Kalman filter's measurement noise from the fit's residuals, scaled "
+        "so the filter's mean NIS on these runs is its expected value. Writes the fit as a config overlay ([thermal] "
+        "and [twin]) to stack on the config: --gearbox CFG --gearbox OVERLAY.",
     )
     p.add_argument("logs", nargs="+", metavar="LOG", help="healthy runs of the gearbox (MCAP, CAN, arrays)")
     add_gearbox_argument(p)
@@ -102,7 +104,7 @@ def _campaign_png(result: dict[str, Any]) -> bytes:
 
 
 def run(args: argparse.Namespace) -> int:
-    from twin.calibrate import calibrate_thermal_path, overlay_toml
+    from twin.calibrate import calibrate_thermal_path, matched_noise, overlay_toml
 
     from ..core.twin_run import twin_frames
     from ..offline.analyze import analyze_log, source_options
@@ -114,15 +116,18 @@ def run(args: argparse.Namespace) -> int:
     if not any(a.frames for a in analyses):
         err(f"error: nothing to calibrate on: no analysis window in {', '.join(args.logs)}")
         return 1
-    tf = twin_frames(config, frames_table(analyses), progress=not args.json)
+    table = frames_table(analyses)
+    tf = twin_frames(config, table, progress=not args.json)
     if isinstance(tf, str):
         err(f"error: nothing to calibrate on: {tf}")
         return 1
-    cal = calibrate_thermal_path(
-        tf.surface, tf.drawing.bevel_geometry(), speed_rpm=tf.speed_rpm, pinion_torque_nm=tf.torque_nm,
-        body_temp_c=tf.body_temp_c, measured=tf.measured, start=config.thermal,
-        expansion_per_k=tf.material.thermal_expansion_per_k,
-    )  # fmt: skip
+    kw = {"speed_rpm": tf.speed_rpm, "pinion_torque_nm": tf.torque_nm, "body_temp_c": tf.body_temp_c,
+          "measured": tf.measured, "expansion_per_k": tf.material.thermal_expansion_per_k}  # fmt: skip
+    g = tf.drawing.bevel_geometry()
+    cal = calibrate_thermal_path(tf.surface, g, start=config.thermal, **kw)
+    # the filter's noise from the fit's residuals, matched to its own innovations on these runs
+    noise = matched_noise(tf.surface, g, cal, end_ns=table["end_ns"].to_numpy(), groups=table["log"].to_numpy(), **kw)
+    cal = dataclasses.replace(cal, noise=noise)
     Path(args.out).write_text(overlay_toml(cal, source=", ".join(Path(x).name for x in args.logs)), encoding="utf-8")
     if args.json:
         print_json({"gearbox": config.id, "logs": args.logs, "overlay": args.out, **cal.to_dict()})
@@ -133,6 +138,12 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"  E_t {p.e_t:.4g} ± {sd['e_t']:.2g}, set up at {p.setup_temp_c:.3g} ± {sd['setup_temp_c']:.2g} °C, "
         f"sensor gain {cal.gain:.4f} ± {sd['gain']:.2g} (the film's damping share stays at {p.film_damping_share:g})"
+    )
+    offsets = ", ".join(f"{k} {v:+.3f}" for k, v in zip(cal.indicators, cal.offsets, strict=True))
+    print(
+        f"  the twin's measurement model: log offsets {offsets}; noise "
+        + ", ".join(f"{100 * v:.1f} %" for v in cal.noise)
+        + " (matched to the filter's innovations: mean NIS = 3)"
     )
     if cal.at_bounds:
         print(f"  at the range's bound: {', '.join(cal.at_bounds)} (the runs want a value outside it)")

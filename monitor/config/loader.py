@@ -28,6 +28,7 @@ from features.settings import (
 from twin.dynamics import DynamicsSpec
 from twin.errors import TwinError
 from twin.geometry import GearDrawing, pitch_cone_angles_deg
+from twin.kalman import FilterSettings
 from twin.material import GearMaterial
 from twin.scuffing import LoadFactors, Lubricant
 from twin.thermal import ThermalPath
@@ -48,6 +49,7 @@ from .schema import (
     SENSOR_KEYS,
     THERMAL_KEYS,
     TWIN,
+    TWIN_KEYS,
     TWIN_SECTIONS,
     Gearbox,
     OperatingConfig,
@@ -125,7 +127,8 @@ def load_config(path: str | os.PathLike[str], overlays: Sequence[str | os.PathLi
     thermal = _thermal(c, tables["thermal"])
     oil, oil_sensor = _oil(c, tables["oil"], sensors) if "oil" in data else (None, None)
     rating = _rating(c, tables["rating"])
-    extra = (thermal, oil, oil_sensor, rating, tuple(c.deferred))
+    twin_filter = _twin_filter(c, tables["twin"])
+    extra = (thermal, oil, oil_sensor, rating, twin_filter, tuple(c.deferred))
     gearbox = Gearbox(spath, gid, gb["description"], *parts, {}, bearings, dbc, *extra)
     # the indicators rules may name, with their units (None: unknown while other sections have
     # problems; not checked)
@@ -152,6 +155,21 @@ def _thermal(c: Checker, t: dict[str, Any]) -> ThermalPath:
     except TwinError as e:  # the keys together: the oil's viscosity must fall from 40 to 100 degC
         c.problem("[thermal] oil_viscosity_100c_mm2_s", values["oil_viscosity_100c_mm2_s"], str(e))
         return ThermalPath()
+
+
+def _twin_filter(c: Checker, t: dict[str, Any]) -> FilterSettings:
+    """The Kalman twin's measurement model (every key has its default: no calibration)."""
+    before = len(c.problems)
+    v = c.read(t, "twin", TWIN_KEYS)
+    if len(c.problems) != before:
+        return FilterSettings()
+    try:
+        return FilterSettings(noise_rel=v["noise_rel"], noise_by_indicator=tuple(v["indicator_noise"]),
+                              offsets=tuple(v["indicator_offsets"]))  # fmt: skip
+    except TwinError as e:
+        key = "indicator_noise" if "noise" in str(e) else "indicator_offsets"
+        c.problem(f"[twin] {key}", v[key], str(e))
+        return FilterSettings()
 
 
 def _rating(c: Checker, t: dict[str, Any]) -> LoadFactors:

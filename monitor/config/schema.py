@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from features.settings import ALL_GROUPS, DEFAULT_GROUPS, AnalysisSettings, BearingSpec, FeatureSettings
 from twin.dynamics import DynamicsSpec, EightDof, eight_dof
 from twin.geometry import GearDrawing
+from twin.kalman import FilterSettings
 from twin.material import GearMaterial
 from twin.scuffing import CONTACT_PATTERNS, MOUNTINGS, LoadFactors, Lubricant
 from twin.sensor import AccelerometerChain
@@ -158,6 +159,13 @@ OIL_KEYS = (
     Key("spray", "boolean", default=True),
     Key("temperature_sensor", "string", default=None),  # default: the temperature sensor named "oil..."
 )
+# the Kalman twin's measurement model (twin.kalman.FilterSettings), as `twin calibrate` writes it:
+# each indicator's log offset from the response surface and its noise (the calibration's residuals)
+TWIN_KEYS = (
+    Key("noise_rel", default=FilterSettings().noise_rel, gt=0, le=1),  # every indicator's, without indicator_noise
+    Key("indicator_noise", "numbers", default=(), gt=0, le=1),  # rms, mesh_h1_amp, mesh_h2_amp
+    Key("indicator_offsets", "numbers", default=(), ge=-5, le=5),  # log, the same order
+)
 # the load factors of the scuffing rating's unit load (twin.scuffing.LoadFactors); every key has its
 # default, the standard's when nothing is known
 RATING_KEYS = (
@@ -238,6 +246,7 @@ SECTIONS = {
     "thermal": False,
     "oil": False,
     "rating": False,
+    "twin": False,
 }
 TWIN_SECTIONS = ("geometry", "material", "operating", "dynamics")
 
@@ -307,6 +316,7 @@ class Gearbox:
     oil: Lubricant | None = None  # [oil]: the scuffing rating's lubricant (None: no rating)
     oil_temperature_sensor: str | None = None  # the temperature sensor the rating takes as theta_oil
     rating: LoadFactors = field(default_factory=LoadFactors)  # [rating]: the scuffing rating's load factors
+    filter: FilterSettings = field(default_factory=FilterSettings)  # [twin]: the Kalman twin's measurement model
     twin_missing: tuple[ConfigProblem, ...] = ()  # what the twin's commands would miss
 
     def twin_geometry(self) -> GearDrawing:

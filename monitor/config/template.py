@@ -16,6 +16,7 @@ from .schema import (
     RATING_KEYS,
     SENSOR_KEYS,
     THERMAL_KEYS,
+    TWIN_KEYS,
 )
 from .units import UNITS
 from .validation import MISSING, Key
@@ -174,6 +175,13 @@ def config_reference() -> str:
             "the scuffing rating's load factors (twin.scuffing.LoadFactors): K_A, and the mounting and contact-pattern "
             "check that give K_Hbeta-be of ISO 10300-1 Table 4 (K_Bbeta = 1.5 K_Hbeta-be); K_v and K_Balpha come from "
             "the operating point; the defaults are the standard's when nothing is known",
+        ),
+        (
+            "[twin]",
+            TWIN_KEYS,
+            "the Kalman twin's measurement model, as `twin calibrate` writes it: each indicator's (RMS, first and "
+            "second mesh line) log offset from the response surface and its noise, the calibration's residuals; "
+            "without them 0 and `noise_rel`",
         ),
         (
             "[alarms.NAME]",

@@ -73,6 +73,9 @@ TWIN_UNITS = {
     "twin.residual_rms": "sigma",
     "twin.residual_sd": "sigma",
     "twin.gated": "1",
+    "twin.nis": "1",  # the frame's normalised innovation squared (chi-square, m dof)
+    "twin.nis_mean": "1",  # over the filter's last nis_window updated frames
+    "twin.consistency": "1",  # -1 NIS below its 95 % band (noise overstated), 0 inside, +1 above (model mismatch)
 }
 """The Kalman twin's columns (twin.kalman), with their units."""
 
@@ -118,6 +121,9 @@ class TwinEstimates:
     residual_rms: np.ndarray
     residual_sd: np.ndarray
     gated: np.ndarray  # 1.0 where the chi-square gate refused the frame
+    nis: np.ndarray
+    nis_mean: np.ndarray
+    consistency: np.ndarray
 
     @classmethod
     def empty(cls, n: int) -> TwinEstimates:

@@ -209,7 +209,7 @@ class TwinTracker:
         self._geometry = setup.drawing.bevel_geometry()
         self._k_ref = iso10300_stiffness(self._geometry).mesh_stiffness_n_m
         state = self._state if self._state and self._state.get("surface") == setup.surface.key else None
-        self.filter = StiffnessFilter(setup.surface, state=state)
+        self.filter = StiffnessFilter(setup.surface, self.config.filter, state=state)
 
     def prepare(self) -> str | None:
         """Load (or build) the response surface and start the filter now, not with the first frames
@@ -265,6 +265,7 @@ class TwinTracker:
             # the SD against the predicted RMS (the twin's housing signal has no mean: its SD is its RMS)
             out.residual_sd[i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan
             out.gated[i] = float(e.gated)
+            out.nis[i], out.nis_mean[i], out.consistency[i] = e.mahalanobis_sq, e.nis_mean, e.consistency
         return out, None
 
 
@@ -288,10 +289,16 @@ def twin_smoothed(tracker: TwinModel, steps: list[tuple[int, np.ndarray, np.ndar
 
 
 def twin_summary(
-    tracker: TwinModel, steps: list[tuple[int, np.ndarray, np.ndarray]], out: dict[str, np.ndarray], why: str | None
+    tracker: TwinModel,
+    steps: list[tuple[int, np.ndarray, np.ndarray]],
+    out: dict[str, np.ndarray],
+    why: str | None,
+    *,
+    frames: Columns | None = None,
 ) -> dict[str, Any]:
     """The summary's ``twin`` section: what ran over the frames (``ran`` false and why when the twin
-    could not), the filter's state for a restart, the final estimate."""
+    could not), the filter's state for a restart, the final estimate, its consistency (NIS) and,
+    with the `frames` table, the predicted RMS against the measured."""
     if why is not None:
         return {"ran": False, "why": why}
     if not isinstance(tracker, TwinTracker):  # another model: what it ran over and its state
@@ -306,13 +313,52 @@ def twin_summary(
         "frames": len(steps), "updates": f.updates, "gated": f.gated, "indicators": tracker.setup.indicators,
         "state": f.to_dict(),
     }  # fmt: skip
-    if steps:
-        last = steps[-1][0]
-        summary |= {"stiffness_dev_rel_final": float(out["twin.stiffness_dev_rel"][last]),
-                    "stiffness_dev_sd_final": float(out["twin.stiffness_dev_sd"][last]), "bias_final": float(f.x[2])}  # fmt: skip
-    else:
+    if not steps:
         summary["why"] = "no frame has a torque, a speed and a temperature"
+        return summary
+    last = steps[-1][0]
+    summary |= {"stiffness_dev_rel_final": float(out["twin.stiffness_dev_rel"][last]),
+                "stiffness_dev_sd_final": float(out["twin.stiffness_dev_sd"][last]), "bias_final": float(f.x[2])}  # fmt: skip
+    summary["consistency"] = _consistency(f, out)
+    if frames is not None:
+        summary["predicted_rms"] = _predicted_vs_measured(column(frames, tracker.setup.indicators[0]),
+                                                          np.asarray(out["twin.predicted_rms"], dtype=np.float64))  # fmt: skip
     return summary
+
+
+def _consistency(f: Any, out: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The filter's NIS over the run: its mean against the chi-square band of that many updates, and
+    the frames whose sliding mean left its band (twin.kalman's docstring)."""
+    from twin.kalman import chi2_band
+
+    m = len(f.settings.indicators)
+    gated = np.asarray(out["twin.gated"], dtype=np.float64) == 1.0
+    nis = np.asarray(out["twin.nis"], dtype=np.float64)
+    nis = nis[np.isfinite(nis) & ~gated]
+    c = np.asarray(out["twin.consistency"], dtype=np.float64)
+    doc: dict[str, Any] = {"expected": m, "window": f.settings.nis_window, "window_band": list(f.nis_band),
+                           "frames_below_band": int(np.count_nonzero(c == -1.0)),
+                           "frames_above_band": int(np.count_nonzero(c == 1.0)),
+                           "frames_judged": int(np.count_nonzero(np.isfinite(c)))}  # fmt: skip
+    if len(nis):
+        lo, hi = chi2_band(len(nis), m, f.settings.nis_probability)
+        mean = float(np.mean(nis))
+        verdict = (
+            "consistent" if lo <= mean <= hi else ("noise overstated" if mean < lo else "model mismatch or noise understated")
+        )
+        doc |= {"nis_mean": mean, "band": [lo, hi], "verdict": verdict}
+    return doc
+
+
+def _predicted_vs_measured(measured: np.ndarray, predicted: np.ndarray) -> dict[str, Any]:
+    """The twin's predicted RMS (before each update) against the measured: the log ratio's mean and
+    SD, the median relative error, over the frames with both."""
+    ok = np.isfinite(measured) & np.isfinite(predicted) & (measured > 0) & (predicted > 0)
+    if not ok.any():
+        return {"frames": 0}
+    ratio = np.log(measured[ok] / predicted[ok])
+    return {"frames": int(ok.sum()), "log_ratio_mean": float(np.mean(ratio)), "log_ratio_sd": float(np.std(ratio)),
+            "median_abs_rel_error": float(np.median(np.abs(np.expm1(ratio))))}  # fmt: skip
 
 
 TWIN_MODELS: dict[str, Callable[..., TwinModel]] = {"kalman": TwinTracker}

@@ -393,7 +393,7 @@ def _run(
         figures.append((name, draw(fn, *args)))
     summary = summarize(config, analyses, table)
     summary["scuffing"] = scuffing_summary(config, table, None if scuffing else core.scuffing_why)
-    summary["twin"] = twin_summary(core.twin, twin_steps, values, None if twin else core.twin_why)
+    summary["twin"] = twin_summary(core.twin, twin_steps, values, None if twin else core.twin_why, frames=table)
     summary["gear_baseline"] = baseline_doc or _own_baseline(config)
     try:
         if store is not None:

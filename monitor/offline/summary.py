@@ -240,11 +240,19 @@ def twin_words(tw: dict[str, Any] | None) -> str | None:
         return f"twin: not run ({tw.get('why')})"
     if "stiffness_dev_rel_final" not in tw:  # another twin model: what it ran over
         return f"twin ({tw.get('model', 'model')} over {tw.get('frames', 0)} frames)"
-    return (
+    words = (
         f"twin (Kalman filter over {tw['frames']} frames, {tw['gated']} gated): mesh stiffness "
         f"{100 * tw['stiffness_dev_rel_final']:+.2f} % ± {200 * tw['stiffness_dev_sd_final']:.2f} % (2σ) from the "
         f"thermal path's prediction at the end; sensor gain {100 * (math.exp(tw['bias_final']) - 1):+.1f} %"
     )
+    c = tw.get("consistency", {})
+    if "nis_mean" in c:
+        lo, hi = c["band"]
+        words += f"; mean NIS {c['nis_mean']:.2f} (expected {c['expected']}, 95 % band {lo:.2f}-{hi:.2f}: {c['verdict']})"
+    p = tw.get("predicted_rms", {})
+    if p.get("frames"):
+        words += f"; predicted RMS within {100 * p['median_abs_rel_error']:.1f} % of the measured (median)"
+    return words
 
 
 def _channel_summary(config: GearboxConfig, df: pd.DataFrame, name: str) -> dict[str, object]:
