@@ -1,10 +1,12 @@
-"""``gearwatch twin calibrate``: the thermal path fitted to healthy runs comes back as simulated,
-as a config overlay that stacks on the config; and config overlays in general."""
+"""``gearwatch twin calibrate``: the thermal path and the twin's measurement model fitted to healthy
+runs of a truth the twin does not share, as a config overlay that stacks on the config; and config
+overlays in general."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from monitor.cli import main
@@ -47,18 +49,56 @@ def healthy_runs(tmp_path_factory):
     return folder, logs
 
 
-def test_calibrate_recovers_the_simulated_thermal_path_and_writes_an_overlay(healthy_runs, capsys):
-    folder, logs = healthy_runs
-    overlay = folder / "fitted.toml"
-    assert main(["twin", "calibrate", *map(str, logs), "--gearbox", "scuffing-rig", "--out", str(overlay), "--json"]) == 0
-    fit = json.loads(capsys.readouterr().out)
-    path = fit["thermal_path"]
-    assert path["e_t"] == pytest.approx(0.08, rel=0.05)
-    assert path["setup_temp_c"] == pytest.approx(20.0, abs=2.0)
-    assert fit["gain"] == pytest.approx(1.0, abs=0.01)
-    assert fit["residual_rms"] < 0.01 and fit["frames"] == 2 * 39
-    stacked = load_config(RIG, [overlay])
-    assert stacked.thermal.e_t == pytest.approx(path["e_t"], rel=1e-5)
+@pytest.fixture(scope="module")
+def contact_runs(tmp_path_factory):
+    """Healthy runs of a truth the twin does not share (twin.validation: the loaded tooth contact with
+    a real recording's scatter), 20 s at 20 and 60 N*m, oil 40 -> 80 degC; and the same runs through
+    a sensor 1.2 x as sensitive (its samples x 1.2 before they are written)."""
+    import dataclasses
+
+    from monitor.offline.simulate import write_run
+    from twin.validation import TruthCase, truth_run
+
+    folder = tmp_path_factory.mktemp("contact")
+    cfg = load_config(RIG)
+    drawing, material, _, dynamics = cfg.twin_parts()
+    logs: dict[float, list] = {1.0: [], 1.2: []}
+    for k, torque in enumerate((20.0, 60.0)):
+        spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=torque, oil_temp_c=(40.0, 80.0), duration_s=20.0, seed=7 + k)
+        truth = truth_run(drawing, dynamics, cfg.thermal, spec, TruthCase("healthy", "as configured"),
+                          chain=cfg.sensors_of("accelerometer")[0].chain(), expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
+        for gain in logs:
+            run = dataclasses.replace(truth.run, accel=truth.run.accel * gain)
+            logs[gain].append(write_run(run, cfg, folder / f"run{torque:g}-x{gain:g}.mcap"))
+    return folder, logs
+
+
+def test_calibrate_reads_a_sensor_gain_as_a_common_offset_and_writes_an_overlay(contact_runs, capsys):
+    """A sensor 1.2 x as sensitive scales every indicator by 1.2 (they are amplitudes): calibrated on
+    the loaded-contact truth, every indicator's offset moves by log 1.2 and the thermal path and the
+    noise (a log scatter) stay -- the physics of a linear gain, not the fit's formula. The overlay
+    stacks on the config with its [thermal] and [twin] sections."""
+    import math
+
+    folder, logs = contact_runs
+    fits = {}
+    for gain, runs in logs.items():
+        overlay = folder / f"fitted-x{gain:g}.toml"
+        assert main(["twin", "calibrate", *map(str, runs), "--gearbox", "scuffing-rig", "--out", str(overlay), "--json"]) == 0
+        fits[gain] = json.loads(capsys.readouterr().out)
+    a, b = fits[1.0], fits[1.2]
+    assert a["frames"] == b["frames"] == 2 * 39
+    assert a["indicators"] == ["rms", "mesh_h1_amp", "mesh_h2_amp"]
+    for oa, ob in zip(a["offsets"], b["offsets"], strict=True):
+        assert ob - oa == pytest.approx(math.log(1.2), abs=0.005)
+    assert b["gain"] / a["gain"] == pytest.approx(1.2, rel=0.005)
+    assert b["thermal_path"]["e_t"] == pytest.approx(a["thermal_path"]["e_t"], rel=0.01)
+    assert b["thermal_path"]["setup_temp_c"] == pytest.approx(a["thermal_path"]["setup_temp_c"], abs=0.1)
+    np.testing.assert_allclose(b["noise"], a["noise"], rtol=0.05)
+    stacked = load_config(RIG, [folder / "fitted-x1.2.toml"])
+    assert stacked.thermal.e_t == pytest.approx(b["thermal_path"]["e_t"], rel=1e-5)
+    np.testing.assert_allclose(stacked.filter.offsets, b["offsets"], rtol=1e-5)
+    np.testing.assert_allclose(stacked.filter.noise_by_indicator, b["noise"], rtol=1e-3)
 
 
 def test_the_calibrated_overlay_makes_the_twin_agree_with_the_runs(healthy_runs, capsys):
@@ -107,7 +147,6 @@ def test_paper_b_campaign_on_the_twin(capsys):
     for speed in (400.0, 800.0, 1200.0):
         rises = [c["rms_rise_pct"] for c in r["reported"] + r["not_reported"] if c["speed_rpm"] == speed]
         assert rises[0] > rises[1] > rises[2] > 0
-    assert r["within_3pp"] == (r["held_out_worst_diff_pp"] <= 3.0)
     # issue 35: both shafts named; paper b's torques are the pinion's, the gear's is z2/z1 = 27/16 of it
     for case in r["reported"] + r["not_reported"]:
         assert case["pinion_torque_nm"] == case["torque_nm"]

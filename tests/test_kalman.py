@@ -1,6 +1,9 @@
-"""The Kalman twin's filter (twin.kalman) on the scuffing rig's response surface (twin.surface):
-properties held by hypothesis, coverage of a known drift, glitch gating, a 10x noisier sensor,
-restart through JSON, and the RTS smoother."""
+"""The Kalman twin's filter mechanics (twin.kalman): measurements drawn from the response surface
+itself (twin.surface) with a known noise, so what is tested is the estimator -- the chi-square
+distribution of its NIS where its noise is right (a theorem of the linear-Gaussian filter), coverage
+of a known drift, glitch gating, a 10x noisier sensor, restart through JSON, the RTS smoother and
+properties held by hypothesis. Whether the twin's model fits a gearbox it does not share is
+tests/test_validation.py's (the loaded-contact truth of ``twin validate``)."""
 
 from __future__ import annotations
 
@@ -64,6 +67,35 @@ def test_a_known_stiffness_drift_stays_inside_the_2_sigma_band(surface):
         assert abs(f.x[2] - 0.1) < 0.02  # the sensor's gain is learned as the common bias
         assert f.gated == 0
     assert np.mean(coverage) >= 0.95 and min(coverage) >= 0.9, coverage
+
+
+def test_the_nis_is_chi_square_where_the_noise_is_right_and_flags_it_where_not(surface):
+    """NIS = y' S^-1 y of a filter whose model and noise are right is chi-square with m = 3 degrees of
+    freedom (Bar-Shalom, Li & Kirubarajan 2001, §5.4): over 1000 frames its mean lies in the 95 %
+    band of chi2(3000) / 1000 = [2.85, 3.15]. With the noise 10x overstated (R = 100 x the truth's)
+    the mean falls to about 0.03 and every full window says so (consistency -1)."""
+    from twin.kalman import chi2_band
+
+    def nis_of(noise_true: float, noise_model: float) -> tuple[float, list[float]]:
+        rng = np.random.default_rng(3)
+        f = StiffnessFilter(surface, FilterSettings(noise_rel=noise_model))
+        cols = [surface.index(n) for n in f.settings.indicators]
+        nis, flags = [], []
+        for k in range(1000):
+            v, _ = surface.evaluate(1200.0, 60.0, 0.9 * (1 - 0.03))
+            z = np.exp(v[cols] + 0.1 + noise_true * rng.standard_normal(len(cols)))
+            e = f.step(int(k * 5e8), z, speed_rpm=1200.0, torque_nm=60.0, thermal_factor=0.9)
+            nis.append(e.mahalanobis_sq)
+            flags.append(e.consistency)
+        return float(np.mean(nis)), flags
+
+    lo, hi = chi2_band(1000, 3)
+    assert (lo, hi) == pytest.approx((2.85, 3.15), abs=0.01)
+    mean, flags = nis_of(0.03, 0.03)
+    assert lo <= mean <= hi
+    assert np.nanmean(np.abs(flags)) < 0.1  # a 95 % band: about 5 % of the windows outside it
+    mean, flags = nis_of(0.003, 0.03)
+    assert mean < 0.05 and all(f == -1.0 for f in flags[25:])
 
 
 def test_one_glitch_frame_does_not_move_the_estimate(surface):

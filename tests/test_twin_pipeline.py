@@ -1,6 +1,9 @@
 """The Kalman twin in ``analyze``: every frame of the demo's simulated rig run goes through the
-filter on the twin's response surface, and the estimate agrees with the simulation (which has no
-stiffness deviation from the thermal path and no sensor gain error)."""
+filter, into the table, the summary, the alarm inputs and the report. The run is simulated with the
+twin's own model, so nothing here says the twin is right -- that is tests/test_validation.py's,
+against a truth it does not share; what the same-model run does show is the consistency test at
+work: the simulator has no window-to-window scatter, the filter's uncalibrated 3 % noise overstates
+it, and the summary says so."""
 
 from __future__ import annotations
 
@@ -29,21 +32,28 @@ def analyzed(tmp_path_factory):
     return folder, log, rig
 
 
-def test_every_frame_goes_through_the_filter_and_finds_what_the_simulation_holds(analyzed, capsys):
+def test_every_frame_goes_through_the_filter_into_every_output(analyzed, capsys):
     folder, log, rig = analyzed
     assert main(["analyze", str(log), "--gearbox", str(rig), "--out", str(folder / "out"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     tw = summary["twin"]
     df = pd.read_parquet(folder / "out" / "features.parquet")
     assert tw["ran"] and tw["frames"] == len(df) == tw["updates"] and tw["gated"] == 0
-    # the simulation's stiffness is the thermal path's and its sensor has no gain error: both
-    # estimates are zero within their 2 sigma
-    assert abs(tw["stiffness_dev_rel_final"]) < 2 * tw["stiffness_dev_sd_final"] < 0.03
-    assert abs(tw["bias_final"]) < 0.02
-    # the prediction before each frame follows the measured RMS, which rises with the oil by 10 %
+    # NIS per frame and its summary: the mean over the updates against chi2(3 n) / n's 95 % band
+    from twin.kalman import chi2_band
+
+    nis = df["twin.nis"].to_numpy()
+    c = tw["consistency"]
+    assert c["nis_mean"] == pytest.approx(float(np.mean(nis)), rel=1e-12)
+    assert c["band"] == pytest.approx(list(chi2_band(len(df), 3)), rel=1e-12)
+    assert c["nis_mean"] < c["band"][0] and c["verdict"] == "noise overstated"
+    full = df["twin.nis_mean"].notna().to_numpy()
+    assert full.sum() == len(df) - 19 and (df["twin.consistency"].to_numpy()[full] == -1).all()
+    np.testing.assert_allclose(df["twin.nis_mean"].to_numpy()[19], np.mean(nis[:20]), rtol=1e-12)
+    # the predicted RMS against the measured, in the summary as the table has them
     rms, pred = df["accel_pinion.rms"].to_numpy(), df["twin.predicted_rms"].to_numpy()
-    assert rms[-1] / rms[0] > 1.08
-    assert np.median(np.abs(pred / rms - 1)) < 0.01
+    p = tw["predicted_rms"]
+    assert p["frames"] == len(df) and p["median_abs_rel_error"] == pytest.approx(float(np.median(np.abs(rms / pred - 1))))
     # the thermal path's stiffness falls as the body heats; the estimate's band shrinks
     th = df["twin.thermal_factor"].to_numpy()
     assert th[-1] < th[0] and df["twin.stiffness_dev_sd"].iloc[-1] < df["twin.stiffness_dev_sd"].iloc[0]

@@ -1,0 +1,109 @@
+"""``gearwatch twin validate`` (monitor.offline.validation, twin.validation): the Kalman twin against a
+truth it does not share -- the loaded tooth contact, perturbed per case -- and what the harness's
+truth is built of, checked against analytic facts."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from monitor.cli import main
+from monitor.config import builtin_configs, load_config
+from monitor.offline.simulate import rig_run_spec
+from twin.validation import SCATTER_LOG_SD, TruthCase, default_cases, housing_transfer, truth_run
+
+RIG = builtin_configs()["scuffing-rig"]
+
+
+def test_the_housing_resonance_is_a_band_at_its_mode():
+    # H = 1 + (g - 1) (i r / Q) / (1 - r^2 + i r / Q): exactly g at r = 1, -> 1 far below and above,
+    # and its half-power band (|H - 1| = (g - 1) / sqrt 2) is f_n / Q wide (a second-order band-pass)
+    f_n, gain, q = 1000.0, 2.0, 5.0
+    assert abs(housing_transfer(np.array([f_n]), f_n, gain, q)[0]) == pytest.approx(gain, rel=1e-12)
+    assert abs(housing_transfer(np.array([10.0, 1e5]), f_n, gain, q) - 1.0).max() < 0.01
+    f = np.linspace(500.0, 1500.0, 200001)
+    band = np.abs(housing_transfer(f, f_n, gain, q) - 1.0) >= (gain - 1.0) / np.sqrt(2.0)
+    assert f[band][-1] - f[band][0] == pytest.approx(f_n / q, rel=1e-3)
+
+
+def test_the_truth_is_not_the_twin_model():
+    """The truth's mesh is the loaded tooth contact: its housing lines differ from the contact-ratio
+    series the twin's surface is built from (by more than the scatter), and a true loss is the
+    truth's stiffness factor x (1 - loss) over the second half, nothing else."""
+    from twin.rig_twin import period_coefficients, rig_pair
+    from twin.studies import loaded_pair
+
+    cfg = load_config(RIG)
+    drawing, material, _, dynamics = cfg.twin_parts()
+    series, _ = rig_pair(drawing, dynamics, pinion_torque_nm=60.0)
+    contact = loaded_pair(drawing, dynamics, gear_torque_nm=60.0 * drawing.ratio)
+    a, b = (np.abs(period_coefficients(m, 1200.0, 5)) for m in (series, contact))
+    assert np.max(np.abs(np.log(b / a))) > 10 * SCATTER_LOG_SD  # a line differs by > 30 %
+    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=60.0, oil_temp_c=(40.0, 80.0), duration_s=10.0)
+    kw = {"chain": cfg.sensors_of("accelerometer")[0].chain(), "expansion_per_k": material.thermal_expansion_per_k}
+    base = truth_run(drawing, dynamics, cfg.thermal, spec, TruthCase("a", "healthy"), **kw)
+    lost = truth_run(drawing, dynamics, cfg.thermal, spec, TruthCase("b", "loss", stiffness_loss=0.2), **kw)
+    t = np.array([1.0, 4.9, 7.5, 9.5])
+    ratio = (1.0 + lost.dev_at(t, cfg.thermal)) / (1.0 + base.dev_at(t, cfg.thermal))
+    expected = 1.0 - 0.2 * np.clip((t - 5.0) / 5.0, 0.0, 1.0)  # the ramp over the second half, interpolated at 1 s segments
+    np.testing.assert_allclose(ratio, np.interp(t, base.centres_s, 1.0 - 0.2 * np.clip((base.centres_s - 5) / 5, 0, 1)))
+    assert ratio[0] == 1.0 and ratio[-1] == pytest.approx(expected[-1], abs=0.011)
+    assert base.contact_over_series != pytest.approx(1.0, abs=1e-3)
+
+
+def test_the_default_cases_cover_the_issue():
+    names = [c.name for c in default_cases(load_config(RIG).thermal)]
+    assert names == ["as_configured", "e_t_off", "setup_temp_off", "bearings_soft", "bearings_stiff", "housing_mode",
+                     "sensor_drift", "stiffness_loss"]  # fmt: skip
+    with pytest.raises(Exception, match="kind"):
+        TruthCase("x", "y", kind="bogus")
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory):
+    """Three cases of `twin validate` on the shipped rig (the calibration's two healthy runs first)."""
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    argv = ["twin", "validate", "--gearbox", "scuffing-rig", "--json"]
+    for name in ("as_configured", "stiffness_loss", "bearings_soft"):
+        argv += ["--case", name]
+    with contextlib.redirect_stdout(out):
+        assert main(argv) == 0
+    return json.loads(out.getvalue())
+
+
+def test_a_calibrated_twin_finds_the_truth_it_does_not_share(validated):
+    """Against the loaded-contact truth, calibrated on two healthy truth runs (other noise draws, two
+    torques): the healthy case's stiffness within its 2 sigma of the truth and its mean NIS inside the
+    95 % band; a true 10 % stiffness loss (d_true -3.9 % at the run's end against +6.5 % healthy:
+    the ramp's last segment centre stands at 97.5 % of it) read within 2 sigma."""
+    cases = {c["case"]: c for c in validated["cases"]}
+    cal = validated["calibration"]
+    assert len(cal["offsets"]) == 3 and all(v > 0.002 for v in cal["noise"])
+    for name in ("as_configured", "stiffness_loss"):
+        c = cases[name]
+        assert c["pass"], c
+        assert abs(c["d_final"] - c["d_true_final"]) <= 2 * c["d_sd_final"]
+        lo, hi = c["nis_band"]
+        assert lo <= c["nis_mean"] <= hi
+        assert c["coverage_2sigma"] >= 0.9
+    loss = cases["stiffness_loss"]
+    assert loss["d_true_final"] - cases["as_configured"]["d_true_final"] < -0.09  # the truth's loss shows in d_true
+    assert loss["d_final"] < cases["as_configured"]["d_final"] - 0.05  # and in the estimate
+
+
+def test_softer_bearings_raise_the_nis_above_its_band(validated):
+    """A bearing 0.67 x as stiff as the config says has no state in the twin: the innovations grow, the
+    sliding mean NIS leaves its band upward within 30 windows (twin.consistency = +1)."""
+    soft = next(c for c in validated["cases"] if c["case"] == "bearings_soft")
+    assert soft["first_flag_window"] is not None and soft["first_flag_window"] <= 30
+    assert soft["nis_mean"] > soft["nis_band"][1]
+
+
+def test_validate_says_what_it_cannot_run(capsys):
+    assert main(["twin", "validate", "--gearbox", "scuffing-rig", "--case", "bogus"]) == 2
+    assert "no validation case 'bogus'" in capsys.readouterr().err
