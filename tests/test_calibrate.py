@@ -88,7 +88,7 @@ def test_calibrate_reads_a_sensor_gain_as_a_common_offset_and_writes_an_overlay(
         fits[gain] = json.loads(capsys.readouterr().out)
     a, b = fits[1.0], fits[1.2]
     assert a["frames"] == b["frames"] == 2 * 39
-    assert a["indicators"] == ["rms", "mesh_h1_amp", "mesh_h2_amp"]
+    assert a["indicators"] == ["rms", "mesh_h1_amp", "mesh_h2_amp", "mesh_h3_amp", "mesh_h4_amp"]
     for oa, ob in zip(a["offsets"], b["offsets"], strict=True):
         assert ob - oa == pytest.approx(math.log(1.2), abs=0.005)
     assert b["gain"] / a["gain"] == pytest.approx(1.2, rel=0.005)

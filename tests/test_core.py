@@ -84,8 +84,13 @@ def test_analyze_and_the_core_fed_block_by_block_cut_in_three_give_the_same_even
             continue
         got = np.array([r[column] for r in rows], dtype=np.float64)
         np.testing.assert_array_equal(got, table[column].to_numpy(np.float64), err_msg=column)
-    # every frame went through the filter, both ways
-    assert np.isfinite(table["twin.stiffness_dev_rel"]).all()
+    # every frame went through the filter, both ways (its NIS); the stiffness is told from the first
+    # consistency judgement on (the 20th update) where the model explains the frames
+    assert np.isfinite(table["twin.nis"]).all()
+    judged = np.isfinite(table["twin.nis_mean"].to_numpy())
+    assert judged.sum() == len(table) - 19
+    told = np.isfinite(table["twin.stiffness_dev_rel"].to_numpy())
+    np.testing.assert_array_equal(told, judged & (table["twin.model_mismatch"].to_numpy() == 0))
     assert sum(len(s.twin_steps) for s in steps) == len(rows) == out.summary["twin"]["frames"]
 
 
@@ -123,9 +128,10 @@ def test_logs_given_out_of_order_are_evaluated_in_time_order(rig_config, tmp_pat
     assert [e.to_dict() for e in a.alarms.events] == [e.to_dict() for e in b.alarms.events]
     assert a.summary["twin"]["frames"] == b.summary["twin"]["frames"] == len(a.table) == 30  # 15 windows each
     # the tables keep the command line's order; the twin's estimate of each frame is the same
-    by_frame = {frame_id(str(r["log"]), r["window"]): r["twin.stiffness_dev_rel"] for _, r in b.table.iterrows()}
+    cols = ["twin.nis", "twin.stiffness_dev_rel"]
+    by_frame = {frame_id(str(r["log"]), r["window"]): r[cols].to_numpy(np.float64) for _, r in b.table.iterrows()}
     for _, r in a.table.iterrows():
-        assert by_frame[frame_id(str(r["log"]), r["window"])] == r["twin.stiffness_dev_rel"]
+        np.testing.assert_array_equal(by_frame[frame_id(str(r["log"]), r["window"])], r[cols].to_numpy(np.float64))
     first = json.loads(Path(a.summary_json).read_text())["logs"][0]["path"]
     assert first.endswith("run-0.mcap")
 

@@ -71,9 +71,9 @@ def test_a_known_stiffness_drift_stays_inside_the_2_sigma_band(surface):
 
 def test_the_nis_is_chi_square_where_the_noise_is_right_and_flags_it_where_not(surface):
     """NIS = y' S^-1 y of a filter whose model and noise are right is chi-square with m = 3 degrees of
-    freedom (Bar-Shalom, Li & Kirubarajan 2001, §5.4): over 1000 frames its mean lies in the 95 %
-    band of chi2(3000) / 1000 = [2.85, 3.15]. With the noise 10x overstated (R = 100 x the truth's)
-    the mean falls to about 0.03 and every full window says so (consistency -1)."""
+    freedom per indicator (m = 5 here; Bar-Shalom, Li & Kirubarajan 2001, §5.4): over 1000 frames its
+    mean lies in the 95 % band of chi2(5000) / 1000 = [4.80, 5.20]. With the noise 10x overstated
+    (R = 100 x the truth's) the mean falls to about 0.05 and every full window says so (consistency -1)."""
     from twin.kalman import chi2_band
 
     def nis_of(noise_true: float, noise_model: float) -> tuple[float, list[float]]:
@@ -89,13 +89,14 @@ def test_the_nis_is_chi_square_where_the_noise_is_right_and_flags_it_where_not(s
             flags.append(e.consistency)
         return float(np.mean(nis)), flags
 
-    lo, hi = chi2_band(1000, 3)
-    assert (lo, hi) == pytest.approx((2.85, 3.15), abs=0.01)
+    m = len(FilterSettings().indicators)
+    lo, hi = chi2_band(1000, m)
+    assert m == 5 and (lo, hi) == pytest.approx((4.80, 5.20), abs=0.01)
     mean, flags = nis_of(0.03, 0.03)
     assert lo <= mean <= hi
     assert np.nanmean(np.abs(flags)) < 0.1  # a 95 % band: about 5 % of the windows outside it
     mean, flags = nis_of(0.003, 0.03)
-    assert mean < 0.05 and all(f == -1.0 for f in flags[25:])
+    assert mean < 0.1 and all(f == -1.0 for f in flags[25:])
 
 
 def test_one_glitch_frame_does_not_move_the_estimate(surface):

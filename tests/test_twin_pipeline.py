@@ -45,7 +45,7 @@ def test_every_frame_goes_through_the_filter_into_every_output(analyzed, capsys)
     nis = df["twin.nis"].to_numpy()
     c = tw["consistency"]
     assert c["nis_mean"] == pytest.approx(float(np.mean(nis)), rel=1e-12)
-    assert c["band"] == pytest.approx(list(chi2_band(len(df), 3)), rel=1e-12)
+    assert c["band"] == pytest.approx(list(chi2_band(len(df), 5)), rel=1e-12)
     assert c["nis_mean"] < c["band"][0] and c["verdict"] == "noise overstated"
     full = df["twin.nis_mean"].notna().to_numpy()
     assert full.sum() == len(df) - 19 and (df["twin.consistency"].to_numpy()[full] == -1).all()
@@ -54,9 +54,12 @@ def test_every_frame_goes_through_the_filter_into_every_output(analyzed, capsys)
     rms, pred = df["accel_pinion.rms"].to_numpy(), df["twin.predicted_rms"].to_numpy()
     p = tw["predicted_rms"]
     assert p["frames"] == len(df) and p["median_abs_rel_error"] == pytest.approx(float(np.median(np.abs(rms / pred - 1))))
-    # the thermal path's stiffness falls as the body heats; the estimate's band shrinks
+    # the thermal path's stiffness falls as the body heats; the estimate's band shrinks; it is told
+    # from the first consistency judgement on (the model explains these frames: no mismatch)
     th = df["twin.thermal_factor"].to_numpy()
-    assert th[-1] < th[0] and df["twin.stiffness_dev_sd"].iloc[-1] < df["twin.stiffness_dev_sd"].iloc[0]
+    told = df["twin.stiffness_dev_sd"].dropna()
+    assert len(told) == len(df) - 19 and (df["twin.model_mismatch"].dropna() == 0).all()
+    assert th[-1] < th[0] and told.iloc[-1] < told.iloc[0]
     assert np.isfinite(df["twin.stiffness_dev_smoothed"]).all()
     # the alarm on the twin's stiffness estimate is evaluated, and stays normal
     assert "stiffness_loss" not in summary["alarms"]["missing_inputs"]

@@ -83,7 +83,7 @@ def test_a_calibrated_twin_finds_the_truth_it_does_not_share(validated):
     the ramp's last segment centre stands at 97.5 % of it) read within 2 sigma."""
     cases = {c["case"]: c for c in validated["cases"]}
     cal = validated["calibration"]
-    assert len(cal["offsets"]) == 3 and all(v > 0.002 for v in cal["noise"])
+    assert len(cal["offsets"]) == 5 and all(v > 0.002 for v in cal["noise"])
     for name in ("as_configured", "stiffness_loss"):
         c = cases[name]
         assert c["pass"], c
@@ -96,12 +96,14 @@ def test_a_calibrated_twin_finds_the_truth_it_does_not_share(validated):
     assert loss["d_final"] < cases["as_configured"]["d_final"] - 0.05  # and in the estimate
 
 
-def test_softer_bearings_raise_the_nis_above_its_band(validated):
-    """A bearing 0.67 x as stiff as the config says has no state in the twin: the innovations grow, the
-    sliding mean NIS leaves its band upward within 30 windows (twin.consistency = +1)."""
+def test_softer_bearings_are_a_model_mismatch_never_a_stiffness(validated):
+    """A bearing 0.67 x as stiff as the config says has no state in the twin: the innovations grow
+    (most frames beyond the gate), the sliding mean NIS leaves its band upward within 30 windows
+    (twin.model_mismatch), and the twin tells no stiffness while it does not explain the frames."""
     soft = next(c for c in validated["cases"] if c["case"] == "bearings_soft")
+    assert soft["pass"], soft
     assert soft["first_flag_window"] is not None and soft["first_flag_window"] <= 30
-    assert soft["nis_mean"] > soft["nis_band"][1]
+    assert soft["frames_flagged"] >= soft["frames"] - 20 and soft["frames_told"] == 0
 
 
 def test_validate_says_what_it_cannot_run(capsys):

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import TwinError
+from .filter_settings import TWIN_INDICATORS
 from .geometry import BevelGeometry
 from .stiffness import iso10300_stiffness
 from .surface import ResponseSurface, piecewise_cubic
@@ -73,7 +74,7 @@ def calibrate_thermal_path(
     pinion_torque_nm: ArrayLike,
     body_temp_c: ArrayLike,
     measured: np.ndarray,
-    indicators: Sequence[str] = ("rms", "mesh_h1_amp", "mesh_h2_amp"),
+    indicators: Sequence[str] = TWIN_INDICATORS,
     start: ThermalPath | None = None,
     expansion_per_k: float = 11.6e-6,
     noise_rel: float = 0.03,

@@ -31,7 +31,8 @@ dropout, a knock); it is counted.
 
 Consistency: that distance is the frame's normalised innovation squared (NIS), chi-square with m
 degrees of freedom (m indicators) when the model and its noise are right. The mean over the last
-``nis_window`` updated frames is reported with each estimate, and its two-sided ``nis_probability``
+``nis_window`` frames (a gated frame counting as the gate's quantile: a model that explains no frame
+is not consistent) is reported with each estimate, and its two-sided ``nis_probability``
 band: N times the mean of N independent NIS values is chi-square with N m degrees of freedom
 (Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to Tracking and Navigation*, 2001,
 §5.4). Below the band the noise model overstates the scatter (the uncertainty is wider than it
@@ -51,53 +52,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import TwinError
+from .filter_settings import TWIN_INDICATORS, FilterSettings
 from .surface import ResponseSurface, piecewise_cubic
 
-__all__ = ["FilterSettings", "StiffnessFilter", "TwinEstimate", "chi2_band", "rts_smooth"]
-
-
-@dataclass(frozen=True, slots=True)
-class FilterSettings:
-    """The filter's noise model and gate (module docstring)."""
-
-    indicators: tuple[str, ...] = ("rms", "mesh_h1_amp", "mesh_h2_amp")
-    noise_rel: float = 0.03  # sd of each indicator's log per frame
-    q_rate: float = 1e-8  # 1/s^3: white jerk of the stiffness deviation's rate
-    q_dev: float = 1e-5  # 1/s: random walk of d (0.3 % in a second, 10 % in 1000 s)
-    q_bias: float = 1e-7  # 1/s: random walk of the common log-gain
-    dev_sd: float = 0.1  # prior sd of d (the thermal path's uncertainty)
-    rate_sd: float = 1e-4  # prior sd of r (1/s)
-    bias_sd: float = 0.3  # prior sd of b (a gain within +-35 %)
-    gate_probability: float = 0.9999
-    nis_window: int = 20  # updated frames in the sliding mean NIS
-    nis_probability: float = 0.95  # of its two-sided chi-square band
-    # the measurement model from a calibration on healthy runs (twin.calibrate): each indicator's
-    # log offset from the surface (what of the rig the surface does not hold: its transfer path
-    # per harmonic, its gain) and its own noise (the residuals' SD); empty: 0 and noise_rel
-    offsets: tuple[float, ...] = ()
-    noise_by_indicator: tuple[float, ...] = ()
-
-    def __post_init__(self) -> None:
-        if not self.indicators or self.noise_rel <= 0 or not 0 < self.gate_probability < 1:
-            raise TwinError("the filter needs indicators, a noise > 0 and a gate probability in (0, 1)")
-        if self.nis_window < 1 or not 0 < self.nis_probability < 1:
-            raise TwinError("the NIS window must be >= 1 frame and its probability in (0, 1)")
-        for name in ("offsets", "noise_by_indicator"):
-            values = getattr(self, name)
-            if values and len(values) != len(self.indicators):
-                raise TwinError(f"{name} needs one value per indicator {self.indicators} (got {len(values)})")
-        if any(not v > 0 for v in self.noise_by_indicator):
-            raise TwinError("each indicator's noise must be > 0")
-
-    @property
-    def noise(self) -> np.ndarray:
-        """Each indicator's noise SD (of its log per frame)."""
-        return np.asarray(self.noise_by_indicator or [self.noise_rel] * len(self.indicators), dtype=np.float64)
-
-    @property
-    def offset(self) -> np.ndarray:
-        return np.asarray(self.offsets or [0.0] * len(self.indicators), dtype=np.float64)
+__all__ = ["TWIN_INDICATORS", "FilterSettings", "StiffnessFilter", "TwinEstimate", "chi2_band", "rts_smooth"]
 
 
 @dataclass(slots=True)
@@ -117,7 +75,7 @@ class TwinEstimate:
     log_sd: np.ndarray  # that sd: of each indicator's log, the state's and the noise's
     mahalanobis_sq: float  # the frame's NIS
     gated: bool
-    nis_mean: float = math.nan  # over the last nis_window updated frames (NaN until there are that many)
+    nis_mean: float = math.nan  # over the last nis_window frames (NaN until there are that many)
     nis_band: tuple[float, float] = (math.nan, math.nan)  # its chi-square band
 
     @property
@@ -269,9 +227,10 @@ class StiffnessFilter:
         s_diag = np.diag(ekf.S)
         norm = innov / np.sqrt(s_diag)
         gated = d2 > self._gate
-        if gated:  # the glitch frame leaves the state as it was
+        if gated:  # the glitch frame leaves the state as it was; its NIS counts, capped at the gate
             ekf.x, ekf.P = x0, p0
             self.gated += 1
+            self._nis.append(self._gate)
         else:
             self.updates += 1
             self._nis.append(d2)

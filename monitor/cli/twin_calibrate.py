@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     kw = {"speed_rpm": tf.speed_rpm, "pinion_torque_nm": tf.torque_nm, "body_temp_c": tf.body_temp_c,
           "measured": tf.measured, "expansion_per_k": tf.material.thermal_expansion_per_k}  # fmt: skip
     g = tf.drawing.bevel_geometry()
-    cal = calibrate_thermal_path(tf.surface, g, start=config.thermal, **kw)
+    cal = calibrate_thermal_path(tf.surface, g, start=config.thermal, indicators=config.filter.indicators, **kw)
     # the filter's noise from the fit's residuals, matched to its own innovations on these runs
     noise = matched_noise(tf.surface, g, cal, end_ns=table["end_ns"].to_numpy(), groups=table["log"].to_numpy(), **kw)
     cal = dataclasses.replace(cal, noise=noise)

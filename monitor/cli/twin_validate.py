@@ -61,13 +61,14 @@ def run(args: argparse.Namespace) -> int:
     print(f"  {'case':16} {'kind':10} {'d true':>8} {'d ± 2σ':>16} {'err σ':>6} {'cov 2σ':>6} {'NEES':>6} "
           f"{'NIS':>6} {'band':>11} {'flag at':>7}  verdict")  # fmt: skip
     for r in result["cases"]:
+        flag = str(r["first_flag_window"]) if r["first_flag_window"] is not None else "-"
+        verdict = "pass" if r["pass"] else f"FAIL ({r['why']})"
         if "d_final" not in r:
-            print(f"  {r['case']:16} {r['kind']:10} {r['why']}")
+            told = f"stiffness told in {r['frames_told']} of {r['frames']} frames, {r['gated']} gated"
+            print(f"  {r['case']:16} {r['kind']:10} {100 * r['d_true_final']:+7.2f}% {told:>48} {flag:>7}  {verdict}")
             continue
         band = f"{r['nis_band'][0]:.2f}-{r['nis_band'][1]:.2f}" if r["nis_band"] else "-"
         nis = f"{r['nis_mean']:.2f}" if r["nis_mean"] is not None else "-"
-        flag = str(r["first_flag_window"]) if r["first_flag_window"] is not None else "-"
-        verdict = "pass" if r["pass"] else f"FAIL ({r['why']})"
         print(f"  {r['case']:16} {r['kind']:10} {100 * r['d_true_final']:+7.2f}% "
               f"{100 * r['d_final']:+7.2f} ± {200 * r['d_sd_final']:5.2f}% {r['error_sigma_final']:+6.1f} "
               f"{100 * r['coverage_2sigma']:5.0f}% {r['nees_mean']:6.2f} {nis:>6} {band:>11} {flag:>7}  {verdict}")  # fmt: skip

@@ -27,8 +27,8 @@ from features.settings import (
 )
 from twin.dynamics import DynamicsSpec
 from twin.errors import TwinError
+from twin.filter_settings import TWIN_INDICATORS, FilterSettings
 from twin.geometry import GearDrawing, pitch_cone_angles_deg
-from twin.kalman import FilterSettings
 from twin.material import GearMaterial
 from twin.scuffing import LoadFactors, Lubricant
 from twin.thermal import ThermalPath
@@ -127,7 +127,7 @@ def load_config(path: str | os.PathLike[str], overlays: Sequence[str | os.PathLi
     thermal = _thermal(c, tables["thermal"])
     oil, oil_sensor = _oil(c, tables["oil"], sensors) if "oil" in data else (None, None)
     rating = _rating(c, tables["rating"])
-    twin_filter = _twin_filter(c, tables["twin"])
+    twin_filter = _twin_filter(c, tables["twin"], analysis.n_harmonics)
     extra = (thermal, oil, oil_sensor, rating, twin_filter, tuple(c.deferred))
     gearbox = Gearbox(spath, gid, gb["description"], *parts, {}, bearings, dbc, *extra)
     # the indicators rules may name, with their units (None: unknown while other sections have
@@ -157,19 +157,21 @@ def _thermal(c: Checker, t: dict[str, Any]) -> ThermalPath:
         return ThermalPath()
 
 
-def _twin_filter(c: Checker, t: dict[str, Any]) -> FilterSettings:
-    """The Kalman twin's measurement model (every key has its default: no calibration)."""
+def _twin_filter(c: Checker, t: dict[str, Any], harmonics: int) -> FilterSettings:
+    """The Kalman twin's measurement model (every key has its default: no calibration): the RMS and
+    as many of the default mesh lines as the analysis computes."""
     before = len(c.problems)
     v = c.read(t, "twin", TWIN_KEYS)
+    indicators = tuple(n for n in TWIN_INDICATORS if not n.startswith("mesh_h") or int(n[6:].split("_")[0]) <= harmonics)
     if len(c.problems) != before:
-        return FilterSettings()
+        return FilterSettings(indicators=indicators)
     try:
-        return FilterSettings(noise_rel=v["noise_rel"], noise_by_indicator=tuple(v["indicator_noise"]),
+        return FilterSettings(indicators=indicators, noise_rel=v["noise_rel"], noise_by_indicator=tuple(v["indicator_noise"]),
                               offsets=tuple(v["indicator_offsets"]))  # fmt: skip
     except TwinError as e:
         key = "indicator_noise" if "noise" in str(e) else "indicator_offsets"
         c.problem(f"[twin] {key}", v[key], str(e))
-        return FilterSettings()
+        return FilterSettings(indicators=indicators)
 
 
 def _rating(c: Checker, t: dict[str, Any]) -> LoadFactors:

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 from features.settings import ALL_GROUPS, DEFAULT_GROUPS, AnalysisSettings, BearingSpec, FeatureSettings
 from twin.dynamics import DynamicsSpec, EightDof, eight_dof
+from twin.filter_settings import FilterSettings
 from twin.geometry import GearDrawing
-from twin.kalman import FilterSettings
 from twin.material import GearMaterial
 from twin.scuffing import CONTACT_PATTERNS, MOUNTINGS, LoadFactors, Lubricant
 from twin.sensor import AccelerometerChain
@@ -163,7 +163,7 @@ OIL_KEYS = (
 # each indicator's log offset from the response surface and its noise (the calibration's residuals)
 TWIN_KEYS = (
     Key("noise_rel", default=FilterSettings().noise_rel, gt=0, le=1),  # every indicator's, without indicator_noise
-    Key("indicator_noise", "numbers", default=(), gt=0, le=1),  # rms, mesh_h1_amp, mesh_h2_amp
+    Key("indicator_noise", "numbers", default=(), gt=0, le=1),  # rms, mesh_h1_amp .. mesh_h4_amp
     Key("indicator_offsets", "numbers", default=(), ge=-5, le=5),  # log, the same order
 )
 # the load factors of the scuffing rating's unit load (twin.scuffing.LoadFactors); every key has its

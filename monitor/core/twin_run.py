@@ -104,9 +104,11 @@ class TwinFrames:
 
 
 def _indicators(config: GearboxConfig) -> list[str]:
-    """What the twin is measured on: the first accelerometer's RMS and first two mesh lines."""
+    """What the twin is measured on: the first accelerometer's indicators of the filter's settings
+    (the RMS and the first mesh lines, twin.kalman.TWIN_INDICATORS; the loader keeps as many lines
+    as the analysis computes)."""
     accels = config.sensors_of("accelerometer")
-    return [f"{accels[0].name}.{n}" for n in ("rms", "mesh_h1_amp", "mesh_h2_amp")] if accels else []
+    return [f"{accels[0].name}.{n}" for n in config.filter.indicators] if accels else []
 
 
 def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | str:
@@ -258,9 +260,15 @@ class TwinTracker:
             self.steps.append((i, f.x, f.P))
             iso = iso10300_stiffness(g, torque_nm=float(torque[i])).mesh_stiffness_n_m
             pred = e.predicted["rms"]
-            out.stiffness_dev_rel[i], out.stiffness_dev_sd[i] = e.stiffness_dev_rel, e.stiffness_dev_sd
-            out.stiffness_factor[i], out.thermal_factor[i] = e.stiffness_factor, e.thermal_factor
-            out.stiffness_n_m[i] = e.stiffness_factor * iso
+            out.thermal_factor[i] = e.thermal_factor
+            c = e.consistency
+            out.model_mismatch[i] = math.nan if math.isnan(c) else float(c == 1.0)
+            if c == 1.0 or math.isnan(c):  # a model that does not explain the frames (or not yet judged) tells no stiffness
+                pass
+            else:
+                out.stiffness_dev_rel[i], out.stiffness_dev_sd[i] = e.stiffness_dev_rel, e.stiffness_dev_sd
+                out.stiffness_factor[i] = e.stiffness_factor
+                out.stiffness_n_m[i] = e.stiffness_factor * iso
             out.predicted_rms[i], out.residual_rms[i] = pred, e.residual_norm["rms"]
             # the SD against the predicted RMS (the twin's housing signal has no mean: its SD is its RMS)
             out.residual_sd[i] = math.log(sd[i] / pred) / e.predicted_log_sd["rms"] if sd[i] > 0 else math.nan

@@ -14,8 +14,10 @@ error squared over its variance: 1 when the stated uncertainty is right), the me
 * a ``fit`` case (the twin's model is meant to explain it) passes when the final estimate is within
   2 sigma of d_true and the mean NIS inside its band;
 * a ``structural`` case (bearings, the housing's path: no state of the twin's) passes when it is
-  flagged (the sliding NIS above its band, ``twin.consistency`` = +1) within :data:`FLAG_WITHIN`
-  windows and the estimate is never more than 2 sigma from d_true -- read as stiffness it is not.
+  flagged as a model mismatch (``twin.model_mismatch``: the sliding NIS above its band) within
+  :data:`FLAG_WITHIN` windows and no stiffness the twin tells is more than 2 sigma from d_true --
+  read as stiffness it is not. (The twin tells no stiffness while it is mismatched, nor before its
+  first consistency judgement.)
 """
 
 from __future__ import annotations
@@ -42,46 +44,46 @@ def _case_result(case: Any, truth: Any, table: Any, twin: dict[str, Any], path: 
     d = table["twin.stiffness_dev_rel"].to_numpy(dtype=np.float64)
     sd = table["twin.stiffness_dev_sd"].to_numpy(dtype=np.float64)
     gated = table["twin.gated"].to_numpy(dtype=np.float64) == 1.0
-    ran = np.isfinite(d) & np.isfinite(sd) & (sd > 0)
+    mismatch = table["twin.model_mismatch"].to_numpy(dtype=np.float64) == 1.0
+    told = np.isfinite(d) & np.isfinite(sd) & (sd > 0)  # the frames whose stiffness the twin tells
     centre_s = ((table["start_ns"].to_numpy() + table["end_ns"].to_numpy()) / 2 - RUN_EPOCH_NS) / 1e9
     d_true = truth.dev_at(centre_s, path)
-    idx = np.flatnonzero(ran)
-    out: dict[str, Any] = {"case": case.name, "what": case.what, "kind": case.kind, "frames": int(ran.sum()),
-                           "gated": int(np.count_nonzero(gated))}  # fmt: skip
-    if len(idx) <= BURN_IN:
-        return out | {"pass": False, "why": f"the twin updated on {len(idx)} frames"}
-    err = (d - d_true)[idx] / sd[idx]
-    after = err[BURN_IN:]
-    last = idx[-1]
-    consistency = table["twin.consistency"].to_numpy(dtype=np.float64)
-    flagged = np.flatnonzero(consistency == 1.0)
+    idx = np.flatnonzero(told)
+    flagged = np.flatnonzero(mismatch)
     c = twin.get("consistency", {})
-    out |= {
-        "d_true_final": float(d_true[last]),
-        "d_final": float(d[last]),
-        "d_sd_final": float(sd[last]),
-        "error_sigma_final": float(err[-1]),
-        "error_sigma_max": float(np.max(np.abs(after))),
-        "coverage_2sigma": float(np.mean(np.abs(after) <= 2.0)),
-        "nees_mean": float(np.mean(after**2)),
-        "nis_mean": c.get("nis_mean"),
-        "nis_band": c.get("band"),
-        "frames_flagged": len(flagged),
+    out: dict[str, Any] = {
+        "case": case.name, "what": case.what, "kind": case.kind, "frames": len(table), "frames_told": int(told.sum()),
+        "gated": int(np.count_nonzero(gated)), "frames_flagged": len(flagged),
         "first_flag_window": int(table["window"].iloc[flagged[0]]) if len(flagged) else None,
-        "bias_final": twin.get("bias_final"),
-    }
-    nis = c.get("nis_mean")
-    nis_ok = nis is not None and c["band"][0] <= nis <= c["band"][1]
+        "nis_mean": c.get("nis_mean"), "nis_band": c.get("band"), "bias_final": twin.get("bias_final"),
+        "d_true_final": float(d_true[-1]),
+    }  # fmt: skip
     why: list[str] = []
+    if len(idx) > BURN_IN:
+        err = (d - d_true)[idx] / sd[idx]
+        after = err[BURN_IN:]
+        last = idx[-1]
+        out |= {
+            "d_true_final": float(d_true[last]),
+            "d_final": float(d[last]),
+            "d_sd_final": float(sd[last]),
+            "error_sigma_final": float(err[-1]),
+            "error_sigma_max": float(np.max(np.abs(after))),
+            "coverage_2sigma": float(np.mean(np.abs(after) <= 2.0)),
+            "nees_mean": float(np.mean(after**2)),
+        }
     if case.kind == "fit":
-        if abs(out["error_sigma_final"]) > 2.0:
+        nis = c.get("nis_mean")
+        if "d_final" not in out:
+            why.append(f"the stiffness was told in {len(idx)} frames")
+        elif abs(out["error_sigma_final"]) > 2.0:
             why.append(f"the final estimate is {out['error_sigma_final']:+.1f} sigma off")
-        if not nis_ok:
+        if nis is None or not c["band"][0] <= nis <= c["band"][1]:
             why.append("no NIS (every frame gated)" if nis is None else f"mean NIS {nis:.2f} outside its band")
     else:
         if out["first_flag_window"] is None or out["first_flag_window"] > FLAG_WITHIN:
             why.append(f"not flagged within {FLAG_WITHIN} windows")
-        if out["error_sigma_max"] > 2.0:
+        if out.get("error_sigma_max", 0.0) > 2.0:
             why.append(f"read as stiffness up to {out['error_sigma_max']:.1f} sigma")
     return out | {"pass": not why, "why": "; ".join(why)}
 
@@ -121,6 +123,7 @@ def _calibrated(
         raise ValueError(f"the twin cannot be calibrated on {config.id}: {tf}")
     cal = calibrate_thermal_path(tf.surface, drawing.bevel_geometry(), speed_rpm=tf.speed_rpm, pinion_torque_nm=tf.torque_nm,
                                  body_temp_c=tf.body_temp_c, measured=tf.measured, start=config.thermal,
+                                 indicators=config.filter.indicators,
                                  expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
     table = frames_table(analyses)
     noise = matched_noise(tf.surface, drawing.bevel_geometry(), cal, speed_rpm=tf.speed_rpm, pinion_torque_nm=tf.torque_nm,
