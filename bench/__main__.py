@@ -635,7 +635,8 @@ def bench_twin_filter(quick: bool) -> dict[str, object]:
     n = 3000 if quick else 20000
     f = StiffnessFilter(surface)
     cols = [surface.index(c) for c in f.settings.indicators]
-    zs = [np.exp(surface.evaluate(1200.0, 60.0, 0.9)[0][cols] + 0.03 * rng.standard_normal(3)) for _ in range(200)]
+    m_z = len(cols)
+    zs = [np.exp(surface.evaluate(1200.0, 60.0, 0.9)[0][cols] + 0.03 * rng.standard_normal(m_z)) for _ in range(200)]
 
     def filter_run() -> None:
         g = StiffnessFilter(surface)
@@ -647,10 +648,10 @@ def bench_twin_filter(quick: bool) -> dict[str, object]:
     def hx(x: np.ndarray) -> np.ndarray:
         return surface.evaluate(1200.0, 60.0, 0.9 * (1 + x[0]))[0][cols] + x[2]
 
-    ukf = UnscentedKalmanFilter(dim_x=3, dim_z=3, dt=0.5, fx=lambda x, dt: f.transition(dt)[0] @ x, hx=hx,
+    ukf = UnscentedKalmanFilter(dim_x=3, dim_z=m_z, dt=0.5, fx=lambda x, dt: f.transition(dt)[0] @ x, hx=hx,
                                 points=MerweScaledSigmaPoints(3, alpha=1e-3, beta=2.0, kappa=0.0))  # fmt: skip
     ukf.P = np.diag([0.01, 1e-8, 0.09])
-    ukf.R = np.eye(3) * f.settings.noise_rel**2
+    ukf.R = np.eye(m_z) * f.settings.noise_rel**2
     ukf.Q = f.transition(0.5)[1]
     m = n // 4
 
@@ -661,7 +662,8 @@ def bench_twin_filter(quick: bool) -> dict[str, object]:
 
     baseline = m / _median_time(ukf_run, 3)
     what = (
-        f"{n} EKF updates (3 indicators, 3 states, gating), median of 5; the unscented filter on the same model as the baseline; "
+        f"{n} EKF updates ({m_z} indicators, 3 states, gating, NIS), median of 5; "
+        "the unscented filter on the same model as the baseline; "
         f"response surface: {grid.size} nodes in {t_build:.1f} s ({1e3 * t_build / grid.size:.0f} ms per node)"
     )
     return _result("twin_filter", "updates/s", ours, baseline, what)

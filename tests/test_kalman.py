@@ -47,6 +47,26 @@ def _run(surf, truth, *, noise, settings_=None, seed=0, speed=1200.0, torque=60.
     return f, np.array(out)
 
 
+def test_the_compiled_surface_evaluation_equals_the_reference(surface):
+    """twin._surface_kernel.value_and_slope (the filter's every update) against the slow reference,
+    ResponseSurface.slice_at + piecewise_cubic: inside the grid, on its nodes, clamped beyond its
+    speeds and torques, extrapolated beyond its stiffness factors."""
+    from twin._surface_kernel import value_and_slope
+    from twin.surface import piecewise_cubic
+
+    cols = np.array([surface.index(n) for n in FilterSettings().indicators])
+    coef = surface.coefficients(cols)
+    speeds, torques = (np.asarray(v, dtype=np.float64) for v in (surface.grid.speeds_rpm, surface.grid.torques_nm))
+    nodes = np.asarray(surface.slice_at(speeds[0], torques[0])[1])
+    points = [(sp, tq, x) for sp in (0.0, 400.0, 777.0, 1200.0, 1500.0, 1800.0) for tq in (-5.0, 20.0, 61.3, 120.0, 200.0)
+              for x in (0.2, 0.5, 0.63, 0.9, 1.0, 1.1, 1.4)]  # fmt: skip
+    for sp, tq, x in points:
+        want = piecewise_cubic(*surface.slice_at(sp, tq, coef), x)
+        got = value_and_slope(coef, speeds, torques, nodes, sp, tq, x)
+        np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-12)
+
+
 def test_the_surface_follows_the_twin_it_was_built_from(surface):
     # a softer mesh raises the housing RMS below the mesh mode (the loaded TE grows as 1/k): d log rms / d s < 0
     _, slope = surface.evaluate(1200.0, 60.0, 0.9)

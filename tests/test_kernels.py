@@ -21,10 +21,11 @@ def test_every_listed_signature_is_a_kernel_of_one_set_and_parses():
         for sig in sigs:
             types = parse_signature(sig)
             assert str(types) == sig or str(types).replace(",)", ")") == sig.replace(",)", ")"), (sig, types)
-    # the sets hold 60 signatures of 48 kernels (recorded from the whole suite's kernel cache)
-    assert sum(len(v) for v in SIGNATURES.values()) == 60 and len(SIGNATURES) == 48
+    # the sets hold 61 signatures of 49 kernels (recorded from the whole suite's kernel cache; the
+    # Kalman twin's surface kernel added by hand, with the one signature the filter calls it with)
+    assert sum(len(v) for v in SIGNATURES.values()) == 61 and len(SIGNATURES) == 49
     assert {s: len(_members(s)) for s in KERNEL_SETS} == {
-        "analysis": 37,
+        "analysis": 38,
         "twin": 7,
         "nonlinear": 17,
     }  # _integrate is in both the analysis and the twin set

@@ -63,13 +63,13 @@ def test_the_default_cases_cover_the_issue():
 
 @pytest.fixture(scope="module")
 def validated(tmp_path_factory):
-    """Three cases of `twin validate` on the shipped rig (the calibration's two healthy runs first)."""
+    """Four cases of `twin validate` on the shipped rig (the calibration's two healthy runs first)."""
     import contextlib
     import io
 
     out = io.StringIO()
     argv = ["twin", "validate", "--gearbox", "scuffing-rig", "--json"]
-    for name in ("as_configured", "stiffness_loss", "bearings_soft"):
+    for name in ("as_configured", "stiffness_loss", "bearings_soft", "housing_mode"):
         argv += ["--case", name]
     with contextlib.redirect_stdout(out):
         assert main(argv) == 0
@@ -104,6 +104,23 @@ def test_softer_bearings_are_a_model_mismatch_never_a_stiffness(validated):
     assert soft["pass"], soft
     assert soft["first_flag_window"] is not None and soft["first_flag_window"] <= 30
     assert soft["frames_flagged"] >= soft["frames"] - 20 and soft["frames_told"] == 0
+
+
+def test_a_housing_resonance_is_a_model_mismatch_never_a_stiffness(validated):
+    """A housing mode at 1 kHz (gain 2: the third mesh line, 960 Hz, doubled) is a transfer path the
+    twin has no state for: every frame beyond the gate, the mismatch flagged at the first judgement
+    (the 20th frame), no stiffness told."""
+    house = next(c for c in validated["cases"] if c["case"] == "housing_mode")
+    assert house["pass"], house
+    assert house["gated"] == house["frames"] and house["first_flag_window"] == 19 and house["frames_told"] == 0
+
+
+def test_a_model_mismatch_rule_parses(tmp_path):
+    rules = '[alarms.twin_mismatch]\ntwin = "model_mismatch"\nalert_high = 1\non_delay_s = 10.0\n'
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text(RIG.read_text() + rules)
+    rule = load_config(cfg).alarms["twin_mismatch"]
+    assert rule.input == "twin.model_mismatch" and rule.on_delay_s == 10.0
 
 
 def test_validate_says_what_it_cannot_run(capsys):

@@ -33,6 +33,10 @@ class FilterSettings:
     gate_probability: float = 0.9999
     nis_window: int = 20  # frames in the sliding mean NIS
     nis_probability: float = 0.95  # of its two-sided chi-square band
+    # the sliding NIS above this one-sided quantile is a model mismatch (stricter than the band: the
+    # band's 2.5 % upper tail, on correlated windows, flagged 6-8 frames of true thermal and
+    # stiffness changes on the validation harness)
+    mismatch_probability: float = 0.999
     # the measurement model from a calibration on healthy runs (twin.calibrate): each indicator's
     # log offset from the surface (what of the rig the surface does not hold: its transfer path
     # per harmonic, its gain) and its own noise (the residuals' SD); empty: 0 and noise_rel
@@ -42,8 +46,8 @@ class FilterSettings:
     def __post_init__(self) -> None:
         if not self.indicators or self.noise_rel <= 0 or not 0 < self.gate_probability < 1:
             raise TwinError("the filter needs indicators, a noise > 0 and a gate probability in (0, 1)")
-        if self.nis_window < 1 or not 0 < self.nis_probability < 1:
-            raise TwinError("the NIS window must be >= 1 frame and its probability in (0, 1)")
+        if self.nis_window < 1 or not 0 < self.nis_probability < 1 or not 0 < self.mismatch_probability < 1:
+            raise TwinError("the NIS window must be >= 1 frame and its probabilities in (0, 1)")
         for name in ("offsets", "noise_by_indicator"):
             values = getattr(self, name)
             if values and len(values) != len(self.indicators):

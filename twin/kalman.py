@@ -36,7 +36,8 @@ is not consistent) is reported with each estimate, and its two-sided ``nis_proba
 band: N times the mean of N independent NIS values is chi-square with N m degrees of freedom
 (Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to Tracking and Navigation*, 2001,
 §5.4). Below the band the noise model overstates the scatter (the uncertainty is wider than it
-needs to be); above it the model does not explain the data (a mismatch, or noise understated).
+needs to be); above it the model does not explain the data (a mismatch, or noise understated). A
+model mismatch is the sliding mean above the one-sided ``mismatch_probability`` quantile (99.9 %).
 :func:`rts_smooth` runs the Rauch-Tung-Striebel smoother over a whole log (the process model is
 linear, so the standard RTS recursion applies). The filter's state serialises to JSON and continues
 exactly (:meth:`StiffnessFilter.to_dict`).
@@ -52,8 +53,9 @@ from typing import Any
 
 import numpy as np
 
+from ._surface_kernel import value_and_slope
 from .filter_settings import TWIN_INDICATORS, FilterSettings
-from .surface import ResponseSurface, piecewise_cubic
+from .surface import ResponseSurface
 
 __all__ = ["TWIN_INDICATORS", "FilterSettings", "StiffnessFilter", "TwinEstimate", "chi2_band", "rts_smooth"]
 
@@ -77,6 +79,13 @@ class TwinEstimate:
     gated: bool
     nis_mean: float = math.nan  # over the last nis_window frames (NaN until there are that many)
     nis_band: tuple[float, float] = (math.nan, math.nan)  # its chi-square band
+    mismatch_limit: float = math.nan  # the sliding NIS above which the model does not explain the frames
+
+    @property
+    def mismatch(self) -> float:
+        """1 where the sliding mean NIS is above :attr:`mismatch_limit`, 0 where not, NaN before the
+        window is full."""
+        return math.nan if math.isnan(self.nis_mean) else float(self.nis_mean > self.mismatch_limit)
 
     @property
     def consistency(self) -> float:
@@ -136,12 +145,16 @@ class StiffnessFilter:
         s = self.settings
         self._cols = np.array([self.surface.index(n) for n in s.indicators])
         self._coef = self.surface.coefficients(self._cols)
+        grid = self.surface.grid
+        self._speeds, self._torques = (np.asarray(v, dtype=np.float64) for v in (grid.speeds_rpm, grid.torques_nm))
+        self._nodes = np.asarray(self.surface.slice_at(grid.speeds_rpm[0], grid.torques_nm[0])[1], dtype=np.float64)
         m = len(self._cols)
         self._ekf = ExtendedKalmanFilter(dim_x=3, dim_z=m)
         self._ekf.R = np.diag(s.noise**2)
         self._offset = s.offset
         self._gate = _chi2_quantile(s.gate_probability, m)
         self.nis_band = chi2_band(s.nis_window, m, s.nis_probability)
+        self.mismatch_limit = _chi2_quantile(s.mismatch_probability, s.nis_window * m) / s.nis_window
         self._nis: deque[float] = deque(maxlen=s.nis_window)
         self._transitions: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._h = np.zeros((m, 3))
@@ -207,10 +220,10 @@ class StiffnessFilter:
         ``settings.indicators``; a NaN or non-positive value leaves that frame out) at its operating
         point and the thermal path's stiffness factor."""
         self.predict(t_ns)
-        coef, nodes = self.surface.slice_at(speed_rpm, torque_nm, self._coef)
         x = self._ekf.x
         d, b = float(x[0, 0]), float(x[2, 0])
-        value, slope = piecewise_cubic(coef, nodes, thermal_factor * (1.0 + d))
+        value, slope = value_and_slope(self._coef, self._speeds, self._torques, self._nodes, float(speed_rpm),
+                                       float(torque_nm), thermal_factor * (1.0 + d))  # fmt: skip
         hx = value + b + self._offset
         h = self._h.copy()
         h[:, 0] = slope * thermal_factor
@@ -243,7 +256,8 @@ class StiffnessFilter:
         nis = self._nis
         mean = sum(nis) / len(nis) if len(nis) == nis.maxlen else math.nan
         return TwinEstimate(d, math.sqrt(max(float(p[0, 0]), 0.0)), thermal * (1.0 + d), thermal, b,
-                            self.settings.indicators, hx, y, norm, np.sqrt(s_diag), d2, gated, mean, self.nis_band)  # fmt: skip
+                            self.settings.indicators, hx, y, norm, np.sqrt(s_diag), d2, gated, mean, self.nis_band,
+                            self.mismatch_limit)  # fmt: skip
 
 
 def rts_smooth(xs: np.ndarray, ps: np.ndarray, fs: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

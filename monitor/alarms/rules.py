@@ -35,7 +35,7 @@ INPUT_KINDS = ("indicator", "signal", "quality", "zone", "twin")
 # sample cleaning), and "silent" (1 where a sensor has no data in the window)
 QUALITY_INPUTS = ("clipped", "gaps", "dropped_frames", "skipped", "shed", "silent")
 # the twin's per-frame outputs (DESIGN's TwinEstimate); frames carry them once the Kalman twin runs
-TWIN_INPUTS = ("stiffness_dev_rel", "residual_rms", "residual_sd", "nis_mean", "s_b", "risk_level")
+TWIN_INPUTS = ("stiffness_dev_rel", "residual_rms", "residual_sd", "nis_mean", "model_mismatch", "s_b", "risk_level")
 
 _NAN = math.nan
 

@@ -76,7 +76,7 @@ TWIN_UNITS = {
     "twin.nis": "1",  # the frame's normalised innovation squared (chi-square, m dof)
     "twin.nis_mean": "1",  # over the filter's last nis_window updated frames
     "twin.consistency": "1",  # -1 NIS below its 95 % band (noise overstated), 0 inside, +1 above (model mismatch)
-    "twin.model_mismatch": "1",  # 1 where the model does not explain the frames (the stiffness is then withheld)
+    "twin.model_mismatch": "1",  # 1 where the sliding NIS is above its 99.9 % quantile (the stiffness is then withheld)
 }
 """The Kalman twin's columns (twin.kalman), with their units."""
 

@@ -81,6 +81,9 @@ SIGNATURES: dict[tuple[str, str], list[str]] = {
     ],
     ("monitor.alarms.kernel", "_slot"): ["(int64,)"],
     ("monitor.alarms.kernel", "_voted"): ["(Array(int8, 1, 'C', False, aligned=True), int64, int64)"],
+    ("twin._surface_kernel", "value_and_slope"): [
+        "(Array(float64, 5, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, float64)"
+    ],
     ("twin._pwl_core", "_boundary"): ["(float64, int64, int64)"],
     ("twin._pwl_core", "_leaves"): ["(float64, float64, int64, float64)"],
     ("twin._pwl_core", "_orthonormalize"): [

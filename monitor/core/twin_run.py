@@ -261,11 +261,8 @@ class TwinTracker:
             iso = iso10300_stiffness(g, torque_nm=float(torque[i])).mesh_stiffness_n_m
             pred = e.predicted["rms"]
             out.thermal_factor[i] = e.thermal_factor
-            c = e.consistency
-            out.model_mismatch[i] = math.nan if math.isnan(c) else float(c == 1.0)
-            if c == 1.0 or math.isnan(c):  # a model that does not explain the frames (or not yet judged) tells no stiffness
-                pass
-            else:
+            out.model_mismatch[i] = e.mismatch
+            if e.mismatch == 0.0:  # a model that does not explain the frames (or is not yet judged) tells no stiffness
                 out.stiffness_dev_rel[i], out.stiffness_dev_sd[i] = e.stiffness_dev_rel, e.stiffness_dev_sd
                 out.stiffness_factor[i] = e.stiffness_factor
                 out.stiffness_n_m[i] = e.stiffness_factor * iso
@@ -347,7 +344,8 @@ def _consistency(f: Any, out: dict[str, np.ndarray]) -> dict[str, Any]:
     doc: dict[str, Any] = {"expected": m, "window": f.settings.nis_window, "window_band": list(f.nis_band),
                            "frames_below_band": int(np.count_nonzero(c == -1.0)),
                            "frames_above_band": int(np.count_nonzero(c == 1.0)),
-                           "frames_judged": int(np.count_nonzero(np.isfinite(c)))}  # fmt: skip
+                           "frames_judged": int(np.count_nonzero(np.isfinite(c))),
+                           "frames_mismatched": int(np.count_nonzero(np.asarray(out["twin.model_mismatch"]) == 1.0))}  # fmt: skip
     if len(nis):
         lo, hi = chi2_band(len(nis), m, f.settings.nis_probability)
         mean = float(np.mean(nis))

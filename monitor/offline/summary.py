@@ -249,6 +249,9 @@ def twin_words(tw: dict[str, Any] | None) -> str | None:
     if "nis_mean" in c:
         lo, hi = c["band"]
         words += f"; mean NIS {c['nis_mean']:.2f} (expected {c['expected']}, 95 % band {lo:.2f}-{hi:.2f}: {c['verdict']})"
+    if c.get("frames_mismatched"):
+        words += (f"; model mismatch in {c['frames_mismatched']} of {c['frames_judged']} judged frames "
+                  "(the stiffness is not told there: calibrate the twin, or look for a structural change)")  # fmt: skip
     p = tw.get("predicted_rms", {})
     if p.get("frames"):
         words += f"; predicted RMS within {100 * p['median_abs_rel_error']:.1f} % of the measured (median)"

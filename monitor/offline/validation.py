@@ -14,7 +14,7 @@ error squared over its variance: 1 when the stated uncertainty is right), the me
 * a ``fit`` case (the twin's model is meant to explain it) passes when the final estimate is within
   2 sigma of d_true and the mean NIS inside its band;
 * a ``structural`` case (bearings, the housing's path: no state of the twin's) passes when it is
-  flagged as a model mismatch (``twin.model_mismatch``: the sliding NIS above its band) within
+  flagged as a model mismatch (``twin.model_mismatch``: the sliding NIS above its 99.9 % quantile) within
   :data:`FLAG_WITHIN` windows and no stiffness the twin tells is more than 2 sigma from d_true --
   read as stiffness it is not. (The twin tells no stiffness while it is mismatched, nor before its
   first consistency judgement.)
