@@ -126,3 +126,23 @@ def test_a_model_mismatch_rule_parses(tmp_path):
 def test_validate_says_what_it_cannot_run(capsys):
     assert main(["twin", "validate", "--gearbox", "scuffing-rig", "--case", "bogus"]) == 2
     assert "no validation case 'bogus'" in capsys.readouterr().err
+
+
+def test_a_mismatched_run_still_shows_the_twin_and_says_why(tmp_path, capsys):
+    """A run the twin's model cannot explain (the housing resonance, uncalibrated): the report still
+    draws the twin's figure (its consistency panel is what there is to see), and the summary's twin
+    line says the stiffness is not told."""
+    from monitor.offline.simulate import write_run
+
+    cfg = load_config(RIG)
+    drawing, material, _, dynamics = cfg.twin_parts()
+    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=60.0, oil_temp_c=(40.0, 60.0), duration_s=15.0)
+    case = TruthCase("housing", "a housing mode", kind="structural", housing_mode_hz=1000.0, housing_mode_gain=2.0)
+    truth = truth_run(drawing, dynamics, cfg.thermal, spec, case, chain=cfg.sensors_of("accelerometer")[0].chain(),
+                      expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
+    log = write_run(truth.run, cfg, tmp_path / "housing.mcap")
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "model mismatch in" in out and "the stiffness is not told there" in out
+    html = (tmp_path / "o" / "report.html").read_text()
+    assert "alt='twin-stiffness-scuffing'" in html and "model mismatch in" in html

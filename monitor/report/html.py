@@ -197,17 +197,21 @@ def _spectrogram_plot(config: GearboxConfig, sp: SpectrumSummary, top: float, ch
 
 def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
     """The Kalman twin over time: the mesh stiffness it estimates (with its 2-sigma band) against
-    the thermal path's prediction, the RMS it predicts against the measured one, and the scuffing
-    safety S_B with its risk bands."""
-    if "twin.stiffness_factor" not in df or not np.isfinite(df["twin.stiffness_factor"].to_numpy(dtype=float)).any():
+    the thermal path's prediction, where it tells one; its consistency (the sliding NIS against its
+    band and the model-mismatch limit); the RMS it predicts against the measured one; and the
+    scuffing safety S_B with its risk bands."""
+    if "twin.nis" not in df or not np.isfinite(df["twin.nis"].to_numpy(dtype=float)).any():
         return None
+    from twin.kalman import _chi2_quantile, chi2_band
+
     d = df.sort_values("end_ns")
     t = d["time_s"].to_numpy(dtype=float)
     scuff = "twin.s_b" in d and bool(np.isfinite(d["twin.s_b"].to_numpy(dtype=float)).any())
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(9, 8.4 if scuff else 6), layout="constrained")
-    axes = fig.subplots(3 if scuff else 2, 1, sharex=True, squeeze=False)
+    fig = Figure(figsize=(9, 10.6 if scuff else 8.2), layout="constrained")
+    axes = fig.subplots(4 if scuff else 3, 1, sharex=True, squeeze=False)
+    mismatch = d["twin.model_mismatch"].to_numpy(dtype=float) == 1.0 if "twin.model_mismatch" in d else np.zeros(len(d), bool)
     ax = axes[0, 0]
     s, th = d["twin.stiffness_factor"].to_numpy(dtype=float), d["twin.thermal_factor"].to_numpy(dtype=float)
     sd = d["twin.stiffness_dev_sd"].to_numpy(dtype=float) * th
@@ -218,19 +222,36 @@ def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
                 label="smoothed (RTS)")  # fmt: skip
     ax.plot(t, th, color="C3", linestyle="--", label="thermal path's prediction")
     ax.set_ylabel("mesh stiffness / ISO stiffness")
-    ax.set_title("the twin's mesh stiffness", fontsize=10)
+    told = np.isfinite(s)
+    note = "" if told.all() else " (not told before its first consistency judgement, nor where the model does not fit)"
+    ax.set_title("the twin's mesh stiffness" + note, fontsize=10)
     ax.legend(fontsize=8, loc="best")
     ax = axes[1, 0]
+    f = config.filter
+    m, n = len(f.indicators), f.nis_window
+    lo, hi = chi2_band(n, m, f.nis_probability)
+    limit = _chi2_quantile(f.mismatch_probability, n * m) / n
+    ax.plot(t, d["twin.nis"], color="C7", linewidth=0.8, alpha=0.6, label="NIS of each frame")
+    ax.plot(t, d["twin.nis_mean"], color="C0", label=f"mean over {n} frames")
+    ax.axhspan(lo, hi, color="C2", alpha=0.15, label=f"its 95 % band ({m} indicators)")
+    ax.axhline(limit, color="C3", linestyle=":", label="model mismatch above")
+    if mismatch.any():
+        ax.fill_between(t, 0, 1, where=mismatch, transform=ax.get_xaxis_transform(), color="C3", alpha=0.12,
+                        label="model mismatch")  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_ylabel("NIS (chi-square)")
+    ax.legend(fontsize=8, loc="best", ncol=2)
+    ax = axes[2, 0]
     ch = config.sensors_of("accelerometer")[0].name
     ax.plot(t, d[f"{ch}.rms"], color="C0", label=f"measured RMS ({ch})")
     ax.plot(t, d["twin.predicted_rms"], color="C1", linestyle="--", label="the twin's prediction (before each frame)")
     ax.set_ylabel("acceleration RMS (m/s²)")
     ax.legend(fontsize=8, loc="best")
     if scuff:
-        ax = axes[2, 0]
+        ax = axes[3, 0]
         ax.plot(t, d["twin.s_b"], color="C4", label="S_B (flash-temperature method)")
-        for lo, hi, colour, name in ((0, 1, "C3", "critical"), (1, 1.5, "C1", "high"), (1.5, 2, "C8", "elevated")):
-            ax.axhspan(lo, hi, color=colour, alpha=0.15, label=name)
+        for lo_s, hi_s, colour, name in ((0, 1, "C3", "critical"), (1, 1.5, "C1", "high"), (1.5, 2, "C8", "elevated")):
+            ax.axhspan(lo_s, hi_s, color=colour, alpha=0.15, label=name)
         ax.set_ylim(0, max(3.0, float(np.nanmax(d["twin.s_b"].to_numpy(dtype=float))) * 1.1))
         ax.set_ylabel("scuffing safety S_B")
         ax.legend(fontsize=8, loc="upper right")
