@@ -44,6 +44,8 @@ class ServiceMetrics:
                                    "The stiffness estimate's deviation from the thermal path's prediction", ["gearbox"],
                                    registry=r)  # fmt: skip
         self.safety = Gauge("gearwatch_scuffing_safety_factor_ratio", "The scuffing safety factor S_B", ["gearbox"], registry=r)
+        self.mismatch = Gauge("gearwatch_twin_model_mismatch", "1 while the twin's model does not explain the frames "
+                              "(the stiffness gauges then hold their last told value)", ["gearbox"], registry=r)  # fmt: skip
         self.mqtt_outbox = Gauge("gearwatch_mqtt_outbox_messages", "Messages waiting for the broker", registry=r)
         self.mqtt_connected = Gauge("gearwatch_mqtt_connected", "1 while connected to the broker", registry=r)
         self.mqtt_dropped = Counter("gearwatch_mqtt_dropped_messages_total",
@@ -55,7 +57,7 @@ class ServiceMetrics:
         self.latency.labels(gearbox).observe(latency_s)
         self.queue_depth.labels(gearbox).set(queue_items)
         for gauge, key in ((self.stiffness, "twin.stiffness_n_m"), (self.stiffness_dev, "twin.stiffness_dev_rel"),
-                           (self.safety, "twin.s_b")):  # fmt: skip
+                           (self.safety, "twin.s_b"), (self.mismatch, "twin.model_mismatch")):  # fmt: skip
             v = last.get(key)
             if isinstance(v, float) and math.isfinite(v):
                 gauge.labels(gearbox).set(v)
