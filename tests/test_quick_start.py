@@ -67,8 +67,9 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
     _run([*pip, "."], clone, env)  # command 1: pip install . ...
     first = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo1"], clone, env)  # ... && gearwatch demo
     # the demo's kernel set compiled at once, saying how long, and nothing the set lacks compiled after
-    assert "compiling the feature, alarm and log-reading kernels and the rig twin's integrator, once" in first.stderr
-    assert "about 32 s on a 2-core machine" in first.stderr and "compiled 37 kernels in" in first.stderr
+    assert ("compiling the feature, alarm and log-reading kernels, the rig twin's integrator and the Kalman twin's "
+            "surface, once") in first.stderr  # fmt: skip
+    assert "about 32 s on a 2-core machine" in first.stderr and "compiled 38 kernels in" in first.stderr
     assert "not compiled before" not in first.stderr, first.stderr
     left = [str(p.relative_to(site)) for p in site.rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert left == [], f"compiled caches were written beside the installed code: {left[:5]}"
