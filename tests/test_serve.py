@@ -83,7 +83,8 @@ def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, tmp_path):
         assert {f"gearwatch/{GEARBOX}/state", f"gearwatch/{GEARBOX}/twin", f"gearwatch/{GEARBOX}/features/accel_pinion",
                 "gearwatch/status"} <= topics  # fmt: skip
         state = json.loads(next(p for t, p, _ in reversed(sub.messages) if t.endswith("/state")))
-        assert state["alarms"]["scuffing"]["raised"] == 1
+        # raised at alert, escalated to danger a window later: two annunciations (the shipped rule's 3-of-4 vote)
+        assert state["alarms"]["scuffing"]["raised"] == 2
     finally:
         code = serve.stop()
         sub.close()
@@ -150,7 +151,7 @@ def test_kill_9_then_restart_loses_and_duplicates_nothing(episode, tmp_path):
     assert [(a, k, t) for a, k, t, _ in events] == _reference_events(episode, tmp_path)
     assert con.execute("SELECT count(*) FROM feature_frames").fetchone()[0] == 79
     states = dict(con.execute("SELECT alarm, raised FROM alarm_states").fetchall())
-    assert states["scuffing"] == 1
+    assert states["scuffing"] == 2  # alert, then danger: as in one uninterrupted pass
 
 
 def test_http_api_refuses_without_the_token_and_answers_4xx_to_bad_requests(episode, tmp_path):
