@@ -22,17 +22,24 @@ import pytest
 
 MOSQUITTO = shutil.which("mosquitto") or ("/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
 
-# The scuffing rig with an oil of FZG load stage 6 (theta_S = 161 degC) and an S_B rule, as in
-# tests/test_scuffing.py: a 40 s run at 1200 rpm whose torque steps 20 -> 100 N*m at 12 s while
-# the oil ramps 60 -> 110 degC crosses S_B = 1.5 right after the step (tested there).
+# The scuffing rig with an oil of FZG load stage 6 (theta_S = 161 degC) and an S_B rule: a 40 s run at
+# 1200 rpm whose torque steps 20 -> 100 N*m at 12 s while the oil ramps 60 -> 110 degC falls to
+# S_B 0.73 in the first window after the step. The rule's limits (alert below 1.0, danger below 0.8)
+# and its every-window decision put that in one raise, at danger: with the shipped rule's 1.5 and
+# its vote, the window straddling the step (S_B about 1.2) raised at alert one window before the
+# escalation, which annunciates again -- a race for the dashboard's acknowledge.
 SCUFFING_OVERLAY = """
 [oil]
 fzg_load_stage = 6
 
 [alarms.scuffing]
 twin = "s_b"
-alert_low = 1.5
-danger_low = 1.0
+alert_low = 1.0
+danger_low = 0.8
+vote = [1, 1]
+on_delay_s = 0.0
+off_delay_s = 0.0
+deadband = 0.0
 """
 
 

@@ -66,7 +66,7 @@ def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, tmp_path):
                    f"--mqtt=mqtt://127.0.0.1:{broker.port}", "--log-format=json"], tmp_path)  # fmt: skip
     try:
         serve.wait_for(lambda: serve.source_ended(GEARBOX), what="the end of the replay")
-        # the scuffing rule (S_B below 1.5 after the torque step at 12 s) raises once, then escalates
+        # the scuffing rule (S_B below 0.8 in the first window after the torque step at 12 s) raises once, at danger
         raises = [r for r in _store_events(db, "scuffing") if r[1] == "raise"]
         assert len(raises) == 1 and 12e9 < raises[0][2] - 1739404800e9 < 16e9, raises
         api = [e for e in serve.get(f"/api/gearboxes/{GEARBOX}/events?limit=1000") if e["alarm"] == "scuffing"]
@@ -83,8 +83,7 @@ def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, tmp_path):
         assert {f"gearwatch/{GEARBOX}/state", f"gearwatch/{GEARBOX}/twin", f"gearwatch/{GEARBOX}/features/accel_pinion",
                 "gearwatch/status"} <= topics  # fmt: skip
         state = json.loads(next(p for t, p, _ in reversed(sub.messages) if t.endswith("/state")))
-        # raised at alert, escalated to danger a window later: two annunciations (the shipped rule's 3-of-4 vote)
-        assert state["alarms"]["scuffing"]["raised"] == 2
+        assert state["alarms"]["scuffing"]["raised"] == 1
     finally:
         code = serve.stop()
         sub.close()
@@ -151,7 +150,7 @@ def test_kill_9_then_restart_loses_and_duplicates_nothing(episode, tmp_path):
     assert [(a, k, t) for a, k, t, _ in events] == _reference_events(episode, tmp_path)
     assert con.execute("SELECT count(*) FROM feature_frames").fetchone()[0] == 79
     states = dict(con.execute("SELECT alarm, raised FROM alarm_states").fetchall())
-    assert states["scuffing"] == 2  # alert, then danger: as in one uninterrupted pass
+    assert states["scuffing"] == 1
 
 
 def test_http_api_refuses_without_the_token_and_answers_4xx_to_bad_requests(episode, tmp_path):
