@@ -89,7 +89,9 @@ LONGEST_FIRST = (
     "test_cli.py",  # 36 s
     "test_alarms_offline.py",  # 30 s
     "test_first_hour.py",  # 30 s
+    "test_validation.py",  # 26 s: the twin calibrated on loaded-contact runs, then four cases
     "test_can_rig.py",  # 25 s
+    "test_calibrate.py",  # 22 s: loaded-contact runs, two calibrations
 )
 
 
