@@ -161,3 +161,17 @@ def test_bad_inputs_give_clear_errors_not_tracebacks(tmp_path, capsys):
     assert not (tmp_path / "o.toml").exists()
     assert main(["twin", "thermal", "--e-t", "5"]) == 2  # outside E_t's range [0.01, 0.15]
     assert "calibration range" in capsys.readouterr().err
+
+
+def test_a_twin_section_of_the_wrong_shape_is_refused_by_name(tmp_path):
+    """The [twin] measurement model names its indicators: a list of another length, or a noise of 0,
+    is a problem naming the file, the key, the value and what it needs."""
+    for text, needs in (("indicator_offsets = [0.1, 0.2]", "one value per indicator ['rms', 'mesh_h1_amp', 'mesh_h2_amp', "
+                         "'mesh_h3_amp', 'mesh_h4_amp'] (got 2)"),
+                        ("indicator_noise = [0.1, 0.2, 0.3, 0.1, 0]", "every value > 0")):  # fmt: skip
+        over = tmp_path / "twin.toml"
+        over.write_text(f"[twin]\n{text}\n")
+        with pytest.raises(ConfigError) as exc:
+            load_config(RIG, [over])
+        msg = str(exc.value)
+        assert "twin.toml" in msg and f"[twin] {text.split(' =')[0]}" in msg and needs in msg, msg

@@ -170,7 +170,10 @@ def _twin_filter(c: Checker, t: dict[str, Any], harmonics: int) -> FilterSetting
                               offsets=tuple(v["indicator_offsets"]))  # fmt: skip
     except TwinError as e:
         key = "indicator_noise" if "noise" in str(e) else "indicator_offsets"
-        c.problem(f"[twin] {key}", v[key], str(e))
+        got = v[key]
+        wrong_length = len(got) != len(indicators)
+        why = f"one value per indicator {list(indicators)} (got {len(got)})" if wrong_length else "every value > 0"
+        c.problem(f"[twin] {key}", got, why)
         return FilterSettings(indicators=indicators)
 
 
