@@ -163,6 +163,24 @@ def test_the_load_factors_of_a_spiral_bevel_pair():
         LoadFactors(application=0.8)
 
 
+def test_the_bulk_temperature_estimate_is_the_ratings_own():
+    """The twin's thermal path takes the rating's bulk-temperature estimate where no sensor measures
+    the body (twin.scuffing.bulk_temperatures): the same theta_M the rating computes, at every load,
+    and the oil's temperature where a window has no load."""
+    from twin.scuffing import bulk_temperatures
+
+    cfg = load_config(RIG)
+    drawing, material, _, _ = cfg.twin_parts()
+    g = drawing.bevel_geometry()
+    torque, speed = np.array([20.0, 60.0, 100.0, 0.0]), np.array([1200.0, 800.0, 1200.0, 1200.0])
+    oil = np.array([40.0, 60.0, 80.0, 70.0])
+    kw = {"factors": cfg.rating, "pitch_deviation_um": drawing.single_pitch_deviation_um}
+    rated = scuffing_ratings(g, material, cfg.oil, pinion_torque_nm=torque, pinion_speed_rpm=speed, oil_temp_c=oil, **kw)
+    got = bulk_temperatures(g, material, pinion_torque_nm=torque, pinion_speed_rpm=speed, oil_temp_c=oil, **kw)
+    np.testing.assert_allclose(got[:3], rated.bulk_temp_c[:3], rtol=1e-12)
+    assert got[3] == 70.0 and np.all(got[:3] > oil[:3])
+
+
 def test_the_safety_falls_with_load_and_with_oil_temperature():
     cfg = load_config(RIG)
     drawing, material, _, _ = cfg.twin_parts()

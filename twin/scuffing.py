@@ -322,6 +322,7 @@ def bulk_temperatures(
     spray: bool = True,
     factors: LoadFactors = LoadFactors(),
     pitch_deviation_um: float = 10.0,
+    points: int = 41,
 ) -> np.ndarray:
     """The estimated bulk (tooth-body) temperature theta_M = theta_oil + 0.47 X_S X_mp theta_fl,m at
     each operating point, degC: the scuffing rating's own (module docstring), for the twin's thermal
@@ -331,7 +332,7 @@ def bulk_temperatures(
     loaded = (torque > 0) & (speed > 0) & np.isfinite(temp)
     if loaded.any():
         out[loaded] = _rate(g, material, lubricant_factor, spray, math.nan, factors, pitch_deviation_um, torque[loaded],
-                            speed[loaded], temp[loaded], np.full(int(loaded.sum()), math.nan), 2).bulk  # fmt: skip
+                            speed[loaded], temp[loaded], np.full(int(loaded.sum()), math.nan), points).bulk  # fmt: skip
     return out
 
 
