@@ -45,7 +45,7 @@ import numpy as np
 from .errors import TwinError
 from .geometry import BevelGeometry
 from .material import GearMaterial
-from .stiffness import iso10300_dynamic_factors
+from .stiffness import effective_pitch_deviation_um, iso10300_dynamic_factors, iso10300_load_factor
 
 __all__ = [
     "CONTACT_PATTERNS",
@@ -151,13 +151,12 @@ class LoadFactors:
         k_v = iso10300_dynamic_factors(g, pinion_torque_nm=torque, pinion_speed_rpm=speed, density_kg_m3=density_kg_m3,
                                        single_pitch_deviation_um=pitch_deviation_um,
                                        application_factor=self.application)  # fmt: skip
-        force = torque / g.mean_pitch_radii_m[0]  # F_vmt, N
-        c_f = np.minimum(1.0, force * self.application / (g.effective_face_width_m * 1e3) / 100.0)
-        f_mth = force * self.application * k_v * self.face
+        c_f = iso10300_load_factor(g, torque, self.application)
+        f_mth = torque / g.mean_pitch_radii_m[0] * self.application * k_v * self.face
         eps = g.virtual_contact_ratio
         share = eps / 2.0 if eps <= 2.0 else math.sqrt(2.0 * (eps - 1.0) / eps)
-        y_alpha = min(0.075 * pitch_deviation_um, 3.0)  # ISO 10300-1 Eq. 51, case-hardened
-        k_alpha = 0.9 + 0.4 * share * 20.0 * c_f * (pitch_deviation_um - y_alpha) / (f_mth / (g.face_width_m * 1e3))
+        f_p_eff = effective_pitch_deviation_um(pitch_deviation_um)
+        k_alpha = 0.9 + 0.4 * share * 20.0 * c_f * f_p_eff / (f_mth / (g.face_width_m * 1e3))
         return k_v, np.clip(k_alpha, 1.0, max(eps, 1.0))
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -28,9 +29,11 @@ from .geometry import BevelGeometry
 __all__ = [
     "IsoDynamicFactor",
     "IsoStiffness",
+    "effective_pitch_deviation_um",
     "iso6336_single_stiffness",
     "iso10300_dynamic_factor",
     "iso10300_dynamic_factors",
+    "iso10300_load_factor",
     "iso10300_resonance_rpm",
     "iso10300_stiffness",
 ]
@@ -77,16 +80,25 @@ class IsoStiffness:
     single_stiffness_n_m: float  # c' x b_eff
 
 
+def iso10300_load_factor(g: BevelGeometry, pinion_torque_nm: Any, application_factor: float = 1.0) -> Any:
+    """C_F = min(1, F_vmt K_A / b_eff / 100 N/mm) (ISO 10300-1:2023 Eq. 13), F_vmt = T1 / r_m1, at a
+    pinion torque (a number or an array of them)."""
+    line_load = np.asarray(pinion_torque_nm, dtype=np.float64) / g.mean_pitch_radii_m[0] * application_factor
+    return np.minimum(1.0, line_load / (g.effective_face_width_m * 1e3) / 100.0)
+
+
+def effective_pitch_deviation_um(single_pitch_deviation_um: float) -> float:
+    """f_p,eff = f_pt - y_alpha, the running-in allowance y_alpha = min(0.075 f_pt, 3 um) of a
+    case-hardened pair (ISO 10300-1:2023 Eqs. 17, 51)."""
+    return single_pitch_deviation_um - min(0.075 * single_pitch_deviation_um, 3.0)
+
+
 def iso10300_stiffness(g: BevelGeometry, *, torque_nm: float | None = None, application_factor: float = 1.0) -> IsoStiffness:
     """c_gamma = 20 C_F and c' = 14 C_F (ISO 10300-1:2023 Method B, Eqs. 11 and 18) over the effective
     face width b_eff of `g`, with the load factor C_F from the mean tangential force of `torque_nm`
     on the pinion (1 without a torque)."""
     b_eff = g.effective_face_width_m
-    c_f = 1.0
-    if torque_nm is not None:
-        r1 = g.mean_pitch_radii_m[0]
-        line_load = torque_nm / r1 * application_factor / (b_eff * 1e3)  # N/mm
-        c_f = min(1.0, line_load / 100.0)
+    c_f = 1.0 if torque_nm is None else float(iso10300_load_factor(g, torque_nm, application_factor))
     c_gamma, c_single = 20.0 * c_f, 14.0 * c_f
     width_mm = b_eff * 1e3
     return IsoStiffness(c_gamma, c_single, b_eff, c_gamma * width_mm * 1e6, c_single * width_mm * 1e6)
@@ -162,7 +174,7 @@ def iso10300_dynamic_factor(
         raise ValueError("K_v needs a torque > 0, a speed >= 0, a pitch deviation >= 0 and K_A > 0")
     kv, n, n_e1, sector = _dynamic_factors(g, np.array([pinion_torque_nm]), np.array([pinion_speed_rpm]),
                                            single_pitch_deviation_um, density_kg_m3, application_factor)  # fmt: skip
-    f_p_eff = single_pitch_deviation_um - min(0.075 * single_pitch_deviation_um, 3.0)
+    f_p_eff = effective_pitch_deviation_um(single_pitch_deviation_um)
     return IsoDynamicFactor(float(kv[0]), float(n[0]), float(n_e1[0]), SECTORS[int(sector[0])], f_p_eff)
 
 
@@ -194,14 +206,12 @@ def _dynamic_factors(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """K_v, N, n_E1 and the sector's index in :data:`SECTORS` at each point (the formulas of
     :func:`iso10300_dynamic_factor`'s docstring)."""
-    b_eff_mm = g.effective_face_width_m * 1e3
     force = torque / g.mean_pitch_radii_m[0] * ka  # F_vmt K_A, N
-    c_f = np.minimum(1.0, force / b_eff_mm / 100.0)
+    c_f = iso10300_load_factor(g, torque, ka)
     # n_E1 grows with sqrt(c_gamma) (Eq. 9): the pair's value at c_gamma = 1 scaled
     n_e1 = iso10300_resonance_rpm(g, density_kg_m3=density, c_gamma_n_mm_um=1.0) * np.sqrt(20.0 * c_f)
     n = speed / n_e1
-    f_p_eff = fpt_um - min(0.075 * fpt_um, 3.0)
-    b = b_eff_mm * f_p_eff * 14.0 * c_f / force
+    b = g.effective_face_width_m * 1e3 * effective_pitch_deviation_um(fpt_um) * 14.0 * c_f / force
     cv12, cv3, cv4, cv56, cv7 = _kv_coefficients(g.virtual_contact_ratio)
     main, supercritical = b * cv12 + cv4 + 1.0, b * cv56 + cv7 + 1.0
     sector = np.select([n <= 0.75, n <= 1.25, n < 1.5], [0, 1, 2], default=3)
