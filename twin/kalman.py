@@ -57,7 +57,15 @@ from ._surface_kernel import value_and_slope
 from .filter_settings import TWIN_INDICATORS, FilterSettings
 from .surface import ResponseSurface
 
-__all__ = ["TWIN_INDICATORS", "FilterSettings", "StiffnessFilter", "TwinEstimate", "chi2_band", "rts_smooth"]
+__all__ = [
+    "TWIN_INDICATORS",
+    "FilterSettings",
+    "StiffnessFilter",
+    "TwinEstimate",
+    "chi2_band",
+    "consistency_limits",
+    "rts_smooth",
+]
 
 
 @dataclass(slots=True)
@@ -131,6 +139,13 @@ def chi2_band(n: int, dof: int, probability: float = 0.95) -> tuple[float, float
     return _chi2_quantile(tail, n * dof) / n, _chi2_quantile(1.0 - tail, n * dof) / n
 
 
+def consistency_limits(settings: FilterSettings) -> tuple[tuple[float, float], float]:
+    """The sliding mean NIS's two-sided ``nis_probability`` band and the model-mismatch limit (its
+    one-sided ``mismatch_probability`` quantile) for `settings`' window and indicators."""
+    m, n = len(settings.indicators), settings.nis_window
+    return chi2_band(n, m, settings.nis_probability), _chi2_quantile(settings.mismatch_probability, n * m) / n
+
+
 @dataclass
 class StiffnessFilter:
     """The EKF of the module docstring over one gearbox's response surface."""
@@ -147,14 +162,13 @@ class StiffnessFilter:
         self._coef = self.surface.coefficients(self._cols)
         grid = self.surface.grid
         self._speeds, self._torques = (np.asarray(v, dtype=np.float64) for v in (grid.speeds_rpm, grid.torques_nm))
-        self._nodes = np.asarray(self.surface.slice_at(grid.speeds_rpm[0], grid.torques_nm[0])[1], dtype=np.float64)
+        self._nodes = np.asarray(grid.stiffness_factors, dtype=np.float64)
         m = len(self._cols)
         self._ekf = ExtendedKalmanFilter(dim_x=3, dim_z=m)
         self._ekf.R = np.diag(s.noise**2)
         self._offset = s.offset
         self._gate = _chi2_quantile(s.gate_probability, m)
-        self.nis_band = chi2_band(s.nis_window, m, s.nis_probability)
-        self.mismatch_limit = _chi2_quantile(s.mismatch_probability, s.nis_window * m) / s.nis_window
+        self.nis_band, self.mismatch_limit = consistency_limits(s)
         self._nis: deque[float] = deque(maxlen=s.nis_window)
         self._transitions: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._h = np.zeros((m, 3))

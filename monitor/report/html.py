@@ -202,7 +202,7 @@ def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
     scuffing safety S_B with its risk bands."""
     if "twin.nis" not in df or not np.isfinite(df["twin.nis"].to_numpy(dtype=float)).any():
         return None
-    from twin.kalman import _chi2_quantile, chi2_band
+    from twin.kalman import consistency_limits
 
     d = df.sort_values("end_ns")
     t = d["time_s"].to_numpy(dtype=float)
@@ -229,8 +229,7 @@ def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
     ax = axes[1, 0]
     f = config.filter
     m, n = len(f.indicators), f.nis_window
-    lo, hi = chi2_band(n, m, f.nis_probability)
-    limit = _chi2_quantile(f.mismatch_probability, n * m) / n
+    (lo, hi), limit = consistency_limits(f)
     ax.plot(t, d["twin.nis"], color="C7", linewidth=0.8, alpha=0.6, label="NIS of each frame")
     ax.plot(t, d["twin.nis_mean"], color="C0", label=f"mean over {n} frames")
     ax.axhspan(lo, hi, color="C2", alpha=0.15, label=f"its 95 % band ({m} indicators)")
