@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -104,11 +103,10 @@ def _campaign_png(result: dict[str, Any]) -> bytes:
 
 
 def run(args: argparse.Namespace) -> int:
-    from twin.calibrate import calibrate_thermal_path, matched_noise, overlay_toml
+    from twin.calibrate import overlay_toml
 
-    from ..core.twin_run import twin_frames
     from ..offline.analyze import analyze_log, source_options
-    from ..offline.summary import frames_table
+    from ..offline.calibration import calibrate_twin
 
     config = gearbox(args.gearbox)
     options = source_options(config)
@@ -116,18 +114,10 @@ def run(args: argparse.Namespace) -> int:
     if not any(a.frames for a in analyses):
         err(f"error: nothing to calibrate on: no analysis window in {', '.join(args.logs)}")
         return 1
-    table = frames_table(analyses)
-    tf = twin_frames(config, table, progress=not args.json)
-    if isinstance(tf, str):
-        err(f"error: nothing to calibrate on: {tf}")
+    cal = calibrate_twin(config, analyses, progress=not args.json)
+    if isinstance(cal, str):
+        err(f"error: nothing to calibrate on: {cal}")
         return 1
-    kw = {"speed_rpm": tf.speed_rpm, "pinion_torque_nm": tf.torque_nm, "body_temp_c": tf.body_temp_c,
-          "measured": tf.measured, "expansion_per_k": tf.material.thermal_expansion_per_k}  # fmt: skip
-    g = tf.drawing.bevel_geometry()
-    cal = calibrate_thermal_path(tf.surface, g, start=config.thermal, indicators=config.filter.indicators, **kw)
-    # the filter's noise from the fit's residuals, matched to its own innovations on these runs
-    noise = matched_noise(tf.surface, g, cal, end_ns=table["end_ns"].to_numpy(), groups=table["log"].to_numpy(), **kw)
-    cal = dataclasses.replace(cal, noise=noise)
     Path(args.out).write_text(overlay_toml(cal, source=", ".join(Path(x).name for x in args.logs)), encoding="utf-8")
     if args.json:
         print_json({"gearbox": config.id, "logs": args.logs, "overlay": args.out, **cal.to_dict()})

@@ -93,13 +93,11 @@ def _calibrated(
 ) -> tuple[GearboxConfig, dict[str, Any]]:
     """`config` with the thermal path and measurement model `twin calibrate` fits to two healthy runs
     of the truth as configured (the run's torque and another test torque, other noise draws)."""
-    from twin.calibrate import calibrate_thermal_path, matched_noise
     from twin.validation import TruthCase, truth_run
 
-    from ..core.twin_run import twin_frames
     from .analyze import analyze_log, source_options
+    from .calibration import calibrate_twin
     from .simulate import write_run
-    from .summary import frames_table
 
     drawing, material, operating, dynamics = config.twin_parts()
     to_pinion = 1.0 / drawing.ratio if operating.torque_shaft == "gear" else 1.0
@@ -118,18 +116,9 @@ def _calibrated(
         )
         log = write_run(truth.run, config, tmp / f"healthy-{k}.mcap")
         analyses.append(analyze_log(str(log), config, options=source_options(config), keep_spectra=False))
-    tf = twin_frames(config, frames_table(analyses))  # the same table's rows, in its order
-    if isinstance(tf, str):
-        raise ValueError(f"the twin cannot be calibrated on {config.id}: {tf}")
-    cal = calibrate_thermal_path(tf.surface, drawing.bevel_geometry(), speed_rpm=tf.speed_rpm, pinion_torque_nm=tf.torque_nm,
-                                 body_temp_c=tf.body_temp_c, measured=tf.measured, start=config.thermal,
-                                 indicators=config.filter.indicators,
-                                 expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
-    table = frames_table(analyses)
-    noise = matched_noise(tf.surface, drawing.bevel_geometry(), cal, speed_rpm=tf.speed_rpm, pinion_torque_nm=tf.torque_nm,
-                          body_temp_c=tf.body_temp_c, measured=tf.measured, end_ns=table["end_ns"].to_numpy(),
-                          groups=table["log"].to_numpy(), expansion_per_k=material.thermal_expansion_per_k)  # fmt: skip
-    cal = dataclasses.replace(cal, noise=noise)
+    cal = calibrate_twin(config, analyses)
+    if isinstance(cal, str):
+        raise ValueError(f"the twin cannot be calibrated on {config.id}: {cal}")
     settings = dataclasses.replace(config.filter, offsets=cal.offsets, noise_by_indicator=cal.noise)
     doc = {"torques_nm": [spec.torque_nm, second], **cal.to_dict()}
     return dataclasses.replace(config, thermal=cal.path, filter=settings), doc
