@@ -41,6 +41,7 @@ __all__ = [
     "column",
     "frame_id",
     "frame_row",
+    "is_body_temperature",
     "operating_points",
     "rpm",
     "temperature_column",
@@ -179,6 +180,12 @@ class OperatingPoints:
     body_temp_c: np.ndarray  # a "body"-named temperature sensor's; NaN without one (the rating's estimate then)
 
 
+def is_body_temperature(sensor: Any) -> bool:
+    """Whether a temperature sensor measures the gear's tooth body (its name holds ``body``): the
+    twin's thermal path and the scuffing rating's bulk temperature take it, the rest are the oil's."""
+    return sensor.kind == "temperature" and "body" in sensor.name
+
+
 def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> OperatingPoints | list[str]:
     """The windows' pinion torque and speed (from the sensors' shafts, `ratio` = z2/z1), oil and body
     temperatures; or what the frames lack. The oil's is the ``[oil]`` section's sensor where the
@@ -194,5 +201,5 @@ def operating_points(config: GearboxConfig, df: Columns, ratio: float) -> Operat
     t = column(df, column_for(torque)) / (ratio if torque.shaft == "gear" else 1.0)
     n = rpm(column(df, "speed_rad_s")) * (ratio if config.measured_shaft == "gear" else 1.0)
     oil = column(df, oil_col)
-    body = next((column_for(s) for s in config.sensors_of("temperature") if "body" in s.name and column_for(s) in df), None)
+    body = next((column_for(s) for s in config.sensors_of("temperature") if is_body_temperature(s) and column_for(s) in df), None)
     return OperatingPoints(t, n, oil, column(df, body) if body else np.full(len(oil), math.nan))

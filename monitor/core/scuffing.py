@@ -12,7 +12,7 @@ import numpy as np
 from twin.scuffing import RISK_LEVELS, bulk_temperatures, scuffing_ratings
 
 from ..config import ConfigError, GearboxConfig
-from .frames import SCUFFING_COLUMNS, Columns, OperatingPoints, ScuffingRatings, frame_id, operating_points
+from .frames import SCUFFING_COLUMNS, Columns, OperatingPoints, ScuffingRatings, frame_id, is_body_temperature, operating_points
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -71,7 +71,7 @@ def scuffing_summary(config: GearboxConfig, df: pd.DataFrame, why_not: str | Non
     s_b = df["twin.s_b"].to_numpy(dtype=np.float64)
     rated = np.isfinite(s_b)
     levels = df["twin.risk_level"].to_numpy(dtype=np.float64)
-    body = next((s.name for s in config.sensors_of("temperature") if "body" in s.name), None)
+    body = next((s.name for s in config.sensors_of("temperature") if is_body_temperature(s)), None)
     f = config.rating
     out: dict[str, Any] = {
         "rated": True,

@@ -19,6 +19,7 @@ from twin import RigRun, RigRunSpec, simulate_rig_signal
 from twin.rig import tach_pulses
 
 from ..config import UNITS, GearboxConfig, SensorConfig
+from ..core.frames import is_body_temperature
 
 __all__ = [
     "MODELS",
@@ -72,7 +73,7 @@ def _channels(run: RigRun, config: GearboxConfig, db: Any, epoch_ns: int) -> lis
     for s in config.sensors.values():
         scalar = None
         if s.kind == "temperature":
-            scalar = run.scalars["body_temp_c" if "body" in s.name else "oil_temp_c"]
+            scalar = run.scalars["body_temp_c" if is_body_temperature(s) else "oil_temp_c"]
         elif s.kind == "speed":
             t, rpm = run.scalars["speed_rpm"]
             scalar = (t, (rpm * spec.pinion_teeth / spec.gear_teeth if s.shaft == "gear" else rpm) * np.pi / 30.0)
