@@ -295,6 +295,10 @@ class OperatingConfig:
         """A torque of this section (on ``torque_shaft``) as the gear's, for a pair of ratio z2/z1."""
         return torque_nm * ratio if self.torque_shaft == "pinion" else torque_nm
 
+    def pinion_torque_nm(self, torque_nm: float, ratio: float) -> float:
+        """A torque of this section (on ``torque_shaft``) as the pinion's, for a pair of ratio z2/z1."""
+        return torque_nm * (1.0 / ratio) if self.torque_shaft == "gear" else torque_nm
+
 
 @dataclass(frozen=True, slots=True)
 class Gearbox:

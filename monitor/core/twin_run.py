@@ -123,13 +123,13 @@ def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | 
     accels = config.sensors_of("accelerometer")
     if not accels:
         return "the frames lack an accelerometer"
-    to_pinion = (1.0 / drawing.ratio) if operating.torque_shaft == "gear" else 1.0
+    ratio = drawing.ratio
     lo_t, hi_t = operating.torque_range_nm
     grid = SurfaceGrid.spanning(
         operating.speed_range_rpm,
-        (max(lo_t, 0.0) * to_pinion, hi_t * to_pinion),
+        (operating.pinion_torque_nm(max(lo_t, 0.0), ratio), operating.pinion_torque_nm(hi_t, ratio)),
         speeds_rpm=tuple(operating.test_speeds_rpm),
-        torques_nm=tuple(t * to_pinion for t in operating.test_torques_nm),
+        torques_nm=tuple(operating.pinion_torque_nm(t, ratio) for t in operating.test_torques_nm),
     )
     bars: list[Any] = []
     try:

@@ -100,8 +100,8 @@ def _calibrated(
     from .simulate import write_run
 
     drawing, material, operating, dynamics = config.twin_parts()
-    to_pinion = 1.0 / drawing.ratio if operating.torque_shaft == "gear" else 1.0
-    others = [t * to_pinion for t in operating.test_torques_nm if abs(t * to_pinion - spec.torque_nm) > 1e-9]
+    tests = [operating.pinion_torque_nm(t, drawing.ratio) for t in operating.test_torques_nm]
+    others = [t for t in tests if abs(t - spec.torque_nm) > 1e-9]
     second = max(others, key=lambda t: abs(t - spec.torque_nm)) if others else 0.5 * spec.torque_nm
     accels = config.sensors_of("accelerometer")
     chain = accels[0].chain() if accels else None
@@ -147,11 +147,10 @@ def validate_twin(
     from .simulate import rig_run_spec, write_run
 
     drawing, material, operating, dynamics = config.twin_parts()
-    to_pinion = 1.0 / drawing.ratio if operating.torque_shaft == "gear" else 1.0
     tests = sorted(operating.test_torques_nm)
     middle = tests[len(tests) // 2] if tests else 0.5 * operating.rated_torque_nm
     speed = speed_rpm if speed_rpm is not None else operating.rated_speed_rpm
-    torque = torque_nm if torque_nm is not None else middle * to_pinion
+    torque = torque_nm if torque_nm is not None else operating.pinion_torque_nm(middle, drawing.ratio)
     temps = sorted(operating.test_oil_temps_c)
     oil = oil_temp_c if oil_temp_c is not None else ((temps[0], temps[-1]) if len(temps) >= 2 else (40.0, 80.0))
     known = default_cases(config.thermal)
