@@ -18,7 +18,7 @@ def register(tsub: Any) -> None:
         help="fit the thermal path (E_t, the set-up temperature) and the twin's measurement model to healthy runs",
         description="Analyze the healthy baseline LOGs, then fit the thermal path's stiffness parameters, E_t and "
         "the set-up temperature (each inside its range, twin.thermal.THERMAL_RANGES), and each indicator's log offset "
-        "so that the twin's response surface reproduces each window's RMS and first two mesh harmonics (bounded "
+        "so that the twin's response surface reproduces each window's RMS and first four mesh harmonics (bounded "
         "least squares, twin.calibrate); then the Kalman filter's measurement noise from the fit's residuals, scaled "
         "so the filter's mean NIS on these runs is its expected value. Writes the fit as a config overlay ([thermal] "
         "and [twin]) to stack on the config: --gearbox CFG --gearbox OVERLAY.",
@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"  the twin's measurement model: log offsets {offsets}; noise "
         + ", ".join(f"{100 * v:.1f} %" for v in cal.noise)
-        + " (matched to the filter's innovations: mean NIS = 3)"
+        + f" (matched to the filter's innovations: mean NIS = {len(cal.indicators)}, one per indicator)"
     )
     if cal.at_bounds:
         print(f"  at the range's bound: {', '.join(cal.at_bounds)} (the runs want a value outside it)")

@@ -179,8 +179,8 @@ def config_reference() -> str:
         (
             "[twin]",
             TWIN_KEYS,
-            "the Kalman twin's measurement model, as `twin calibrate` writes it: each indicator's (RMS, first and "
-            "second mesh line) log offset from the response surface and its noise, the calibration's residuals; "
+            "the Kalman twin's measurement model, as `twin calibrate` writes it: each indicator's (the RMS and the "
+            "first four mesh lines) log offset from the response surface and its noise, the calibration's residuals; "
             "without them 0 and `noise_rel`",
         ),
         (
