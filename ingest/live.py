@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from .blocks import DataQuality, SampleBlock, ScalarSeries
@@ -167,17 +167,21 @@ def replay(
     speed: float | None = 1.0,
     stop: threading.Event | None = None,
     unpaced_until_ns: int | None = None,
+    caught_up: Callable[[], None] | None = None,
 ) -> Iterator[Item]:
     """The items of a source, each released when its time (:func:`item_time_ns`) comes at `speed` x
     real time (None: as fast as they come). Items up to `unpaced_until_ns` are released at once (a
-    restarted service catching up on what it had evaluated); setting `stop` ends the wait and the
-    stream."""
+    restarted service catching up on what it had evaluated), and `caught_up` is called before the
+    pace starts (it may wait until they are evaluated: a pace started beside a backlog sheds what
+    does not fit behind it); setting `stop` ends the wait and the stream."""
     start_wall: float | None = None
     start_t = 0
     for item in items:
         t = item_time_ns(item)
         if speed is not None and (unpaced_until_ns is None or t > unpaced_until_ns):
             if start_wall is None:
+                if caught_up is not None and unpaced_until_ns is not None:
+                    caught_up()
                 start_wall, start_t = time.monotonic(), t
             wait = (t - start_t) / 1e9 / speed - (time.monotonic() - start_wall)
             if wait > 0:

@@ -181,7 +181,7 @@ def test_store_schema_migrates_forward_and_refuses_newer_or_foreign_files(tmp_pa
     con.commit()
     con.close()
     with SqliteStore(old) as store:
-        assert store.version == SCHEMA_VERSION == 4
+        assert store.version == SCHEMA_VERSION == 5
         assert store.engine_state("g") == {"rules": {}}  # data kept
     indexes = {r[0] for r in sqlite3.connect(old).execute("SELECT name FROM sqlite_master WHERE type = 'index'")}
     assert {"alarm_events_by_alarm", "feature_frames_by_time", "alarm_events_by_id"} <= indexes

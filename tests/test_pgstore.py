@@ -59,6 +59,49 @@ def test_the_store_migrates_once_and_stores_an_event_once(pg):
         )
 
 
+def test_one_writer_per_gearbox_on_postgres_even_when_two_take_the_lease_at_once(pg, tmp_path):
+    """The writer lease (monitor.store.lease) on PostgreSQL: of 8 threads that each take the same
+    gearbox's lease at once (one store connection each), exactly one gets it -- the advisory lock
+    orders them; without it, two that both found no lease stored would both upsert theirs. Retention
+    and the store's size read the same as on SQLite."""
+    import threading
+
+    from monitor.alarms.engine import AlarmEvent
+    from monitor.store.backends import open_store
+    from monitor.store.lease import new_lease
+
+    url = _fresh(pg, "lease")
+    stores = [open_store(url) for _ in range(8)]
+    leases = [new_lease(f"http://127.0.0.1:{9000 + i}/") for i in range(8)]
+    got: list[object] = [None] * 8
+    go = threading.Barrier(8)
+
+    def take(i: int) -> None:
+        go.wait()
+        got[i] = stores[i].take_lease("g1", leases[i])
+
+    threads = [threading.Thread(target=take, args=(i,)) for i in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    winners = [i for i in range(8) if got[i] is None]
+    assert len(winners) == 1
+    holder = stores[0].lease("g1")
+    assert holder is not None and holder.holder == leases[winners[0]].holder
+    assert all(got[i].holder == holder.holder for i in range(8) if i != winners[0])  # each refused names the winner
+    a = stores[0]
+    ev = [AlarmEvent("g1", "rms_high", t * 10**9, "raise", "normal", "unacknowledged", "alert", "high", frame=f"x#{t}")
+          for t in (1, 50, 100)]  # fmt: skip
+    a.save("g1", {"last_time_ns": 100 * 10**9, "rules": {}}, ev, {})
+    a.add_frames("g1", [{"frame": f"x#{t}", "window": t, "start_ns": t * 10**9, "end_ns": (t + 1) * 10**9} for t in range(100)])
+    assert a.prune("g1", frames_before_ns=91 * 10**9, events_before_ns=50 * 10**9) == (90, 1)
+    assert a.frame_count("g1") == 10 and [e.time_ns for e in a.events("g1")] == [50 * 10**9, 100 * 10**9]
+    assert a.size_bytes() > 0
+    for s in stores:
+        s.close()
+
+
 def test_analyze_into_postgres_matches_sqlite(pg, short_rig_log, rig_config, tmp_path):
     from monitor.offline.analyze import run_analysis
     from monitor.store.backends import open_store

@@ -153,6 +153,56 @@ def test_kill_9_then_restart_loses_and_duplicates_nothing(episode, tmp_path):
     assert states["scuffing"] == 1
 
 
+def test_kill_9_twice_in_a_paced_replay_gives_analyzes_frames_and_twin_bit_for_bit(episode, tmp_path):
+    """Issue 34 item 4: a paced replay killed twice shed after every restart (the pace started beside
+    the catch-up's backlog), the shed count landed on a frame that was then thrown away, and every
+    twin column differed from analyze's for the rest of the run. Now the pace starts once the
+    catch-up is evaluated, so nothing is shed, and every stored frame -- features, scuffing rating and
+    twin alike -- equals analyze's of the same log, bit for bit."""
+    from monitor.config import builtin_configs, load_config
+    from monitor.core.frames import frame_id
+    from monitor.offline.analyze import run_analysis
+
+    log, overlay = episode
+    db = tmp_path / "store.sqlite"
+    args = [f"--gearbox={GEARBOX},{overlay}", f"--source=replay://{log}?speed=4", f"--db={db}", "--log-format=json"]
+    logs = []
+    for frames in (25, 50):
+        run = Serve(args, tmp_path)
+        run.wait_for(lambda n=frames: sqlite3.connect(db).execute("SELECT count(*) FROM feature_frames").fetchone()[0] >= n,
+                     90, f"{frames} stored frames")  # fmt: skip
+        assert run.stop(signal.SIGKILL) == -signal.SIGKILL
+        logs.append(run.log_text())
+    last = Serve(args, tmp_path)
+    try:
+        last.wait_for(lambda: last.source_ended(GEARBOX), what="the end of the replay")
+        snap = last.get(f"/api/gearboxes/{GEARBOX}")
+        assert snap["shed_samples"] == 0 and snap["resumed_frames"] >= 50
+    finally:
+        assert last.stop() == 0
+    logs.append(last.log_text())
+    assert not any("falling behind" in text for text in logs)
+    cfg = load_config(builtin_configs()[GEARBOX], [overlay])
+    table = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False, report=False).table
+    con = sqlite3.connect(db)
+    stored = {f: json.loads(d) for f, d in con.execute("SELECT frame, data FROM feature_frames")}
+    assert len(stored) == len(table) == 79
+    differ, compared = [], 0
+    for row in table.to_dict("records"):
+        got = stored[frame_id(log.name, row["window"])]
+        for column, value in got.items():
+            if column in ("frame", "log") or isinstance(value, str) or column not in row:
+                continue
+            want = row[column]
+            same = (value is None and (want is None or want != want)) or value == want
+            compared += 1
+            if not same:
+                differ.append((row["frame"], column, value, want))
+    assert compared > 79 * 100 and differ == [], differ[:5]
+    assert sum(got.get("quality.shed", 0.0) for got in stored.values()) == 0.0
+    assert any(k.startswith("twin.") for k in got)
+
+
 def test_http_api_refuses_without_the_token_and_answers_4xx_to_bad_requests(episode, tmp_path):
     log, overlay = episode
     db = tmp_path / "store.sqlite"

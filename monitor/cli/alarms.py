@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..store.errors import StoreError
 from ._common import UsageError, err, positive_float, print_json, utc_time
 
 __all__ = ["register"]
@@ -48,6 +49,9 @@ def register(sub: Any) -> None:
         _common(p, alarm=True)
         p.add_argument("--note", default="", help="a note for the event (why)")
         p.add_argument("--operator", default=None, metavar="NAME", help="who acts (default: the login name)")
+        p.add_argument("--token-file", metavar="FILE", default=None,
+                       help="the API token of the service that writes the gearbox, when one runs: the action goes "
+                            "through its HTTP API (else GEARWATCH_API_TOKEN)")  # fmt: skip
         if name == "shelve":
             group = p.add_mutually_exclusive_group(required=True)
             group.add_argument("--for-s", type=shelf_seconds, metavar="SECONDS", help="shelve for this long (frame time)")
@@ -123,20 +127,80 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_action(args: argparse.Namespace) -> int:
+    """An operator's action: on the store, or -- while a service writes the gearbox (it holds the
+    writer lease, :mod:`monitor.store.lease`) -- through that service's HTTP API, so that its next
+    write does not put the old state back."""
     from ..store.actions import UnknownAlarmError, apply_action, resolve_gearbox
 
+    duration = getattr(args, "for_s", None)
+    operator = args.operator or _login()
     with _open(args) as store:
         gearbox = resolve_gearbox(store, args.gearbox)
-        duration = getattr(args, "for_s", None)
-        try:
-            event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration,
-                                 operator=args.operator or _login())  # fmt: skip
-        except UnknownAlarmError as exc:  # a name the user mistyped: usage, exit 2
-            raise UsageError(str(exc)) from None
-    if event is None:
+        lease = store.lease(gearbox)
+        via = lease.url if lease is not None and lease.live() else None
+        if via is None:
+            if lease is not None and lease.live():
+                raise StoreError(
+                    f"gearbox {gearbox!r} is written by a running gearwatch serve without an HTTP API "
+                    f"({lease.describe()}): act through its API (serve --http), or stop it first"
+                )
+            try:
+                event = apply_action(store, gearbox, args.alarm, args.action, note=args.note, duration_s=duration,
+                                     operator=operator)  # fmt: skip
+            except UnknownAlarmError as exc:  # a name the user mistyped: usage, exit 2
+                raise UsageError(str(exc)) from None
+            events = [] if event is None else [event.to_dict()]
+    if via is not None:
+        events = _act_through(via, gearbox, args, operator=operator, duration_s=duration)
+    if not events:
         err(f"{gearbox} / {args.alarm}: nothing to {args.alarms_command} (its state did not change)")
     elif not args.json:
-        print(f"{gearbox} / {args.alarm}: {event.kind}: {event.state_before} -> {event.state_after}")
+        through = f" (through the running service at {via})" if via else ""
+        for e in events:
+            print(f"{gearbox} / {args.alarm}: {e['kind']}: {e['state_before']} -> {e['state_after']}{through}")
     if args.json:
-        print_json({"event": None if event is None else event.to_dict()})
+        print_json({"event": events[-1] if events else None, "events": events, "through": via})
     return 0
+
+
+def _act_through(url: str, gearbox: str, args: argparse.Namespace, *, operator: str, duration_s: float | None) -> list[Any]:
+    """The action posted to the running service's API at `url`; the events it answers with."""
+    import json
+    import urllib.error
+    import urllib.parse
+    import urllib.request
+
+    from ..service.tokens import TOKEN_ENV, token_from
+
+    try:
+        token = token_from(path=args.token_file)
+    except (OSError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    if token is None:
+        raise StoreError(
+            f"gearbox {gearbox!r} is written by the running service at {url}: the action goes through its HTTP API, "
+            f"which needs its token (--token-file FILE, or {TOKEN_ENV})"
+        )
+    quote = urllib.parse.quote
+    endpoint = f"{url.rstrip('/')}/api/gearboxes/{quote(gearbox)}/alarms/{quote(args.alarm)}/{quote(args.action)}"
+    body = {"note": args.note, "operator": operator} | ({"duration_s": duration_s} if duration_s is not None else {})
+    headers = {"Authorization": f"Bearer {token}", "Content-Type": "application/json"}
+    request = urllib.request.Request(endpoint, data=json.dumps(body).encode(), method="POST", headers=headers)
+    try:
+        with urllib.request.urlopen(request, timeout=15) as resp:
+            answer = json.loads(resp.read())
+    except urllib.error.HTTPError as exc:
+        try:
+            why = json.loads(exc.read()).get("error", exc.reason)
+        except ValueError:
+            why = exc.reason
+        if exc.code == 404:  # an alarm or action the service does not know: usage, as on the store
+            raise UsageError(f"the service at {url}: {why}") from None
+        raise StoreError(f"the service at {url} refused the action ({exc.code}: {why})") from None
+    except (urllib.error.URLError, OSError) as exc:
+        raise StoreError(
+            f"gearbox {gearbox!r} is written by a service at {url} that does not answer ({exc}); "
+            "the action is not applied (it would be undone by that service's next write)"
+        ) from None
+    events: list[Any] = answer.get("events", [])
+    return events

@@ -10,7 +10,7 @@ from __future__ import annotations
 from twin.geometry import pitch_cone_angles_deg
 
 from .loader import builtin_configs, builtin_dbcs, load_config, resolve_config_path
-from .schema import SENSOR_KINDS, Gearbox, OperatingConfig, SensorConfig
+from .schema import SENSOR_KINDS, Gearbox, OperatingConfig, Retention, SensorConfig
 from .units import UNITS, to_si
 from .validation import ConfigError, ConfigProblem
 
@@ -24,6 +24,7 @@ __all__ = [
     "Gearbox",
     "GearboxConfig",
     "OperatingConfig",
+    "Retention",
     "SensorConfig",
     "builtin_configs",
     "builtin_dbcs",

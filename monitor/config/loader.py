@@ -48,6 +48,7 @@ from .schema import (
     OIL_KEYS,
     OPERATING_KEYS,
     RATING_KEYS,
+    RETENTION_KEYS,
     SECTIONS,
     SENSOR_KEYS,
     SNAPSHOT_KEYS,
@@ -57,6 +58,7 @@ from .schema import (
     TWIN_SECTIONS,
     Gearbox,
     OperatingConfig,
+    Retention,
     SensorConfig,
 )
 from .units import TACH_DEFAULT_THRESHOLD, units_for
@@ -144,9 +146,11 @@ def load_config(path: str | os.PathLike[str], overlays: Sequence[str | os.PathLi
     _can_checks(c, dbc, sensors)
     snapshots = _snapshots(c, tables["snapshots"], sensors) if "snapshots" in data else None
     life = _life(c, tables["life"], sensors, allowed, analysis) if "life" in data else None
+    retention = Retention(**c.read(tables["retention"], "retention", RETENTION_KEYS))
     if c.problems:
         raise ConfigError(c.problems)
-    return Gearbox(spath, gid, gb["description"], *parts, alarms, bearings, dbc, *extra, snapshots=snapshots, life=life)
+    return Gearbox(spath, gid, gb["description"], *parts, alarms, bearings, dbc, *extra, snapshots=snapshots, life=life,
+                   retention=retention)  # fmt: skip
 
 
 def _life(

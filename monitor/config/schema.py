@@ -40,12 +40,14 @@ __all__ = [
     "LIFE_KEYS",
     "MATERIAL_KEYS",
     "OPERATING_KEYS",
+    "RETENTION_KEYS",
     "SECTIONS",
     "SENSOR_KEYS",
     "SENSOR_KINDS",
     "SNAPSHOT_KEYS",
     "Gearbox",
     "OperatingConfig",
+    "Retention",
     "SensorConfig",
 ]
 
@@ -210,6 +212,12 @@ LIFE_KEYS = (
     Key("offset", default=None),  # the models' phi: default the healthy baseline's median; 0: S = theta exp(beta t)
     Key("prior_life_h", "numbers", default=(), ge=0, unit="h"),
 )
+# how long the alarm store keeps a gearbox's rows (Retention); in data time, so a replay or a
+# backfill prunes as a live stream would
+RETENTION_KEYS = (
+    Key("frames_s", default=None, gt=0, le=MAX_DURATION_S, unit="s"),  # the feature frames (default: all)
+    Key("events_s", default=None, gt=0, le=MAX_DURATION_S, unit="s"),  # the alarm events, the audit trail (default: all)
+)
 BEARING_KEYS = (
     Key("shaft", "string", choices=SHAFTS),
     Key("rolling_elements", "integer", ge=3),
@@ -291,8 +299,32 @@ SECTIONS = {
     "twin": False,
     "snapshots": False,
     "life": False,
+    "retention": False,
 }
 TWIN_SECTIONS = ("geometry", "material", "operating", "dynamics")
+
+
+@dataclass(frozen=True, slots=True)
+class Retention:
+    """How long the alarm store keeps a gearbox's feature frames and alarm events, in data time
+    before the newest frame (None: for ever). ``serve`` and ``analyze --db`` prune as they write;
+    the engine's and the alarms' states are never pruned."""
+
+    frames_s: float | None = None
+    events_s: float | None = None
+
+    def cutoffs_ns(self, newest_ns: int) -> tuple[int | None, int | None]:
+        """The times before which frames and events go, for a store whose newest frame ends at
+        `newest_ns`.
+
+        >>> Retention(frames_s=3600).cutoffs_ns(7_200_000_000_000)
+        (3600000000000, None)
+        """
+        return tuple(None if s is None else newest_ns - round(s * 1e9) for s in (self.frames_s, self.events_s))  # type: ignore[return-value]
+
+    @property
+    def prunes(self) -> bool:
+        return self.frames_s is not None or self.events_s is not None
 
 
 @dataclass(frozen=True, slots=True)
@@ -368,6 +400,7 @@ class Gearbox:
     twin_missing: tuple[ConfigProblem, ...] = ()  # what the twin's commands would miss
     snapshots: SnapshotLayout | None = None  # [snapshots]: a folder of the rig's logs is a snapshot series
     life: LifeSettings | None = None  # [life]: the remaining useful life of a health indicator
+    retention: Retention = field(default_factory=lambda: Retention())  # [retention]: what the store keeps
 
     def twin_geometry(self) -> GearDrawing:
         """The pair's whole drawing (what paper c's model and the ISO stiffness need).

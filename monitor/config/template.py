@@ -10,11 +10,15 @@ from .schema import (
     DYNAMICS_KEYS,
     GEARBOX_KEYS,
     GEOMETRY_KEYS,
+    LIFE_KEYS,
     MATERIAL_KEYS,
     OIL_KEYS,
     OPERATING_KEYS,
     RATING_KEYS,
+    RETENTION_KEYS,
+    SECTIONS,
     SENSOR_KEYS,
+    SNAPSHOT_KEYS,
     THERMAL_KEYS,
     TWIN_KEYS,
 )
@@ -119,6 +123,7 @@ def _describe(k: Key) -> tuple[str, str, str, str]:
         "string": "string",
         "boolean": "boolean",
         "numbers": "list of numbers",
+        "strings": "list of strings",
         "bands": "list of [low, high]",
     }[k.kind]
     if k.kind == "numbers" and k.length:
@@ -199,7 +204,28 @@ def config_reference() -> str:
             "covers and its own limits (unset: the rule's); classes of one rule may not overlap, and a "
             "rule with classes is not evaluated outside all of them",
         ),
+        (
+            "[snapshots]",
+            SNAPSHOT_KEYS,
+            "a folder of short snapshot files read as one recording with true times (docs/snapshots-and-life.md): "
+            "`files` is a glob, `time` says where each file's time comes from (its index times `interval_s`, the "
+            "clock columns of its first row, or a `manifest`), `columns` names headerless columns",
+        ),
+        (
+            "[life]",
+            LIFE_KEYS,
+            "the remaining useful life of one health indicator (docs/snapshots-and-life.md): its failure `threshold` "
+            "(or an ISO 20816-3 `threshold_zone`), the degradation model, the onset test and the forgetting factor",
+        ),
+        (
+            "[retention]",
+            RETENTION_KEYS,
+            "how long the alarm store keeps this gearbox's feature frames and alarm events, in data time before the "
+            "newest frame (unset: for ever); `serve` and `analyze --db` prune as they write; states are never pruned",
+        ),
     ]
+    named = {title.strip("[]").split(".")[0] for title, _, _ in sections}
+    assert named == set(SECTIONS), f"sections without a reference: {set(SECTIONS) - named}"
     out = [
         "# Gearbox config reference",
         "",

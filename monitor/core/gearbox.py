@@ -41,6 +41,7 @@ if TYPE_CHECKING:
     from ..alarms.engine import AlarmEvent
     from ..config import GearboxConfig
 
+SHED = "quality.shed"  # the samples a live service shed before the pipeline (Pipeline._stamp)
 __all__ = ["GearboxCore", "Step"]
 
 
@@ -114,6 +115,7 @@ class GearboxCore:
         self.life = LifeTracker(config.life, life_state) if config.life is not None else None
         self.twin: TwinModel = twin_model(twin, config, state=twin_state, progress=progress)
         self.resume_ns = resume_ns
+        self._shed_carried = 0.0  # samples shed on frames a resumed run leaves out (_carry_shed)
         self.scuffing_why: str | None = None  # why the last step's frames were not rated (None: they were)
         self.twin_why: str | None = None  # why the twin did not run on the last step's frames
         self.columns: set[str] = set()  # every numeric name the alarm inputs had (missing inputs)
@@ -161,7 +163,7 @@ class GearboxCore:
         """Frames (in time order) through the scuffing rating, the twin and the alarm engine."""
         if self.resume_ns is not None:
             fresh = [f for f in frames if f.end_ns > self.resume_ns]
-            resumed, frames = len(frames) - len(fresh), fresh
+            resumed, frames = len(frames) - len(fresh), self._carry_shed(frames, fresh)
         else:
             resumed = 0
         if not frames:
@@ -195,6 +197,18 @@ class GearboxCore:
         for r in rows:
             r["frame"] = frame_id(name, r["window"])
         return Step(frames, rows, events, list(self.twin.steps), resumed, ratings, estimates, risk)
+
+    def _carry_shed(self, frames: list[FeatureFrame], fresh: list[FeatureFrame]) -> list[FeatureFrame]:
+        """The samples shed while a restarted service re-reads what it had evaluated land on frames
+        it leaves out: their count moves on to the first frame it keeps (the ``quality.shed`` alarm
+        input of the run, counted once). The other quality counts of a left-out frame were stored
+        with it before the restart, from the same data."""
+        kept = {id(f) for f in fresh}
+        self._shed_carried += sum(f.operating.get(SHED, 0.0) for f in frames if id(f) not in kept)
+        if fresh and self._shed_carried:
+            fresh[0].operating[SHED] = fresh[0].operating.get(SHED, 0.0) + self._shed_carried
+            self._shed_carried = 0.0
+        return fresh
 
     def _extend_trace(self, trace: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]) -> None:
         for rule, (t, values, limits, levels) in trace.items():

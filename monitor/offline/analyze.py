@@ -41,6 +41,8 @@ from ..core.twin_run import twin_smoothed, twin_summary
 from ..report.alarm_charts import alarm_timeline_png
 from ..report.html import figure_jobs, life_figure_job, twin_figure_job, write_report
 from ..store.backends import open_store
+from ..store.errors import StoreError
+from ..store.sqlite import AlarmStore
 from .summary import LogAnalysis, frames_table, life_summary, summarize
 
 __all__ = [
@@ -236,6 +238,9 @@ def run_analysis(
     out = Path(out_dir)
     show = sys.stderr.isatty() if progress is None else progress
     options = source_options(config, dbc=dbc, rate_hz=rate_hz, unit=unit, scale=scale)
+    if db is not None:  # before the work: a store a running service writes this gearbox into is refused
+        with open_store(db) as early:
+            _refuse_a_served_gearbox(early, config.id)
     if config.snapshots is not None:
         logs = snapshot_series(logs, config)
     results = None
@@ -420,6 +425,8 @@ def _run(
         config = dataclasses.replace(config, alarms=life_span_rules(config.alarms, span_s))
     store = open_store(db) if db is not None else None
     try:
+        if store is not None:
+            _refuse_a_served_gearbox(store, config.id)
         saved = store.engine_state(config.id) if store is not None else None
         core = GearboxCore(config, engine_state=saved, progress=show, keep_trace=True)
         values, alarms, twin_steps = _evaluate(core, analyses, order, table, saved is not None)
@@ -447,6 +454,9 @@ def _run(
     try:
         if store is not None:
             store.add_frames(config.id, _frame_rows(table))
+            if config.retention.prunes:  # [retention]: the spans before this run's newest frame
+                before_frames, before_events = config.retention.cutoffs_ns(int(table["end_ns"].max()))
+                store.prune(config.id, frames_before_ns=before_frames, events_before_ns=before_events)
     finally:
         if store is not None:
             store.close()
@@ -489,6 +499,17 @@ def _run(
         alarms,
         out / names["csv"] if csv else None,
     )
+
+
+def _refuse_a_served_gearbox(store: AlarmStore, gearbox: str) -> None:
+    """A running service writes `gearbox` (its writer lease, :mod:`monitor.store.lease`): an
+    analysis into the same store would interleave its engine state with the service's."""
+    lease = store.lease(gearbox)
+    if lease is not None and lease.live():
+        raise StoreError(
+            f"gearbox {gearbox!r} in {getattr(store, 'path', 'the store')} is written by a running gearwatch serve "
+            f"({lease.describe()}): analyze into another store, or stop the service first"
+        )
 
 
 def _frame_rows(table: pd.DataFrame) -> list[dict[str, Any]]:

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures
+import contextlib
 import logging
 import queue
 import threading
@@ -48,15 +49,24 @@ from ..core.pipeline import Pipeline
 from ..publish.sinks import Batch, Sink, open_sink
 from ..store.actions import operator_note
 from ..store.backends import open_store
+from ..store.lease import LEASE_TTL_S, RUNNING, Lease, LeaseHeldError, new_lease
 from ..store.sqlite import AlarmStore, event_id, finite_or_none
 
-__all__ = ["ACTIONS", "GearboxWorker", "LiveState"]
+__all__ = ["ACTIONS", "PIPELINE_ALARM", "GearboxWorker", "LiveState"]
 
 log = logging.getLogger("gearwatch.serve")
 
 ACTIONS = OPERATOR_ACTIONS
 END = object()  # the source has ended
 TREND_POINTS = 7200  # an hour of 0.5 s hops
+PIPELINE_ALARM = "pipeline"
+"""The alarm a gearbox raises when its pipeline stops (the worker died): stored and published like
+a rule's, so a control room sees it, and the service then exits non-zero for its supervisor."""
+PRUNE_EVERY_NS = 60_000_000_000  # retention: prune at most once a minute of data time (or a tenth of the span)
+
+
+class LeaseLostError(RuntimeError):
+    """Another process took the gearbox's writer lease (this one stalled past its expiry)."""
 
 
 COMPUTE_LANE = threading.Lock()
@@ -148,6 +158,13 @@ class GearboxWorker:
         self._done = threading.Event()
         self.ready = threading.Event()  # the store, engine, twin and pipeline are open
         self._states: dict[str, Any] = {}
+        self._busy = False  # an item taken from the queue is being processed (drain)
+        self.api_url = ""  # the service's HTTP API, written into the writer lease (CLI actions go there)
+        self.lease_ttl_s = LEASE_TTL_S
+        self._lease: Lease | None = None
+        self._renewed = 0.0  # monotonic time of the lease's last renewal
+        self.lease_refused: LeaseHeldError | None = None  # another service writes this gearbox
+        self._pruned_ns: int | None = None  # data time of the last retention pass
         self.thread = threading.Thread(target=self._run, name=f"gearbox-{config.id}", daemon=True)
         self._accel = next((s.name for s in config.sensors_of("accelerometer")), "")
 
@@ -191,6 +208,14 @@ class GearboxWorker:
                 log.warning("falling behind: shed items", extra={"gearbox": self.id, "shed_items": self.state.shed_items,
                                                                   "shed_samples": self.state.shed_samples})  # fmt: skip
             return False
+
+    def drain(self, stop: threading.Event | None = None) -> None:
+        """Wait until the worker has taken every queued item and finished the one it was on (or
+        stopped, or `stop` is set): a restarted replay starts its pace after the catch-up."""
+        while not (self._stop.is_set() or self._done.is_set() or (stop is not None and stop.is_set())):
+            if self.queue.empty() and not self._busy:
+                return
+            time.sleep(0.01)
 
     def end(self) -> None:
         """The source has ended: the worker closes the pipeline after what is queued."""
@@ -268,6 +293,10 @@ class GearboxWorker:
                 "error": s.error, "latest": dict(s.latest), "alarms": self.alarm_states(), "trend": trend,
             }  # fmt: skip
 
+    def up(self) -> float:
+        """1.0 while the pipeline runs, 0.0 once it stopped (the ``gearwatch_pipeline_up`` gauge)."""
+        return float(self.state.error is None)
+
     def alarm_states(self) -> dict[str, Any]:
         with self.lock:
             return {k: {kk: vv for kk, vv in v.items() if kk != "baselines"} for k, v in self._states.items()}
@@ -279,6 +308,12 @@ class GearboxWorker:
 
     def _open(self) -> None:
         self.store = open_store(self.db_path)
+        lease = new_lease(self.api_url, self.lease_ttl_s)
+        held = self.store.take_lease(self.id, lease)
+        if held is not None:
+            self.lease_refused = LeaseHeldError(self.id, held, getattr(self.store, "path", self.db_path))
+            raise self.lease_refused
+        self._lease, self._renewed = lease, time.monotonic()
         saved = self.store.engine_state(self.id)
         resume_ns: int | None = saved.get("last_time_ns") if saved else None
         self.core = GearboxCore(self.config, source=self.source_name, engine_state=saved, resume_ns=resume_ns,
@@ -298,33 +333,100 @@ class GearboxWorker:
             self._open()
             while not (self._stop.is_set() and self.queue.empty()):
                 self._run_commands()
+                self._renew_lease()
                 try:
                     t_in, item = self.queue.get(timeout=0.05)
                 except queue.Empty:
                     continue
-                if item is END:
-                    with COMPUTE_LANE:
-                        self._process(self.core.close(), t_in)
-                    with self.lock:
-                        self.state.source_ended = True
-                    log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
-                    continue
-                with COMPUTE_LANE:
-                    for sink in self.sinks:
-                        sink.item(item)
-                    self._process(self.core.feed(item), t_in)
+                self._busy = True
+                try:
+                    self._take(t_in, item)
+                finally:
+                    self._busy = False
             self._run_commands()
-        except Exception as exc:  # a worker that dies says why, on the API and in the log
-            log.exception("gearbox worker failed", extra={"gearbox": self.id})
+        except Exception as exc:  # a worker that dies says why: on the API, in the log and as an alarm
             with self.lock:
                 self.state.error = f"{type(exc).__name__}: {exc}"
+            if isinstance(exc, LeaseHeldError):
+                log.error("another service writes this gearbox", extra={"gearbox": self.id, "why": str(exc)})
+            else:
+                log.exception("gearbox worker failed", extra={"gearbox": self.id})
+                if not isinstance(exc, LeaseLostError):
+                    self._raise_stopped(self.state.error)
         finally:
             store = getattr(self, "store", None)
             if store is not None:
+                if self._lease is not None:
+                    RUNNING.discard(self._lease.holder)  # even where the store is gone (it then expires)
+                    with contextlib.suppress(Exception):
+                        store.release_lease(self.id, self._lease.holder)
                 store.close()
             for sink in self.sinks:
                 sink.close()
             self._done.set()
+
+    def _take(self, t_in: float, item: Any) -> None:
+        """One queued item (or the source's end) through the core, and its step out."""
+        if item is END:
+            with COMPUTE_LANE:
+                self._process(self.core.close(), t_in)
+            with self.lock:
+                self.state.source_ended = True
+            log.info("source ended", extra={"gearbox": self.id, "frames": self.state.frames})
+            return
+        with COMPUTE_LANE:
+            for sink in self.sinks:
+                sink.item(item)
+            self._process(self.core.feed(item), t_in)
+
+    def _renew_lease(self) -> None:
+        """Renew the writer lease every third of its life; LeaseLostError when another took it."""
+        if self._lease is None or time.monotonic() - self._renewed < self.lease_ttl_s / 3:
+            return
+        lease = new_lease(self.api_url, self.lease_ttl_s, holder=self._lease.holder)
+        held = self.store.take_lease(self.id, lease)
+        if held is not None:
+            raise LeaseLostError(f"gearbox {self.id!r}: the writer lease was taken by {held.describe()}")
+        self._lease, self._renewed = lease, time.monotonic()
+
+    def _raise_stopped(self, why: str) -> None:
+        """The pipeline stopped: its alarm, stored and queued for the broker (best effort: the
+        store itself may be what failed)."""
+        store = getattr(self, "store", None)
+        core = getattr(self, "core", None)
+        if store is None:
+            return
+        t = self.state.last_end_ns or (core.engine.last_time_ns if core is not None else None) or 0
+        event = AlarmEvent(self.id, PIPELINE_ALARM, int(t), "raise", "normal", "unacknowledged", "danger",
+                           note=f"the gearbox's pipeline stopped: {why}")  # fmt: skip
+        batch = Batch(self.id, [], [event], self._states, self.state.last_end_ns)
+        try:
+            outbox = [m for sink in self.sinks for m in sink.outbox(batch)]
+            stored = store.add_events(self.id, [event], outbox)
+        except Exception:
+            log.exception("the pipeline's stop could not be stored", extra={"gearbox": self.id})
+            return
+        if self.metrics is not None:
+            self.metrics.events(self.id, stored, self._states)
+        if self.on_update is not None:
+            self.on_update(self.id, [], [event.to_dict() | {"event_id": event_id(event)}])
+
+    def _prune(self) -> None:
+        """Retention (the config's [retention]): at most once a minute of data time (or a tenth of
+        the shorter span), the frames and events older than their span before the newest frame
+        leave the store."""
+        keep, newest = self.config.retention, self.state.last_end_ns
+        if not keep.prunes or newest is None:
+            return
+        spans = [s for s in (keep.frames_s, keep.events_s) if s is not None]
+        every_ns = min(PRUNE_EVERY_NS, round(0.1 * min(spans) * 1e9))
+        if self._pruned_ns is not None and newest - self._pruned_ns < every_ns:
+            return
+        frames_before, events_before = keep.cutoffs_ns(newest)
+        frames, events = self.store.prune(self.id, frames_before_ns=frames_before, events_before_ns=events_before)
+        self._pruned_ns = newest
+        if frames or events:
+            log.debug("pruned", extra={"gearbox": self.id, "frames": frames, "events": events})
 
     def _run_commands(self) -> None:
         while True:
@@ -365,6 +467,8 @@ class GearboxWorker:
             self._states = states
             if records:
                 self.state.last_end_ns = int(records[-1]["end_ns"])
+        if records:
+            self._prune()
         if self.metrics is not None:
             self.metrics.events(self.id, stored, states)
 

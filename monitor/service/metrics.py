@@ -48,6 +48,10 @@ class ServiceMetrics:
                               "(the stiffness gauges then hold their last told value)", ["gearbox"], registry=r)  # fmt: skip
         self.rul = Gauge("gearwatch_remaining_useful_life_hours", "The [life] section's remaining useful life: the "
                          "median and the interval's bounds", ["gearbox", "bound"], registry=r)  # fmt: skip
+        self.store_bytes = Gauge("gearwatch_store_bytes", "The alarm store's size on disk (SQLite: the file and its "
+                                 "write-ahead log; PostgreSQL: gearwatch's tables)", registry=r)  # fmt: skip
+        self.pipeline_up = Gauge("gearwatch_pipeline_up", "1 while a gearbox's pipeline runs, 0 once it stopped",
+                                 ["gearbox"], registry=r)  # fmt: skip
         self.mqtt_outbox = Gauge("gearwatch_mqtt_outbox_messages", "Messages waiting for the broker", registry=r)
         self.mqtt_connected = Gauge("gearwatch_mqtt_connected", "1 while connected to the broker", registry=r)
         self.mqtt_dropped = Counter("gearwatch_mqtt_dropped_messages_total",

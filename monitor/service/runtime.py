@@ -14,7 +14,6 @@ import contextlib
 import dataclasses
 import json
 import logging
-import os
 import signal
 import sys
 import threading
@@ -28,8 +27,9 @@ from ..store.backends import open_store
 from .gearbox import GearboxWorker
 from .metrics import ServiceMetrics
 from .sources import SourceSpec, open_source
+from .tokens import token_from
 
-__all__ = ["GearboxSpec", "Service", "ServiceStartError", "configure_logging", "parse_http_address"]
+__all__ = ["GearboxSpec", "Service", "ServiceStartError", "configure_logging", "parse_http_address", "token_from"]
 
 log = logging.getLogger("gearwatch.serve")
 
@@ -152,11 +152,14 @@ class Service:
             self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics, gearboxes=list(self.specs))
         root = self.publisher.settings["root"] if self.publisher is not None else "gearwatch"
         self.workers: dict[str, GearboxWorker] = {}
+        # the broker's messages are queued only for a broker: without --mqtt nothing would send or
+        # trim them (measured: 725 rows, 1.72 MB, per 2 minutes of data)
+        sinks = ("mqtt",) if self.publisher is not None else ()
         for i, g in enumerate(gearboxes):
             src = sources[i if len(sources) > 1 else 0]
             self.workers[g.config.id] = GearboxWorker(
                 g.config, db_path, src.name, queue_items=queue_items, paced=src.paced, on_update=self._update,
-                metrics=self.metrics, mqtt_root=root, record_dir=record_dir,
+                metrics=self.metrics, mqtt_root=root, record_dir=record_dir, sinks=sinks,
             )  # fmt: skip
         self._source_threads: list[threading.Thread] = []
         self.source_errors: dict[str, str] = {}  # source URI -> why it failed
@@ -229,7 +232,13 @@ class Service:
         times = [e.last_time_ns for e in resume if e is not None and e.last_time_ns is not None]
         fast_until = min(times) if times and len(times) == len(workers) else None
         try:
-            items, quality = open_source(spec, options=source_options(config), stop=self._source_stop, fast_until_ns=fast_until)
+
+            def caught_up() -> None:  # the replay's pace starts once the catch-up is evaluated
+                for w in workers:
+                    w.drain(self._source_stop)
+
+            items, quality = open_source(spec, options=source_options(config), stop=self._source_stop,
+                                         fast_until_ns=fast_until, caught_up=caught_up)  # fmt: skip
             log.info("reading the source", extra={"source": spec.uri, "gearboxes": [w.id for w in workers]})
             for w in workers:  # what the source itself counts (dropped CAN frames) reaches the frames
                 if w.ready.is_set():
@@ -247,12 +256,30 @@ class Service:
             for w in workers:
                 w.end()
 
+    def store_size(self) -> int:
+        """The store's size on disk, in bytes (the ``gearwatch_store_bytes`` gauge, read when scraped)."""
+        with self._reader_lock:
+            return self._reader.size_bytes()
+
     def start_pipelines(self) -> None:
+        """Open every gearbox (each takes its writer lease: ServiceStartError when another service
+        holds one), then start the publisher and the sources."""
         for w in self.workers.values():
+            w.api_url = self.url or ""
             w.start()
         for w in self.workers.values():  # opened: the engines hold the resume point, the pipelines exist
             while not w.ready.wait(0.01) and w.state.error is None and not w.wait(0):
                 pass
+        refused = [str(w.lease_refused) for w in self.workers.values() if w.lease_refused is not None]
+        if refused:
+            for w in self.workers.values():
+                w.stop()
+            for w in self.workers.values():
+                w.wait(30)
+            raise ServiceStartError("; ".join(refused))
+        for gid, worker in self.workers.items():
+            self.metrics.pipeline_up.labels(gid).set_function(worker.up)
+        self.metrics.store_bytes.set_function(self.store_size)
         if self.publisher is not None:
             self.publisher.start()
         groups = [list(self.workers.values())] if len(self.sources) == 1 else [[w] for w in self.workers.values()]
@@ -275,7 +302,7 @@ class Service:
             w.stop()
         for w in self.workers.values():
             w.wait(30)
-        if self.publisher is not None:
+        if self.publisher is not None and self.publisher.thread.ident is not None:  # started
             self.publisher.stop()
         with self._reader_lock:
             self._reader.close()
@@ -309,11 +336,16 @@ class Service:
             shown = f"[{bound[0]}]" if ":" in str(bound[0]) else str(bound[0])
             self.url = f"http://{shown}:{bound[1]}/"
             log.info("listening", extra={"url": self.url})
-        self.start_pipelines()
         try:
+            self.start_pipelines()
             while not self.stopping.is_set():
                 await asyncio.sleep(0.1)
                 if self.exit_when_done and self.done():
+                    break
+                dead = {g: w.state.error for g, w in self.workers.items() if w.state.error is not None}
+                if dead:  # a pipeline that stopped does not come back by itself: exit non-zero, for a supervisor
+                    log.error("a gearbox's pipeline stopped: the service exits so that its supervisor restarts it",
+                              extra={"gearboxes": dead})  # fmt: skip
                     break
         finally:
             if self.api is not None:
@@ -328,15 +360,3 @@ class Service:
         with contextlib.suppress(KeyboardInterrupt):
             asyncio.run(self._serve())
         return 1 if self.source_errors or any(w.state.error for w in self.workers.values()) else 0
-
-
-def token_from(env: str = "GEARWATCH_API_TOKEN", path: str | None = None) -> str | None:
-    """The API token: from the file at `path` (first line), else the environment; None: writes off.
-    A token file whose first line is empty is an error (ValueError), not writes turned off."""
-    if path is not None:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.readline().strip()
-        if not text:
-            raise ValueError(f"--token-file {path}: its first line is empty (it holds the API token)")
-        return text
-    return os.environ.get(env) or None

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import os
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import parse_qsl, unquote, urlsplit
@@ -106,12 +106,18 @@ def parse_source(uri: str) -> SourceSpec:
 
 
 def open_source(
-    spec: SourceSpec, *, options: Any, stop: threading.Event, fast_until_ns: int | None = None
+    spec: SourceSpec,
+    *,
+    options: Any,
+    stop: threading.Event,
+    fast_until_ns: int | None = None,
+    caught_up: Callable[[], None] | None = None,
 ) -> tuple[Iterator[Any], Any]:
     """The items of `spec` and its :class:`~ingest.DataQuality` (`options`: the readers'
     :class:`~ingest.SourceOptions` from the gearbox config). The iteration ends when `stop` is
     set, at the next item. A replay releases the items that end before `fast_until_ns` (what a
-    restarted service had already evaluated) at once, and paces the rest."""
+    restarted service had already evaluated) at once, and paces the rest once `caught_up` returns
+    (:func:`ingest.live.replay`)."""
     from ingest import open_log
     from ingest.live import CanBusSource, follow_mcap, replay
 
@@ -132,7 +138,8 @@ def open_source(
         return _until(iter(src), stop, src), src.quality
     src = open_log(spec.target, options)
     speed = float(spec.options.get("speed", "1"))
-    paced = replay(iter(src), speed=speed if speed > 0 else None, stop=stop, unpaced_until_ns=fast_until_ns)
+    paced = replay(iter(src), speed=speed if speed > 0 else None, stop=stop, unpaced_until_ns=fast_until_ns,
+                   caught_up=caught_up)  # fmt: skip
     return _until(paced, stop, src), src.quality
 
 

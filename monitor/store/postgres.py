@@ -55,6 +55,14 @@ PG_MIGRATIONS: tuple[str, ...] = (
     );
     CREATE INDEX outbox_by_gearbox ON outbox (gearbox, id);
     """,
+    # 2: SQLite's version 5: one writer per gearbox (monitor.store.lease), retention's lookups by time
+    """
+    CREATE TABLE writer_leases (
+        gearbox TEXT PRIMARY KEY, holder TEXT NOT NULL, host TEXT NOT NULL, pid INTEGER NOT NULL, url TEXT NOT NULL,
+        renewed_ns BIGINT NOT NULL, expires_ns BIGINT NOT NULL
+    );
+    CREATE INDEX alarm_events_by_time ON alarm_events (gearbox, time_ns);
+    """,
 )
 PG_SCHEMA_VERSION = len(PG_MIGRATIONS)
 _LOCK_KEY = 0x67656172  # "gear": the advisory lock the migrations take
@@ -130,6 +138,17 @@ class PostgresStore(SqliteStore):
                     db.execute(self._sql.insert("gearwatch_schema", ("version",)), (version + 1,))
         except psycopg.Error as exc:
             raise StoreError(f"{self.path}: cannot set up the gearwatch schema ({str(exc).strip()})") from None
+
+    def size_bytes(self) -> int:
+        """The store's size on disk: its tables with their indexes and TOAST data."""
+        tables = ("alarm_events", "engine_states", "alarm_states", "baselines", "feature_frames", "service_states",
+                  "outbox", "writer_leases")  # fmt: skip
+        row = self._db.execute(
+            "SELECT coalesce(sum(pg_total_relation_size(c.oid)), 0) FROM pg_class c "
+            "JOIN pg_namespace n ON n.oid = c.relnamespace WHERE n.nspname = current_schema() AND c.relname = ANY(%s)",
+            (list(tables),),
+        ).fetchone()
+        return int(row[0])
 
 
 def _redacted(url: str) -> str:

@@ -22,6 +22,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "baselines": ("gearbox", "alarm", "op_class"),
     "feature_frames": ("gearbox", "frame"),
     "service_states": ("gearbox", "key"),
+    "writer_leases": ("gearbox",),
 }
 
 
@@ -40,6 +41,9 @@ class Dialect:
     name: str
     p: str  # the driver's placeholder for one value
     begin: str  # the statement that starts a write transaction
+    # a statement that makes the transactions on one key (its one argument) run one at a time, where
+    # `begin` does not already (a read then a write of a row that may not exist yet: the writer lease)
+    serialize: str = ""
 
     def params(self, n: int) -> str:
         return ", ".join([self.p] * n)
@@ -77,4 +81,4 @@ class Dialect:
 
 
 SQLITE = Dialect("sqlite", "?", "BEGIN IMMEDIATE")
-POSTGRES = Dialect("postgresql", "%s", "BEGIN")
+POSTGRES = Dialect("postgresql", "%s", "BEGIN", "SELECT pg_advisory_xact_lock(hashtext(%s))")

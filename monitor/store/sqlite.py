@@ -25,6 +25,7 @@ from typing import Any, Protocol
 from ..alarms.engine import AlarmEvent
 from ..alarms.states import OPERATOR_ACTIONS
 from .errors import StoreError
+from .lease import RUNNING, Lease
 from .sql import SQLITE, Dialect
 
 __all__ = [
@@ -122,6 +123,19 @@ MIGRATIONS: tuple[str, ...] = (
     """
     ALTER TABLE outbox ADD COLUMN gearbox TEXT NOT NULL DEFAULT '';
     """,
+    # 5: one writer per gearbox (monitor.store.lease), and retention's lookups by time
+    """
+    CREATE TABLE writer_leases (
+        gearbox TEXT PRIMARY KEY,
+        holder TEXT NOT NULL,
+        host TEXT NOT NULL,
+        pid INTEGER NOT NULL,
+        url TEXT NOT NULL,
+        renewed_ns INTEGER NOT NULL,
+        expires_ns INTEGER NOT NULL
+    );
+    CREATE INDEX alarm_events_by_time ON alarm_events (gearbox, time_ns);
+    """,
 )
 SCHEMA_VERSION = len(MIGRATIONS)
 
@@ -180,6 +194,23 @@ class AlarmStore(Protocol):
     def trim_outbox(self, max_messages: int, gearboxes: Sequence[str] | None = None) -> int: ...
 
     def drop_alarms(self, gearbox: str, alarms: Iterable[str]) -> int: ...
+
+    def add_events(
+        self, gearbox: str, events: Sequence[AlarmEvent], outbox: Sequence[tuple[OutboxMessage, AlarmEvent | None]] = ()
+    ) -> list[AlarmEvent]: ...
+
+    # one writer per gearbox (monitor.store.lease) and retention
+    def take_lease(self, gearbox: str, lease: Lease) -> Lease | None: ...
+
+    def release_lease(self, gearbox: str, holder: str) -> None: ...
+
+    def lease(self, gearbox: str) -> Lease | None: ...
+
+    def prune(
+        self, gearbox: str, *, frames_before_ns: int | None = None, events_before_ns: int | None = None
+    ) -> tuple[int, int]: ...
+
+    def size_bytes(self) -> int: ...
 
     def close(self) -> None: ...
 
@@ -438,6 +469,79 @@ class SqliteStore:
             db.executemany(f"DELETE FROM alarm_states WHERE gearbox = {p} AND alarm = {p}", names)
             db.executemany(f"DELETE FROM baselines WHERE gearbox = {p} AND alarm = {p}", names)
             return before - self._count_states(db, gearbox)
+
+    def add_events(
+        self, gearbox: str, events: Sequence[AlarmEvent], outbox: Sequence[tuple[OutboxMessage, AlarmEvent | None]] = ()
+    ) -> list[AlarmEvent]:
+        """Events (with their broker messages) that change no engine or alarm state -- a gearbox's
+        pipeline that stopped -- in one transaction, each once (:func:`event_id`). Returns those
+        stored now."""
+        with self._write() as db:
+            stored = [e for e in events if self._insert_event(db, e)]
+            kept = {id(e) for e in stored}
+            db.executemany(
+                self._sql.insert("outbox", ("gearbox", "topic", "payload", "qos", "retain")),
+                [(gearbox, m.topic, m.payload, m.qos, int(m.retain)) for m, e in outbox if e is None or id(e) in kept],
+            )
+        return stored
+
+    # -- one writer per gearbox (monitor.store.lease) ---------------------------------------
+
+    _LEASE_COLUMNS = ("holder", "host", "pid", "url", "renewed_ns", "expires_ns")
+
+    def take_lease(self, gearbox: str, lease: Lease) -> Lease | None:
+        """Take or renew the writer lease of `gearbox` for `lease`'s holder. Returns None when it
+        is ours now, or the live lease of another holder (and writes nothing)."""
+        with self._write() as db:
+            if self._sql.serialize:  # PostgreSQL: two services taking a lease not yet stored, one at a time
+                db.execute(self._sql.serialize, (gearbox,))
+            held = self._lease(db, gearbox)
+            if held is not None and held.holder != lease.holder and held.live():
+                return held
+            db.execute(
+                self._sql.upsert("writer_leases", ("gearbox", *self._LEASE_COLUMNS)),
+                (gearbox, lease.holder, lease.host, lease.pid, lease.url, lease.renewed_ns, lease.expires_ns),
+            )
+            RUNNING.add(lease.holder)  # binds this process's other holders too
+        return None
+
+    def release_lease(self, gearbox: str, holder: str) -> None:
+        """Give the lease of `gearbox` up, if `holder` holds it (a clean stop)."""
+        p = self._sql.p
+        RUNNING.discard(holder)
+        with self._write() as db:
+            db.execute(f"DELETE FROM writer_leases WHERE gearbox = {p} AND holder = {p}", (gearbox, holder))
+
+    def lease(self, gearbox: str) -> Lease | None:
+        """The stored lease of `gearbox` (live or not), or None."""
+        return self._lease(self._db, gearbox)
+
+    def _lease(self, db: Any, gearbox: str) -> Lease | None:
+        where, args = self._sql.where(gearbox=gearbox)
+        row = db.execute(f"SELECT {', '.join(self._LEASE_COLUMNS)} FROM writer_leases{where}", args).fetchone()
+        return None if row is None else Lease(str(row[0]), str(row[1]), int(row[2]), str(row[3]), int(row[4]), int(row[5]))
+
+    # -- retention --------------------------------------------------------------------------
+
+    def prune(self, gearbox: str, *, frames_before_ns: int | None = None, events_before_ns: int | None = None) -> tuple[int, int]:
+        """Delete the feature frames of `gearbox` that end before `frames_before_ns` and the alarm
+        events before `events_before_ns` (None: keep them). Returns how many of each went. The
+        space they held is reused by later rows (SQLite's free pages, PostgreSQL's vacuum), so a
+        store pruned to a span stays at the size of that span."""
+        p = self._sql.p
+        with self._write() as db:
+            counts = [0, 0]
+            for i, (table, column, before) in enumerate(
+                (("feature_frames", "end_ns", frames_before_ns), ("alarm_events", "time_ns", events_before_ns))
+            ):
+                if before is not None:
+                    sql = f"DELETE FROM {table} WHERE gearbox = {p} AND {column} < {p}"
+                    counts[i] = int(db.execute(sql, (gearbox, int(before))).rowcount)
+        return counts[0], counts[1]
+
+    def size_bytes(self) -> int:
+        """The store's size on disk: the SQLite file with its write-ahead log."""
+        return sum(os.path.getsize(f) for f in (self.path, self.path + "-wal") if os.path.exists(f))
 
     def _count_states(self, db: Any, gearbox: str) -> int:
         return int(db.execute(f"SELECT count(*) FROM alarm_states WHERE gearbox = {self._sql.p}", (gearbox,)).fetchone()[0])
