@@ -239,8 +239,11 @@ def run_analysis(
     show = sys.stderr.isatty() if progress is None else progress
     options = source_options(config, dbc=dbc, rate_hz=rate_hz, unit=unit, scale=scale)
     if db is not None:  # before the work: a store a running service writes this gearbox into is refused
-        with open_store(db) as early:
+        early = open_store(db)
+        try:
             _refuse_a_served_gearbox(early, config.id)
+        finally:
+            early.close()
     if config.snapshots is not None:
         logs = snapshot_series(logs, config)
     results = None
