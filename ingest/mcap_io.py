@@ -243,6 +243,7 @@ class Follow:
     poll_s: float = 0.05
     idle_timeout_s: float = 2.0
     stop: Any = None  # a threading.Event, or None
+    idled: bool = False  # the reading ended because the file stopped growing (not at its footer, not stopped)
 
     def stopped(self) -> bool:
         return bool(self.stop is not None and self.stop.is_set())
@@ -273,7 +274,10 @@ class _GuardedStream:
             self._size = os.fstat(self._raw.fileno()).st_size
             if self._size - self.position >= n:
                 return True
-            if self.follow.stopped() or idle >= self.follow.idle_timeout_s:
+            if self.follow.stopped():
+                return False
+            if idle >= self.follow.idle_timeout_s:
+                self.follow.idled = True
                 return False
             time.sleep(self.follow.poll_s)
             idle += self.follow.poll_s

@@ -52,17 +52,33 @@ def free_port() -> int:
 class Broker:
     """A Mosquitto on 127.0.0.1:`port`, with persistence in `folder` (sessions survive a restart)."""
 
-    def __init__(self, folder: Path, port: int | None = None) -> None:
+    def __init__(
+        self, folder: Path, port: int | None = None, *, tls: tuple[Path, Path] | None = None, users: dict[str, str] | None = None
+    ) -> None:
+        """`tls`: the listener's certificate and key (TLS only); `users`: names and passwords (no
+        anonymous clients), written with Mosquitto's own mosquitto_passwd."""
         if MOSQUITTO is None:
             pytest.skip("mosquitto is not installed (.ci/run installs Debian's mosquitto package)")
         self.folder = folder
         self.port = port or free_port()
         self.proc: subprocess.Popen[bytes] | None = None
         folder.mkdir(parents=True, exist_ok=True)
-        (folder / "mosquitto.conf").write_text(
-            f"listener {self.port} 127.0.0.1\nallow_anonymous true\npersistence true\n"
-            f"persistence_location {folder}/\nautosave_interval 1\n"
-        )
+        conf = f"listener {self.port} 127.0.0.1\npersistence true\npersistence_location {folder}/\nautosave_interval 1\n"
+        if tls is not None:
+            conf += f"certfile {tls[0]}\nkeyfile {tls[1]}\n"
+        if os.geteuid() == 0:  # started as root, Mosquitto becomes its own user, who may not read the test's files
+            conf += "user root\n"
+        if users:
+            passwd = shutil.which("mosquitto_passwd")
+            if passwd is None:
+                pytest.skip("mosquitto_passwd is not installed (Debian's mosquitto package has it)")
+            for i, (name, password) in enumerate(users.items()):
+                flags = ["-b", "-c"] if i == 0 else ["-b"]
+                subprocess.run([passwd, *flags, str(folder / "passwords"), name, password], check=True, capture_output=True)
+            conf += f"allow_anonymous false\npassword_file {folder / 'passwords'}\n"
+        else:
+            conf += "allow_anonymous true\n"
+        (folder / "mosquitto.conf").write_text(conf)
 
     def start(self) -> Broker:
         assert MOSQUITTO is not None

@@ -81,7 +81,7 @@ def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, tmp_path):
         assert [(a, k, t) for a, k, t, _ in _store_events(db)] == _reference_events(episode, tmp_path)
         topics = {t for t, _, _ in sub.messages}
         assert {f"gearwatch/{GEARBOX}/state", f"gearwatch/{GEARBOX}/twin", f"gearwatch/{GEARBOX}/features/accel_pinion",
-                "gearwatch/status"} <= topics  # fmt: skip
+                f"gearwatch/status/{GEARBOX}"} <= topics  # fmt: skip
         state = json.loads(next(p for t, p, _ in reversed(sub.messages) if t.endswith("/state")))
         assert state["alarms"]["scuffing"]["raised"] == 1
     finally:

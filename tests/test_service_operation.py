@@ -154,8 +154,8 @@ def _service(config, log, db, **kw):
                    http=("127.0.0.1", 0), token=TOKEN, **kw)  # fmt: skip
 
 
-def _cli(*args, token=None):
-    env = {k: v for k, v in os.environ.items() if k != "GEARWATCH_API_TOKEN"}
+def _cli(*args, token=None, extra=None):
+    env = {k: v for k, v in os.environ.items() if k != "GEARWATCH_API_TOKEN"} | (extra or {})
     if token is not None:
         env["GEARWATCH_API_TOKEN"] = token
     return subprocess.run([sys.executable, "-m", "monitor.cli", *args], capture_output=True, text=True, env=env, timeout=120)
@@ -330,3 +330,242 @@ def test_a_restarted_replay_paces_only_once_it_has_caught_up(rig_config, episode
     assert w.state.resumed_frames == before > 20 and w.state.shed_samples == 0
     with open_store(str(db)) as store:
         assert store.frame_count(GEARBOX) == 71 and store.engine_state(GEARBOX)["last_time_ns"] > resume_ns
+
+
+def test_a_reload_applies_the_live_sections_and_names_what_needs_a_restart(rig_config, episode_log, tmp_path):
+    """Issue 34: "only alarm rules reload live". Now the scuffing rating's load factors and oil,
+    retention and the rules apply at once; a changed analysis window is named as needing a restart
+    and the running one is kept (the pipeline is built for it)."""
+    from monitor.config import builtin_configs
+    from monitor.service.runtime import GearboxSpec, Service
+    from monitor.service.sources import parse_source
+
+    overlay = tmp_path / "live.toml"
+    overlay.write_text("[retention]\nframes_s = 3600\n")
+    spec = GearboxSpec((str(builtin_configs()[GEARBOX]), str(overlay)), rig_config)
+    service = Service([GearboxSpec(spec.files, spec.reloaded().config)], [parse_source(f"replay://{episode_log}?speed=0")],
+                      db_path=str(tmp_path / "s.db"), http=None)  # fmt: skip
+    thread, result = _run_in_thread(service)
+    try:
+        _wait(service.done, what="the replay's end")
+        w = service.workers[GEARBOX]
+        window = w.config.analysis.window_s
+        overlay.write_text("[retention]\nframes_s = 60\n[rating]\napplication_factor = 1.5\n[analysis]\nwindow_s = 2.0\n")
+        answer = service.reload()
+        assert answer["reloaded"] and answer["applied"] == {GEARBOX: ["rating", "retention"]}
+        assert answer["restart_needed"] == {GEARBOX: ["analysis"]}
+        assert w.config.retention.frames_s == 60 and w.core.config.rating.application == 1.5
+        assert w.config.analysis.window_s == w.core.config.analysis.window_s == window != 2.0  # kept as it runs
+        again = service.reload()  # the file still differs from what runs: still named
+        assert again["applied"] == {} and again["restart_needed"] == {GEARBOX: ["analysis"]}
+    finally:
+        service.stopping.set()
+        thread.join(60)
+    assert result["code"] == 0
+
+
+def test_each_service_has_its_own_status_topic(tmp_path):
+    """Issue 34 item 7: "gearwatch/status is shared, so one service going offline marks the other
+    offline". Two publishers (two services' gearboxes) on one Mosquitto: stopping one leaves the
+    other's retained status online."""
+    from monitor.publish.mqtt import MqttPublisher
+    from tests.service_helpers import Broker, Subscriber
+
+    broker = Broker(tmp_path / "broker").start()
+    db = tmp_path / "fleet.db"
+    open_store(str(db)).close()
+    uri = f"mqtt://127.0.0.1:{broker.port}"
+    a = MqttPublisher(uri, str(db), gearboxes=["rig-a"])
+    b = MqttPublisher(uri, str(db), gearboxes=["rig-b", "rig-c"])
+    try:
+        a.start()
+        b.start()
+        _wait(lambda: a.connected and b.connected, 20, "both publishers on the broker")
+        a.stop()
+        sub = Subscriber(broker.port, client_id="gearwatch-status-sub")  # a newcomer sees the retained statuses
+        _wait(lambda: len({t for t, _, _ in sub.messages if "/status/" in t}) == 2, 10, "two retained statuses")
+        latest = {t: p.decode() for t, p, _ in sub.messages}
+        assert latest == {"gearwatch/status/rig-a": "offline", "gearwatch/status/rig-b,rig-c": "online"}
+        sub.close()
+    finally:
+        b.stop()
+        broker.stop()
+
+
+def test_a_stalled_recording_and_a_failed_source_are_faults_not_a_quiet_end(rig_config, episode_log, tmp_path):
+    """Issue 34 item 7: "a stalled follow:// recorder ends on an info line with health 'ok'", and a
+    missing source file left the service degraded for ever. A followed file that stops growing
+    before its footer is a warning, its source 'stalled' on /api/health (503) and exit 1; a source
+    that fails ends the service with exit 1 once what it gave is committed, --exit-when-done or not."""
+    import asyncio
+
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from monitor.service.http import build_app
+    from monitor.service.runtime import GearboxSpec, Service
+    from monitor.service.sources import parse_source
+
+    data = episode_log.read_bytes()
+    cut = tmp_path / "recorder-stopped.mcap"
+    cut.write_bytes(data[: len(data) // 2])  # whole chunks, no footer: the recorder stopped writing
+    service = Service([GearboxSpec((GEARBOX,), rig_config)], [parse_source(f"follow://{cut}?idle_s=0.5")],
+                      db_path=str(tmp_path / "s.db"), http=None, exit_when_done=True)  # fmt: skip
+    assert service.run() == 1
+    assert service.workers[GEARBOX].state.frames > 5  # what it had was analyzed
+    why = service.source_errors[f"follow://{cut}?idle_s=0.5"]
+    assert why == "stalled: the recording stopped growing for 0.5 s before its end (no MCAP footer)"
+
+    async def health():
+        app, _ = build_app(service)
+        async with TestClient(TestServer(app, host="127.0.0.1")) as client:
+            r = await client.get("/api/health")
+            return r.status, await r.json()
+
+    status, doc = asyncio.run(health())
+    assert status == 503 and doc["sources"][f"follow://{cut}?idle_s=0.5"].startswith("stalled")
+
+    gone = Service(
+        [GearboxSpec((GEARBOX,), rig_config)],
+        [parse_source(f"replay://{tmp_path / 'gone.mcap'}?speed=0")],
+        db_path=str(tmp_path / "t.db"),
+        http=None,
+    )  # fmt: skip (no --exit-when-done)
+    thread, result = _run_in_thread(gone)
+    thread.join(60)
+    assert not thread.is_alive() and result["code"] == 1
+
+
+def _self_signed(folder):
+    """A certificate for 127.0.0.1 and localhost, made with the openssl command (.ci/run installs it)."""
+    import shutil
+
+    if shutil.which("openssl") is None:
+        pytest.skip("the openssl command is not installed (.ci/run installs Debian's openssl)")
+    cert, key = folder / "cert.pem", folder / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+                    "-days", "2", "-subj", "/CN=localhost", "-addext", "subjectAltName=IP:127.0.0.1,DNS:localhost"],
+                   check=True, capture_output=True, timeout=60)  # fmt: skip
+    return cert, key
+
+
+def test_reads_behind_a_token_the_host_header_checked_and_https(rig_config, episode_log, tmp_path):
+    """Issue 34: "every read (events, features, trend, the SSE stream, /metrics) is open to anyone
+    who reaches the port, and the Host header is not checked (DNS rebinding); no TLS for HTTP"."""
+    import http.client
+    import ssl
+
+    from monitor.service.runtime import tls_context
+
+    cert, key = _self_signed(tmp_path)
+    client_tls = ssl.create_default_context(cafile=str(cert))
+    db = tmp_path / "s.db"
+    service = _service(rig_config, episode_log, db, read_token="r3ad", tls=tls_context(str(cert), str(key)))
+    thread, result = _run_in_thread(service)
+
+    def get(path, host=None, token=None, cookie=None):
+        port = int(service.url.rsplit(":", 1)[1].strip("/"))
+        conn = http.client.HTTPSConnection("127.0.0.1", port, context=client_tls, timeout=30)
+        headers = {"Host": host or f"127.0.0.1:{port}"}
+        if token:
+            headers["Authorization"] = f"Bearer {token}"
+        if cookie:
+            headers["Cookie"] = cookie
+        conn.request("GET", path, headers=headers)
+        r = conn.getresponse()
+        body = r.read().decode()
+        conn.close()
+        return r.status, dict(r.getheaders()), body
+
+    try:
+        _wait(lambda: service.url is not None and service.done(), what="the replay's end")
+        assert service.url.startswith("https://127.0.0.1:")
+        assert get("/api/health")[0] == 200  # a supervisor's probe needs no token
+        for path in ("/api/gearboxes", f"/api/gearboxes/{GEARBOX}/events?limit=5", f"/api/gearboxes/{GEARBOX}/trend",
+                     "/metrics", "/api/stream"):  # fmt: skip
+            assert get(path)[0] == 401, path
+            assert get(path, token="wrong")[0] == 401, path
+        assert get("/api/gearboxes", token="r3ad")[0] == 200 and get("/api/gearboxes", token=TOKEN)[0] == 200
+        status, _, metrics = get("/metrics", token="r3ad")
+        assert status == 200 and f'gearwatch_pipeline_up{{gearbox="{GEARBOX}"}} 1.0' in metrics
+        size = float(next(line.split()[-1] for line in metrics.splitlines() if line.startswith("gearwatch_store_bytes ")))
+        on_disk = os.path.getsize(db) + os.path.getsize(f"{db}-wal")
+        assert abs(size - on_disk) <= 64 * 1024 < on_disk  # the lease's renewals may add a page or two between
+        # DNS rebinding: a page of evil.example (resolving here) calls the API by that name
+        assert get("/api/gearboxes", host="evil.example:8765", token="r3ad")[0] == 421
+        assert get("/api/health", host="evil.example")[0] == 421
+        assert get("/api/health", host="localhost")[0] == 200
+        # the dashboard: the token once in the address, then a cookie only this site's pages send
+        assert get("/")[0] == 401 and "read token" in get("/")[2]
+        status, headers, _ = get("/?token=r3ad")
+        cookie = headers["Set-Cookie"]
+        assert status == 303 and headers["Location"] == "/" and "HttpOnly" in cookie and "SameSite=Strict" in cookie
+        assert "Secure" in cookie and get("/?token=nope")[0] == 401
+        jar = cookie.split(";", 1)[0]
+        assert get("/", cookie=jar)[0] == 200 and get(f"/api/gearboxes/{GEARBOX}/alarms", cookie=jar)[0] == 200
+        # the CLI acts through the HTTPS service (trusting its certificate through SSL_CERT_FILE)
+        done = _cli("alarms", "ack", "--db", str(db), "rms_high", "--json", token=TOKEN, extra={"SSL_CERT_FILE": str(cert)})
+        assert done.returncode in (0,) and json.loads(done.stdout)["through"] == service.url, done.stderr
+    finally:
+        service.stopping.set()
+        thread.join(60)
+    assert result["code"] == 0
+
+
+def test_serve_refuses_open_reads_beyond_loopback_and_half_a_tls_pair(tmp_path):
+    for args, says in (
+        (["--http", "0.0.0.0:0"], "reads (events, trends, /metrics) need a read token"),
+        (["--tls-cert", str(tmp_path / "c.pem")], "--tls-cert and --tls-key go together"),
+        (["--tls-cert", str(tmp_path / "c.pem"), "--tls-key", str(tmp_path / "k.pem")], "no such file"),
+    ):
+        r = _cli("serve", "--gearbox", GEARBOX, "--source", "replay://x.mcap", "--db", str(tmp_path / "s.db"), *args)
+        assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_mqtts_with_the_password_from_a_file_on_a_tls_broker_that_wants_one(tmp_path, monkeypatch):
+    """Issue 34: "no TLS for MQTT (mqtts:// refused) and MQTT credentials only in the URI, visible in
+    ps". A Mosquitto with a TLS-only listener and a password file: the publisher connects over
+    mqtts:// checking the broker's certificate against ?ca=, with the password from a file (or
+    GEARWATCH_MQTT_PASSWORD); a wrong password is refused by the broker, a plain client gets nothing."""
+    import ssl
+
+    import paho.mqtt.client as mqtt
+
+    from monitor.publish.mqtt import MqttPublisher, MqttUriError, parse_mqtt_uri
+    from tests.service_helpers import Broker
+
+    cert, key = _self_signed(tmp_path)
+    broker = Broker(tmp_path / "broker", tls=(cert, key), users={"gw": "s3cret", "viewer": "v1ew"}).start()
+    db = tmp_path / "s.db"
+    open_store(str(db)).close()
+    secret = tmp_path / "mqtt-password"
+    secret.write_text("s3cret\n")
+    uri = f"mqtts://gw@127.0.0.1:{broker.port}?ca={cert}"
+    good = MqttPublisher(uri, str(db), gearboxes=["rig-a"], password_file=str(secret))
+    monkeypatch.setenv("GEARWATCH_MQTT_PASSWORD", "wrong")
+    bad = MqttPublisher(uri, str(db), gearboxes=["rig-b"])  # the environment's password: refused
+    seen: list[tuple[str, str]] = []
+    viewer = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id="viewer")
+    viewer.username_pw_set("viewer", "v1ew")
+    viewer.tls_set(ca_certs=str(cert), tls_version=ssl.PROTOCOL_TLS_CLIENT)
+    viewer.on_connect = lambda c, u, f, rc, p: c.subscribe("gearwatch/#", qos=1)
+    viewer.on_message = lambda c, u, m: seen.append((m.topic, m.payload.decode()))
+    try:
+        good.start()
+        bad.start()
+        _wait(lambda: good.connected, 20, "the TLS connection with the file's password")
+        viewer.connect("127.0.0.1", broker.port)
+        viewer.loop_start()
+        _wait(lambda: ("gearwatch/status/rig-a", "online") in seen, 10, "the status over TLS")
+        time.sleep(1.0)
+        assert not bad.connected and ("gearwatch/status/rig-b", "online") not in seen
+        assert parse_mqtt_uri(uri, password_file=str(secret))["tls"] == {"ca": str(cert), "cert": None, "key": None}
+        assert parse_mqtt_uri(f"mqtts://127.0.0.1?ca={cert}")["port"] == 8883
+        for wrong, says in ((f"mqtt://127.0.0.1?ca={cert}", "TLS options"), ("mqtts://h?ca=/no/such.pem", "no such file"),
+                            (f"mqtts://h?cert={cert}", "go together"), ("mqtts://h?verify=0", "unknown option")):  # fmt: skip
+            with pytest.raises(MqttUriError, match=says):
+                parse_mqtt_uri(wrong)
+    finally:
+        viewer.loop_stop()
+        good.stop()
+        bad.stop(drain_s=0)
+        broker.stop()

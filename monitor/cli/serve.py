@@ -38,8 +38,25 @@ def register(sub: Any) -> None:
         help="the store: a SQLite file or postgresql://... (default: %(default)s)",
     )
     s.add_argument("--mqtt", metavar="URI",
-                   help="an MQTT broker: mqtt://HOST[:PORT][/ROOT] (topics under ROOT; default gearwatch)")  # fmt: skip
+                   help="an MQTT broker: mqtt://[USER@]HOST[:PORT][/ROOT] (topics under ROOT; default gearwatch), or "
+                        "over TLS mqtts://...[?ca=CA.pem][&cert=C.pem&key=K.pem] (port 8883 unless given)")  # fmt: skip
+    s.add_argument("--mqtt-password-file", metavar="FILE",
+                   help="the broker password, the file's first line (else GEARWATCH_MQTT_PASSWORD; a password in the "
+                        "URI shows in ps); the user name from the URI or GEARWATCH_MQTT_USERNAME")  # fmt: skip
     s.add_argument("--token-file", metavar="FILE", help="a file whose first line is the API token (else GEARWATCH_API_TOKEN)")
+    s.add_argument("--read-token-file", metavar="FILE",
+                   help="a file whose first line is the read token (else GEARWATCH_READ_TOKEN): every read but "
+                        "/api/health then needs it (or the API token), as a Bearer header or the dashboard's cookie "
+                        "(open /?token=READ_TOKEN once)")  # fmt: skip
+    s.add_argument("--open-reads", action="store_true",
+                   help="serve reads without a token on a non-loopback --http address (refused without it or a read "
+                        "token: the events, trends and /metrics would be open to anyone who reaches the port)")  # fmt: skip
+    s.add_argument("--allowed-host", action="append", default=[], metavar="NAME",
+                   help="a host name clients may call the service by (the Host header; repeat it). IP addresses, "
+                        "localhost and this machine's names are always allowed; any other name is refused (421), "
+                        "which stops DNS rebinding")  # fmt: skip
+    s.add_argument("--tls-cert", metavar="PEM", help="serve HTTPS with this certificate chain (with --tls-key)")
+    s.add_argument("--tls-key", metavar="PEM", help="the certificate's private key")
     s.add_argument("--record", metavar="DIR",
                    help="record each gearbox's raw channels and results (features, twin, alarm limits, events) as "
                         "MCAP in DIR, one GEARBOX-START.mcap per run, for Foxglove")  # fmt: skip
@@ -58,19 +75,32 @@ def run(args: argparse.Namespace) -> int:
         sources = [parse_source(uri) for uri in args.source]
     except (SourceError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    from ..service.runtime import Service, ServiceStartError, configure_logging, parse_http_address, token_from
+    from ..service.runtime import Service, ServiceStartError, configure_logging, parse_http_address, tls_context
+    from ..service.tokens import READ_TOKEN_ENV, is_loopback, token_from
 
     configure_logging(args.log_format)
     specs = gearbox_specs(args.gearbox, args.add_gearbox)
     try:
         http = None if args.http == "off" else parse_http_address(args.http)
+        read_token = token_from(READ_TOKEN_ENV, path=args.read_token_file)
+        if http is not None and not is_loopback(http[0]) and read_token is None and not args.open_reads:
+            raise ValueError(
+                f"--http {args.http}: beyond this machine, reads (events, trends, /metrics) need a read token "
+                "(--read-token-file or GEARWATCH_READ_TOKEN), or --open-reads to serve them to anyone who reaches the port"
+            )
+        if (args.tls_cert is None) != (args.tls_key is None):
+            raise ValueError("--tls-cert and --tls-key go together (the certificate chain and its private key)")
+        tls = tls_context(args.tls_cert, args.tls_key) if args.tls_cert else None
         service = Service(specs, sources, db_path=args.db, http=http, mqtt_uri=args.mqtt,
                           token=token_from(path=args.token_file), queue_items=args.queue_items,
-                          exit_when_done=args.exit_when_done, record_dir=args.record)  # fmt: skip
+                          exit_when_done=args.exit_when_done, record_dir=args.record, read_token=read_token,
+                          allowed_hosts=tuple(args.allowed_host), tls=tls,
+                          mqtt_password_file=args.mqtt_password_file)  # fmt: skip
     except (SourceError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    if http is not None and http[0] not in ("127.0.0.1", "::1", "localhost"):
-        err(f"warning: the HTTP API listens on {http[0]}, beyond this machine")
+    if http is not None and not is_loopback(http[0]):
+        err(f"warning: the HTTP API listens on {http[0]}, beyond this machine"
+            + ("" if tls else " (plain HTTP: give --tls-cert/--tls-key, or put a TLS proxy before it)"))  # fmt: skip
     try:
         return int(service.run())
     except ServiceStartError as exc:

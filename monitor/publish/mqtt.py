@@ -13,9 +13,9 @@ repeat.
 Topics (``gearwatch/<gearbox>/...``): ``state`` (retained, QoS 1: the alarm states and the last
 frame), ``features/<channel>`` (retained, QoS 0: the last frame's indicators), ``twin`` and
 ``life`` (retained, QoS 0: the twin's outputs, the remaining useful life), ``alarms/<alarm>``
-(QoS 1, not retained: each event once). ``gearwatch/status`` is ``online`` (retained) while the
-service is connected and ``offline`` -- the last will, so the broker says it when the service dies
--- after.
+(QoS 1, not retained: each event once). ``gearwatch/status/<gearboxes>`` -- the service's own,
+named by the ids of its gearboxes, comma-separated -- is ``online`` (retained) while the service is
+connected and ``offline`` -- the last will, so the broker says it when the service dies -- after.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import threading
 import time
 import uuid
 from typing import TYPE_CHECKING, Any
-from urllib.parse import urlsplit
+from urllib.parse import parse_qsl, urlsplit
 
 from ..store.backends import open_store
 from ..store.sqlite import OutboxMessage, event_id, finite_or_none
@@ -103,17 +103,53 @@ class MqttUriError(ValueError):
     """A ``--mqtt`` the service cannot use."""
 
 
-def parse_mqtt_uri(uri: str) -> dict[str, Any]:
-    """``mqtt://[user:password@]host[:port][/root]`` as paho's connection settings."""
+MQTT_USERNAME_ENV = "GEARWATCH_MQTT_USERNAME"
+MQTT_PASSWORD_ENV = "GEARWATCH_MQTT_PASSWORD"
+_TLS_OPTIONS = ("ca", "cert", "key")
+
+
+def parse_mqtt_uri(uri: str, *, password_file: str | None = None) -> dict[str, Any]:
+    """``mqtt://[user@]host[:port][/root]`` or, over TLS, ``mqtts://...`` (port 8883 unless given;
+    ``?ca=FILE`` the CA bundle that signed the broker's certificate, default the system's;
+    ``?cert=FILE&key=FILE`` a client certificate) as paho's connection settings. The password comes
+    from `password_file` (its first line), else ``GEARWATCH_MQTT_PASSWORD``, else the URI -- where
+    ``ps`` shows it to every user of the machine; the user name from the URI, else
+    ``GEARWATCH_MQTT_USERNAME``."""
+    import os
+
     p = urlsplit(uri)
-    if p.scheme not in ("mqtt", "tcp") or not p.hostname:
-        raise MqttUriError(f"--mqtt {uri!r}: expected mqtt://HOST[:PORT][/ROOT], for example mqtt://127.0.0.1:1883")
+    if p.scheme not in ("mqtt", "tcp", "mqtts", "ssl") or not p.hostname:
+        raise MqttUriError(
+            f"--mqtt {uri!r}: expected mqtt://HOST[:PORT][/ROOT] or mqtts://..., for example mqtt://127.0.0.1:1883"
+        )
+    tls = p.scheme in ("mqtts", "ssl")
     try:
-        port = p.port or 1883
+        port = p.port or (8883 if tls else 1883)
     except ValueError:
         raise MqttUriError(f"--mqtt {uri!r}: the port is not a number") from None
+    options = dict(parse_qsl(p.query))
+    unknown = sorted(set(options) - set(_TLS_OPTIONS))
+    if unknown or (options and not tls):
+        what = f"unknown option {unknown[0]!r}" if unknown else "ca/cert/key are TLS options: mqtts://"
+        raise MqttUriError(f"--mqtt {uri!r}: {what} (mqtts:// takes ?ca=FILE, ?cert=FILE&key=FILE)")
+    if ("cert" in options) != ("key" in options):
+        raise MqttUriError(f"--mqtt {uri!r}: cert and key go together (the client certificate and its key)")
+    for key in _TLS_OPTIONS:
+        if key in options and not os.path.isfile(options[key]):
+            raise MqttUriError(f"--mqtt {uri!r}: {key}={options[key]}: no such file")
+    password = p.password
+    if password_file is not None:
+        try:
+            with open(password_file, encoding="utf-8") as fh:
+                password = fh.readline().rstrip("\r\n")
+        except OSError as exc:
+            raise MqttUriError(f"--mqtt-password-file {password_file}: {exc.strerror or exc}") from None
+    elif os.environ.get(MQTT_PASSWORD_ENV):
+        password = os.environ[MQTT_PASSWORD_ENV]
+    username = p.username or os.environ.get(MQTT_USERNAME_ENV) or None
     root = p.path.strip("/") or "gearwatch"
-    return {"host": p.hostname, "port": port, "username": p.username, "password": p.password, "root": root}
+    return {"host": p.hostname, "port": port, "username": username, "password": password, "root": root,
+            "tls": {k: options.get(k) for k in _TLS_OPTIONS} if tls else None}  # fmt: skip
 
 
 class MqttPublisher:
@@ -129,16 +165,19 @@ class MqttPublisher:
         metrics: Any = None,
         ack_timeout_s: float = 5.0,
         gearboxes: list[str] | None = None,
+        password_file: str | None = None,
     ) -> None:
         import paho.mqtt.client as mqtt
 
-        self.settings = parse_mqtt_uri(uri)
+        self.settings = parse_mqtt_uri(uri, password_file=password_file)
         self.db_path = db_path
         self.max_outbox = max_outbox
         self.gearboxes = gearboxes  # whose messages this publisher delivers (a fleet store holds others')
         self.metrics = metrics
         self.ack_timeout_s = ack_timeout_s
-        self.status_topic = f"{self.settings['root']}/status"
+        # one status topic per service, named by its gearboxes (stable across restarts): a shared
+        # one was marked offline by whichever service stopped, though others ran
+        self.status_topic = f"{self.settings['root']}/status/{','.join(sorted(gearboxes or [])) or 'all'}"
         self.delivered = 0
         self.dropped = 0
         self._stop = threading.Event()
@@ -146,6 +185,11 @@ class MqttPublisher:
         self.client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=client_id or f"gearwatch-{uuid.uuid4().hex[:8]}")
         if self.settings["username"]:
             self.client.username_pw_set(self.settings["username"], self.settings["password"])
+        tls = self.settings["tls"]
+        if tls is not None:  # the broker's certificate checked against `ca` (or the system's CAs), and its name
+            import ssl
+
+            self.client.tls_set(ca_certs=tls["ca"], certfile=tls["cert"], keyfile=tls["key"], tls_version=ssl.PROTOCOL_TLS_CLIENT)
         self.client.will_set(self.status_topic, "offline", qos=1, retain=True)
         self.client.reconnect_delay_set(min_delay=1, max_delay=4)
         self.client.on_connect = self._on_connect

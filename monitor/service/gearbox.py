@@ -165,6 +165,7 @@ class GearboxWorker:
         self._renewed = 0.0  # monotonic time of the lease's last renewal
         self.lease_refused: LeaseHeldError | None = None  # another service writes this gearbox
         self._pruned_ns: int | None = None  # data time of the last retention pass
+        self._limits: dict[str, dict[str, Any]] = {}  # each rule's limits at the newest frame (limits())
         self.thread = threading.Thread(target=self._run, name=f"gearbox-{config.id}", daemon=True)
         self._accel = next((s.name for s in config.sensors_of("accelerometer")), "")
 
@@ -319,6 +320,8 @@ class GearboxWorker:
         self.core = GearboxCore(self.config, source=self.source_name, engine_state=saved, resume_ns=resume_ns,
                                 twin_state=self.store.service_state(self.id, "twin"))  # fmt: skip
         self._states = self.engine.states()
+        self._load_history()
+        self._keep_limits()
         why_not = self.core.prepare()
         if why_not is not None:
             log.info("the twin is off", extra={"gearbox": self.id, "why": why_not})
@@ -472,17 +475,65 @@ class GearboxWorker:
         if self.metrics is not None:
             self.metrics.events(self.id, stored, states)
 
-    def _publish_live(self, records: list[dict[str, Any]], events: list[AlarmEvent], latency_s: float) -> None:
-        a = self._accel
+    def _points(self, records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """The dashboard's trend points of frames: the first accelerometer's RMS and SD, every
+        accelerometer's RMS, the mesh-frequency shift, the twin's stiffness deviation and S_B."""
+        a, accels = self._accel, [s.name for s in self.config.sensors_of("accelerometer")]
         points = []
         for r in records:
             shift, dev = finite_or_none(r.get(f"{a}.mesh_shift_rel")), finite_or_none(r.get("twin.stiffness_dev_rel"))
             points.append({
                 "t_ns": int(r["end_ns"]), "rms": finite_or_none(r.get(f"{a}.rms")), "sd": finite_or_none(r.get(f"{a}.sd")),
+                "rms_channels": {ch: finite_or_none(r.get(f"{ch}.rms")) for ch in accels},
                 "mesh_shift_pct": None if shift is None else 100.0 * shift,
                 "stiffness_dev_pct": None if dev is None else 100.0 * dev, "s_b": finite_or_none(r.get("twin.s_b")),
             })  # fmt: skip
+        return points
+
+    def limits(self) -> list[dict[str, Any]]:
+        """Each rule's input column and its limits as evaluated at the newest frame (fixed, per
+        operating class or learned; None where a level is not set): the dashboard's chart lines."""
+        with self.lock:
+            return [dict(v) for v in self._limits.values()]
+
+    def _keep_limits(self) -> None:
+        """Each rule's limits at the newest frame it evaluated (the engine's trace of the last
+        step); before any (a restart whose frames were all evaluated), its fixed levels."""
+        kept = {}
+        for name, rule in self.engine.rules.items():
+            got = self.engine.trace.get(name)
+            if got is not None and len(got[2]):
+                levels = got[2][-1]
+            elif name not in self._limits and rule.limits.any() and not rule.classes:
+                levels = rule.limits.levels()
+            else:
+                continue
+            kept[name] = {"alarm": name, "input": rule.input, "unit": rule.unit, "measure": type(rule.measure).__name__.lower(),
+                          **dict(zip(("alert_high", "danger_high", "alert_low", "danger_low"),
+                                     [finite_or_none(v) for v in levels], strict=True))}  # fmt: skip
+        with self.lock:
+            self._limits.update(kept)
+            for gone in set(self._limits) - set(self.engine.rules):
+                del self._limits[gone]
+
+    def _load_history(self) -> None:
+        """After a restart: the last hour of stored frames as the dashboard's trend and recent
+        frames (it started empty though the store had every frame)."""
+        newest = self.store.frames(self.id, limit=1)
+        if not newest:
+            return
+        rows = self.store.frames(self.id, from_ns=int(newest[-1]["end_ns"]) - 3_600_000_000_000, limit=TREND_POINTS)
+        with self.lock:
+            s = self.state
+            s.trend.extend(self._points(rows))
+            s.recent.extend(rows[-s.recent.maxlen :] if s.recent.maxlen else rows)
+            s.latest = dict(rows[-1])
+            s.last_end_ns = int(rows[-1]["end_ns"])
+
+    def _publish_live(self, records: list[dict[str, Any]], events: list[AlarmEvent], latency_s: float) -> None:
+        points = self._points(records)
         evs = [e.to_dict() | {"event_id": event_id(e)} for e in events]
+        self._keep_limits()
         with self.lock:
             s = self.state
             s.frames += len(records)

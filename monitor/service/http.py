@@ -14,6 +14,8 @@ and configure (Starlette or FastAPI would need uvicorn beside them).
 ``GET /api/gearboxes/{id}/trend?points=N``                 trend points (RMS, SD, shifts, S_B)
 ``GET /api/gearboxes/{id}/alarms``                         each alarm's ISA-18.2 state
 ``GET /api/gearboxes/{id}/events?limit=N``                 the last N alarm events, from the store
+``GET /api/gearboxes/{id}/history?from_ns=&to_ns=&limit=``  stored frames in a data-time range
+``GET /api/gearboxes/{id}/limits``                         each rule's input and limits now
 ``POST /api/gearboxes/{id}/alarms/{alarm}/{action}``       acknowledge, shelve (``{"duration_s":
                                                            600}``), unshelve, remove_from_service,
                                                            return_to_service -- token needed
@@ -23,8 +25,13 @@ and configure (Starlette or FastAPI would need uvicorn beside them).
 =========================================================  ======================================
 
 Writes need ``Authorization: Bearer <token>`` (compared in constant time); with no token configured
-they are refused (403: writes are off). Every error is a JSON ``{"error": ...}`` with a 4xx status;
-an unexpected fault is logged and answered 500 without a traceback.
+they are refused (403: writes are off). With a read token (``serve --read-token-file``) every read
+but ``/api/health`` needs it too -- or the API token -- as a Bearer header or the dashboard's cookie
+(``/?token=READ_TOKEN`` once); without one reads are open, which ``serve`` allows on a loopback
+address only unless ``--open-reads``. Every request's Host header must be an IP address, localhost,
+this machine's name or an ``--allowed-host`` (421 otherwise: DNS rebinding). Every error is a JSON
+``{"error": ...}`` with a 4xx status; an unexpected fault is logged and answered 500 without a
+traceback.
 """
 
 from __future__ import annotations
@@ -79,6 +86,79 @@ async def _errors(request: web.Request, handler: Handler) -> web.StreamResponse:
     except Exception:
         log.exception("an HTTP request failed", extra={"path": request.path})
         return _error(500, "internal error (logged)")
+
+
+OPEN_PATHS = ("/api/health", "/static/")  # no data in them: a supervisor's probe, the dashboard's code
+READ_COOKIE = "gearwatch_read"
+
+
+def host_name(header: str) -> str:
+    """The name in a Host header, without its port, in lower case.
+
+    >>> [host_name(h) for h in ("Rig-PC:8765", "[::1]:8765", "127.0.0.1", "example.org.")]
+    ['rig-pc', '::1', '127.0.0.1', 'example.org']
+    """
+    if header.startswith("["):
+        return header[1 : header.find("]")].lower()
+    name = header.rsplit(":", 1)[0] if header.count(":") == 1 else header
+    return name.rstrip(".").lower()
+
+
+def host_allowed(name: str, allowed: frozenset[str]) -> bool:
+    """Whether a client may call the service by `name`: an IP address, localhost, this machine's
+    names or one of `allowed`. A page served from any other name that resolves here (DNS
+    rebinding: evil.example -> 127.0.0.1) would otherwise read the API with the browser's help."""
+    import ipaddress
+    import socket
+
+    if not name or name == "localhost" or name in allowed:
+        return True
+    try:
+        ipaddress.ip_address(name)
+        return True
+    except ValueError:
+        pass
+    return name in {socket.gethostname().lower(), socket.getfqdn().lower()}
+
+
+def _guard(service: Any) -> Any:
+    """The middleware that checks every request's Host header and, where the service has a read
+    token, that a read carries it (a Bearer header with the read or the API token, or the
+    dashboard's cookie, set by opening ``/?token=READ_TOKEN`` once)."""
+    allowed = frozenset(h.lower().rstrip(".") for h in getattr(service, "allowed_hosts", ()))
+
+    def may_read(request: web.Request) -> bool:
+        read = getattr(service, "read_token", None)
+        if not read or request.method not in ("GET", "HEAD") or request.path.startswith(OPEN_PATHS):
+            return True
+        scheme, _, given = request.headers.get("Authorization", "").partition(" ")
+        tokens = [t.encode() for t in (read, service.token) if t]
+        if scheme.lower() == "bearer" and any(hmac.compare_digest(given.strip().encode(), t) for t in tokens):
+            return True
+        cookie = request.cookies.get(READ_COOKIE, "")
+        return bool(cookie) and hmac.compare_digest(cookie.encode(), read.encode())
+
+    @web.middleware
+    async def guard(request: web.Request, handler: Handler) -> web.StreamResponse:
+        name = host_name(request.headers.get("Host", ""))
+        if not host_allowed(name, allowed):
+            return _error(421, f"Host {name!r} is not a name of this service (serve --allowed-host {name} to allow it)")
+        if may_read(request):
+            return await handler(request)
+        given = request.query.get("token", "")
+        read = service.read_token
+        if request.path == "/" and given and hmac.compare_digest(given.encode(), read.encode()):
+            # the dashboard: the token once in the address, then a cookie only this site's pages send
+            resp = web.Response(status=303, headers={"Location": "/"})
+            resp.set_cookie(READ_COOKIE, given, httponly=True, samesite="Strict", secure=request.secure, path="/")
+            return resp
+        if request.path == "/":
+            return web.Response(status=401, content_type="text/html",
+                                text="<!doctype html><title>gearwatch</title><p>This dashboard needs the service's read "
+                                     "token: open <code>/?token=READ_TOKEN</code> once.</p>")  # fmt: skip
+        return _error(401, "reads need the read token (Authorization: Bearer <token>, or the dashboard's cookie)")
+
+    return guard
 
 
 def _int_query(request: web.Request, name: str, default: int, upper: int) -> int:
@@ -183,6 +263,28 @@ class Api:
         points = _int_query(request, "points", 7200, 7200)
         return _json(_clean(w.snapshot(trend_points=points)["trend"]))
 
+    async def limits(self, request: web.Request) -> web.StreamResponse:
+        return _json(_clean(self._worker(request).limits()))
+
+    async def history(self, request: web.Request) -> web.StreamResponse:
+        """Stored frames in a time range (``from_ns``, ``to_ns``: data time, ns; each optional), the
+        last ``limit`` (default 1000, at most 20000) of them."""
+        w = self._worker(request)
+        bounds = {}
+        for name in ("from_ns", "to_ns"):
+            raw = request.query.get(name)
+            if raw is not None:
+                try:
+                    bounds[name] = int(raw)
+                except ValueError:
+                    raise web.HTTPBadRequest(reason=f"{name}={raw!r} is not a whole number of nanoseconds") from None
+        if bounds.get("from_ns", -(2**63)) > bounds.get("to_ns", 2**63):
+            raise web.HTTPBadRequest(reason="from_ns is after to_ns")
+        limit = _int_query(request, "limit", 1000, 20000)
+        read = self.service.read_frames
+        rows = await asyncio.get_running_loop().run_in_executor(None, lambda: read(w.id, limit=limit, **bounds))
+        return _json(_clean(rows))
+
     async def alarms(self, request: web.Request) -> web.StreamResponse:
         return _json(_clean(self._worker(request).alarm_states()))
 
@@ -281,7 +383,7 @@ def build_app(service: Any) -> tuple[web.Application, Api]:
     """The aiohttp application over `service`, and its :class:`Api` (whose ``broadcast`` the
     workers call)."""
     api = Api(service)
-    app = web.Application(middlewares=[_errors], client_max_size=64 * 1024)
+    app = web.Application(middlewares=[_errors, _guard(service)], client_max_size=64 * 1024)
     r = app.router
     r.add_get("/", api.index)
     r.add_get("/static/{name}", api.static)
@@ -292,6 +394,8 @@ def build_app(service: Any) -> tuple[web.Application, Api]:
     r.add_get("/api/gearboxes/{gearbox}/trend", api.trend)
     r.add_get("/api/gearboxes/{gearbox}/alarms", api.alarms)
     r.add_get("/api/gearboxes/{gearbox}/events", api.events)
+    r.add_get("/api/gearboxes/{gearbox}/limits", api.limits)
+    r.add_get("/api/gearboxes/{gearbox}/history", api.history)
     r.add_post("/api/gearboxes/{gearbox}/alarms/{alarm}/{action}", api.action)
     r.add_post("/api/reload", api.reload)
     r.add_get("/api/stream", api.stream)

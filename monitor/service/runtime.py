@@ -15,6 +15,7 @@ import dataclasses
 import json
 import logging
 import signal
+import ssl
 import sys
 import threading
 import time
@@ -29,7 +30,8 @@ from .metrics import ServiceMetrics
 from .sources import SourceSpec, open_source
 from .tokens import token_from
 
-__all__ = ["GearboxSpec", "Service", "ServiceStartError", "configure_logging", "parse_http_address", "token_from"]
+__all__ = ["GearboxSpec", "Service", "ServiceStartError", "configure_logging", "parse_http_address", "tls_context",
+           "token_from"]  # fmt: skip
 
 log = logging.getLogger("gearwatch.serve")
 
@@ -74,6 +76,20 @@ def configure_logging(fmt: str = "text", level: int = logging.INFO) -> None:
     root.propagate = False
 
 
+def tls_context(cert: str, key: str) -> ssl.SSLContext:
+    """The HTTPS server's context: the certificate chain and its key (PEM), TLS 1.2 or later.
+    ValueError naming the file that cannot be used."""
+    context = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
+    context.minimum_version = ssl.TLSVersion.TLSv1_2
+    try:
+        context.load_cert_chain(cert, key)
+    except FileNotFoundError as exc:
+        raise ValueError(f"--tls-cert/--tls-key: no such file {exc.filename}") from None
+    except ssl.SSLError as exc:
+        raise ValueError(f"--tls-cert {cert} / --tls-key {key}: not a certificate chain and its key ({exc.reason})") from None
+    return context
+
+
 def parse_http_address(text: str) -> tuple[str, int]:
     """``HOST:PORT``, ``:PORT`` (loopback) or ``[::1]:PORT`` as (host, port)."""
     host, sep, port = text.rpartition(":")
@@ -87,6 +103,14 @@ def parse_http_address(text: str) -> tuple[str, int]:
     if not 0 <= number <= 65535:
         raise ValueError(f"--http {text!r}: the port must be 0..65535")
     return host, number
+
+
+LIVE_SECTIONS = ("description", "alarms", "oil", "oil_temperature_sensor", "rating", "retention")
+"""The config's parts a reload applies to a running gearbox: the alarm rules, the scuffing rating's
+oil and load factors, retention (the worker and the core read them at each step). The rest -- the
+sensors, the analysis windows, the geometry and the twin's sections, [snapshots], [life] -- shape
+the pipeline, the twin or the life tracker built at start: a reload names them as needing a restart
+and keeps them as they run."""
 
 
 class ServiceStartError(Exception):
@@ -122,6 +146,10 @@ class Service:
         queue_items: int = 256,
         exit_when_done: bool = False,
         record_dir: str | None = None,
+        read_token: str | None = None,
+        allowed_hosts: tuple[str, ...] = (),
+        tls: ssl.SSLContext | None = None,
+        mqtt_password_file: str | None = None,
     ) -> None:
         if len(sources) not in (1, len(gearboxes)):
             raise ValueError(
@@ -136,6 +164,9 @@ class Service:
         self.db_path = db_path
         self.http = http
         self.token = token
+        self.read_token = read_token  # None: reads open (refused beyond loopback by the CLI unless --open-reads)
+        self.allowed_hosts = allowed_hosts  # Host header names besides IPs, localhost and this machine's
+        self.tls = tls
         self.exit_when_done = exit_when_done
         self.metrics = ServiceMetrics()
         self.started = time.monotonic()
@@ -149,7 +180,8 @@ class Service:
         if mqtt_uri is not None:
             from ..publish.mqtt import MqttPublisher
 
-            self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics, gearboxes=list(self.specs))
+            self.publisher = MqttPublisher(mqtt_uri, db_path, metrics=self.metrics, gearboxes=list(self.specs),
+                                           password_file=mqtt_password_file)  # fmt: skip
         root = self.publisher.settings["root"] if self.publisher is not None else "gearwatch"
         self.workers: dict[str, GearboxWorker] = {}
         # the broker's messages are queued only for a broker: without --mqtt nothing would send or
@@ -181,7 +213,7 @@ class Service:
             mqtt = {"connected": p.connected, "delivered": p.delivered, "dropped": p.dropped}
         return {"status": "degraded" if bad else "ok", "uptime_s": round(time.monotonic() - self.started, 3),
                 "gearboxes": boxes, "sources": {s.uri: self.source_errors.get(s.uri, "ok") for s in self.sources},
-                "mqtt": mqtt, "writes": bool(self.token)}  # fmt: skip
+                "mqtt": mqtt, "writes": bool(self.token), "reads": "token" if self.read_token else "open"}  # fmt: skip
 
     def read_events(self, gearbox: str, limit: int) -> list[dict[str, Any]]:
         from ..store.sqlite import event_id
@@ -190,8 +222,17 @@ class Service:
             events = self._reader.events(gearbox, limit=limit)
         return [e.to_dict() | {"event_id": event_id(e)} for e in events]
 
+    def read_frames(
+        self, gearbox: str, *, limit: int, from_ns: int | None = None, to_ns: int | None = None
+    ) -> list[dict[str, Any]]:
+        """Stored frames of `gearbox` in a data-time range (the API's history)."""
+        with self._reader_lock:
+            return self._reader.frames(gearbox, from_ns=from_ns, to_ns=to_ns, limit=limit)
+
     def reload(self) -> dict[str, Any]:
-        """Re-read every gearbox's config; apply the alarm rules of all only if all validate."""
+        """Re-read every gearbox's config and, only if all validate, apply their live parts
+        (:data:`LIVE_SECTIONS`) to the running gearboxes; the answer says what was applied and what
+        changed that needs a restart (kept as it runs until then)."""
         fresh: dict[str, GearboxSpec] = {}
         errors: list[str] = []
         for gid, spec in self.specs.items():
@@ -207,20 +248,21 @@ class Service:
             log.warning("config reload rejected; the running config is kept", extra={"errors": errors})
             return {"reloaded": False, "errors": errors}
         restart: dict[str, list[str]] = {}
+        applied: dict[str, list[str]] = {}
         for gid, new in fresh.items():
             old = self.specs[gid].config
-            changed = [
-                f.name
-                for f in dataclasses.fields(old)
-                if f.name != "alarms" and getattr(old, f.name) != getattr(new.config, f.name)
-            ]
-            if changed:
-                restart[gid] = changed
-            self.workers[gid].reload(new.config)
-            self.specs[gid] = new
-        log.info("config reloaded", extra={"gearboxes": list(fresh), "restart_needed": restart})
+            changed = [f.name for f in dataclasses.fields(old) if getattr(old, f.name) != getattr(new.config, f.name)]
+            if [c for c in changed if c not in LIVE_SECTIONS]:
+                restart[gid] = [c for c in changed if c not in LIVE_SECTIONS]
+            if [c for c in changed if c in LIVE_SECTIONS]:
+                applied[gid] = [c for c in changed if c in LIVE_SECTIONS]
+            # what runs from now on: the new live sections on the running rest (a restart applies the rest)
+            running = dataclasses.replace(old, **{name: getattr(new.config, name) for name in LIVE_SECTIONS})
+            self.workers[gid].reload(running)
+            self.specs[gid] = GearboxSpec(new.files, running)
+        log.info("config reloaded", extra={"gearboxes": list(fresh), "applied": applied, "restart_needed": restart})
         return {"reloaded": True, "errors": [], "alarm_rules": {g: sorted(s.config.alarms) for g, s in fresh.items()},
-                "restart_needed": restart}  # fmt: skip
+                "applied": applied, "restart_needed": restart}  # fmt: skip
 
     # -- running ----------------------------------------------------------------------------
 
@@ -237,8 +279,8 @@ class Service:
                 for w in workers:
                     w.drain(self._source_stop)
 
-            items, quality = open_source(spec, options=source_options(config), stop=self._source_stop,
-                                         fast_until_ns=fast_until, caught_up=caught_up)  # fmt: skip
+            items, quality, why_ended = open_source(spec, options=source_options(config), stop=self._source_stop,
+                                                    fast_until_ns=fast_until, caught_up=caught_up)  # fmt: skip
             log.info("reading the source", extra={"source": spec.uri, "gearboxes": [w.id for w in workers]})
             for w in workers:  # what the source itself counts (dropped CAN frames) reaches the frames
                 if w.ready.is_set():
@@ -249,6 +291,10 @@ class Service:
                     w.offer(item, wait=catching_up)
             if quality.errors:
                 log.warning("the source had damage", extra={"source": spec.uri, "errors": quality.errors[:5]})
+            fault = why_ended()
+            if fault is not None:  # a recorder that stopped: not a normal end (health says it, 503)
+                self.source_errors[spec.uri] = fault
+                log.warning("the source ended early", extra={"source": spec.uri, "why": fault})
         except Exception as exc:
             self.source_errors[spec.uri] = f"{type(exc).__name__}: {exc}"
             log.error("the source failed", extra={"source": spec.uri, "error": self.source_errors[spec.uri]})
@@ -325,7 +371,7 @@ class Service:
             runner = web.AppRunner(app, access_log=None, handle_signals=False, shutdown_timeout=2.0)
             await runner.setup()
             host, port = self.http
-            site = web.TCPSite(runner, host, port)
+            site = web.TCPSite(runner, host, port, ssl_context=self.tls)
             try:
                 await site.start()
             except OSError as exc:  # a port in use, an address not this machine's: said in one line
@@ -334,7 +380,7 @@ class Service:
             sockets = getattr(site._server, "sockets", None) or ()
             bound = sockets[0].getsockname() if sockets else (host, port)
             shown = f"[{bound[0]}]" if ":" in str(bound[0]) else str(bound[0])
-            self.url = f"http://{shown}:{bound[1]}/"
+            self.url = f"{'https' if self.tls is not None else 'http'}://{shown}:{bound[1]}/"
             log.info("listening", extra={"url": self.url})
         try:
             self.start_pipelines()
@@ -346,6 +392,11 @@ class Service:
                 if dead:  # a pipeline that stopped does not come back by itself: exit non-zero, for a supervisor
                     log.error("a gearbox's pipeline stopped: the service exits so that its supervisor restarts it",
                               extra={"gearboxes": dead})  # fmt: skip
+                    break
+                failed = {u: why for u, why in self.source_errors.items() if not why.startswith("stalled")}
+                if failed and self.done():  # a source that failed gives nothing more: the same, once committed
+                    log.error("a source failed: the service exits so that its supervisor restarts it",
+                              extra={"sources": failed})  # fmt: skip
                     break
         finally:
             if self.api is not None:

@@ -112,10 +112,11 @@ def open_source(
     stop: threading.Event,
     fast_until_ns: int | None = None,
     caught_up: Callable[[], None] | None = None,
-) -> tuple[Iterator[Any], Any]:
-    """The items of `spec` and its :class:`~ingest.DataQuality` (`options`: the readers'
-    :class:`~ingest.SourceOptions` from the gearbox config). The iteration ends when `stop` is
-    set, at the next item. A replay releases the items that end before `fast_until_ns` (what a
+) -> tuple[Iterator[Any], Any, Callable[[], str | None]]:
+    """The items of `spec`, its :class:`~ingest.DataQuality` (`options`: the readers'
+    :class:`~ingest.SourceOptions` from the gearbox config) and, once the items end, why they
+    ended where that is a fault (a followed recording that stopped growing), else None. The
+    iteration ends when `stop` is set, at the next item. A replay releases the items that end before `fast_until_ns` (what a
     restarted service had already evaluated) at once, and paces the rest once `caught_up` returns
     (:func:`ingest.live.replay`)."""
     from ingest import open_log
@@ -132,15 +133,28 @@ def open_source(
         # a quiet bus does not end the service's stream: it waits (checking `stop` every 0.2 s)
         bus = CanBusSource(bus_kwargs, dbc, sample_rates_hz=options.sample_rates_hz, stop=stop, idle_timeout_s=0.2,
                            end_on_idle=False)  # fmt: skip
-        return _until(iter(bus), stop, bus), bus.quality
+        return _until(iter(bus), stop, bus), bus.quality, _normal
     if spec.scheme == "follow":
-        src = follow_mcap(spec.target, stop=stop, idle_timeout_s=float(spec.options.get("idle_s", "5")))
-        return _until(iter(src), stop, src), src.quality
+        idle_s = float(spec.options.get("idle_s", "5"))
+        src = follow_mcap(spec.target, stop=stop, idle_timeout_s=idle_s)
+        follow = src.follow
+        assert follow is not None
+
+        def stalled() -> str | None:
+            if not follow.idled:
+                return None
+            return f"stalled: the recording stopped growing for {idle_s:g} s before its end (no MCAP footer)"
+
+        return _until(iter(src), stop, src), src.quality, stalled
     src = open_log(spec.target, options)
     speed = float(spec.options.get("speed", "1"))
     paced = replay(iter(src), speed=speed if speed > 0 else None, stop=stop, unpaced_until_ns=fast_until_ns,
                    caught_up=caught_up)  # fmt: skip
-    return _until(paced, stop, src), src.quality
+    return _until(paced, stop, src), src.quality, _normal
+
+
+def _normal() -> str | None:
+    return None
 
 
 def _until(items: Iterator[Any], stop: threading.Event, owner: Any) -> Iterator[Any]:

@@ -182,6 +182,10 @@ class AlarmStore(Protocol):
 
     def frame_count(self, gearbox: str | None = None) -> int: ...
 
+    def frames(
+        self, gearbox: str, *, from_ns: int | None = None, to_ns: int | None = None, limit: int = 1000
+    ) -> list[dict[str, Any]]: ...
+
     # the service's state and the broker's outbox (written by save, in the events' transaction)
     def service_state(self, gearbox: str, key: str) -> Any: ...
 
@@ -583,6 +587,21 @@ class SqliteStore:
     def frame_count(self, gearbox: str | None = None) -> int:
         where, args = self._sql.where(gearbox=gearbox)
         return int(self._db.execute(f"SELECT count(*) FROM feature_frames{where}", args).fetchone()[0])
+
+    def frames(
+        self, gearbox: str, *, from_ns: int | None = None, to_ns: int | None = None, limit: int = 1000
+    ) -> list[dict[str, Any]]:
+        """The stored frames of `gearbox` that end in [`from_ns`, `to_ns`] (None: unbounded), in
+        time order: the last `limit` of them."""
+        p = self._sql.p
+        where, args = f" WHERE gearbox = {p}", list[Any]([gearbox])
+        for op, bound in ((">=", from_ns), ("<=", to_ns)):
+            if bound is not None:
+                where += f" AND end_ns {op} {p}"
+                args.append(int(bound))
+        sql = f"SELECT data FROM feature_frames{where} ORDER BY end_ns DESC LIMIT {p}"
+        rows = [json.loads(r[0]) for r in self._db.execute(sql, (*args, int(limit)))]
+        return rows[::-1]
 
     def gearboxes(self) -> list[str]:
         rows = self._db.execute("SELECT gearbox FROM engine_states UNION SELECT gearbox FROM alarm_states ORDER BY 1")

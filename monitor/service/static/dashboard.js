@@ -3,7 +3,9 @@
 "use strict";
 
 const HOUR_NS = 3600e9;
-const state = { gearboxes: [], current: null, trend: {}, stream: null };
+const state = { gearboxes: [], current: null, trend: {}, stream: null, limits: [] };
+const PALETTE = ["#1f6fb2", "#2e7d32", "#6a3fb2", "#00838f", "#8d6e63", "#ad1457"];
+const LIMIT_COLORS = { alert_high: "#c77700", alert_low: "#c77700", danger_high: "#b3261e", danger_low: "#b3261e" };
 
 function fmt(v, digits) {
   if (v === null || v === undefined || !isFinite(v)) return "–";
@@ -72,17 +74,39 @@ function drawChart(canvas, series, opts) {
   }
 }
 
+// each rule's limits (as evaluated at the newest frame) as dashed lines on the chart of its input
+function limitRefs(match, scale) {
+  const refs = [];
+  for (const l of state.limits) {
+    if (l.measure !== "value" || !match(l.input)) continue;
+    for (const k of ["alert_high", "danger_high", "alert_low", "danger_low"]) {
+      if (l[k] === null || l[k] === undefined) continue;
+      refs.push({ y: l[k] * scale, label: `${l.alarm} ${k.replace("_", " ")}`, color: LIMIT_COLORS[k] });
+    }
+  }
+  return refs;
+}
+
 function drawCharts() {
   const pts = state.trend[state.current] || [];
   const col = (k) => pts.map((p) => [p.t_ns, p[k]]);
-  drawChart(document.getElementById("chart-rms"), [
-    { label: "RMS", color: "#1f6fb2", points: col("rms"), width: 2 },
-    { label: "SD (AC-coupled sensor: equal to RMS)", color: "#c77700", points: col("sd"), dash: [5, 3] },
-  ], {});
-  drawChart(document.getElementById("chart-mesh"), [{ label: "shift", color: "#6a3fb2", points: col("mesh_shift_pct") }], {});
-  drawChart(document.getElementById("chart-stiffness"), [{ label: "deviation", color: "#2e7d32", points: col("stiffness_dev_pct") }], {});
-  drawChart(document.getElementById("chart-sb"), [{ label: "S_B", color: "#b3261e", points: col("s_b"), width: 2 }],
-    { refs: [{ y: 1.0, label: "S_B = 1", color: "#b3261e" }] });
+  const channels = pts.length ? Object.keys(pts[pts.length - 1].rms_channels || {}) : [];
+  const rmsSeries = channels.map((ch, i) => ({ label: `RMS ${ch}`, color: PALETTE[i % PALETTE.length], width: 2,
+                                              points: pts.map((p) => [p.t_ns, (p.rms_channels || {})[ch]]) }));
+  rmsSeries.push({ label: "SD (AC-coupled sensor: equal to RMS)", color: "#c77700", points: col("sd"), dash: [5, 3] });
+  const rmsChart = document.getElementById("chart-rms");
+  rmsChart.dataset.series = rmsSeries.map((s) => s.label).join("|");
+  const rmsRefs = limitRefs((c) => c.endsWith(".rms"), 1);
+  drawChart(rmsChart, rmsSeries, { refs: rmsRefs });
+  rmsChart.dataset.limits = rmsRefs.map((r) => r.label).join("|");
+  drawChart(document.getElementById("chart-mesh"), [{ label: "shift", color: "#6a3fb2", points: col("mesh_shift_pct") }],
+    { refs: limitRefs((c) => c.endsWith(".mesh_shift_rel"), 100) });
+  drawChart(document.getElementById("chart-stiffness"), [{ label: "deviation", color: "#2e7d32", points: col("stiffness_dev_pct") }],
+    { refs: limitRefs((c) => c === "twin.stiffness_dev_rel", 100) });
+  const sbRefs = [{ y: 1.0, label: "S_B = 1", color: "#b3261e" }, ...limitRefs((c) => c === "twin.s_b", 1)];
+  const sbChart = document.getElementById("chart-sb");
+  drawChart(sbChart, [{ label: "S_B", color: "#b3261e", points: col("s_b"), width: 2 }], { refs: sbRefs });
+  sbChart.dataset.limits = sbRefs.map((r) => r.label).join("|");
 }
 
 // ---------------------------------------------------------------------------- state
@@ -119,8 +143,15 @@ function alarmRow(body, name) {
   ack.onclick = () => act(name, "acknowledge", {});
   const shelve = document.createElement("button");
   shelve.className = "shelve";
-  shelve.onclick = () => (tr.classList.contains("shelved") ? act(name, "unshelve", {}) : act(name, "shelve", { duration_s: 3600 }));
-  td.append(ack, shelve); tr.appendChild(td); body.appendChild(tr);
+  shelve.onclick = () => {
+    if (tr.classList.contains("shelved")) return act(name, "unshelve", {});
+    const d = document.getElementById("shelve-duration").value;
+    return act(name, "shelve", d ? { duration_s: Number(d) } : {});
+  };
+  const service = document.createElement("button");
+  service.className = "service";
+  service.onclick = () => act(name, tr.classList.contains("out_of_service") ? "return_to_service" : "remove_from_service", {});
+  td.append(ack, shelve, service); tr.appendChild(td); body.appendChild(tr);
   return tr;
 }
 
@@ -132,7 +163,10 @@ function showAlarms(alarms) {
     const cells = [name, a.state, a.severity || "–", dataTime(a.since_ns), fmt(a.last_value), String(a.raised)];
     cells.forEach((text, i) => { if (tr.cells[i].textContent !== text) tr.cells[i].textContent = text; });
     tr.querySelector("button.ack").disabled = !(a.state === "unacknowledged" || a.state === "rtn_unacknowledged" || a.state === "latched");
-    tr.querySelector("button.shelve").textContent = a.state === "shelved" ? "Unshelve" : "Shelve 1 h";
+    const shelve = tr.querySelector("button.shelve");
+    shelve.textContent = a.state === "shelved" ? "Unshelve" : "Shelve";
+    shelve.disabled = a.state === "out_of_service";
+    tr.querySelector("button.service").textContent = a.state === "out_of_service" ? "Return to service" : "Remove from service";
   }
   for (const tr of [...body.rows]) if (!(tr.dataset.alarm in alarms)) tr.remove();
 }
@@ -150,6 +184,8 @@ async function act(alarm, action, body) {
   const status = document.getElementById("action-status");
   const t = token();
   if (!t) { status.textContent = "no token given: nothing changed"; return; }
+  const note = document.getElementById("action-note").value.trim();
+  if (note) body = { ...body, note };
   const r = await fetch(`/api/gearboxes/${encodeURIComponent(state.current)}/alarms/${encodeURIComponent(alarm)}/${action}`, {
     method: "POST", headers: { "Content-Type": "application/json", Authorization: `Bearer ${t}` }, body: JSON.stringify(body),
   });
@@ -160,7 +196,23 @@ async function act(alarm, action, body) {
     return;
   }
   status.textContent = `${action} ${alarm}: now ${doc.state.state}`;
+  document.getElementById("action-note").value = "";
   await refresh();
+  await showEvents();
+}
+
+async function showEvents() {
+  if (!state.current) return;
+  const events = await getJson(`/api/gearboxes/${encodeURIComponent(state.current)}/events?limit=30`);
+  const body = document.getElementById("event-rows");
+  body.replaceChildren(...events.reverse().map((e) => {
+    const tr = document.createElement("tr");
+    tr.className = e.kind;
+    for (const text of [dataTime(e.time_ns), e.alarm || "(gearbox)", e.kind, e.state_after, e.severity || "–", fmt(e.value), e.note]) {
+      const td = document.createElement("td"); td.textContent = text; tr.appendChild(td);
+    }
+    return tr;
+  }));
 }
 
 async function refresh() {
@@ -174,7 +226,9 @@ async function select(id) {
   state.current = id;
   for (const b of document.querySelectorAll("#tabs button")) b.classList.toggle("active", b.dataset.gearbox === id);
   state.trend[id] = await getJson(`/api/gearboxes/${encodeURIComponent(id)}/trend`);
+  state.limits = await getJson(`/api/gearboxes/${encodeURIComponent(id)}/limits`);
   await refresh();
+  await showEvents();
   drawCharts();
 }
 
@@ -192,10 +246,15 @@ function connect() {
     while (list.length && p.t_ns - list[0].t_ns > HOUR_NS) list.shift();
     if (p.gearbox === state.current && !pending) {
       pending = true;
-      setTimeout(async () => { pending = false; drawCharts(); await refresh().catch(() => {}); }, 250);
+      setTimeout(async () => {
+        pending = false;
+        state.limits = await getJson(`/api/gearboxes/${encodeURIComponent(state.current)}/limits`).catch(() => state.limits);
+        drawCharts();
+        await refresh().catch(() => {});
+      }, 250);
     }
   });
-  es.addEventListener("alarm", () => { refresh().catch(() => {}); });
+  es.addEventListener("alarm", () => { refresh().catch(() => {}); showEvents().catch(() => {}); });
 }
 
 async function start() {
