@@ -262,3 +262,30 @@ class Postgres:
         with psycopg.connect(url or self.url, autocommit=True) as conn:
             cur = conn.execute(sql, args)
             return list(cur.fetchall()) if cur.description is not None else []
+
+
+def wait_until(predicate: Any, timeout_s: float = 60.0, what: str = "") -> None:
+    """Poll `predicate` every 50 ms until it is true (AssertionError naming `what` after `timeout_s`)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def health_of(service: Any) -> tuple[int, Any]:
+    """``GET /api/health`` of an in-process service (no listening socket of its own): status, body."""
+    import asyncio
+
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from monitor.service.http import build_app
+
+    async def probe() -> tuple[int, Any]:
+        app, _ = build_app(service)
+        async with TestClient(TestServer(app, host="127.0.0.1")) as client:
+            r = await client.get("/api/health")
+            return r.status, await r.json()
+
+    return asyncio.run(probe())

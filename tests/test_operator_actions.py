@@ -14,6 +14,7 @@ from ingest import open_log
 from monitor.core.reading import source_options
 from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 from monitor.store.backends import open_store
+from tests.service_helpers import health_of
 
 # a 100 N*m episode from 12 to 22 s of a 36 s run at 20 N*m: rms_high raises and clears (tests/test_core.py)
 EPISODE = Episode(12.0, 22.0, 100.0)
@@ -95,12 +96,7 @@ def test_an_action_after_a_restart_takes_the_stores_last_time_not_1970(rig_confi
 def test_a_dead_worker_makes_health_503_and_takes_no_more_items(rig_config, episode_log, tmp_path, monkeypatch):
     # issue 34 item 3: a worker that stopped left /api/health at 200 ("degraded"), so a supervisor
     # never restarted the service, and a source that waits for queue room waited on it for ever
-    import asyncio
-
-    from aiohttp.test_utils import TestClient, TestServer
-
     from monitor.core.gearbox import GearboxCore
-    from monitor.service.http import build_app
     from monitor.service.runtime import GearboxSpec, Service
     from monitor.service.sources import parse_source
 
@@ -124,13 +120,7 @@ def test_a_dead_worker_makes_health_503_and_takes_no_more_items(rig_config, epis
         taken = [w.offer(next(items), wait=True) for _ in range(400)]  # more than the queue holds
     assert not any(taken[-100:]) and time.monotonic() - t0 < 30  # refused, not blocked for ever
 
-    async def probe():
-        app, _ = build_app(service)
-        async with TestClient(TestServer(app, host="127.0.0.1")) as client:
-            r = await client.get("/api/health")
-            return r.status, await r.json()
-
-    status, doc = asyncio.run(probe())
+    status, doc = health_of(service)
     assert status == 503 and doc["status"] == "degraded"
     assert doc["gearboxes"]["scuffing-rig"]["error"] == "RuntimeError: the pipeline stopped"
     w.stop()

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from tests.service_helpers import SCUFFING_OVERLAY, Broker, Serve, Subscriber, http
+from tests.service_helpers import SCUFFING_OVERLAY, Broker, Serve, Subscriber, http, wait_until
 
 # paced live sources (a replay at a speed, a bus, a growing file) shed what a starved worker cannot
 # take: these run on their own after the parallel part of the suite (pyproject's serial marker)
@@ -314,12 +314,7 @@ def _run_in_thread(service):
 
 
 def _wait(predicate, timeout_s=60.0, what=""):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+    wait_until(predicate, timeout_s, what)
 
 
 def test_serve_on_a_python_can_bus_gives_the_frames_of_the_logged_run(tmp_path):

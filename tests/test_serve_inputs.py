@@ -18,7 +18,7 @@ from monitor.service.sources import SourceError, parse_source
     [
         ("replay://run.mcap?speed=inf", "speed='inf' must be a finite number >= 0"),
         ("replay://run.mcap?speed=nan", "speed='nan' must be a finite number >= 0"),
-        ("replay://run.mcap?sped=2", "unknown option(s) sped for replay:// (it takes speed)"),
+        ("replay://run.mcap?sped=2", "unknown option(s) sped for replay:// (it takes speed, loop)"),
         ("follow://run.mcap?idle_s=0", "idle_s='0' must be a number of seconds > 0"),
         ("follow://run.mcap?idle=5", "unknown option(s) idle for follow:// (it takes idle_s)"),
         ("can://socketcan/can0?dbc=rig.dbc&bitrate=abc", "bitrate='abc' must be a whole number"),

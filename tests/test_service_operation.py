@@ -24,6 +24,7 @@ from monitor.core.reading import source_options
 from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 from monitor.store.backends import open_store
 from monitor.store.lease import Lease, LeaseHeldError, new_lease
+from tests.service_helpers import health_of, wait_until
 
 GEARBOX = "scuffing-rig"
 TOKEN = "t0ken"
@@ -138,12 +139,7 @@ def _run_in_thread(service):
 
 
 def _wait(predicate, timeout_s=120.0, what=""):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+    wait_until(predicate, timeout_s, what)
 
 
 def _service(config, log, db, **kw):
@@ -397,11 +393,6 @@ def test_a_stalled_recording_and_a_failed_source_are_faults_not_a_quiet_end(rig_
     missing source file left the service degraded for ever. A followed file that stops growing
     before its footer is a warning, its source 'stalled' on /api/health (503) and exit 1; a source
     that fails ends the service with exit 1 once what it gave is committed, --exit-when-done or not."""
-    import asyncio
-
-    from aiohttp.test_utils import TestClient, TestServer
-
-    from monitor.service.http import build_app
     from monitor.service.runtime import GearboxSpec, Service
     from monitor.service.sources import parse_source
 
@@ -415,13 +406,7 @@ def test_a_stalled_recording_and_a_failed_source_are_faults_not_a_quiet_end(rig_
     why = service.source_errors[f"follow://{cut}?idle_s=0.5"]
     assert why == "stalled: the recording stopped growing for 0.5 s before its end (no MCAP footer)"
 
-    async def health():
-        app, _ = build_app(service)
-        async with TestClient(TestServer(app, host="127.0.0.1")) as client:
-            r = await client.get("/api/health")
-            return r.status, await r.json()
-
-    status, doc = asyncio.run(health())
+    status, doc = health_of(service)
     assert status == 503 and doc["sources"][f"follow://{cut}?idle_s=0.5"].startswith("stalled")
 
     gone = Service(
@@ -569,3 +554,30 @@ def test_mqtts_with_the_password_from_a_file_on_a_tls_broker_that_wants_one(tmp_
         good.stop()
         bad.stop(drain_s=0)
         broker.stop()
+
+
+def test_a_looped_replay_is_one_longer_recording_and_retention_bounds_its_store(rig_config, short_rig_log, tmp_path):
+    """``replay://LOG?loop=N`` (a soak test from one recording): three passes of the 12 s rig log
+    join end to end -- 71 windows of 1 s at 0.5 s hops over 36 s, no gap counted at the joins --
+    and [retention] frames_s = 15 keeps the last 15 s of them (plus one pruning step)."""
+    import dataclasses
+
+    from monitor.config import Retention
+    from monitor.service.runtime import GearboxSpec, Service
+    from monitor.service.sources import SourceError, parse_source
+
+    config = dataclasses.replace(rig_config, retention=Retention(frames_s=15.0))
+    db = tmp_path / "soak.db"
+    service = Service([GearboxSpec((GEARBOX,), config)], [parse_source(f"replay://{short_rig_log}?speed=0&loop=3")],
+                      db_path=str(db), http=None, exit_when_done=True)  # fmt: skip
+    assert service.run() == 0
+    w = service.workers[GEARBOX]
+    assert w.state.frames == 71
+    with open_store(str(db)) as store:
+        rows = store.frames(GEARBOX, limit=1000)
+    ends = [r["end_ns"] for r in rows]
+    assert 15e9 <= ends[-1] - ends[0] <= 16.5e9 and ends == sorted(ends)
+    assert all(r["quality.gaps"] == 0.0 for r in rows)  # the passes join without a hole
+    for bad in ("loop=0", "loop=-1", "loop=two", "loop=1000001"):
+        with pytest.raises(SourceError, match="loop="):
+            parse_source(f"replay://{short_rig_log}?{bad}")

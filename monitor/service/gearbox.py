@@ -158,7 +158,6 @@ class GearboxWorker:
         self._done = threading.Event()
         self.ready = threading.Event()  # the store, engine, twin and pipeline are open
         self._states: dict[str, Any] = {}
-        self._busy = False  # an item taken from the queue is being processed (drain)
         self.api_url = ""  # the service's HTTP API, written into the writer lease (CLI actions go there)
         self.lease_ttl_s = LEASE_TTL_S
         self._lease: Lease | None = None
@@ -214,7 +213,7 @@ class GearboxWorker:
         """Wait until the worker has taken every queued item and finished the one it was on (or
         stopped, or `stop` is set): a restarted replay starts its pace after the catch-up."""
         while not (self._stop.is_set() or self._done.is_set() or (stop is not None and stop.is_set())):
-            if self.queue.empty() and not self._busy:
+            if self.queue.unfinished_tasks == 0:  # every item put was taken and processed (task_done)
                 return
             time.sleep(0.01)
 
@@ -341,11 +340,10 @@ class GearboxWorker:
                     t_in, item = self.queue.get(timeout=0.05)
                 except queue.Empty:
                     continue
-                self._busy = True
                 try:
                     self._take(t_in, item)
                 finally:
-                    self._busy = False
+                    self.queue.task_done()  # drain() waits for none left unfinished
             self._run_commands()
         except Exception as exc:  # a worker that dies says why: on the API, in the log and as an alarm
             with self.lock:

@@ -4,6 +4,10 @@
 ``replay://PATH?speed=4``                     any log gearwatch reads, released at 4x real time
                                               (``speed=1``: real time; ``speed=0``: as fast as the
                                               pipelines take it, which never sheds)
+``replay://PATH?speed=10&loop=2160``          the log played 2160 times end to end, each pass's
+                                              times moved on by the log's span: a soak test of
+                                              hours or days from one recording (quality counts:
+                                              the first pass's)
 ``follow://PATH.mcap``                        an MCAP file while a recorder writes it; ends when
                                               the file is finished or stops growing (``idle_s=``)
 ``can://INTERFACE/CHANNEL``                   a python-can bus (``virtual``, ``socketcan``,
@@ -55,7 +59,8 @@ class SourceSpec:
         return self.scheme == "can" or (self.scheme == "replay" and float(self.options.get("speed", "1")) > 0)
 
 
-_OPTIONS = {"replay": ("speed",), "follow": ("idle_s",)}
+_OPTIONS = {"replay": ("speed", "loop"), "follow": ("idle_s",)}
+MAX_LOOPS = 1_000_000
 _CAN_INTEGERS = ("bitrate", "data_bitrate")
 
 
@@ -96,6 +101,10 @@ def parse_source(uri: str) -> SourceSpec:
             raise SourceError(
                 f"--source {uri!r}: speed={options['speed']!r} must be a finite number >= 0 (0: as fast as possible)"
             )
+    if parts.scheme == "replay" and "loop" in options:
+        loops = options["loop"]
+        if not loops.isdigit() or not 1 <= int(loops) <= MAX_LOOPS:
+            raise SourceError(f"--source {uri!r}: loop={loops!r} must be a whole number of passes, 1..{MAX_LOOPS}")
     if parts.scheme == "follow" and "idle_s" in options:
         idle = _finite(options["idle_s"])
         if idle is None or idle <= 0:
@@ -148,9 +157,42 @@ def open_source(
         return _until(iter(src), stop, src), src.quality, stalled
     src = open_log(spec.target, options)
     speed = float(spec.options.get("speed", "1"))
-    paced = replay(iter(src), speed=speed if speed > 0 else None, stop=stop, unpaced_until_ns=fast_until_ns,
+    passes = int(spec.options.get("loop", "1"))
+    items = iter(src) if passes == 1 else _looped(src, lambda: open_log(spec.target, options), passes)
+    paced = replay(items, speed=speed if speed > 0 else None, stop=stop, unpaced_until_ns=fast_until_ns,
                    caught_up=caught_up)  # fmt: skip
     return _until(paced, stop, src), src.quality, _normal
+
+
+def _looped(first: Any, reopen: Callable[[], Any], passes: int) -> Iterator[Any]:
+    """The items of `first`, then of `passes` - 1 more openings of the same log, each moved on in
+    time by the log's span (its first sample to the end of its last block), so the passes join end
+    to end as one longer recording."""
+    import dataclasses
+
+    from ingest import SampleBlock
+
+    lo, hi = None, None
+    for item in first:
+        if isinstance(item, SampleBlock):
+            start, end = item.start_ns, item.end_ns
+        elif len(item.time_ns):
+            start, end = int(item.time_ns[0]), int(item.time_ns[-1])
+        else:
+            yield item
+            continue
+        lo, hi = (start, end) if lo is None or hi is None else (min(lo, start), max(hi, end))
+        yield item
+    if lo is None or hi is None:
+        return
+    span = hi - lo
+    for k in range(1, passes):
+        with reopen() as again:
+            for item in again:
+                if isinstance(item, SampleBlock):
+                    yield dataclasses.replace(item, start_ns=item.start_ns + k * span)
+                else:
+                    yield dataclasses.replace(item, time_ns=item.time_ns + k * span)
 
 
 def _normal() -> str | None:

@@ -32,10 +32,10 @@ def token_from(env: str = TOKEN_ENV, path: str | None = None) -> str | None:
     none configured (writes off, or reads without one). A token file whose first line is empty is an
     error (ValueError), not the token turned off."""
     if path is not None:
-        flag = "--read-token-file" if env == READ_TOKEN_ENV else "--token-file"
+        flag, what = ("--read-token-file", "read token") if env == READ_TOKEN_ENV else ("--token-file", "API token")
         with open(path, encoding="utf-8") as fh:
             text = fh.readline().strip()
         if not text:
-            raise ValueError(f"{flag} {path}: its first line is empty (it holds the token)")
+            raise ValueError(f"{flag} {path}: its first line is empty (it holds the {what})")
         return text
     return os.environ.get(env) or None
