@@ -581,3 +581,12 @@ def test_a_looped_replay_is_one_longer_recording_and_retention_bounds_its_store(
     for bad in ("loop=0", "loop=-1", "loop=two", "loop=1000001"):
         with pytest.raises(SourceError, match="loop="):
             parse_source(f"replay://{short_rig_log}?{bad}")
+
+
+def test_no_rule_may_take_the_pipeline_alarms_name(tmp_path):
+    from monitor.config import ConfigError, builtin_configs, load_config
+
+    overlay = tmp_path / "clash.toml"
+    overlay.write_text('[alarms.pipeline]\nindicator = "rms"\nchannel = "accel_pinion"\nalert_high = 6.0\n')
+    with pytest.raises(ConfigError, match="'pipeline' is the alarm serve raises when a gearbox's pipeline stops"):
+        load_config(builtin_configs()[GEARBOX], [overlay])

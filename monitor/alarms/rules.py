@@ -34,6 +34,9 @@ __all__ = [
 ]
 
 INPUT_KINDS = ("indicator", "signal", "quality", "zone", "twin", "life")
+PIPELINE_ALARM = "pipeline"
+"""The alarm ``serve`` raises when a gearbox's pipeline stops (its worker died): stored and published
+like a rule's event, so a control room sees it; no rule may take the name."""
 # data-quality inputs: counts of what the pipeline found in a window (the gearbox's readers and the
 # sample cleaning), and "silent" (1 where a sensor has no data in the window)
 QUALITY_INPUTS = ("clipped", "gaps", "dropped_frames", "skipped", "shed", "silent")

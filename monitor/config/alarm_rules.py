@@ -12,7 +12,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..alarms.measures import LearnedLimits, parse_measure
-from ..alarms.rules import AlarmRule, Limits, OperatingClass
+from ..alarms.rules import PIPELINE_ALARM, AlarmRule, Limits, OperatingClass
 from .schema import ALARM_CLASS_KEYS, ALARM_KEYS, SensorConfig
 from .validation import Checker, Key
 
@@ -235,5 +235,9 @@ def parse_alarms(
     keys["indicator"] = keys["indicator"].but(choices=None)  # checked with the channel, one message
     out: dict[str, AlarmRule] = {}
     for name, sec, at in c.subtables(table, "alarms"):
+        if name == PIPELINE_ALARM:
+            why = f"another name: {name!r} is the alarm serve raises when a gearbox's pipeline stops"
+            c.problem(f"[alarms.{name}]", name, why)
+            continue
         out[name] = _rule(c, name, sec, at, tuple(keys.values()), sensors, allowed)
     return out

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..alarms.engine import AlarmEngine, AlarmEvent
+from ..alarms.rules import PIPELINE_ALARM
 from ..alarms.states import OPERATOR_ACTIONS
 from ..config import GearboxConfig
 from ..core.gearbox import GearboxCore, Step
@@ -59,9 +60,6 @@ log = logging.getLogger("gearwatch.serve")
 ACTIONS = OPERATOR_ACTIONS
 END = object()  # the source has ended
 TREND_POINTS = 7200  # an hour of 0.5 s hops
-PIPELINE_ALARM = "pipeline"
-"""The alarm a gearbox raises when its pipeline stops (the worker died): stored and published like
-a rule's, so a control room sees it, and the service then exits non-zero for its supervisor."""
 PRUNE_EVERY_NS = 60_000_000_000  # retention: prune at most once a minute of data time (or a tenth of the span)
 
 

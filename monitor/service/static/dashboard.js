@@ -55,13 +55,23 @@ function drawChart(canvas, series, opts) {
     ctx.fillText(fmt(y, 2), 4, py + 4);
   }
   const minutes = (t1 - t0) / 60e9;
-  ctx.fillText(`last ${minutes < 1 ? Math.round(minutes * 60) + " s" : minutes.toFixed(1) + " min"} (data time)`, pad.l, h - 6);
-  for (const ref of opts.refs || []) {
+  const spanText = `last ${minutes < 1 ? Math.round(minutes * 60) + " s" : minutes.toFixed(1) + " min"} (data time)`;
+  ctx.fillText(spanText, pad.l, h - 6);
+  // limit lines, each label at the right end above its line; a label that would overlap the one
+  // before (two limits at one level) moves below its line
+  const placed = [];
+  for (const ref of [...(opts.refs || [])].sort((a, b) => b.y - a.y)) {
+    const py = Y(ref.y);
     ctx.strokeStyle = ref.color; ctx.setLineDash([4, 3]);
-    ctx.beginPath(); ctx.moveTo(pad.l, Y(ref.y)); ctx.lineTo(w - pad.r, Y(ref.y)); ctx.stroke();
-    ctx.setLineDash([]); ctx.fillStyle = ref.color; ctx.fillText(ref.label, w - pad.r - ctx.measureText(ref.label).width, Y(ref.y) - 3);
+    ctx.beginPath(); ctx.moveTo(pad.l, py); ctx.lineTo(w - pad.r, py); ctx.stroke();
+    ctx.setLineDash([]); ctx.fillStyle = ref.color;
+    let ly = py - 3;
+    while (placed.some((y) => Math.abs(y - ly) < 11)) ly += 11;
+    placed.push(ly);
+    ctx.fillText(ref.label, w - pad.r - ctx.measureText(ref.label).width, ly);
   }
-  let lx = pad.l + 6;
+  // the legend on the bottom line, after the time span (clear of the limit labels)
+  let lx = pad.l + ctx.measureText(spanText).width + 16;
   for (const s of series) {
     ctx.strokeStyle = s.color; ctx.lineWidth = s.width || 1.5; ctx.setLineDash(s.dash || []);
     ctx.beginPath(); let up = false;
@@ -70,7 +80,7 @@ function drawChart(canvas, series, opts) {
       if (up) ctx.lineTo(X(t), Y(y)); else { ctx.moveTo(X(t), Y(y)); up = true; }
     }
     ctx.stroke(); ctx.setLineDash([]);
-    if (series.length > 1) { ctx.fillStyle = s.color; ctx.fillText(s.label, lx, pad.t + 10); lx += ctx.measureText(s.label).width + 14; }
+    if (series.length > 1) { ctx.fillStyle = s.color; ctx.fillText(s.label, lx, h - 6); lx += ctx.measureText(s.label).width + 14; }
   }
 }
 
@@ -93,7 +103,7 @@ function drawCharts() {
   const channels = pts.length ? Object.keys(pts[pts.length - 1].rms_channels || {}) : [];
   const rmsSeries = channels.map((ch, i) => ({ label: `RMS ${ch}`, color: PALETTE[i % PALETTE.length], width: 2,
                                               points: pts.map((p) => [p.t_ns, (p.rms_channels || {})[ch]]) }));
-  rmsSeries.push({ label: "SD (AC-coupled sensor: equal to RMS)", color: "#c77700", points: col("sd"), dash: [5, 3] });
+  rmsSeries.push({ label: "SD (AC-coupled: = RMS)", color: "#c77700", points: col("sd"), dash: [5, 3] });
   const rmsChart = document.getElementById("chart-rms");
   rmsChart.dataset.series = rmsSeries.map((s) => s.label).join("|");
   const rmsRefs = limitRefs((c) => c.endsWith(".rms"), 1);
