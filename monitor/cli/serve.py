@@ -18,7 +18,8 @@ def register(sub: Any) -> None:
         description="Run one pipeline per gearbox on a live source, store frames, alarm events and the twin's "
         "state in SQLite (a restart continues from them), publish to an MQTT broker, and serve the HTTP API, "
         "Prometheus /metrics and the live dashboard. SIGTERM/SIGINT stop it cleanly; SIGHUP reloads the configs.",
-        epilog="sources: replay://LOG?speed=4 (any log, at 4x real time; speed=0: as fast as possible), "
+        epilog="sources: replay://LOG?speed=4 (any log, at 4x real time; speed=0: as fast as possible; &loop=N: "
+        "N passes end to end, a soak test), "
         "follow://RUN.mcap (a file being written), can://INTERFACE/CHANNEL[?dbc=FILE] (a python-can bus). "
         "Writes over HTTP (acknowledge, shelve, reload) need the token of GEARWATCH_API_TOKEN or --token-file.",
     )
