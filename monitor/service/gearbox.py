@@ -35,6 +35,7 @@ import concurrent.futures
 import contextlib
 import logging
 import queue
+import random
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -160,6 +161,7 @@ class GearboxWorker:
         self.lease_ttl_s = LEASE_TTL_S
         self._lease: Lease | None = None
         self._renewed = 0.0  # monotonic time of the lease's last renewal
+        self._renew_after_s = self.lease_ttl_s / 3 * random.uniform(0.5, 1.0)  # spread (_renew_lease)
         self.lease_refused: LeaseHeldError | None = None  # another service writes this gearbox
         self._pruned_ns: int | None = None  # data time of the last retention pass
         self._limits: dict[str, dict[str, Any]] = {}  # each rule's limits at the newest frame (limits())
@@ -379,14 +381,18 @@ class GearboxWorker:
             self._process(self.core.feed(item), t_in)
 
     def _renew_lease(self) -> None:
-        """Renew the writer lease every third of its life; LeaseLostError when another took it."""
-        if self._lease is None or time.monotonic() - self._renewed < self.lease_ttl_s / 3:
+        """Renew the writer lease every sixth to third of its life, at random (workers started
+        together renewing at one instant queued 20 store transactions behind each other and put
+        about 90 ms on the p99 latency of 20 gearboxes, ``bench serve``); LeaseLostError when
+        another took it."""
+        if self._lease is None or time.monotonic() - self._renewed < self._renew_after_s:
             return
         lease = new_lease(self.api_url, self.lease_ttl_s, holder=self._lease.holder)
         held = self.store.take_lease(self.id, lease)
         if held is not None:
             raise LeaseLostError(f"gearbox {self.id!r}: the writer lease was taken by {held.describe()}")
         self._lease, self._renewed = lease, time.monotonic()
+        self._renew_after_s = self.lease_ttl_s / 3 * random.uniform(0.5, 1.0)
 
     def _raise_stopped(self, why: str) -> None:
         """The pipeline stopped: its alarm, stored and queued for the broker (best effort: the
