@@ -27,6 +27,21 @@ def browser():
         yield driver
 
 
+def _scuffing_episode(folder, duration_s):
+    """The scuffing overlay and a run of `duration_s` at 1200 rpm whose torque steps 20 -> 100 N*m
+    at 4 s while the oil ramps 60 -> 110 degC: the S_B rule raises (service_helpers.SCUFFING_OVERLAY)."""
+    from monitor.config import builtin_configs, load_config
+    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
+
+    overlay = folder / "scuffing-oil.toml"
+    overlay.write_text(SCUFFING_OVERLAY)
+    cfg = load_config(builtin_configs()["scuffing-rig"], [overlay])
+    log = folder / "episode.mcap"
+    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 110.0), duration_s=duration_s)
+    simulate_to_log(cfg, spec, log, model="twin", episode=Episode(4.0, duration_s, 100.0))
+    return overlay, log
+
+
 def _poll(fn, timeout_s=60.0, what=""):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -41,15 +56,7 @@ def test_dashboard_updates_live_and_acknowledges_an_alarm(browser, tmp_path):
     from selenium.common.exceptions import NoAlertPresentException
     from selenium.webdriver.common.by import By
 
-    from monitor.config import builtin_configs, load_config
-    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
-
-    overlay = tmp_path / "scuffing-oil.toml"
-    overlay.write_text(SCUFFING_OVERLAY)
-    cfg = load_config(builtin_configs()["scuffing-rig"], [overlay])
-    log = tmp_path / "episode.mcap"
-    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 110.0), duration_s=40.0)
-    simulate_to_log(cfg, spec, log, model="twin", episode=Episode(4.0, 40.0, 100.0))
+    overlay, log = _scuffing_episode(tmp_path, 40.0)
     db = tmp_path / "store.sqlite"
     serve = Serve([f"--gearbox=scuffing-rig,{overlay}", f"--source=replay://{log}?speed=2", f"--db={db}"], tmp_path, token=TOKEN)
     try:
@@ -108,15 +115,7 @@ def test_after_a_restart_the_dashboard_shows_the_stored_history_limits_events_an
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
 
-    from monitor.config import builtin_configs, load_config
-    from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
-
-    overlay = tmp_path / "scuffing-oil.toml"
-    overlay.write_text(SCUFFING_OVERLAY)
-    cfg = load_config(builtin_configs()["scuffing-rig"], [overlay])
-    log = tmp_path / "episode.mcap"
-    spec = rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(60.0, 110.0), duration_s=20.0)
-    simulate_to_log(cfg, spec, log, model="twin", episode=Episode(4.0, 20.0, 100.0))
+    overlay, log = _scuffing_episode(tmp_path, 20.0)
     db = tmp_path / "store.sqlite"
     args = [f"--gearbox=scuffing-rig,{overlay}", f"--source=replay://{log}?speed=0", f"--db={db}"]
     first = Serve([*args, "--exit-when-done"], tmp_path, token=TOKEN)

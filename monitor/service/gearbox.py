@@ -161,7 +161,7 @@ class GearboxWorker:
         self.lease_ttl_s = LEASE_TTL_S
         self._lease: Lease | None = None
         self._renewed = 0.0  # monotonic time of the lease's last renewal
-        self._renew_after_s = self.lease_ttl_s / 3 * random.uniform(0.5, 1.0)  # spread (_renew_lease)
+        self._renew_after_s = self._next_renewal_s()
         self.lease_refused: LeaseHeldError | None = None  # another service writes this gearbox
         self._pruned_ns: int | None = None  # data time of the last retention pass
         self._limits: dict[str, dict[str, Any]] = {}  # each rule's limits at the newest frame (limits())
@@ -392,7 +392,11 @@ class GearboxWorker:
         if held is not None:
             raise LeaseLostError(f"gearbox {self.id!r}: the writer lease was taken by {held.describe()}")
         self._lease, self._renewed = lease, time.monotonic()
-        self._renew_after_s = self.lease_ttl_s / 3 * random.uniform(0.5, 1.0)
+        self._renew_after_s = self._next_renewal_s()
+
+    def _next_renewal_s(self) -> float:
+        """A random sixth to third of the lease's life: workers started together renew apart."""
+        return self.lease_ttl_s / 3 * random.uniform(0.5, 1.0)
 
     def _raise_stopped(self, why: str) -> None:
         """The pipeline stopped: its alarm, stored and queued for the broker (best effort: the
@@ -521,14 +525,15 @@ class GearboxWorker:
     def _load_history(self) -> None:
         """After a restart: the last hour of stored frames as the dashboard's trend and recent
         frames (it started empty though the store had every frame)."""
-        newest = self.store.frames(self.id, limit=1)
-        if not newest:
+        rows = self.store.frames(self.id, limit=TREND_POINTS)
+        if not rows:
             return
-        rows = self.store.frames(self.id, from_ns=int(newest[-1]["end_ns"]) - 3_600_000_000_000, limit=TREND_POINTS)
+        hour_ago = int(rows[-1]["end_ns"]) - 3_600_000_000_000
+        rows = [r for r in rows if int(r["end_ns"]) >= hour_ago]
         with self.lock:
             s = self.state
             s.trend.extend(self._points(rows))
-            s.recent.extend(rows[-s.recent.maxlen :] if s.recent.maxlen else rows)
+            s.recent.extend(rows)  # a deque of its own length: the newest stay
             s.latest = dict(rows[-1])
             s.last_end_ns = int(rows[-1]["end_ns"])
 

@@ -194,7 +194,8 @@ class Service:
                 metrics=self.metrics, mqtt_root=root, record_dir=record_dir, sinks=sinks,
             )  # fmt: skip
         self._source_threads: list[threading.Thread] = []
-        self.source_errors: dict[str, str] = {}  # source URI -> why it failed
+        self.source_errors: dict[str, str] = {}  # source URI -> why it failed (or stalled)
+        self._stalled: set[str] = set()  # of those, the sources that ended early rather than failed
         self._source_stop = threading.Event()
 
     # -- what the HTTP API asks -------------------------------------------------------------
@@ -294,6 +295,7 @@ class Service:
             fault = why_ended()
             if fault is not None:  # a recorder that stopped: not a normal end (health says it, 503)
                 self.source_errors[spec.uri] = fault
+                self._stalled.add(spec.uri)
                 log.warning("the source ended early", extra={"source": spec.uri, "why": fault})
         except Exception as exc:
             self.source_errors[spec.uri] = f"{type(exc).__name__}: {exc}"
@@ -317,11 +319,7 @@ class Service:
             while not w.ready.wait(0.01) and w.state.error is None and not w.wait(0):
                 pass
         refused = [str(w.lease_refused) for w in self.workers.values() if w.lease_refused is not None]
-        if refused:
-            for w in self.workers.values():
-                w.stop()
-            for w in self.workers.values():
-                w.wait(30)
+        if refused:  # the caller's shutdown stops the workers that did open
             raise ServiceStartError("; ".join(refused))
         for gid, worker in self.workers.items():
             self.metrics.pipeline_up.labels(gid).set_function(worker.up)
@@ -393,7 +391,7 @@ class Service:
                     log.error("a gearbox's pipeline stopped: the service exits so that its supervisor restarts it",
                               extra={"gearboxes": dead})  # fmt: skip
                     break
-                failed = {u: why for u, why in self.source_errors.items() if not why.startswith("stalled")}
+                failed = {u: why for u, why in self.source_errors.items() if u not in self._stalled}
                 if failed and self.done():  # a source that failed gives nothing more: the same, once committed
                     log.error("a source failed: the service exits so that its supervisor restarts it",
                               extra={"sources": failed})  # fmt: skip

@@ -1,7 +1,7 @@
 """One writer per gearbox: a lease in the store.
 
 A ``serve`` process takes a lease on each of its gearboxes when it starts and renews it while it
-runs (:data:`LEASE_TTL_S`, renewed every third of it); a second service of the same gearbox on the
+runs (:data:`LEASE_TTL_S`, renewed after a random sixth to third of it); a second service of the same gearbox on the
 same store -- SQLite or PostgreSQL -- is refused at start with who holds it, and an operator's
 action from the CLI (``gearwatch alarms ack``) goes through the holder's HTTP API instead of
 writing a state the service would write back over (issue 34: "CLI actions on a running service's
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 __all__ = ["LEASE_TTL_S", "Lease", "LeaseHeldError", "new_lease"]
 
 LEASE_TTL_S = 15.0
-"""How long a lease lasts without renewal (a service renews every third of it)."""
+"""How long a lease lasts without renewal (a service renews after a sixth to a third of it)."""
 
 
 @dataclass(frozen=True, slots=True)
