@@ -164,3 +164,43 @@ def test_kv_peaks_are_matched_to_the_mode_and_harmonic_that_cross_there():
     peaks = kv_peaks(model, speeds, kv)
     assert [(p["mode_hz"], p["harmonic"]) for p in peaks] == sorted(crossings, key=lambda x: 60 * x[0] / (x[1] * z1))
     assert all(p["mismatch_rel"] < 0.005 for p in peaks)
+
+
+def test_the_kv_rules_chance_level_is_the_share_of_speeds_near_some_crossing():
+    """The chance level of the peak rule (issue 33: it "explained" 59 % of randomly chosen speeds):
+    on a dense sweep it is the measure of the union of the speed intervals within 3 % of a crossing
+    n_c = 60 f / (h z1) (each mode with >= 1 % mesh strain energy, h <= 10), over the sweep's
+    span, computed here by merging intervals, not by the code's nearest-crossing search; and the
+    p value is the binomial tail scipy.stats gives."""
+    from scipy.stats import binom
+
+    from monitor.config import builtin_configs, load_config
+    from twin.response import GearPairModel
+    from twin.studies import kv_chance
+
+    c = load_config(builtin_configs()["helicopter-stage1"])
+    lin, _ = c.eight_dof(torque_nm=92.0)
+    model = GearPairModel.loaded(lin, load_torque_nm=300.0)
+    md = lin.modes()
+    energy = lin.mesh_energy_fractions(md)
+    z1 = lin.geometry.pinion_teeth
+    lo_rpm, hi_rpm = 50.0, 5000.0
+    speeds = np.linspace(lo_rpm, hi_rpm, 99_001)  # a 0.05 rpm step: far below 3 % of any speed here
+    # |h z1 n / 60 - f| / f <= 0.03  <=>  n in [0.97, 1.03] x 60 f / (h z1)
+    intervals = sorted(
+        (0.97 * 60 * f / (h * z1), 1.03 * 60 * f / (h * z1))
+        for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= 0.01 for h in range(1, 11)
+    )  # fmt: skip
+    covered, end = 0.0, lo_rpm
+    for a, b in intervals:
+        a, b = max(a, end), min(b, hi_rpm)
+        if b > a:
+            covered += b - a
+            end = b
+    expected = covered / (hi_rpm - lo_rpm)
+    peaks = [{"explained": True}] * 4 + [{"explained": False}]
+    got = kv_chance(model, speeds, peaks)
+    assert abs(got["chance_explained_fraction"] - expected) < 1e-3, (got, expected)
+    assert 0.3 < expected < 0.9  # most speeds of this pair lie near some crossing (measured 0.62)
+    assert (got["peaks_explained"], got["peaks_found"]) == (4, 5)
+    assert abs(got["p_value"] - binom.sf(3, 5, got["chance_explained_fraction"])) < 1e-12

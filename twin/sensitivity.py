@@ -34,6 +34,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "effective_face_width_mm": (32.3, 38.0, "ISO 10300-1's 0.85 b without a known pattern .. a full-load pattern over b"),
 }
 _GEOMETRY = ("tip_relief_um", "lead_crowning_um", "effective_face_width_mm")
+# the values a designer takes without paper a's drawing, together: ISO 10300-1's effective face
+# width with no loaded pattern known, and typical aerospace lead crowning
+REALISTIC: dict[str, float] = {"effective_face_width_mm": 32.3, "lead_crowning_um": 20.0}
 
 
 def findings(
@@ -46,8 +49,9 @@ def findings(
 ) -> dict[str, Any]:
     """Paper a's findings for one parameter set: the largest force harmonic, tooth separation,
     whether z (tangential) is the largest displacement of both bodies, the number of Kv peaks over
-    0-`speed_rpm` that a mode x harmonic crossing explains, and the run-up's force range over the
-    steady state's."""
+    0-`speed_rpm` that a mode x harmonic crossing explains beside the rule's chance level, and the
+    run-up's fluctuation about its running mean over the steady state's about its mean (the largest,
+    at its speed, and the median over the run-up's speed bins)."""
     from .studies import loaded_pair, response_study, runup_study, speeds_rpm, sweep_study
 
     model = loaded_pair(drawing, dynamics, gear_torque_nm=gear_torque_nm, te_um=0.0)
@@ -56,17 +60,22 @@ def findings(
     z_largest = all(a["paper_a_z"] >= max(a["paper_a_x"], a["paper_a_y"]) for a in amp.values())
     sw = sweep_study(model, speeds_rpm=speeds_rpm(50.0, speed_rpm, sweep_points))
     ru = runup_study(model, from_rpm=0.0, to_rpm=speed_rpm, duration_s=0.5)
-    steady_range = st.report["mesh_force_max_n"] - st.report["mesh_force_min_n"]
-    runup_range = ru.report["mesh_force_max_n"] - ru.report["mesh_force_min_n"]
+    steady_sd = st.report["mesh_force_sd_n"]
+    largest = ru.report["largest_fluctuation"]
     md = model.linear.modes()
     energy = model.linear.mesh_energy_fractions(md)
     return {
         "largest_harmonic": st.report["mesh_force_largest_harmonic"],
         "tooth_separation": st.report["tooth_separation"] or ru.report["tooth_separation"],
         "z_largest": z_largest,
-        "kv_peaks_explained": sum(1 for p in sw["peaks"] if p.get("explained")),
-        "kv_peaks": len(sw["peaks"]),
-        "runup_over_steady": runup_range / steady_range if steady_range > 0 else float("inf"),
+        "kv_peaks_explained": sw["explained_against_chance"]["peaks_explained"],
+        "kv_peaks": sw["explained_against_chance"]["peaks_found"],
+        "kv_chance": sw["explained_against_chance"]["chance_explained_fraction"],
+        "kv_p_value": sw["explained_against_chance"]["p_value"],
+        # the run-up's fluctuation about its running mean over the steady state's about its mean
+        "runup_largest_over_steady": largest["sd_n"] / steady_sd if largest else float("nan"),
+        "runup_largest_at_rpm": largest["speed_rpm"] if largest else float("nan"),
+        "runup_median_over_steady": ru.report["median_fluctuation_sd_n"] / steady_sd if largest else float("nan"),
         "mesh_mode_hz": float(md.frequency_hz[int(np.argmax(energy))]),
     }
 
@@ -75,7 +84,8 @@ def sensitivity_table(
     drawing: GearDrawing, dynamics: DynamicsSpec, *, progress: Callable[[str], None] | None = None, **kwargs: Any
 ) -> list[dict[str, Any]]:
     """The findings at the config's values (``parameter`` "base") and with each parameter of
-    :data:`RANGES` at the low and the high end of its range, the others at the config's values."""
+    :data:`RANGES` at the low and the high end of its range, the others at the config's values; last,
+    the :data:`REALISTIC` defaults together."""
     rows = [{"parameter": "base", "value": None, **findings(drawing, dynamics, **kwargs)}]
     for name, (lo, hi, _) in RANGES.items():
         for value in (lo, hi):
@@ -87,6 +97,13 @@ def sensitivity_table(
             else:
                 d, s = drawing, dataclasses.replace(dynamics, **change)
             rows.append({"parameter": name, "value": value, **findings(d, s, **kwargs)})
+    if progress is not None:
+        progress("the realistic defaults together")
+    geometry: dict[str, Any] = {k: v for k, v in REALISTIC.items() if k in _GEOMETRY}
+    spec: dict[str, Any] = {k: v for k, v in REALISTIC.items() if k not in _GEOMETRY}
+    d, s = dataclasses.replace(drawing, **geometry), dataclasses.replace(dynamics, **spec)
+    label = ", ".join(f"{k} {v:g}" for k, v in REALISTIC.items())
+    rows.append({"parameter": "realistic defaults", "value": label, **findings(d, s, **kwargs)})
     return rows
 
 
@@ -94,14 +111,16 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     """The table as Markdown, a row per parameter setting."""
     head = (
         "| parameter | value | largest force line | z largest | separation | Kv peaks explained / found "
-        "| run-up / steady force range | mesh mode (Hz) |"
+        "| chance level (p) | run-up / steady fluctuation: largest (at rpm), median | mesh mode (Hz) |"
     )
-    lines = [head, "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [head, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        value = "config" if r["value"] is None else f"{r['value']:g}"
+        value = "config" if r["value"] is None else r["value"] if isinstance(r["value"], str) else f"{r['value']:g}"
         lines.append(
             f"| {r['parameter']} | {value} | {r['largest_harmonic']}x | {'yes' if r['z_largest'] else 'no'} | "
             f"{'yes' if r['tooth_separation'] else 'no'} | {r['kv_peaks_explained']} / {r['kv_peaks']} | "
-            f"{r['runup_over_steady']:.2f} | {r['mesh_mode_hz']:.0f} |"
+            f"{100 * r['kv_chance']:.0f} % ({r['kv_p_value']:.2f}) | "
+            f"{r['runup_largest_over_steady']:.2f} ({r['runup_largest_at_rpm']:.0f}), {r['runup_median_over_steady']:.2f} | "
+            f"{r['mesh_mode_hz']:.0f} |"
         )
     return "\n".join(lines) + "\n"

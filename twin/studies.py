@@ -5,7 +5,9 @@ thermal rise beside paper b. Each returns plain numbers (a JSON-ready dict) and 
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -173,6 +175,7 @@ def response_study(model: GearPairModel, *, speed_rpm: float, periods: int = 32,
         "static_mesh_force_n": model.static_mesh_force_n,
         "mesh_force_min_n": float(np.min(r.mesh_force_n)),
         "mesh_force_max_n": float(np.max(r.mesh_force_n)),
+        "mesh_force_sd_n": float(np.std(force)),  # about the mean, over whole mesh periods
         "kv": float(np.max(r.mesh_force_n)) / model.static_mesh_force_n,
         "tooth_separation": bool(r.separated_steps),
         "dte_pp_um": float(np.ptp(r.dte_m)) * 1e6,
@@ -255,13 +258,15 @@ def sweep_study(model: GearPairModel, *, speeds_rpm: np.ndarray, steps_per_mesh:
     md = model.linear.modes()
     f_mode = float(md.frequency_hz[int(np.argmax(model.linear.mesh_energy_fractions(md)))])
     z1 = model.linear.geometry.pinion_teeth
+    peaks = kv_peaks(model, speeds_rpm, kv)
     return {
         "speeds_rpm": speeds_rpm.tolist(),
         "kv": kv.tolist(),
         "transient_periods": periods.tolist(),
         "mesh_mode_hz": f_mode,
         "critical_rpm": {k: 60 * f_mode / (k * z1) for k in range(1, 6)},
-        "peaks": kv_peaks(model, speeds_rpm, kv),
+        "peaks": peaks,
+        "explained_against_chance": kv_chance(model, speeds_rpm, peaks),
         "seconds": elapsed,
     }
 
@@ -283,25 +288,52 @@ def kv_peaks(
         return []
     prominence = max(0.05 * float(np.ptp(kv)), 1e-4)
     found, props = find_peaks(kv, prominence=prominence)
+    match = _crossing_rule(model, speeds_rpm, max_harmonic=max_harmonic, min_energy=min_energy)
+    out: list[dict[str, Any]] = []
+    for i, prom in zip(found.tolist(), props["prominences"].tolist(), strict=True):
+        entry: dict[str, Any] = {"speed_rpm": float(speeds_rpm[i]), "kv": float(kv[i]), "prominence": float(prom)}
+        entry |= match(i)
+        out.append(entry)
+    return out
+
+
+def _crossing_rule(
+    model: GearPairModel, speeds_rpm: np.ndarray, *, max_harmonic: int, min_energy: float
+) -> Callable[[int], dict[str, Any]]:
+    """The rule :func:`kv_peaks` explains a peak by, for the speed at index i of the sweep."""
     md = model.linear.modes()
     energy = model.linear.mesh_energy_fractions(md)
     modes = [(float(f), float(e)) for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= min_energy]
     z1 = model.linear.geometry.pinion_teeth
-    out: list[dict[str, Any]] = []
-    for i, prom in zip(found.tolist(), props["prominences"].tolist(), strict=True):
+    n = len(speeds_rpm)
+
+    def match(i: int) -> dict[str, Any]:
         mesh_hz = z1 * float(speeds_rpm[i]) / 60.0
         best = min(
             ((abs(h * mesh_hz - f) / f, h, f, e) for f, e in modes for h in range(1, max_harmonic + 1)),
             default=None,
         )
-        entry: dict[str, Any] = {"speed_rpm": float(speeds_rpm[i]), "kv": float(kv[i]), "prominence": float(prom)}
-        step = 0.5 * float(speeds_rpm[min(i + 1, len(kv) - 1)] - speeds_rpm[max(i - 1, 0)])
-        if best is not None:
-            mismatch, h, f, e = best
-            explained = mismatch <= max(0.03, step / float(speeds_rpm[i]))
-            entry |= {"mode_hz": f, "harmonic": h, "mode_mesh_energy": e, "mismatch_rel": mismatch, "explained": explained}
-        out.append(entry)
-    return out
+        if best is None:
+            return {}
+        step = 0.5 * float(speeds_rpm[min(i + 1, n - 1)] - speeds_rpm[max(i - 1, 0)])
+        mismatch, h, f, e = best
+        explained = mismatch <= max(0.03, step / float(speeds_rpm[i]))
+        return {"mode_hz": f, "harmonic": h, "mode_mesh_energy": e, "mismatch_rel": mismatch, "explained": explained}
+
+    return match
+
+
+def kv_chance(model: GearPairModel, speeds_rpm: np.ndarray, peaks: list[dict[str, Any]]) -> dict[str, Any]:
+    """How much the peaks' explanations say: the share of all the sweep's speeds that
+    :func:`kv_peaks`'s rule would explain were they peaks (its chance level), and the chance that at
+    least as many of the peaks as were explained would be under that level alone (a binomial tail:
+    a small value means the crossings explain the peaks, a large one that most speeds lie near some
+    crossing anyway)."""
+    match = _crossing_rule(model, speeds_rpm, max_harmonic=10, min_energy=0.01)
+    chance = sum(bool(match(i).get("explained")) for i in range(len(speeds_rpm))) / max(len(speeds_rpm), 1)
+    n, k = len(peaks), sum(1 for p in peaks if p.get("explained"))
+    tail = sum(math.comb(n, j) * chance**j * (1.0 - chance) ** (n - j) for j in range(k, n + 1))
+    return {"peaks_explained": k, "peaks_found": n, "chance_explained_fraction": chance, "p_value": tail}
 
 
 def iso_dynamic_factors(
@@ -332,6 +364,9 @@ def runup_study(
     if from_rpm < 0 or not to_rpm > 0:
         raise TwinError(f"the run-up speeds must be >= 0 and end above 0 rpm (got {from_rpm:g} -> {to_rpm:g})")
     r = run_up(model, start_rpm=from_rpm, end_rpm=to_rpm, duration_s=duration_s, steps_per_mesh=steps_per_mesh)
+    lin = model.linear
+    arm_p, arm_g = lin.rotation_radii_m
+    alpha = (to_rpm - from_rpm) * math.pi / 30.0 / duration_s  # the pinion's angular acceleration, rad/s^2
     report = {
         "from_rpm": from_rpm,
         "to_rpm": to_rpm,
@@ -340,8 +375,77 @@ def runup_study(
         "mesh_force_min_n": float(np.min(r.mesh_force_n)),
         "tooth_separation": bool(r.separated_steps),
         "samples": len(r.time_s),
+        "static_mesh_force_n": model.static_mesh_force_n,
+        # the gear's inertia torque J_g alpha_g (alpha_g = alpha_p l_p / l_g) over its arm l_g: what the
+        # mesh force's mean rises by while the pinion accelerates (rigid-body dynamics)
+        "inertia_force_n": lin.gear_inertia_kg_m2 * alpha * arm_p / arm_g**2,
+        **runup_fluctuation(model, r, from_rpm=from_rpm, alpha_rad_s2=alpha),
     }
     return ResponseStudy(report, r, r.housing_acceleration(model), None)
+
+
+def runup_fluctuation(
+    model: GearPairModel, r: Response, *, from_rpm: float, alpha_rad_s2: float, bin_rpm: float = 100.0
+) -> dict[str, Any]:
+    """The run-up's mesh force about its running mean (a centred mean over one mesh cycle at the
+    speed of the moment), as paper a §4.3 compares it with the steady state's: the running mean's
+    rise over the static force (the inertia torque's share, not a fluctuation), and the standard
+    deviation about it in `bin_rpm` speed bins (bins of fewer than four mesh cycles left out), the
+    largest with the mode x mesh harmonic crossing nearest its speed."""
+    z1 = model.linear.geometry.pinion_teeth
+    t, force = r.time_s, r.mesh_force_n
+    omega0 = from_rpm * math.pi / 30.0
+    cycles = z1 * (omega0 * t + 0.5 * alpha_rad_s2 * t * t) / (2.0 * math.pi)  # mesh cycles since the start
+    lo = np.searchsorted(cycles, cycles - 0.5)
+    hi = np.searchsorted(cycles, cycles + 0.5, side="right")
+    whole = (cycles - 0.5 >= cycles[0]) & (cycles + 0.5 <= cycles[-1])
+    total = np.concatenate([[0.0], np.cumsum(force)])
+    running = (total[hi] - total[lo]) / (hi - lo)
+    about = force - running
+    speed = (omega0 + alpha_rad_s2 * t) * 30.0 / math.pi
+    centres, sds = [], []
+    for a in np.arange(math.floor(from_rpm / bin_rpm) * bin_rpm, float(speed[-1]), bin_rpm):
+        sel = whole & (speed >= a) & (speed < a + bin_rpm)
+        if np.any(sel) and cycles[sel][-1] - cycles[sel][0] >= 4.0:
+            centres.append(float(a + 0.5 * bin_rpm))
+            sds.append(float(np.std(about[sel])))
+    out: dict[str, Any] = {
+        "mean_force_rise_n": float(np.median(running[whole])) - model.static_mesh_force_n,
+        "fluctuation_bin_rpm": bin_rpm,
+        "fluctuation_speeds_rpm": centres,
+        "fluctuation_sd_n": sds,
+        "median_fluctuation_sd_n": float(np.median(sds)) if sds else None,
+        "largest_fluctuation": None,
+    }
+    if sds:
+        i = int(np.argmax(sds))
+        largest: dict[str, Any] = {"speed_rpm": centres[i], "sd_n": sds[i]}
+        crossing = _nearest_crossing(model, centres[i])
+        if crossing is not None:
+            largest["nearest_crossing"] = crossing
+        out["largest_fluctuation"] = largest
+    return out
+
+
+def _nearest_crossing(
+    model: GearPairModel, speed_rpm: float, *, max_harmonic: int = 10, min_energy: float = 0.01
+) -> dict[str, Any] | None:
+    """The mode (holding at least `min_energy` of its strain energy in the mesh) and mesh harmonic
+    h <= `max_harmonic` whose crossing speed (h x mesh = mode) is nearest `speed_rpm`."""
+    md = model.linear.modes()
+    energy = model.linear.mesh_energy_fractions(md)
+    z1 = model.linear.geometry.pinion_teeth
+    best = min(
+        ((abs(60.0 * float(f) / (h * z1) - speed_rpm), h, float(f))
+         for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= min_energy
+         for h in range(1, max_harmonic + 1)),
+        default=None,
+    )  # fmt: skip
+    if best is None:
+        return None
+    _, h, f = best
+    rpm = 60.0 * f / (h * z1)
+    return {"harmonic": h, "mode_hz": f, "crossing_rpm": rpm, "off_rel": abs(speed_rpm - rpm) / rpm}
 
 
 @lru_cache(maxsize=32)

@@ -306,6 +306,12 @@ def sweep(args: argparse.Namespace) -> int:
         f"{speeds[i]:.0f} rpm; "
         f"mesh mode {report['mesh_mode_hz']:.0f} Hz (critical: {crit})"
     )
+    chance = report["explained_against_chance"]
+    print(
+        f"  {chance['peaks_explained']} of {chance['peaks_found']} Kv peaks lie within 3 % of a mode x mesh harmonic "
+        f"crossing; so do {100 * chance['chance_explained_fraction']:.0f} % of all the swept speeds "
+        f"(as many or more by chance alone: p = {chance['p_value']:.2f})"
+    )
     return 0
 
 
@@ -332,6 +338,19 @@ def runup(args: argparse.Namespace) -> int:
         f"{title}: mesh force {report['mesh_force_min_n']:.0f} .. {report['mesh_force_max_n']:.0f} N, "
         f"tooth separation: {'yes' if report['tooth_separation'] else 'no'}"
     )
+    print(
+        f"  mean force {report['mean_force_rise_n']:+.1f} N over the static {report['static_mesh_force_n']:.0f} N "
+        f"(the gear's inertia torque: {report['inertia_force_n']:+.1f} N)"
+    )
+    largest = report["largest_fluctuation"]
+    if largest is not None:
+        crossing = largest.get("nearest_crossing")
+        near = (f"; nearest crossing {crossing['harmonic']} x mesh = {crossing['mode_hz']:.0f} Hz at "
+                f"{crossing['crossing_rpm']:.0f} rpm" if crossing else "")  # fmt: skip
+        print(
+            f"  fluctuation about the running mean (SD per {report['fluctuation_bin_rpm']:g} rpm): median "
+            f"{report['median_fluctuation_sd_n']:.1f} N, largest {largest['sd_n']:.1f} N at {largest['speed_rpm']:.0f} rpm{near}"
+        )
     return 0
 
 
