@@ -68,16 +68,15 @@ def test_twin_thermal_rises_with_temperature_less_at_higher_torque(capsys, tmp_p
     assert all(r["rms_rise"] == pytest.approx(r["sd_rise"], abs=1e-9) for r in rows)
 
 
-def test_direction_holds_over_the_box_and_the_ordering_fails_where_the_film_damping_outweighs_e_t():
+def test_direction_holds_over_the_box_and_the_ordering_without_the_film_damping():
     """Paper b §4: at 1200 and 800 rpm, 40 -> 80 degC oil, the RMS rises, and rises less at a
     larger torque (20 > 60 > 100 N*m). The twin (exact loaded-contact series) rises, and most at
     20 N*m, at all eight corners of the calibration box and on a 4 x 4 grid of E_t and the film's
     share. Paper b's full ordering holds without the film's damping (share 0, paper b's law alone)
-    and at E_t = 0.15, but fails where the share is large against E_t -- at 1200 rpm from a share
-    of 0.3 at E_t 0.01, 0.6 at 0.03, 0.9 at 0.08 (measured on a 7 x 7 grid: docs/twin-thermal.md):
-    there the oil's damping acts on the 100 N*m mesh mode (5782 Hz at 1200 rpm) through the 18th
-    mesh harmonic (5760 Hz) beside it, more than on the 60 N*m one (1200 rpm at E_t 0.01, share
-    0.9: 25.2 / 5.9 / 9.5 %). So issue 14's "ordering at any point of the ranges" does not hold."""
+    and at E_t = 0.15. Where the share is large against E_t the series-stiffness model loses the
+    60 > 100 N*m order at 1200 rpm (docs/twin-thermal.md: the oil's damping acts on the 100 N*m mesh
+    mode through the 18th mesh harmonic beside it); that failure is reported there, not pinned here
+    (issue 33: a better model must be able to pass)."""
     from twin.studies import thermal_study
 
     _, drawing, dynamics, _ = _rig_twin_parts()
@@ -100,8 +99,6 @@ def test_direction_holds_over_the_box_and_the_ordering_fails_where_the_film_damp
     for (e_t, share, _, speed), ok in ordered.items():
         if share == 0.0 or e_t == 0.15:
             assert ok, (e_t, share, speed)
-    for e_t, share in ((0.01, 0.3), (0.01, 0.9), (0.03, 0.6), (0.03, 0.9), (0.08, 0.9)):
-        assert not ordered[e_t, share, 20.0, 1200.0], (e_t, share)
 
 
 def test_the_contact_linearization_is_exact_and_the_former_one_was_not():
@@ -131,18 +128,16 @@ def test_the_contact_linearization_is_exact_and_the_former_one_was_not():
     assert rises["exact"][2] - rises["former"][2] > 2.5
 
 
-def test_the_ratio_fit_reaches_paper_b_only_where_the_ordering_fails(capsys):
+def test_the_ratio_fit_stays_inside_the_ranges_and_reaches_paper_bs_ratio(capsys):
     """Paper b §4, RMS, oil 40 -> 80 degC: 24.3 % at 20 N*m and 4.33 % at 100 N*m at 1200 rpm (a
-    ratio of 5.61), 17.54 % and 3.04 % at 800 rpm (5.77). ``twin thermal --fit-ratio`` moves E_t and
-    the oil film's damping share inside their ranges to the 1200 rpm ratio and comes within 20 %
-    (measured 5.54 at E_t 0.049 and share 0.9), but there the 100 N*m rise exceeds the 60 N*m one
-    (12.7 against 11.5 %) and the 20 N*m rise is 70.2 %, 2.9x paper b's; the same path gives 3.39
-    at 800 rpm, 41 % under paper b's 5.77. Without the film's damping (share 0, the same E_t) the
-    1200 rpm ratio is 3.91. Issue 14's fit (5.07 at E_t 0.01, share 0.9, with the ordering) was
-    the former, unconverged linearization's."""
+    ratio of 5.61). ``twin thermal --fit-ratio`` moves E_t and the oil film's damping share inside
+    their ranges to that ratio and comes within 20 % (measured 5.54 at E_t 0.049 and share 0.9).
+    What the fitted path then gets wrong (the 100 N*m rise above the 60 N*m one, the 20 N*m rise
+    2.9x paper b's, 3.39 at 800 rpm against paper b's 5.77) is the series-stiffness model's failure,
+    reported in docs/twin-thermal.md and not pinned here (issue 33: a better model must pass)."""
     from monitor.cli import main
 
-    paper_1200, paper_800 = 24.3 / 4.33, 17.54 / 3.04
+    paper_1200 = 24.3 / 4.33
 
     def thermal(*args: str) -> dict:
         assert main(["twin", "thermal", "--gearbox", "scuffing-rig", "--json", *args]) == 0
@@ -158,13 +153,7 @@ def test_the_ratio_fit_reaches_paper_b_only_where_the_ordering_fails(capsys):
         assert lo <= fitted["thermal_path"][name] <= hi
     assert fit["ratio"] == pytest.approx(paper_1200, rel=0.2)
     assert ratio(fitted) == pytest.approx(paper_1200, rel=0.2)  # the table at the fitted path
-    rises = [r["rms_rise"] for r in fitted["rows"]]
-    assert rises[0] > 2 * 0.243 and rises[2] > rises[1] > 0  # paper b: 24.3 > 8.99 > 4.33 %
-    assert fitted["rises_fall_with_torque"] is False
-    e_t, share = f"{fit['e_t']:.6g}", f"{fit['film_damping_share']:.6g}"
-    at_800 = thermal("--speed-rpm", "800", "--e-t", e_t, "--film-damping-share", share)
-    assert ratio(at_800) < 0.8 * paper_800
-    assert ratio(thermal("--e-t", e_t, "--film-damping-share", "0")) < 0.8 * paper_1200
+    assert min(r["rms_rise"] for r in fitted["rows"]) > 0  # paper b: every rise positive
     assert main(["twin", "thermal", "--fit-ratio", "5.6", "--e-t", "0.02"]) == 2  # the fit sets E_t itself
     assert "leave out" in capsys.readouterr().err
 
