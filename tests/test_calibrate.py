@@ -131,11 +131,11 @@ def test_the_calibrated_overlay_makes_the_twin_agree_with_the_runs(healthy_runs,
 
 def test_paper_b_campaign_on_the_twin(capsys):
     """``twin campaign``: E_t calibrated on paper b's two light-load cases (named in the JSON) brings
-    those within 2.5 points; the other four are reported with their differences. Measured: worst 4.5
-    points (SD, 800 rpm / 60 N*m), so the issue's 3-point goal is not met yet; the RMS of all but one
-    held-out case is within 3 points."""
+    those within 2.5 points; the other four are reported with their differences (worst 4.5 points,
+    SD at 800 rpm / 60 N*m), and the fidelity measures of issue 33 beside them (_check_fidelity)."""
     assert main(["twin", "campaign", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
+    _check_fidelity(r["fidelity"])
     assert r["calibrated_on"] == [{"speed_rpm": 1200.0, "torque_nm": 20.0}, {"speed_rpm": 800.0, "torque_nm": 20.0}]
     # 27 runs: 9 operating points at 40, 60 and 80 degC each
     assert len(r["cases"]) == 9 and all({"rms_40c", "rms_60c", "rms_80c", "sd_60c"} <= set(c) for c in r["cases"])
@@ -151,6 +151,36 @@ def test_paper_b_campaign_on_the_twin(capsys):
     for case in r["reported"] + r["not_reported"]:
         assert case["pinion_torque_nm"] == case["torque_nm"]
         assert case["gear_torque_nm"] == pytest.approx(case["torque_nm"] * 27 / 16, rel=1e-12)
+
+
+def _check_fidelity(f):
+    """Issue 33's measures on the campaign (monitor.offline.fidelity)."""
+    import numpy as np
+
+    from monitor.offline.fidelity import band_error_pp, inverse_load_loo
+
+    # paper b's findings: every rise positive, 20 > 60 > 100 N*m at each speed, 1200 > 800 rpm at 20 N*m
+    assert f["direction"] and all(f["ordering_by_torque"].values()) and f["ordering_1200_over_800_at_20nm"]
+    loo = f["leave_one_out"]
+    # the E_t grid's interpolant against the campaign's exact run at its calibrated E_t (measured 0.09)
+    assert loo["interpolation_error_pp"] < 0.3
+    # issue 33's goals for the left-out predictions (measured: mean 1.69, worst 3.34 points)
+    assert loo["twin_mean_error_pp"] <= 2.5 and loo["twin_worst_error_pp"] <= 4.0
+    lo, hi = loo["grid_e_t"][0], loo["grid_e_t"][-1]
+    assert len(loo["folds"]) == 6 and all(lo <= fold["e_t"] <= hi for fold in loo["folds"])
+    # the 1/F rule, left out per speed: numpy's least squares on paper b's RMS rises (Table: 1200 rpm
+    # 24.3 / 8.99 / 4.33 %, 800 rpm 17.54 / 3.52 / 3.04 % at 20 / 60 / 100 N*m), not the module's sums
+    paper = {(1200.0, 20.0): 24.3, (1200.0, 60.0): 8.99, (1200.0, 100.0): 4.33,
+             (800.0, 20.0): 17.54, (800.0, 60.0): 3.52, (800.0, 100.0): 3.04}  # fmt: skip
+    baseline = inverse_load_loo()
+    for speed, torque in paper:
+        others = [(t, r) for (s, t), r in paper.items() if s == speed and t != torque]
+        (a,), *_ = np.linalg.lstsq(np.array([[1.0 / t] for t, _ in others]), np.array([r for _, r in others]), rcond=None)
+        assert baseline[speed, torque] == pytest.approx(a / torque, rel=1e-12)
+    # a case's error: the points outside paper b's [SD, RMS] band (1200 rpm / 60 N*m: 5.45 .. 8.99 %)
+    assert band_error_pp(7.0, (1200.0, 60.0)) == 0.0
+    assert band_error_pp(10.0, (1200.0, 60.0)) == pytest.approx(1.01)
+    assert band_error_pp(5.0, (1200.0, 60.0)) == pytest.approx(0.45)
 
 
 def test_bad_inputs_give_clear_errors_not_tracebacks(tmp_path, capsys):

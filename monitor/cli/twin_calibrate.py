@@ -76,9 +76,26 @@ def campaign(args: argparse.Namespace) -> int:
     for r in result["not_reported"]:
         rms, sd = r["rms_rise_pct"], r["sd_rise_pct"]
         print(f"  {r['speed_rpm']:10.0f}  {r['pinion_torque_nm']:10.0f}   {rms:6.2f} % (paper b: not reported)    {sd:6.2f} %")
-    verdict = "within" if result["within_3pp"] else "NOT within"
-    print(f"  held-out cases: worst difference {result['held_out_worst_diff_pp']:.2f} pp, {verdict} 3 pp")
+    print(f"  the four cases not calibrated on: worst difference {result['held_out_worst_diff_pp']:.2f} pp")
+    if "fidelity" in result:
+        _print_fidelity(result["fidelity"])
     return 0
+
+
+def _print_fidelity(f: dict[str, Any]) -> None:
+    """The campaign's fidelity measures (:mod:`monitor.offline.fidelity`) in words."""
+    yes = {True: "holds", False: "FAILS"}
+    order = ", ".join(f"{s} rpm {yes[ok]}" for s, ok in f["ordering_by_torque"].items())
+    print(f"  direction (every rise positive) {yes[f['direction']]}; 20 > 60 > 100 N·m: {order}; "
+          f"1200 > 800 rpm at 20 N·m {yes[f['ordering_1200_over_800_at_20nm']]}")  # fmt: skip
+    for s, r in f["ratio_20_over_100"].items():
+        within = "within" if r["within"] else "NOT within"
+        print(f"  20/100 N·m rise ratio at {s} rpm: twin {r['twin']:.2f}, paper b {r['paper']:.2f} "
+              f"({100 * r['relative_difference']:+.0f} %, {within} ±{100 * f['ratio_tolerance']:.0f} %)")  # fmt: skip
+    loo = f["leave_one_out"]
+    print(f"  leave-one-out (E_t fitted to five cases, the sixth predicted; error outside paper b's SD..RMS band): "
+          f"twin mean {loo['twin_mean_error_pp']:.2f} pp, worst {loo['twin_worst_error_pp']:.2f} pp; the 1/F rule "
+          f"mean {loo['baseline_mean_error_pp']:.2f} pp, worst {loo['baseline_worst_error_pp']:.2f} pp")  # fmt: skip
 
 
 def _campaign_png(result: dict[str, Any]) -> bytes:

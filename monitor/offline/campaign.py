@@ -24,6 +24,7 @@ from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
 from twin.thermal import THERMAL_RANGES, ThermalPath
 
 from ..config import GearboxConfig
+from .fidelity import GRID_POINTS, REPORTED, fidelity
 
 __all__ = ["CALIBRATION_CASES", "SPEEDS", "TEMPS", "TORQUES", "run_campaign"]
 
@@ -64,10 +65,13 @@ def run_campaign(
     seconds: float = 4.0,
     progress: Callable[[str], None] | None = None,
     run_cases: Cases | None = None,
+    measure_fidelity: bool = True,
 ) -> dict[str, Any]:
     """The campaign (module docstring): the calibrated path, every case's RMS and SD, the six
     reported cases' rises beside paper b's with the differences in percentage points, and the
-    400 rpm rises the paper does not report. `run_cases` maps :func:`_case` over argument tuples,
+    400 rpm rises the paper does not report; with `measure_fidelity`, the measures of
+    :mod:`monitor.offline.fidelity` (the six reported cases run again at each of its E_t values).
+    `run_cases` maps :func:`_case` over argument tuples,
     in order (``twin campaign --workers``: a Dask cluster's); by default they run here in turn."""
     from scipy.optimize import minimize_scalar
 
@@ -89,7 +93,13 @@ def run_campaign(
     say(f"the {len(SPEEDS) * len(TORQUES) * len(TEMPS)} cases")
     ratio = config.geometry.ratio if config.geometry is not None else math.nan  # z2 / z1
     grid = [(sp, tq) for sp in SPEEDS for tq in TORQUES]
-    stats = iter(cases([(cfg, sp, tq, t, seconds) for sp, tq in grid for t in TEMPS]))
+    calls = [(cfg, sp, tq, t, seconds) for sp, tq in grid for t in TEMPS]
+    grid_e_t = np.geomspace(lo, hi, GRID_POINTS)
+    if measure_fidelity:  # the reported cases across E_t's range, for the leave-one-out
+        say(f"and the six reported cases at {GRID_POINTS} values of E_t")
+        calls += [(_with_e_t(config, float(e)), sp, tq, t, seconds) for e in grid_e_t for sp, tq in REPORTED for t in ends]
+    results = cases(calls)
+    stats = iter(results[: len(grid) * len(TEMPS)])
     table = []
     for sp, tq in grid:
         by_temp = {t: next(stats) for t in TEMPS}
@@ -113,6 +123,13 @@ def run_campaign(
             predicted.append(entry)
     held_out = [r for r in reported if not r["calibration_case"]]
     worst = max((max(abs(r["rms_diff_pp"]), abs(r["sd_diff_pp"])) for r in held_out), default=math.nan)
+    extra: dict[str, Any] = {}
+    if measure_fidelity:
+        on_grid = iter(results[len(grid) * len(TEMPS) :])
+        runs = {(i, key): (next(on_grid), next(on_grid)) for i in range(GRID_POINTS) for key in REPORTED}
+        rises = {key: tuple(np.array([100 * (runs[i, key][1][m] / runs[i, key][0][m] - 1.0) for i in range(GRID_POINTS)])
+                            for m in (0, 1)) for key in REPORTED}  # fmt: skip
+        extra["fidelity"] = fidelity(reported, predicted, grid_e_t, rises, e_t)  # type: ignore[arg-type]
     return {
         "gearbox": config.id,
         "calibrated_on": [{"speed_rpm": sp, "torque_nm": tq} for sp, tq in CALIBRATION_CASES],
@@ -121,6 +138,6 @@ def run_campaign(
         "reported": reported,
         "not_reported": predicted,
         "held_out_worst_diff_pp": worst,
-        "within_3pp": bool(np.isfinite(worst) and worst <= 3.0),
         "cases": table,
+        **extra,
     }
