@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from monitor.core.cache import user_cache_dir
+from monitor.core.cache import NUMBA_LOCATORS, user_cache_dir
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -20,6 +20,7 @@ REPO = Path(__file__).resolve().parents[1]
 # default), and without it it caches beside the sources -- a second place, so on a fresh machine
 # every kernel compiled twice (in-process and in the first subprocess). The CLI's own default.
 os.environ.setdefault("NUMBA_CACHE_DIR", str(user_cache_dir("numba", "NUMBA_CACHE_DIR")))
+os.environ.setdefault("NUMBA_CACHE_LOCATOR_CLASSES", NUMBA_LOCATORS)  # and the CLI's layout in it
 # Each kernel compiled on its first call, not a command's whole set ahead (monitor.core.kernels):
 # a worker calls a few kernels of each set. The quick-start test runs the real first-run path.
 os.environ.setdefault("GEARWATCH_COMPILE_AHEAD", "0")
@@ -83,7 +84,7 @@ def short_rig_log(tmp_path_factory, rig_config):
 # by their number of tests, so the one-test quick-start file (70 s) went last and the other worker
 # sat idle for 72 s at the end. Longest first, the two workers finish within seconds of each other.
 LONGEST_FIRST = (
-    "test_quick_start.py",  # 68 s: two installs and three demo runs in a scratch venv
+    "test_quick_start.py",  # 140 s: two installs, two demos (one compiling 38 kernels) and twin response
     "test_distributed.py",  # 55 s: Dask clusters
     "test_real_exports.py",  # 40 s
     "test_cli.py",  # 36 s

@@ -80,8 +80,10 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
     second = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo2"], clone, env)
     assert (clone / "demo2" / "report.html").is_file()
     assert "per 10 °C step" in second.stdout
-    third = _run([gearwatch, "demo", "--duration-s", "2", "--out", "demo3"], clone, env)
-    assert "compiling" not in third.stderr, "a second process compiled the kernels again"
+    # another process, the same sources installed elsewhere (the clone, not site-packages): the
+    # kernels come from the cache (monitor.core.kernel_cache; numba's own locator compiled all 38
+    # again, 40-50 s)
+    assert "compiling" not in second.stderr, "a second process or a second install compiled the kernels again"
     # a command of another kernel set compiles its set once (issue 35: "first run only" came back for
     # each new set, 20-40 s on the first `twin response`), then never again
     response = [gearwatch, "twin", "response", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20"]

@@ -174,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
 def _run(argv: list[str] | None) -> int:
     cache = kernel_cache_dir()
     os.environ.setdefault("NUMBA_CACHE_DIR", str(cache))  # read by numba when it is first imported
+    from ..core.cache import NUMBA_LOCATORS
+
+    os.environ.setdefault("NUMBA_CACHE_LOCATOR_CLASSES", NUMBA_LOCATORS)  # one cache wherever gearwatch is installed
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:  # said by the command's own parser, with the option the user likely meant

@@ -5,7 +5,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["user_cache_dir"]
+__all__ = ["NUMBA_LOCATORS", "user_cache_dir"]
+
+# numba's NUMBA_CACHE_LOCATOR_CLASSES: gearwatch's kernels cached by module and source, not by install
+# path (monitor.core.kernel_cache), then numba's own locators in numba's order, by their names
+NUMBA_LOCATORS = ",".join(
+    ["monitor.core.kernel_cache.PackageCacheLocator", "UserProvidedCacheLocator", "InTreeCacheLocator",
+     "UserWideCacheLocator", "IPythonCacheLocator", "ZipCacheLocator"]
+)  # fmt: skip
 
 
 def user_cache_dir(what: str, override_env: str) -> Path:

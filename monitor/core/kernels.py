@@ -64,16 +64,16 @@ def _members(kernel_set: str) -> list[tuple[str, str, str]]:
 
 
 def compiled_stamp(cache_dir: Path, kernel_set: str) -> Path:
-    """The file that says `kernel_set` was compiled into `cache_dir` for these sources (their paths
-    and contents: numba's cache is keyed by the source file), this numba and this Python."""
+    """The file that says `kernel_set` was compiled into `cache_dir` for these sources (their
+    contents: the kernel cache is keyed by module and source, not by where they are installed,
+    :mod:`monitor.core.kernel_cache`), this numba and this Python."""
     import numba
 
     members = _members(kernel_set)
     h = hashlib.sha256(f"{numba.__version__} {sys.version} {members}".encode())
     for module in sorted({m for m, _, _ in members}):
-        path = _source(module)
-        h.update(str(path).encode())
-        h.update(path.read_bytes())
+        h.update(module.encode())
+        h.update(_source(module).read_bytes())
     return cache_dir / f"gearwatch-compiled-{kernel_set}-{h.hexdigest()[:16]}"
 
 

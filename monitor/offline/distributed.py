@@ -136,7 +136,7 @@ class DaskSession:
 
         self.cluster: Any = None
         if scheduler is None:
-            env = {"NUMBA_CACHE_DIR": os.environ.get("NUMBA_CACHE_DIR", "")}
+            env = {k: os.environ.get(k, "") for k in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
             method = start_method()
             # Dask's nannies set MALLOC_TRIM_THRESHOLD_ to 64 KiB so workers hand memory back, which
             # makes glibc map and unmap every window's arrays: the same analysis ran 1.8x slower in a
