@@ -205,3 +205,42 @@ def test_a_twin_section_of_the_wrong_shape_is_refused_by_name(tmp_path):
             load_config(RIG, [over])
         msg = str(exc.value)
         assert "twin.toml" in msg and f"[twin] {text.split(' =')[0]}" in msg and needs in msg, msg
+
+
+def test_the_robustness_measure_finds_the_parameter_that_moves_one_case():
+    """The campaign's robustness bookkeeping on a stand-in for the runs whose answer is known: every
+    rise is paper b's RMS rise times E_t / 0.05, so each left-out fit finds E_t 0.05 and predicts
+    paper b's rise (error 0); a +-10 % change of the mesh damping ratio alone doubles the 800 rpm /
+    60 N*m rise (3.52 -> 7.04 %), which its left-out fold cannot follow (E_t fitted to the other five
+    stays 0.05): 3.52 points over the band's top -- a knife edge; every other change moves nothing."""
+    from monitor.config import builtin_configs, load_config
+    from monitor.offline.campaign import run_campaign
+    from monitor.offline.fidelity import ROBUSTNESS
+    from twin.rig import PAPER_B_RMS_RISE
+
+    config = load_config(builtin_configs()["scuffing-rig"])
+    damping = config.dynamics.mesh_damping_ratio
+
+    def runs(calls):
+        out = []
+        for cfg, speed, torque, oil, _ in calls:
+            rise = PAPER_B_RMS_RISE.get((speed, torque), 0.05) * cfg.thermal.e_t / 0.05
+            if (speed, torque) == (800.0, 60.0) and abs(cfg.dynamics.mesh_damping_ratio - damping) > 1e-12:
+                rise *= 2.0
+            rms = 1.0 + rise * (oil - 40.0) / 40.0  # 1 at 40 degC, 1 + rise at 80 degC
+            out.append((rms, rms))
+        return out
+
+    r = run_campaign(config, run_cases=runs, measure_robustness=True)
+    loo = r["fidelity"]["leave_one_out"]
+    assert loo["twin_worst_error_pp"] == pytest.approx(0.0, abs=1e-3)
+    rob = r["fidelity"]["robustness"]
+    assert set(rob["parameters"]) == set(ROBUSTNESS) and rob["knife_edges"] == ["mesh_damping_ratio"]
+    assert rob["parameters"]["mesh_damping_ratio"]["move_pp"] == pytest.approx(7.04 - 3.52, abs=1e-3)
+    assert all(p["move_pp"] < 1e-3 for n, p in rob["parameters"].items() if n != "mesh_damping_ratio")
+    # 3e8 N/m x 0.9 / x 1.1 stays inside the bearings' 1e8-1e9; 20 degC x 1.1 inside T_0's 15-30
+    assert rob["parameters"]["bearing_stiffness_n_m"]["inside_range"] is True
+    assert rob["parameters"]["pinion_mass_kg"]["inside_range"] is None  # no documented range
+    # dE/dT -3.3e-4/K x 1.1 would leave Roark's -3.5e-4 .. -2.5e-4: run at the range's end instead
+    slope = rob["parameters"]["youngs_modulus_slope_per_k"]
+    assert slope["inside_range"] is False and slope["values"] == pytest.approx([-2.97e-4, -3.5e-4])

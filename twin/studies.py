@@ -301,9 +301,7 @@ def _crossing_rule(
     model: GearPairModel, speeds_rpm: np.ndarray, *, max_harmonic: int, min_energy: float
 ) -> Callable[[int], dict[str, Any]]:
     """The rule :func:`kv_peaks` explains a peak by, for the speed at index i of the sweep."""
-    md = model.linear.modes()
-    energy = model.linear.mesh_energy_fractions(md)
-    modes = [(float(f), float(e)) for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= min_energy]
+    modes = _mesh_modes(model, min_energy)
     z1 = model.linear.geometry.pinion_teeth
     n = len(speeds_rpm)
 
@@ -321,6 +319,14 @@ def _crossing_rule(
         return {"mode_hz": f, "harmonic": h, "mode_mesh_energy": e, "mismatch_rel": mismatch, "explained": explained}
 
     return match
+
+
+def _mesh_modes(model: GearPairModel, min_energy: float) -> list[tuple[float, float]]:
+    """(frequency Hz, mesh strain energy share) of the modes holding at least `min_energy` of their
+    strain energy in the mesh."""
+    md = model.linear.modes()
+    energy = model.linear.mesh_energy_fractions(md)
+    return [(float(f), float(e)) for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= min_energy]
 
 
 def kv_chance(model: GearPairModel, speeds_rpm: np.ndarray, peaks: list[dict[str, Any]]) -> dict[str, Any]:
@@ -432,12 +438,9 @@ def _nearest_crossing(
 ) -> dict[str, Any] | None:
     """The mode (holding at least `min_energy` of its strain energy in the mesh) and mesh harmonic
     h <= `max_harmonic` whose crossing speed (h x mesh = mode) is nearest `speed_rpm`."""
-    md = model.linear.modes()
-    energy = model.linear.mesh_energy_fractions(md)
     z1 = model.linear.geometry.pinion_teeth
     best = min(
-        ((abs(60.0 * float(f) / (h * z1) - speed_rpm), h, float(f))
-         for f, e in zip(md.frequency_hz, energy, strict=True) if f > 0 and e >= min_energy
+        ((abs(60.0 * f / (h * z1) - speed_rpm), h, f) for f, _ in _mesh_modes(model, min_energy)
          for h in range(1, max_harmonic + 1)),
         default=None,
     )  # fmt: skip

@@ -33,12 +33,19 @@ def register(tsub: Any) -> None:
         help="paper b's 27 cases (400/800/1200 rpm x 20/60/100 N·m x 40/60/80 °C) on the twin beside the paper",
         description="Simulate paper b's campaign with the rig simulator, analyze each run as a log, calibrate E_t "
         "on two of the six cases paper b reports (1200 and 800 rpm at 20 N·m), and print the 40→80 °C RMS and SD "
-        "rises of all six beside the paper's, with the 400 rpm rises the paper does not report.",
+        "rises of all six beside the paper's, with the 400 rpm rises the paper does not report; then the fidelity "
+        "measures (direction, ordering, the 20/100 N·m ratios, leave-one-out beside the 1/F rule: 72 more runs).",
     )
     add_gearbox_argument(c, default="scuffing-rig")
     c.add_argument("--seconds", type=positive_float, default=4.0, help="seconds simulated per case (default %(default)s)")
     c.add_argument("--plot", metavar="FILE", help="write a PNG of the rises beside paper b's")
     c.add_argument("--json", action="store_true", help="print the campaign as JSON on stdout")
+    c.add_argument(
+        "--robustness",
+        action="store_true",
+        help="also run the leave-one-out with each parameter not calibrated at -10 %% and +10 %% (9 parameters, "
+        "18 x 72 runs: minutes; a move of the worst error by 1 point or more is a knife edge)",
+    )
     cluster_options(c, "the cases (each a task: the calibration's 4 per step, then the 27)")
     c.set_defaults(func=campaign, compiles=True)
 
@@ -57,9 +64,10 @@ def campaign(args: argparse.Namespace) -> int:
         from ..offline.distributed import DaskSession
 
         with DaskSession(workers=args.workers, scheduler=args.scheduler) as session:
-            result = run_campaign(config, seconds=args.seconds, progress=say, run_cases=lambda calls: session.map(_case, calls))
+            result = run_campaign(config, seconds=args.seconds, progress=say, measure_robustness=args.robustness,
+                                  run_cases=lambda calls: session.map(_case, calls))  # fmt: skip
     else:
-        result = run_campaign(config, seconds=args.seconds, progress=say)
+        result = run_campaign(config, seconds=args.seconds, progress=say, measure_robustness=args.robustness)
     if args.plot:
         write_png(args.plot, _campaign_png(result))
     if args.json:
@@ -96,6 +104,15 @@ def _print_fidelity(f: dict[str, Any]) -> None:
     print(f"  leave-one-out (E_t fitted to five cases, the sixth predicted; error outside paper b's SD..RMS band): "
           f"twin mean {loo['twin_mean_error_pp']:.2f} pp, worst {loo['twin_worst_error_pp']:.2f} pp; the 1/F rule "
           f"mean {loo['baseline_mean_error_pp']:.2f} pp, worst {loo['baseline_worst_error_pp']:.2f} pp")  # fmt: skip
+    rob = f.get("robustness")
+    if rob is not None:
+        print(f"  robustness (each parameter not calibrated at -10 % / +10 %; the worst left-out error, "
+              f"{rob['nominal_worst_error_pp']:.2f} pp as configured):")  # fmt: skip
+        for name, r in rob["parameters"].items():
+            a, b = r["worst_error_pp"].values()
+            edge = "  KNIFE EDGE" if r["knife_edge"] else ""
+            outside = "  (a change stopped at its documented range's end)" if r["inside_range"] is False else ""
+            print(f"    {name:28s} {a:5.2f} / {b:5.2f} pp (moves {r['move_pp']:.2f}){edge}{outside}")
 
 
 def _campaign_png(result: dict[str, Any]) -> bytes:

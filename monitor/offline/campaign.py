@@ -12,9 +12,10 @@ cases; the other two parameters keep the config's values.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
 from twin.thermal import THERMAL_RANGES, ThermalPath
 
 from ..config import GearboxConfig
-from .fidelity import GRID_POINTS, REPORTED, fidelity
+from .fidelity import GRID_POINTS, REPORTED, ROBUSTNESS, ROBUSTNESS_FACTORS, fidelity, leave_one_out, perturbed, robustness
 
 __all__ = ["CALIBRATION_CASES", "SPEEDS", "TEMPS", "TORQUES", "run_campaign"]
 
@@ -55,6 +56,14 @@ def _case(config: GearboxConfig, speed: float, torque: float, oil: float, second
     return float(d[f"{ch}.rms"].mean()), float(d[f"{ch}.sd"].mean())
 
 
+def _grid_rises(stats: Iterator[tuple[float, float]]) -> dict[tuple[float, float], tuple[np.ndarray, np.ndarray]]:
+    """The next E_t grid's (RMS, SD) rises in % of each reported case, from its (cold, hot) runs."""
+    runs = {(i, key): (next(stats), next(stats)) for i in range(GRID_POINTS) for key in REPORTED}
+    return {key: (np.array([100 * (runs[i, key][1][0] / runs[i, key][0][0] - 1.0) for i in range(GRID_POINTS)]),
+                  np.array([100 * (runs[i, key][1][1] / runs[i, key][0][1] - 1.0) for i in range(GRID_POINTS)]))
+            for key in REPORTED}  # fmt: skip
+
+
 def _with_e_t(config: GearboxConfig, e_t: float) -> GearboxConfig:
     return dataclasses.replace(config, thermal=config.thermal.with_values(e_t=e_t))
 
@@ -66,11 +75,13 @@ def run_campaign(
     progress: Callable[[str], None] | None = None,
     run_cases: Cases | None = None,
     measure_fidelity: bool = True,
+    measure_robustness: bool = False,
 ) -> dict[str, Any]:
     """The campaign (module docstring): the calibrated path, every case's RMS and SD, the six
     reported cases' rises beside paper b's with the differences in percentage points, and the
     400 rpm rises the paper does not report; with `measure_fidelity`, the measures of
-    :mod:`monitor.offline.fidelity` (the six reported cases run again at each of its E_t values).
+    :mod:`monitor.offline.fidelity` (the six reported cases run again at each of its E_t values), and
+    with `measure_robustness` its robustness measure (that grid again per parameter change).
     `run_cases` maps :func:`_case` over argument tuples,
     in order (``twin campaign --workers``: a Dask cluster's); by default they run here in turn."""
     from scipy.optimize import minimize_scalar
@@ -95,9 +106,12 @@ def run_campaign(
     grid = [(sp, tq) for sp in SPEEDS for tq in TORQUES]
     calls = [(cfg, sp, tq, t, seconds) for sp, tq in grid for t in TEMPS]
     grid_e_t = np.geomspace(lo, hi, GRID_POINTS)
-    if measure_fidelity:  # the reported cases across E_t's range, for the leave-one-out
-        say(f"and the six reported cases at {GRID_POINTS} values of E_t")
-        calls += [(_with_e_t(config, float(e)), sp, tq, t, seconds) for e in grid_e_t for sp, tq in REPORTED for t in ends]
+    changes = list(itertools.product(ROBUSTNESS, ROBUSTNESS_FACTORS)) if measure_robustness else []
+    if measure_fidelity or changes:  # the reported cases across E_t's range, for the leave-one-out
+        say(f"and the six reported cases at {GRID_POINTS} values of E_t" + (f", as configured and with {len(changes)} "
+            "parameter changes" if changes else ""))  # fmt: skip
+        for base in [config, *(perturbed(config, name, f) for name, f in changes)]:
+            calls += [(_with_e_t(base, float(e)), sp, tq, t, seconds) for e in grid_e_t for sp, tq in REPORTED for t in ends]
     results = cases(calls)
     stats = iter(results[: len(grid) * len(TEMPS)])
     table = []
@@ -124,12 +138,14 @@ def run_campaign(
     held_out = [r for r in reported if not r["calibration_case"]]
     worst = max((max(abs(r["rms_diff_pp"]), abs(r["sd_diff_pp"])) for r in held_out), default=math.nan)
     extra: dict[str, Any] = {}
-    if measure_fidelity:
+    if measure_fidelity or changes:
         on_grid = iter(results[len(grid) * len(TEMPS) :])
-        runs = {(i, key): (next(on_grid), next(on_grid)) for i in range(GRID_POINTS) for key in REPORTED}
-        rises = {key: tuple(np.array([100 * (runs[i, key][1][m] / runs[i, key][0][m] - 1.0) for i in range(GRID_POINTS)])
-                            for m in (0, 1)) for key in REPORTED}  # fmt: skip
-        extra["fidelity"] = fidelity(reported, predicted, grid_e_t, rises, e_t)  # type: ignore[arg-type]
+        rises = _grid_rises(on_grid)
+        extra["fidelity"] = fidelity(reported, predicted, grid_e_t, rises, e_t)
+        if changes:
+            moved = {change: leave_one_out(grid_e_t, _grid_rises(on_grid))["twin_worst_error_pp"] for change in changes}
+            nominal = extra["fidelity"]["leave_one_out"]["twin_worst_error_pp"]
+            extra["fidelity"]["robustness"] = robustness(nominal, moved, config)
     return {
         "gearbox": config.id,
         "calibrated_on": [{"speed_rpm": sp, "torque_nm": tq} for sp, tq in CALIBRATION_CASES],

@@ -15,12 +15,14 @@ lies outside the band [SD, RMS] of the paper's two (:func:`band_error_pp`).
 * **The 1/F baseline** beside it, left out the same way: a rise a_s / F per speed (two numbers), a_s
   fitted by least squares to the speed's other cases -- what the physics adds over a rule of thumb.
 
-(The robustness of these to the parameters not calibrated, issue 33's last measure, is not computed
-here yet.)
+* **Robustness** (``twin campaign --robustness``): each parameter the campaign does not calibrate
+  (:data:`ROBUSTNESS`) at -10 % and +10 %, the E_t grid run again and the leave-one-out redone; a
+  move of the worst error by a point or more is a knife edge.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -29,12 +31,31 @@ from typing import Any
 import numpy as np
 
 from twin.rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
+from twin.thermal import THERMAL_RANGES, YOUNGS_SLOPE_RANGE_PER_K
 
-__all__ = ["GRID_POINTS", "RATIO_TOLERANCE", "band_error_pp", "fidelity", "inverse_load_loo"]
+from ..config import GearboxConfig
+
+__all__ = ["GRID_POINTS", "RATIO_TOLERANCE", "ROBUSTNESS", "ROBUSTNESS_FACTORS", "band_error_pp", "fidelity", "inverse_load_loo",
+           "leave_one_out", "perturbed", "robustness"]  # fmt: skip
 
 GRID_POINTS = 6  # E_t values across its range, log-spaced, for the leave-one-out
 RATIO_TOLERANCE = 0.25  # the 20/100 N*m ratio's allowed relative difference from paper b's
 REPORTED = tuple(sorted(PAPER_B_RMS_RISE))  # (speed, pinion torque) of paper b's six cases
+# the parameters the campaign does not calibrate: (config section, documented range or None, its source).
+# The oil's viscosities are left out: with the config's film damping share of 0 they act on nothing.
+ROBUSTNESS: dict[str, tuple[str, tuple[float, float] | None, str]] = {
+    "pinion_mass_kg": ("dynamics", None, "configs/scuffing-rig.toml: solid-disc estimate x3 for shaft and hub"),
+    "gear_mass_kg": ("dynamics", None, "the same"),
+    "pinion_inertia_kg_m2": ("dynamics", None, "solid-disc estimate x1.5"),
+    "gear_inertia_kg_m2": ("dynamics", None, "the same"),
+    "bearing_stiffness_n_m": ("dynamics", (1e8, 1e9), "rolling-element bearings, research notes section 3.1"),
+    "bearing_damping_ratio": ("dynamics", None, "a lumped 5 %"),
+    "mesh_damping_ratio": ("dynamics", None, "research notes section 3.2"),
+    "setup_temp_c": ("thermal", THERMAL_RANGES["setup_temp_c"][:2], THERMAL_RANGES["setup_temp_c"][2]),
+    "youngs_modulus_slope_per_k": ("thermal", YOUNGS_SLOPE_RANGE_PER_K, "Roark's tables: carbon and nickel steels"),
+}
+ROBUSTNESS_FACTORS = (0.9, 1.1)
+KNIFE_EDGE_PP = 1.0  # a +-10 % change moving the worst left-out error this much is a knife edge
 
 
 def band_error_pp(rise_pct: float, key: tuple[float, float]) -> float:
@@ -66,6 +87,72 @@ def _fit_log_e_t(curves: Mapping[tuple[float, float], Callable[[float], Any]], k
     return float(res.x)
 
 
+def leave_one_out(grid_e_t: np.ndarray, grid_rises: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:
+    """E_t fitted to five of the reported cases on the interpolated rises (`grid_rises[key]`: RMS and
+    SD rises in % at `grid_e_t`), the sixth predicted, six ways; the 1/F rule beside it."""
+    from scipy.interpolate import CubicSpline
+
+    x = np.log(grid_e_t)
+    rms_curve = {k: CubicSpline(x, grid_rises[k][0]) for k in REPORTED}
+    sd_curve = {k: CubicSpline(x, grid_rises[k][1]) for k in REPORTED}
+    bounds = (float(x[0]), float(x[-1]))
+    baseline = inverse_load_loo()
+    folds = []
+    for k in REPORTED:
+        log_e_t = _fit_log_e_t(rms_curve, [j for j in REPORTED if j != k], bounds)
+        rms, sd = float(rms_curve[k](log_e_t)), float(sd_curve[k](log_e_t))
+        twin_rise = 0.5 * (rms + sd)
+        folds.append({"speed_rpm": k[0], "torque_nm": k[1], "e_t": math.exp(log_e_t),
+                      "twin_rise_pct": twin_rise, "twin_error_pp": band_error_pp(twin_rise, k),
+                      "baseline_rise_pct": baseline[k], "baseline_error_pp": band_error_pp(baseline[k], k),
+                      "paper_rms_rise_pct": 100 * PAPER_B_RMS_RISE[k],
+                      "paper_sd_rise_pct": 100 * PAPER_B_SD_RISE[k]})  # fmt: skip
+    twin_err = [f["twin_error_pp"] for f in folds]
+    base_err = [f["baseline_error_pp"] for f in folds]
+    return {
+        "folds": folds,
+        "twin_mean_error_pp": float(np.mean(twin_err)),
+        "twin_worst_error_pp": float(np.max(twin_err)),
+        "baseline_mean_error_pp": float(np.mean(base_err)),
+        "baseline_worst_error_pp": float(np.max(base_err)),
+    }
+
+
+def changed_value(config: GearboxConfig, name: str, factor: float) -> float:
+    """The parameter `name` of :data:`ROBUSTNESS` times `factor`, kept inside its documented range
+    (where one is documented: a change that would leave it stops at the range's end)."""
+    section, rng, _ = ROBUSTNESS[name]
+    value = float(getattr(config.dynamics if section == "dynamics" else config.thermal, name)) * factor
+    return value if rng is None else min(max(value, min(rng)), max(rng))
+
+
+def perturbed(config: GearboxConfig, name: str, factor: float) -> GearboxConfig:
+    """`config` with the parameter `name` of :data:`ROBUSTNESS` changed (:func:`changed_value`)."""
+    value = changed_value(config, name, factor)
+    if ROBUSTNESS[name][0] == "dynamics":
+        assert config.dynamics is not None
+        return dataclasses.replace(config, dynamics=dataclasses.replace(config.dynamics, **{name: value}))
+    return dataclasses.replace(config, thermal=config.thermal.with_values(**{name: value}))
+
+
+def robustness(nominal_worst_pp: float, worst_by_change: dict[tuple[str, float], float], config: GearboxConfig) -> dict[str, Any]:
+    """Per parameter of :data:`ROBUSTNESS`: the leave-one-out's worst error with it at -10 % and +10 %,
+    the largest move from `nominal_worst_pp`, a knife edge where that is 1 point or more, and whether
+    both +-10 % values lay inside the parameter's documented range (where one is documented; a value
+    beyond it is taken at the range's end, and `values` says what was run)."""
+    out: dict[str, Any] = {}
+    for name, (section, rng, source) in ROBUSTNESS.items():
+        base = getattr(config.dynamics if section == "dynamics" else config.thermal, name)
+        worst = {f"{f:g}": worst_by_change[name, f] for f in ROBUSTNESS_FACTORS}
+        move = max(abs(w - nominal_worst_pp) for w in worst.values())
+        inside = None if rng is None else all(min(rng) <= base * f <= max(rng) for f in ROBUSTNESS_FACTORS)
+        out[name] = {"value": base, "values": [changed_value(config, name, f) for f in ROBUSTNESS_FACTORS],
+                     "worst_error_pp": worst, "move_pp": move, "knife_edge": move >= KNIFE_EDGE_PP,
+                     "documented_range": rng, "range_source": source, "inside_range": inside}  # fmt: skip
+    return {"factors": list(ROBUSTNESS_FACTORS), "knife_edge_pp": KNIFE_EDGE_PP, "nominal_worst_error_pp": nominal_worst_pp,
+            "parameters": out, "knife_edges": sorted(n for n, r in out.items() if r["knife_edge"])}  # fmt: skip
+
+
 def fidelity(
     reported: list[dict[str, Any]],
     not_reported: list[dict[str, Any]],
@@ -92,39 +179,16 @@ def fidelity(
         paper = PAPER_B_RMS_RISE[s, 20.0] / PAPER_B_RMS_RISE[s, 100.0]
         ratios[f"{s:g}"] = {"twin": twin, "paper": paper, "relative_difference": twin / paper - 1.0,
                             "within": abs(twin / paper - 1.0) <= RATIO_TOLERANCE}  # fmt: skip
-    # leave-one-out on the interpolated E_t curves
+    loo = leave_one_out(grid_e_t, grid_rises)
     x = np.log(grid_e_t)
-    rms_curve = {k: CubicSpline(x, grid_rises[k][0]) for k in REPORTED}
-    sd_curve = {k: CubicSpline(x, grid_rises[k][1]) for k in REPORTED}
-    interpolation = max(abs(float(rms_curve[k](math.log(e_t_calibrated))) - rows[k]["rms_rise_pct"]) for k in REPORTED)
-    bounds = (float(x[0]), float(x[-1]))
-    baseline = inverse_load_loo()
-    folds = []
-    for k in REPORTED:
-        log_e_t = _fit_log_e_t(rms_curve, [j for j in REPORTED if j != k], bounds)
-        rms, sd = float(rms_curve[k](log_e_t)), float(sd_curve[k](log_e_t))
-        twin_rise = 0.5 * (rms + sd)
-        folds.append({"speed_rpm": k[0], "torque_nm": k[1], "e_t": math.exp(log_e_t),
-                      "twin_rise_pct": twin_rise, "twin_error_pp": band_error_pp(twin_rise, k),
-                      "baseline_rise_pct": baseline[k], "baseline_error_pp": band_error_pp(baseline[k], k),
-                      "paper_rms_rise_pct": 100 * PAPER_B_RMS_RISE[k],
-                      "paper_sd_rise_pct": 100 * PAPER_B_SD_RISE[k]})  # fmt: skip
-    twin_err = [f["twin_error_pp"] for f in folds]
-    base_err = [f["baseline_error_pp"] for f in folds]
+    interpolation = max(abs(float(CubicSpline(x, grid_rises[k][0])(math.log(e_t_calibrated))) - rows[k]["rms_rise_pct"])
+                        for k in REPORTED)  # fmt: skip
     return {
         "direction": direction,
         "ordering_by_torque": ordered,
         "ordering_1200_over_800_at_20nm": fast_over_slow,
         "ratio_20_over_100": ratios,
         "ratio_tolerance": RATIO_TOLERANCE,
-        "leave_one_out": {
-            "grid_e_t": grid_e_t.tolist(),
-            "interpolation_error_pp": interpolation,
-            "folds": folds,
-            "twin_mean_error_pp": float(np.mean(twin_err)),
-            "twin_worst_error_pp": float(np.max(twin_err)),
-            "baseline_mean_error_pp": float(np.mean(base_err)),
-            "baseline_worst_error_pp": float(np.max(base_err)),
-        },
+        "leave_one_out": {"grid_e_t": grid_e_t.tolist(), "interpolation_error_pp": interpolation, **loo},
         "error_definition": "points outside paper b's [SD, RMS] rise band (the twin's RMS equals its SD)",
     }
