@@ -128,11 +128,11 @@ def changed_value(config: GearboxConfig, name: str, factor: float) -> float:
 
 def perturbed(config: GearboxConfig, name: str, factor: float) -> GearboxConfig:
     """`config` with the parameter `name` of :data:`ROBUSTNESS` changed (:func:`changed_value`)."""
-    value = changed_value(config, name, factor)
+    change: dict[str, Any] = {name: changed_value(config, name, factor)}
     if ROBUSTNESS[name][0] == "dynamics":
         assert config.dynamics is not None
-        return dataclasses.replace(config, dynamics=dataclasses.replace(config.dynamics, **{name: value}))
-    return dataclasses.replace(config, thermal=config.thermal.with_values(**{name: value}))
+        return dataclasses.replace(config, dynamics=dataclasses.replace(config.dynamics, **change))
+    return dataclasses.replace(config, thermal=config.thermal.with_values(**change))
 
 
 def robustness(nominal_worst_pp: float, worst_by_change: dict[tuple[str, float], float], config: GearboxConfig) -> dict[str, Any]:
