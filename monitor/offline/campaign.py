@@ -87,7 +87,16 @@ def run_campaign(
     from scipy.optimize import minimize_scalar
 
     say = progress or (lambda _m: None)
-    cases: Cases = run_cases or (lambda calls: [_case(*c) for c in calls])
+
+    def in_turn(calls: list[tuple[Any, ...]]) -> list[tuple[float, float]]:
+        out = []
+        for i, c in enumerate(calls):
+            if len(calls) > 100 and i % 100 == 0:
+                say(f"run {i + 1} of {len(calls)}")
+            out.append(_case(*c))
+        return out
+
+    cases: Cases = run_cases or in_turn
     ends = (TEMPS[0], TEMPS[-1])
 
     def cost(log_e_t: float) -> float:
