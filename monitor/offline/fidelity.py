@@ -14,7 +14,6 @@ lies outside the band [SD, RMS] of the paper's two (:func:`band_error_pp`).
   is reported against the campaign's exact run at its calibrated E_t.
 * **The 1/F baseline** beside it, left out the same way: a rise a_s / F per speed (two numbers), a_s
   fitted by least squares to the speed's other cases -- what the physics adds over a rule of thumb.
-
 * **Robustness** (``twin campaign --robustness``): each parameter the campaign does not calibrate
   (:data:`ROBUSTNESS`) at -10 % and +10 %, the E_t grid run again and the leave-one-out redone; a
   move of the worst error by a point or more is a knife edge.
