@@ -91,20 +91,21 @@ def sensitivity_table(
         for value in (lo, hi):
             if progress is not None:
                 progress(f"{name} = {value:g}")
-            change: dict[str, Any] = {name: value}
-            if name in _GEOMETRY:
-                d, s = dataclasses.replace(drawing, **change), dynamics
-            else:
-                d, s = drawing, dataclasses.replace(dynamics, **change)
-            rows.append({"parameter": name, "value": value, **findings(d, s, **kwargs)})
+            rows.append({"parameter": name, "value": value, **findings(*_changed(drawing, dynamics, {name: value}), **kwargs)})
     if progress is not None:
         progress("the realistic defaults together")
-    geometry: dict[str, Any] = {k: v for k, v in REALISTIC.items() if k in _GEOMETRY}
-    spec: dict[str, Any] = {k: v for k, v in REALISTIC.items() if k not in _GEOMETRY}
-    d, s = dataclasses.replace(drawing, **geometry), dataclasses.replace(dynamics, **spec)
     label = ", ".join(f"{k} {v:g}" for k, v in REALISTIC.items())
-    rows.append({"parameter": "realistic defaults", "value": label, **findings(d, s, **kwargs)})
+    rows.append(
+        {"parameter": "realistic defaults", "value": label, **findings(*_changed(drawing, dynamics, REALISTIC), **kwargs)}
+    )
     return rows
+
+
+def _changed(drawing: GearDrawing, dynamics: DynamicsSpec, change: dict[str, float]) -> tuple[GearDrawing, DynamicsSpec]:
+    """The drawing and the dynamics with `change` applied, each parameter to the one that holds it."""
+    geometry: dict[str, Any] = {k: v for k, v in change.items() if k in _GEOMETRY}
+    spec: dict[str, Any] = {k: v for k, v in change.items() if k not in _GEOMETRY}
+    return dataclasses.replace(drawing, **geometry), dataclasses.replace(dynamics, **spec)
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:

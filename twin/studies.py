@@ -385,30 +385,29 @@ def runup_study(
         # the gear's inertia torque J_g alpha_g (alpha_g = alpha_p l_p / l_g) over its arm l_g: what the
         # mesh force's mean rises by while the pinion accelerates (rigid-body dynamics)
         "inertia_force_n": lin.gear_inertia_kg_m2 * alpha * arm_p / arm_g**2,
-        **runup_fluctuation(model, r, from_rpm=from_rpm, alpha_rad_s2=alpha),
+        **runup_fluctuation(model, r, from_rpm=from_rpm),
     }
     return ResponseStudy(report, r, r.housing_acceleration(model), None)
 
 
-def runup_fluctuation(
-    model: GearPairModel, r: Response, *, from_rpm: float, alpha_rad_s2: float, bin_rpm: float = 100.0
-) -> dict[str, Any]:
+def runup_fluctuation(model: GearPairModel, r: Response, *, from_rpm: float, bin_rpm: float = 100.0) -> dict[str, Any]:
     """The run-up's mesh force about its running mean (a centred mean over one mesh cycle at the
     speed of the moment), as paper a §4.3 compares it with the steady state's: the running mean's
     rise over the static force (the inertia torque's share, not a fluctuation), and the standard
     deviation about it in `bin_rpm` speed bins (bins of fewer than four mesh cycles left out), the
     largest with the mode x mesh harmonic crossing nearest its speed."""
     z1 = model.linear.geometry.pinion_teeth
-    t, force = r.time_s, r.mesh_force_n
-    omega0 = from_rpm * math.pi / 30.0
-    cycles = z1 * (omega0 * t + 0.5 * alpha_rad_s2 * t * t) / (2.0 * math.pi)  # mesh cycles since the start
+    force = r.mesh_force_n
+    # mesh cycles since the start: the integral of the run's own mesh frequency (trapezoids, exact
+    # for its linear ramp)
+    cycles = np.concatenate([[0.0], np.cumsum(0.5 * (r.mesh_hz[1:] + r.mesh_hz[:-1]) * np.diff(r.time_s))])
     lo = np.searchsorted(cycles, cycles - 0.5)
     hi = np.searchsorted(cycles, cycles + 0.5, side="right")
     whole = (cycles - 0.5 >= cycles[0]) & (cycles + 0.5 <= cycles[-1])
     total = np.concatenate([[0.0], np.cumsum(force)])
     running = (total[hi] - total[lo]) / (hi - lo)
     about = force - running
-    speed = (omega0 + alpha_rad_s2 * t) * 30.0 / math.pi
+    speed = r.mesh_hz * 60.0 / z1
     centres, sds = [], []
     for a in np.arange(math.floor(from_rpm / bin_rpm) * bin_rpm, float(speed[-1]), bin_rpm):
         sel = whole & (speed >= a) & (speed < a + bin_rpm)

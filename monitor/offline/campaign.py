@@ -59,9 +59,11 @@ def _case(config: GearboxConfig, speed: float, torque: float, oil: float, second
 def _grid_rises(stats: Iterator[tuple[float, float]]) -> dict[tuple[float, float], tuple[np.ndarray, np.ndarray]]:
     """The next E_t grid's (RMS, SD) rises in % of each reported case, from its (cold, hot) runs."""
     runs = {(i, key): (next(stats), next(stats)) for i in range(GRID_POINTS) for key in REPORTED}
-    return {key: (np.array([100 * (runs[i, key][1][0] / runs[i, key][0][0] - 1.0) for i in range(GRID_POINTS)]),
-                  np.array([100 * (runs[i, key][1][1] / runs[i, key][0][1] - 1.0) for i in range(GRID_POINTS)]))
-            for key in REPORTED}  # fmt: skip
+
+    def rises(key: tuple[float, float], m: int) -> np.ndarray:  # m: 0 the RMS, 1 the SD
+        return np.array([100 * (runs[i, key][1][m] / runs[i, key][0][m] - 1.0) for i in range(GRID_POINTS)])
+
+    return {key: (rises(key, 0), rises(key, 1)) for key in REPORTED}
 
 
 def _with_e_t(config: GearboxConfig, e_t: float) -> GearboxConfig:

@@ -117,11 +117,15 @@ def leave_one_out(grid_e_t: np.ndarray, grid_rises: dict[tuple[float, float], tu
     }
 
 
+def _value(config: GearboxConfig, name: str) -> float:
+    """The config's value of the parameter `name` of :data:`ROBUSTNESS`."""
+    return float(getattr(config.dynamics if ROBUSTNESS[name][0] == "dynamics" else config.thermal, name))
+
+
 def changed_value(config: GearboxConfig, name: str, factor: float) -> float:
     """The parameter `name` of :data:`ROBUSTNESS` times `factor`, kept inside its documented range
     (where one is documented: a change that would leave it stops at the range's end)."""
-    section, rng, _ = ROBUSTNESS[name]
-    value = float(getattr(config.dynamics if section == "dynamics" else config.thermal, name)) * factor
+    value, rng = _value(config, name) * factor, ROBUSTNESS[name][1]
     return value if rng is None else min(max(value, min(rng)), max(rng))
 
 
@@ -140,8 +144,8 @@ def robustness(nominal_worst_pp: float, worst_by_change: dict[tuple[str, float],
     both +-10 % values lay inside the parameter's documented range (where one is documented; a value
     beyond it is taken at the range's end, and `values` says what was run)."""
     out: dict[str, Any] = {}
-    for name, (section, rng, source) in ROBUSTNESS.items():
-        base = getattr(config.dynamics if section == "dynamics" else config.thermal, name)
+    for name, (_, rng, source) in ROBUSTNESS.items():
+        base = _value(config, name)
         worst = {f"{f:g}": worst_by_change[name, f] for f in ROBUSTNESS_FACTORS}
         move = max(abs(w - nominal_worst_pp) for w in worst.values())
         inside = None if rng is None else all(min(rng) <= base * f <= max(rng) for f in ROBUSTNESS_FACTORS)
