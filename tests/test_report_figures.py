@@ -80,21 +80,78 @@ def test_the_envelope_legend_says_its_verdicts_are_one_windows(figures):
     assert "the log's verdict over all windows: the summary" in env.axes[0].get_title()
 
 
-def test_no_title_runs_past_its_figure(figures):
-    # a figure saved without cropping (a layout engine placed it, or tight=False) shows only what
-    # lies inside it: "cel_pinion: envelope ... (strongest bearir" was cut there
+def _layout_problems(name, fig):
+    """What a figure drawn without cropping shows wrongly: a panel's drawn extent (its titles, axis
+    labels, tick labels, legend, text) past the figure's edge, or on another panel's (a twin axis
+    shares its panel's place and is let be)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    width, height = fig.bbox.width, fig.bbox.height
+    boxes = [(ax, ax.get_tightbbox(renderer)) for ax in fig.axes]
+    problems = []
+    for ax, box in boxes:
+        if box.x0 < -1 or box.y0 < -1 or box.x1 > width + 1 or box.y1 > height + 1:
+            problems.append((name, ax.get_title() or ax.get_ylabel(), "past the edge", box.bounds, (width, height)))
+    for i, (a, box_a) in enumerate(boxes):
+        for b, box_b in boxes[i + 1 :]:
+            same_place = a.get_position().bounds == b.get_position().bounds
+            overlap_w = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
+            overlap_h = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
+            if not same_place and overlap_w > 1 and overlap_h > 1:
+                problems.append((name, a.get_title() or a.get_ylabel(), "on", b.get_title() or b.get_ylabel()))
+    return problems
+
+
+def test_nothing_a_figure_draws_lies_past_it_or_on_another_panel(figures):
+    # every report figure is drawn once with fixed margins (twin.plots.fixed_layout), not cropped to
+    # what it draws: a title, label or legend that does not fit is cut off ("cel_pinion: envelope ...
+    # (strongest bearir" was), and a panel's title can sit on the x labels of the panel above
+    problems = []
     checked = 0
     for name, (fig, tight) in figures.items():
-        if tight is True or (tight is None and fig.get_layout_engine() is None):
-            continue  # cropped to what it draws (bbox_inches="tight")
-        FigureCanvasAgg(fig).draw()
-        width = fig.bbox.width
-        for ax in fig.axes:
-            for title in (ax.title, ax._left_title, ax._right_title):
-                if title.get_text():
-                    box = title.get_window_extent()
-                    assert box.x0 >= -1 and box.x1 <= width + 1, (name, title.get_text(), box.x0, box.x1, width)
-                    checked += 1
-    assert checked >= 8  # the spectrum's two, the envelope's, the order spectrum's, the TSA's, ...
+        assert tight is False, f"{name} is cropped (drawn twice): place it with twin.plots.fixed_layout"
+        problems += _layout_problems(name, fig)
+        checked += len(fig.axes)
+    assert not problems, problems
+    assert checked >= 20  # the spectrum's two panels, the diagnostics' four, the twin's four, ...
+
+
+def test_the_order_map_and_the_life_figure_fit_too(tmp_path, rig_config):
+    # the two figures the 12 s run does not draw: a run-up's order map (its colour bar) and the
+    # remaining useful life of a [life] config (the shipped pronostia one), from a table built here
+    import numpy as np
+    import pandas as pd
+
+    import monitor.report.html as html
+    from features import SpectrumSummary
+    from monitor.config import builtin_configs, load_config
+
+    drawn = []
+
+    def capture(fig, *, dpi=110, tight=None):
+        drawn.append((fig, tight))
+        return b"png"
+
+    n, bins = 12, 200
+    freq = np.linspace(0.0, 10000.0, bins + 1)  # the spectrogram's bins are freq[1:]
+    spectrogram = [-60.0 + 40.0 * np.exp(-(((freq[1:] - 16 * (10 + k)) / 30.0) ** 2)) for k in range(n)]
+    sp = SpectrumSummary(freq_hz=freq, sum_amplitude=np.ones(bins + 1), count=n, spectrogram_db=spectrogram,
+                         spectrogram_t_ns=[k * 500_000_000 for k in range(n)])  # fmt: skip
+    speed = pd.DataFrame({"speed_rad_s": 2 * np.pi * (10.0 + np.arange(n))})
+    life_config = load_config(builtin_configs()["pronostia"])
+    t = np.arange(n) * 600.0
+    life = life_config.life
+    table = pd.DataFrame({"time_s": t, "end_ns": (t * 1e9).astype(np.int64), life.input: np.linspace(1.0, 30.0, n),
+                          "life.health": np.linspace(1.0, 28.0, n), "life.onset": (np.arange(n) >= 4).astype(float),
+                          "life.rul_h": np.linspace(2.0, 0.1, n), "life.rul_low_h": np.linspace(1.0, 0.05, n),
+                          "life.rul_high_h": np.linspace(4.0, 0.2, n)})  # fmt: skip
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(html, "png_bytes", capture)
+        assert html._order_map_plot(rig_config, sp, speed, "accel_pinion") is not None
+        assert html._life_plot(life_config, table) is not None
+    assert len(drawn) == 2 and all(tight is False for _, tight in drawn)
+    problems = _layout_problems("order map", drawn[0][0]) + _layout_problems("life", drawn[1][0])
+    assert not problems, problems

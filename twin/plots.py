@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["campbell_png", "figure", "png", "response_png", "sweep_png", "thermal_png"]
+__all__ = ["campbell_png", "figure", "fixed_layout", "png", "response_png", "subplots", "sweep_png", "thermal_png"]
 
 
 def figure(nrows: int, ncols: int, size: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
@@ -19,8 +19,44 @@ def figure(nrows: int, ncols: int, size: tuple[float, float], **kwargs: Any) -> 
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=size, **kwargs)
-    axes = fig.subplots(nrows, ncols, squeeze=False)
+    axes = subplots(fig, nrows, ncols, squeeze=False)
     return fig, axes
+
+
+def subplots(fig: Any, nrows: int = 1, ncols: int = 1, **kwargs: Any) -> Any:
+    """`fig`'s grid of axes (``Figure.subplots``'s keywords) with their titles at a fixed height,
+    the title's pad above the axes. By default matplotlib moves each title clear of top tick labels
+    at every draw, a search through every axes' ticks that was a quarter of a many-panel figure's
+    time (measured on the report's); no figure here has tick labels on top."""
+    import matplotlib
+
+    with matplotlib.rc_context({"axes.titley": 1.0}):  # read when an axes is made
+        return fig.subplots(nrows, ncols, **kwargs)
+
+
+def fixed_layout(
+    fig: Any,
+    *,
+    left: float = 0.8,
+    right: float = 0.25,
+    top: float = 0.4,
+    bottom: float = 0.55,
+    hspace: float = 0.45,
+    wspace: float = 0.8,
+) -> None:
+    """Place a figure's grid of axes by fixed margins and gaps, in inches (a tick label of 10 pt is
+    about 0.15 in high; an axis label and its tick labels need about 0.55 in, a title line 0.25 in),
+    so it is drawn once. A layout engine lays a figure out again on every draw, and ``savefig``
+    draws such a figure twice (a dry run for the layout, then the picture), as it does one it crops
+    (``bbox_inches="tight"``): on the report's figures that was 30-60 % of their time. Save the
+    figure with ``png(fig, tight=False)``; ``tests/test_report_figures.py`` checks that nothing a
+    report's figure draws lies outside it or on another panel."""
+    w, h = fig.get_size_inches()
+    rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    axes_h = (h - top - bottom - (rows - 1) * hspace) / rows
+    axes_w = (w - left - right - (cols - 1) * wspace) / cols
+    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
+                        hspace=hspace / axes_h, wspace=wspace / axes_w)  # fmt: skip
 
 
 def png(fig: Any, *, dpi: int = 110, tight: bool | None = None) -> bytes:

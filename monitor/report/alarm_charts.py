@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from twin.plots import png as png_bytes
+from twin.plots import subplots
 
 from ..alarms.session import AlarmRun
 
@@ -32,7 +33,7 @@ def alarm_timeline_png(run: AlarmRun, t0_ns: int) -> bytes | None:
         return None
     height = 1.0 + 2.1 * len(shown)
     fig = Figure(figsize=(9, height))
-    axes = fig.subplots(len(shown), 1, sharex=True, squeeze=False)[:, 0]
+    axes = subplots(fig, len(shown), 1, sharex=True, squeeze=False)[:, 0]
     # fixed margins, drawn once: a layout engine and cropping took 50 % of this figure's time
     # (0.71 against 0.36 s for 8 rules over 7600 windows, measured); tick labels fit 0.8 in
     fig.subplots_adjust(left=0.11, right=0.98, top=1 - 0.35 / height, bottom=0.55 / height, hspace=0.35)

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from features.settings import BEARING_DEFECT_NAMES
-from twin.plots import figure
+from twin.plots import figure, fixed_layout
 from twin.plots import png as png_bytes
 
 from ..alarms.session import AlarmRun
@@ -72,7 +72,7 @@ def _envelope_plot(view: Any, log: str, ch: str, t0_ns: int) -> bytes:
     top = min(3.6 * top_line + view.shaft_hz, len(view.amplitude) * view.df_hz)
     f = np.arange(len(view.amplitude)) * view.df_hz
     sel = (f > 0) & (f <= top)
-    fig, axes = figure(1, 1, (9, 3.8), layout="constrained")
+    fig, axes = figure(1, 1, (9, 3.8))
     ax = axes[0, 0]
     ax.plot(f[sel], view.amplitude[sel], color="#333", linewidth=0.8, label="envelope spectrum")
     verdicts = ("none", "possible", "likely")
@@ -96,6 +96,7 @@ def _envelope_plot(view: Any, log: str, ch: str, t0_ns: int) -> bytes:
                  fontsize=10)  # fmt: skip
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3)
+    fixed_layout(fig, top=0.6)  # the title's two lines
     return png_bytes(fig, tight=False)
 
 
@@ -109,7 +110,7 @@ def _order_spectrum_plot(view: Any, log: str, ch: str, shaft: str, orders: int, 
     top = min(3.5 * z, len(amp) - 1)
     k = np.arange(len(amp))
     sel = (k >= 1) & (k <= top)
-    fig, axes = figure(1, 1, (9, 3.8), layout="constrained")
+    fig, axes = figure(1, 1, (9, 3.8))
     ax = axes[0, 0]
     ax.semilogy(k[sel], amp[sel] + 1e-12, color="#333", linewidth=0.8, marker=".", markersize=2, label="TSA order spectrum")
     for h in range(1, int(top // z) + 1):
@@ -127,6 +128,7 @@ def _order_spectrum_plot(view: Any, log: str, ch: str, shaft: str, orders: int, 
                  f"at {_at(view.start_ns, t0_ns)} of {log}", fontsize=10)  # fmt: skip
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3, which="both")
+    fixed_layout(fig, top=0.6)
     return png_bytes(fig, tight=False)
 
 
@@ -134,7 +136,7 @@ def _tsa_residual_plot(views: dict[str, tuple[Any, str]], ch: str, t0_ns: int) -
     """Per shaft, the residual of its TSA over one revolution (the window with its highest FM4),
     tooth pitches as the grid: a localized fault shows as an event on one tooth."""
     shafts = list(views)
-    fig, axes = figure(len(shafts), 1, (9, 2.8 * len(shafts)), layout="constrained")
+    fig, axes = figure(len(shafts), 1, (9, 2.8 * len(shafts)))
     for ax, shaft in zip(axes[:, 0], shafts, strict=True):
         view, log = views[shaft]
         r = view.signals.residual
@@ -150,6 +152,7 @@ def _tsa_residual_plot(views: dict[str, tuple[Any, str]], ch: str, t0_ns: int) -
                      f"the window at {_at(view.start_ns, t0_ns)} of {log}", fontsize=10)  # fmt: skip
         ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("shaft angle (°)")
+    fixed_layout(fig, top=0.6, hspace=0.85)  # each panel's two-line title over the tick labels above
     return png_bytes(fig, tight=False)
 
 

@@ -19,6 +19,7 @@ from features.gear_diagnosis import FM4_LOCALIZED
 from features.orders import spectra_on_orders
 from features.severity import ISO20816_3_ZONES
 from ingest import atomic_write
+from twin.plots import fixed_layout, subplots
 from twin.plots import png as png_bytes
 
 from ..alarms.session import AlarmRun
@@ -36,7 +37,7 @@ def _subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], *
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize)
-    return fig, fig.subplots(nrows, ncols, **kwargs)
+    return fig, subplots(fig, nrows, ncols, **kwargs)
 
 
 FigureJob = tuple[str, Callable[..., "bytes | None"], tuple[Any, ...]]
@@ -138,7 +139,8 @@ def _life_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
     ax.legend(fontsize=8, loc="upper right")
     for a in axes[:, 0]:
         a.grid(alpha=0.3)
-    return png_bytes(fig)
+    fixed_layout(fig, hspace=0.15)
+    return png_bytes(fig, tight=False)
 
 
 def render_plots(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataFrame) -> dict[str, bytes]:
@@ -171,7 +173,8 @@ def _rms_time_plot(config: GearboxConfig, df: pd.DataFrame, ch: str, temps: list
     else:
         ax.legend(loc="upper left", fontsize=8)
     ax.set_title(f"{ch}: RMS and SD per {config.analysis.window_s:g} s window")
-    return png_bytes(fig)
+    fixed_layout(fig, right=0.8 if temps else 0.25)  # the temperature axis's labels on the right
+    return png_bytes(fig, tight=False)
 
 
 def _rms_temperature_plot(df: pd.DataFrame, ch: str, tc: str) -> bytes:
@@ -190,7 +193,8 @@ def _rms_temperature_plot(df: pd.DataFrame, ch: str, tc: str) -> bytes:
     ax.set_title(f"{ch}: RMS and SD against temperature")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return png_bytes(fig)
+    fixed_layout(fig)
+    return png_bytes(fig, tight=False)
 
 
 def _spectrum_plot(config: GearboxConfig, sp: SpectrumSummary, mesh: float, top: float, ch: str) -> bytes:
@@ -199,7 +203,6 @@ def _spectrum_plot(config: GearboxConfig, sp: SpectrumSummary, mesh: float, top:
     mesh harmonics close up."""
     nyquist = float(sp.freq_hz[-1])
     fig, (full, zoom) = _subplots(2, 1, figsize=(9, 6.6))
-    fig.set_layout_engine("constrained")
     shades = ("C2", "C1", "C9", "C5", "C6", "C8")
     bands = [
         (lo, hi, f"band RMS {lo:g}–{hi:g} Hz", shades[i % len(shades)]) for i, (lo, hi) in enumerate(config.analysis.bands_hz)
@@ -231,7 +234,9 @@ def _spectrum_plot(config: GearboxConfig, sp: SpectrumSummary, mesh: float, top:
     full.set_title(f"{ch}: mean amplitude spectrum to {nyquist:.0f} Hz (half the sampling rate)", fontsize=10, pad=14)
     what = f"the mesh harmonics of {mesh:.2f} Hz" if np.isfinite(mesh) else "no mesh frequency (no speed)"
     zoom.set_title(f"{ch}: 0–{top:.0f} Hz, {what}", fontsize=10, pad=14)
-    return png_bytes(fig)
+    # above each panel its title and the harmonics' labels; between them the upper one's x axis
+    fixed_layout(fig, top=0.6, hspace=1.05)
+    return png_bytes(fig, tight=False)
 
 
 def _spectrogram_plot(config: GearboxConfig, sp: SpectrumSummary, top: float, ch: str) -> bytes:
@@ -249,7 +254,8 @@ def _spectrogram_plot(config: GearboxConfig, sp: SpectrumSummary, top: float, ch
     ax.set_xlabel(f"window start ({unit})")
     ax.set_ylabel("frequency (Hz)")
     ax.set_title(f"{ch}: spectrogram to {float(sp.freq_hz[-1]):.0f} Hz ({config.analysis.window_s:g} s Hann windows)")
-    return png_bytes(fig)
+    fixed_layout(fig, right=0.25)  # the colour bar and its label lie within the axes' grid cell
+    return png_bytes(fig, tight=False)
 
 
 SPECTROGRAM_COLUMNS = 900  # about the figure's width in pixels: more time columns draw nothing more
@@ -289,8 +295,8 @@ def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
     scuff = "twin.s_b" in d and bool(np.isfinite(d["twin.s_b"].to_numpy(dtype=float)).any())
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(9, 10.6 if scuff else 8.2), layout="constrained")
-    axes = fig.subplots(4 if scuff else 3, 1, sharex=True, squeeze=False)
+    fig = Figure(figsize=(9, 10.6 if scuff else 8.2))
+    axes = subplots(fig, 4 if scuff else 3, 1, sharex=True, squeeze=False)
     mismatch = d["twin.model_mismatch"].to_numpy(dtype=float) == 1.0 if "twin.model_mismatch" in d else np.zeros(len(d), bool)
     ax = axes[0, 0]
     s, th = d["twin.stiffness_factor"].to_numpy(dtype=float), d["twin.thermal_factor"].to_numpy(dtype=float)
@@ -337,7 +343,8 @@ def _twin_plot(config: GearboxConfig, df: pd.DataFrame) -> bytes | None:
     axes[-1, 0].set_xlabel("time (s)")
     for a in axes[:, 0]:
         a.grid(alpha=0.3)
-    return png_bytes(fig)
+    fixed_layout(fig, hspace=0.15)
+    return png_bytes(fig, tight=False)
 
 
 def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame, ch: str) -> bytes | None:
@@ -368,7 +375,8 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
     ax.set_xlabel(f"order of the {shaft} shaft (mesh = {teeth})")
     ax.set_ylabel(f"{shaft} speed (rpm)")
     ax.set_title(f"{ch}: order–rpm map from the {config.analysis.window_s:g} s windows")
-    return png_bytes(fig)
+    fixed_layout(fig, right=0.25)
+    return png_bytes(fig, tight=False)
 
 
 def _diagnostics_columns(df: pd.DataFrame, ch: str) -> list[str]:
@@ -444,7 +452,7 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
             ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3, which="both")
     axes[-1, 0].set_xlabel(f"time ({t_unit})")
-    fig.tight_layout()
+    fixed_layout(fig, top=0.35, hspace=0.4)  # a title over each panel; the x axis is shared
     return png_bytes(fig, tight=False)
 
 
