@@ -19,7 +19,9 @@ T = np.arange(3 * FS) / FS
 SINE = 2.0 * np.sin(2 * np.pi * 320.0 * T)  # the 16-tooth mesh at 1200 rpm; RMS sqrt 2
 
 
-def _analyze(path, tmp_path, capsys, *extra) -> dict:
+def _analyze(path, tmp_path, capsys, *extra, report=False) -> dict:
+    # the numbers are the summary's; the report is drawn once, from the .npy (the figures take the
+    # same table from every reader)
     argv = [
         "analyze",
         str(path),
@@ -32,14 +34,15 @@ def _analyze(path, tmp_path, capsys, *extra) -> dict:
         "--json",
         *extra,
     ]
-    assert main(argv) == 0
+    assert main(argv + ([] if report else ["--no-report"])) == 0
     return json.loads(capsys.readouterr().out)
 
 
 def test_npy_with_the_rate_on_the_command_line(tmp_path, capsys):
     path = tmp_path / "rec.npy"
     np.save(path, SINE)
-    summary = _analyze(path, tmp_path, capsys, "--rate-hz", "20000")
+    summary = _analyze(path, tmp_path, capsys, "--rate-hz", "20000", report=True)
+    assert (tmp_path / "o" / "report.html").stat().st_size > 0
     ch = summary["channels"]["accel_pinion"]
     assert ch["rms_mean"] == pytest.approx(math.sqrt(2), rel=1e-9)  # whole periods per window
     assert ch["mesh_measured_hz"] == pytest.approx(320.0, abs=1e-6)

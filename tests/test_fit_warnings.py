@@ -14,9 +14,11 @@ FS = 20000.0
 T = np.arange(int(3 * FS)) / FS
 
 
-def _analyze(path, tmp_path, capsys, *extra):
+def _analyze(path, tmp_path, capsys, *extra, report=False):
+    # the warnings are the summary's and stderr's; the report is drawn for the log without a speed
+    # (its figures then have no mesh frequency)
     args = ["analyze", str(path), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "o"), "--json", *extra]
-    assert main(args) == 0
+    assert main(args + ([] if report else ["--no-report"])) == 0
     captured = capsys.readouterr()
     return json.loads(captured.out), captured.err
 
@@ -48,7 +50,7 @@ def test_a_rate_other_than_the_sensors_is_flagged(tmp_path, capsys):
 def test_no_speed_is_said_in_words(tmp_path, capsys):
     path = tmp_path / "nospeed.npy"
     np.save(path, np.sin(2 * np.pi * 320.0 * T))
-    summary, err = _analyze(path, tmp_path, capsys)
+    summary, err = _analyze(path, tmp_path, capsys, report=True)  # the report too: no figure may warn without a speed
     assert any("no shaft speed in any window" in w and "--speed-rpm" in w for w in summary["warnings"])
     assert "All-NaN slice" not in err and "RuntimeWarning" not in err
 

@@ -36,9 +36,12 @@ rate_hz = 12000
 """
 
 
-def _analyze(path, tmp_path, capsys, gearbox="scuffing-rig", *extra):
+def _analyze(path, tmp_path, capsys, gearbox="scuffing-rig", *extra, report=False):
+    # the reader's numbers are in the summary; the report is drawn from the matlab export's (the
+    # figures take the same table from every reader)
     out = tmp_path / f"out-{path.name}"
-    assert main(["analyze", str(path), "--gearbox", str(gearbox), "--out", str(out), "--json", *extra]) == 0
+    args = ["analyze", str(path), "--gearbox", str(gearbox), "--out", str(out), "--json", *extra]
+    assert main(args + ([] if report else ["--no-report"])) == 0
     return json.loads(capsys.readouterr().out)
 
 
@@ -53,7 +56,8 @@ def test_a_matlab_export_with_scalars_and_a_header_struct(tmp_path, capsys):
     src = ArraySource(path)
     assert src.channels == ["X097_DE_time"] and src.rates["X097_DE_time"] == FS_FILE
     assert src.speed_rpm == RPM
-    summary = _analyze(path, tmp_path, capsys)  # no --rate-hz, no --speed-rpm
+    summary = _analyze(path, tmp_path, capsys, report=True)  # no --rate-hz, no --speed-rpm
+    assert (tmp_path / "out-X097.mat" / "report.html").stat().st_size > 0
     assert summary["logs"][0]["frames"] == 5  # 3 s in 1 s windows at 50 % overlap
     assert _mesh(summary) == pytest.approx(MESH_HZ, abs=0.02)
     notes = " | ".join(summary["logs"][0]["notes"])
