@@ -487,9 +487,19 @@ def test_reads_behind_a_token_the_host_header_checked_and_https(rig_config, epis
         assert "Secure" in cookie and get("/?token=nope")[0] == 401
         jar = cookie.split(";", 1)[0]
         assert get("/", cookie=jar)[0] == 200 and get(f"/api/gearboxes/{GEARBOX}/alarms", cookie=jar)[0] == 200
-        # the CLI acts through the HTTPS service (trusting its certificate through SSL_CERT_FILE)
+        # the CLI acts through the HTTPS service, trusting its certificate through SSL_CERT_FILE or
+        # --cafile; without either it says which certificate it does not trust and applies nothing
+        untrusted = _cli("alarms", "shelve", "--db", str(db), "rms_high", "--until-unshelved", token=TOKEN)
+        assert untrusted.returncode == 1 and "whose certificate this machine does not trust" in untrusted.stderr
+        assert "--cafile FILE" in untrusted.stderr and service.url in untrusted.stderr
+        assert service.workers[GEARBOX].alarm_states()["rms_high"]["state"] != "shelved"
         done = _cli("alarms", "ack", "--db", str(db), "rms_high", "--json", token=TOKEN, extra={"SSL_CERT_FILE": str(cert)})
         assert done.returncode in (0,) and json.loads(done.stdout)["through"] == service.url, done.stderr
+        shelved = _cli("alarms", "shelve", "--db", str(db), "rms_high", "--until-unshelved", "--cafile", str(cert), "--json",
+                       token=TOKEN)  # fmt: skip
+        assert shelved.returncode == 0 and json.loads(shelved.stdout)["event"]["state_after"] == "shelved", shelved.stderr
+        not_pem = _cli("alarms", "unshelve", "--db", str(db), "rms_high", "--cafile", str(tmp_path / "none.pem"), token=TOKEN)
+        assert not_pem.returncode == 2 and "--cafile" in not_pem.stderr and "none.pem" in not_pem.stderr
     finally:
         service.stopping.set()
         thread.join(60)

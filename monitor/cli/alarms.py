@@ -52,6 +52,9 @@ def register(sub: Any) -> None:
         p.add_argument("--token-file", metavar="FILE", default=None,
                        help="the API token of the service that writes the gearbox, when one runs: the action goes "
                             "through its HTTP API (else GEARWATCH_API_TOKEN)")  # fmt: skip
+        p.add_argument("--cafile", metavar="FILE", default=None,
+                       help="the certificate (PEM) that signed the service's HTTPS certificate, a self-signed one "
+                            "itself, when the system's do not (else SSL_CERT_FILE)")  # fmt: skip
         if name == "shelve":
             group = p.add_mutually_exclusive_group(required=True)
             group.add_argument("--for-s", type=shelf_seconds, metavar="SECONDS", help="shelve for this long (frame time)")
@@ -166,11 +169,19 @@ def run_action(args: argparse.Namespace) -> int:
 def _act_through(url: str, gearbox: str, args: argparse.Namespace, *, operator: str, duration_s: float | None) -> list[Any]:
     """The action posted to the running service's API at `url`; the events it answers with."""
     import json
+    import ssl
     import urllib.error
     import urllib.parse
     import urllib.request
 
     from ..service.tokens import TOKEN_ENV, token_from
+
+    context = None
+    if args.cafile is not None:
+        try:
+            context = ssl.create_default_context(cafile=args.cafile)
+        except (OSError, ssl.SSLError) as exc:
+            raise UsageError(f"--cafile {args.cafile}: not a readable PEM certificate ({exc})") from None
 
     try:
         token = token_from(path=args.token_file)
@@ -187,7 +198,7 @@ def _act_through(url: str, gearbox: str, args: argparse.Namespace, *, operator: 
     headers = {"Authorization": f"Bearer {token}", "Content-Type": "application/json"}
     request = urllib.request.Request(endpoint, data=json.dumps(body).encode(), method="POST", headers=headers)
     try:
-        with urllib.request.urlopen(request, timeout=15) as resp:
+        with urllib.request.urlopen(request, timeout=15, context=context) as resp:
             answer = json.loads(resp.read())
     except urllib.error.HTTPError as exc:
         try:
@@ -198,6 +209,12 @@ def _act_through(url: str, gearbox: str, args: argparse.Namespace, *, operator: 
             raise UsageError(f"the service at {url}: {why}") from None
         raise StoreError(f"the service at {url} refused the action ({exc.code}: {why})") from None
     except (urllib.error.URLError, OSError) as exc:
+        if isinstance(getattr(exc, "reason", exc), ssl.SSLCertVerificationError):
+            raise StoreError(
+                f"gearbox {gearbox!r} is written by the service at {url}, whose certificate this machine does not "
+                f"trust ({getattr(exc, 'reason', exc)}): give the certificate that signed it with --cafile FILE (or "
+                "SSL_CERT_FILE); the action is not applied"
+            ) from None
         raise StoreError(
             f"gearbox {gearbox!r} is written by a service at {url} that does not answer ({exc}); "
             "the action is not applied (it would be undone by that service's next write)"
