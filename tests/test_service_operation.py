@@ -600,3 +600,48 @@ def test_no_rule_may_take_the_pipeline_alarms_name(tmp_path):
     overlay.write_text('[alarms.pipeline]\nindicator = "rms"\nchannel = "accel_pinion"\nalert_high = 6.0\n')
     with pytest.raises(ConfigError, match="'pipeline' is the alarm serve raises when a gearbox's pipeline stops"):
         load_config(builtin_configs()[GEARBOX], [overlay])
+
+
+def test_after_a_restart_the_limits_api_has_the_learned_limits_before_a_new_frame(rig_config, short_rig_log, tmp_path):
+    """Last stop's noticed gap: after a restart, a rule with a learned baseline had no limit line on
+    the dashboard (its /limits API, GearboxWorker.limits) until a new frame came: it has no fixed
+    levels. The restarted worker, whose frames were all evaluated before, now tells the levels
+    from the stored baseline: those the first run's last frame was evaluated against."""
+    import dataclasses
+
+    from monitor.alarms.measures import LearnedLimits
+    from monitor.alarms.rules import AlarmRule
+    from monitor.service.gearbox import GearboxWorker
+
+    learned = AlarmRule("rms_learned", "indicator", "accel_pinion.rms", learn=LearnedLimits(5, alert_k=4.0, danger_k=8.0))
+    config = dataclasses.replace(rig_config, alarms={**rig_config.alarms, learned.name: learned})
+    with open_log(short_rig_log, source_options(config)) as src:
+        items = list(src)
+    db = tmp_path / "s.db"
+
+    def run() -> GearboxWorker:
+        w = GearboxWorker(config, str(db), "test", paced=False, queue_items=64)
+        w.start()
+        for item in items:
+            w.offer(item)
+        w.end()
+        _wait(lambda: w.state.source_ended or w.state.error is not None, 60, "the log's end")
+        assert w.state.error is None, w.state.error
+        return w
+
+    first = run()
+    try:
+        before = {r["alarm"]: r for r in first.limits()}["rms_learned"]
+        assert before["alert_high"] is not None and before["danger_high"] > before["alert_high"]
+    finally:
+        first.stop()
+        first.wait(30)
+    again = run()
+    try:
+        assert again.state.frames == 0 and again.state.resumed_frames > 0  # nothing new this run
+        after = {r["alarm"]: r for r in again.limits()}
+        assert after["rms_learned"] == before
+        assert after["rms_high"]["alert_high"] == rig_config.alarms["rms_high"].limits.alert_high
+    finally:
+        again.stop()
+        again.wait(30)

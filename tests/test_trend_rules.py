@@ -109,3 +109,32 @@ def test_serve_refuses_a_share_of_life_at_start(tmp_path, capsys):
     assert (
         "[alarms.share] baseline_share is a share of a whole life, which a live service does not know" in capsys.readouterr().err
     )
+
+
+def test_a_restored_engine_tells_the_learned_levels_its_next_window_meets():
+    # the dashboard's limits after a restart, before a new frame: a learned rule's levels come from
+    # the stored baseline (median + k * 1.4826 * MAD of the first 20 windows), the fixed rule's from
+    # its config, the rule still learning and the rule with classes have none yet
+    from monitor.alarms.rules import OperatingClass
+
+    rng = np.random.default_rng(7)
+    x = rng.normal(2.0, 0.1, 40)
+    learned = AlarmRule("learned", "indicator", "x", learn=LearnedLimits(20, alert_k=4.0, danger_k=6.0))
+    slow = AlarmRule("slow", "indicator", "x", learn=LearnedLimits(100, alert_k=4.0))
+    fixed = AlarmRule("fixed", "indicator", "x", limits=Limits(alert_high=5.0, danger_low=0.5))
+    classes = AlarmRule("classes", "indicator", "x", limits=Limits(alert_high=5.0),
+                        classes=(OperatingClass("fast", speed_rpm=(1000.0, 2000.0), limits=Limits(alert_high=6.0)),))  # fmt: skip
+    rules = {r.name: r for r in (learned, slow, fixed, classes)}
+    engine = AlarmEngine("gb", rules)
+    engine.process(_inputs(x))
+    restored = AlarmEngine("gb", rules, state=engine.state_dict())
+    med = float(np.median(x[:20]))
+    sigma = 1.4826 * float(np.median(np.abs(x[:20] - med)))
+    got = restored.standing_levels("learned")
+    assert got is not None
+    np.testing.assert_allclose(got[:2], [med + 4.0 * sigma, med + 6.0 * sigma], rtol=2e-6)
+    np.testing.assert_equal(restored.standing_levels("fixed"), (5.0, math.nan, math.nan, 0.5))  # NaN: not set
+    assert restored.standing_levels("slow") is None and restored.standing_levels("classes") is None
+    # and they are the levels the next window is evaluated against
+    restored.process(_inputs([2.0], t0_s=400.0))
+    np.testing.assert_allclose(restored.trace["learned"][2][-1], got, rtol=1e-12)

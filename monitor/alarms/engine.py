@@ -247,6 +247,21 @@ class AlarmEngine:
     def status(self, alarm: str) -> AlarmStatus:
         return self._state(alarm).status
 
+    def standing_levels(self, name: str) -> tuple[float, ...] | None:
+        """The (alert_high, danger_high, alert_low, danger_low) rule `name` evaluates its next window
+        against where they do not depend on the window: a rule without operating classes, with
+        fixed levels, or with a learned baseline (its levels from the stored median and sigma, as
+        :meth:`_limits` gives them). None while the baseline is still learning, for a rule with
+        classes, or for one with no level at all."""
+        rule = self.rules[name]
+        if rule.classes:
+            return None
+        fixed = rule.limits.levels()
+        if rule.learn is None:
+            return fixed if rule.limits.any() else None
+        b = self._rules[name].baselines.get("all")
+        return rule.learn.levels(b.median, b.sigma, fixed) if b is not None and b.learned() else None
+
     def states(self) -> dict[str, dict[str, Any]]:
         """Each alarm's state now: ISA-18.2 state, severity, direction, since when, last value,
         raise count, evaluated windows and why others were not."""

@@ -504,14 +504,15 @@ class GearboxWorker:
 
     def _keep_limits(self) -> None:
         """Each rule's limits at the newest frame it evaluated (the engine's trace of the last
-        step); before any (a restart whose frames were all evaluated), its fixed levels."""
+        step); before any (a restart whose frames were all evaluated), the levels its next frame
+        meets: fixed, or learned from the stored baseline."""
         kept = {}
         for name, rule in self.engine.rules.items():
             got = self.engine.trace.get(name)
             if got is not None and len(got[2]):
                 levels = got[2][-1]
-            elif name not in self._limits and rule.limits.any() and not rule.classes:
-                levels = rule.limits.levels()
+            elif name not in self._limits and (standing := self.engine.standing_levels(name)) is not None:
+                levels = standing
             else:
                 continue
             kept[name] = {"alarm": name, "input": rule.input, "unit": rule.unit, "measure": type(rule.measure).__name__.lower(),
