@@ -264,6 +264,29 @@ class Postgres:
             return list(cur.fetchall()) if cur.description is not None else []
 
 
+def worker_through_log(config: Any, db: Path | str, log_path: Path | str | None = None) -> Any:
+    """A started ``GearboxWorker`` of `config` on the store `db` (paced=False), with every item of
+    `log_path` offered (waiting for room, so nothing is shed) and the source ended, once the
+    worker has taken them all; still running, for the caller to act on and stop."""
+    from ingest import open_log
+    from monitor.core.reading import source_options
+    from monitor.service.gearbox import GearboxWorker
+
+    w = GearboxWorker(config, str(db), "episode.mcap", paced=False, queue_items=64)
+    w.start()
+    assert w.ready.wait(120)
+    if log_path is not None:
+        with open_log(str(log_path), source_options(config)) as log:
+            for item in log:
+                w.offer(item, wait=True)
+        w.end()
+        deadline = time.monotonic() + 120
+        while not w.state.source_ended and w.state.error is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+    assert w.state.error is None, w.state.error
+    return w
+
+
 def wait_until(predicate: Any, timeout_s: float = 60.0, what: str = "") -> None:
     """Poll `predicate` every 50 ms until it is true (AssertionError naming `what` after `timeout_s`)."""
     deadline = time.monotonic() + timeout_s

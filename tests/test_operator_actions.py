@@ -15,6 +15,7 @@ from monitor.core.reading import source_options
 from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 from monitor.store.backends import open_store
 from tests.service_helpers import health_of
+from tests.service_helpers import worker_through_log as _worker
 
 # a 100 N*m episode from 12 to 22 s of a 36 s run at 20 N*m: rms_high raises and clears (tests/test_core.py)
 EPISODE = Episode(12.0, 22.0, 100.0)
@@ -28,24 +29,6 @@ def episode_log(tmp_path_factory, rig_config):
     spec = rig_run_spec(rig_config, speed_rpm=1200.0, torque_nm=20.0, oil_temp_c=(40.0, 80.0), duration_s=36.0)
     simulate_to_log(rig_config, spec, path, model="twin", episode=EPISODE)
     return path
-
-
-def _worker(config, db, log_path=None):
-    from monitor.service.gearbox import GearboxWorker
-
-    w = GearboxWorker(config, str(db), "episode.mcap", paced=False, queue_items=64)
-    w.start()
-    assert w.ready.wait(120)
-    if log_path is not None:
-        with open_log(str(log_path), source_options(config)) as log:
-            for item in log:
-                w.offer(item, wait=True)
-        w.end()
-        deadline = time.monotonic() + 120
-        while not w.state.source_ended and w.state.error is None and time.monotonic() < deadline:
-            time.sleep(0.01)
-    assert w.state.error is None, w.state.error
-    return w
 
 
 def test_nine_actions_at_one_data_time_are_nine_events_stored_and_published_once(rig_config, episode_log, tmp_path):

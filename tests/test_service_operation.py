@@ -24,7 +24,7 @@ from monitor.core.reading import source_options
 from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
 from monitor.store.backends import open_store
 from monitor.store.lease import Lease, LeaseHeldError, new_lease
-from tests.service_helpers import health_of, wait_until
+from tests.service_helpers import health_of, wait_until, worker_through_log
 
 GEARBOX = "scuffing-rig"
 TOKEN = "t0ken"
@@ -611,32 +611,19 @@ def test_after_a_restart_the_limits_api_has_the_learned_limits_before_a_new_fram
 
     from monitor.alarms.measures import LearnedLimits
     from monitor.alarms.rules import AlarmRule
-    from monitor.service.gearbox import GearboxWorker
 
     learned = AlarmRule("rms_learned", "indicator", "accel_pinion.rms", learn=LearnedLimits(5, alert_k=4.0, danger_k=8.0))
     config = dataclasses.replace(rig_config, alarms={**rig_config.alarms, learned.name: learned})
-    with open_log(short_rig_log, source_options(config)) as src:
-        items = list(src)
     db = tmp_path / "s.db"
 
-    def run() -> GearboxWorker:
-        w = GearboxWorker(config, str(db), "test", paced=False, queue_items=64)
-        w.start()
-        for item in items:
-            w.offer(item)
-        w.end()
-        _wait(lambda: w.state.source_ended or w.state.error is not None, 60, "the log's end")
-        assert w.state.error is None, w.state.error
-        return w
-
-    first = run()
+    first = worker_through_log(config, db, short_rig_log)
     try:
         before = {r["alarm"]: r for r in first.limits()}["rms_learned"]
         assert before["alert_high"] is not None and before["danger_high"] > before["alert_high"]
     finally:
         first.stop()
         first.wait(30)
-    again = run()
+    again = worker_through_log(config, db, short_rig_log)
     try:
         assert again.state.frames == 0 and again.state.resumed_frames > 0  # nothing new this run
         after = {r["alarm"]: r for r in again.limits()}

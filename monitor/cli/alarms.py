@@ -209,10 +209,11 @@ def _act_through(url: str, gearbox: str, args: argparse.Namespace, *, operator: 
             raise UsageError(f"the service at {url}: {why}") from None
         raise StoreError(f"the service at {url} refused the action ({exc.code}: {why})") from None
     except (urllib.error.URLError, OSError) as exc:
-        if isinstance(getattr(exc, "reason", exc), ssl.SSLCertVerificationError):
+        reason = getattr(exc, "reason", exc)  # a URLError wraps the socket's error
+        if isinstance(reason, ssl.SSLCertVerificationError):
             raise StoreError(
                 f"gearbox {gearbox!r} is written by the service at {url}, whose certificate this machine does not "
-                f"trust ({getattr(exc, 'reason', exc)}): give the certificate that signed it with --cafile FILE (or "
+                f"trust ({reason}): give the certificate that signed it with --cafile FILE (or "
                 "SSL_CERT_FILE); the action is not applied"
             ) from None
         raise StoreError(
