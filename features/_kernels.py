@@ -197,20 +197,82 @@ def velocity_mean_square(amplitude: np.ndarray, df: float, lo_hz: float, hi_hz: 
     return 0.5 * s / enbw_bins
 
 
+LINE_OVER_LOCAL = 6.0
+"""A line is there where its peak bin's power is this many times the local median. A periodogram bin
+of noise alone (exponential, median 0.69 x its mean) passes it with probability e^-4.16 = 1.6 %, so
+about 5 % of the absent lines mask their few bins for nothing; a lower factor (4) left the fit to
+fewer bins, a higher one (10) left weak sidebands on the resonance's flank and pulled it 0.3 % off
+(measured on the scuffing rig's simulated logs)."""
+
+
 @nb.njit(cache=True)
-def resonance_centroid(
+def resonance_mask(power: np.ndarray, a: int, exclude_hz: np.ndarray, exclude_bins: int, df: float) -> np.ndarray:
+    """Which bins of the band ``power[a:]`` a line covers. An `exclude_hz` line is there when the
+    largest of its three nearest bins exceeds :data:`LINE_OVER_LOCAL` x the median of the 31 bins
+    around it (the local level: the floor, or the resonance's flank); it then covers at least
+    `exclude_bins` either side, and as far as its Hann leakage stays above the local level. The
+    Hann window's sidelobes fall as 1 / (pi d^3) in amplitude at d bins from a line, so a line R
+    times the level in power leaks above it out to d = (R / pi^2)^(1/6); one bin more is taken. A
+    line that is not there leaves the resonance's bins to the fit."""
+    m = len(power)
+    mask = np.zeros(m, dtype=np.bool_)
+    for e in exclude_hz:
+        if not math.isfinite(e):
+            continue
+        c = int(round(e / df)) - a
+        if c < -1 or c > m:
+            continue
+        peak = 0.0
+        for k in range(c - 1, c + 2):
+            if 0 <= k < m and power[k] > peak:
+                peak = power[k]
+        local = np.median(power[max(c - 15, 0) : min(c + 16, m)])
+        if not (local > 0.0 and peak > LINE_OVER_LOCAL * local):
+            continue
+        half = max(exclude_bins, int(math.ceil((peak / local / math.pi**2) ** (1.0 / 6.0))) + 1)
+        for k in range(c - half, c + half + 1):
+            if 0 <= k < m:
+                mask[k] = True
+    return mask
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _whittle(power: np.ndarray, keep: np.ndarray, theta: np.ndarray) -> float:
+    """The Whittle negative log-likelihood sum(log m + p / m) of the kept bins under the Lorentzian
+    m = c0 + A / (1 + ((k - kc) / g)^2), theta = (kc, log g, log A, log c0)."""
+    for v in theta:
+        if not abs(v) < 700.0:  # also NaN: no model there
+            return np.inf
+    kc, g, amp, c0 = theta[0], math.exp(theta[1]), math.exp(theta[2]), math.exp(theta[3])
+    s = 0.0
+    for k in range(len(power)):
+        if keep[k]:
+            u = (k - kc) / g
+            mk = c0 + amp / (1.0 + u * u)
+            if not mk > 0.0:
+                return np.inf
+            s += math.log(mk) + power[k] / mk
+    return s
+
+
+@nb.njit(cache=True, error_model="numpy")
+def resonance_peak(
     amplitude: np.ndarray, df: float, lo_hz: float, hi_hz: float, exclude_hz: np.ndarray, exclude_bins: int, smooth_bins: int
 ) -> np.ndarray:
-    """Centre of the broadband resonance in ``[lo, hi]`` of one Hann amplitude spectrum.
+    """The broadband resonance in ``[lo, hi]`` of one Hann amplitude spectrum, by maximum likelihood.
 
-    1. Power per bin; the bins within ``exclude_bins`` of each `exclude_hz` line (the mesh
-       harmonics) are replaced by the mean of the nearest kept bins on either side.
-    2. A moving average over `smooth_bins` locates the peak and its half-power region.
-    3. The centre is the centroid of the unsmoothed power above the band's median (the floor)
-       over ``centre ± 1.5 x`` the half-power half-width, re-centred three times. For a Lorentzian
-       line over a white floor this is unbiased, and it uses every bin of the peak.
+    1. Power per bin; the bins a line covers (:func:`resonance_mask`: the mesh harmonics and their
+       sidebands in `exclude_hz`) are left out.
+    2. A start: the kept bins' moving average over `smooth_bins` (masked bins filled from their
+       kept neighbours) locates the peak and its half-power width; the centroid of the power above
+       the band's median over ``centre +- 1.5 x`` the half-width, re-centred three times.
+    3. The fit: a Lorentzian over a flat floor, m = c0 + A / (1 + ((f - f_c) / g)^2) -- the shape
+       of a lightly damped mode's response to broadband excitation near its peak
+       (:mod:`twin.housing`) -- to the kept bins by Whittle's likelihood (a periodogram bin is m
+       times an exponential variable: minimise sum(log m + p / m)), Fisher scoring with
+       Levenberg-Marquardt damping. Where the fit does not converge inside the band, the start.
 
-    Returns (centre Hz, half-power width of the smoothed peak Hz, peak-to-median power ratio).
+    Returns (centre f_c Hz, half-power width 2 g Hz, peak-to-floor power ratio (A + c0) / c0).
     """
     n_bins = len(amplitude)
     a = max(int(math.ceil(lo_hz / df)), 1)
@@ -223,14 +285,14 @@ def resonance_centroid(
     for k in range(m):
         v = amplitude[a + k]
         p[k] = v * v
-    mask = np.zeros(m, dtype=np.bool_)
-    for e in exclude_hz:
-        if not math.isfinite(e):
-            continue
-        c = int(round(e / df)) - a
-        for k in range(c - exclude_bins, c + exclude_bins + 1):
-            if 0 <= k < m:
-                mask[k] = True
+    mask = resonance_mask(p, a, exclude_hz, exclude_bins, df)
+    keep = ~mask
+    n_keep = 0
+    for k in range(m):
+        if keep[k]:
+            n_keep += 1
+    if n_keep < 2 * smooth_bins:
+        return out
     filled = p.copy()
     for k in range(m):
         if mask[k]:
@@ -263,6 +325,8 @@ def resonance_centroid(
         if sm[k] > sm[kmax]:
             kmax = k
     floor = np.median(filled)
+    if not floor > 0.0:
+        return out
     level = 0.5 * (sm[kmax] + floor)
     i0 = kmax
     while i0 > 0 and sm[i0 - 1] > level:
@@ -287,7 +351,70 @@ def resonance_centroid(
         centre = num / den
     out[0] = (a + centre) * df
     out[1] = width * df
-    out[2] = sm[kmax] / floor if floor > 0.0 else np.inf
+    out[2] = sm[kmax] / floor
+    # 3. the Whittle fit from the start, on the power over the start's floor (values near 1)
+    pn = p / floor
+    theta = np.array([centre, math.log(max(0.5 * width, 1.0)), math.log(max(sm[kmax] / floor - 1.0, 1e-3)), 0.0])
+    cost = _whittle(pn, keep, theta)
+    if not math.isfinite(cost):
+        return out
+    lam = 1e-3
+    info = np.empty((4, 4))
+    score = np.empty(4)
+    jac = np.empty(4)
+    trial = np.empty(4)
+    converged = False
+    small = False
+    for _ in range(60):
+        kc, g, amp, c0 = theta[0], math.exp(theta[1]), math.exp(theta[2]), math.exp(theta[3])
+        info[:] = 0.0
+        score[:] = 0.0
+        for k in range(m):
+            if not keep[k]:
+                continue
+            u = (k - kc) / g
+            lo_ = 1.0 / (1.0 + u * u)
+            mk = c0 + amp * lo_
+            jac[0] = amp * 2.0 * u * lo_ * lo_ / g
+            jac[1] = 2.0 * amp * u * u * lo_ * lo_
+            jac[2] = amp * lo_
+            jac[3] = c0
+            r = (pn[k] - mk) / (mk * mk)
+            for i in range(4):
+                score[i] += jac[i] * r
+                for j in range(4):
+                    info[i, j] += jac[i] * jac[j] / (mk * mk)
+        step_taken = False
+        for _try in range(12):
+            damped = info.copy()
+            for i in range(4):
+                damped[i, i] += lam * info[i, i] + 1e-12
+            if not np.all(np.isfinite(damped)):
+                break
+            step = np.linalg.solve(damped, score)
+            for i in range(4):
+                trial[i] = theta[i] + step[i]
+            c_trial = _whittle(pn, keep, trial)
+            if c_trial <= cost:
+                theta[:] = trial
+                small = abs(step[0]) < 1e-4 and abs(step[1]) < 1e-5
+                cost = c_trial
+                lam = max(lam * 0.3, 1e-9)
+                step_taken = True
+                break
+            lam *= 10.0
+        if not step_taken:
+            converged = True  # no step lowers the cost: at the minimum to the solver's precision
+            break
+        if small:
+            converged = True
+            break
+    if converged and 0.0 <= theta[0] <= m - 1:
+        g = math.exp(theta[1])
+        c0 = math.exp(theta[3])
+        out[0] = (a + theta[0]) * df
+        out[1] = 2.0 * g * df
+        out[2] = (math.exp(theta[2]) + c0) / c0  # a ratio: the floor's scale cancels
     return out
 
 

@@ -42,7 +42,7 @@ from ._kernels import (
     cepstrum_at,
     hann_magnitude,
     mesh_sideband_values,
-    resonance_centroid,
+    resonance_peak,
     spectral_lines,
     velocity_mean_square,
     window_moments,
@@ -364,12 +364,25 @@ def speed_step(
 
 
 def _resonance_values(out: dict[str, float], amp: np.ndarray, df: float, mesh_hz: float, s: FeatureSettings) -> None:
-    """The structural resonance in its band, away from the mesh harmonics (the ``resonance`` group)."""
+    """The structural resonance in its band, fitted between the mesh harmonics and their sidebands
+    of both shafts (the ``resonance`` group; :func:`features._kernels.resonance_peak`)."""
     assert s.resonance_band_hz is not None
     lo, hi = s.resonance_band_hz
-    lines = mesh_hz * np.arange(1, 1 + int(hi / mesh_hz) + 1) if math.isfinite(mesh_hz) and mesh_hz > 0 else np.zeros(0)
-    got3 = resonance_centroid(amp, df, lo, hi, lines, 3, max(9, round(30.0 / df) | 1))
+    got3 = resonance_peak(amp, df, lo, hi, _resonance_lines(mesh_hz, hi, s), 3, max(9, round(30.0 / df) | 1))
     out["resonance_hz"], out["resonance_width_hz"], out["resonance_prominence"] = (float(v) for v in got3)
+
+
+def _resonance_lines(mesh_hz: float, hi_hz: float, s: FeatureSettings) -> np.ndarray:
+    """The lines a resonance is fitted between: the mesh harmonics up to one past `hi_hz` and their
+    sidebands to ``s.sideband_orders`` of each shaft known (none without a speed)."""
+    if not (math.isfinite(mesh_hz) and mesh_hz > 0 and s.measured_teeth):
+        return np.zeros(0)
+    harmonics = mesh_hz * np.arange(1, 1 + int(hi_hz / mesh_hz) + 1)
+    f_shaft = mesh_hz / s.measured_teeth
+    offsets = [0.0] + [sign * o * ratio * f_shaft for _, _, ratio in s.shafts() for o in range(1, s.sideband_orders + 1)
+                       for sign in (-1.0, 1.0)]  # fmt: skip
+    lines: np.ndarray = (harmonics[:, None] + np.array(offsets)[None, :]).ravel()
+    return lines
 
 
 def _tsa_values(

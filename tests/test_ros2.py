@@ -183,6 +183,8 @@ def test_analyze_an_imu_recording(tmp_path, capsys):
     text = builtin_configs()["scuffing-rig"].read_text()
     text = text.replace('topic = "/rig/accel/pinion_housing"', 'topic = "/imu/data/linear_acceleration/x"')
     text = text.replace("rate_hz = 20000                    # paper b section 4: 20 kHz accelerometers", "rate_hz = 1000")
+    text = text.replace("housing_mode_hz = 1000.0\n", "").replace("housing_damping_ratio = 0.01\n", "")
+    text = text.replace("housing_mode_gain = 4.0\n", "")  # a 1 kHz IMU sees no 1 kHz housing mode
     text = text.replace("speed_range_rpm = [0, 1500]", "speed_range_rpm = [0, 300]").replace(
         "rated_speed_rpm = 1200", "rated_speed_rpm = 187.5"
     )

@@ -15,9 +15,10 @@ top of the twin's response, as a measurement chain sees it:
 * shaft runout: amplitude modulation at the pinion and gear rates (6 % and 4 %, as in the signal
   model), so the mesh lines carry their sidebands (the 8-DOF model's mesh is periodic in the mesh
   period only);
-* sensor noise of ``noise_rms`` (white);
+* a broadband floor of ``noise_rms`` (white: the mesh's random excitation and the sensor's noise);
 * the accelerometer's chain (:class:`twin.sensor.AccelerometerChain`) at the oil's temperature (the
-  housing follows the oil): its coupling, bias and their drifts.
+  housing follows the oil): the housing's mode (:class:`twin.housing.HousingMode`), through which
+  the mesh lines and the floor pass alike, then the sensor's coupling, bias and their drifts.
 
 The slow channels are the signal model's (:func:`twin.rig.rig_scalars`).
 """
@@ -125,5 +126,9 @@ def synthesize(spec: RigRunSpec, centres: np.ndarray, c: np.ndarray, rng: np.ran
 
 
 def _through_chain(chain: AccelerometerChain, accel: np.ndarray, spec: RigRunSpec) -> np.ndarray:
-    """The acceleration through the chain with the sensor at the oil's temperature at each sample."""
-    return chain.apply(accel, _oil_temp(spec, np.arange(len(accel)) / spec.rate_hz))
+    """The acceleration through the chain -- its housing mode, then the sensor -- with the housing
+    and the sensor at the oil's temperature at each sample."""
+    oil = _oil_temp(spec, np.arange(len(accel)) / spec.rate_hz)
+    if chain.housing is not None:
+        accel = chain.housing.apply(accel, oil, spec.rate_hz)
+    return chain.apply(accel, oil)

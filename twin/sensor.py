@@ -9,7 +9,9 @@ way to the logged signal.
   datasheets give 0.1-1 mg/K, i.e. 1e-3-1e-2 m/s^2/K): RMS^2 = SD^2 + mean^2, so RMS and SD rise
   differently when the bias moves with temperature or the vibration grows;
 * either way the sensitivity drifts with the sensor's temperature, ``sensitivity_drift_per_k``
-  (IEPE datasheets: within +-5 % over -50..+120 degC, a few 1e-4 /K).
+  (IEPE datasheets: within +-5 % over -50..+120 degC, a few 1e-4 /K);
+* before the sensor, the housing: ``housing``, a structural mode between the bearings and the
+  accelerometer (:class:`twin.housing.HousingMode`; None: a rigid housing), at the oil's temperature.
 
 The chain's reference temperature is 25 degC, where datasheets state sensitivity and offset.
 """
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import TwinError
+from .housing import HousingMode
 
 __all__ = ["AccelerometerChain"]
 
@@ -34,6 +37,7 @@ class AccelerometerChain:
     bias_drift_m_s2_per_k: float = 0.0  # dc: the offset's drift
     sensitivity_drift_per_k: float = 0.0  # relative sensitivity change per K
     ref_temp_c: float = 25.0
+    housing: HousingMode | None = None  # the housing's mode on the way to the sensor (module docstring)
 
     def __post_init__(self) -> None:
         if self.coupling not in ("ac", "dc"):

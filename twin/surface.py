@@ -6,7 +6,9 @@ stiffness over the pair's ISO 10300 stiffness at that torque), the rig simulator
 (:func:`twin.rig_twin.rig_pair`) runs to its steady state; one second of its housing acceleration at
 the sensor's rate goes through the same feature functions measured windows do
 (:func:`features.window.spectrum_step` and :func:`features.window.speed_step`): RMS and the mesh
-harmonics' amplitudes, plus the mesh mode's frequency. The surface holds their logarithms (positive
+harmonics' amplitudes, plus the mesh mode's frequency. Where the sensor's chain has a housing mode
+(:class:`twin.housing.HousingMode`), the steady signal passes through it at
+:data:`HOUSING_SURFACE_TEMP_C`. The surface holds their logarithms (positive
 quantities; a sensor gain is then an additive bias).
 
 Evaluation at (n, T, s) blends the four (n, T) nodes around the point bilinearly and follows a cubic
@@ -37,6 +39,11 @@ import numpy as np
 from .dynamics import DynamicsSpec
 from .errors import TwinError
 from .geometry import GearDrawing
+from .housing import HousingMode
+
+HOUSING_SURFACE_TEMP_C = 60.0
+"""The housing temperature at which a surface takes the sensor's housing mode: paper b's middle oil
+temperature (the mode moves 0.33 % either way over its 40-80 degC)."""
 
 __all__ = ["INDICATORS", "ResponseSurface", "SurfaceGrid", "build_surface", "cached_surface", "surface_key"]
 
@@ -173,15 +180,26 @@ def piecewise_cubic(coef: np.ndarray, nodes: tuple[float, ...], x: float) -> tup
     return value, slope
 
 
-def surface_key(drawing: GearDrawing, dynamics: DynamicsSpec, *, rate_hz: float, n_harmonics: int, grid: SurfaceGrid) -> str:
+def surface_key(
+    drawing: GearDrawing,
+    dynamics: DynamicsSpec,
+    *,
+    rate_hz: float,
+    n_harmonics: int,
+    grid: SurfaceGrid,
+    housing: HousingMode | None = None,
+    housing_temp_c: float = HOUSING_SURFACE_TEMP_C,
+) -> str:
     """A hash of everything a surface depends on, code included."""
     here = Path(__file__).resolve().parent
-    sources = [here / n for n in ("surface.py", "rig_twin.py", "response.py", "dynamics.py", "stiffness.py", "geometry.py")]
+    sources = [here / n for n in ("surface.py", "rig_twin.py", "response.py", "dynamics.py", "stiffness.py", "geometry.py",
+                                  "housing.py")]  # fmt: skip
     sources.append(here.parent / "features" / "window.py")
     h = hashlib.sha256()
     h.update(
         repr(
             (dataclasses.astuple(drawing), dataclasses.astuple(dynamics), rate_hz, n_harmonics, dataclasses.astuple(grid))
+            + (() if housing is None else (dataclasses.astuple(housing), housing_temp_c))
         ).encode()
     )
     for p in sources:
@@ -205,9 +223,12 @@ def build_surface(
     *,
     rate_hz: float,
     n_harmonics: int = 5,
+    housing: HousingMode | None = None,
+    housing_temp_c: float = HOUSING_SURFACE_TEMP_C,
     progress: Callable[[int, int], None] | None = None,
 ) -> ResponseSurface:
-    """Run the twin at every node of `grid` (module docstring)."""
+    """Run the twin at every node of `grid` (module docstring), its housing acceleration through the
+    sensor's `housing` mode at `housing_temp_c`."""
     from features.settings import FeatureSettings
     from features.window import WindowHistory, spectrum_step, speed_step
 
@@ -225,7 +246,10 @@ def build_surface(
             mode_hz = lin.mesh_mode_hz()
             for i, speed in enumerate(grid.speeds_rpm):
                 mesh_hz = drawing.pinion_teeth * speed / 60.0
-                x = _window(period_coefficients(model, speed, 40), mesh_hz, rate_hz)
+                coefs = period_coefficients(model, speed, 40)
+                if housing is not None:
+                    coefs = coefs * housing.response(mesh_hz * np.arange(1, len(coefs) + 1), housing_temp_c, rate_hz)
+                x = _window(coefs, mesh_hz, rate_hz)
                 w = spectrum_step(x, rate_hz, settings)
                 out = speed_step(w, rate_hz, 2.0 * math.pi * speed / 60.0, settings, WindowHistory())
                 row = [out["rms"], mode_hz] + [out[f"mesh_h{h}_amp"] for h in range(1, n_harmonics + 1)]
@@ -233,7 +257,8 @@ def build_surface(
                 done += 1
                 if progress is not None:
                     progress(done, grid.size)
-    key = surface_key(drawing, dynamics, rate_hz=rate_hz, n_harmonics=n_harmonics, grid=grid)
+    key = surface_key(drawing, dynamics, rate_hz=rate_hz, n_harmonics=n_harmonics, grid=grid, housing=housing,
+                      housing_temp_c=housing_temp_c)  # fmt: skip
     return ResponseSurface(grid, names, values, key)
 
 
@@ -245,18 +270,22 @@ def cached_surface(
     rate_hz: float,
     cache_dir: str | os.PathLike[str],
     n_harmonics: int = 5,
+    housing: HousingMode | None = None,
+    housing_temp_c: float = HOUSING_SURFACE_TEMP_C,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[ResponseSurface, bool]:
     """The surface from `cache_dir` when one with the same key is there, else built and saved.
     Returns (surface, built)."""
-    key = surface_key(drawing, dynamics, rate_hz=rate_hz, n_harmonics=n_harmonics, grid=grid)
+    key = surface_key(drawing, dynamics, rate_hz=rate_hz, n_harmonics=n_harmonics, grid=grid, housing=housing,
+                      housing_temp_c=housing_temp_c)  # fmt: skip
     path = Path(cache_dir) / f"surface-{key}.npz"
     if path.exists():
         try:
             return ResponseSurface.load(path), False
         except (OSError, ValueError, KeyError):
             pass  # a damaged cache file is rebuilt
-    surface = build_surface(drawing, dynamics, grid, rate_hz=rate_hz, n_harmonics=n_harmonics, progress=progress)
+    surface = build_surface(drawing, dynamics, grid, rate_hz=rate_hz, n_harmonics=n_harmonics, housing=housing,
+                            housing_temp_c=housing_temp_c, progress=progress)  # fmt: skip
     path.parent.mkdir(parents=True, exist_ok=True)
     surface.save(path)
     return surface, True

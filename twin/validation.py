@@ -104,7 +104,7 @@ def default_cases(path: ThermalPath) -> list[TruthCase]:
         TruthCase("bearings_stiff", "bearings 1.5 x the config's stiffness", kind="structural", bearing_factor=1.5),
         TruthCase(
             "housing_mode",
-            "a housing resonance at 1000 Hz (Q 5, gain 2) in the transfer path",
+            "a housing resonance the config does not have: 1000 Hz (Q 5, gain 2) in the transfer path",
             kind="structural",
             housing_mode_hz=1000.0,
             housing_mode_gain=2.0,

@@ -343,6 +343,17 @@ def _sensors(c: Checker, t: dict[str, Any]) -> dict[str, SensorConfig]:
             v["shaft"] = None
         if v.get("coupling") == "ac" and (v.get("bias_m_s2") or v.get("bias_drift_m_s2_per_k")):
             c.problem(f"[{sec}] coupling", "ac", "'dc' for a bias_m_s2 or its drift (an AC-coupled chain passes no bias)")
+        mode_hz, rate = v.get("housing_mode_hz"), v.get("rate_hz")
+        if mode_hz is not None and rate is not None and not mode_hz < 0.45 * rate:
+            c.problem(
+                f"[{sec}] housing_mode_hz",
+                mode_hz,
+                f"a mode below 0.45 x the sensor's rate_hz {rate:g} (its Nyquist, with room for the band)",
+            )
+        if v.get("housing_mode_hz") is None:
+            for key in ("housing_damping_ratio", "housing_mode_gain"):
+                if key in st:
+                    c.problem(f"[{sec}] {key}", st[key], f"a housing_mode_hz for the {key} to belong to (none: a rigid housing)")
         sensors[name] = SensorConfig(name=name, kind=kind, unit=unit, **v)
     if t and not any(s.kind == "accelerometer" for s in sensors.values()):
         c.problem("[sensors]", sorted(t), "at least one sensor with kind = 'accelerometer'")

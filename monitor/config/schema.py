@@ -18,6 +18,7 @@ from ingest.snapshots import SnapshotLayout
 from twin.dynamics import DynamicsSpec, EightDof, eight_dof
 from twin.filter_settings import FilterSettings
 from twin.geometry import GearDrawing
+from twin.housing import HousingMode
 from twin.material import GearMaterial
 from twin.scuffing import CONTACT_PATTERNS, MOUNTINGS, LoadFactors, Lubricant
 from twin.sensor import AccelerometerChain
@@ -113,8 +114,16 @@ SENSOR_KEYS = (
     Key("bias_m_s2", default=0.0, ge=-1e3, le=1e3, unit="m/s^2"),  # dc: static acceleration + zero-g offset
     Key("bias_drift_m_s2_per_k", default=0.0, ge=-1.0, le=1.0, unit="m/s^2/K"),
     Key("sensitivity_drift_per_k", default=0.0, ge=-0.01, le=0.01, unit="1/K"),
+    # the housing's mode between the bearings and the sensor (twin.housing; ranges HOUSING_RANGES),
+    # its frequency at 20 degC; none: a rigid housing
+    Key("housing_mode_hz", default=None, ge=10.0, le=20000.0, unit="Hz"),
+    Key("housing_damping_ratio", default=0.01, ge=0.005, le=0.10),
+    Key("housing_mode_gain", default=4.0, ge=1.0, le=20.0),
 )
-ACCELEROMETER_ONLY = ("coupling", "bias_m_s2", "bias_drift_m_s2_per_k", "sensitivity_drift_per_k")
+ACCELEROMETER_ONLY = (
+    "coupling", "bias_m_s2", "bias_drift_m_s2_per_k", "sensitivity_drift_per_k",
+    "housing_mode_hz", "housing_damping_ratio", "housing_mode_gain",
+)  # fmt: skip
 OPERATING_KEYS = (
     Key("rated_speed_rpm", gt=0, unit="rpm", needed_by=TWIN),
     Key("rated_torque_nm", gt=0, unit="N*m", needed_by=TWIN),
@@ -347,10 +356,17 @@ class SensorConfig:
     bias_m_s2: float = 0.0
     bias_drift_m_s2_per_k: float = 0.0
     sensitivity_drift_per_k: float = 0.0
+    housing_mode_hz: float | None = None  # the housing's mode (twin.housing.HousingMode), at 20 degC
+    housing_damping_ratio: float = 0.01
+    housing_mode_gain: float = 4.0
 
     def chain(self) -> AccelerometerChain:
-        """This accelerometer's measurement chain."""
-        return AccelerometerChain(self.coupling, self.bias_m_s2, self.bias_drift_m_s2_per_k, self.sensitivity_drift_per_k)
+        """This accelerometer's measurement chain, its housing mode included."""
+        housing = None
+        if self.housing_mode_hz is not None:
+            housing = HousingMode(self.housing_mode_hz, self.housing_damping_ratio, self.housing_mode_gain)
+        return AccelerometerChain(self.coupling, self.bias_m_s2, self.bias_drift_m_s2_per_k, self.sensitivity_drift_per_k,
+                                  housing=housing)  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)

@@ -135,6 +135,7 @@ def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | 
     try:
         surface, built = cached_surface(drawing, dynamics, grid, rate_hz=float(accels[0].rate_hz or 20000.0),
                                         cache_dir=surface_cache_dir(), n_harmonics=config.analysis.n_harmonics,
+                                        housing=accels[0].chain().housing,
                                         progress=_progress(bars) if progress else None)  # fmt: skip
     finally:
         for bar in bars:
@@ -167,8 +168,25 @@ def twin_frames(
         setup = got
     meas = np.column_stack([column(df, c) for c in indicators])
     sd = column(df, f"{accels[0].name}.sd") if f"{accels[0].name}.sd" in df else meas[:, 0]
+    housing = accels[0].chain().housing
+    if housing is not None:
+        meas = _referred(config, df, housing, meas, points, drawing.pinion_teeth)
     body = body_temperatures(config, points, drawing, material)
     return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, body, meas, sd)
+
+
+def _referred(config: GearboxConfig, df: Columns, housing: Any, meas: np.ndarray, points: Any, pinion_teeth: int) -> np.ndarray:
+    """The twin's indicators with the housing's mode at the surface's temperature, not the oil's of
+    each frame (:meth:`twin.housing.HousingMode.refer`; the housing is at the oil's temperature)."""
+    from twin.surface import HOUSING_SURFACE_TEMP_C
+
+    accel = config.sensors_of("accelerometer")[0]
+    lines = [f"{accel.name}.mesh_h{k}_amp" for k in range(1, config.analysis.n_harmonics + 1)]
+    amps = np.column_stack([column(df, c) if c in df else np.full(len(meas), np.nan) for c in lines])
+    mesh_hz = points.pinion_speed_rpm * pinion_teeth / 60.0
+    result: np.ndarray = housing.refer(list(config.filter.indicators), meas, amps, mesh_hz, points.oil_temp_c,
+                                       HOUSING_SURFACE_TEMP_C, float(accel.rate_hz or 20000.0))  # fmt: skip
+    return result
 
 
 class TwinModel(Protocol):

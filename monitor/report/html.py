@@ -76,7 +76,8 @@ def figure_jobs(config: GearboxConfig, analyses: list[LogAnalysis], df: pd.DataF
                 jobs.append((f"{ch}-spectrogram", _spectrogram_plot, (config, sp, top, ch)))
             own = df[df["log"] == os.path.basename(owners[0].path)]
             jobs.append((f"{ch}-order-map", _order_map_plot, (config, sp, _columns(own, "speed_rad_s"), ch)))
-        jobs.append((f"{ch}-diagnostics", _diagnostics_plot, (config, _columns(df, "time_s", *_diagnostics_columns(df, ch)), ch)))
+        drawn = _columns(df, "time_s", *_diagnostics_columns(config, df, ch))
+        jobs.append((f"{ch}-diagnostics", _diagnostics_plot, (config, drawn, ch)))
     t0_ns = int(df["start_ns"].min()) if len(df) else 0
     return jobs + diagnosis_figure_jobs(config, analyses, t0_ns)
 
@@ -379,10 +380,14 @@ def _order_map_plot(config: GearboxConfig, sp: SpectrumSummary, df: pd.DataFrame
     return png_bytes(fig, tight=False)
 
 
-def _diagnostics_columns(df: pd.DataFrame, ch: str) -> list[str]:
-    """The columns of `ch` that :func:`_diagnostics_plot` draws (those in `df`)."""
+def _diagnostics_columns(config: GearboxConfig, df: pd.DataFrame, ch: str) -> list[str]:
+    """The columns of `ch` that :func:`_diagnostics_plot` draws (those in `df`), and the temperature
+    its configured housing mode follows."""
+    from ..core.frames import temperature_column
+
     gear = [f"{ch}.{sh}_{k}" for sh in ("pinion", "gear") for k in ("fm4", "na4")]
-    return [c for c in (f"{ch}.velocity_rms_mm_s", *gear, f"{ch}.mesh_shift_rel", f"{ch}.resonance_hz") if c in df]
+    drawn = (f"{ch}.velocity_rms_mm_s", *gear, f"{ch}.mesh_shift_rel", f"{ch}.resonance_hz", temperature_column(config, df))
+    return [c for c in drawn if c is not None and c in df]
 
 
 def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes | None:
@@ -393,7 +398,7 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
     panels = []
     if f"{ch}.velocity_rms_mm_s" in df:
         panels.append("severity")
-    gear_cols = [c for c in _diagnostics_columns(df, ch) if c.endswith(("_fm4", "_na4"))]
+    gear_cols = [c for c in _diagnostics_columns(config, df, ch) if c.endswith(("_fm4", "_na4"))]
     # FM4 has a fault threshold (4: a localized fault); NA4 -- the residual's kurtosis over the run's
     # mean variance -- is a trend with none, so it gets its own panel rather than FM4's line
     panels += [k for k in ("fm4", "na4") if any(c.endswith(f"_{k}") for c in gear_cols)]
@@ -435,10 +440,13 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
             ax.legend(fontsize=8, ncol=4, loc="upper left")
         else:
             series = [(100 * df[f"{ch}.mesh_shift_rel"].to_numpy(dtype=float), "C3", "mesh line − kinematic")]
+            expected = None
             if f"{ch}.resonance_hz" in df:
                 r = df[f"{ch}.resonance_hz"].to_numpy(dtype=float)
-                ref = float(np.nanmedian(r[: max(3, len(r) // 10)])) if np.isfinite(r).any() else np.nan
+                head = slice(0, max(3, len(r) // 10))
+                ref = float(np.nanmedian(r[head])) if np.isfinite(r).any() else np.nan
                 series.append((100 * (r / ref - 1), "C4", f"resonance shift from {ref:.1f} Hz"))
+                expected = _housing_shift(config, df, ch, head)
             for y, colour, label in series:
                 centre, sd, change, noise = shift_statistics(y)  # robust: windows that jump peaks do not widen it
                 if not math.isfinite(centre):
@@ -447,6 +455,9 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
                 verdict = "within the noise" if not abs(change) > noise else "a real change"
                 ax.plot(t, y, color=colour, linewidth=1,
                         label=f"{label}: {change:+.2g} % first→last tenth, noise ±{noise:.2g} % — {verdict}")  # fmt: skip
+            if expected is not None:
+                y, words = expected
+                ax.plot(t, y, color="k", linestyle="--", linewidth=1, label=words)
             ax.set_ylabel("shift (%)")
             ax.set_title(f"{ch}: mesh-frequency and resonance shift, ±2σ of the windows' scatter shaded", fontsize=10)
             ax.legend(fontsize=8, loc="lower left")
@@ -454,6 +465,24 @@ def _diagnostics_plot(config: GearboxConfig, df: pd.DataFrame, ch: str) -> bytes
     axes[-1, 0].set_xlabel(f"time ({t_unit})")
     fixed_layout(fig, top=0.35, hspace=0.4)  # a title over each panel; the x axis is shared
     return png_bytes(fig, tight=False)
+
+
+def _housing_shift(config: GearboxConfig, df: pd.DataFrame, ch: str, head: slice) -> tuple[np.ndarray, str] | None:
+    """The shift of `ch`'s configured housing mode (twin.housing) at each window's oil temperature,
+    from its median over the windows `head` (as the measured resonance's is), and its legend; None
+    without a mode or a temperature."""
+    from ..core.frames import temperature_column
+
+    sensor = config.sensors.get(ch)
+    mode = sensor.chain().housing if sensor is not None and sensor.kind == "accelerometer" else None
+    col = temperature_column(config, df)
+    if mode is None or col is None:
+        return None
+    f = mode.frequency_at(df[col].to_numpy(dtype=float))
+    if not np.isfinite(f[head]).any():
+        return None
+    ref = float(np.nanmedian(f[head]))
+    return 100 * (f / ref - 1), f"configured housing mode at the {col} ({mode.frequency_hz:g} Hz at 20 °C)"
 
 
 _CAPTIONS = {

@@ -1,0 +1,157 @@
+"""The housing's mode in the measurement chain (twin.housing) and the resonance the features fit to it
+(features._kernels.resonance_peak): the digital mode against the analytic second-order band, the
+fit against a general optimiser of the same likelihood, and the scuffing rig's simulated logs, whose
+housing resonance ``resonance_hz`` must track as the oil heats."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from features._kernels import resonance_mask, resonance_peak
+from features.extractor import extract_features
+from monitor.config import ConfigError, builtin_configs, load_config
+from monitor.core.pipeline import extractor_config
+from monitor.offline.simulate import rig_run_spec, simulate_run
+from twin.errors import TwinError
+from twin.housing import HOUSING_REF_TEMP_C, HousingMode
+from twin.validation import housing_transfer
+
+RIG = builtin_configs()["scuffing-rig"]
+FS = 20000.0
+
+
+def test_the_digital_mode_is_the_analytic_band():
+    # the bilinear band-pass, prewarped at f_n, against the s-domain H = 1 + (G - 1) (i r / Q) /
+    # (1 - r^2 + i r / Q) of twin.validation.housing_transfer: equal at f_n, and within 1 % over
+    # 0-3 kHz (the bilinear map compresses frequency only near Nyquist)
+    mode = HousingMode(1000.0, damping_ratio=0.02, gain=4.0)
+    f = np.linspace(10.0, 3000.0, 3000)
+    digital = mode.response(f, HOUSING_REF_TEMP_C, FS)
+    analytic = housing_transfer(f, 1000.0, 4.0, q=1.0 / (2 * 0.02))
+    assert abs(mode.response(np.array([1000.0]), HOUSING_REF_TEMP_C, FS)[0]) == pytest.approx(4.0, rel=1e-9)
+    assert np.max(np.abs(digital / analytic - 1.0)) < 0.01
+
+
+def test_the_mode_through_the_time_domain_filter_has_its_gain_and_falls_with_temperature():
+    # a steady sine through apply() comes out at |H(f)| of response() (two code paths: lfilter in
+    # blocks, freqz); Roark's dE/dT / E = -3.3e-4 /K (research notes section 4.3) with f ~ sqrt(E):
+    # the mode at 80 degC lies sqrt(1 - 3.3e-4 * 60) = 0.99005 of its 20 degC frequency
+    mode = HousingMode(1000.0, damping_ratio=0.02, gain=4.0)
+    assert float(mode.frequency_at(80.0)) == pytest.approx(1000.0 * 0.99005, rel=1e-5)
+    t = np.arange(int(2 * FS)) / FS
+    for f, temp in ((990.0, 60.0), (700.0, 40.0), (1300.0, 80.0)):
+        y = mode.apply(np.sin(2 * np.pi * f * t), np.full(len(t), temp), FS)
+        tail = y[len(y) // 2 :]
+        assert math.sqrt(2.0) * np.std(tail) == pytest.approx(abs(mode.response(np.array([f]), temp, FS)[0]), rel=2e-3)
+
+
+def test_a_mode_outside_its_ranges_is_refused_by_the_twin_and_the_config(tmp_path):
+    with pytest.raises(TwinError, match="damping_ratio"):
+        HousingMode(1000.0, damping_ratio=0.5)
+    text = RIG.read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("housing_mode_gain = 4.0", "housing_mode_gain = 40.0"))
+    with pytest.raises(ConfigError, match="housing_mode_gain"):
+        load_config(bad)
+    slow = tmp_path / "slow.toml"
+    slow.write_text(text.replace("rate_hz = 20000 ", "rate_hz = 2000 "))
+    with pytest.raises(ConfigError, match="housing_mode_hz"):
+        load_config(slow)  # a 1 kHz mode on a 2 kHz sensor: at its Nyquist
+    orphan = tmp_path / "orphan.toml"
+    orphan.write_text(text.replace("housing_mode_hz = 1000.0\n", ""))
+    with pytest.raises(ConfigError, match="housing_damping_ratio"):
+        load_config(orphan)
+    assert load_config(RIG).sensors_of("accelerometer")[0].chain().housing == HousingMode(1000.0, 0.01, 4.0)
+
+
+def _whittle_reference(p: np.ndarray, keep: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """The Whittle fit of the kernel by scipy's Nelder-Mead on the same objective and bins."""
+    from scipy.optimize import minimize
+
+    k = np.arange(len(p))[keep]
+    pk = p[keep]
+
+    def cost(theta: np.ndarray) -> float:
+        m = math.exp(theta[3]) + math.exp(theta[2]) / (1.0 + ((k - theta[0]) / math.exp(theta[1])) ** 2)
+        return float(np.sum(np.log(m) + pk / m))
+
+    got = minimize(cost, start, method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 40000})
+    return np.asarray(got.x)
+
+
+def test_the_resonance_fit_equals_a_general_optimiser_and_finds_a_lorentzian_between_lines():
+    # a periodogram of a Lorentzian (centre 1003.7 Hz, half-width 20 Hz, 15x the floor) over a flat
+    # floor -- each bin the model times an exponential variable -- with a mesh line and its sidebands
+    # 100x-10^5x the floor laid on it: the kernel's estimate is scipy's minimum of the same
+    # likelihood on the same kept bins, and within 3 Hz of the truth
+    rng = np.random.default_rng(4)
+    df, lo, hi = 1.0, 700.0, 1300.0
+    f = np.arange(0.0, 2001.0) * df
+    model = 1.0 + 14.0 / (1.0 + ((f - 1003.7) / 20.0) ** 2)
+    power = model * rng.exponential(1.0, len(f))
+    lines = np.array([960.0, 940.0, 980.0, 1280.0])
+    for line, ratio in zip(lines, (1e5, 1e2, 1e2, 1e4), strict=True):
+        i = int(line)
+        power[i - 1 : i + 2] += ratio * np.array([0.25, 1.0, 0.25])
+        d = np.arange(2, 12)
+        power[i - d] += ratio / (np.pi**2 * d**6)
+        power[i + d] += ratio / (np.pi**2 * d**6)
+    amp = np.sqrt(power)
+    got = resonance_peak(amp, df, lo, hi, lines, 3, 31)
+    a = math.ceil(lo / df)
+    band = power[a : int(hi / df) + 1]
+    keep = ~resonance_mask(band, a, lines, 3, df)
+    start = np.array([got[0] / df - a + 0.7, math.log(0.5 * got[1] / df * 1.2), math.log(10.0), 0.1])
+    ref = _whittle_reference(band, keep, start)
+    assert got[0] == pytest.approx((a + ref[0]) * df, abs=0.02)
+    assert got[1] == pytest.approx(2.0 * math.exp(ref[1]) * df, rel=1e-3)
+    assert got[0] == pytest.approx(1003.7, abs=3.0)
+    assert got[1] == pytest.approx(40.0, rel=0.25)
+    assert got[2] == pytest.approx(15.0, rel=0.3)
+    # the 10^5 line's leakage (laid on as 1e5 / (pi^2 d^6)) lies above the spectrum's level there
+    # (the Lorentzian's 3.4) out to d = 3; the mask covers that and stops within d = 7
+    c = 960 - a
+    level = 1.0 + 14.0 / (1.0 + ((960.0 - 1003.7) / 20.0) ** 2)
+    reach = max(d for d in range(2, 12) if 1e5 / (np.pi**2 * d**6) > level)
+    assert reach == 3
+    assert not keep[c - reach : c + reach + 1].any() and keep[c - 8] and keep[c + 8]
+
+
+def _rig_windows(speed_rpm: float, torque_nm: float, duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The shipped scuffing rig simulated at one operating point, oil 40 -> 80 degC: each window's
+    resonance_hz and the housing's oil temperature at its centre."""
+    cfg = load_config(RIG)
+    spec = rig_run_spec(cfg, speed_rpm=speed_rpm, torque_nm=torque_nm, oil_temp_c=(40.0, 80.0), duration_s=duration_s)
+    run = simulate_run(cfg, spec)
+    accel = cfg.sensors_of("accelerometer")[0].name
+    frames = extract_features(extractor_config(cfg, constant_speed_rpm=speed_rpm), {accel: (0, spec.rate_hz, run.accel)})
+    t = np.array([(f.start_ns + f.end_ns) / 2e9 for f in frames])
+    oil = 40.0 + 40.0 * t / duration_s
+    return np.array([f.channels[accel]["resonance_hz"] for f in frames]), oil
+
+
+@pytest.mark.parametrize(("speed_rpm", "torque_nm"), [(1200.0, 20.0), (800.0, 100.0)])
+def test_simulated_rig_logs_have_a_housing_resonance_that_resonance_hz_tracks_as_the_oil_heats(speed_rpm, torque_nm):
+    """Issue 33's point: the model's mode is the config's housing at the oil's temperature
+    (twin.housing); ``resonance_hz`` is fitted by the features from the spectrum alone. Over 60 s
+    of oil 40 -> 80 degC the mode falls from 996.7 to 990.0 Hz (-0.166 Hz/K)."""
+    mode = load_config(RIG).sensors_of("accelerometer")[0].chain().housing
+    assert mode is not None
+    got, oil = _rig_windows(speed_rpm, torque_nm, 60.0)
+    true = mode.frequency_at(oil)
+    err = got / true - 1.0
+    assert np.all(np.isfinite(got)) and len(got) >= 115
+    assert abs(np.median(err)) < 0.005  # the track is centred on the mode
+    assert np.mean(np.abs(err) < 0.01) >= 0.95  # and 95 % of the windows lie within 1 % of it
+    # it falls with temperature, as paper b reports: the least-squares slope over the run, its
+    # standard error from the residuals inflated x sqrt 2 for the 50 % overlap of the windows
+    slope, icpt = np.polyfit(oil, got, 1)
+    resid = got - (slope * oil + icpt)
+    se = math.sqrt(2.0) * np.std(resid, ddof=2) / (np.std(oil) * math.sqrt(len(oil)))
+    true_slope = float(np.polyfit(oil, true, 1)[0])
+    assert true_slope == pytest.approx(-0.166, abs=0.002)
+    assert slope + 2.0 * se < 0.0  # negative at 2 sigma
+    assert abs(slope - true_slope) < 3.0 * se
