@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from features._kernels import resonance_mask, resonance_peak
+from features._kernels import resonance_fit_bins, resonance_mask, resonance_peak, resonance_start, whittle_lorentzian
 from features.extractor import extract_features
 from monitor.config import ConfigError, builtin_configs, load_config
 from monitor.core.pipeline import extractor_config
@@ -67,26 +67,24 @@ def test_a_mode_outside_its_ranges_is_refused_by_the_twin_and_the_config(tmp_pat
     assert load_config(RIG).sensors_of("accelerometer")[0].chain().housing == HousingMode(1000.0, 0.01, 4.0)
 
 
-def _whittle_reference(p: np.ndarray, keep: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """The Whittle fit of the kernel by scipy's Nelder-Mead on the same objective and bins."""
+def _whittle_reference(k: np.ndarray, p: np.ndarray, n: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Whittle's fit of a Lorentzian over a floor to bin groups (centres `k`, mean powers `p`, `n`
+    bins each) by scipy's Nelder-Mead on sum n (log m + p / m): another optimiser of the same
+    objective than the kernel's Newton steps."""
     from scipy.optimize import minimize
-
-    k = np.arange(len(p))[keep]
-    pk = p[keep]
 
     def cost(theta: np.ndarray) -> float:
         m = math.exp(theta[3]) + math.exp(theta[2]) / (1.0 + ((k - theta[0]) / math.exp(theta[1])) ** 2)
-        return float(np.sum(np.log(m) + pk / m))
+        return float(np.sum(n * (np.log(m) + p / m)))
 
-    got = minimize(cost, start, method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-10, "maxiter": 40000})
+    got = minimize(cost, start, method="Nelder-Mead", options={"xatol": 1e-8, "fatol": 1e-11, "maxiter": 40000})
     return np.asarray(got.x)
 
 
 def test_the_resonance_fit_equals_a_general_optimiser_and_finds_a_lorentzian_between_lines():
     # a periodogram of a Lorentzian (centre 1003.7 Hz, half-width 20 Hz, 15x the floor) over a flat
     # floor -- each bin the model times an exponential variable -- with a mesh line and its sidebands
-    # 100x-10^5x the floor laid on it: the kernel's estimate is scipy's minimum of the same
-    # likelihood on the same kept bins, and within 3 Hz of the truth
+    # 100x-10^5x the floor laid on it
     rng = np.random.default_rng(4)
     df, lo, hi = 1.0, 700.0, 1300.0
     f = np.arange(0.0, 2001.0) * df
@@ -99,15 +97,35 @@ def test_the_resonance_fit_equals_a_general_optimiser_and_finds_a_lorentzian_bet
         d = np.arange(2, 12)
         power[i - d] += ratio / (np.pi**2 * d**6)
         power[i + d] += ratio / (np.pi**2 * d**6)
-    amp = np.sqrt(power)
-    got = resonance_peak(amp, df, lo, hi, lines, 3, 31)
+    got = resonance_peak(np.sqrt(power), df, lo, hi, lines, 3, 31)
     a = math.ceil(lo / df)
     band = power[a : int(hi / df) + 1]
     keep = ~resonance_mask(band, a, lines, 3, df)
-    start = np.array([got[0] / df - a + 0.7, math.log(0.5 * got[1] / df * 1.2), math.log(10.0), 0.1])
-    ref = _whittle_reference(band, keep, start)
-    assert got[0] == pytest.approx((a + ref[0]) * df, abs=0.02)
-    assert got[1] == pytest.approx(2.0 * math.exp(ref[1]) * df, rel=1e-3)
+    # 1. the kernel's Newton steps reach scipy's minimum of the same objective on the same groups
+    centre, width, peak, floor = resonance_start(np.where(keep, band, np.median(band)), 31)
+    k, p, n = resonance_fit_bins(band, keep, centre, width)
+    start = np.array([centre, math.log(0.5 * width), math.log(peak / floor - 1.0), 0.0])
+    newton = whittle_lorentzian(k, p / floor, n, start)
+    ref = _whittle_reference(k, p / floor, n, start + np.array([0.7, 0.2, -0.1, 0.1]))
+    assert newton[4] == 1.0
+    np.testing.assert_allclose(newton[:4], ref, atol=2e-3)
+    # 2. fitting near the start, in runs of bins, costs the estimate nothing measurable: over 40
+    # periodograms of the Lorentzian alone, the kernel's centre scatters as the same likelihood's fit
+    # to every bin of the band does (within 10 %), and neither is biased
+    errs: dict[str, list[float]] = {"kernel": [], "every bin": []}
+    for seed in range(40):
+        pw = (1.0 + 14.0 / (1.0 + ((f - 1003.7) / 20.0) ** 2)) * np.random.default_rng(100 + seed).exponential(1.0, len(f))
+        errs["kernel"].append(resonance_peak(np.sqrt(pw), df, lo, hi, np.zeros(0), 3, 31)[0] - 1003.7)
+        b = pw[a : int(hi / df) + 1]
+        c0_, w0_, p0_, f0_ = resonance_start(b, 31)
+        every = whittle_lorentzian(np.arange(len(b), dtype=float), b / f0_, np.ones(len(b)),
+                                   np.array([c0_, math.log(0.5 * w0_), math.log(p0_ / f0_ - 1.0), 0.0]))  # fmt: skip
+        errs["every bin"].append(a + every[0] - 1003.7)
+    sd = {k: float(np.std(v)) for k, v in errs.items()}
+    assert sd["kernel"] < 1.1 * sd["every bin"] and sd["every bin"] < 4.0
+    for v in errs.values():
+        assert abs(np.mean(v)) < 3.0 * np.std(v) / math.sqrt(len(v))
+    # 3. and the whole kernel finds the Lorentzian: centre within 3 Hz, width and height near 40 Hz and 15
     assert got[0] == pytest.approx(1003.7, abs=3.0)
     assert got[1] == pytest.approx(40.0, rel=0.25)
     assert got[2] == pytest.approx(15.0, rel=0.3)
