@@ -151,14 +151,23 @@ def _rig_windows(speed_rpm: float, torque_nm: float, duration_s: float) -> tuple
     return np.array([f.channels[accel]["resonance_hz"] for f in frames]), oil
 
 
-@pytest.mark.parametrize(("speed_rpm", "torque_nm"), [(1200.0, 20.0), (800.0, 100.0)])
-def test_simulated_rig_logs_have_a_housing_resonance_that_resonance_hz_tracks_as_the_oil_heats(speed_rpm, torque_nm):
+POINTS = ((1200.0, 20.0), (800.0, 100.0))
+
+
+@pytest.fixture(scope="module")
+def rig_tracks() -> dict[tuple[float, float], tuple[np.ndarray, np.ndarray]]:
+    """resonance_hz and the oil temperature per window of 60 s simulated at each of :data:`POINTS`."""
+    return {point: _rig_windows(*point, 60.0) for point in POINTS}
+
+
+@pytest.mark.parametrize(("speed_rpm", "torque_nm"), POINTS)
+def test_simulated_rig_logs_have_a_housing_resonance_that_resonance_hz_tracks_as_the_oil_heats(rig_tracks, speed_rpm, torque_nm):
     """Issue 33's point: the model's mode is the config's housing at the oil's temperature
     (twin.housing); ``resonance_hz`` is fitted by the features from the spectrum alone. Over 60 s
     of oil 40 -> 80 degC the mode falls from 996.7 to 990.0 Hz (-0.166 Hz/K)."""
     mode = load_config(RIG).sensors_of("accelerometer")[0].chain().housing
     assert mode is not None
-    got, oil = _rig_windows(speed_rpm, torque_nm, 60.0)
+    got, oil = rig_tracks[(speed_rpm, torque_nm)]
     true = mode.frequency_at(oil)
     err = got / true - 1.0
     assert np.all(np.isfinite(got)) and len(got) >= 115
@@ -173,3 +182,33 @@ def test_simulated_rig_logs_have_a_housing_resonance_that_resonance_hz_tracks_as
     assert true_slope == pytest.approx(-0.166, abs=0.002)
     assert slope + 2.0 * se < 0.0  # negative at 2 sigma
     assert abs(slope - true_slope) < 3.0 * se
+
+
+def test_the_tracking_figure_draws_the_mode_and_both_tracks(rig_tracks):
+    """docs/figures/housing-resonance.png: each window's resonance_hz against the oil temperature,
+    with the configured mode and its +-1 % (rewritten with GEARWATCH_DOC_FIGURES=docs/figures)."""
+    import os
+
+    from twin.plots import figure, fixed_layout, png
+
+    mode = load_config(RIG).sensors_of("accelerometer")[0].chain().housing
+    assert mode is not None
+    fig, axes = figure(1, 1, (8.0, 4.2))
+    ax = axes[0, 0]
+    temps = np.linspace(40.0, 80.0, 50)
+    ax.fill_between(temps, 0.99 * mode.frequency_at(temps), 1.01 * mode.frequency_at(temps), color="0.85", label="±1 %")
+    ax.plot(temps, mode.frequency_at(temps), color="k", linewidth=1.5, label="configured housing mode at the oil temperature")
+    for (speed, torque), colour in zip(POINTS, ("C0", "C1"), strict=True):
+        got, oil = rig_tracks[(speed, torque)]
+        ax.plot(oil, got, ".", color=colour, markersize=4, label=f"resonance_hz per window, {speed:.0f} rpm / {torque:.0f} N·m")
+    ax.set_xlabel("oil temperature (°C)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_title("scuffing rig, simulated 40 → 80 °C: the housing mode as resonance_hz finds it", fontsize=10)
+    ax.legend(fontsize=8, loc="lower left")
+    ax.grid(alpha=0.3)
+    fixed_layout(fig, top=0.35)
+    data = png(fig, tight=False)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
+    target = os.environ.get("GEARWATCH_DOC_FIGURES")
+    if target:
+        (__import__("pathlib").Path(target) / "housing-resonance.png").write_bytes(data)
