@@ -207,12 +207,13 @@ def thermal_png(report: dict[str, Any], *, title: str) -> bytes:
             ax.plot(*zip(*have, strict=True), marker, color=colour, linestyle="none", label=name)
     ax.set_xlabel("pinion torque (N·m)")
     ax.set_ylabel(f"rise {report['oil_temp_c'][0]:g} → {report['oil_temp_c'][1]:g} °C oil (%)")
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(bottom=min(0.0, 1.2 * min(100 * r["rms_rise"] for r in rows)))
     ax.legend(fontsize=8)
     p = report["thermal_path"]
     fit = report.get("fit")
     fitted = f", fitted to a ratio of {fit['target_ratio']:g}" if fit else ""
-    ax.set_title(f"{title}: E_t {p['e_t']:.3g}, film damping share {p['film_damping_share']:.2g}{fitted}", fontsize=9)
+    coupling = "" if report.get("model") == "geometry" else f"E_t {p['e_t']:.3g}, "  # the geometry has no E_t
+    ax.set_title(f"{title}: {coupling}film damping share {p['film_damping_share']:.2g}{fitted}", fontsize=9)
     ax_m.plot(tq, [r["mesh_mode_cold_hz"] for r in rows], "o-", color="C0", label="cold")
     ax_m.plot(tq, [r["mesh_mode_hot_hz"] for r in rows], "o--", color="C3", label="hot")
     ax_m.set_xlabel("pinion torque (N·m)")

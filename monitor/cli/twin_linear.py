@@ -127,6 +127,21 @@ def _register_thermal(tsub: Any) -> None:
         "rise over the heaviest's comes nearest R (paper b: 5.61 at 1200 rpm, 5.77 at 800 rpm), then print the "
         "table at the fitted values",
     )
+    th.add_argument(
+        "--model",
+        choices=("secant", "geometry"),
+        default="secant",
+        help="secant: paper b's k_T as the mesh stiffness (twin.thermal); geometry: the bodies' growth as geometry in the "
+        "loaded contact -- the pinion-gear base-pitch mismatch, the backlash taken up, E(T) (twin.thermal_geometry; "
+        "docs/twin-thermal.md). Default: %(default)s",
+    )
+    th.add_argument(
+        "--gear-excess-share",
+        type=float,
+        default=None,
+        metavar="S",
+        help="--model geometry: the gear body's excess over the oil as a share of the pinion's (default: z1/z2)",
+    )
     th.add_argument("--plot", metavar="FILE", help="write a PNG of the rises against the torque beside paper b's")
     th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     th.set_defaults(func=thermal, compiles=True)
@@ -376,6 +391,8 @@ def thermal(args: argparse.Namespace) -> int:
             raise UsageError(f"--{key.replace('_', '-')} {value:g}: must lie in its calibration range [{lo:g}, {hi:g}]")
     path = dataclasses.replace(config.thermal, **given)
     pinion_torques = tuple(t / geometry.ratio for t in gear_torques)  # the thermal study speaks pinion torque, as paper b
+    if args.model == "geometry" or args.gear_excess_share is not None:
+        return _thermal_geometry(args, config, path, pinion_torques)
     fit = None
     if args.fit_ratio is not None:
         if given or len(pinion_torques) < 2:
@@ -435,3 +452,48 @@ def _print_thermal(gearbox_id: str, args: argparse.Namespace, report: dict[str, 
     if not report["rises_fall_with_torque"]:
         print("  note: the rise does not fall with the torque here as paper b's does: the oil film's damping outweighs "
               "E_t's softening (docs/twin-thermal.md has the map)")  # fmt: skip
+
+
+def _thermal_geometry(args: argparse.Namespace, config: Any, path: Any, pinion_torques: tuple[float, ...]) -> int:
+    """``twin thermal --model geometry``: the bodies' growth as geometry (twin.thermal_geometry)."""
+    import dataclasses
+
+    from twin.errors import TwinError
+    from twin.thermal_geometry import geometric_thermal_study
+
+    if args.model != "geometry":
+        raise UsageError("--gear-excess-share belongs to --model geometry")
+    if args.fit_ratio is not None or args.e_t is not None:
+        raise UsageError("--model geometry has no E_t: leave out --e-t and --fit-ratio")
+    geometry, material, _, dynamics = config.twin_parts()
+    accels = config.sensors_of("accelerometer")
+    try:
+        rows = geometric_thermal_study(geometry, dynamics, speed_rpm=args.speed_rpm, torques_nm=pinion_torques,
+                                       oil_temps_c=tuple(args.oil_temp_c), path=path,
+                                       chain=accels[0].chain() if accels else None,
+                                       expansion_per_k=material.thermal_expansion_per_k,
+                                       gear_excess_share=args.gear_excess_share)  # fmt: skip
+    except TwinError as exc:
+        raise UsageError(str(exc)) from None
+    report = {"gearbox": config.id, "model": "geometry", "speed_rpm": args.speed_rpm, "oil_temp_c": list(args.oil_temp_c),
+              "thermal_path": dataclasses.asdict(path), "fit": None, "rows": rows}  # fmt: skip
+    if args.plot:
+        from twin.plots import thermal_png
+
+        write_png(args.plot, thermal_png(report, title=f"{config.id} at {args.speed_rpm:g} rpm, growth as geometry"))
+    if args.json:
+        print_json(report)
+        return 0
+    print(f"{config.id} at {args.speed_rpm:g} rpm, oil {args.oil_temp_c[0]:g} -> {args.oil_temp_c[1]:g} degC: the bodies' "
+          f"growth as geometry in the loaded contact (set up at {path.setup_temp_c:g} degC; twin.thermal_geometry), "
+          "beside paper b section 4")  # fmt: skip
+    print("  torque gear / pinion (N·m)   bodies hot (degC)   pitch mismatch (um)   backlash hot (um)   "
+          "RMS rise: twin / paper   SD rise: twin / paper")  # fmt: skip
+    for r in rows:
+        pr = f"{100 * r['paper_b_rms_rise']:.2f} %" if r["paper_b_rms_rise"] is not None else "-"
+        ps = f"{100 * r['paper_b_sd_rise']:.2f} %" if r["paper_b_sd_rise"] is not None else "-"
+        print(f"  {r['gear_torque_nm']:8.1f} / {r['pinion_torque_nm']:5.0f}        {r['pinion_body_c'][1]:5.1f} / "
+              f"{r['gear_body_c'][1]:5.1f}       {r['pitch_mismatch_cold_um']:.3f} -> {r['pitch_mismatch_hot_um']:.3f}"
+              f"         {r['backlash_hot_um']:6.1f}          {100 * r['rms_rise']:8.2f} % / {pr:>8}    "
+              f"{100 * r['sd_rise']:8.2f} % / {ps:>8}")  # fmt: skip
+    return 0
