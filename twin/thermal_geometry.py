@@ -57,9 +57,9 @@ def geometric_thermal_study(
     record_periods: int = 32,
 ) -> list[dict[str, Any]]:
     """Housing RMS and SD of the twin's loaded tooth contact at the cold and hot oil temperature per
-    pinion torque with the bodies' growth as geometry (module docstring), beside nothing else: the
-    rows of :func:`twin.studies.thermal_study` with ``pitch_mismatch_*_um`` and ``backlash_*_um``
-    (cold, hot), the bodies' temperatures, and paper b's rises where it has them. The pinion body
+    pinion torque with the bodies' growth as geometry (module docstring): the rows of
+    :func:`twin.studies.thermal_study` with ``pitch_mismatch_*_um`` and ``backlash_*_um`` (cold,
+    hot) and the bodies' temperatures, beside paper b's rises where it has them. The pinion body
     runs `body_over_oil_k` above the oil (the rig simulator's), the gear `gear_excess_share` of that
     (default z1 / z2); the mesh damping at the oil's temperature (`path`'s film share)."""
     from features.time_domain import rms, standard_deviation
