@@ -42,11 +42,11 @@ from ._kernels import (
     cepstrum_at,
     hann_magnitude,
     mesh_sideband_values,
-    resonance_peak,
     spectral_lines,
     velocity_mean_square,
     window_moments,
 )
+from ._resonance import resonance_peak
 from .bearing import DefectEvidence, defect_evidences, envelope_band_min_hz, resolve_shared_lines
 from .envelope import bearing_frequencies, envelope_spectrum, kurtogram
 from .errors import FeaturesError

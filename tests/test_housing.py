@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from features._kernels import resonance_fit_bins, resonance_mask, resonance_peak, resonance_start, whittle_lorentzian
+from features._resonance import resonance_fit_bins, resonance_mask, resonance_peak, resonance_start, whittle_lorentzian
 from features.extractor import extract_features
 from monitor.config import ConfigError, builtin_configs, load_config
 from monitor.core.pipeline import extractor_config

@@ -127,21 +127,11 @@ def _register_thermal(tsub: Any) -> None:
         "rise over the heaviest's comes nearest R (paper b: 5.61 at 1200 rpm, 5.77 at 800 rpm), then print the "
         "table at the fitted values",
     )
-    th.add_argument(
-        "--model",
-        choices=("secant", "geometry"),
-        default="secant",
-        help="secant: paper b's k_T as the mesh stiffness (twin.thermal); geometry: the bodies' growth as geometry in the "
-        "loaded contact -- the pinion-gear base-pitch mismatch, the backlash taken up, E(T) (twin.thermal_geometry; "
-        "docs/twin-thermal.md). Default: %(default)s",
-    )
-    th.add_argument(
-        "--gear-excess-share",
-        type=float,
-        default=None,
-        metavar="S",
-        help="--model geometry: the gear body's excess over the oil as a share of the pinion's (default: z1/z2)",
-    )
+    th.add_argument("--model", choices=("secant", "geometry"), default="secant",
+                    help="secant: paper b's k_T as the mesh stiffness; geometry: the bodies' growth as geometry in the loaded "
+                    "contact (twin.thermal_geometry; docs/twin-thermal.md). Default: %(default)s")  # fmt: skip
+    th.add_argument("--gear-excess-share", type=float, default=None, metavar="S",
+                    help="--model geometry: the gear's excess over the oil, as a share of the pinion's (z1/z2)")  # fmt: skip
     th.add_argument("--plot", metavar="FILE", help="write a PNG of the rises against the torque beside paper b's")
     th.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     th.set_defaults(func=thermal, compiles=True)

@@ -37,7 +37,7 @@ SIGNATURES: dict[tuple[str, str], list[str]] = {
     ("features._kernels", "refined_line_hz"): [
         "(Array(float64, 1, 'C', False, aligned=True), float64, float64, int64, float64, float64)"
     ],
-    ("features._kernels", "resonance_peak"): [
+    ("features._resonance", "resonance_peak"): [
         "(Array(float64, 1, 'C', False, aligned=True), float64, float64, float64, Array(float64, 1, 'C', False, aligned=True), int64, int64)"
     ],
     ("features._kernels", "scaled_magnitude"): [

@@ -35,8 +35,8 @@ from .kernel_signatures import SIGNATURES
 __all__ = ["KERNEL_SETS", "SIGNATURES", "compile_set", "compiled_stamp", "record_signatures"]
 
 # the modules holding numba kernels (a kernel of another module is not compiled ahead)
-MODULES = ("features._kernels", "ingest._can_fast", "ingest.mcap_io", "monitor.alarms.kernel", "twin._pwl_core",
-           "twin._surface_kernel", "twin.contact", "twin.response")  # fmt: skip
+MODULES = ("features._kernels", "features._resonance", "ingest._can_fast", "ingest.mcap_io", "monitor.alarms.kernel",
+           "twin._pwl_core", "twin._surface_kernel", "twin.contact", "twin.response")  # fmt: skip
 
 
 def _source(module: str) -> Path:
@@ -49,8 +49,8 @@ def _source(module: str) -> Path:
 # set -> (what it is, seconds to compile it measured on the 2-core machine, its kernels' test)
 KERNEL_SETS: dict[str, tuple[str, float, Callable[[str, str], bool]]] = {
     "analysis": ("the feature, alarm and log-reading kernels, the rig twin's integrator and the Kalman twin's surface", 32.0,
-                 lambda m, f: m in ("features._kernels", "monitor.alarms.kernel", "ingest._can_fast", "ingest.mcap_io",
-                                    "twin._surface_kernel")
+                 lambda m, f: m in ("features._kernels", "features._resonance", "monitor.alarms.kernel", "ingest._can_fast",
+                                    "ingest.mcap_io", "twin._surface_kernel")
                  or (m, f) == ("twin.response", "_integrate")),
     "twin": ("the 8-DOF twin's integrators with the loaded tooth contact", 12.0,
              lambda m, f: m in ("twin.response", "twin.contact")),
