@@ -33,6 +33,16 @@ def test_the_digital_mode_is_the_analytic_band():
     analytic = housing_transfer(f, 1000.0, 4.0, q=1.0 / (2 * 0.02))
     assert abs(mode.response(np.array([1000.0]), HOUSING_REF_TEMP_C, FS)[0]) == pytest.approx(4.0, rel=1e-9)
     assert np.max(np.abs(digital / analytic - 1.0)) < 0.01
+    # its closed form is scipy's iirpeak filter as freqz evaluates it, at any temperature, and one
+    # temperature per row gives each row its own mode
+    from scipy import signal
+
+    for temp in (20.0, 63.0):
+        b, a = signal.iirpeak(float(mode.frequency_at(temp)), 1.0 / (2 * 0.02), fs=FS)
+        _, band = signal.freqz(b, a, worN=f, fs=FS)
+        np.testing.assert_allclose(mode.response(f, temp, FS), 1.0 + 3.0 * band, rtol=1e-10, atol=1e-12)
+    rows = mode.response(np.vstack([f, f]), np.array([20.0, 63.0]), FS)
+    np.testing.assert_allclose(rows[1], mode.response(f, 63.0, FS), rtol=1e-12)
 
 
 def test_the_mode_through_the_time_domain_filter_has_its_gain_and_falls_with_temperature():

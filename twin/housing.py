@@ -80,23 +80,27 @@ class HousingMode:
         result: np.ndarray = self.frequency_hz * np.sqrt(np.maximum(1.0 + HOUSING_MODULUS_SLOPE_PER_K * dt, 0.25))
         return result
 
-    def _band(self, temp_c: float, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
-        from scipy import signal
+    def _coefficients(self, temp_c: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The band-pass's b0, a1, a2 at each temperature: Orfanidis' second-order peak filter (the
+        coefficients of scipy's ``iirpeak``; the tests hold them equal), b = b0 [1, 0, -1],
+        a = [1, a1, a2] with w0 = 2 pi f_n / f_s, beta = tan(w0 / (2 Q)), g = 1 / (1 + beta):
+        b0 = 1 - g, a1 = -2 g cos w0, a2 = 2 g - 1."""
+        f_n = self.frequency_at(temp_c)
+        if not np.all((f_n > 0.0) & (f_n < 0.5 * rate_hz)):
+            raise TwinError(f"the housing mode at {float(np.max(f_n)):g} Hz is not below Nyquist at {rate_hz:g} Hz")
+        w0 = 2.0 * np.pi * f_n / rate_hz
+        g = 1.0 / (1.0 + np.tan(0.5 * w0 / self.q))
+        return 1.0 - g, -2.0 * g * np.cos(w0), 2.0 * g - 1.0
 
-        f_n = float(self.frequency_at(temp_c))
-        if not 0.0 < f_n < 0.5 * rate_hz:
-            raise TwinError(f"the housing mode at {f_n:g} Hz is not below Nyquist at {rate_hz:g} Hz")
-        b, a = signal.iirpeak(f_n, self.q, fs=rate_hz)
-        return b, a
-
-    def response(self, freq_hz: np.ndarray, temp_c: float, rate_hz: float) -> np.ndarray:
+    def response(self, freq_hz: np.ndarray, temp_c: float | np.ndarray, rate_hz: float) -> np.ndarray:
         """H at `freq_hz` (complex) with the housing at `temp_c`, as the digital filter at `rate_hz`
-        has it."""
-        from scipy import signal
-
-        b, a = self._band(temp_c, rate_hz)
-        _, band = signal.freqz(b, a, worN=np.asarray(freq_hz, dtype=np.float64), fs=rate_hz)
-        result: np.ndarray = 1.0 + (self.gain - 1.0) * band
+        has it: 1 + (G - 1) b0 (1 - z^2) / (1 + a1 z + a2 z^2), z = exp(-i 2 pi f / f_s). A
+        temperature per row of `freq_hz` (frames x lines) gives one H per row."""
+        f = np.asarray(freq_hz, dtype=np.float64)
+        t = np.asarray(temp_c, dtype=np.float64)
+        b0, a1, a2 = (c[..., None] if t.ndim else c for c in self._coefficients(t, rate_hz))
+        z = np.exp(-2j * np.pi * f / rate_hz)
+        result: np.ndarray = 1.0 + (self.gain - 1.0) * b0 * (1.0 - z * z) / (1.0 + a1 * z + a2 * z * z)
         return result
 
     def apply(self, x: np.ndarray, temp_c: np.ndarray, rate_hz: float, *, block_s: float = 0.05) -> np.ndarray:
@@ -112,8 +116,8 @@ class HousingMode:
         out = np.empty(n)
         zi = np.zeros(2)
         for i in range(0, n, block):
-            b, a = self._band(float(temps[min(i + block // 2, n - 1)]), rate_hz)
-            seg, zi = signal.lfilter(b, a, x[i : i + block], zi=zi)
+            b0, a1, a2 = (float(c) for c in self._coefficients(np.asarray(temps[min(i + block // 2, n - 1)]), rate_hz))
+            seg, zi = signal.lfilter([b0, 0.0, -b0], [1.0, a1, a2], x[i : i + block], zi=zi)
             out[i : i + block] = x[i : i + block] + (self.gain - 1.0) * seg
         return out
 
@@ -134,22 +138,23 @@ class HousingMode:
         measured line amplitudes `line_amps` (frames x K, harmonics 1..K). A frame without a finite
         mesh frequency or temperature is left as it is."""
         out = np.array(values, dtype=np.float64, copy=True)
-        amps = np.asarray(line_amps, dtype=np.float64)
-        k_all = np.arange(1, amps.shape[1] + 1)
+        amps = np.nan_to_num(np.asarray(line_amps, dtype=np.float64))
+        k = np.arange(1, amps.shape[1] + 1)
+        f_m = np.asarray(mesh_hz, dtype=np.float64)
+        temps = np.asarray(temp_c, dtype=np.float64)
+        ok = np.isfinite(f_m) & (f_m > 0) & np.isfinite(temps) & (k[-1] * np.nan_to_num(f_m) < 0.5 * rate_hz)
+        if not ok.any():
+            return out
+        f = np.outer(f_m[ok], k)
+        g = np.abs(self.response(f, temps[ok], rate_hz)) / np.abs(self.response(f, np.full(int(ok.sum()), ref_temp_c), rate_hz))
         cols = {n: j for j, n in enumerate(names)}
-        for i in range(out.shape[0]):
-            f_m, temp = float(mesh_hz[i]), float(temp_c[i])
-            if not (math.isfinite(f_m) and f_m > 0 and math.isfinite(temp)) or k_all[-1] * f_m >= 0.5 * rate_hz:
-                continue
-            f = k_all * f_m
-            g = np.abs(self.response(f, temp, rate_hz)) / np.abs(self.response(f, ref_temp_c, rate_hz))
-            for k in k_all:
-                j = cols.get(f"mesh_h{k}_amp")
-                if j is not None:
-                    out[i, j] = values[i, j] / g[k - 1]
-            j = cols.get("rms")
+        for kk in k:
+            j = cols.get(f"mesh_h{kk}_amp")
             if j is not None:
-                a = np.nan_to_num(amps[i])
-                p = float(values[i, j]) ** 2 - 0.5 * float(np.sum(a * a * (1.0 - 1.0 / (g * g))))
-                out[i, j] = math.sqrt(max(p, 0.01 * float(values[i, j]) ** 2))
+                out[ok, j] = out[ok, j] / g[:, kk - 1]
+        j = cols.get("rms")
+        if j is not None:
+            v = out[ok, j]
+            p = v * v - 0.5 * np.sum(amps[ok] ** 2 * (1.0 - 1.0 / (g * g)), axis=1)
+            out[ok, j] = np.sqrt(np.maximum(p, 0.01 * v * v))
         return out
