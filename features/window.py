@@ -365,7 +365,7 @@ def speed_step(
 
 def _resonance_values(out: dict[str, float], amp: np.ndarray, df: float, mesh_hz: float, s: FeatureSettings) -> None:
     """The structural resonance in its band, fitted between the mesh harmonics and their sidebands
-    of both shafts (the ``resonance`` group; :func:`features._kernels.resonance_peak`)."""
+    of both shafts (the ``resonance`` group; :func:`features._resonance.resonance_peak`)."""
     assert s.resonance_band_hz is not None
     lo, hi = s.resonance_band_hz
     got3 = resonance_peak(amp, df, lo, hi, _resonance_lines(mesh_hz, hi, s), 3, max(9, round(30.0 / df) | 1))

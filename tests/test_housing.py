@@ -1,5 +1,5 @@
 """The housing's mode in the measurement chain (twin.housing) and the resonance the features fit to it
-(features._kernels.resonance_peak): the digital mode against the analytic second-order band, the
+(features._resonance.resonance_peak): the digital mode against the analytic second-order band, the
 fit against a general optimiser of the same likelihood, and the scuffing rig's simulated logs, whose
 housing resonance ``resonance_hz`` must track as the oil heats."""
 
@@ -47,7 +47,7 @@ def test_the_digital_mode_is_the_analytic_band():
 
 def test_the_mode_through_the_time_domain_filter_has_its_gain_and_falls_with_temperature():
     # a steady sine through apply() comes out at |H(f)| of response() (two code paths: lfilter in
-    # blocks, freqz); Roark's dE/dT / E = -3.3e-4 /K (research notes section 4.3) with f ~ sqrt(E):
+    # blocks, the closed form); Roark's dE/dT / E = -3.3e-4 /K (research notes section 4.3) with f ~ sqrt(E):
     # the mode at 80 degC lies sqrt(1 - 3.3e-4 * 60) = 0.99005 of its 20 degC frequency
     mode = HousingMode(1000.0, damping_ratio=0.02, gain=4.0)
     assert float(mode.frequency_at(80.0)) == pytest.approx(1000.0 * 0.99005, rel=1e-5)
