@@ -33,10 +33,14 @@ def _outputs(folder):
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path, monkeypatch, method):
+    from monitor.core.twin_run import twin_setup
     from monitor.offline.analyze import run_analysis
     from monitor.offline.distributed import START_METHOD_VARIABLE
 
     monkeypatch.setenv(START_METHOD_VARIABLE, method)  # forked workers (Linux's default) and spawned ones
+    # the response surface built (or loaded) before either run: with a cold cache the first run
+    # would build it and say so in its summary ("surface_built_now"), the second load it
+    assert not isinstance(twin_setup(rig_config), str)
 
     serial = run_analysis(logs, rig_config, tmp_path / "serial", progress=False)
     dask = run_analysis(logs, rig_config, tmp_path / "dask", progress=False, workers=2)
