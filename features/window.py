@@ -79,6 +79,7 @@ from .spectral import (
     hunting_tooth_frequency_hz,
     log_magnitude,
     rfft_frequencies,
+    sideband_frequencies_hz,
 )
 
 __all__ = [
@@ -377,11 +378,11 @@ def _resonance_lines(mesh_hz: float, hi_hz: float, s: FeatureSettings) -> np.nda
     sidebands to ``s.sideband_orders`` of each shaft known (none without a speed)."""
     if not (math.isfinite(mesh_hz) and mesh_hz > 0 and s.measured_teeth):
         return np.zeros(0)
-    harmonics = mesh_hz * np.arange(1, 1 + int(hi_hz / mesh_hz) + 1)
+    harmonics = np.arange(1, 1 + int(hi_hz / mesh_hz) + 1)
     f_shaft = mesh_hz / s.measured_teeth
-    offsets = [0.0] + [sign * o * ratio * f_shaft for _, _, ratio in s.shafts() for o in range(1, s.sideband_orders + 1)
-                       for sign in (-1.0, 1.0)]  # fmt: skip
-    lines: np.ndarray = (harmonics[:, None] + np.array(offsets)[None, :]).ravel()
+    sides = [sideband_frequencies_hz(mesh_hz, ratio * f_shaft, harmonics=harmonics, orders=s.sideband_orders)
+             for _, _, ratio in s.shafts()]  # fmt: skip
+    lines: np.ndarray = np.concatenate([mesh_hz * harmonics] + [band.ravel() for pair in sides for band in pair])
     return lines
 
 

@@ -31,7 +31,6 @@ effect).
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 from .dynamics import DynamicsSpec
@@ -67,7 +66,7 @@ def geometric_thermal_study(
     from .response import GearPairModel, steady_state
     from .rig import PAPER_B_RMS_RISE, PAPER_B_SD_RISE
     from .studies import loaded_pair
-    from .thermal import ThermalPath
+    from .thermal import ThermalPath, thermal_mesh_stiffness
 
     if not speed_rpm > 0 or any(not t > 0 for t in torques_nm):
         raise TwinError("the pinion speed and every torque must be > 0")
@@ -80,14 +79,14 @@ def geometric_thermal_study(
         base = loaded_pair(drawing, dynamics, gear_torque_nm=torque * drawing.ratio, te_um=0.0, backlash_um=backlash_um)
         assert base.contact is not None
         g = base.linear.geometry
-        r1, r2 = g.mean_pitch_radii_m
-        proj = math.sin(g.transverse_pressure_angle_rad) * math.cos(g.mean_spiral_angle_rad)
         stats = []
         for oil in oil_temps_c:
             t1, t2 = oil + body_over_oil_k, oil + share * body_over_oil_k
-            e_factor = 1.0 + p.youngs_modulus_slope_per_k * (0.5 * (t1 + t2) - p.ref_temp_c)
+            # E(T) and the growth on the tooth normal (Delta t_1 + Delta t_2) as twin.thermal has them
+            th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=1.0, pinion_torque_nm=float(torque), pinion_temp_c=t1,
+                                        gear_temp_c=t2, expansion_per_k=expansion_per_k, path=p)  # fmt: skip
+            e_factor, growth = th.elastic_n_m, th.normal_expansion_m
             mismatch = base.contact.base_pitch_m * expansion_per_k * (t1 - t2)
-            growth = expansion_per_k * (r1 * (t1 - p.setup_temp_c) + r2 * (t2 - p.setup_temp_c)) * proj
             backlash = base.backlash_m - growth
             if not backlash > 0:
                 raise TwinError(f"the bodies' growth ({growth * 1e6:.1f} um) closes the {base.backlash_m * 1e6:g} um backlash")

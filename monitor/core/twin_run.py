@@ -168,19 +168,20 @@ def twin_frames(
         setup = got
     meas = np.column_stack([column(df, c) for c in indicators])
     sd = column(df, f"{accels[0].name}.sd") if f"{accels[0].name}.sd" in df else meas[:, 0]
-    housing = accels[0].chain().housing
-    if housing is not None:
-        meas = _referred(config, df, housing, meas, points, drawing.pinion_teeth)
+    meas = _referred(config, df, accels[0], meas, points, drawing.pinion_teeth)
     body = body_temperatures(config, points, drawing, material)
     return TwinFrames(setup, points.pinion_speed_rpm, points.pinion_torque_nm, body, meas, sd)
 
 
-def _referred(config: GearboxConfig, df: Columns, housing: Any, meas: np.ndarray, points: Any, pinion_teeth: int) -> np.ndarray:
-    """The twin's indicators with the housing's mode at the surface's temperature, not the oil's of
-    each frame (:meth:`twin.housing.HousingMode.refer`; the housing is at the oil's temperature)."""
+def _referred(config: GearboxConfig, df: Columns, accel: Any, meas: np.ndarray, points: Any, pinion_teeth: int) -> np.ndarray:
+    """The twin's indicators with `accel`'s housing mode at the surface's temperature, not the oil's
+    of each frame (:meth:`twin.housing.HousingMode.refer`; the housing is at the oil's temperature);
+    `meas` as it is without a mode."""
     from twin.surface import HOUSING_SURFACE_TEMP_C
 
-    accel = config.sensors_of("accelerometer")[0]
+    housing = accel.chain().housing
+    if housing is None:
+        return meas
     lines = [f"{accel.name}.mesh_h{k}_amp" for k in range(1, config.analysis.n_harmonics + 1)]
     amps = np.column_stack([column(df, c) if c in df else np.full(len(meas), np.nan) for c in lines])
     mesh_hz = points.pinion_speed_rpm * pinion_teeth / 60.0
