@@ -237,6 +237,10 @@ def test_the_robustness_measure_finds_the_parameter_that_moves_one_case():
     rob = r["fidelity"]["robustness"]
     assert set(rob["parameters"]) == set(ROBUSTNESS) and rob["knife_edges"] == ["mesh_damping_ratio"]
     assert rob["parameters"]["mesh_damping_ratio"]["move_pp"] == pytest.approx(7.04 - 3.52, abs=1e-3)
+    # the knife edge names the case it moves, at both changes: the doubled 800 rpm / 60 N*m
+    for case in rob["parameters"]["mesh_damping_ratio"]["worst_case"].values():
+        assert (case["speed_rpm"], case["torque_nm"]) == (800.0, 60.0)
+        assert case["twin_rise_pct"] == pytest.approx(7.04, abs=1e-3) and case["e_t"] == pytest.approx(0.05, rel=1e-3)
     assert all(p["move_pp"] < 1e-3 for n, p in rob["parameters"].items() if n != "mesh_damping_ratio")
     # 3e8 N/m x 0.9 / x 1.1 stays inside the bearings' 1e8-1e9; 20 degC x 1.1 inside T_0's 15-30
     assert rob["parameters"]["bearing_stiffness_n_m"]["inside_range"] is True

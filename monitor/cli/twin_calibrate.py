@@ -110,7 +110,11 @@ def _print_fidelity(f: dict[str, Any]) -> None:
               f"{rob['nominal_worst_error_pp']:.2f} pp as configured):")  # fmt: skip
         for name, r in rob["parameters"].items():
             a, b = r["worst_error_pp"].values()
-            edge = "  KNIFE EDGE" if r["knife_edge"] else ""
+            edge = ""
+            if r["knife_edge"]:  # name the case the change moves: where the largest move's worst fold lies
+                f = max(r["worst_error_pp"], key=lambda k: abs(r["worst_error_pp"][k] - rob["nominal_worst_error_pp"]))
+                case = r["worst_case"][f]
+                edge = f"  KNIFE EDGE (x{f}: worst at {case['speed_rpm']:g} rpm / {case['torque_nm']:g} N·m)"
             outside = "  (a change stopped at its documented range's end)" if r["inside_range"] is False else ""
             print(f"    {name:28s} {a:5.2f} / {b:5.2f} pp (moves {r['move_pp']:.2f}){edge}{outside}")
 

@@ -154,9 +154,8 @@ def run_campaign(
         rises = _grid_rises(on_grid)
         extra["fidelity"] = fidelity(reported, predicted, grid_e_t, rises, e_t)
         if changes:
-            moved = {change: leave_one_out(grid_e_t, _grid_rises(on_grid))["twin_worst_error_pp"] for change in changes}
-            nominal = extra["fidelity"]["leave_one_out"]["twin_worst_error_pp"]
-            extra["fidelity"]["robustness"] = robustness(nominal, moved, config)
+            moved = {change: leave_one_out(grid_e_t, _grid_rises(on_grid)) for change in changes}
+            extra["fidelity"]["robustness"] = robustness(extra["fidelity"]["leave_one_out"], moved, config)
     return {
         "gearbox": config.id,
         "calibrated_on": [{"speed_rpm": sp, "torque_nm": tq} for sp, tq in CALIBRATION_CASES],

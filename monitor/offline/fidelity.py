@@ -138,21 +138,33 @@ def perturbed(config: GearboxConfig, name: str, factor: float) -> GearboxConfig:
     return dataclasses.replace(config, thermal=config.thermal.with_values(**change))
 
 
-def robustness(nominal_worst_pp: float, worst_by_change: dict[tuple[str, float], float], config: GearboxConfig) -> dict[str, Any]:
-    """Per parameter of :data:`ROBUSTNESS`: the leave-one-out's worst error with it at -10 % and +10 %,
-    the largest move from `nominal_worst_pp`, a knife edge where that is 1 point or more, and whether
-    both +-10 % values lay inside the parameter's documented range (where one is documented; a value
+def _worst_fold(loo: Mapping[str, Any]) -> dict[str, Any]:
+    """The leave-one-out fold with the largest error: its case, fitted E_t, rise and error."""
+    f = max(loo["folds"], key=lambda fold: fold["twin_error_pp"])
+    return {k: f[k] for k in ("speed_rpm", "torque_nm", "e_t", "twin_rise_pct", "twin_error_pp")}
+
+
+def robustness(nominal: Mapping[str, Any], by_change: Mapping[tuple[str, float], Mapping[str, Any]],
+               config: GearboxConfig) -> dict[str, Any]:  # fmt: skip
+    """Per parameter of :data:`ROBUSTNESS`, from the leave-one-out as configured (`nominal`) and with
+    the parameter at -10 % and +10 % (`by_change`, :func:`leave_one_out`'s results): the worst error
+    at each, the largest move from the nominal worst, a knife edge where that is 1 point or more, the
+    fold that is worst at each change (so a knife edge names the case it moves), and whether both
+    +-10 % values lay inside the parameter's documented range (where one is documented; a value
     beyond it is taken at the range's end, and `values` says what was run)."""
+    nominal_worst_pp = float(nominal["twin_worst_error_pp"])
     out: dict[str, Any] = {}
     for name, (_, rng, source) in ROBUSTNESS.items():
         base = _value(config, name)
-        worst = {f"{f:g}": worst_by_change[name, f] for f in ROBUSTNESS_FACTORS}
+        worst = {f"{f:g}": float(by_change[name, f]["twin_worst_error_pp"]) for f in ROBUSTNESS_FACTORS}
+        worst_case = {f"{f:g}": _worst_fold(by_change[name, f]) for f in ROBUSTNESS_FACTORS}
         move = max(abs(w - nominal_worst_pp) for w in worst.values())
         inside = None if rng is None else all(min(rng) <= base * f <= max(rng) for f in ROBUSTNESS_FACTORS)
         out[name] = {"value": base, "values": [changed_value(config, name, f) for f in ROBUSTNESS_FACTORS],
-                     "worst_error_pp": worst, "move_pp": move, "knife_edge": move >= KNIFE_EDGE_PP,
+                     "worst_error_pp": worst, "worst_case": worst_case, "move_pp": move, "knife_edge": move >= KNIFE_EDGE_PP,
                      "documented_range": rng, "range_source": source, "inside_range": inside}  # fmt: skip
     return {"factors": list(ROBUSTNESS_FACTORS), "knife_edge_pp": KNIFE_EDGE_PP, "nominal_worst_error_pp": nominal_worst_pp,
+            "nominal_worst_case": _worst_fold(nominal),
             "parameters": out, "knife_edges": sorted(n for n, r in out.items() if r["knife_edge"])}  # fmt: skip
 
 
