@@ -184,9 +184,9 @@ def sideband_frequencies_hz(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``h * mesh - n * shaft`` and ``h * mesh + n * shaft`` for each of `harmonics` (rows) and
     n = 1..orders (columns): (lower, upper), each of shape (len(harmonics), orders)."""
-    h = np.atleast_1d(np.asarray(harmonics, dtype=np.float64))[:, None]
-    n = np.arange(1, orders + 1, dtype=np.float64)[None, :]
-    return h * mesh_hz - n * shaft_hz, h * mesh_hz + n * shaft_hz
+    h = np.asarray(harmonics, dtype=np.float64).reshape(-1, 1) * mesh_hz
+    n = np.arange(1.0, orders + 1.0) * shaft_hz
+    return h - n, h + n
 
 
 def sideband_lines(

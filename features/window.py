@@ -214,10 +214,15 @@ def spectrum_step(x: np.ndarray, fs_hz: float, s: FeatureSettings) -> WindowSpec
 
 def _band_values(values: dict[str, float], amp: np.ndarray, df: float, s: FeatureSettings) -> None:
     """Each configured band's RMS from the Hann spectrum (the ``bands`` group)."""
-    b = np.asarray(s.bands_hz, dtype=np.float64)
+    names, b = _band_layout(s)
     ms = band_mean_square(amp, df, b[:, 0], b[:, 1], HANN_ENBW_BINS)
-    for (lo, hi), v in zip(s.bands_hz, ms, strict=True):
-        values[band_name(lo, hi)] = math.sqrt(v)
+    values.update(zip(names, np.sqrt(ms).tolist(), strict=True))
+
+
+@lru_cache(maxsize=32)
+def _band_layout(s: FeatureSettings) -> tuple[tuple[str, ...], np.ndarray]:
+    """The ``bands`` group's column names and its bands' edges (Hz, one row each)."""
+    return tuple(band_name(lo, hi) for lo, hi in s.bands_hz), np.asarray(s.bands_hz, dtype=np.float64).reshape(-1, 2)
 
 
 def _severity_values(values: dict[str, float], amp: np.ndarray, df: float, s: FeatureSettings) -> None:
@@ -375,15 +380,25 @@ def _resonance_values(out: dict[str, float], amp: np.ndarray, df: float, mesh_hz
 
 def _resonance_lines(mesh_hz: float, hi_hz: float, s: FeatureSettings) -> np.ndarray:
     """The lines a resonance is fitted between: the mesh harmonics up to one past `hi_hz` and their
-    sidebands to ``s.sideband_orders`` of each shaft known (none without a speed)."""
+    sidebands to ``s.sideband_orders`` of each shaft known (none without a speed). Each is a fixed
+    multiple of the mesh frequency (h +- n r / z), so the multiples are kept per harmonic count."""
     if not (math.isfinite(mesh_hz) and mesh_hz > 0 and s.measured_teeth):
         return np.zeros(0)
-    harmonics = np.arange(1, 1 + int(hi_hz / mesh_hz) + 1)
-    f_shaft = mesh_hz / s.measured_teeth
-    sides = [sideband_frequencies_hz(mesh_hz, ratio * f_shaft, harmonics=harmonics, orders=s.sideband_orders)
-             for _, _, ratio in s.shafts()]  # fmt: skip
-    lines: np.ndarray = np.concatenate([mesh_hz * harmonics] + [band.ravel() for pair in sides for band in pair])
+    lines: np.ndarray = mesh_hz * _resonance_multiples(int(hi_hz / mesh_hz) + 1, s)
     return lines
+
+
+@lru_cache(maxsize=256)
+def _resonance_multiples(n_harmonics: int, s: FeatureSettings) -> np.ndarray:
+    """:func:`_resonance_lines` over the mesh frequency: harmonics 1..`n_harmonics` and their
+    sidebands of each shaft (:func:`features.spectral.sideband_frequencies_hz` at a 1 Hz mesh)."""
+    assert s.measured_teeth
+    harmonics = np.arange(1, n_harmonics + 1)
+    sides = [sideband_frequencies_hz(1.0, ratio / s.measured_teeth, harmonics=harmonics, orders=s.sideband_orders)
+             for _, _, ratio in s.shafts()]  # fmt: skip
+    out: np.ndarray = np.concatenate([harmonics.astype(np.float64)] + [band.ravel() for pair in sides for band in pair])
+    out.flags.writeable = False  # shared between windows
+    return out
 
 
 def _tsa_values(

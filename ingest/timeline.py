@@ -13,6 +13,8 @@ the channel's full scale (clipped: kept, since they are real readings, and repor
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .blocks import DataQuality, SampleBlock
@@ -70,10 +72,23 @@ class BlockTimeline:
         return trimmed
 
 
+def _all_finite_under(x: np.ndarray, full_scale: float | None) -> bool:
+    """Whether every sample is finite and, with a `full_scale`, under it in magnitude: one or two
+    reductions instead of the five passes that count. A NaN makes x.x, the max and the min NaN and
+    the comparison false; an infinity makes x.x infinite or reaches full scale. (x.x can overflow
+    where every sample is finite: the counting path then counts exactly.)"""
+    if full_scale is None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            return math.isfinite(float(x.dot(x)))
+    return bool(float(x.max()) < full_scale and float(x.min()) > -full_scale)
+
+
 def clean_samples(block: SampleBlock, quality: DataQuality, *, full_scale: float | None = None) -> list[SampleBlock]:
     """`block` without its non-finite samples (split there, each dropped sample counted), with samples
     at or beyond ``full_scale`` (absolute, in the block's unit) counted as clipped."""
     x = block.samples
+    if len(x) and _all_finite_under(x, full_scale):  # the usual block: nothing to count or cut
+        return [block]
     if full_scale is not None:
         with np.errstate(invalid="ignore"):
             clipped = int(np.count_nonzero(np.isfinite(x) & (np.abs(x) >= full_scale)))

@@ -53,7 +53,7 @@ def test_window_moments_kernel_equals_numpy():
     np.testing.assert_allclose(got[:, 3], np.max(np.abs(x), axis=1), rtol=0)
 
 
-@pytest.mark.parametrize("n", [20000, 4001])
+@pytest.mark.parametrize("n", [20000, 4001, 4, 3, 2])
 def test_hann_magnitude_kernel_equals_the_windowed_fft(n):
     # the periodic Hann window's DFT is three taps (1/2, -1/4, -1/4): windowing in time == convolving X
     from features._kernels import hann_magnitude
