@@ -73,14 +73,13 @@ class BlockTimeline:
 
 
 def _all_finite_under(x: np.ndarray, full_scale: float | None) -> bool:
-    """Whether every sample is finite and, with a `full_scale`, under it in magnitude: one or two
-    reductions instead of the five passes that count. A NaN makes x.x, the max and the min NaN and
-    the comparison false; an infinity makes x.x infinite or reaches full scale. (x.x can overflow
-    where every sample is finite: the counting path then counts exactly.)"""
+    """Whether every sample is finite and, with a `full_scale`, under it in magnitude: two reductions
+    instead of the five passes that count. A NaN makes both the max and the min NaN; an infinity is
+    the max or the min; a comparison with NaN is false."""
+    hi, lo = float(x.max()), float(x.min())
     if full_scale is None:
-        with np.errstate(over="ignore", invalid="ignore"):
-            return math.isfinite(float(x.dot(x)))
-    return bool(float(x.max()) < full_scale and float(x.min()) > -full_scale)
+        return math.isfinite(hi) and math.isfinite(lo)
+    return hi < full_scale and lo > -full_scale
 
 
 def clean_samples(block: SampleBlock, quality: DataQuality, *, full_scale: float | None = None) -> list[SampleBlock]:

@@ -60,27 +60,28 @@ def test_nan_splits_the_block_and_clipping_is_counted():
 @pytest.mark.parametrize("full_scale", [None, 327.67])
 @pytest.mark.parametrize(
     "case",
-    ["clean", "nan", "inf", "-inf", "at +full scale", "at -full scale", "float32 sum overflows", "empty"],
+    ["clean", "nan", "inf", "-inf", "at +full scale", "at -full scale", "near float32's largest", "empty"],
 )
 def test_the_fast_path_counts_what_the_counting_path_counts(case, full_scale):
     """A block with nothing to count takes a shortcut (two reductions): every sample a sensor cannot
-    give, or gives at its limit, must still reach the counting path. Expected: the pieces and counts
+    give, or gives at its limit, must still reach the counting path, and a block of huge finite samples
+    must not be mistaken for a bad one. Expected: the pieces and counts
     written out by hand for each case."""
     x = np.linspace(-300.0, 300.0, 2000).astype(np.float32)
     bad: dict[str, float] = {"nan": np.nan, "inf": np.inf, "-inf": -np.inf, "at +full scale": 327.67, "at -full scale": -327.67}
     if case in bad:
         x[700] = bad[case]
-    elif case == "float32 sum overflows":  # every sample finite, the float32 sum infinite
+    elif case == "near float32's largest":  # every sample finite, their sum or squares past float32's range
         x[:] = np.float32(3e38)
     elif case == "empty":
         x = x[:0]
     q = DataQuality("x")
     pieces = clean_samples(SampleBlock("a", T0, FS, x, 0, "m/s^2"), q, full_scale=full_scale)
     dropped = case in ("nan", "inf", "-inf")
-    clipped = full_scale is not None and case in ("at +full scale", "at -full scale", "float32 sum overflows")
+    clipped = full_scale is not None and case in ("at +full scale", "at -full scale", "near float32's largest")
     want_counts = {}
     if clipped:
-        want_counts["clipped sample (at full scale 327.67 m/s^2)"] = 2000 if case == "float32 sum overflows" else 1
+        want_counts["clipped sample (at full scale 327.67 m/s^2)"] = 2000 if case == "near float32's largest" else 1
     if dropped:
         want_counts["NaN or infinite sample (dropped; block split)"] = 1
     assert q.skipped_by_reason == want_counts
