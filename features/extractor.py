@@ -505,10 +505,10 @@ class StreamingExtractor:
         first = max(first, -(-st.buffer_index // st.hop))
         if last < first:
             return
-        ks = np.arange(first, last + 1)
-        offset = int(ks[0]) * st.hop - st.buffer_index
-        starts = st.origin_ns + np.round(ks * st.hop * 1e9 / st.rate_hz).astype(np.int64)
-        ends = st.origin_ns + np.round((ks * st.hop + st.n) * 1e9 / st.rate_hz).astype(np.int64)
+        ks = range(first, last + 1)  # usually one window: Python ints, rounded as numpy rounds (half to even)
+        offset = first * st.hop - st.buffer_index
+        starts = [st.origin_ns + round(k * st.hop * 1e9 / st.rate_hz) for k in ks]
+        ends = [st.origin_ns + round((k * st.hop + st.n) * 1e9 / st.rate_hz) for k in ks]
         buf, n, hop, settings = st.buffer, st.n, st.hop, self.config.settings
         done = [spectrum_step(buf[offset + j * hop : offset + j * hop + n], st.rate_hz, settings) for j in range(len(ks))]
         if self.keep_spectra:
@@ -518,16 +518,18 @@ class StreamingExtractor:
                 summary = SpectrumSummary(freq, np.zeros_like(freq))
                 self.spectra[channel] = summary
             if len(summary.freq_hz) == len(freq):
-                summary.add(starts, np.stack([d.amplitude for d in done]))
+                summary.add(np.array(starts, dtype=np.int64), np.stack([d.amplitude for d in done]))
         for j, k in enumerate(ks):
-            entry = self._pending.get(int(k))
+            entry = self._pending.get(k)
             if entry is None:
-                entry = (int(starts[j]), int(ends[j]), {})
-                self._pending[int(k)] = entry
-            entry[2][channel] = _Pending(done[j], st.rate_hz, int(starts[j]), int(ends[j]), st.n)
+                entry = (starts[j], ends[j], {})
+                self._pending[k] = entry
+            entry[2][channel] = _Pending(done[j], st.rate_hz, starts[j], ends[j], st.n)
         st.next_window = int(last) + 1
         keep_from = st.next_window * st.hop - st.buffer_index
-        st.buffer = st.buffer[keep_from:].copy() if keep_from > 0 else st.buffer
+        # a view, not a copy: the next window's join copies it anyway (the windows handed on hold
+        # views of the same array, which nothing writes)
+        st.buffer = st.buffer[keep_from:] if keep_from > 0 else st.buffer
         st.buffer_index += max(keep_from, 0)
 
     def _series(self, channel: str) -> tuple[np.ndarray, np.ndarray]:
