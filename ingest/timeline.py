@@ -13,8 +13,6 @@ the channel's full scale (clipped: kept, since they are real readings, and repor
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .blocks import DataQuality, SampleBlock
@@ -73,13 +71,12 @@ class BlockTimeline:
 
 
 def _all_finite_under(x: np.ndarray, full_scale: float | None) -> bool:
-    """Whether every sample is finite and, with a `full_scale`, under it in magnitude: two reductions
-    instead of the five passes that count. A NaN makes both the max and the min NaN; an infinity is
-    the max or the min; a comparison with NaN is false."""
-    hi, lo = float(x.max()), float(x.min())
+    """Whether every sample is finite and, with a `full_scale`, under it in magnitude: one or two
+    reductions instead of the five passes that count. A NaN makes both the max and the min NaN; an
+    infinity is the max or the min; a comparison with NaN is false."""
     if full_scale is None:
-        return math.isfinite(hi) and math.isfinite(lo)
-    return hi < full_scale and lo > -full_scale
+        return bool(np.isfinite(x).all())
+    return float(x.max()) < full_scale and float(x.min()) > -full_scale
 
 
 def clean_samples(block: SampleBlock, quality: DataQuality, *, full_scale: float | None = None) -> list[SampleBlock]:
