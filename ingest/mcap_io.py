@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import struct
 import tempfile
@@ -113,7 +114,7 @@ def decode_block_cdr(data: bytes | memoryview, channel: str) -> SampleBlock:
     pos += 4
     if pos + 4 * count > len(data):
         raise ValueError(f"sample count {count} runs past the message end ({len(data)} bytes)")
-    if not rate_hz > 0 or not np.isfinite(rate_hz):
+    if not rate_hz > 0 or not math.isfinite(rate_hz):  # a Python float: math, not a numpy call per block
         raise ValueError(f"rate_hz={rate_hz} must be > 0")
     samples = np.frombuffer(data, dtype="<f4", count=count, offset=pos)
     return SampleBlock(channel, int(start_ns), float(rate_hz), samples, int(sequence), unit)
