@@ -42,12 +42,17 @@ import numpy as np
 
 from .errors import TwinError
 
-__all__ = ["HOUSING_MODULUS_SLOPE_PER_K", "HOUSING_RANGES", "HOUSING_REF_TEMP_C", "HousingMode"]
+__all__ = ["HOUSING_DEFAULT_DAMPING_RATIO", "HOUSING_DEFAULT_GAIN", "HOUSING_MODULUS_SLOPE_PER_K", "HOUSING_RANGES",
+           "HOUSING_REF_TEMP_C", "HousingMode"]  # fmt: skip
 
 HOUSING_REF_TEMP_C = 20.0
 """The temperature at which a housing mode's frequency is stated (an impact test in the workshop)."""
 HOUSING_MODULUS_SLOPE_PER_K = -3.3e-4
 """(dE/dT) / E of the housing's material (Roark's tables, research notes section 4.3)."""
+HOUSING_DEFAULT_DAMPING_RATIO = 0.01
+"""A lightly damped bolted housing (Q 50): chosen inside the range, not measured."""
+HOUSING_DEFAULT_GAIN = 4.0
+"""The mode's peak |H| over the direct path: chosen inside the range, not measured."""
 HOUSING_RANGES: dict[str, tuple[float, float]] = {
     "frequency_hz": (10.0, 20000.0),
     "damping_ratio": (0.005, 0.10),
@@ -61,8 +66,8 @@ class HousingMode:
     damping ratio, and `gain`, the peak of |H| at the mode."""
 
     frequency_hz: float
-    damping_ratio: float = 0.01
-    gain: float = 4.0
+    damping_ratio: float = HOUSING_DEFAULT_DAMPING_RATIO
+    gain: float = HOUSING_DEFAULT_GAIN
 
     def __post_init__(self) -> None:
         for name, (lo, hi) in HOUSING_RANGES.items():

@@ -350,7 +350,7 @@ def _sensors(c: Checker, t: dict[str, Any]) -> dict[str, SensorConfig]:
                 mode_hz,
                 f"a mode below 0.45 x the sensor's rate_hz {rate:g} (its Nyquist, with room for the band)",
             )
-        if v.get("housing_mode_hz") is None:
+        if mode_hz is None:
             for key in ("housing_damping_ratio", "housing_mode_gain"):
                 if key in st:
                     c.problem(f"[{sec}] {key}", st[key], f"a housing_mode_hz for the {key} to belong to (none: a rigid housing)")

@@ -18,7 +18,7 @@ from ingest.snapshots import SnapshotLayout
 from twin.dynamics import DynamicsSpec, EightDof, eight_dof
 from twin.filter_settings import FilterSettings
 from twin.geometry import GearDrawing
-from twin.housing import HousingMode
+from twin.housing import HOUSING_DEFAULT_DAMPING_RATIO, HOUSING_DEFAULT_GAIN, HOUSING_RANGES, HousingMode
 from twin.material import GearMaterial
 from twin.scuffing import CONTACT_PATTERNS, MOUNTINGS, LoadFactors, Lubricant
 from twin.sensor import AccelerometerChain
@@ -114,11 +114,16 @@ SENSOR_KEYS = (
     Key("bias_m_s2", default=0.0, ge=-1e3, le=1e3, unit="m/s^2"),  # dc: static acceleration + zero-g offset
     Key("bias_drift_m_s2_per_k", default=0.0, ge=-1.0, le=1.0, unit="m/s^2/K"),
     Key("sensitivity_drift_per_k", default=0.0, ge=-0.01, le=0.01, unit="1/K"),
-    # the housing's mode between the bearings and the sensor (twin.housing; ranges HOUSING_RANGES),
+    # the housing's mode between the bearings and the sensor (twin.housing, its ranges and defaults),
     # its frequency at 20 degC; none: a rigid housing
-    Key("housing_mode_hz", default=None, ge=10.0, le=20000.0, unit="Hz"),
-    Key("housing_damping_ratio", default=0.01, ge=0.005, le=0.10),
-    Key("housing_mode_gain", default=4.0, ge=1.0, le=20.0),
+    Key("housing_mode_hz", default=None, ge=HOUSING_RANGES["frequency_hz"][0], le=HOUSING_RANGES["frequency_hz"][1], unit="Hz"),
+    Key(
+        "housing_damping_ratio",
+        default=HOUSING_DEFAULT_DAMPING_RATIO,
+        ge=HOUSING_RANGES["damping_ratio"][0],
+        le=HOUSING_RANGES["damping_ratio"][1],
+    ),
+    Key("housing_mode_gain", default=HOUSING_DEFAULT_GAIN, ge=HOUSING_RANGES["gain"][0], le=HOUSING_RANGES["gain"][1]),
 )
 ACCELEROMETER_ONLY = (
     "coupling", "bias_m_s2", "bias_drift_m_s2_per_k", "sensitivity_drift_per_k",
@@ -357,8 +362,8 @@ class SensorConfig:
     bias_drift_m_s2_per_k: float = 0.0
     sensitivity_drift_per_k: float = 0.0
     housing_mode_hz: float | None = None  # the housing's mode (twin.housing.HousingMode), at 20 degC
-    housing_damping_ratio: float = 0.01
-    housing_mode_gain: float = 4.0
+    housing_damping_ratio: float = HOUSING_DEFAULT_DAMPING_RATIO
+    housing_mode_gain: float = HOUSING_DEFAULT_GAIN
 
     def chain(self) -> AccelerometerChain:
         """This accelerometer's measurement chain, its housing mode included."""
