@@ -258,17 +258,9 @@ def hann_magnitude(spectrum: np.ndarray, n: int, scale: np.ndarray) -> np.ndarra
     form: :func:`features.spectral.amplitude_spectrum` on x). The two ends are taken apart so the
     loop between them has no branch (46 -> 31 us on 10001 bins)."""
     m = len(spectrum)
+    if m < 2:  # one sample: the periodic Hann window of length 1 is 0
+        return np.zeros(m)
     out = np.empty(m)
-    if m < 3:
-        for k in range(m):
-            lo = spectrum[k - 1] if k >= 1 else np.conj(spectrum[1])
-            if k + 1 < m:
-                hi = spectrum[k + 1]
-            else:  # X[n/2 + 1] = conj X[n/2 - 1] for even n; X[(n+1)/2] = conj X[(n-1)/2] for odd n
-                hi = np.conj(spectrum[m - 2]) if n % 2 == 0 else np.conj(spectrum[m - 1])
-            v = 0.5 * spectrum[k] - 0.25 * (lo + hi)
-            out[k] = math.sqrt(v.real * v.real + v.imag * v.imag) * scale[k]
-        return out
     re = spectrum.real
     im = spectrum.imag
     vr = 0.5 * re[0] - 0.5 * re[1]  # k = 0: X[-1] = conj X[1]
@@ -278,7 +270,7 @@ def hann_magnitude(spectrum: np.ndarray, n: int, scale: np.ndarray) -> np.ndarra
         vr = 0.5 * re[k] - 0.25 * (re[k - 1] + re[k + 1])
         vi = 0.5 * im[k] - 0.25 * (im[k - 1] + im[k + 1])
         out[k] = math.sqrt(vr * vr + vi * vi) * scale[k]
-    k = m - 1  # X[k + 1] = conj X[m - 2] for even n, conj X[m - 1] for odd n
+    k = m - 1  # X[n/2 + 1] = conj X[n/2 - 1] for even n; X[(n+1)/2] = conj X[(n-1)/2] for odd n
     j = m - 2 if n % 2 == 0 else m - 1
     vr = 0.5 * re[k] - 0.25 * (re[k - 1] + re[j])
     vi = 0.5 * im[k] - 0.25 * (im[k - 1] - im[j])
