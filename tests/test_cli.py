@@ -264,6 +264,32 @@ def test_every_command_has_help():
         assert "usage: gearwatch" in r.stdout
 
 
+def _subparsers(parser, path=()):
+    """Every (command path, parser) under `parser`, walking its subcommands."""
+    import argparse
+
+    yield path, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _subparsers(sub, (*path, name))
+
+
+def test_no_help_shows_a_doubled_percent_sign():
+    """argparse %-formats an argument's help but not a parser's description or epilog: a "%%" written
+    there reaches the user as "%%" (twin validate's description did, twice)."""
+    from monitor.cli import build_parser
+
+    seen = 0
+    for path, parser in _subparsers(build_parser()):
+        text = parser.format_help()
+        seen += 1
+        assert "%%" not in text, f"gearwatch {' '.join(path)} --help shows '%%': " + next(
+            line for line in text.splitlines() if "%%" in line
+        )
+    assert seen > 20  # every command and subcommand was walked, not only the top level
+
+
 # ------------------------------------------------------------------ gearwatch twin (nonlinear)
 
 

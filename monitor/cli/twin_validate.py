@@ -17,10 +17,10 @@ def register(tsub: Any) -> None:
         help="the Kalman twin against a truth it does not share: per case the true and estimated stiffness, NIS, flags",
         description="Simulate rig runs with a truth structurally unlike the twin's surface (the loaded tooth contact, "
         "state-dependent engagement; its thermal path off, bearings x0.67 and x1.5, a housing resonance, a drifting "
-        "sensor, a true 10 %% stiffness loss; every mesh line scattering by the window-to-window scatter of a real "
+        "sensor, a true 10 % stiffness loss; every mesh line scattering by the window-to-window scatter of a real "
         "healthy recording), calibrate the twin on two healthy runs as `twin calibrate` does, then analyze each case "
         "as a log. Per case: the true stiffness deviation, the filter's estimate with its 2 sigma, the 2 sigma "
-        "coverage, mean NEES and NIS against its 95 %% band, the first window flagged inconsistent, and pass or fail. "
+        "coverage, mean NEES and NIS against its 95 % band, the first window flagged inconsistent, and pass or fail. "
         "About 30 s for the eight cases.",
     )
     add_gearbox_argument(p)
