@@ -67,6 +67,61 @@ def test_the_compiled_surface_evaluation_equals_the_reference(surface):
         np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-12)
 
 
+def test_the_written_out_update_equals_filterpys_extended_kalman_filter(surface):
+    """twin.kalman writes the EKF's predict and Joseph-form update out over numpy (filterpy's update
+    cost 40 of its 110 us in input checks and copies); filterpy's ExtendedKalmanFilter, the reference,
+    takes the same frames -- a run of steady hops, an uneven one, a glitch the gate rejects and a
+    frame without values -- and must hold the same state and NIS after every one."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    from twin.kalman import _chi2_quantile
+
+    settings = FilterSettings(noise_by_indicator=(0.05, 0.02, 0.03, 0.03, 0.08))
+    ours = StiffnessFilter(surface, settings)
+    ref = ExtendedKalmanFilter(dim_x=3, dim_z=5)
+    ref.x = np.zeros((3, 1))
+    ref.P = np.diag([settings.dev_sd**2, settings.rate_sd**2, settings.bias_sd**2])
+    ref.R = np.diag(np.asarray(settings.noise_by_indicator) ** 2)
+    gate = _chi2_quantile(settings.gate_probability, 5)
+    cols = [surface.index(n) for n in settings.indicators]
+    rng = np.random.default_rng(3)
+    t_ns, last, gated_seen = 0, None, 0
+    for k in range(60):
+        t_ns += int(5e8 if k % 7 else 1.3e9)
+        speed, torque, thermal = 1200.0 - 3 * k, 60.0 + k, 0.92 - 0.001 * k
+        v, _ = surface.evaluate(speed, torque, thermal * 0.97)
+        z = np.exp(v[cols] + 0.05 + 0.03 * rng.standard_normal(5))
+        if k == 40:
+            z = z * 4.0  # a knock: gated
+        if k == 50:
+            z[2] = math.nan  # a frame without a line: no update
+        e = ours.step(t_ns, z, speed_rpm=speed, torque_nm=torque, thermal_factor=thermal)
+        if last is not None:
+            dt = (t_ns - last) * 1e-9
+            ref.F, ref.Q = ours.transition(dt)
+            ref.predict()
+        last = t_ns
+        d, b = float(ref.x[0, 0]), float(ref.x[2, 0])
+        val, slope = surface.evaluate(speed, torque, thermal * (1 + d))
+        hx = (val[cols] + b).reshape(-1, 1)
+        h = np.zeros((5, 3))
+        h[:, 0], h[:, 2] = slope[cols] * thermal, 1.0
+        if np.isfinite(z).all():
+            x0, p0 = ref.x, ref.P
+            ref.update(np.log(z).reshape(-1, 1), lambda _x, h=h: h, lambda _x, hx=hx: hx)
+            nis = float(ref.y.ravel() @ ref.SI @ ref.y.ravel())
+            assert e.mahalanobis_sq == pytest.approx(nis, rel=1e-9)
+            if nis > gate:
+                ref.x, ref.P = x0, p0
+                gated_seen += 1
+            assert e.gated == (nis > gate)
+        else:
+            assert math.isnan(e.mahalanobis_sq)
+        np.testing.assert_allclose(ours.x, ref.x.ravel(), rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(ours.P, ref.P, rtol=1e-9, atol=1e-18)
+    assert gated_seen == 1 and ours.gated == 1 and ours.updates == 58
+
+
 def test_the_surface_follows_the_twin_it_was_built_from(surface):
     # a softer mesh raises the housing RMS below the mesh mode (the loaded TE grows as 1/k): d log rms / d s < 0
     _, slope = surface.evaluate(1200.0, 60.0, 0.9)

@@ -18,12 +18,16 @@ surface does not hold of the rig, and the scatter the surface does not explain; 
 ``noise_rel``, 3 %: the window-to-window scatter of a real healthy machine,
 :data:`twin.validation.SCATTER_LOG_SD`).
 
-Filter: filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter`, whose update is the Joseph form
-P = (I - KH) P (I - KH)' + K R K'. Why the EKF and not the unscented filter: the measurement model
-is a smooth piecewise cubic whose derivative the surface gives exactly, the state has three
-components, and the filter must run at least 10 000 updates per second per core so it never limits
-a fleet -- the UKF would evaluate the surface at seven sigma points per update for no gain in
-accuracy on a model this close to linear over one frame's uncertainty.
+Filter: the extended Kalman filter, predict x = F x, P = F P F' + Q and the update in the Joseph form
+P = (I - KH) P (I - KH)' + K R K', written out over numpy here and checked step for step against
+filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter`, the same equations (tests/test_kalman.py).
+Through filterpy an update took about 110 us, 40 of them its scipy inverse's input checks and its
+copies of z and the state; written out, 70 us (``python -m bench twin_filter``). Why the EKF and not
+the unscented filter: the measurement model is a smooth piecewise cubic whose derivative the surface
+gives exactly, the state has three components, and the filter must run at least 10 000 updates per
+second per core so it never limits a fleet -- the UKF would evaluate the surface at seven sigma
+points per update for no gain in accuracy on a model this close to linear over one frame's
+uncertainty.
 
 Gating: a frame whose innovation's squared Mahalanobis distance y' S^-1 y exceeds the chi-square
 quantile ``gate_probability`` for its dimension does not update the state (a glitch frame: a
@@ -155,8 +159,6 @@ class StiffnessFilter:
     state: dict[str, Any] | None = None  # a :meth:`to_dict` to continue from
 
     def __post_init__(self) -> None:
-        from filterpy.kalman import ExtendedKalmanFilter
-
         s = self.settings
         self._cols = np.array([self.surface.index(n) for n in s.indicators])
         self._coef = self.surface.coefficients(self._cols)
@@ -164,8 +166,8 @@ class StiffnessFilter:
         self._speeds, self._torques = (np.asarray(v, dtype=np.float64) for v in (grid.speeds_rpm, grid.torques_nm))
         self._nodes = np.asarray(grid.stiffness_factors, dtype=np.float64)
         m = len(self._cols)
-        self._ekf = ExtendedKalmanFilter(dim_x=3, dim_z=m)
-        self._ekf.R = np.diag(s.noise**2)
+        self._r = np.diag(s.noise**2)
+        self._eye = np.eye(3)
         self._offset = s.offset
         self._gate = _chi2_quantile(s.gate_probability, m)
         self.nis_band, self.mismatch_limit = consistency_limits(s)
@@ -177,11 +179,11 @@ class StiffnessFilter:
         self.updates = 0
         self.gated = 0
         if self.state is None:
-            self._ekf.x = np.zeros((3, 1))
-            self._ekf.P = np.diag([s.dev_sd**2, s.rate_sd**2, s.bias_sd**2])
+            self._x = np.zeros(3)
+            self._p = np.diag([s.dev_sd**2, s.rate_sd**2, s.bias_sd**2])
         else:
-            self._ekf.x = np.asarray(self.state["x"], dtype=np.float64).reshape(3, 1)
-            self._ekf.P = np.asarray(self.state["P"], dtype=np.float64).reshape(3, 3)
+            self._x = np.asarray(self.state["x"], dtype=np.float64).reshape(3).copy()
+            self._p = np.asarray(self.state["P"], dtype=np.float64).reshape(3, 3).copy()
             self.t_ns = self.state["t_ns"]
             self.updates, self.gated = int(self.state["updates"]), int(self.state["gated"])
             self._nis.extend(float(v) for v in self.state.get("nis", []))
@@ -189,16 +191,16 @@ class StiffnessFilter:
     # ------------------------------------------------------------------ state
     @property
     def x(self) -> np.ndarray:
-        return np.asarray(self._ekf.x, dtype=np.float64).ravel()
+        return self._x.copy()
 
     @property
     def P(self) -> np.ndarray:  # noqa: N802 - the filter's own name
-        return np.asarray(self._ekf.P, dtype=np.float64)
+        return self._p.copy()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready state: the filter continues exactly from it (``StiffnessFilter(surface,
         settings, state=...)``)."""
-        return {"x": self.x.tolist(), "P": self.P.tolist(), "t_ns": self.t_ns, "updates": self.updates,
+        return {"x": self._x.tolist(), "P": self._p.tolist(), "t_ns": self.t_ns, "updates": self.updates,
                 "gated": self.gated, "settings": asdict(self.settings), "surface": self.surface.key,
                 "nis": list(self._nis)}  # fmt: skip
 
@@ -219,12 +221,12 @@ class StiffnessFilter:
         return f, q
 
     def predict(self, t_ns: int) -> None:
-        """Propagate the state to `t_ns` (the first frame only sets the clock)."""
+        """Propagate the state to `t_ns` (the first frame only sets the clock): x = F x, P = F P F' + Q."""
         if self.t_ns is not None:
             dt = max((t_ns - self.t_ns) * 1e-9, 0.0)
             f, q = self.transition(dt)
-            self._ekf.F, self._ekf.Q = f, q
-            self._ekf.predict()
+            self._x = f @ self._x
+            self._p = f @ self._p @ f.T + q
         self.t_ns = t_ns
 
     def step(
@@ -234,39 +236,41 @@ class StiffnessFilter:
         ``settings.indicators``; a NaN or non-positive value leaves that frame out) at its operating
         point and the thermal path's stiffness factor."""
         self.predict(t_ns)
-        x = self._ekf.x
-        d, b = float(x[0, 0]), float(x[2, 0])
+        x, p, r = self._x, self._p, self._r
+        d, b = float(x[0]), float(x[2])
         value, slope = value_and_slope(self._coef, self._speeds, self._torques, self._nodes, float(speed_rpm),
                                        float(torque_nm), thermal_factor * (1.0 + d))  # fmt: skip
         hx = value + b + self._offset
         h = self._h.copy()
         h[:, 0] = slope * thermal_factor
         y_lin = np.asarray(measured, dtype=np.float64)
+        pht = p @ h.T
+        s_mat = h @ pht + r
         if not (np.isfinite(y_lin).all() and (y_lin > 0).all()):
-            s_diag = np.diag(h @ self.P @ h.T + self._ekf.R)
-            return self._estimate(thermal_factor, y_lin, hx, np.full(len(y_lin), math.nan), s_diag, math.nan, False)
-        z = np.log(y_lin)
-        ekf = self._ekf
-        x0, p0 = ekf.x, ekf.P  # filterpy rebinds them in update: the prior stays intact here
-        ekf.update(z.reshape(-1, 1), lambda _x: h, lambda _x: hx.reshape(-1, 1))
-        innov = ekf.y.ravel()
-        d2 = float(innov @ ekf.SI @ innov)
-        s_diag = np.diag(ekf.S)
+            return self._estimate(thermal_factor, y_lin, hx, np.full(len(y_lin), math.nan), s_mat.diagonal(), math.nan, False)
+        # the EKF update in the Joseph form, P = (I - KH) P (I - KH)' + K R K' (module docstring)
+        si = np.linalg.inv(s_mat)
+        k = pht @ si
+        innov = np.log(y_lin) - hx
+        d2 = float(innov @ si @ innov)
+        s_diag = s_mat.diagonal()
         norm = innov / np.sqrt(s_diag)
         gated = d2 > self._gate
         if gated:  # the glitch frame leaves the state as it was; its NIS counts, capped at the gate
-            ekf.x, ekf.P = x0, p0
             self.gated += 1
             self._nis.append(self._gate)
         else:
+            ikh = self._eye - k @ h
+            self._x = x + k @ innov
+            self._p = ikh @ p @ ikh.T + k @ r @ k.T
             self.updates += 1
             self._nis.append(d2)
         return self._estimate(thermal_factor, y_lin, hx, norm, s_diag, d2, gated)
 
     def _estimate(self, thermal: float, y: np.ndarray, hx: np.ndarray, norm: np.ndarray, s_diag: np.ndarray,
                   d2: float, gated: bool) -> TwinEstimate:  # fmt: skip
-        x, p = self._ekf.x, self._ekf.P
-        d, b = float(x[0, 0]), float(x[2, 0])
+        x, p = self._x, self._p
+        d, b = float(x[0]), float(x[2])
         nis = self._nis
         mean = sum(nis) / len(nis) if len(nis) == nis.maxlen else math.nan
         return TwinEstimate(d, math.sqrt(max(float(p[0, 0]), 0.0)), thermal * (1.0 + d), thermal, b,
