@@ -123,6 +123,19 @@ def test_a_model_mismatch_rule_parses(tmp_path):
     assert rule.input == "twin.model_mismatch" and rule.on_delay_s == 10.0
 
 
+def test_another_seed_is_another_draw_and_the_same_seed_the_same_result(validated, capsys):
+    """``--seed`` sets the noise draws of the truth and of the calibration's healthy runs: seed 3's
+    calibration is not seed 0's (the fixture's), and seed 3 twice gives the same JSON."""
+    argv = ["twin", "validate", "--gearbox", "scuffing-rig", "--case", "as_configured", "--seed", "3", "--json"]
+    runs = []
+    for _ in range(2):
+        assert main(argv) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    assert runs[0] == runs[1] and runs[0]["seed"] == 3 and validated["seed"] == 0
+    assert runs[0]["calibration"]["offsets"] != validated["calibration"]["offsets"]
+    assert runs[0]["cases"][0]["d_final"] != next(c for c in validated["cases"] if c["case"] == "as_configured")["d_final"]
+
+
 def test_validate_says_what_it_cannot_run(capsys):
     assert main(["twin", "validate", "--gearbox", "scuffing-rig", "--case", "bogus"]) == 2
     assert "no validation case 'bogus'" in capsys.readouterr().err

@@ -28,6 +28,9 @@ def register(tsub: Any) -> None:
     p.add_argument("--speed-rpm", type=positive_float, help="the pinion speed (default: the config's rated speed)")
     p.add_argument("--torque-nm", type=positive_float, help="the pinion torque (default: the middle test torque)")
     p.add_argument("--duration-s", type=positive_float, default=40.0, help="seconds per case (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="the noise draws of the truth and of the calibration's runs: another seed, another draw of the "
+                        "same cases (default %(default)s; the same seed gives the same result)")  # fmt: skip
     p.add_argument("--no-calibrate", action="store_true", help="run the config's twin as it is, without calibrating it first")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     p.set_defaults(func=run, compiles=True)
@@ -40,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     config.twin_parts()  # exit 2 naming what the config lacks
     try:
         result = validate_twin(config, speed_rpm=args.speed_rpm, torque_nm=args.torque_nm, duration_s=args.duration_s,
-                               cases=args.case, calibrate=not args.no_calibrate,
+                               cases=args.case, calibrate=not args.no_calibrate, seed=args.seed,
                                progress=None if args.json else (lambda m: err(f"  {m} ...")))  # fmt: skip
     except ValueError as exc:
         err(f"error: {exc}")
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     op = result["operating_point"]
     print(f"{config.id}: the Kalman twin against the loaded-contact truth at {op['pinion_speed_rpm']:g} rpm, "
           f"{op['pinion_torque_nm']:g} N·m, oil {op['oil_temp_c'][0]:g}→{op['oil_temp_c'][1]:g} °C, {op['duration_s']:g} s "
-          f"per case")  # fmt: skip
+          f"per case, seed {result['seed']}")  # fmt: skip
     cal = result["calibration"]
     if cal:
         noise = ", ".join(f"{100 * v:.1f} %" for v in cal["noise"])

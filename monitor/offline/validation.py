@@ -181,6 +181,7 @@ def validate_twin(
         "operating_point": point,
         "truth": "loaded tooth contact (twin.contact), perturbed per case (twin.validation)",
         "scatter_log_sd": SCATTER_LOG_SD,
+        "seed": seed,
         "calibration": calibration,
         "burn_in_frames": BURN_IN,
         "cases": results,
