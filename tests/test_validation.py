@@ -141,6 +141,17 @@ def test_validate_says_what_it_cannot_run(capsys):
     assert "no validation case 'bogus'" in capsys.readouterr().err
 
 
+def test_validate_refuses_a_gearbox_whose_sensors_cannot_feed_the_twin(capsys):
+    """The shipped differential-bevel config has an accelerometer and a speed but no torque or oil
+    temperature: validate says so before it simulates anything (with --no-calibrate it crashed on
+    a KeyError after analyzing the first case)."""
+    for extra in ([], ["--no-calibrate"]):
+        assert main(["twin", "validate", "--gearbox", "differential-bevel", *extra]) == 2
+        assert "differential-bevel cannot run the Kalman twin: its config maps no torque, no oil temperature sensor" in (
+            capsys.readouterr().err
+        )
+
+
 def test_a_mismatched_run_still_shows_the_twin_and_says_why(tmp_path, capsys):
     """A run the twin's model cannot explain (the housing resonance, uncalibrated): the report still
     draws the twin's figure (its consistency panel is what there is to see), and the summary's twin

@@ -32,14 +32,28 @@ import numpy as np
 
 from ..config import GearboxConfig
 
-__all__ = ["BURN_IN", "FLAG_WITHIN", "validate_twin"]
+__all__ = ["BURN_IN", "FLAG_WITHIN", "twin_sensors_missing", "validate_twin"]
 
 BURN_IN = 10  # frames the filter takes from its prior before coverage and NEES count
 FLAG_WITHIN = 30  # windows within which a structural change must be flagged
 
 
+def twin_sensors_missing(config: GearboxConfig) -> list[str]:
+    """What the Kalman twin needs of a config's sensors and it lacks: an accelerometer, a speed (or a
+    tachometer), a torque and an oil temperature (a temperature sensor not on the tooth body)."""
+    from ..core.frames import is_body_temperature
+
+    oil = [s for s in config.sensors_of("temperature") if not is_body_temperature(s)]
+    need = {"accelerometer": config.sensors_of("accelerometer"), "speed": config.sensors_of("speed") + config.sensors_of("tach"),
+            "torque": config.sensors_of("torque"), "oil temperature": oil}  # fmt: skip
+    return [name for name, got in need.items() if not got]
+
+
 def _case_result(case: Any, truth: Any, table: Any, twin: dict[str, Any], path: Any) -> dict[str, Any]:
     from .simulate import RUN_EPOCH_NS
+
+    if "twin.stiffness_dev_rel" not in table:
+        raise ValueError(f"the twin did not run on case {case.name}: {twin.get('why') or 'no twin columns in its frames'}")
 
     d = table["twin.stiffness_dev_rel"].to_numpy(dtype=np.float64)
     sd = table["twin.stiffness_dev_sd"].to_numpy(dtype=np.float64)
@@ -147,6 +161,11 @@ def validate_twin(
     from .simulate import rig_run_spec, write_run
 
     drawing, material, operating, dynamics = config.twin_parts()
+    lacks = twin_sensors_missing(config)
+    if lacks:
+        raise ValueError(f"{config.id} cannot run the Kalman twin: its config maps no {', no '.join(lacks)} sensor "
+                         "(the twin takes every window's pinion speed and torque, the oil temperature and an "
+                         "accelerometer's lines)")  # fmt: skip
     tests = sorted(operating.test_torques_nm)
     middle = tests[len(tests) // 2] if tests else 0.5 * operating.rated_torque_nm
     speed = speed_rpm if speed_rpm is not None else operating.rated_speed_rpm
