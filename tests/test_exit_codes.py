@@ -52,6 +52,12 @@ BAD_VALUES = [
     (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--sca", "2"], "--sca"),
     (["analyze", "x.mcap", "--gearbox", "scuffing-rig", "--fail-on", "warn"], "--fail-on"),
     (["alarms", "shelve", "rms_high", "--db", "x.db", "--for-s", "0"], "--for-s"),
+    # a negative seed: numpy's generators refuse it with a traceback, deep in the run
+    (
+        ["simulate", "--gearbox", "scuffing-rig", "--speed-rpm", "1200", "--torque-nm", "20", "--seed", "-1", "--out", "x.mcap"],
+        "--seed",
+    ),
+    (["twin", "validate", "--gearbox", "scuffing-rig", "--seed", "-1"], "--seed"),
 ]
 
 

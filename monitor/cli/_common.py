@@ -14,6 +14,7 @@ __all__ = [
     "err",
     "gearbox",
     "non_negative_float",
+    "non_negative_int",
     "positive_float",
     "positive_int",
     "print_json",
@@ -135,6 +136,17 @@ def positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1 (got {text})")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """A whole number >= 0 (a random seed: numpy's generators refuse a negative one)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (got {text})")
     return value
 
 

@@ -5,7 +5,17 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import UsageError, add_gearbox_argument, episode, err, gearbox, positive_float, print_json, range_a_b
+from ._common import (
+    UsageError,
+    add_gearbox_argument,
+    episode,
+    err,
+    gearbox,
+    non_negative_int,
+    positive_float,
+    print_json,
+    range_a_b,
+)
 
 __all__ = ["register"]
 
@@ -41,7 +51,7 @@ def register(sub: Any) -> None:
         metavar="SECONDS",
         help="start the run this long after the simulator's epoch, 2025-02-13T00:00Z (a later run; default: 0)",
     )
-    s.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    s.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default: %(default)s)")
     s.add_argument(
         "--model",
         choices=("twin", "signal"),

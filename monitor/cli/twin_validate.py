@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ._common import add_gearbox_argument, err, gearbox, positive_float, print_json
+from ._common import add_gearbox_argument, err, gearbox, non_negative_int, positive_float, print_json
 
 __all__ = ["register"]
 
@@ -28,7 +28,7 @@ def register(tsub: Any) -> None:
     p.add_argument("--speed-rpm", type=positive_float, help="the pinion speed (default: the config's rated speed)")
     p.add_argument("--torque-nm", type=positive_float, help="the pinion torque (default: the middle test torque)")
     p.add_argument("--duration-s", type=positive_float, default=40.0, help="seconds per case (default %(default)s)")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
+    p.add_argument("--seed", type=non_negative_int, default=0, metavar="N",
                    help="the noise draws of the truth and of the calibration's runs: another seed, another draw of the "
                         "same cases (default %(default)s; the same seed gives the same result)")  # fmt: skip
     p.add_argument("--no-calibrate", action="store_true", help="run the config's twin as it is, without calibrating it first")
