@@ -58,6 +58,7 @@ BAD_VALUES = [
         "--seed",
     ),
     (["twin", "validate", "--gearbox", "scuffing-rig", "--seed", "-1"], "--seed"),
+    (["alarms", "show", "rms_high", "--db", "x.db", "--limit", "0"], "--limit"),  # "the last 0 events"
 ]
 
 

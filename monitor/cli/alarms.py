@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from ..store.errors import StoreError
-from ._common import UsageError, err, positive_float, print_json, utc_time
+from ._common import UsageError, err, positive_float, positive_int, print_json, utc_time
 
 __all__ = ["register"]
 
@@ -42,7 +42,7 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run_list)
     p = s.add_parser("show", help="one alarm's state and events", description="One alarm's state and its events.")
     _common(p, alarm=True)
-    p.add_argument("--limit", type=int, default=50, help="the last N events (default: %(default)s)")
+    p.add_argument("--limit", type=positive_int, default=50, help="the last N events (default: %(default)s)")
     p.set_defaults(func=run_show)
     for name, (action, what) in _ACTIONS.items():
         p = s.add_parser(name, help=what, description=what[0].upper() + what[1:] + ".")
