@@ -141,6 +141,15 @@ def test_validate_says_what_it_cannot_run(capsys):
     assert "no validation case 'bogus'" in capsys.readouterr().err
 
 
+def test_validate_refuses_runs_too_short_to_judge(capsys):
+    """5 s at the rig's 1 s windows and 0.5 s hop is 9 windows: fewer than the 20 of the NIS window
+    plus the 11 after it that coverage counts, so every case would fail for want of frames. It
+    exits 2 with the least duration that works (16 s: 31 windows)."""
+    assert main(["twin", "validate", "--gearbox", "scuffing-rig", "--duration-s", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "5 s per case gives 9 windows; the harness needs at least 31" in err and "--duration-s 16 or more" in err
+
+
 def test_validate_refuses_a_gearbox_whose_sensors_cannot_feed_the_twin(capsys):
     """The shipped differential-bevel config has an accelerometer and a speed but no torque or oil
     temperature: validate says so before it simulates anything (with --no-calibrate it crashed on

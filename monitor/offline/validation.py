@@ -166,6 +166,12 @@ def validate_twin(
         raise ValueError(f"{config.id} cannot run the Kalman twin: its config maps no {', no '.join(lacks)} sensor "
                          "(the twin takes every window's pinion speed and torque, the oil temperature and an "
                          "accelerometer's lines)")  # fmt: skip
+    window_s, hop_s = config.analysis.window_s, config.analysis.window_s * (1.0 - config.analysis.overlap)
+    need = config.filter.nis_window + BURN_IN + 1  # the first judgement, then the frames coverage counts
+    if (duration_s - window_s) / hop_s + 1 < need:
+        raise ValueError(f"{duration_s:g} s per case gives {max(int((duration_s - window_s) / hop_s) + 1, 0)} windows; the "
+                         f"harness needs at least {need} (the NIS window of {config.filter.nis_window}, then "
+                         f"{BURN_IN + 1} to judge): --duration-s {window_s + (need - 1) * hop_s:g} or more")  # fmt: skip
     tests = sorted(operating.test_torques_nm)
     middle = tests[len(tests) // 2] if tests else 0.5 * operating.rated_torque_nm
     speed = speed_rpm if speed_rpm is not None else operating.rated_speed_rpm
