@@ -87,6 +87,7 @@ def test_calibrate_reads_a_sensor_gain_as_a_common_offset_and_writes_an_overlay(
         assert main(["twin", "calibrate", *map(str, runs), "--gearbox", "scuffing-rig", "--out", str(overlay), "--json"]) == 0
         fits[gain] = json.loads(capsys.readouterr().out)
     a, b = fits[1.0], fits[1.2]
+    assert not any("noise is under" in w for w in a["warnings"])  # a real recording's scatter: noise 2-15 %
     assert a["frames"] == b["frames"] == 2 * 39
     assert a["indicators"] == ["rms", "mesh_h1_amp", "mesh_h2_amp", "mesh_h3_amp", "mesh_h4_amp"]
     for oa, ob in zip(a["offsets"], b["offsets"], strict=True):
@@ -99,6 +100,32 @@ def test_calibrate_reads_a_sensor_gain_as_a_common_offset_and_writes_an_overlay(
     assert stacked.thermal.e_t == pytest.approx(b["thermal_path"]["e_t"], rel=1e-5)
     np.testing.assert_allclose(stacked.filter.offsets, b["offsets"], rtol=1e-5)
     np.testing.assert_allclose(stacked.filter.noise_by_indicator, b["noise"], rtol=1e-3)
+
+
+def test_calibrate_says_what_its_runs_cannot_tell(healthy_runs, tmp_path, capsys):
+    """A run at one torque and a steady oil temperature holds nothing of how the stiffness falls as
+    the pair warms: E_t's SD is then over half its value and the set-up temperature's over half its
+    15-30 degC range, and calibrate says so (on stderr and in the JSON). Two torques, each warming
+    40 -> 80 degC, tell them (the set-up temperature's SD under 1 K) and get no such warning.
+    Runs of the twin simulator carry no window-to-window scatter: every noise under 1 %, said too;
+    the loaded-contact runs with a real recording's scatter do not get that warning (test above)."""
+    _, logs = healthy_runs
+    steady = tmp_path / "steady.mcap"
+    cfg = load_config(RIG)
+    simulate_to_log(cfg, rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=60.0, oil_temp_c=(40.0, 40.0), duration_s=20.0),
+                    steady, model="twin")  # fmt: skip
+    out = {}
+    for name, runs in (("steady", [steady]), ("two", logs)):
+        argv = ["twin", "calibrate", *map(str, runs), "--gearbox", "scuffing-rig", "--out", str(tmp_path / f"{name}.toml")]
+        assert main([*argv, "--json"]) == 0
+        out[name] = json.loads(capsys.readouterr().out)
+    one, two = out["steady"], out["two"]
+    assert one["sd"]["e_t"] > 0.5 * one["thermal_path"]["e_t"] and one["sd"]["setup_temp_c"] > 7.5
+    assert any(w.startswith("e_t ") and "setup_temp_c" in w and "not told" in w for w in one["warnings"])
+    assert not any("not told" in w for w in two["warnings"]) and two["sd"]["setup_temp_c"] < 1.0
+    assert all(any("noise is under 1 %" in w for w in o["warnings"]) for o in (one, two))
+    assert main([*argv[:-2], "--out", str(tmp_path / "text.toml")]) == 0
+    assert "warning: every indicator's noise is under 1 %" in capsys.readouterr().err
 
 
 def test_the_calibrated_overlay_makes_the_twin_agree_with_the_runs(healthy_runs, capsys):

@@ -40,6 +40,7 @@ __all__ = ["CALIBRATED", "Calibration", "calibrate_thermal_path", "matched_noise
 
 CALIBRATED = ("e_t", "setup_temp_c")
 OFFSET_BOUNDS = (-3.0, 3.0)  # log: an indicator within a factor of 20 of the surface's
+QUIET_NOISE = 0.01  # a calibration whose every noise is under it has runs quieter than any real machine (a third of 3.1 %)
 NOISE_FLOOR = 0.002  # the least noise a calibration sets (0.2 %: a window's RMS estimate at 20 kHz)
 
 
@@ -59,11 +60,32 @@ class Calibration:
     offsets: tuple[float, ...] = ()  # o_k, log
     noise: tuple[float, ...] = ()  # each indicator's residual SD (log), at least NOISE_FLOOR
 
+    def warnings(self) -> list[str]:
+        """What the runs could not tell, in words (empty where the fit told everything it fits): a
+        parameter whose SD is over half its range (E_t: over half its value too), and every
+        indicator's noise under :data:`QUIET_NOISE` (runs without a real machine's scatter)."""
+        out, untold = [], []
+        for name in CALIBRATED:
+            lo, hi, _ = THERMAL_RANGES[name]
+            value, sd = getattr(self.path, name), self.sd.get(name, 0.0)
+            if sd > 0.5 * (hi - lo) or (name == "e_t" and sd > 0.5 * value):
+                untold.append(f"{name} {value:.3g} ± {sd:.2g} (range {lo:g}-{hi:g})")
+        if untold:
+            out.append(f"{' and '.join(untold)}: not told by these runs. E_t and the set-up temperature both set how the "
+                       "stiffness falls as the pair warms; runs at two or more torques, each warming through its run, "
+                       "tell them apart")  # fmt: skip
+        if self.noise and max(self.noise) < QUIET_NOISE:
+            out.append(f"every indicator's noise is under {100 * QUIET_NOISE:g} % (at most {100 * max(self.noise):.2g} %): "
+                       "the runs scatter far less than a real machine's windows do (3.1 % on a real recording, "
+                       "twin.validation.SCATTER_LOG_SD); simulated runs without that scatter? On a real rig the "
+                       "filter would take its scatter for a model mismatch")  # fmt: skip
+        return out
+
     def to_dict(self) -> dict[str, object]:
         return {"thermal_path": asdict(self.path), "gain": self.gain, "sd": self.sd, "residual_rms": self.residual_rms,
                 "frames": self.frames, "cost_start": self.cost_start, "cost_end": self.cost_end,
                 "at_bounds": list(self.at_bounds), "indicators": list(self.indicators), "offsets": list(self.offsets),
-                "noise": list(self.noise)}  # fmt: skip
+                "noise": list(self.noise), "warnings": self.warnings()}  # fmt: skip
 
 
 def calibrate_thermal_path(

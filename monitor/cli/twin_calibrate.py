@@ -175,5 +175,7 @@ def run(args: argparse.Namespace) -> int:
     )
     if cal.at_bounds:
         print(f"  at the range's bound: {', '.join(cal.at_bounds)} (the runs want a value outside it)")
+    for warning in cal.warnings():
+        err(f"warning: {warning}")
     print(f"overlay: {args.out} (use: --gearbox {args.gearbox[0]} --gearbox {args.out})")
     return 0

@@ -61,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
         path = cal["thermal_path"]
         print(f"  calibrated on two healthy runs ({', '.join(f'{t:g}' for t in cal['torques_nm'])} N·m): "
               f"E_t {path['e_t']:.3g}, set-up {path['setup_temp_c']:.3g} °C, noise {noise}")  # fmt: skip
+        for warning in cal.get("warnings", []):
+            print(f"  the calibration: {warning}")
     print(f"  {'case':16} {'kind':10} {'d true':>8} {'d ± 2σ':>16} {'err σ':>6} {'cov 2σ':>6} {'NEES':>6} "
           f"{'NIS':>6} {'band':>11} {'flag at':>7}  verdict")  # fmt: skip
     for r in result["cases"]:
