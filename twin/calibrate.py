@@ -73,7 +73,7 @@ class Calibration:
         if untold:
             out.append(f"{' and '.join(untold)}: not told by these runs. E_t and the set-up temperature both set how the "
                        "stiffness falls as the pair warms; runs at two or more torques, each warming through its run, "
-                       "tell them apart")  # fmt: skip
+                       "tell them apart where the response surface follows the rig closely enough")  # fmt: skip
         if self.noise and max(self.noise) < QUIET_NOISE:
             out.append(f"every indicator's noise is under {100 * QUIET_NOISE:g} % (at most {100 * max(self.noise):.2g} %): "
                        "the runs scatter far less than a real machine's windows do (3.1 % on a real recording, "
