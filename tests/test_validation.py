@@ -141,6 +141,16 @@ def test_validate_says_what_it_cannot_run(capsys):
     assert "no validation case 'bogus'" in capsys.readouterr().err
 
 
+def test_validate_refuses_a_point_outside_the_twins_surface(capsys):
+    """The rig's surface spans 150-1500 rpm and 12-120 N·m (its [operating] ranges, from a tenth of
+    the top). At 5000 rpm the surface clamped the point to 1500 rpm and the one case read -16.4 %
+    against a truth of +17.6 % at 20 sigma: validate now refuses the point and names the span."""
+    for flag, value, span in (("--speed-rpm", "5000", "150-1500 rpm"), ("--speed-rpm", "50", "150-1500 rpm"),
+                              ("--torque-nm", "500", "12-120 N·m")):  # fmt: skip
+        assert main(["twin", "validate", "--gearbox", "scuffing-rig", flag, value]) == 2
+        assert f"outside the twin's response surface for scuffing-rig, {span}" in capsys.readouterr().err
+
+
 def test_validate_refuses_runs_too_short_to_judge(capsys):
     """5 s at the rig's 1 s windows and 0.5 s hop is 9 windows: fewer than the 20 of the NIS window
     plus the 11 after it that coverage counts, so every case would fail for want of frames. It

@@ -111,10 +111,25 @@ def _indicators(config: GearboxConfig) -> list[str]:
     return [f"{accels[0].name}.{n}" for n in config.filter.indicators] if accels else []
 
 
+def surface_grid(operating: Any, ratio: float) -> Any:
+    """The response surface's grid for a config's ``[operating]`` section (pinion speeds and
+    torques over its ranges, its test points as nodes; `ratio` z2/z1 refers a gear-shaft torque to
+    the pinion): the operating points the twin holds without clamping."""
+    from twin.surface import SurfaceGrid
+
+    lo_t, hi_t = operating.torque_range_nm
+    return SurfaceGrid.spanning(
+        operating.speed_range_rpm,
+        (operating.pinion_torque_nm(max(lo_t, 0.0), ratio), operating.pinion_torque_nm(hi_t, ratio)),
+        speeds_rpm=tuple(operating.test_speeds_rpm),
+        torques_nm=tuple(operating.pinion_torque_nm(t, ratio) for t in operating.test_torques_nm),
+    )
+
+
 def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | str:
     """The config's twin with its response surface (built once per config and cached), or why there
     is none."""
-    from twin.surface import SurfaceGrid, cached_surface
+    from twin.surface import cached_surface
 
     try:
         drawing, material, operating, dynamics = config.twin_parts()
@@ -123,14 +138,7 @@ def twin_setup(config: GearboxConfig, *, progress: bool = False) -> TwinSetup | 
     accels = config.sensors_of("accelerometer")
     if not accels:
         return "the frames lack an accelerometer"
-    ratio = drawing.ratio
-    lo_t, hi_t = operating.torque_range_nm
-    grid = SurfaceGrid.spanning(
-        operating.speed_range_rpm,
-        (operating.pinion_torque_nm(max(lo_t, 0.0), ratio), operating.pinion_torque_nm(hi_t, ratio)),
-        speeds_rpm=tuple(operating.test_speeds_rpm),
-        torques_nm=tuple(operating.pinion_torque_nm(t, ratio) for t in operating.test_torques_nm),
-    )
+    grid = surface_grid(operating, drawing.ratio)
     bars: list[Any] = []
     try:
         surface, built = cached_surface(drawing, dynamics, grid, rate_hz=float(accels[0].rate_hz or 20000.0),

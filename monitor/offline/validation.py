@@ -157,6 +157,7 @@ def validate_twin(
     result is JSON-ready."""
     from twin.validation import SCATTER_LOG_SD, default_cases, truth_run
 
+    from ..core.twin_run import surface_grid
     from .analyze import run_analysis
     from .simulate import rig_run_spec, write_run
 
@@ -176,6 +177,12 @@ def validate_twin(
     middle = tests[len(tests) // 2] if tests else 0.5 * operating.rated_torque_nm
     speed = speed_rpm if speed_rpm is not None else operating.rated_speed_rpm
     torque = torque_nm if torque_nm is not None else operating.pinion_torque_nm(middle, drawing.ratio)
+    grid = surface_grid(operating, drawing.ratio)
+    for what, value, nodes, unit in (("speed", speed, grid.speeds_rpm, "rpm"), ("torque", torque, grid.torques_nm, "N·m")):
+        if not nodes[0] <= value <= nodes[-1]:
+            raise ValueError(f"the pinion {what} {value:g} {unit} is outside the twin's response surface for {config.id}, "
+                             f"{nodes[0]:g}-{nodes[-1]:g} {unit} (from its [operating] ranges): the surface clamps a "
+                             "point beyond it, so the twin would be validated at another point")  # fmt: skip
     temps = sorted(operating.test_oil_temps_c)
     oil = oil_temp_c if oil_temp_c is not None else ((temps[0], temps[-1]) if len(temps) >= 2 else (40.0, 80.0))
     known = default_cases(config.thermal)
