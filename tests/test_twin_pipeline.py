@@ -68,6 +68,29 @@ def test_every_frame_goes_through_the_filter_into_every_output(analyzed, capsys)
     assert "alt='twin-stiffness-scuffing'" in html
 
 
+def test_frames_beyond_the_surface_are_left_out_and_said(tmp_path, capsys):
+    """The rig's surface spans 12-120 N·m. A 24 s run at 60 N·m with 8 s of overload at 140 N·m:
+    the surface would clamp those windows to 120 N·m, so the twin leaves them out (no estimate, no
+    NIS), counts them, and the summary's line says so; the windows before and after the overload
+    are stepped as any."""
+    from monitor.offline.simulate import Episode
+
+    cfg = load_config(builtin_configs()["scuffing-rig"])
+    log = tmp_path / "overload.mcap"
+    simulate_to_log(cfg, rig_run_spec(cfg, speed_rpm=1200.0, torque_nm=60.0, duration_s=24.0), log, model="twin",
+                    episode=Episode(8.0, 16.0, 140.0))  # fmt: skip
+    assert main(["analyze", str(log), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "out"), "--no-report"]) == 0
+    words = capsys.readouterr().out
+    df = pd.read_parquet(tmp_path / "out" / "features.parquet")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    tw = summary["twin"]
+    over = df["torque_nm"].to_numpy() > 120.0
+    assert 10 <= over.sum() <= 16  # about 8 s of 0.5 s hops, less the windows that straddle an edge
+    assert tw["frames_outside_surface"] == over.sum() and tw["frames"] == len(df) - over.sum()
+    assert df.loc[over, "twin.nis"].isna().all() and df.loc[~over, "twin.nis"].notna().all()
+    assert f"{over.sum()} frames beyond its surface's 150-1500 rpm and 12-120 N·m left out" in words
+
+
 def test_the_filter_state_is_in_the_summary_for_a_restart(analyzed, capsys):
     folder, log, rig = analyzed
     assert main(["analyze", str(log), "--gearbox", str(rig), "--out", str(folder / "o2"), "--json", "--no-report"]) == 0

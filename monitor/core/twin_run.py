@@ -228,6 +228,8 @@ class TwinTracker:
         self._progress = progress
         self.filter: Any = None
         self.steps: list[tuple[int, np.ndarray, np.ndarray]] = []  # (row, x, P) of the last step() call
+        self.outside = 0  # frames beyond the surface's speeds or torques, not stepped (the surface would clamp them)
+        self.span = (0.0, math.inf, 0.0, math.inf)  # the surface's pinion speeds and torques (rpm, N·m), from _start
 
     def _start(self, setup: TwinSetup) -> None:
         from twin.kalman import StiffnessFilter
@@ -239,6 +241,8 @@ class TwinTracker:
         self._k_ref = iso10300_stiffness(self._geometry).mesh_stiffness_n_m
         state = self._state if self._state and self._state.get("surface") == setup.surface.key else None
         self.filter = StiffnessFilter(setup.surface, self.config.filter, state=state)
+        grid = setup.surface.grid
+        self.span = (grid.speeds_rpm[0], grid.speeds_rpm[-1], grid.torques_nm[0], grid.torques_nm[-1])
 
     def prepare(self) -> str | None:
         """Load (or build) the response surface and start the filter now, not with the first frames
@@ -278,6 +282,10 @@ class TwinTracker:
             if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
                 continue
             if f.t_ns is not None and int(ends[i]) <= f.t_ns:
+                continue
+            lo_n, hi_n, lo_t, hi_t = self.span
+            if not (lo_n <= speed[i] <= hi_n and lo_t <= torque[i] <= hi_t):
+                self.outside += 1
                 continue
             th = thermal_mesh_stiffness(g, elastic_stiffness_ref_n_m=k_ref, pinion_torque_nm=float(torque[i]),
                                         pinion_temp_c=float(body[i]), expansion_per_k=material.thermal_expansion_per_k,
@@ -343,10 +351,12 @@ def twin_summary(
     summary: dict[str, Any] = {
         "ran": bool(steps), "surface": describe(tracker.setup.surface), "surface_built_now": tracker.setup.built,
         "frames": len(steps), "updates": f.updates, "gated": f.gated, "indicators": tracker.setup.indicators,
-        "state": f.to_dict(),
+        "frames_outside_surface": tracker.outside, "state": f.to_dict(),
     }  # fmt: skip
     if not steps:
-        summary["why"] = "no frame has a torque, a speed and a temperature"
+        summary["why"] = "no frame has a torque, a speed and a temperature" + (
+            f" inside the surface's {_span_words(tracker.span)}" if tracker.outside else ""
+        )
         return summary
     last = steps[-1][0]
     summary |= {"stiffness_dev_rel_final": float(out["twin.stiffness_dev_rel"][last]),
@@ -356,6 +366,11 @@ def twin_summary(
         summary["predicted_rms"] = _predicted_vs_measured(column(frames, tracker.setup.indicators[0]),
                                                           np.asarray(out["twin.predicted_rms"], dtype=np.float64))  # fmt: skip
     return summary
+
+
+def _span_words(span: tuple[float, float, float, float]) -> str:
+    """A surface's pinion speeds and torques in words."""
+    return f"{span[0]:g}-{span[1]:g} rpm and {span[2]:g}-{span[3]:g} N·m"
 
 
 def _consistency(f: Any, out: dict[str, np.ndarray]) -> dict[str, Any]:

@@ -331,6 +331,10 @@ def twin_words(tw: dict[str, Any] | None) -> str | None:
     if c.get("frames_mismatched"):
         words += (f"; model mismatch in {c['frames_mismatched']} of {c['frames_judged']} judged frames "
                   "(the stiffness is not told there: calibrate the twin, or look for a structural change)")  # fmt: skip
+    if tw.get("frames_outside_surface"):
+        sp, st = tw["surface"]["speeds_rpm"], tw["surface"]["torques_nm"]
+        words += (f"; {tw['frames_outside_surface']} frames beyond its surface's {sp[0]:g}-{sp[-1]:g} rpm and "
+                  f"{st[0]:g}-{st[-1]:g} N·m left out")  # fmt: skip
     p = tw.get("predicted_rms", {})
     if p.get("frames"):
         words += f"; predicted RMS within {100 * p['median_abs_rel_error']:.1f} % of the measured (median)"
