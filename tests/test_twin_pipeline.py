@@ -39,7 +39,7 @@ def test_every_frame_goes_through_the_filter_into_every_output(analyzed, capsys)
     tw = summary["twin"]
     df = pd.read_parquet(folder / "out" / "features.parquet")
     assert tw["ran"] and tw["frames"] == len(df) == tw["updates"] and tw["gated"] == 0
-    # NIS per frame and its summary: the mean over the updates against chi2(3 n) / n's 95 % band
+    # NIS per frame and its summary: the mean over the updates against chi2(5 n) / n's 95 % band (5 indicators)
     from twin.kalman import chi2_band
 
     nis = df["twin.nis"].to_numpy()
