@@ -167,3 +167,25 @@ def test_the_scuffing_forecast_says_when_s_b_reaches_1():
     assert fc["oil_temp_slope_c_per_h"] == pytest.approx(12.0, rel=1e-4)  # the weak prior pulls 2e-5
     assert fc["windows"] == 15  # the last quarter of 61
     assert fc["words"].startswith("S_B falls below 1 in 0.67 h") and "the oil at +12 °C per hour" in fc["words"]
+    # inside the config's oil range by then (72 + 12 x 0.67 = 80 degC): the forecast stands as it is
+    inside = scuffing_forecast((t_h * H_NS).astype(np.int64), s_b, oil, (20.0, 100.0))
+    assert inside["oil_temp_at_forecast_c"] == pytest.approx(72.0 + 12.0 * 0.8 / 1.2, abs=0.05)
+    assert not inside["beyond_oil_range"] and inside["words"] == fc["words"]
+
+
+def test_a_scuffing_forecast_past_the_oil_range_says_the_trend_does_not_hold():
+    """The demo's run: oil 40 -> 80 degC in 60 s (2400 degC per hour), S_B falling with it. Its
+    straight line reaches S_B = 1 in minutes, with the oil far past the config's 20-100 degC range
+    by then: the forecast says so rather than standing as a scuffing warning."""
+    from monitor.core.scuffing import scuffing_forecast
+
+    t_s = np.linspace(0.0, 60.0, 121)
+    oil = 40.0 + 40.0 * t_s / 60.0
+    s_b = 6.0 - 1.5 * t_s / 60.0  # 4.5 at the end, falling 90 per hour: 1 in 2.3 min
+    fc = scuffing_forecast((t_s * 1e9).astype(np.int64), s_b, oil, (20.0, 100.0))
+    hours = 3.5 / 90.0  # the straight line's; the trend's weak prior on the slope pulls a one-minute span 2-3 %
+    assert fc["hours_to_s_b_below_1"] == pytest.approx(hours, rel=0.05)
+    assert fc["oil_temp_at_forecast_c"] == pytest.approx(80.0 + 2400.0 * hours, rel=0.05)  # about 173 degC
+    assert fc["beyond_oil_range"]
+    at = f"{fc['oil_temp_at_forecast_c']:.0f}"
+    assert f"by then the oil would be at {at} °C, past the config's 20-100 °C range: the trend does not hold" in fc["words"]

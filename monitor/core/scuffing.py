@@ -115,17 +115,22 @@ def scuffing_summary(config: GearboxConfig, df: pd.DataFrame, why_not: str | Non
                 f"K_v {_span(k_v[at], '.3f')}, K_Bbeta {f.face:g}, K_Balpha the rest)"
             )
         out["reasons"] = reasons
-        out["forecast"] = scuffing_forecast(df["end_ns"].to_numpy(np.int64), s_b, oil)
+        oil_range = config.operating.oil_temp_range_c if config.operating is not None else None
+        out["forecast"] = scuffing_forecast(df["end_ns"].to_numpy(np.int64), s_b, oil, oil_range)
     return out
 
 
 FORECAST_SHARE = 0.25  # the scuffing forecast's trend: the last quarter of the rated windows (at least 10)
 
 
-def scuffing_forecast(time_ns: np.ndarray, s_b: np.ndarray, oil_c: np.ndarray) -> dict[str, Any]:
+def scuffing_forecast(
+    time_ns: np.ndarray, s_b: np.ndarray, oil_c: np.ndarray, oil_range_c: tuple[float, float] | None = None
+) -> dict[str, Any]:
     """When S_B falls below 1 (scuffing is likely, ISO/TR 13989-1) on the straight-line trend of its
     last quarter of rated windows, with a 90 % interval, beside the oil temperature's trend that
-    drives it (:func:`monitor.alarms.life.trend_forecast`)."""
+    drives it (:func:`monitor.alarms.life.trend_forecast`). With the config's `oil_range_c`, a
+    forecast whose oil trend would carry the oil past the range's top by then says so: the trend of
+    a warm-up does not hold that far (a 60 s run warming 40 K extrapolates to 2400 °C per hour)."""
     rated = np.flatnonzero(np.isfinite(s_b))
     take = rated[-max(10, int(FORECAST_SHARE * len(rated))) :]
     fc = trend_forecast(time_ns[take], s_b[take], 1.0, falling=True)
@@ -150,6 +155,14 @@ def scuffing_forecast(time_ns: np.ndarray, s_b: np.ndarray, oil_c: np.ndarray) -
                  f"{len(take)} windows, {fc['slope_per_h']:+.3g} per hour")  # fmt: skip
     if oil is not None:
         words += f", the oil at {oil['slope_per_h']:+.3g} °C per hour"
+        last = oil_c[take][np.isfinite(oil_c[take])]
+        if oil_range_c is not None and len(last) and 0.0 < fc["hours"] < math.inf:
+            at = float(last[-1]) + oil["slope_per_h"] * fc["hours"]
+            out["oil_temp_at_forecast_c"] = at
+            out["beyond_oil_range"] = at > oil_range_c[1]
+            if at > oil_range_c[1]:
+                words += (f"; by then the oil would be at {at:.0f} °C, past the config's {oil_range_c[0]:g}-"
+                          f"{oil_range_c[1]:g} °C range: the trend does not hold that far")  # fmt: skip
     out["words"] = words
     return out
 
