@@ -155,7 +155,8 @@ def scuffing_forecast(
                  f"{len(take)} windows, {fc['slope_per_h']:+.3g} per hour")  # fmt: skip
     if oil is not None:
         words += f", the oil at {oil['slope_per_h']:+.3g} °C per hour"
-        last = oil_c[take][np.isfinite(oil_c[take])]
+        taken = oil_c[take]
+        last = taken[np.isfinite(taken)]
         if oil_range_c is not None and len(last) and 0.0 < fc["hours"] < math.inf:
             at = float(last[-1]) + oil["slope_per_h"] * fc["hours"]
             out["oil_temp_at_forecast_c"] = at

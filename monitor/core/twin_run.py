@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 import math
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -229,7 +229,6 @@ class TwinTracker:
         self.filter: Any = None
         self.steps: list[tuple[int, np.ndarray, np.ndarray]] = []  # (row, x, P) of the last step() call
         self.outside = 0  # frames beyond the surface's speeds or torques, not stepped (the surface would clamp them)
-        self.span = (0.0, math.inf, 0.0, math.inf)  # the surface's pinion speeds and torques (rpm, N·m), from _start
 
     def _start(self, setup: TwinSetup) -> None:
         from twin.kalman import StiffnessFilter
@@ -241,8 +240,6 @@ class TwinTracker:
         self._k_ref = iso10300_stiffness(self._geometry).mesh_stiffness_n_m
         state = self._state if self._state and self._state.get("surface") == setup.surface.key else None
         self.filter = StiffnessFilter(setup.surface, self.config.filter, state=state)
-        grid = setup.surface.grid
-        self.span = (grid.speeds_rpm[0], grid.speeds_rpm[-1], grid.torques_nm[0], grid.torques_nm[-1])
 
     def prepare(self) -> str | None:
         """Load (or build) the response surface and start the filter now, not with the first frames
@@ -278,12 +275,13 @@ class TwinTracker:
         g, k_ref = self._geometry, self._k_ref
         ends = column(df, "end_ns", np.int64)
         out = TwinEstimates.empty(len(ends))
+        grid = tf.setup.surface.grid
+        lo_n, hi_n, lo_t, hi_t = grid.speeds_rpm[0], grid.speeds_rpm[-1], grid.torques_nm[0], grid.torques_nm[-1]
         for i in np.argsort(ends, kind="stable").tolist():
             if not (torque[i] > 0 and speed[i] > 0 and math.isfinite(body[i])):
                 continue
             if f.t_ns is not None and int(ends[i]) <= f.t_ns:
                 continue
-            lo_n, hi_n, lo_t, hi_t = self.span
             if not (lo_n <= speed[i] <= hi_n and lo_t <= torque[i] <= hi_t):
                 self.outside += 1
                 continue
@@ -355,7 +353,7 @@ def twin_summary(
     }  # fmt: skip
     if not steps:
         summary["why"] = "no frame has a torque, a speed and a temperature" + (
-            f" inside the surface's {_span_words(tracker.span)}" if tracker.outside else ""
+            f" inside the surface's {surface_span_words(describe(tracker.setup.surface))}" if tracker.outside else ""
         )
         return summary
     last = steps[-1][0]
@@ -368,9 +366,10 @@ def twin_summary(
     return summary
 
 
-def _span_words(span: tuple[float, float, float, float]) -> str:
-    """A surface's pinion speeds and torques in words."""
-    return f"{span[0]:g}-{span[1]:g} rpm and {span[2]:g}-{span[3]:g} N·m"
+def surface_span_words(surface: Mapping[str, Any]) -> str:
+    """A surface's pinion speeds and torques in words, from its :func:`twin.surface.describe`."""
+    sp, tq = surface["speeds_rpm"], surface["torques_nm"]
+    return f"{sp[0]:g}-{sp[-1]:g} rpm and {tq[0]:g}-{tq[-1]:g} N·m"
 
 
 def _consistency(f: Any, out: dict[str, np.ndarray]) -> dict[str, Any]:

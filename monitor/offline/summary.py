@@ -332,9 +332,9 @@ def twin_words(tw: dict[str, Any] | None) -> str | None:
         words += (f"; model mismatch in {c['frames_mismatched']} of {c['frames_judged']} judged frames "
                   "(the stiffness is not told there: calibrate the twin, or look for a structural change)")  # fmt: skip
     if tw.get("frames_outside_surface"):
-        sp, st = tw["surface"]["speeds_rpm"], tw["surface"]["torques_nm"]
-        words += (f"; {tw['frames_outside_surface']} frames beyond its surface's {sp[0]:g}-{sp[-1]:g} rpm and "
-                  f"{st[0]:g}-{st[-1]:g} N·m left out")  # fmt: skip
+        from ..core.twin_run import surface_span_words
+
+        words += f"; {tw['frames_outside_surface']} frames beyond its surface's {surface_span_words(tw['surface'])} left out"
     p = tw.get("predicted_rms", {})
     if p.get("frames"):
         words += f"; predicted RMS within {100 * p['median_abs_rel_error']:.1f} % of the measured (median)"

@@ -23,6 +23,7 @@ error squared over its variance: 1 when the stated uncertainty is right), the me
 from __future__ import annotations
 
 import dataclasses
+import math
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -169,8 +170,9 @@ def validate_twin(
                          "accelerometer's lines)")  # fmt: skip
     window_s, hop_s = config.analysis.window_s, config.analysis.window_s * (1.0 - config.analysis.overlap)
     need = config.filter.nis_window + BURN_IN + 1  # the first judgement, then the frames coverage counts
-    if (duration_s - window_s) / hop_s + 1 < need:
-        raise ValueError(f"{duration_s:g} s per case gives {max(int((duration_s - window_s) / hop_s) + 1, 0)} windows; the "
+    windows = max(math.floor((duration_s - window_s) / hop_s + 1e-9) + 1, 0)
+    if windows < need:
+        raise ValueError(f"{duration_s:g} s per case gives {windows} windows; the "
                          f"harness needs at least {need} (the NIS window of {config.filter.nis_window}, then "
                          f"{BURN_IN + 1} to judge): --duration-s {window_s + (need - 1) * hop_s:g} or more")  # fmt: skip
     tests = sorted(operating.test_torques_nm)
