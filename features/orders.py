@@ -17,7 +17,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import signal
 from scipy.ndimage import minimum_filter1d
 
 from ._kernels import cubic_interpolate
@@ -60,6 +59,8 @@ def shaft_phase(time_s: ArrayLike, speed_time_s: ArrayLike, speed_rad_s: ArrayLi
 @lru_cache(maxsize=64)
 def _lowpass(cutoff_rel: float) -> np.ndarray:
     """8th-order Butterworth low-pass SOS at `cutoff_rel` of Nyquist."""
+    from scipy import signal  # here, not at import: scipy.signal costs about 1 s to import
+
     result: np.ndarray = signal.butter(8, cutoff_rel, output="sos")
     return result
 
@@ -132,6 +133,8 @@ def _anti_alias(x: np.ndarray, fs_hz: float, f_shaft_hz: np.ndarray, samples_per
     # member index per sample: the largest cut-off not above the allowed one
     member = np.where(need, np.ceil(np.log(0.95 / np.maximum(cutoff_rel, 1e-12)) / math.log(step)), -1).astype(int)
     member = np.minimum(member, k_max)
+    from scipy import signal  # here, not at import (see _lowpass)
+
     for k in np.unique(member[member >= 0]):
         sel = member == k
         cut = 0.95 / step ** int(k)

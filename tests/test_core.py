@@ -165,6 +165,21 @@ def test_a_bad_source_is_a_usage_error_before_the_service_is_imported():
     assert "--source 'bogus://x': the scheme must be one of replay://, follow://, can://" in r.stderr
 
 
+def test_an_analysis_without_a_report_loads_neither_scipy_signal_nor_scipy_stats(short_rig_log, tmp_path):
+    # each costs about 1 s of a process's start (measured 2026-12-21: importing the analyze driver
+    # took 2.4-2.6 s with them, 1.15 s without), paid by every CLI run, service, Dask worker and
+    # test worker; filterpy's import loads scipy.stats (twin.kalman writes the EKF and RTS out)
+    code = (
+        "import sys\nfrom monitor.cli import main\n"
+        "code = main(sys.argv[1:])\n"
+        "print(code, [m for m in ('scipy.signal', 'scipy.stats', 'filterpy') if m in sys.modules])"
+    )
+    args = ["analyze", str(short_rig_log), "--gearbox", "scuffing-rig", "--out", str(tmp_path / "out"), "--no-report"]
+    r = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert r.stdout.strip().splitlines()[-1] == "0 []", r.stdout[-2000:] + r.stderr[-2000:]
+    assert (tmp_path / "out" / "summary.json").is_file()
+
+
 def test_plain_array_files_without_a_clock_follow_one_another_in_the_command_lines_order(tmp_path):
     # every plain-array file starts at t = 0: refused as overlapping they could never be analyzed
     # together, so they are placed one after another and each says so

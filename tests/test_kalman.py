@@ -236,6 +236,30 @@ def test_the_filter_continues_exactly_after_a_restart_through_json(surface):
     assert f.to_dict()["updates"] == whole.updates
 
 
+def test_the_written_out_smoother_equals_filterpys_rts_smoother():
+    """twin.kalman.rts_smooth writes the RTS backward pass out (importing filterpy loads scipy.stats,
+    about 1 s of every analysis's start); filterpy's KalmanFilter.rts_smoother, the reference, takes
+    the same filtered run -- uneven steps, so each transition differs -- and gives the same states
+    and covariances, bit for bit."""
+    from filterpy.kalman import KalmanFilter
+
+    rng = np.random.default_rng(11)
+    n = 40
+    xs = rng.normal(0.0, 0.05, (n, 3))
+    a = rng.normal(0.0, 0.02, (n, 3, 3))
+    ps = a @ a.transpose(0, 2, 1) + np.eye(3) * 1e-4  # symmetric positive definite
+    fs, qs = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
+    for k in range(n):
+        dt = 0.5 if k % 5 else 1.7
+        fs[k] = [[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        qs[k] = np.diag([1e-6 * dt, 1e-8 * dt, 1e-7 * dt])
+    ours_x, ours_p = rts_smooth(xs, ps, fs, qs)
+    ref_x, ref_p, _, _ = KalmanFilter(dim_x=3, dim_z=1).rts_smoother(xs.reshape(n, 3, 1), ps, Fs=list(fs), Qs=list(qs))
+    assert np.array_equal(ours_x, np.asarray(ref_x).reshape(n, 3))
+    assert np.array_equal(ours_p, np.asarray(ref_p))
+    assert not np.array_equal(ours_x, xs)  # the smoother moved the states
+
+
 def test_the_rts_smoother_beats_the_filter_offline(surface):
     truth = -0.1 * (1 - np.cos(np.linspace(0, math.pi, 1500))) / 2
     rng = np.random.default_rng(5)

@@ -127,9 +127,11 @@ class TwinEstimate:
 
 
 def _chi2_quantile(p: float, dof: int) -> float:
-    from scipy.stats import chi2
+    """``scipy.stats.chi2.ppf(p, dof)``, which is this expression, without importing scipy.stats
+    (about 1 s of every process's start)."""
+    from scipy.special import gammaincinv
 
-    return float(chi2.ppf(p, dof))
+    return float(2.0 * gammaincinv(dof / 2.0, p))
 
 
 def chi2_band(n: int, dof: int, probability: float = 0.95) -> tuple[float, float]:
@@ -281,9 +283,19 @@ class StiffnessFilter:
 def rts_smooth(xs: np.ndarray, ps: np.ndarray, fs: np.ndarray, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rauch-Tung-Striebel smoothing of a filtered run: the posterior states `xs` (n, 3) and
     covariances `ps` (n, 3, 3), with `fs`, `qs` the transition from step k to k + 1 (index k + 1
-    holds it, as filterpy's :meth:`KalmanFilter.rts_smoother` reads it; index 0 is unused)."""
-    from filterpy.kalman import KalmanFilter
+    holds it, as filterpy's :meth:`KalmanFilter.rts_smoother` reads it; index 0 is unused).
 
-    kf = KalmanFilter(dim_x=3, dim_z=1)
-    x, p, _, _ = kf.rts_smoother(xs.reshape(len(xs), 3, 1), ps, Fs=list(fs), Qs=list(qs))
-    return np.asarray(x).reshape(len(xs), 3), np.asarray(p)
+    The backward pass (Rauch, Tung and Striebel, AIAA J. 3(8), 1965; Simon, Optimal State
+    Estimation, 2006, eq. 9.94): with the prior ``P⁻ = F P_k Fᵀ + Q`` of step k + 1, the gain
+    ``K = P_k Fᵀ (P⁻)⁻¹``, then ``x_k += K (x_{k+1} − F x_k)`` and ``P_k += K (P_{k+1} − P⁻) Kᵀ``.
+    Written out, in filterpy's order of operations (tests/test_kalman.py holds the two equal bit for
+    bit): importing filterpy loads scipy.stats, about 1 s of every analysis's start."""
+    x = np.array(xs, dtype=np.float64).reshape(len(xs), 3, 1)
+    p = np.array(ps, dtype=np.float64)
+    for k in range(len(x) - 2, -1, -1):
+        f = fs[k + 1]
+        prior = np.dot(np.dot(f, p[k]), f.T) + qs[k + 1]
+        gain = np.dot(np.dot(p[k], f.T), np.linalg.inv(prior))
+        x[k] += np.dot(gain, x[k + 1] - np.dot(f, x[k]))
+        p[k] += np.dot(np.dot(gain, p[k + 1] - prior), gain.T)
+    return x.reshape(len(xs), 3), p

@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from .errors import TwinError
 
@@ -149,6 +148,8 @@ def simulate_rig_signal(spec: RigRunSpec) -> RigRun:
     for k, a in enumerate(harmonics, start=1):
         tones += a * np.cos(k * mesh_phase + 0.7 * k)
     tones *= mod
+
+    from scipy import signal  # here, not at import: scipy.signal costs about 1 s to import
 
     # Housing resonance, its frequency following stiffness: f = f0 sqrt(E(T)/E(T_ref)).
     drive = rng.standard_normal(n) * 0.8 * load
