@@ -17,7 +17,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.ndimage import minimum_filter1d
 
 from ._kernels import cubic_interpolate
 from .errors import FeaturesError
@@ -120,6 +119,8 @@ def angular_resample(
 def _anti_alias(x: np.ndarray, fs_hz: float, f_shaft_hz: np.ndarray, samples_per_rev: int) -> np.ndarray:
     """`x` with each sample taken from the bank member whose cut-off is just under 0.8 x the local
     angular Nyquist ``samples_per_rev * f_shaft / 2`` (the minimum over a 32-sample neighbourhood)."""
+    from scipy.ndimage import minimum_filter1d  # here, not at import (see _lowpass)
+
     f_min = minimum_filter1d(f_shaft_hz, size=33, mode="nearest")
     cutoff_rel = 0.8 * samples_per_rev * f_min / fs_hz  # of Nyquist: (0.8 * spr * f / 2) / (fs / 2)
     need = cutoff_rel < 0.95

@@ -8,6 +8,7 @@ with cantools' per-frame ``Message.decode`` of the same bytes.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import can
 import cantools
@@ -133,6 +134,45 @@ def test_invalid_dbc_is_rejected_with_the_file_named():
     path = shared_data("can", "cantools", "dbc", "bad_message_length.dbc")
     with pytest.raises(IngestError, match=r"bad_message_length\.dbc: not a valid CAN database"):
         load_dbc(path)
+
+
+@pytest.mark.parametrize("name", ["vehicle.dbc", "multiplex_2.dbc", "j1939.dbc"])
+def test_a_dbcs_names_are_kept_once_and_read_again_where_its_content_changes(name, tmp_path):
+    """ingest.dbc_names: a config's CAN mapping is checked against the DBC's message and signal
+    names without cantools' 0.7 s import where this content was read before. The names are those
+    cantools reads from other people's DBCs; a second process reads them from the cache without
+    importing cantools; an edited DBC, a damaged cache file and a bad DBC are read with cantools."""
+    import subprocess
+    import sys
+
+    from ingest.dbc_names import dbc_names
+
+    src = shared_data("can", "cantools", "dbc", name)
+    db = cantools.database.load_file(str(src))
+    want = {m.name: tuple(sg.name for sg in m.signals) for m in db.messages}
+    cache = tmp_path / "cache"
+    assert dbc_names(src, cache) == want and len(want) >= 2
+    (kept,) = cache.iterdir()
+    code = (
+        "import sys\nfrom ingest.dbc_names import dbc_names\n"
+        f"names = dbc_names({str(src)!r}, {str(cache)!r})\n"
+        "print(sorted(names) == sorted(eval(sys.argv[1])), 'cantools' in sys.modules)"
+    )
+    r = subprocess.run([sys.executable, "-c", code, repr(want)], capture_output=True, text=True, timeout=120,
+                       cwd=Path(__file__).resolve().parents[1])  # fmt: skip
+    assert r.stdout.split() == ["True", "False"], r.stderr
+    # an edited DBC: its first message renamed (another content, another cache file)
+    first = db.messages[0].name
+    edited = tmp_path / name
+    edited.write_text(src.read_text(encoding="latin-1").replace(f" {first}:", f" {first}Renamed:", 1), encoding="latin-1")
+    got = dbc_names(edited, cache)
+    assert f"{first}Renamed" in got and first not in got and len(list(cache.iterdir())) == 2
+    kept.write_text("{not json")
+    assert dbc_names(src, cache) == want
+    bad = shared_data("can", "cantools", "dbc", "bad_message_length.dbc")
+    with pytest.raises(IngestError, match=r"bad_message_length\.dbc: not a valid CAN database"):
+        dbc_names(bad, cache)
+    assert len(list(cache.iterdir())) == 2  # nothing kept of a DBC cantools refuses
 
 
 def test_short_frames_are_counted_not_decoded(tmp_path):

@@ -67,6 +67,23 @@ def test_the_compiled_surface_evaluation_equals_the_reference(surface):
         np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-12)
 
 
+def test_a_saved_surface_loads_with_scipys_spline_coefficients_and_an_older_file_still_loads(surface, tmp_path):
+    """The cache file keeps the CubicSpline coefficients beside the values (loading them skips
+    scipy.interpolate's 0.5 s import); they are scipy's own, bit for bit, and a file written before
+    (values only) computes them again."""
+    from scipy.interpolate import CubicSpline
+
+    surface.save(tmp_path / "s.npz")
+    loaded = ResponseSurface.load(tmp_path / "s.npz")
+    spline = CubicSpline(np.asarray(surface.grid.stiffness_factors), surface.values, axis=2)
+    assert np.array_equal(loaded.coefficients(), np.transpose(spline.c, (2, 3, 1, 0, 4)))
+    with np.load(tmp_path / "s.npz") as data:
+        np.savez(tmp_path / "old.npz", values=data["values"], meta=data["meta"])
+    old = ResponseSurface.load(tmp_path / "old.npz")
+    assert np.array_equal(old.coefficients(), loaded.coefficients())
+    assert old.evaluate(1000.0, 50.0, 0.83)[0].tolist() == surface.evaluate(1000.0, 50.0, 0.83)[0].tolist()
+
+
 def test_the_written_out_update_equals_filterpys_extended_kalman_filter(surface):
     """twin.kalman writes the EKF's predict and Joseph-form update out over numpy (filterpy's update
     cost 40 of its 110 us in input checks and copies); filterpy's ExtendedKalmanFilter, the reference,

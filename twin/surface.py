@@ -108,13 +108,15 @@ class ResponseSurface:
     _nodes: tuple[float, ...] = dataclasses.field(default=(), repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        nodes = np.asarray(self.grid.stiffness_factors)
+        object.__setattr__(self, "_nodes", tuple(nodes.tolist()))
+        if self._coef.shape == (*self.values.shape[:2], len(nodes) - 1, 4, self.values.shape[3]):
+            return  # the coefficients saved beside the values (load): scipy.interpolate's import is 0.5 s
         from scipy.interpolate import CubicSpline
 
-        nodes = np.asarray(self.grid.stiffness_factors)
         spline = CubicSpline(nodes, self.values, axis=2)
         # (speeds, torques, intervals, 4, K): one operating point's cubic is a contiguous block
         object.__setattr__(self, "_coef", np.ascontiguousarray(np.transpose(spline.c, (2, 3, 1, 0, 4))))
-        object.__setattr__(self, "_nodes", tuple(nodes.tolist()))
 
     def index(self, name: str) -> int:
         try:
@@ -147,7 +149,7 @@ class ResponseSurface:
     def save(self, path: str | os.PathLike[str]) -> None:
         meta = json.dumps({"names": self.names, "grid": dataclasses.asdict(self.grid), "key": self.key})
         tmp = Path(f"{os.fspath(path)}.tmp{os.getpid()}.npz")
-        np.savez_compressed(tmp, values=self.values, meta=np.array(meta))
+        np.savez_compressed(tmp, values=self.values, coef=self._coef, meta=np.array(meta))
         os.replace(tmp, path)
 
     @classmethod
@@ -155,7 +157,8 @@ class ResponseSurface:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             grid = SurfaceGrid(**{k: tuple(v) for k, v in meta["grid"].items()})
-            return cls(grid, tuple(meta["names"]), np.array(data["values"]), meta["key"])
+            coef = np.ascontiguousarray(data["coef"]) if "coef" in data.files else np.zeros(0)
+            return cls(grid, tuple(meta["names"]), np.array(data["values"]), meta["key"], coef)
 
 
 def _bracket(nodes: tuple[float, ...], x: float) -> tuple[int, float]:

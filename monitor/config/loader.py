@@ -438,20 +438,21 @@ def _can_checks(c: Checker, dbc: str | None, sensors: dict[str, SensorConfig]) -
     if dbc is None:
         c.problem("[gearbox] dbc", MISSING, f"a DBC: sensors {[s.name for s in mapped]} name CAN signals")
         return
-    from ingest.can_io import load_dbc
+    from ingest.dbc_names import dbc_names
     from ingest.errors import IngestError
 
-    try:
-        db = load_dbc(dbc)
+    from .cache_dirs import user_cache_dir
+
+    try:  # the names only, kept per DBC content: cantools' import is 0.7 s of every process
+        messages = dbc_names(dbc, user_cache_dir("", "GEARWATCH_CACHE_DIR") / "dbc")
     except IngestError as exc:
         c.problem("[gearbox] dbc", dbc, f"a valid DBC ({exc})")
         return
-    messages = {m.name: m for m in db.messages}
     for s in mapped:
         message, _, signal = str(s.can_signal).partition(".")
         m = messages.get(message)
-        if m is None or (signal and signal not in {sg.name for sg in m.signals}):
-            known = sorted(messages) if m is None else [f"{message}.{sg.name}" for sg in m.signals]
+        if m is None or (signal and signal not in m):
+            known = sorted(messages) if m is None else [f"{message}.{name}" for name in m]
             expected = f"a message or Message.Signal of {Path(dbc).name}: {known[:12]}"
             c.problem(f"[sensors.{s.name}] can_signal", s.can_signal, expected)
 

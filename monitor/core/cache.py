@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+from ..config.cache_dirs import user_cache_dir
 
 __all__ = ["NUMBA_LOCATORS", "user_cache_dir"]
 
@@ -13,12 +12,3 @@ NUMBA_LOCATORS = ",".join(
     ["monitor.core.kernel_cache.PackageCacheLocator", "UserProvidedCacheLocator", "InTreeCacheLocator",
      "UserWideCacheLocator", "IPythonCacheLocator", "ZipCacheLocator"]
 )  # fmt: skip
-
-
-def user_cache_dir(what: str, override_env: str) -> Path:
-    """``$override_env`` where set, else ``$XDG_CACHE_HOME/gearwatch/<what>`` (``~/.cache`` without it)."""
-    given = os.environ.get(override_env)
-    if given:
-        return Path(given)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "gearwatch" / what
