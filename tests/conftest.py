@@ -97,6 +97,18 @@ LONGEST_FIRST = (
 )
 
 
+# The serial part's longest tests (seconds, measured 2026-12-21 on the 2-core machine), first: its two
+# workers take tests one at a time (--dist load), and the 18-23 s paced replays handed out last left
+# one worker finishing alone for about 20 s.
+SERIAL_LONGEST_FIRST = (
+    "test_a_restarted_replay_paces_only_once_it_has_caught_up",  # 23 s
+    "test_two_services_on_one_database_with_a_kill_9",  # 18 s
+    "test_broker_stopped_mid_run_loses_no_alarm_message",  # 18 s
+    "test_kill_9_twice_in_a_paced_replay_gives_analyzes_frames_and_twin_bit_for_bit",  # 17 s
+    "test_kill_9_then_restart_loses_and_duplicates_nothing",  # 16 s
+)
+
+
 def pytest_configure(config: pytest.Config) -> None:
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False  # keep the order below (xdist's --no-loadscope-reorder)
@@ -104,4 +116,9 @@ def pytest_configure(config: pytest.Config) -> None:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
+    first = {name: i for i, name in enumerate(SERIAL_LONGEST_FIRST)}
+    # stable: the rest keep their order; the serial tests named come before all (the parallel part
+    # deselects them, so its order of files is LONGEST_FIRST's)
+    items.sort(
+        key=lambda item: (first.get(getattr(item, "originalname", item.name), len(first)), rank.get(item.path.name, len(rank)))
+    )

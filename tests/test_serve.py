@@ -45,19 +45,23 @@ def _store_events(db, alarm=None):
     return rows
 
 
-def _reference_events(episode, tmp_path):
-    """The events of the same log and config through ``analyze`` (the offline path): the service
-    must reach the same ones."""
+@pytest.fixture(scope="module")
+def reference(episode, tmp_path_factory):
+    """The same log and config through ``analyze`` (the offline path), once for the module's tests:
+    the service must reach its events, and its frames bit for bit."""
     from monitor.config import builtin_configs, load_config
     from monitor.offline.analyze import run_analysis
 
     log, overlay = episode
     cfg = load_config(builtin_configs()[GEARBOX], [overlay])
-    out = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False, report=False)
-    return [(e.alarm, e.kind, e.time_ns) for e in out.alarms.events]
+    return run_analysis([str(log)], cfg, tmp_path_factory.mktemp("ref"), progress=False, report=False)
 
 
-def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, tmp_path):
+def _reference_events(reference):
+    return [(e.alarm, e.kind, e.time_ns) for e in reference.alarms.events]
+
+
+def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, reference, tmp_path):
     log, overlay = episode
     broker = Broker(tmp_path / "broker").start()
     sub = Subscriber(broker.port)
@@ -78,7 +82,7 @@ def test_scuffing_alarm_once_on_mqtt_in_sqlite_and_on_http(episode, tmp_path):
         # every stored event was published once, in the store's order
         assert [e["event_id"] for e in sub.alarm_events()] == [r[3] for r in _store_events(db)]
         # the same events as the offline analysis of the same log (one code path)
-        assert [(a, k, t) for a, k, t, _ in _store_events(db)] == _reference_events(episode, tmp_path)
+        assert [(a, k, t) for a, k, t, _ in _store_events(db)] == _reference_events(reference)
         topics = {t for t, _, _ in sub.messages}
         assert {f"gearwatch/{GEARBOX}/state", f"gearwatch/{GEARBOX}/twin", f"gearwatch/{GEARBOX}/features/accel_pinion",
                 f"gearwatch/status/{GEARBOX}"} <= topics  # fmt: skip
@@ -126,7 +130,7 @@ def test_broker_stopped_mid_run_loses_no_alarm_message(episode, tmp_path):
         broker.stop()
 
 
-def test_kill_9_then_restart_loses_and_duplicates_nothing(episode, tmp_path):
+def test_kill_9_then_restart_loses_and_duplicates_nothing(episode, reference, tmp_path):
     log, overlay = episode
     db = tmp_path / "store.sqlite"
     args = [f"--gearbox={GEARBOX},{overlay}", f"--source=replay://{log}?speed=4", f"--db={db}"]
@@ -147,21 +151,19 @@ def test_kill_9_then_restart_loses_and_duplicates_nothing(episode, tmp_path):
     events = _store_events(db)
     assert len({r[3] for r in events}) == len(events)  # no event twice
     # the event log and the final states are those of one uninterrupted pass (the offline analysis)
-    assert [(a, k, t) for a, k, t, _ in events] == _reference_events(episode, tmp_path)
+    assert [(a, k, t) for a, k, t, _ in events] == _reference_events(reference)
     assert con.execute("SELECT count(*) FROM feature_frames").fetchone()[0] == 79
     states = dict(con.execute("SELECT alarm, raised FROM alarm_states").fetchall())
     assert states["scuffing"] == 1
 
 
-def test_kill_9_twice_in_a_paced_replay_gives_analyzes_frames_and_twin_bit_for_bit(episode, tmp_path):
+def test_kill_9_twice_in_a_paced_replay_gives_analyzes_frames_and_twin_bit_for_bit(episode, reference, tmp_path):
     """Issue 34 item 4: a paced replay killed twice shed after every restart (the pace started beside
     the catch-up's backlog), the shed count landed on a frame that was then thrown away, and every
     twin column differed from analyze's for the rest of the run. Now the pace starts once the
     catch-up is evaluated, so nothing is shed, and every stored frame -- features, scuffing rating and
     twin alike -- equals analyze's of the same log, bit for bit."""
-    from monitor.config import builtin_configs, load_config
     from monitor.core.frames import frame_id
-    from monitor.offline.analyze import run_analysis
 
     log, overlay = episode
     db = tmp_path / "store.sqlite"
@@ -182,8 +184,7 @@ def test_kill_9_twice_in_a_paced_replay_gives_analyzes_frames_and_twin_bit_for_b
         assert last.stop() == 0
     logs.append(last.log_text())
     assert not any("falling behind" in text for text in logs)
-    cfg = load_config(builtin_configs()[GEARBOX], [overlay])
-    table = run_analysis([str(log)], cfg, tmp_path / "ref", progress=False, report=False).table
+    table = reference.table
     con = sqlite3.connect(db)
     stored = {f: json.loads(d) for f, d in con.execute("SELECT frame, data FROM feature_frames")}
     assert len(stored) == len(table) == 79
