@@ -16,8 +16,8 @@ import os
 from importlib import metadata
 from pathlib import Path
 
+from ._files import atomic_write
 from .can_io import load_dbc
-from .errors import IngestError
 
 __all__ = ["dbc_names"]
 
@@ -29,11 +29,11 @@ def dbc_names(path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | 
     read or written is passed by."""
     p = Path(path)
     try:
-        data = p.read_bytes()
+        data: bytes | None = p.read_bytes()
     except OSError:
-        raise IngestError(f"{p}: no such DBC file") from None
+        data = None  # load_dbc names the file and why
     kept = None
-    if cache_dir is not None:
+    if cache_dir is not None and data is not None:
         key = hashlib.sha256(data + b"\0cantools " + _cantools_version().encode()).hexdigest()[:32]
         kept = Path(cache_dir) / f"dbc-{key}.json"
         try:
@@ -46,9 +46,7 @@ def dbc_names(path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | 
     if kept is not None:
         try:
             kept.parent.mkdir(parents=True, exist_ok=True)
-            tmp = kept.with_name(f"{kept.name}.tmp{os.getpid()}")
-            tmp.write_text(json.dumps(names), encoding="utf-8")
-            os.replace(tmp, kept)
+            atomic_write(kept, json.dumps(names))
         except OSError:
             pass
     return names
