@@ -17,7 +17,7 @@ import numpy as np
 
 from .blocks import DataQuality, SampleBlock
 
-__all__ = ["BlockTimeline", "clean_samples"]
+__all__ = ["BlockTimeline", "all_finite_under", "clean_samples"]
 
 
 class BlockTimeline:
@@ -29,6 +29,14 @@ class BlockTimeline:
 
     def _count(self, reason: str, detail: str) -> None:
         self.q.skip(reason, detail)
+
+    def continues(self, block: SampleBlock) -> bool:
+        """Whether :meth:`accept` would pass `block` on whole and count nothing: its channel's
+        first block (or first at a new rate), or its continuation within half a sample."""
+        known = self._next.get(block.channel)
+        if known is None or known[1] != block.rate_hz:
+            return True
+        return abs((block.start_ns - known[0]) / (1e9 / known[1])) <= 0.5  # accept's lag, as it computes it
 
     def accept(self, block: SampleBlock) -> SampleBlock | None:
         """The block as it should go on (possibly trimmed), or None when nothing of it is new."""
@@ -70,7 +78,7 @@ class BlockTimeline:
         return trimmed
 
 
-def _all_finite_under(x: np.ndarray, full_scale: float | None) -> bool:
+def all_finite_under(x: np.ndarray, full_scale: float | None) -> bool:
     """Whether every sample is finite and, with a `full_scale`, under it in magnitude: one or two
     reductions instead of the five passes that count. A NaN makes both the max and the min NaN; an
     infinity is the max or the min; a comparison with NaN is false."""
@@ -83,7 +91,7 @@ def clean_samples(block: SampleBlock, quality: DataQuality, *, full_scale: float
     """`block` without its non-finite samples (split there, each dropped sample counted), with samples
     at or beyond ``full_scale`` (absolute, in the block's unit) counted as clipped."""
     x = block.samples
-    if len(x) and _all_finite_under(x, full_scale):  # the usual block: nothing to count or cut
+    if len(x) and all_finite_under(x, full_scale):  # the usual block: nothing to count or cut
         return [block]
     if full_scale is not None:
         with np.errstate(invalid="ignore"):

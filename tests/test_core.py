@@ -262,3 +262,94 @@ def test_the_twin_is_a_seam_another_model_plugs_into(episode_log, rig_config, mo
     assert [int(k) for k in risk] == [("low", "elevated", "high", "critical").index(risk_level(v)) for v in s_b]
     calm = loss & (s_b >= 2.0)  # read as a loss beyond 10 %, and far from scuffing
     assert calm.sum() >= 5 and (risk[calm] == 0).all()
+
+
+def _damaged_stream():
+    """Two 20 kHz accelerometers in 0.1 s blocks (float32, as logs hold them) over 12 s, the gear's
+    three blocks behind the pinion's (so frames complete on the gear's blocks, after what the pinion's
+    brought), the slow sensors once a second, and every irregularity the timeline and the cleaning
+    count: a NaN, a clipped sample, two lost blocks, an overlap, a duplicate, a block from the past,
+    a start 3 us off the grid (a continuation, not an exact one) and a rate change."""
+    rng = np.random.default_rng(7)
+    rate, n, t0 = 20000.0, 2000, 1_700_000_000 * 10**9
+    blocks: dict[str, list[SampleBlock]] = {"/rig/accel/pinion_housing": [], "/rig/accel/gear": []}
+    for k in range(120):
+        for topic, out in blocks.items():
+            t = (k * n + np.arange(n)) / rate
+            x = (np.sin(2 * np.pi * 320 * t) + 0.3 * rng.standard_normal(n)).astype(np.float32)
+            out.append(SampleBlock(topic, t0 + k * n * 50_000, rate, x, k, "m/s^2"))
+    a, b = blocks.values()
+    a[30].samples[517] = np.nan
+    # clipped (past the sensor's 327.67 m/s^2 full scale, kept) where the window to 4.5 s still
+    # waits for the gear's blocks; and the lost blocks end there too (the window to 6.0 s)
+    a[45].samples[9] = 400.0
+    a[71] = dataclasses.replace(a[71], start_ns=a[71].start_ns + 3_000)  # within half a sample
+    b[70] = dataclasses.replace(b[70], start_ns=b[70].start_ns - 100 * 50_000)  # overlaps by 100 samples
+
+    def slow(start_ns: int, count: int, k: int) -> list[ScalarSeries]:
+        t = np.arange(count) * 100_000_000 + start_ns
+        drift = k / 60 + np.arange(count) / 600
+        return [ScalarSeries("/rig/speed/pinion", t, np.full(count, 1200.0), "rpm"),
+                ScalarSeries("/rig/torque/pinion", t, np.full(count, 60.0), "N*m"),
+                ScalarSeries("/rig/oil/spray_temp", t, 60.0 + drift, "degC"),
+                ScalarSeries("/rig/gear/body_temp", t, 62.0 + drift, "degC")]  # fmt: skip
+
+    items: list[SampleBlock | ScalarSeries] = []
+    for k in range(123):
+        if k < 120 and k % 10 == 0:
+            items += slow(t0 + k * n * 50_000, 10, k)
+        if k < 120 and k not in (60, 61):  # two lost blocks of the pinion's channel
+            items.append(a[k])
+        if k == 44:
+            items.append(ScalarSeries("/rig/torque/pinion", np.array([a[44].start_ns + 1]), np.array([60.0]), "N*m"))
+        if k >= 3:
+            items.append(b[k - 3])
+        if k == 80:
+            items.append(a[80])  # the same block again
+        if k == 90:
+            items.append(b[50])  # a block from the past
+    # the gear's channel ends at another rate (a new clock: not joined to what came before)
+    items.append(SampleBlock("/rig/accel/gear", t0 + 120 * n * 50_000, 25600.0, np.zeros(2560, np.float32), 120, "m/s^2"))
+    return items
+
+
+def _gear_config(rig_config):
+    accel = rig_config.sensors["accel_pinion"]
+    gear = dataclasses.replace(accel, name="accel_gear", topic="/rig/accel/gear", can_signal=None)
+    return dataclasses.replace(rig_config, sensors={**rig_config.sensors, "accel_gear": gear})
+
+
+def test_joined_blocks_give_the_frames_stamps_and_quality_of_one_block_at_a_time(rig_config):
+    # monitor.core.pipeline.BlockJoiner (what analyze feeds through): the reference is the pipeline
+    # fed item by item, on a stream with every irregularity the timeline and the cleaning count
+    from monitor.core.pipeline import BlockJoiner
+
+    config = _gear_config(rig_config)
+    items = _damaged_stream()
+    one = Pipeline(config, quality=__import__("ingest").DataQuality("stream"), keep_spectra=False)
+    expected = [f for item in items for f in one.feed(item)] + one.close()
+
+    joined = Pipeline(config, quality=__import__("ingest").DataQuality("stream"), keep_spectra=False)
+    calls = []
+    feed = joined.feed
+    joined.feed = lambda item: calls.append(len(getattr(item, "samples", ()))) or feed(item)  # type: ignore[method-assign]
+    joiner = BlockJoiner(joined)
+    got = [f for item in items for f in joiner.feed(item)] + joiner.close()
+
+    q = one.quality.to_dict()
+    # the stream's irregularities were all there to be counted (so the equality below covers them)
+    assert one.quality.gaps_by_channel["/rig/accel/pinion_housing"] == 1, q
+    assert {r.split(" (")[0] for r in q["skipped_by_reason"]} >= {
+        "NaN or infinite sample", "clipped sample", "overlapping block", "duplicate block", "block out of order"}  # fmt: skip
+    assert joined.quality.to_dict() == q
+    assert dataclasses.asdict(joined.report) == dataclasses.asdict(one.report)
+    assert len(got) == len(expected) == 23  # 1 s windows every 0.5 s over 12 s
+    for f, g in zip(expected, got, strict=True):
+        assert (g.index, g.start_ns, g.end_ns) == (f.index, f.start_ns, f.end_ns)
+        np.testing.assert_equal(g.operating, f.operating)  # the quality.* stamps included
+        np.testing.assert_equal(g.channels, f.channels)
+    # and it joined: between the slow sensors' once-a-second items, ten blocks a channel are one
+    blocks = [c for c in calls if c]  # the slow sensors' items have no samples
+    assert (
+        sum(isinstance(i, SampleBlock) for i in items) == 241 and len(blocks) == 98 and max(blocks) == 20_000
+    )  # each 1 s of clean blocks as two or three

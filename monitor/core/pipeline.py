@@ -21,11 +21,11 @@ import numpy as np
 from features import ExtractorConfig, FeatureFrame, SpectrumSummary, StreamingExtractor
 from features.gear import GearBaseline
 from ingest import DataQuality, SampleBlock, ScalarSeries
-from ingest.timeline import BlockTimeline, clean_samples
+from ingest.timeline import BlockTimeline, all_finite_under, clean_samples
 
 from ..config import GearboxConfig, SensorConfig, to_si
 
-__all__ = ["Pipeline", "PipelineReport", "column_for", "extractor_config"]
+__all__ = ["BlockJoiner", "Pipeline", "PipelineReport", "column_for", "extractor_config"]
 
 
 def column_for(sensor: SensorConfig) -> str:
@@ -171,10 +171,7 @@ class Pipeline:
             return []
         self._seen.add(sensor.name)
         rep.input_units.setdefault(sensor.name, item.unit or sensor.unit)
-        key = f"{sensor.name}|{item.unit}"
-        si = self._scales.get(key)
-        if si is None:
-            si = self._scales[key] = to_si(item.unit, sensor.unit)
+        si = self._scale(sensor, item.unit)
         if isinstance(item, SampleBlock):
             if not self._feed_block(sensor, item, si):
                 return []
@@ -194,6 +191,41 @@ class Pipeline:
         rep.start_ns = first if rep.start_ns is None else min(rep.start_ns, first)
         rep.end_ns = last if rep.end_ns is None else max(rep.end_ns, last)
         return self._stamp(list(self._extractor.frames()))
+
+    def _scale(self, sensor: SensorConfig, unit: str) -> tuple[float, float]:
+        """(factor, offset) from `unit` to the sensor's SI unit, kept per sensor and unit."""
+        key = f"{sensor.name}|{unit}"
+        si = self._scales.get(key)
+        if si is None:
+            si = self._scales[key] = to_si(unit, sensor.unit)
+        return si
+
+    def holds(self, item: SampleBlock) -> bool:
+        """Whether `item` is an accelerometer's or a tach's block outside a snapshot series and not
+        a snapshot's start: what this pipeline takes whole where its samples are clean."""
+        sensor = self._sensor(item.channel)
+        return sensor is not None and sensor.kind in ("accelerometer", "tach") and not self._snapshots and not item.segment
+
+    def takes_whole(self, item: SampleBlock) -> bool:
+        """Whether this pipeline would take `item` as it is and count nothing of its samples: a block
+        it :meth:`holds`, every sample finite and under the sensor's full scale. (Where it also
+        :meth:`continues` its channel, the timeline passes it on unchanged.)"""
+        sensor = self._sensor(item.channel)
+        if sensor is None or not self.holds(item) or not len(item.samples):
+            return False
+        return all_finite_under(item.samples, self._full_scale(sensor, self._scale(sensor, item.unit)[0]))
+
+    def continues(self, item: SampleBlock) -> bool:
+        """Whether the timeline would pass `item` on as its channel's continuation (or first block),
+        counting nothing."""
+        return self._timeline.continues(item)
+
+    @staticmethod
+    def _full_scale(sensor: SensorConfig, factor: float) -> float | None:
+        """The sensor's range in the log's unit (`factor`: log unit to SI), None without one."""
+        if sensor.full_scale is None or not factor:
+            return None
+        return sensor.full_scale * to_si(sensor.unit, sensor.unit)[0] / factor
 
     def _stamp(self, frames: list[FeatureFrame]) -> list[FeatureFrame]:
         """Add each frame's data-quality signals to its ``operating`` values (the alarm rules'
@@ -250,10 +282,7 @@ class Pipeline:
         if block is None:
             return False
         factor, offset = si
-        full_scale = None
-        if sensor.full_scale is not None and factor:  # the sensor's range, in the log's unit
-            full_scale = sensor.full_scale * to_si(sensor.unit, sensor.unit)[0] / factor
-        for piece in clean_samples(block, self.quality, full_scale=full_scale):
+        for piece in clean_samples(block, self.quality, full_scale=self._full_scale(sensor, factor)):
             x = piece.samples * factor + offset if (factor, offset) != (1.0, 0.0) else piece.samples
             self._extractor.add_samples(sensor.name, piece.start_ns, piece.rate_hz, x, segment=piece.segment)
         return True
@@ -285,3 +314,78 @@ class Pipeline:
     def spectra(self) -> dict[str, SpectrumSummary]:
         """Each accelerometer's averaged spectrum so far (``keep_spectra``)."""
         return self._extractor.spectra
+
+
+class BlockJoiner:
+    """Feeds `pipeline` the items of a source, each channel's run of contiguous blocks joined into
+    one of up to `max_samples` (a log's 0.1 s blocks: each cost the pipeline tens of microseconds of
+    Python before its samples were touched).
+
+    Held are the blocks of an accelerometer or tach (:meth:`Pipeline.holds`) whose sample period is
+    a whole number of nanoseconds, each next one of a channel starting exactly where its run ends.
+    Any other item first sends what is held on, then itself; a run reaching `max_samples` sends all.
+    What is held goes on joined only where the pipeline would count nothing of it: each run's first
+    block continues its channel's timeline and every sample is finite and under full scale
+    (:meth:`Pipeline.takes_whole` of the joined block). Otherwise every held block goes on as it came,
+    one at a time. So nothing counted moves against a frame: the frames, their quality stamps and the
+    quality report are those of feeding each item (tests/test_core.py holds them equal on a stream
+    with gaps, NaNs, clipping, overlaps and reordering).
+    """
+
+    def __init__(self, pipeline: Pipeline, *, max_samples: int = 20_000) -> None:
+        self.pipeline = pipeline
+        self.max_samples = max_samples
+        self._runs: dict[str, list[SampleBlock]] = {}  # channel -> its held blocks, in order
+        self._held: list[SampleBlock] = []  # every held block, in the order they came
+
+    def feed(self, item: SampleBlock | ScalarSeries) -> list[FeatureFrame]:
+        """The frames that `item` and what it sent on completed."""
+        if isinstance(item, SampleBlock) and not item.segment and (1e9 / item.rate_hz).is_integer():
+            run = self._runs.get(item.channel)
+            if run is None and self.pipeline.holds(item):
+                run = self._runs[item.channel] = [item]
+            elif run is not None and _joins(run[-1], item):
+                run.append(item)
+            else:
+                run = None
+            if run is not None:
+                self._held.append(item)
+                return self.flush() if len(run) * len(item.samples) >= self.max_samples else []
+        frames = self.flush()
+        frames.extend(self.pipeline.feed(item))
+        return frames
+
+    def flush(self) -> list[FeatureFrame]:
+        """Send what is held on (see the class); the frames it completed."""
+        runs, held = self._runs, self._held
+        if not held:
+            return []
+        self._runs, self._held = {}, []
+        p = self.pipeline
+        joined = [_joined(run) for run in runs.values()]
+        clean = all(p.continues(r[0]) for r in runs.values()) and all(p.takes_whole(b) for b in joined)
+        frames: list[FeatureFrame] = []
+        for block in joined if clean else held:
+            frames.extend(p.feed(block))
+        return frames
+
+    def close(self) -> list[FeatureFrame]:
+        """What is held, then :meth:`Pipeline.close`."""
+        frames = self.flush()
+        frames.extend(self.pipeline.close())
+        return frames
+
+
+def _joined(run: list[SampleBlock]) -> SampleBlock:
+    """One block of a run's samples, at its first block's time."""
+    return run[0] if len(run) == 1 else dataclasses.replace(run[0], samples=np.concatenate([b.samples for b in run]))
+
+
+def _joins(last: SampleBlock, item: SampleBlock) -> bool:
+    """`item` starts exactly where `last` ends, at its rate, unit and sample type."""
+    return (
+        last.end_ns == item.start_ns
+        and last.rate_hz == item.rate_hz
+        and last.unit == item.unit
+        and last.samples.dtype == item.samples.dtype
+    )

@@ -34,7 +34,7 @@ from ..alarms.session import AlarmRun, alarm_run
 from ..config import GearboxConfig
 from ..core.frames import SCUFFING_COLUMNS, TWIN_COLUMNS, frame_id
 from ..core.gearbox import GearboxCore
-from ..core.pipeline import Pipeline
+from ..core.pipeline import BlockJoiner, Pipeline
 from ..core.reading import snapshot_window, source_options
 from ..core.scuffing import scuffing_summary
 from ..core.twin_run import twin_smoothed, twin_summary
@@ -113,13 +113,14 @@ def analyze_log(
             pipeline.map_channels(list(channels))
         frames = []
         q = source.quality
+        feed = BlockJoiner(pipeline)  # the same frames as pipeline.feed item by item, in fewer calls
         for step, item in enumerate(source, 1):
             if sink is not None:
                 sink(item)
-            frames.extend(pipeline.feed(item))
+            frames.extend(feed.feed(item))
             if progress is not None and step % 64 == 0:
                 progress(q.bytes_read, q.bytes_total)
-        frames.extend(pipeline.close())
+        frames.extend(feed.close())
         if progress is not None:
             progress(q.bytes_read, q.bytes_total)
     series = source.describe() if hasattr(source, "describe") else None
