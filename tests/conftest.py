@@ -84,7 +84,7 @@ def short_rig_log(tmp_path_factory, rig_config):
 # by their number of tests, so the one-test quick-start file (70 s) went last and the other worker
 # sat idle for 72 s at the end. Longest first, the two workers finish within seconds of each other.
 LONGEST_FIRST = (
-    "test_quick_start.py",  # 140 s: two installs, two demos (one compiling 38 kernels) and twin response
+    "test_quick_start.py",  # 105 s: two installs, two demos (one compiling 38 kernels) and twin response
     "test_distributed.py",  # 55 s: Dask clusters
     "test_real_exports.py",  # 40 s
     "test_cli.py",  # 36 s
@@ -97,7 +97,7 @@ LONGEST_FIRST = (
 )
 
 
-# The serial part's longest tests (seconds, measured 2026-12-21 on the 2-core machine), first: its two
+# The serial part's longest tests (seconds, measured 2026-12-21 on the 2-core machine), first: its three
 # workers take tests one at a time (--dist load), and the 18-23 s paced replays handed out last left
 # one worker finishing alone for about 20 s.
 SERIAL_LONGEST_FIRST = (

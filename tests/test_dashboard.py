@@ -130,11 +130,15 @@ def test_after_a_restart_the_dashboard_shows_the_stored_history_limits_events_an
         points = _poll(lambda: browser.execute_script("return (state.trend[state.current] || []).length"), 30, "the trend")
         assert points == stored  # the stored hour, not an empty chart
         rms = browser.find_element(By.ID, "chart-rms")
-        assert rms.get_attribute("data-series").split("|")[0] == "RMS accel_pinion"
+        # the chart is drawn on the browser's next frame after the trend arrives: polled, as a
+        # loaded machine (three serial tests at once) drew it after the first look
+        series = _poll(lambda: rms.get_attribute("data-series"), 30, "the RMS chart's series")
+        assert series.split("|")[0] == "RMS accel_pinion"
         # the limits of the rules on each chart's input (rms_high's fixed levels; the S_B rule's)
         limits = _poll(lambda: rms.get_attribute("data-limits"), 30, "the RMS chart's limits")
         assert {"rms_high alert high", "rms_high danger high"} <= set(limits.split("|"))
-        sb = browser.find_element(By.ID, "chart-sb").get_attribute("data-limits").split("|")
+        sb_chart = browser.find_element(By.ID, "chart-sb")
+        sb = _poll(lambda: sb_chart.get_attribute("data-limits"), 30, "the S_B chart's limits").split("|")
         assert {"S_B = 1", "scuffing alert low", "scuffing danger low"} <= set(sb)
         history = serve.get("/api/gearboxes/scuffing-rig/history?limit=20000")
         assert len(history) == stored and serve.get("/api/gearboxes/scuffing-rig/limits")

@@ -31,28 +31,35 @@ def _outputs(folder):
     return (folder / "features.parquet").read_bytes(), summary
 
 
-@pytest.mark.parametrize("method", ["fork", "spawn"])
-def test_dask_gives_the_serial_files_bit_for_bit(logs, rig_config, tmp_path, monkeypatch, method):
+@pytest.fixture(scope="module")
+def serial(logs, rig_config, tmp_path_factory):
+    """The three logs analyzed in this process: the files both start methods' runs must equal."""
     from monitor.core.twin_run import twin_setup
+    from monitor.offline.analyze import run_analysis
+
+    # the response surface built (or loaded) before the runs: with a cold cache the first run
+    # would build it and say so in its summary ("surface_built_now"), the next load it
+    assert not isinstance(twin_setup(rig_config), str)
+    folder = tmp_path_factory.mktemp("serial")
+    out = run_analysis(logs, rig_config, folder, progress=False)
+    return len(out.table), *_outputs(folder), _figures(folder / "report.html")
+
+
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_dask_gives_the_serial_files_bit_for_bit(serial, logs, rig_config, tmp_path, monkeypatch, method):
     from monitor.offline.analyze import run_analysis
     from monitor.offline.distributed import START_METHOD_VARIABLE
 
     monkeypatch.setenv(START_METHOD_VARIABLE, method)  # forked workers (Linux's default) and spawned ones
-    # the response surface built (or loaded) before either run: with a cold cache the first run
-    # would build it and say so in its summary ("surface_built_now"), the second load it
-    assert not isinstance(twin_setup(rig_config), str)
-
-    serial = run_analysis(logs, rig_config, tmp_path / "serial", progress=False)
+    rows, parquet_a, summary_a, figures_a = serial
     dask = run_analysis(logs, rig_config, tmp_path / "dask", progress=False, workers=2)
-    assert len(serial.table) == len(dask.table) == 3 * 11  # three 6 s runs, 1 s windows at 0.5 s hops
-    parquet_a, summary_a = _outputs(tmp_path / "serial")
+    assert rows == len(dask.table) == 3 * 11  # three 6 s runs, 1 s windows at 0.5 s hops
     parquet_b, summary_b = _outputs(tmp_path / "dask")
     assert parquet_a == parquet_b
     assert summary_a == summary_b
     # the report's figures were drawn on the workers, the serial ones here: the same PNG bytes (the
     # two reports differ only in the paths of the outputs in their embedded summary)
-    figures = [_figures(folder / "report.html") for folder in (tmp_path / "serial", tmp_path / "dask")]
-    assert len(figures[0]) >= 6 and figures[0] == figures[1]
+    assert len(figures_a) >= 6 and figures_a == _figures(tmp_path / "dask" / "report.html")
 
 
 def _figures(report):
@@ -180,12 +187,13 @@ def test_twin_bifurcation_on_dask_is_the_serial_diagram(capsys, continuation):
 
 def test_twin_campaign_on_dask_is_the_serial_campaign(capsys):
     """``twin campaign --workers 2``: the calibration's four cases per step and then the 27 as tasks;
-    the same calibrated E_t and every case's RMS and SD as in one process (2 s per case here)."""
+    the same calibrated E_t and every case's RMS and SD as in one process (2 s per case here; the
+    fidelity measures' 72 runs, the same tasks again, left out)."""
     from monitor.cli import main
 
     docs = []
     for extra in ([], ["--workers", "2"]):
-        assert main(["twin", "campaign", "--seconds", "2", "--json", *extra]) == 0
+        assert main(["twin", "campaign", "--seconds", "2", "--no-fidelity", "--json", *extra]) == 0
         docs.append(json.loads(capsys.readouterr().out))
-    assert docs[0] == docs[1]
+    assert docs[0] == docs[1] and "fidelity" not in docs[0]
     assert len(docs[0]["cases"]) == 9 and 0.01 <= docs[0]["thermal_path"]["e_t"] <= 0.15  # THERMAL_RANGES' E_t

@@ -60,6 +60,12 @@ def test_plain_install_and_demo_then_editable_install(tmp_path):
     import matplotlib
 
     env["MPLCONFIGDIR"] = matplotlib.get_cachedir()
+    # likewise the twin's response surfaces (monitor.core.twin_run.surface_cache_dir): built in the
+    # empty HOME, the scuffing rig's cost the first demo 14 s and 26 s of CPU (measured) that the
+    # rest of the suite builds or has built too
+    from monitor.core.twin_run import surface_cache_dir
+
+    env["GEARWATCH_CACHE_DIR"] = str(surface_cache_dir().parent)
     pip = [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "-q", "--no-deps"]
     pip += ["--no-build-isolation", "--no-index"]
     gearwatch = str(venv / "bin" / "gearwatch")

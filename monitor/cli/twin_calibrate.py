@@ -40,11 +40,18 @@ def register(tsub: Any) -> None:
     c.add_argument("--seconds", type=positive_float, default=4.0, help="seconds simulated per case (default %(default)s)")
     c.add_argument("--plot", metavar="FILE", help="write a PNG of the rises beside paper b's")
     c.add_argument("--json", action="store_true", help="print the campaign as JSON on stdout")
-    c.add_argument(
+    measures = c.add_mutually_exclusive_group()
+    measures.add_argument(
         "--robustness",
         action="store_true",
         help="also run the leave-one-out with each parameter not calibrated at -10 %% and +10 %% (9 parameters, "
         "18 x 72 runs: minutes; a move of the worst error by 1 point or more is a knife edge)",
+    )
+    measures.add_argument(
+        "--no-fidelity",
+        action="store_true",
+        help="leave the fidelity measures out (their 72 runs are half the campaign's time): the calibration "
+        "and the 27 cases only",
     )
     cluster_options(c, "the cases (each a task: the calibration's 4 per step, then the 27)")
     c.set_defaults(func=campaign, compiles=True)
@@ -59,15 +66,16 @@ def campaign(args: argparse.Namespace) -> int:
     def say(message: str) -> None:
         err(f"  {message} ...")
 
+    measures = {"measure_robustness": args.robustness, "measure_fidelity": not args.no_fidelity}
     if args.workers or args.scheduler:
         from ..offline.campaign import _case
         from ..offline.distributed import DaskSession
 
         with DaskSession(workers=args.workers, scheduler=args.scheduler) as session:
-            result = run_campaign(config, seconds=args.seconds, progress=say, measure_robustness=args.robustness,
-                                  run_cases=lambda calls: session.map(_case, calls))  # fmt: skip
+            result = run_campaign(config, seconds=args.seconds, progress=say, run_cases=lambda calls: session.map(_case, calls),
+                                  **measures)  # fmt: skip
     else:
-        result = run_campaign(config, seconds=args.seconds, progress=say, measure_robustness=args.robustness)
+        result = run_campaign(config, seconds=args.seconds, progress=say, **measures)
     if args.plot:
         write_png(args.plot, _campaign_png(result))
     if args.json:
