@@ -59,6 +59,8 @@ BAD_VALUES = [
     ),
     (["twin", "validate", "--gearbox", "scuffing-rig", "--seed", "-1"], "--seed"),
     (["alarms", "show", "rms_high", "--db", "x.db", "--limit", "0"], "--limit"),  # "the last 0 events"
+    # the robustness measure is the fidelity's leave-one-out run again: without the fidelity, nothing
+    (["twin", "campaign", "--robustness", "--no-fidelity"], "--no-fidelity"),
 ]
 
 
