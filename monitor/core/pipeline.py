@@ -337,6 +337,7 @@ class BlockJoiner:
         self.max_samples = max_samples
         self._runs: dict[str, list[SampleBlock]] = {}  # channel -> its held blocks, in order
         self._held: list[SampleBlock] = []  # every held block, in the order they came
+        self._samples: dict[str, int] = {}  # channel -> samples held
 
     def feed(self, item: SampleBlock | ScalarSeries) -> list[FeatureFrame]:
         """The frames that `item` and what it sent on completed."""
@@ -350,7 +351,8 @@ class BlockJoiner:
                 run = None
             if run is not None:
                 self._held.append(item)
-                return self.flush() if len(run) * len(item.samples) >= self.max_samples else []
+                held = self._samples[item.channel] = self._samples.get(item.channel, 0) + len(item.samples)
+                return self.flush() if held >= self.max_samples else []
         frames = self.flush()
         frames.extend(self.pipeline.feed(item))
         return frames
@@ -360,7 +362,7 @@ class BlockJoiner:
         runs, held = self._runs, self._held
         if not held:
             return []
-        self._runs, self._held = {}, []
+        self._runs, self._held, self._samples = {}, [], {}
         p = self.pipeline
         joined = [_joined(run) for run in runs.values()]
         clean = all(p.continues(r[0]) for r in runs.values()) and all(p.takes_whole(b) for b in joined)
