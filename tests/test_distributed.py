@@ -98,71 +98,11 @@ def test_cluster_errors_exit_with_a_message_not_a_traceback(logs, monkeypatch, c
     assert "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err
 
 
-def test_one_bad_log_is_reported_and_the_others_finish_on_a_running_cluster(logs, rig_config, tmp_path, capsys):
-    from dask.distributed import LocalCluster
-
-    from monitor.cli import main
-
-    text = tmp_path / "notes.mcap"
-    text.write_text("this is not an MCAP file\n")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        code = main(["analyze", logs[0], str(tmp_path / "gone.mcap"), logs[2], str(text), "--gearbox", "scuffing-rig",
-                     "--out", str(tmp_path / "out"), "--scheduler", cluster.scheduler_address, "--json"])  # fmt: skip
-    captured = capsys.readouterr()
-    summary = json.loads(captured.out)
-    assert code == 1  # a log could not be analyzed
-    assert "gone.mcap: IngestError" in captured.err and "no such file" in captured.err
-    assert "notes.mcap" in captured.err  # read, nothing readable in it: named as the serial path names it
-    assert sorted(log["path"].rsplit("/", 1)[-1] for log in summary["logs"]) == ["notes.mcap", "run-0.mcap", "run-2.mcap"]
-    assert summary["frames"] == 2 * 11  # the two good 6 s runs
-    assert any("gone.mcap" in u for u in summary["unreadable_logs"])
-
-
 def test_mcap_out_and_workers_together_is_a_usage_error(logs, capsys):
     from monitor.cli import main
 
     assert main(["analyze", logs[0], "--gearbox", "scuffing-rig", "--workers", "2", "--mcap-out", "x.mcap"]) == 2
     assert "--mcap-out" in capsys.readouterr().err
-
-
-def _dies_once(log, config, **kwargs):
-    """analyze_log, except that the first task of run-1 kills its worker process (os._exit, as a
-    worker lost to the OOM killer or a node going away): the marker file says it already died."""
-    import os
-    from pathlib import Path
-
-    from monitor.offline.analyze import analyze_log
-
-    marker = Path(log + ".died")
-    if log.endswith("run-1.mcap") and not marker.exists():
-        marker.write_text(str(os.getpid()))
-        os._exit(1)
-    return analyze_log(log, config, **kwargs)
-
-
-def test_a_task_whose_worker_dies_runs_again_elsewhere(logs, rig_config, tmp_path):
-    import sys
-    from pathlib import Path
-
-    import cloudpickle
-    from dask.distributed import LocalCluster
-
-    from monitor.offline.analyze import analyze_log, source_options
-    from monitor.offline.distributed import analyze_distributed
-
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
-    options = source_options(rig_config)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
-        run = analyze_distributed(_dies_once, logs, rig_config, options, scheduler=cluster.scheduler_address)
-    died = Path(logs[1] + ".died")
-    assert died.exists()  # the worker did die ...
-    died.unlink()
-    assert run.failures == []  # ... and its log was analyzed all the same, on another worker
-    serial = [analyze_log(log, rig_config, options=options) for log in logs]
-    assert [a.path for a in run.analyses] == logs
-    for a, b in zip(run.analyses, serial, strict=True):
-        assert [f.to_row() for f in a.frames] == [f.to_row() for f in b.frames]
 
 
 @pytest.mark.parametrize("continuation", [True, False])
@@ -197,3 +137,70 @@ def test_twin_campaign_on_dask_is_the_serial_campaign(capsys):
         docs.append(json.loads(capsys.readouterr().out))
     assert docs[0] == docs[1] and "fidelity" not in docs[0]
     assert len(docs[0]["cases"]) == 9 and 0.01 <= docs[0]["thermal_path"]["e_t"] <= 0.15  # THERMAL_RANGES' E_t
+
+
+# The tests on one running cluster last: it holds its ports until the module ends, and the clusters
+# the tests above start would find them taken.
+@pytest.fixture(scope="module")
+def cluster():
+    """A running cluster (scheduler and two worker processes on 127.0.0.1) that the next tests
+    send their tasks to, as a user's ``--scheduler`` would."""
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as c:
+        assert c.scheduler_address.startswith("tcp://127.0.0.1:")
+        yield c
+
+
+def test_one_bad_log_is_reported_and_the_others_finish_on_a_running_cluster(cluster, logs, rig_config, tmp_path, capsys):
+    from monitor.cli import main
+
+    text = tmp_path / "notes.mcap"
+    text.write_text("this is not an MCAP file\n")
+    code = main(["analyze", logs[0], str(tmp_path / "gone.mcap"), logs[2], str(text), "--gearbox", "scuffing-rig",
+                 "--out", str(tmp_path / "out"), "--scheduler", cluster.scheduler_address, "--json"])  # fmt: skip
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert code == 1  # a log could not be analyzed
+    assert "gone.mcap: IngestError" in captured.err and "no such file" in captured.err
+    assert "notes.mcap" in captured.err  # read, nothing readable in it: named as the serial path names it
+    assert sorted(log["path"].rsplit("/", 1)[-1] for log in summary["logs"]) == ["notes.mcap", "run-0.mcap", "run-2.mcap"]
+    assert summary["frames"] == 2 * 11  # the two good 6 s runs
+    assert any("gone.mcap" in u for u in summary["unreadable_logs"])
+
+
+def _dies_once(log, config, **kwargs):
+    """analyze_log, except that the first task of run-1 kills its worker process (os._exit, as a
+    worker lost to the OOM killer or a node going away): the marker file says it already died."""
+    import os
+    from pathlib import Path
+
+    from monitor.offline.analyze import analyze_log
+
+    marker = Path(log + ".died")
+    if log.endswith("run-1.mcap") and not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os._exit(1)
+    return analyze_log(log, config, **kwargs)
+
+
+def test_a_task_whose_worker_dies_runs_again_elsewhere(cluster, logs, rig_config, tmp_path):
+    import sys
+    from pathlib import Path
+
+    import cloudpickle
+
+    from monitor.offline.analyze import analyze_log, source_options
+    from monitor.offline.distributed import analyze_distributed
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
+    options = source_options(rig_config)
+    run = analyze_distributed(_dies_once, logs, rig_config, options, scheduler=cluster.scheduler_address)
+    died = Path(logs[1] + ".died")
+    assert died.exists()  # the worker did die ...
+    died.unlink()
+    assert run.failures == []  # ... and its log was analyzed all the same, on another worker
+    serial = [analyze_log(log, rig_config, options=options) for log in logs]
+    assert [a.path for a in run.analyses] == logs
+    for a, b in zip(run.analyses, serial, strict=True):
+        assert [f.to_row() for f in a.frames] == [f.to_row() for f in b.frames]
