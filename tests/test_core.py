@@ -10,6 +10,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -138,6 +139,7 @@ def test_logs_given_out_of_order_are_evaluated_in_time_order(rig_config, tmp_pat
 
 _IMPORTS = """
 import sys
+import time
 from monitor.cli import main
 code = main(sys.argv[1:])
 heavy = [m for m in ("pandas", "pyarrow", "matplotlib", "monitor.offline.analyze", "monitor.offline.summary", "monitor.report",
@@ -353,3 +355,43 @@ def test_joined_blocks_give_the_frames_stamps_and_quality_of_one_block_at_a_time
     assert (
         sum(isinstance(i, SampleBlock) for i in items) == 241 and len(blocks) == 98 and max(blocks) == 20_000
     )  # each 1 s of clean blocks as two or three
+
+
+_ONE_AT_A_TIME = """
+import sys, time
+from pathlib import Path
+from monitor.core.cache import exclusive
+folder = Path(sys.argv[1])
+with exclusive(folder / "thing.lock") as held:
+    if not (folder / "thing").exists():  # what cached_surface does: load what is there, else build
+        time.sleep(1.0)
+        (folder / "thing").write_text(sys.argv[2])
+        print("built", held)
+    else:
+        print("loaded", held)
+"""
+
+
+def test_processes_about_to_build_the_same_cached_thing_take_turns(tmp_path):
+    # monitor.core.cache.exclusive, around twin_setup's surface (two analyses started together on a
+    # fresh cache each built the scuffing rig's: 37.8 s and 69.8 CPU-s for both, measured; with it
+    # 16.9 s and 29.3 CPU-s, one built and one loaded)
+    runs = [subprocess.Popen([sys.executable, "-c", _ONE_AT_A_TIME, str(tmp_path), name], stdout=subprocess.PIPE, text=True)
+            for name in ("a", "b")]  # fmt: skip
+    said = sorted(p.communicate(timeout=60)[0].strip() for p in runs)
+    assert said == ["built True", "loaded True"]
+    # a holder that dies (kill -9) takes its lock with it; one that does not let go is waited for
+    # only `wait_s`, then the caller goes on without the lock
+    from monitor.core.cache import exclusive
+
+    hold = "import sys, time\nfrom pathlib import Path\nfrom monitor.core.cache import exclusive\n" \
+           "with exclusive(Path(sys.argv[1]) / 'thing.lock'):\n    print('holding', flush=True)\n    time.sleep(60)\n"  # fmt: skip
+    holder = subprocess.Popen([sys.executable, "-c", hold, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout is not None and holder.stdout.readline().strip() == "holding"
+    t0 = time.monotonic()
+    with exclusive(tmp_path / "thing.lock", wait_s=0.5) as held:
+        assert held is False and 0.5 <= time.monotonic() - t0 < 5
+    holder.kill()
+    holder.wait(10)
+    with exclusive(tmp_path / "thing.lock", wait_s=5) as held:
+        assert held is True
