@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ingest import SampleBlock, ScalarSeries, open_log
+from ingest import DataQuality, SampleBlock, ScalarSeries, open_log
 from monitor.cli import main
 from monitor.core.frames import SCUFFING_COLUMNS, SCUFFING_UNITS, TWIN_UNITS, TwinEstimates, frame_id
 from monitor.core.gearbox import GearboxCore
-from monitor.core.pipeline import Pipeline
+from monitor.core.pipeline import BlockJoiner, Pipeline
 from monitor.core.reading import source_options
 from monitor.offline.analyze import OverlappingLogsError, run_analysis
 from monitor.offline.simulate import Episode, rig_run_spec, simulate_to_log
@@ -324,14 +324,12 @@ def _gear_config(rig_config):
 def test_joined_blocks_give_the_frames_stamps_and_quality_of_one_block_at_a_time(rig_config):
     # monitor.core.pipeline.BlockJoiner (what analyze feeds through): the reference is the pipeline
     # fed item by item, on a stream with every irregularity the timeline and the cleaning count
-    from monitor.core.pipeline import BlockJoiner
-
     config = _gear_config(rig_config)
     items = _damaged_stream()
-    one = Pipeline(config, quality=__import__("ingest").DataQuality("stream"), keep_spectra=False)
+    one = Pipeline(config, quality=DataQuality("stream"), keep_spectra=False)
     expected = [f for item in items for f in one.feed(item)] + one.close()
 
-    joined = Pipeline(config, quality=__import__("ingest").DataQuality("stream"), keep_spectra=False)
+    joined = Pipeline(config, quality=DataQuality("stream"), keep_spectra=False)
     calls = []
     feed = joined.feed
     joined.feed = lambda item: calls.append(len(getattr(item, "samples", ()))) or feed(item)  # type: ignore[method-assign]
